@@ -1,0 +1,9 @@
+"""qexplore: depth-based robot exploration with deep Q-learning (Tai & Liu 2016).
+
+Importing qexplore registers the Gymnasium ids ``qexplore/StraightCorridor-v0``,
+``qexplore/CircularCorridor-v0`` and ``qexplore/Corridor-v0``.
+"""
+
+from qexplore import envs  # noqa: F401  (registers the Gymnasium ids)
+
+__version__ = "0.1.0"

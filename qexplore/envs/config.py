@@ -1,0 +1,161 @@
+"""Settings of the corridor task: robot, Kinect camera, reward and episode limits.
+
+One frozen dataclass holds every number the simulator uses, so that an env can be rebuilt
+exactly from its config (checkpoints and run folders store it as a plain dict).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+RENDERERS = ("tiny", "egl", "auto")
+
+#: Value given to depth pixels outside the sensor's valid range, as the Kinect driver does.
+INVALID_DEPTH = 0.0
+
+
+@dataclass(frozen=True)
+class CorridorConfig:
+    """Everything that defines the simulated robot, its sensor and the reward.
+
+    Defaults are a Turtlebot 2 (Kobuki base) with a Kinect v1, calibrated so that the straight
+    corridor's end is reached in about 30 steps and one lap of the circular corridor takes
+    about 130 steps, as in the paper (Sec. IV.B).
+
+    Attributes:
+        width: Depth image width in pixels (Kinect v1 native: 640).
+        height: Depth image height in pixels (Kinect v1 native: 480).
+        hfov_deg: Horizontal field of view in degrees.
+        vfov_deg: Vertical field of view in degrees.
+        min_range: Nearest valid depth in metres; closer pixels read ``INVALID_DEPTH``.
+        max_range: Farthest valid depth in metres; farther pixels read ``INVALID_DEPTH``.
+        camera_height: Height of the optical centre above the floor in metres.
+        camera_forward: Forward offset of the optical centre from the base centre in metres.
+        renderer: ``"tiny"`` (PyBullet's CPU TinyRenderer, works everywhere), ``"egl"``
+            (PyBullet's EGL plugin; an error if it does not load) or ``"auto"`` (EGL when it
+            loads, else tiny).
+        base_radius: Kobuki base radius in metres.
+        wheel_radius: Driven wheel radius in metres.
+        wheel_separation: Distance between the driven wheels in metres.
+        linear_speed: Constant forward speed in m/s (Kobuki limit 0.7).
+        angular_speed: Turning rate of the left/right commands in rad/s (Kobuki limit pi).
+        control_period: Seconds one command is held, i.e. the length of one env step.
+        physics_timestep: PyBullet integration step in seconds.
+        collision_depth: Minimum depth (metres) below which the step ends the episode.
+        step_reward: Reward of a step that keeps moving.
+        collision_reward: Reward of a terminating step (depth threshold, contact or stuck).
+        stuck_window: Number of steps over which progress is measured for the stuck test.
+        stuck_distance: The robot is stuck when it moved less than this (metres) over
+            ``stuck_window`` steps.
+        max_episode_steps: Steps after which the episode is truncated; ``None`` for no limit
+            (the Gymnasium ids leave it to ``TimeLimit``).
+        start_jitter_xy: Half-width in metres of the uniform jitter of the start position.
+        start_jitter_yaw: Half-width in radians of the uniform jitter of the start heading.
+    """
+
+    width: int = 640
+    height: int = 480
+    hfov_deg: float = 57.0
+    vfov_deg: float = 43.0
+    min_range: float = 0.5
+    max_range: float = 4.0
+    camera_height: float = 0.30
+    camera_forward: float = 0.04
+    renderer: str = "tiny"
+    base_radius: float = 0.177
+    wheel_radius: float = 0.035
+    wheel_separation: float = 0.230
+    linear_speed: float = 0.3
+    angular_speed: float = 0.5
+    control_period: float = 0.4
+    physics_timestep: float = 1.0 / 120.0
+    collision_depth: float = 0.6
+    step_reward: float = 1.0
+    collision_reward: float = -50.0
+    stuck_window: int = 10
+    stuck_distance: float = 0.05
+    max_episode_steps: int | None = 1000
+    start_jitter_xy: float = 0.0
+    start_jitter_yaw: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("width", "height", "stuck_window"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}.")
+        positive = ("hfov_deg", "vfov_deg", "min_range", "max_range", "camera_height",
+                    "base_radius", "wheel_radius", "wheel_separation", "control_period",
+                    "physics_timestep", "collision_depth")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}.")
+        for name in ("hfov_deg", "vfov_deg"):
+            if not getattr(self, name) < 180:
+                raise ValueError(f"{name} must be below 180 degrees, got {getattr(self, name)}.")
+        if self.min_range >= self.max_range:
+            raise ValueError(
+                f"min_range ({self.min_range}) must be lower than max_range ({self.max_range})."
+            )
+        if self.renderer not in RENDERERS:
+            raise ValueError(f"renderer must be one of {RENDERERS}, got {self.renderer!r}.")
+        if not 0 <= self.linear_speed <= 0.7:
+            raise ValueError(
+                f"linear_speed must be in [0, 0.7] m/s (Kobuki limit), got {self.linear_speed}."
+            )
+        if not 0 < self.angular_speed <= math.pi:
+            raise ValueError(
+                f"angular_speed must be in (0, pi] rad/s (Kobuki limit), got {self.angular_speed}."
+            )
+        if self.control_period < self.physics_timestep:
+            raise ValueError(
+                f"control_period ({self.control_period}) must be at least one physics_timestep "
+                f"({self.physics_timestep})."
+            )
+        if self.stuck_distance < 0 or self.start_jitter_xy < 0 or self.start_jitter_yaw < 0:
+            raise ValueError("stuck_distance, start_jitter_xy and start_jitter_yaw must be >= 0.")
+        if self.max_episode_steps is not None and (
+            not isinstance(self.max_episode_steps, int) or self.max_episode_steps < 1
+        ):
+            raise ValueError(
+                f"max_episode_steps must be a positive integer or None, got "
+                f"{self.max_episode_steps!r}."
+            )
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+        return max(1, round(self.control_period / self.physics_timestep))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the config as a plain dict (JSON/YAML friendly)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> CorridorConfig:
+        """Build a config from a dict, rejecting unknown keys with the list of valid ones."""
+        return make_config(None, values)
+
+
+def make_config(config: CorridorConfig | None, overrides: dict[str, Any]) -> CorridorConfig:
+    """Apply keyword overrides to ``config`` (or the defaults), checking the names.
+
+    Args:
+        config: A base config, or ``None`` for the defaults.
+        overrides: Field names and values to replace.
+
+    Returns:
+        The resulting validated config.
+
+    Raises:
+        ValueError: If a key is not a field of :class:`CorridorConfig`, or a value is invalid.
+    """
+    fields = {f.name for f in dataclasses.fields(CorridorConfig)}
+    unknown = sorted(set(overrides) - fields)
+    if unknown:
+        raise ValueError(
+            f"Unknown corridor setting(s) {unknown}. Valid settings: {sorted(fields)}."
+        )
+    return dataclasses.replace(config or CorridorConfig(), **overrides)

@@ -1,0 +1,241 @@
+"""The one simulation core behind both env adapters: world, robot, camera, reward.
+
+:class:`CorridorSim` owns a PyBullet client (DIRECT unless a GUI is asked for), builds the
+world and the robot into it, and implements Table I / Algorithm 1 of the paper: +1 per
+moving step; -50 and termination when the minimum depth falls below 0.6 m, on wall contact,
+or when the robot is stuck. The TorchRL and Gymnasium adapters only convert its outputs.
+"""
+
+from __future__ import annotations
+
+import collections
+import os
+import sys
+from dataclasses import dataclass
+from enum import IntEnum
+from pathlib import Path
+
+import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
+from qexplore.envs.camera import KinectCamera
+from qexplore.envs.config import CorridorConfig
+from qexplore.envs.robot import Turtlebot
+from qexplore.envs.worlds import World, resolve_world
+
+#: Commands: index -> sign of the angular velocity (ROS convention, positive = left).
+ACTIONS = ("left", "straight", "right")
+_TURN = (1.0, 0.0, -1.0)
+# PyBullet silently drops every child past the 16th of a compound shape (its
+# MAX_COMPOUND_COLLISION_SHAPES), so walls are built as bodies of at most 16 boxes.
+_BOXES_PER_BODY = 16
+
+
+class TerminationCause(IntEnum):
+    """Why an episode ended (``termination_cause`` key)."""
+
+    NONE = 0
+    DEPTH = 1
+    CONTACT = 2
+    STUCK = 3
+
+
+@dataclass
+class StepResult:
+    """What the core returns after a reset or a step (numpy, no framework types).
+
+    Attributes:
+        depth: Sensor depth (1, H, W) float32 in metres, ``INVALID_DEPTH`` out of range.
+        pose: (x, y, yaw) float32 in the world frame.
+        min_depth: Minimum rendered depth before range limits (the reward's input).
+        cause: A :class:`TerminationCause` value.
+        reward: The step's reward (0 after a reset).
+        terminated: True when ``cause`` is not NONE.
+        truncated: True when the step limit was reached without termination.
+    """
+
+    depth: np.ndarray
+    pose: np.ndarray
+    min_depth: float
+    cause: int
+    reward: float
+    terminated: bool
+    truncated: bool
+
+
+def display_available() -> bool:
+    """Whether a window can be opened (PyBullet's GUI kills the process otherwise)."""
+    return sys.platform in ("win32", "darwin") or bool(os.environ.get("DISPLAY"))
+
+
+class CorridorSim:
+    """Turtlebot 2 + Kinect in a corridor world, stepped with discrete commands.
+
+    Args:
+        world: A built-in world name, a ``.map`` path, ``"procedural:<seed>"`` or a World.
+        config: Robot, camera and reward settings.
+        gui: Open the PyBullet GUI instead of a headless DIRECT client.
+
+    Raises:
+        ValueError: If the world is unknown or invalid.
+        RuntimeError: If ``gui=True`` and there is no display.
+    """
+
+    def __init__(self, world: str | Path | World = "straight",
+                 config: CorridorConfig | None = None, *, gui: bool = False) -> None:
+        self.world = resolve_world(world)
+        self.config = config or CorridorConfig()
+        if gui and not display_available():
+            # pybullet.connect(GUI) with no X server kills the interpreter without an exception.
+            raise RuntimeError("The PyBullet GUI needs a display (DISPLAY is not set). Use "
+                               "render_mode='rgb_array' or run under a desktop or Xvfb.")
+        self.client: BulletClient | None = BulletClient(
+            connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        if gui:
+            self.client.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
+        self.client.setGravity(0, 0, -9.81)
+        self.client.setTimeStep(self.config.physics_timestep)
+        self.floor, self.wall_bodies = self._build_world()
+        self.robot = Turtlebot(self.client, self.config)
+        self.camera = KinectCamera(self.client, self.config)
+        # Restoring this snapshot on reset makes every episode independent of the previous
+        # ones (contact caches included), which keeps resets bitwise reproducible.
+        self._initial_state = self.client.saveState()
+        self.rng = np.random.default_rng()
+        self.steps = 0
+        self._trail: collections.deque[np.ndarray] = collections.deque(
+            maxlen=self.config.stuck_window + 1)
+
+    def _build_world(self) -> tuple[int, list[int]]:
+        c = self._require_open()
+        xmin, ymin, xmax, ymax = self.world.bounds(margin=5.0)
+        floor_col = c.createCollisionShape(pybullet.GEOM_PLANE)
+        # The floor is drawn as a thin box reaching 5 m past every wall and the start: the
+        # camera must see a floor (the Kinect does), and TinyRenderer drops triangles with a
+        # vertex in the camera plane, so no floor corner may come near the robot.
+        floor_vis = c.createVisualShape(pybullet.GEOM_BOX, rgbaColor=[0.6, 0.6, 0.6, 1],
+                                        halfExtents=[(xmax - xmin) / 2, (ymax - ymin) / 2,
+                                                     0.001])
+        floor = c.createMultiBody(0, floor_col, floor_vis,
+                                  basePosition=[(xmin + xmax) / 2, (ymin + ymax) / 2, -0.001])
+        bodies = []
+        walls = self.world.walls
+        for i in range(0, len(walls), _BOXES_PER_BODY):
+            chunk = walls[i:i + _BOXES_PER_BODY]
+            n = len(chunk)
+            half = [[b.length / 2, b.width / 2, b.height / 2] for b in chunk]
+            pos = [[b.x, b.y, b.height / 2] for b in chunk]
+            orn = [c.getQuaternionFromEuler([0, 0, b.yaw]) for b in chunk]
+            col = c.createCollisionShapeArray([pybullet.GEOM_BOX] * n, halfExtents=half,
+                                              collisionFramePositions=pos,
+                                              collisionFrameOrientations=orn)
+            vis = c.createVisualShapeArray([pybullet.GEOM_BOX] * n, halfExtents=half,
+                                           visualFramePositions=pos,
+                                           visualFrameOrientations=orn)
+            # rgbaColors= in createVisualShapeArray crashes PyBullet 3.2.x for some counts
+            # (e.g. 17 or 33 boxes), so the colour is set afterwards.
+            body = c.createMultiBody(0, col, vis)
+            c.changeVisualShape(body, -1, rgbaColor=[0.85, 0.8, 0.7, 1])
+            bodies.append(body)
+        return floor, bodies
+
+    @property
+    def closed(self) -> bool:
+        """Whether the PyBullet client has been released."""
+        return self.client is None
+
+    def _require_open(self) -> BulletClient:
+        if self.client is None:
+            raise RuntimeError("This corridor simulator is closed; create a new env.")
+        return self.client
+
+    def seed(self, seed: int | None) -> None:
+        """Reseed the instance's generator (used only for the start-pose jitter)."""
+        self.rng = np.random.default_rng(seed)
+
+    def start_pose(self) -> tuple[float, float, float]:
+        """The world's start pose with the configured seeded jitter applied."""
+        x, y, yaw = self.world.start
+        cfg = self.config
+        if cfg.start_jitter_xy > 0 or cfg.start_jitter_yaw > 0:
+            dx, dy = self.rng.uniform(-cfg.start_jitter_xy, cfg.start_jitter_xy, size=2)
+            dyaw = self.rng.uniform(-cfg.start_jitter_yaw, cfg.start_jitter_yaw)
+            x, y, yaw = x + dx, y + dy, yaw + dyaw
+        return float(x), float(y), float(yaw)
+
+    def reset(self, pose: tuple[float, float, float] | None = None) -> StepResult:
+        """Start an episode at ``pose`` (default: the jittered world start)."""
+        client = self._require_open()
+        client.restoreState(self._initial_state)
+        self.robot.place(*(pose if pose is not None else self.start_pose()))
+        self.steps = 0
+        self._trail.clear()
+        return self._observe(reward=0.0, check=False)
+
+    def step(self, action: int) -> StepResult:
+        """Hold one command for a control period and return the outcome.
+
+        Args:
+            action: 0 = turn left, 1 = straight, 2 = turn right.
+
+        Raises:
+            ValueError: If ``action`` is not 0, 1 or 2.
+        """
+        client = self._require_open()
+        if action not in (0, 1, 2):
+            raise ValueError(f"action must be 0 (left), 1 (straight) or 2 (right), got {action!r}.")
+        cfg = self.config
+        self.robot.drive(cfg.linear_speed, _TURN[action] * cfg.angular_speed)
+        for _ in range(cfg.substeps):
+            client.stepSimulation()
+        self.steps += 1
+        return self._observe(reward=cfg.step_reward, check=True)
+
+    def _observe(self, reward: float, check: bool) -> StepResult:
+        cfg = self.config
+        pose, (position, quaternion) = self.robot.pose()
+        metric = self.camera.render_metric(position, quaternion)
+        min_depth = float(metric.min())
+        self._trail.append(pose[:2])
+        cause = self._termination(min_depth) if check else TerminationCause.NONE
+        terminated = cause != TerminationCause.NONE
+        truncated = (not terminated and cfg.max_episode_steps is not None
+                     and self.steps >= cfg.max_episode_steps)
+        return StepResult(
+            depth=self.camera.apply_range(metric)[None],
+            pose=pose,
+            min_depth=min_depth,
+            cause=int(cause),
+            reward=cfg.collision_reward if terminated else reward,
+            terminated=terminated,
+            truncated=bool(truncated),
+        )
+
+    def _termination(self, min_depth: float) -> TerminationCause:
+        """Depth threshold first (the paper's test), then contact, then lack of progress."""
+        cfg = self.config
+        if min_depth < cfg.collision_depth:
+            return TerminationCause.DEPTH
+        if self.touching_wall():
+            return TerminationCause.CONTACT
+        if len(self._trail) > cfg.stuck_window:  # the trail holds the last window+1 poses
+            moved = float(np.linalg.norm(self._trail[-1] - self._trail[0]))
+            if moved < cfg.stuck_distance:
+                return TerminationCause.STUCK
+        return TerminationCause.NONE
+
+    def touching_wall(self) -> bool:
+        """Whether any part of the robot is in contact with a wall."""
+        client = self._require_open()
+        return any(point[2] != self.floor
+                   for point in client.getContactPoints(bodyA=self.robot.body))
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client. Safe to call more than once."""
+        if self.client is not None:
+            try:
+                self.client.disconnect()
+            except pybullet.error:
+                pass  # already disconnected (e.g. the GUI window was closed by the user)
+            self.client = None

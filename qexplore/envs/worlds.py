@@ -1,0 +1,296 @@
+"""Corridor worlds: wall boxes plus a start pose, built-in or from maps and a generator.
+
+A :class:`World` is plain geometry, independent of PyBullet, so it can be drawn, listed and
+tested without a simulator. :func:`resolve_world` turns the strings users pass
+(``"circular"``, ``"path/to/file.map"``, ``"procedural:7"``) into one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from qexplore.envs.maps import GridMap, load_map, parse_map
+
+WALL_THICKNESS = 0.1
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned-in-its-own-frame wall block standing on the floor.
+
+    Attributes:
+        x: Centre x in metres.
+        y: Centre y in metres.
+        length: Extent along the box's own x axis in metres.
+        width: Extent along the box's own y axis in metres.
+        height: Height in metres.
+        yaw: Rotation about the vertical axis in radians.
+    """
+
+    x: float
+    y: float
+    length: float
+    width: float
+    height: float = 1.0
+    yaw: float = 0.0
+
+    def corners(self) -> np.ndarray:
+        """The four floor corners, shape (4, 2)."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        hx, hy = self.length / 2, self.width / 2
+        local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+        return local @ np.array([[c, s], [-s, c]]) + np.array([self.x, self.y])
+
+
+@dataclass(frozen=True)
+class World:
+    """A corridor world.
+
+    Attributes:
+        name: Short name shown in listings and plots.
+        walls: The wall boxes.
+        start: Start pose (x, y, yaw) of the robot's base centre.
+        description: One line for ``qexplore worlds``.
+        centreline: Optional privileged description of the corridor's centre for scripted
+            controllers: ``("line", x0, y0, yaw)`` or ``("circle", cx, cy, radius)``.
+    """
+
+    name: str
+    walls: tuple[Box, ...]
+    start: tuple[float, float, float]
+    description: str = ""
+    centreline: tuple[str, float, float, float] | None = field(default=None)
+
+    def bounds(self, margin: float = 0.0) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of all walls and the start, grown by ``margin``."""
+        pts = np.concatenate([b.corners() for b in self.walls] + [[self.start[:2]]])
+        (xmin, ymin), (xmax, ymax) = pts.min(0), pts.max(0)
+        return xmin - margin, ymin - margin, xmax + margin, ymax + margin
+
+
+# --------------------------------------------------------------------------------------
+# Built-in worlds
+
+
+def straight_world(length: float = 4.85, width: float = 1.5, start_gap: float = 0.6,
+                   wall_height: float = 1.0) -> World:
+    """A straight dead-end corridor (paper Fig. 3a).
+
+    Args:
+        length: Distance from the back wall's face to the end wall's face in metres.
+        width: Free width between the side walls in metres.
+        start_gap: Distance from the back wall's face to the start position in metres.
+        wall_height: Wall height in metres.
+    """
+    t, h = WALL_THICKNESS, wall_height
+    walls = (
+        Box(length / 2, width / 2 + t / 2, length + 2 * t, t, h),
+        Box(length / 2, -width / 2 - t / 2, length + 2 * t, t, h),
+        Box(-t / 2, 0.0, t, width, h),
+        Box(length + t / 2, 0.0, t, width, h),
+    )
+    return World("straight", walls, (start_gap, 0.0, 0.0),
+                 f"straight dead-end corridor, {length:g} m x {width:g} m (paper Fig. 3a)",
+                 ("line", 0.0, 0.0, 0.0))
+
+
+def ring_walls(radius: float, segments: int, height: float, outside: bool) -> list[Box]:
+    """Thin boxes whose faces approximate a circle of ``radius`` seen from the corridor."""
+    boxes = []
+    step = 2 * math.pi / segments
+    # Each box's corridor-side face is a chord; its length covers the arc with no gaps.
+    chord = 2 * radius * math.tan(step / 2) + 0.02
+    offset = WALL_THICKNESS / 2 if outside else -WALL_THICKNESS / 2
+    for i in range(segments):
+        a = i * step
+        r = radius + offset
+        boxes.append(Box(r * math.cos(a), r * math.sin(a), WALL_THICKNESS, chord, height, a))
+    return boxes
+
+
+def circular_world(radius: float = 2.5, width: float = 1.4, segments: int = 48,
+                   wall_height: float = 1.0) -> World:
+    """A closed ring corridor with curved walls (paper Fig. 3b).
+
+    The ring is narrow enough that circling on the spot hits a wall, as the paper requires.
+
+    Args:
+        radius: Radius of the corridor's centre line in metres.
+        width: Free width between the inner and outer wall in metres.
+        segments: Number of straight pieces per wall circle.
+        wall_height: Wall height in metres.
+    """
+    walls = ring_walls(radius + width / 2, segments, wall_height, outside=True)
+    walls += ring_walls(radius - width / 2, segments, wall_height, outside=False)
+    return World("circular", tuple(walls), (radius, 0.0, math.pi / 2),
+                 f"closed ring corridor, centre-line radius {radius:g} m, width {width:g} m "
+                 "(paper Fig. 3b)", ("circle", 0.0, 0.0, radius))
+
+
+def grid_world(grid: GridMap) -> World:
+    """Build a world from a parsed map: wall cells merged into as few boxes as possible."""
+    walls = grid.walls
+    rows, cols = walls.shape
+    used = np.zeros_like(walls)
+    boxes = []
+    for r in range(rows):
+        c = 0
+        while c < cols:
+            if not walls[r, c] or used[r, c]:
+                c += 1
+                continue
+            end = c
+            while end < cols and walls[r, end] and not used[r, end]:
+                end += 1
+            bottom = r + 1
+            while bottom < rows and walls[bottom, c:end].all() and not used[bottom, c:end].any():
+                bottom += 1
+            used[r:bottom, c:end] = True
+            cx, cy = (c + end) / 2 * grid.cell, -(r + bottom) / 2 * grid.cell
+            boxes.append(Box(cx, cy, (end - c) * grid.cell, (bottom - r) * grid.cell,
+                             grid.wall_height))
+            c = end
+    sr, sc = grid.start
+    start = ((sc + 0.5) * grid.cell, -(sr + 0.5) * grid.cell, grid.start_yaw)
+    return World(Path(grid.name).stem, tuple(boxes), start,
+                 f"{rows} x {cols} cell map ({grid.cell:g} m cells) from {grid.name}")
+
+
+def pretrain_world() -> World:
+    """The CNN pre-training world: junctions and turns of both directions (shipped map)."""
+    text = resources.files("qexplore.envs").joinpath("maps/pretrain.map").read_text("utf-8")
+    world = grid_world(parse_map(text, source="pretrain.map"))
+    return World("pretrain", world.walls, world.start,
+                 "corridor network with T-junctions, a crossing and turns both ways "
+                 "(CNN pre-training only)")
+
+
+# --------------------------------------------------------------------------------------
+# Procedural corridor networks
+
+
+def procedural_grid(seed: int, *, nodes: tuple[int, int] = (3, 3), spacing: float = 4.0,
+                    width_range: tuple[float, float] = (1.5, 2.0), cell: float = 0.25,
+                    extra_edge_prob: float = 0.25, wall_height: float = 1.0) -> GridMap:
+    """Generate a closed corridor network on a lattice, as a map.
+
+    A random spanning tree of a ``nodes`` lattice is drawn (randomised Kruskal), dead ends
+    are closed by adding an edge to another neighbour, and every remaining lattice edge is
+    added with probability ``extra_edge_prob``. The result has loops, turns both ways and
+    junctions and no dead end. Each corridor gets its own width from ``width_range``.
+
+    Args:
+        seed: Seed of the generator's own ``numpy.random.Generator``.
+        nodes: Lattice size (columns, rows), each at least 2.
+        spacing: Distance between lattice nodes in metres.
+        width_range: (min, max) corridor width in metres.
+        cell: Grid cell size in metres.
+        extra_edge_prob: Probability of each extra lattice edge.
+        wall_height: Wall height in metres.
+
+    Raises:
+        ValueError: If a parameter is out of range.
+    """
+    nx, ny = nodes
+    lo, hi = width_range
+    if nx < 2 or ny < 2:
+        raise ValueError(f"nodes must be at least (2, 2), got {nodes}.")
+    if not 0 < lo <= hi or hi >= spacing - 1.0:
+        raise ValueError(f"width_range {width_range} must satisfy 0 < min <= max < spacing - 1 "
+                         f"(spacing {spacing}) so that walls remain between corridors.")
+    if not 0 <= extra_edge_prob <= 1:
+        raise ValueError(f"extra_edge_prob must be in [0, 1], got {extra_edge_prob}.")
+    rng = np.random.default_rng(seed)
+    node_ids = [(i, j) for j in range(ny) for i in range(nx)]
+    lattice = [((i, j), (i + 1, j)) for (i, j) in node_ids if i + 1 < nx]
+    lattice += [((i, j), (i, j + 1)) for (i, j) in node_ids if j + 1 < ny]
+    parent = {n: n for n in node_ids}
+
+    def root(n: tuple[int, int]) -> tuple[int, int]:
+        while parent[n] != n:
+            n = parent[n]
+        return n
+
+    edges = set()
+    for k in rng.permutation(len(lattice)):
+        a, b = lattice[k]
+        if root(a) != root(b):
+            parent[root(a)] = root(b)
+            edges.add(lattice[k])
+    for node in node_ids:
+        incident = [e for e in lattice if node in e]
+        if sum(e in edges for e in incident) == 1:
+            spare = [e for e in incident if e not in edges]
+            edges.add(spare[rng.integers(len(spare))])
+    for e in lattice:
+        if e not in edges and rng.random() < extra_edge_prob:
+            edges.add(e)
+
+    step = round(spacing / cell)
+    margin = round(hi / cell / 2) + 2
+    walls = np.ones((margin * 2 + step * (ny - 1) + 1, margin * 2 + step * (nx - 1) + 1), bool)
+    centre = {n: (margin + n[1] * step, margin + n[0] * step) for n in node_ids}  # (row, col)
+    half = {}
+    for e in sorted(edges):
+        half[e] = round(rng.uniform(lo, hi) / cell / 2)
+        (r0, c0), (r1, c1) = centre[e[0]], centre[e[1]]
+        h = half[e]
+        walls[min(r0, r1) - h: max(r0, r1) + h + 1, min(c0, c1) - h: max(c0, c1) + h + 1] = False
+    ordered = sorted(edges)
+    first = ordered[rng.integers(len(ordered))]
+    (r0, c0), (r1, c1) = centre[first[0]], centre[first[1]]
+    yaw = 0.0 if r0 == r1 else -math.pi / 2  # along the edge: east, or south (row grows)
+    start = (r0, c0 + step // 3) if r0 == r1 else (r0 + step // 3, c0)
+    return GridMap(walls, start, yaw, cell, wall_height, name=f"procedural:{seed}")
+
+
+def procedural_world(seed: int, **kwargs: object) -> World:
+    """A seeded procedural corridor network (see :func:`procedural_grid` for options)."""
+    grid = procedural_grid(seed, **kwargs)  # type: ignore[arg-type]
+    world = grid_world(grid)
+    return World(grid.name, world.walls, world.start,
+                 f"procedural corridor network, seed {seed}")
+
+
+BUILTIN_WORLDS = {
+    "straight": straight_world,
+    "circular": circular_world,
+    "pretrain": pretrain_world,
+}
+
+
+def resolve_world(world: str | Path | World) -> World:
+    """Turn a world argument into a :class:`World`.
+
+    Args:
+        world: A :class:`World`; a built-in name (``straight``, ``circular``, ``pretrain``);
+            a path to a ``.map`` file; or ``"procedural:<seed>"``.
+
+    Raises:
+        ValueError: If the name is unknown (the message lists the valid forms) or the map
+            file is invalid.
+    """
+    if isinstance(world, World):
+        return world
+    if not isinstance(world, (str, Path)):
+        raise TypeError(f"world must be a name, a .map path or a World, got {type(world)}.")
+    text = str(world)
+    if text in BUILTIN_WORLDS:
+        return BUILTIN_WORLDS[text]()
+    if text.startswith("procedural:"):
+        seed = text.partition(":")[2]
+        if not seed.isdigit():
+            raise ValueError(f"Procedural worlds are named 'procedural:<seed>' with a "
+                             f"non-negative integer seed, got {text!r}.")
+        return procedural_world(int(seed))
+    if text.endswith(".map") or Path(text).is_file():
+        return grid_world(load_map(text))
+    raise ValueError(
+        f"Unknown world {text!r}. Use one of {sorted(BUILTIN_WORLDS)}, a path to a .map "
+        "file, or 'procedural:<seed>' (e.g. 'procedural:0')."
+    )

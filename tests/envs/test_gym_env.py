@@ -1,0 +1,107 @@
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env
+
+import qexplore  # noqa: F401  (registers the ids)
+from qexplore.envs import GYM_IDS, CorridorEnv, CorridorGymEnv
+
+from ..conftest import SMALL
+
+
+@pytest.mark.parametrize("env_id", sorted(GYM_IDS))
+def test_check_env_with_warnings_as_errors(env_id):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gym.make(env_id, **SMALL)
+        try:
+            check_env(env.unwrapped)
+        finally:
+            env.close()
+
+
+def test_registered_ids_have_a_time_limit():
+    env = gym.make("qexplore/StraightCorridor-v0", **SMALL)
+    try:
+        assert env.spec.max_episode_steps == 1000
+        assert env.unwrapped.world.name == "straight"
+    finally:
+        env.close()
+
+
+def test_corridor_id_takes_world_keyword(map_path):
+    env = gym.make("qexplore/Corridor-v0", world=str(map_path), **SMALL)
+    try:
+        assert env.unwrapped.world.name == "square_loop"
+    finally:
+        env.close()
+
+
+def test_reset_with_seed_twice_gives_identical_observations():
+    env = gym.make("qexplore/CircularCorridor-v0", start_jitter_xy=0.1, start_jitter_yaw=0.3,
+                   **SMALL)
+    try:
+        a, info_a = env.reset(seed=3)
+        env.step(1)
+        b, info_b = env.reset(seed=3)
+        c, info_c = env.reset(seed=4)
+    finally:
+        env.close()
+    assert np.array_equal(a, b) and np.array_equal(info_a["pose"], info_b["pose"])
+    assert not np.array_equal(info_a["pose"], info_c["pose"])
+
+
+def test_gym_and_torchrl_adapters_give_identical_trajectories():
+    actions = [1, 1, 0, 0, 1, 2, 2, 1, 1, 0] * 4
+    kw = dict(start_jitter_xy=0.05, start_jitter_yaw=0.1, **SMALL)
+    genv = CorridorGymEnv("circular", **kw)
+    tenv = CorridorEnv("circular", **kw)
+    try:
+        obs, info = genv.reset(seed=11)
+        tenv.set_seed(11)
+        td = tenv.reset()
+        assert np.array_equal(obs, td["depth"].numpy())
+        for action in actions:
+            obs, reward, terminated, truncated, info = genv.step(action)
+            td = tenv.step(td.set("action", torch.tensor(action)))["next"]
+            assert np.array_equal(obs, td["depth"].numpy())
+            assert np.array_equal(info["pose"], td["pose"].numpy())
+            assert reward == td["reward"].item()
+            assert terminated == td["terminated"].item()
+            if terminated or truncated:
+                obs, info = genv.reset()
+                td = tenv.reset()
+    finally:
+        genv.close()
+        tenv.close()
+
+
+def test_rgb_array_render_shows_the_robot():
+    env = gym.make("qexplore/CircularCorridor-v0", render_mode="rgb_array", **SMALL)
+    try:
+        env.reset(seed=0)
+        env.step(1)
+        frame = env.render()
+    finally:
+        env.close()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert (frame == (40, 110, 220)).all(-1).sum() > 20
+
+
+def test_human_mode_without_display_is_a_clear_error(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    with pytest.raises(RuntimeError, match="needs a display"):
+        CorridorGymEnv("straight", render_mode="human", **SMALL)
+
+
+def test_bad_action_is_a_clear_error():
+    env = CorridorGymEnv("straight", **SMALL)
+    try:
+        env.reset(seed=0)
+        with pytest.raises(ValueError, match="action must be 0"):
+            env.step(5)
+    finally:
+        env.close()
