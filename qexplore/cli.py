@@ -1,0 +1,130 @@
+"""The ``qexplore`` command line.
+
+Commands:
+    worlds   list the worlds, or draw them top-down (``--draw``)
+    rollout  drive a world with a random policy and print an episode summary
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from qexplore.envs import BUILTIN_WORLDS, CorridorConfig, CorridorSim, TerminationCause
+from qexplore.envs.topdown import TopDownRenderer, write_png
+from qexplore.envs.worlds import resolve_world
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size must look like 160x120, got {text!r}") from None
+    if width < 1 or height < 1:
+        raise argparse.ArgumentTypeError(f"size must be positive, got {text!r}")
+    return width, height
+
+
+def cmd_worlds(args: argparse.Namespace) -> int:
+    """List worlds, or draw the named ones (all built-ins by default) as PNG files."""
+    if args.draw is None:
+        print(f"{'name':<16} {'walls':>5}  description")
+        for name in BUILTIN_WORLDS:
+            world = resolve_world(name)
+            print(f"{name:<16} {len(world.walls):>5}  {world.description}")
+        print("\nAlso: any .map file path (format in DESIGN.md) and 'procedural:<seed>'.")
+        return 0
+    out = Path(args.out)
+    for name in args.draw or list(BUILTIN_WORLDS):
+        world = resolve_world(name)
+        image = TopDownRenderer(world, max_pixels=args.pixels).draw()
+        safe = world.name.replace(":", "_").replace("/", "_")
+        path = write_png(out / f"{safe}.png", image)
+        xmin, ymin, xmax, ymax = world.bounds()
+        print(f"{world.name}: {xmax - xmin:.1f} m x {ymax - ymin:.1f} m, start "
+              f"({world.start[0]:.2f}, {world.start[1]:.2f}, {np.degrees(world.start[2]):.0f} deg)"
+              f" -> {path}")
+    return 0
+
+
+def cmd_rollout(args: argparse.Namespace) -> int:
+    """Drive a world with uniformly random commands and summarise the episodes."""
+    from tqdm import tqdm
+
+    width, height = args.size
+    config = CorridorConfig(width=width, height=height, max_episode_steps=args.max_steps)
+    sim = CorridorSim(args.world, config)
+    rng = np.random.default_rng(args.seed)
+    sim.seed(args.seed)
+    rows = []
+    start = time.perf_counter()
+    try:
+        for episode in tqdm(range(args.episodes), desc=f"random policy in {sim.world.name}",
+                            unit="episode", disable=args.quiet):
+            sim.reset()
+            steps, total = 0, 0.0
+            while True:
+                result = sim.step(int(rng.integers(3)))
+                steps, total = steps + 1, total + result.reward
+                if result.terminated or result.truncated:
+                    break
+            cause = TerminationCause(result.cause).name.lower() if result.terminated else \
+                "time limit"
+            rows.append((episode, steps, total, cause))
+    finally:
+        sim.close()
+    elapsed = time.perf_counter() - start
+    print(f"\nworld {sim.world.name}, random policy, seed {args.seed}, depth {width}x{height}")
+    print("| episode | steps | return | end |\n|---:|---:|---:|---|")
+    for episode, steps, total, cause in rows:
+        print(f"| {episode} | {steps} | {total:.0f} | {cause} |")
+    steps = np.array([r[1] for r in rows])
+    returns = np.array([r[2] for r in rows])
+    print(f"\nmean steps {steps.mean():.1f} +- {steps.std():.1f}, mean return "
+          f"{returns.mean():.1f} +- {returns.std():.1f}; {steps.sum()} steps in {elapsed:.1f} s "
+          f"({steps.sum() / elapsed:.0f} steps/s)")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every command."""
+    parser = argparse.ArgumentParser(
+        prog="qexplore", description="Depth-based corridor exploration with deep Q-learning.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    worlds = sub.add_parser("worlds", help="list worlds, or draw them with --draw")
+    worlds.add_argument("--draw", nargs="*", metavar="WORLD",
+                        help="draw these worlds (default: all built-ins); names, .map paths "
+                             "or procedural:<seed>")
+    worlds.add_argument("--out", default="runs/worlds", help="folder for the PNG files")
+    worlds.add_argument("--pixels", type=int, default=640, help="longer image side in pixels")
+    worlds.set_defaults(func=cmd_worlds)
+
+    rollout = sub.add_parser("rollout", help="random-policy episodes with a summary")
+    rollout.add_argument("--world", default="circular")
+    rollout.add_argument("--episodes", type=int, default=5)
+    rollout.add_argument("--seed", type=int, default=0)
+    rollout.add_argument("--size", type=_size, default=(160, 120), help="depth WxH")
+    rollout.add_argument("--max-steps", type=int, default=1000)
+    rollout.add_argument("--quiet", action="store_true", help="no progress bar")
+    rollout.set_defaults(func=cmd_rollout)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``qexplore`` command; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except ValueError as err:
+        print(f"qexplore {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
