@@ -96,9 +96,10 @@ class CorridorSim:
             self.client.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
         self.client.setGravity(0, 0, -9.81)
         self.client.setTimeStep(self.config.physics_timestep)
+        # The camera comes first: the EGL plugin only draws shapes created after it loads.
+        self.camera = KinectCamera(self.client, self.config)
         self.floor, self.wall_bodies = self._build_world()
         self.robot = Turtlebot(self.client, self.config)
-        self.camera = KinectCamera(self.client, self.config)
         # Restoring this snapshot on reset makes every episode independent of the previous
         # ones (contact caches included), which keeps resets bitwise reproducible.
         self._initial_state = self.client.saveState()

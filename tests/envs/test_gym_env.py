@@ -105,3 +105,14 @@ def test_bad_action_is_a_clear_error():
             env.step(5)
     finally:
         env.close()
+
+
+def test_two_made_envs_reset_with_the_same_seed_agree():
+    observations = []
+    for _ in range(2):
+        env = gym.make("qexplore/CircularCorridor-v0", start_jitter_xy=0.1, **SMALL)
+        try:
+            observations.append(env.reset(seed=21)[0])
+        finally:
+            env.close()
+    assert np.array_equal(*observations)

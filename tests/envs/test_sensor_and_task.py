@@ -146,3 +146,34 @@ def test_circling_on_the_spot_hits_a_wall(action):
     finally:
         env.close()
     assert td["terminated"].item()
+
+
+def _egl_loads() -> bool:
+    import pybullet
+    from pybullet_utils.bullet_client import BulletClient
+
+    from qexplore.envs.camera import load_egl
+
+    client = BulletClient(connection_mode=pybullet.DIRECT)
+    try:
+        return load_egl(client)
+    finally:
+        client.disconnect()
+
+
+def test_egl_renderer_agrees_with_tinyrenderer_or_fails_clearly():
+    world = wall_ahead(1.5)
+    if not _egl_loads():
+        with pytest.raises(RuntimeError, match="EGL plugin did not load"):
+            CorridorEnv(world, renderer="egl", **SMALL)
+        pytest.skip("EGL does not load on this machine; the clear error was checked")
+    depths = {}
+    for renderer in ("tiny", "egl"):
+        env = CorridorEnv(world, renderer=renderer, **SMALL)
+        try:
+            assert env.sim.camera.renderer_name == renderer
+            depths[renderer] = env.reset()["depth"][0]
+        finally:
+            env.close()
+    assert abs(depths["egl"][30, 40].item() - 1.5) < 0.01
+    assert (depths["egl"] - depths["tiny"]).abs()[:25].max() < 0.01
