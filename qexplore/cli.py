@@ -1,8 +1,10 @@
 """The ``qexplore`` command line.
 
 Commands:
-    worlds   list the worlds, or draw them top-down (``--draw``)
-    rollout  drive a world with a random policy and print an episode summary
+    worlds    list the worlds, or draw them top-down (``--draw``)
+    rollout   drive a world with a random policy and print an episode summary
+    collect   record expert-labelled depth frames (stage 1 data)
+    pretrain  train the depth CNN of Fig. 1 on them and save its weights
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ import numpy as np
 from qexplore.envs import BUILTIN_WORLDS, CorridorConfig, CorridorSim, TerminationCause
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.worlds import resolve_world
+from qexplore.trainers.collect import CollectConfig
+from qexplore.trainers.pretrain import PretrainConfig
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -91,6 +95,68 @@ def cmd_rollout(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_collect(args: argparse.Namespace) -> int:
+    """Record an expert-labelled depth dataset to a folder."""
+    from qexplore.trainers.collect import class_balance, collect
+
+    config = CollectConfig(worlds=tuple(args.worlds), frames=args.frames, seed=args.seed,
+                           random_burst_prob=args.random_burst_prob)
+    data = collect(config, out=args.out, progress=not args.quiet)
+    print(f"{len(data)} frames from {', '.join(config.worlds)} -> {args.out}")
+    print(f"class balance (expert labels): {class_balance(data['label'])}")
+    return 0
+
+
+def cmd_pretrain(args: argparse.Namespace) -> int:
+    """Train the CNN on a dataset (collected on the fly by default) and save the weights."""
+    import json
+
+    import torch
+
+    from qexplore.models.cnn import save_cnn
+    from qexplore.trainers.collect import class_balance, collect, load_dataset
+    from qexplore.trainers.pretrain import accuracy, confusion_matrix, format_confusion, pretrain
+
+    torch.manual_seed(args.seed)
+    out = Path(args.out)
+    if out.exists() and not args.overwrite:
+        raise ValueError(f"{out} exists already; pass --overwrite to replace it.")
+    if args.data:
+        data, dataset_meta = load_dataset(args.data)
+    else:
+        collect_config = CollectConfig(frames=args.frames, seed=args.seed)
+        data = collect(collect_config, progress=not args.quiet)
+        dataset_meta = {"collect": collect_config.__dict__}
+    print(f"dataset: {len(data)} frames; {class_balance(data['label'])}")
+    cnn, report = pretrain(data, PretrainConfig(epochs=args.epochs, seed=args.seed),
+                           progress=not args.quiet)
+    lines = [f"held-out pretrain episodes ({report['heldout_frames']} frames): accuracy "
+             f"{100 * report['heldout_accuracy']:.1f}%",
+             format_confusion(torch.tensor(report["heldout_confusion"]))]
+    report["unseen_worlds"] = {}
+    for world in args.eval_worlds:
+        frames = collect(CollectConfig(worlds=(world,), frames=args.eval_frames,
+                                       random_burst_prob=0.0, seed=args.seed + 100),
+                         progress=False)
+        matrix = confusion_matrix(cnn, frames["depth"], frames["label"])
+        report["unseen_worlds"][world] = {"accuracy": accuracy(matrix),
+                                          "confusion": matrix.tolist()}
+        lines += [f"\nexpert-driven frames of {world} (never seen, {len(frames)} frames): "
+                  f"accuracy {100 * accuracy(matrix):.1f}%", format_confusion(matrix)]
+    meta = {"dataset": dataset_meta, "dataset_frames": len(data), "seed": args.seed,
+            "downsample_mode": dataset_meta.get("collect", {}).get("downsample_mode", "min"),
+            "camera": [dataset_meta.get("collect", {}).get("camera_width", 160),
+                       dataset_meta.get("collect", {}).get("camera_height", 120)],
+            "depth_normalisation": f"depth / {cnn.max_depth} (metres; invalid pixels 0)",
+            "report": report}
+    save_cnn(cnn, out, meta)
+    report_path = out.with_suffix(".json")
+    report_path.write_text(json.dumps(meta, indent=2, default=str))
+    print("\n".join(lines))
+    print(f"\nweights -> {out} ({out.stat().st_size / 1e6:.2f} MB), report -> {report_path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
     parser = argparse.ArgumentParser(
@@ -113,6 +179,30 @@ def build_parser() -> argparse.ArgumentParser:
     rollout.add_argument("--max-steps", type=int, default=1000)
     rollout.add_argument("--quiet", action="store_true", help="no progress bar")
     rollout.set_defaults(func=cmd_rollout)
+
+    collect = sub.add_parser("collect", help="record expert-labelled depth frames")
+    collect.add_argument("--worlds", nargs="+", default=list(CollectConfig.worlds))
+    collect.add_argument("--frames", type=int, default=CollectConfig.frames)
+    collect.add_argument("--seed", type=int, default=CollectConfig.seed)
+    collect.add_argument("--random-burst-prob", type=float,
+                         default=CollectConfig.random_burst_prob,
+                         help="per-step chance of a burst of random commands")
+    collect.add_argument("--out", required=True, help="new folder for the dataset")
+    collect.add_argument("--quiet", action="store_true", help="no progress bar")
+    collect.set_defaults(func=cmd_collect)
+
+    pre = sub.add_parser("pretrain", help="train the depth CNN (Fig. 1) on expert labels")
+    pre.add_argument("--data", help="dataset folder from `qexplore collect` (default: collect "
+                                    "--frames frames of the pretrain world now)")
+    pre.add_argument("--frames", type=int, default=CollectConfig.frames)
+    pre.add_argument("--epochs", type=int, default=PretrainConfig.epochs)
+    pre.add_argument("--seed", type=int, default=PretrainConfig.seed)
+    pre.add_argument("--eval-worlds", nargs="*", default=["straight", "circular"])
+    pre.add_argument("--eval-frames", type=int, default=1000)
+    pre.add_argument("--out", default="runs/pretrain/depth_cnn.pt")
+    pre.add_argument("--overwrite", action="store_true")
+    pre.add_argument("--quiet", action="store_true", help="no progress bar")
+    pre.set_defaults(func=cmd_pretrain)
     return parser
 
 

@@ -8,6 +8,7 @@ tested without a simulator. :func:`resolve_world` turns the strings users pass
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -99,21 +100,31 @@ def straight_world(length: float = 4.85, width: float = 1.5, start_gap: float = 
                  ("line", 0.0, 0.0, 0.0))
 
 
-def ring_walls(radius: float, segments: int, height: float, outside: bool) -> list[Box]:
-    """Thin boxes whose faces approximate a circle of ``radius`` seen from the corridor."""
-    boxes = []
-    step = 2 * math.pi / segments
-    # Each box's corridor-side face is a chord; its length covers the arc with no gaps.
+def arc_walls(radius: float, height: float, outside: bool, centre: tuple[float, float] = (0, 0),
+              start: float = 0.0, end: float = 2 * math.pi, step: float = math.pi / 24
+              ) -> list[Box]:
+    """Thin boxes whose corridor-side faces approximate an arc of a circle.
+
+    Args:
+        radius: Radius of the corridor-side face in metres.
+        height: Wall height in metres.
+        outside: True for a wall outside the corridor (the corridor is at smaller radius).
+        centre: Centre of the circle.
+        start: First angle of the arc in radians.
+        end: Last angle of the arc in radians.
+        step: Angle covered by one box.
+    """
+    segments = max(1, round((end - start) / step))
+    step = (end - start) / segments
+    # Each box's face is a chord of the arc, a little longer so neighbours overlap.
     chord = 2 * radius * math.tan(step / 2) + 0.02
-    offset = WALL_THICKNESS / 2 if outside else -WALL_THICKNESS / 2
-    for i in range(segments):
-        a = i * step
-        r = radius + offset
-        boxes.append(Box(r * math.cos(a), r * math.sin(a), WALL_THICKNESS, chord, height, a))
-    return boxes
+    r = radius + (WALL_THICKNESS / 2 if outside else -WALL_THICKNESS / 2)
+    return [Box(centre[0] + r * math.cos(a), centre[1] + r * math.sin(a), WALL_THICKNESS, chord,
+                height, a)
+            for a in (start + (i + 0.5) * step for i in range(segments))]
 
 
-def circular_world(radius: float = 2.5, width: float = 1.4, segments: int = 48,
+def circular_world(radius: float = 2.5, width: float = 1.5, segments: int = 48,
                    wall_height: float = 1.0) -> World:
     """A closed ring corridor with curved walls (paper Fig. 3b).
 
@@ -125,8 +136,9 @@ def circular_world(radius: float = 2.5, width: float = 1.4, segments: int = 48,
         segments: Number of straight pieces per wall circle.
         wall_height: Wall height in metres.
     """
-    walls = ring_walls(radius + width / 2, segments, wall_height, outside=True)
-    walls += ring_walls(radius - width / 2, segments, wall_height, outside=False)
+    step = 2 * math.pi / segments
+    walls = arc_walls(radius + width / 2, wall_height, outside=True, step=step)
+    walls += arc_walls(radius - width / 2, wall_height, outside=False, step=step)
     return World("circular", tuple(walls), (radius, 0.0, math.pi / 2),
                  f"closed ring corridor, centre-line radius {radius:g} m, width {width:g} m "
                  "(paper Fig. 3b)", ("circle", 0.0, 0.0, radius))
@@ -161,13 +173,67 @@ def grid_world(grid: GridMap) -> World:
                  f"{rows} x {cols} cell map ({grid.cell:g} m cells) from {grid.name}")
 
 
-def pretrain_world() -> World:
-    """The CNN pre-training world: junctions and turns of both directions (shipped map)."""
-    text = resources.files("qexplore.envs").joinpath("maps/pretrain.map").read_text("utf-8")
-    world = grid_world(parse_map(text, source="pretrain.map"))
-    return World("pretrain", world.walls, world.start,
-                 "corridor network with T-junctions, a crossing and turns both ways "
-                 "(CNN pre-training only)")
+def wall_along(p0: Sequence[float], p1: Sequence[float], normal: Sequence[float],
+               height: float) -> Box:
+    """A thin wall whose face is the segment p0-p1, extending on the side of ``normal``."""
+    (x0, y0), (x1, y1) = p0, p1
+    t = WALL_THICKNESS
+    return Box((x0 + x1) / 2 + normal[0] * t / 2, (y0 + y1) / 2 + normal[1] * t / 2,
+               math.hypot(x1 - x0, y1 - y0) + 0.02, t, height, math.atan2(y1 - y0, x1 - x0))
+
+
+def pretrain_world(small_radius: float = 2.0, large_radius: float = 3.2, length: float = 7.0,
+                   width: float = 1.5, wall_height: float = 1.0) -> World:
+    """The CNN pre-training world: a loop with two different curved ends and a crossing.
+
+    Two half circles of centre-line radius ``small_radius`` and ``large_radius`` (bracketing,
+    not copying, the circular world's 2.5 m), ``length`` apart, are joined by their common
+    tangents; a corridor across the middle makes two T-junctions. The robot meets straights,
+    curves of two curvatures and junctions. RL never runs here.
+
+    Args:
+        small_radius: Centre-line radius of the left end in metres.
+        large_radius: Centre-line radius of the right end in metres.
+        length: Distance between the two circle centres in metres.
+        width: Corridor width in metres.
+        wall_height: Wall height in metres.
+    """
+    h, half, mid = wall_height, width / 2, length / 2
+    c1, c2 = np.array([0.0, 0.0]), np.array([length, 0.0])
+    nx = (small_radius - large_radius) / length
+    ny = math.sqrt(1 - nx * nx)
+    walls: list[Box] = []
+    for n in (np.array([nx, ny]), np.array([nx, -ny])):  # top and bottom tangent straights
+        walls.append(wall_along(c1 + (small_radius + half) * n, c2 + (large_radius + half) * n,
+                                n, h))
+        a, b = c1 + (small_radius - half) * n, c2 + (large_radius - half) * n
+        at = [a + (x - a[0]) / (b[0] - a[0]) * (b - a) for x in (mid - half, mid + half)]
+        walls += [wall_along(a, at[0], -n, h), wall_along(at[1], b, -n, h)]
+        if n[1] > 0:
+            top = at
+        else:
+            bottom = at
+    walls.append(wall_along(bottom[0], top[0], (-1.0, 0.0), h))  # the crossing corridor
+    walls.append(wall_along(bottom[1], top[1], (1.0, 0.0), h))
+    angle = math.atan2(ny, nx)  # direction of the top tangent points from each centre
+    for centre, radius, start, end in ((c1, small_radius, angle, 2 * math.pi - angle),
+                                       (c2, large_radius, -angle, angle)):
+        walls += arc_walls(radius + half, h, True, tuple(centre), start, end)
+        walls += arc_walls(radius - half, h, False, tuple(centre), start, end)
+    n_bottom = np.array([nx, -ny])
+    direction = np.array([ny, nx])  # along the bottom straight, left to right
+    x, y = c1 + small_radius * n_bottom + 1.0 * direction
+    return World("pretrain", tuple(walls), (float(x), float(y), math.atan2(nx, ny)),
+                 f"loop with {small_radius:g} m and {large_radius:g} m curved ends and a crossing "
+                 "corridor (two T-junctions); CNN pre-training only")
+
+
+def junctions_world() -> World:
+    """A grid corridor network with T-junctions, a crossing and 90 degree turns (shipped map)."""
+    text = resources.files("qexplore.envs").joinpath("maps/junctions.map").read_text("utf-8")
+    world = grid_world(parse_map(text, source="junctions.map"))
+    return World("junctions", world.walls, world.start,
+                 "grid corridor network: T-junctions, a crossing, 90 degree turns both ways")
 
 
 # --------------------------------------------------------------------------------------
@@ -261,6 +327,7 @@ BUILTIN_WORLDS = {
     "straight": straight_world,
     "circular": circular_world,
     "pretrain": pretrain_world,
+    "junctions": junctions_world,
 }
 
 
@@ -268,7 +335,8 @@ def resolve_world(world: str | Path | World) -> World:
     """Turn a world argument into a :class:`World`.
 
     Args:
-        world: A :class:`World`; a built-in name (``straight``, ``circular``, ``pretrain``);
+        world: A :class:`World`; a built-in name (``straight``, ``circular``, ``pretrain``,
+            ``junctions``);
             a path to a ``.map`` file; or ``"procedural:<seed>"``.
 
     Raises:

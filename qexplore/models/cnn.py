@@ -1,0 +1,139 @@
+"""The depth CNN of Fig. 1: three [conv, max-pool, ReLU] blocks and a softmax classifier.
+
+For a 1 x 120 x 160 input the last ReLU gives 64 x 15 x 20 feature maps, the Q-network's input
+in the paper. Weights are saved with metadata (input size, normalisation, class order, how
+they were made) and checked when loaded.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from qexplore.envs.config import INVALID_DEPTH
+
+CLASSES = ("left", "straight", "right")
+FORMAT = "qexplore-depth-cnn"
+FORMAT_VERSION = 1
+#: The CNN shipped with the package, made by ``qexplore pretrain`` with the default config.
+DEFAULT_WEIGHTS = "depth_cnn.pt"
+
+
+class DepthCNN(nn.Module):
+    """Fig. 1 of the paper: 3 x [conv, max-pool 2x2, ReLU], then a linear softmax classifier.
+
+    Args:
+        input_size: (height, width) of the depth input; both divisible by 8.
+        channels: Output channels of the three convolutions (the last is the feature depth).
+        kernels: Kernel sizes of the three convolutions (odd, 'same' padding).
+        max_depth: Depth is divided by this before the first convolution.
+        num_classes: Number of moving commands.
+
+    Examples:
+        >>> cnn = DepthCNN()
+        >>> cnn.features(torch.zeros(2, 1, 120, 160)).shape
+        torch.Size([2, 64, 15, 20])
+    """
+
+    def __init__(self, input_size: Sequence[int] = (120, 160),
+                 channels: Sequence[int] = (8, 32, 64), kernels: Sequence[int] = (5, 3, 3),
+                 max_depth: float = 4.0, num_classes: int = len(CLASSES)) -> None:
+        super().__init__()
+        height, width = (int(s) for s in input_size)
+        if height % 8 or width % 8:
+            raise ValueError(f"input_size {tuple(input_size)} must be divisible by 8 (three "
+                             "2x2 poolings).")
+        if len(channels) != 3 or len(kernels) != 3 or any(k % 2 == 0 for k in kernels):
+            raise ValueError("channels and kernels need 3 entries each; kernels must be odd.")
+        self.input_size = (height, width)
+        self.channels = tuple(int(c) for c in channels)
+        self.kernels = tuple(int(k) for k in kernels)
+        self.max_depth = float(max_depth)
+        layers: list[nn.Module] = []
+        previous = 1
+        for out, k in zip(self.channels, self.kernels):
+            layers += [nn.Conv2d(previous, out, k, padding=k // 2), nn.MaxPool2d(2), nn.ReLU()]
+            previous = out
+        self.conv = nn.Sequential(*layers)
+        self.feature_shape = (self.channels[-1], height // 8, width // 8)
+        self.classifier = nn.Linear(int(torch.tensor(self.feature_shape).prod()), num_classes)
+
+    def features(self, depth: torch.Tensor) -> torch.Tensor:
+        """The last ReLU's feature maps (N, C, H/8, W/8) of depth (N, 1, H, W) in metres.
+
+        Invalid pixels (``INVALID_DEPTH``, mostly sky beyond the walls or past 4 m) are read as
+        far (``max_depth``), not as the nearest possible obstacle; then depth is scaled to
+        [0, 1].
+        """
+        far = torch.where(depth == INVALID_DEPTH, torch.full_like(depth, self.max_depth), depth)
+        return self.conv(far / self.max_depth)
+
+    def forward(self, depth: torch.Tensor) -> torch.Tensor:
+        """Class logits (N, num_classes); softmax gives the command distribution."""
+        return self.classifier(self.features(depth).flatten(1))
+
+    def architecture(self) -> dict[str, Any]:
+        """The constructor arguments (saved with the weights)."""
+        return {"input_size": list(self.input_size), "channels": list(self.channels),
+                "kernels": list(self.kernels), "max_depth": self.max_depth,
+                "num_classes": self.classifier.out_features}
+
+
+def save_cnn(cnn: DepthCNN, path: str | Path, meta: dict[str, Any]) -> Path:
+    """Save weights, architecture and metadata to ``path`` atomically (temp file + rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = {"format": FORMAT, "version": FORMAT_VERSION, "architecture": cnn.architecture(),
+               "classes": list(CLASSES), "meta": meta,
+               "state_dict": {k: v.detach().cpu() for k, v in cnn.state_dict().items()}}
+    partial = path.with_name(path.name + ".partial")
+    torch.save(payload, partial)
+    partial.replace(path)
+    return path
+
+
+def default_weights_path() -> Path:
+    """Path of the CNN weights shipped inside the package."""
+    return Path(str(resources.files("qexplore.models").joinpath("weights", DEFAULT_WEIGHTS)))
+
+
+def load_cnn(path: str | Path | None = None) -> tuple[DepthCNN, dict[str, Any]]:
+    """Load a CNN saved by :func:`save_cnn` (``None``: the shipped default weights).
+
+    Returns:
+        The network (in eval mode) and its metadata.
+
+    Raises:
+        ValueError: If the file is missing, not a qexplore CNN file, truncated or corrupt, of
+            another format version, or its weights do not fit its architecture.
+    """
+    path = Path(path) if path is not None else default_weights_path()
+    if not path.is_file():
+        hint = " Run `qexplore pretrain` to make it." if path == default_weights_path() else ""
+        raise ValueError(f"CNN weights file {str(path)!r} does not exist.{hint}")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # torch raises many types for truncated or foreign files
+        raise ValueError(f"{path} is not a readable CNN weights file (truncated or corrupt?): "
+                         f"{type(err).__name__}: {err}") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise ValueError(f"{path} is not a qexplore depth-CNN file (no '{FORMAT}' header); "
+                         "make one with `qexplore pretrain`.")
+    if payload.get("version") != FORMAT_VERSION:
+        raise ValueError(f"{path} has CNN file format version {payload.get('version')}; this "
+                         f"qexplore reads version {FORMAT_VERSION}. Re-run `qexplore pretrain`.")
+    if payload.get("classes") != list(CLASSES):
+        raise ValueError(f"{path} predicts classes {payload.get('classes')}, expected "
+                         f"{list(CLASSES)}.")
+    try:
+        cnn = DepthCNN(**payload["architecture"])
+        cnn.load_state_dict(payload["state_dict"])
+    except (KeyError, TypeError, RuntimeError, ValueError) as err:
+        raise ValueError(f"{path}: the weights do not match their architecture "
+                         f"{payload.get('architecture')}: {err}") from None
+    return cnn.eval(), dict(payload.get("meta", {}))

@@ -1,0 +1,1 @@
+"""Training stages: dataset collection and CNN pre-training (stage 1)."""

@@ -1,0 +1,168 @@
+"""Stage 1 data: depth images labelled with the expert's moving command (``qexplore collect``).
+
+The expert drives, and seeded perturbations (bursts of random commands, start jitter) push the
+robot off-centre and near walls so those states are covered too. Every stored frame carries the
+expert's command *for that state*, whatever was executed. Frames are saved as a memory-mapped
+TensorDict: ``depth`` (N, 1, h, w) float16 in metres, ``label`` (N,), ``pose`` (N, 3),
+``episode`` (N,), ``world`` (N,, index into the config's worlds), the executed command
+``executed`` (N,), plus ``dataset.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from tqdm import tqdm
+
+from qexplore.envs import CorridorConfig, CorridorSim
+from qexplore.envs.expert import Expert
+from qexplore.models.cnn import CLASSES
+from qexplore.transforms import DepthDownsample
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    """How a labelled depth dataset is collected.
+
+    Attributes:
+        worlds: Worlds to drive in, frames split evenly (default: the two pre-training
+            worlds, never used for RL).
+        frames: Number of labelled frames in all.
+        seed: Seed of the perturbations and the start jitter.
+        camera_width: Rendered depth width in pixels.
+        camera_height: Rendered depth height in pixels.
+        size: (height, width) after :class:`DepthDownsample` (the CNN's input).
+        downsample_mode: :class:`DepthDownsample` mode.
+        random_burst_prob: Per-step probability of starting a burst of random commands.
+        max_burst: Longest random burst in steps.
+        start_jitter_xy: Start position jitter (metres).
+        start_jitter_yaw: Start heading jitter (radians).
+        max_episode_steps: Episodes are cut after this many steps to vary the starts.
+    """
+
+    worlds: tuple[str, ...] = ("pretrain", "junctions")
+    frames: int = 6000
+    seed: int = 0
+    camera_width: int = 160
+    camera_height: int = 120
+    size: tuple[int, int] = (120, 160)
+    downsample_mode: str = "min"
+    random_burst_prob: float = 0.08
+    max_burst: int = 3
+    start_jitter_xy: float = 0.3
+    start_jitter_yaw: float = 0.35
+    max_episode_steps: int = 400
+
+    def __post_init__(self) -> None:
+        if self.frames < len(self.worlds):
+            raise ValueError(f"frames must be >= the number of worlds, got {self.frames}.")
+        if not self.worlds or isinstance(self.worlds, str):
+            raise ValueError(f"worlds must be a non-empty tuple of world names, got "
+                             f"{self.worlds!r}.")
+        if not 0 <= self.random_burst_prob <= 1:
+            raise ValueError(f"random_burst_prob must be in [0, 1], got {self.random_burst_prob}.")
+        if self.max_burst < 1:
+            raise ValueError(f"max_burst must be >= 1, got {self.max_burst}.")
+
+
+def collect(config: CollectConfig, out: str | Path | None = None, progress: bool = True
+            ) -> TensorDict:
+    """Drive the expert with perturbations and return (and optionally save) labelled frames.
+
+    Args:
+        config: What to collect.
+        out: Folder to write the memory-mapped dataset to (written to a temporary folder
+            and renamed into place, so an interrupted run leaves no half dataset); ``None``
+            keeps it in memory.
+        progress: Show a progress bar.
+
+    Raises:
+        ValueError: If ``out`` exists already (nothing is overwritten).
+    """
+    out = Path(out) if out is not None else None
+    if out is not None and out.exists():
+        raise ValueError(f"Dataset folder {str(out)!r} exists already; choose another --out or "
+                         "delete it.")
+    sim_config = CorridorConfig(width=config.camera_width, height=config.camera_height,
+                                start_jitter_xy=config.start_jitter_xy,
+                                start_jitter_yaw=config.start_jitter_yaw,
+                                max_episode_steps=config.max_episode_steps)
+    rng = np.random.default_rng(config.seed + 1)
+    downsample = DepthDownsample(config.size, mode=config.downsample_mode)
+    n = config.frames
+    depth = torch.empty(n, 1, *config.size, dtype=torch.float16)
+    label = torch.empty(n, dtype=torch.int64)
+    pose = torch.empty(n, 3)
+    episode = torch.empty(n, dtype=torch.int64)
+    executed = torch.empty(n, dtype=torch.int64)
+    world_index = torch.empty(n, dtype=torch.int64)
+    bar = tqdm(total=n, desc="collect", unit="frame", disable=not progress)
+    bounds = [round(n * k / len(config.worlds)) for k in range(len(config.worlds) + 1)]
+    ep = 0
+    for w, world in enumerate(config.worlds):
+        sim = CorridorSim(world, sim_config)
+        sim.seed(config.seed + w)
+        expert = Expert(sim)
+        result, burst = sim.reset(), 0
+        try:
+            for i in range(bounds[w], bounds[w + 1]):
+                command = expert.act(result.pose)
+                if burst == 0 and rng.random() < config.random_burst_prob:
+                    burst = int(rng.integers(1, config.max_burst + 1))
+                action = int(rng.integers(3)) if burst > 0 else command
+                burst = max(0, burst - 1)
+                depth[i] = downsample._apply_transform(torch.from_numpy(result.depth))
+                label[i], executed[i], episode[i], world_index[i] = command, action, ep, w
+                pose[i] = torch.from_numpy(result.pose)
+                result = sim.step(action)
+                if result.terminated or result.truncated:
+                    result, burst, ep = sim.reset(), 0, ep + 1
+                bar.update()
+            ep += 1
+        finally:
+            sim.close()
+    bar.close()
+    data = TensorDict({"depth": depth, "label": label, "pose": pose, "episode": episode,
+                       "executed": executed, "world": world_index}, batch_size=[n])
+    counts = torch.bincount(label, minlength=len(CLASSES)).tolist()
+    meta = {"collect": asdict(config), "classes": list(CLASSES), "class_counts": counts,
+            "episodes": ep}
+    if out is not None:
+        partial = out.with_name(out.name + ".partial")
+        if partial.exists():
+            shutil.rmtree(partial)
+        data.memmap_(partial)
+        (partial / "dataset.json").write_text(json.dumps(meta, indent=2))
+        partial.rename(out)
+    return data
+
+
+def load_dataset(path: str | Path) -> tuple[TensorDict, dict]:
+    """Load a dataset written by :func:`collect`.
+
+    Raises:
+        ValueError: If the folder is missing or is not a qexplore dataset.
+    """
+    path = Path(path)
+    if not (path / "dataset.json").is_file():
+        raise ValueError(f"{str(path)!r} is not a qexplore dataset folder (no dataset.json); make "
+                         "one with `qexplore collect --out FOLDER`.")
+    data = TensorDict.load_memmap(path)
+    missing = {"depth", "label", "episode"} - set(data.keys())
+    if missing:
+        raise ValueError(f"Dataset {path} lacks the keys {sorted(missing)}.")
+    return data, json.loads((path / "dataset.json").read_text())
+
+
+def class_balance(labels: torch.Tensor) -> str:
+    """'left 31.0%, straight 40.2%, right 28.8%' for a label tensor."""
+    counts = torch.bincount(labels, minlength=len(CLASSES)).double()
+    share = counts / counts.sum().clamp_min(1)
+    return ", ".join(f"{name} {100 * s:.1f}% ({int(c)})"
+                     for name, s, c in zip(CLASSES, share.tolist(), counts.tolist()))

@@ -1,0 +1,138 @@
+"""Stage 1 training: the depth CNN learns the expert's commands (``qexplore pretrain``).
+
+The dataset is split by episode (whole episodes held out, so neighbouring frames of one drive
+never sit on both sides), trained with Adam and cross-entropy, augmented with mirror images
+whose left/right labels are swapped, and evaluated with accuracy and a confusion matrix.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+import torch
+import torch.nn.functional as F
+from tensordict import TensorDict
+from tqdm import tqdm
+
+from qexplore.models.cnn import CLASSES, DepthCNN
+
+#: Label permutation of a left-right mirrored image: left <-> right.
+MIRROR = torch.tensor([2, 1, 0])
+
+
+@dataclass(frozen=True)
+class PretrainConfig:
+    """CNN pre-training settings.
+
+    Attributes:
+        epochs: Passes over the training split.
+        batch_size: Mini-batch size.
+        lr: Adam learning rate.
+        weight_decay: Adam weight decay.
+        holdout: Fraction of episodes held out for evaluation.
+        mirror: Add left-right mirrored copies with swapped labels.
+        seed: Seed of initialisation, split and shuffling.
+    """
+
+    epochs: int = 4
+    batch_size: int = 64
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    holdout: float = 0.2
+    mirror: bool = True
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.epochs < 1 or self.batch_size < 1:
+            raise ValueError("epochs and batch_size must be >= 1.")
+        if not 0 < self.holdout < 1:
+            raise ValueError(f"holdout must be in (0, 1), got {self.holdout}.")
+        if self.lr <= 0:
+            raise ValueError(f"lr must be > 0, got {self.lr}.")
+
+
+def split_by_episode(data: TensorDict, holdout: float, seed: int
+                     ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Indices of the training and held-out frames; whole episodes go to one side."""
+    episodes = torch.unique(data["episode"])
+    if len(episodes) < 2:
+        raise ValueError("The dataset has a single episode; collect more frames so that whole "
+                         "episodes can be held out.")
+    order = episodes[torch.randperm(len(episodes), generator=torch.Generator().manual_seed(seed))]
+    n_test = max(1, round(holdout * len(episodes)))
+    test_mask = torch.isin(data["episode"], order[:n_test])
+    return (~test_mask).nonzero().squeeze(1), test_mask.nonzero().squeeze(1)
+
+
+def confusion_matrix(cnn: DepthCNN, depth: torch.Tensor, labels: torch.Tensor,
+                     batch_size: int = 256) -> torch.Tensor:
+    """Counts (true class, predicted class) over a labelled set."""
+    matrix = torch.zeros(len(CLASSES), len(CLASSES), dtype=torch.int64)
+    cnn.eval()
+    with torch.no_grad():
+        for start in range(0, len(labels), batch_size):
+            pred = cnn(depth[start:start + batch_size].float()).argmax(1)
+            matrix += torch.bincount(labels[start:start + batch_size] * len(CLASSES) + pred,
+                                     minlength=len(CLASSES) ** 2).reshape(3, 3)
+    return matrix
+
+
+def accuracy(matrix: torch.Tensor) -> float:
+    """Fraction of correct predictions in a confusion matrix."""
+    return float(matrix.diagonal().sum() / matrix.sum().clamp_min(1))
+
+
+def format_confusion(matrix: torch.Tensor) -> str:
+    """A Markdown table of a confusion matrix (rows: expert, columns: CNN)."""
+    lines = ["| expert \\ CNN | " + " | ".join(CLASSES) + " |", "|---|---:|---:|---:|"]
+    for name, row in zip(CLASSES, matrix.tolist()):
+        lines.append(f"| {name} | " + " | ".join(str(v) for v in row) + " |")
+    return "\n".join(lines)
+
+
+def pretrain(data: TensorDict, config: PretrainConfig, progress: bool = True
+             ) -> tuple[DepthCNN, dict]:
+    """Train the CNN of Fig. 1 on a labelled dataset.
+
+    Returns:
+        The trained network (eval mode) and a report: accuracy and confusion matrix on the
+        held-out episodes, split sizes, wall time and the config.
+    """
+    torch.manual_seed(config.seed)
+    train_idx, test_idx = split_by_episode(data, config.holdout, config.seed)
+    depth = data["depth"][train_idx].float()
+    labels = data["label"][train_idx]
+    if config.mirror:
+        depth = torch.cat([depth, depth.flip(-1)])
+        labels = torch.cat([labels, MIRROR[labels]])
+    size = tuple(depth.shape[-2:])
+    cnn = DepthCNN(input_size=size)
+    optimizer = torch.optim.Adam(cnn.parameters(), lr=config.lr,
+                                 weight_decay=config.weight_decay)
+    shuffle = torch.Generator().manual_seed(config.seed)
+    start = time.perf_counter()
+    steps = config.epochs * ((len(labels) + config.batch_size - 1) // config.batch_size)
+    bar = tqdm(total=steps, desc="pretrain CNN", unit="batch", disable=not progress)
+    for epoch in range(config.epochs):
+        cnn.train()
+        order = torch.randperm(len(labels), generator=shuffle)
+        for batch in order.split(config.batch_size):
+            loss = F.cross_entropy(cnn(depth[batch]), labels[batch])
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            bar.update()
+            bar.set_postfix(epoch=epoch + 1, loss=f"{loss.item():.3f}")
+    bar.close()
+    cnn.eval()
+    matrix = confusion_matrix(cnn, data["depth"][test_idx], data["label"][test_idx])
+    report = {
+        "heldout_accuracy": accuracy(matrix),
+        "heldout_confusion": matrix.tolist(),
+        "train_frames": len(train_idx),
+        "heldout_frames": len(test_idx),
+        "wall_time_s": round(time.perf_counter() - start, 1),
+        "pretrain": asdict(config),
+    }
+    return cnn, report

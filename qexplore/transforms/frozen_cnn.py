@@ -1,0 +1,114 @@
+"""Frozen pre-trained CNN features as a TorchRL transform (the Q-network's observation)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Composite, Unbounded
+from torchrl.envs.transforms import Transform
+
+from qexplore.models.cnn import DepthCNN, load_cnn
+
+
+class FrozenCNNFeatures(Transform):
+    """Replace nothing, add ``features``: the last-ReLU maps of a frozen depth CNN.
+
+    The CNN stays in eval mode with ``requires_grad=False`` even under ``env.train()``; one
+    batched forward pass covers any leading batch dimensions; ``.to(device)`` moves it.
+
+    Args:
+        weights: A weights file from ``qexplore pretrain``, a :class:`DepthCNN`, or ``None``
+            for the weights shipped with qexplore.
+        in_keys: Depth key(s) read (default ``["depth"]``), shape (..., 1, 120, 160).
+        out_keys: Feature key(s) written (default ``["features"]``).
+        flatten: Write (..., 19200) vectors instead of (..., 64, 15, 20) maps.
+
+    Raises:
+        ValueError: If the weights cannot be loaded, or (at run time) the depth size is not
+            the CNN's input size.
+
+    Examples:
+        >>> from qexplore.envs import CorridorEnv
+        >>> from torchrl.envs import TransformedEnv
+        >>> env = TransformedEnv(CorridorEnv("straight", width=160, height=120),
+        ...                      FrozenCNNFeatures())
+        >>> env.reset()["features"].shape
+        torch.Size([64, 15, 20])
+        >>> env.close()
+    """
+
+    def __init__(self, weights: str | Path | DepthCNN | None = None,
+                 in_keys: Sequence | None = None, out_keys: Sequence | None = None,
+                 flatten: bool = False) -> None:
+        in_keys = list(in_keys) if in_keys is not None else ["depth"]
+        out_keys = list(out_keys) if out_keys is not None else ["features"]
+        if len(in_keys) != len(out_keys):
+            raise ValueError(f"in_keys {in_keys} and out_keys {out_keys} must have the same "
+                             "length.")
+        super().__init__(in_keys=in_keys, out_keys=out_keys)
+        if isinstance(weights, DepthCNN):
+            cnn, self.meta = weights, {}
+        else:
+            cnn, self.meta = load_cnn(weights)
+        self.cnn = cnn.eval().requires_grad_(False)
+        self.flatten = flatten
+        shape = cnn.feature_shape
+        self.feature_shape = (int(torch.tensor(shape).prod()),) if flatten else tuple(shape)
+
+    def _check_size(self, shape: Sequence[int]) -> None:
+        size = self.cnn.input_size
+        if len(shape) < 3 or tuple(shape[-3:]) != (1, *size):
+            raise ValueError(
+                f"FrozenCNNFeatures expects depth of shape (..., 1, {size[0]}, {size[1]}) (the "
+                f"CNN's input), got {tuple(shape)}. Put DepthDownsample(size={size}) before it.")
+
+    def check_metadata(self, **expected: object) -> None:
+        """Raise ``ValueError`` if the weights' metadata differs from ``expected``.
+
+        Example: ``check_metadata(downsample_mode="min")`` before using weights trained on
+        min-pooled depth with a pipeline that min-pools.
+        """
+        for key, value in expected.items():
+            if key not in self.meta:
+                raise ValueError(f"The CNN weights carry no metadata {key!r} (known: "
+                                 f"{sorted(self.meta)}); cannot check it is {value!r}.")
+            if self.meta[key] != value:
+                raise ValueError(f"The CNN weights were made with {key}={self.meta[key]!r} but "
+                                 f"this pipeline uses {value!r}; retrain with `qexplore "
+                                 "pretrain` or change the pipeline.")
+
+    def train(self, mode: bool = True) -> FrozenCNNFeatures:
+        """Keep the CNN in eval mode whatever the parent module does (it is frozen)."""
+        super().train(mode)
+        self.cnn.eval()
+        return self
+
+    @torch.no_grad()
+    def _apply_transform(self, depth: torch.Tensor) -> torch.Tensor:
+        self._check_size(depth.shape)
+        size = self.cnn.input_size
+        lead = depth.shape[:-3]
+        weight = self.cnn.classifier.weight
+        features = self.cnn.features(depth.reshape(-1, 1, *size).to(weight.device, weight.dtype))
+        return features.reshape(*lead, *self.feature_shape)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
+               ) -> TensorDictBase:
+        return self._call(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        for in_key, out_key in zip(self.in_keys, self.out_keys):
+            if in_key in observation_spec.keys(True):
+                spec = observation_spec[in_key]
+                self._check_size(spec.shape)
+                observation_spec[out_key] = Unbounded(
+                    shape=(*spec.shape[:-3], *self.feature_shape), dtype=torch.float32,
+                    device=spec.device)
+        return observation_spec
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(feature_shape={self.feature_shape}, "
+                f"in_keys={self.in_keys}, out_keys={self.out_keys})")

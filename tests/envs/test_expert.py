@@ -1,0 +1,50 @@
+import pytest
+
+from qexplore.envs import CorridorConfig, CorridorSim, TerminationCause
+from qexplore.envs.expert import ClearanceField, Expert
+from qexplore.envs.worlds import resolve_world
+
+# The expert reads geometry, not depth: a tiny image keeps these long drives fast.
+TINY = dict(width=16, height=12, start_jitter_xy=0.15, start_jitter_yaw=0.2)
+
+
+def _episodes(world, n=5, max_steps=1000):
+    sim = CorridorSim(world, CorridorConfig(max_episode_steps=max_steps, **TINY))
+    sim.seed(0)
+    expert, results = Expert(sim), []
+    try:
+        for _ in range(n):
+            result, steps = sim.reset(), 0
+            while not (result.terminated or result.truncated):
+                result = sim.step(expert.act(result.pose))
+                steps += 1
+            results.append((steps, result.cause, result.pose))
+    finally:
+        sim.close()
+    return results
+
+
+@pytest.mark.parametrize("world", ["pretrain", "circular"])
+def test_expert_survives_1000_steps_in_5_of_5_episodes(world, capsys):
+    results = _episodes(world)
+    with capsys.disabled():
+        print(f"\nexpert in {world}: steps per episode {[r[0] for r in results]}")
+    assert all(steps == 1000 and cause == TerminationCause.NONE for steps, cause, _ in results)
+
+
+def test_expert_reaches_the_end_of_straight(capsys):
+    results = _episodes("straight")
+    with capsys.disabled():
+        print(f"\nexpert in straight: steps {[r[0] for r in results]}, final x "
+              f"{[round(float(r[2][0]), 2) for r in results]}")
+    length = 4.85
+    for steps, cause, pose in results:
+        assert cause == TerminationCause.DEPTH and pose[0] > length - 0.9  # at the end wall
+
+
+def test_clearance_field_is_exact_for_a_box():
+    world = resolve_world("straight")  # side walls' faces at y = +-0.75
+    field = ClearanceField(world)
+    import numpy as np
+    points = np.array([[2.0, 0.0], [2.0, 0.5], [2.0, 0.8]])
+    assert field(points) == pytest.approx([0.75, 0.25, 0.0])

@@ -1,0 +1,101 @@
+"""The checklist TorchRL's own transforms pass, for each qexplore transform, on a fake env."""
+
+import functools
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs import Compose, ParallelEnv, SerialEnv, TransformedEnv, check_env_specs
+
+from qexplore.models import DepthCNN
+from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
+
+from .fake_env import FakeDepthEnv
+
+# Each case: (name, transform factory, env depth size, output key, output shape per item).
+CASES = {
+    "downsample": (lambda **kw: DepthDownsample((30, 40), mode="mean", **kw), (60, 80),
+                   "depth", (1, 30, 40)),
+    "noise": (lambda **kw: DepthNoise(seed=0, **kw), (60, 80), "depth", (1, 60, 80)),
+    "cnn": (lambda **kw: FrozenCNNFeatures(_cnn(), **kw), (120, 160), "features", (64, 15, 20)),
+}
+
+
+@functools.lru_cache
+def _cnn():
+    torch.manual_seed(0)
+    return DepthCNN()
+
+
+def make_env(case):
+    factory, size, _, _ = CASES[case]
+    return TransformedEnv(FakeDepthEnv(*size), factory())
+
+
+def base_env(case):
+    return FakeDepthEnv(*CASES[case][1])
+
+
+def _td(case, batch=()):
+    size = CASES[case][1]
+    depth = torch.rand(*batch, 1, *size) * 3.5 + 0.5
+    depth[..., :3, :3] = 0.0
+    return TensorDict({"depth": depth, "other": torch.ones(*batch, 2)}, batch_size=batch)
+
+
+@pytest.mark.parametrize("case", CASES)
+@pytest.mark.parametrize("batch", [(), (4,), (2, 3)])
+def test_alone_on_a_tensordict(case, batch):
+    factory, _, key, shape = CASES[case]
+    out = factory()(_td(case, batch))
+    assert out[key].shape == (*batch, *shape)
+    assert torch.equal(out["other"], torch.ones(*batch, 2))  # other keys untouched
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_inside_compose(case):
+    factory, _, key, shape = CASES[case]
+    out = Compose(factory())(_td(case, (2,)))
+    assert out[key].shape == (2, *shape)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_single_env_specs_reset_and_other_keys(case):
+    env = make_env(case)
+    _, _, key, shape = CASES[case]
+    check_env_specs(env)
+    reset = env.reset()
+    assert reset[key].shape == shape  # the transform runs on reset too
+    assert torch.equal(reset["other"], torch.tensor([1.0, 2.0]))
+    assert env.observation_spec[key].shape == shape
+
+
+@pytest.mark.parametrize("case", CASES)
+@pytest.mark.parametrize("batched", [SerialEnv, ParallelEnv])
+def test_batched_envs_inside_and_outside(case, batched):
+    _, _, key, shape = CASES[case]
+    factory = CASES[case][0]
+    outside = TransformedEnv(batched(2, functools.partial(base_env, case)), factory())
+    inside = batched(2, functools.partial(make_env, case))
+    try:
+        for env in (outside, inside):
+            check_env_specs(env)
+            assert env.rollout(3)["next", key].shape == (2, 3, *shape)
+    finally:
+        outside.close()
+        inside.close()
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_replay_buffer_transform(case):
+    factory, size, key, shape = CASES[case]
+    in_keys = ["depth", ("next", "depth")]
+    out_keys = [key, ("next", key)]
+    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=4,
+                                transform=factory(in_keys=in_keys, out_keys=out_keys))
+    data = make_env(case).base_env.rollout(6)
+    rb.extend(data)
+    sample = rb.sample()
+    assert sample[key].shape == (4, *shape) and sample["next", key].shape == (4, *shape)
+    assert rb.storage[:2]["depth"].shape == (2, 1, *size)  # storage keeps the raw data

@@ -1,0 +1,59 @@
+import pytest
+import torch
+from tensordict import TensorDict
+
+from qexplore.transforms import DepthNoise, axial_sigma
+
+
+def _noisy(noise, depth):
+    return noise(TensorDict({"depth": depth.clone()}, []))["depth"]
+
+
+def test_same_seed_same_noise_other_seed_other_noise():
+    depth = torch.rand(1, 60, 80) * 3 + 0.6
+    a, b, c = (_noisy(DepthNoise(seed=s), depth) for s in (1, 1, 2))
+    assert torch.equal(a, b) and not torch.equal(a, c)
+
+
+@pytest.mark.parametrize("z", [1.0, 3.0])
+def test_axial_std_matches_the_kinect_model_within_10_percent(z):
+    noise = DepthNoise(seed=0, dropout=0.0, edge_dropout=0.0)
+    out = _noisy(noise, torch.full((1, 200, 200), z))
+    valid = out[out > 0]
+    measured = valid.std().item()
+    model = axial_sigma(torch.tensor(z)).item()
+    assert abs(measured - model) / model < 0.10, (measured, model)
+
+
+def test_quantisation_gives_disparity_steps():
+    noise = DepthNoise(axial_scale=0.0, dropout=0.0, edge_dropout=0.0)
+    z = torch.linspace(2.9, 3.1, 1000).reshape(1, 10, 100)
+    levels = torch.unique(_noisy(noise, z))
+    # 1/8-pixel disparity steps are about z^2 / (8 b f) = 2.6 cm apart at 3 m.
+    assert 5 <= len(levels) <= 12
+    assert torch.allclose(levels.diff().mean(), torch.tensor(9.0 / (8 * 0.075 * 580)), rtol=0.1)
+
+
+def test_dropout_rate_and_invalid_pixels_stay_invalid():
+    depth = torch.full((1, 200, 200), 2.0)
+    depth[0, :10] = 0.0
+    out = _noisy(DepthNoise(axial_scale=0.0, quantisation=False, dropout=0.2,
+                            edge_dropout=0.0), depth)
+    assert (out[0, :10] == 0).all()
+    assert abs((out[0, 10:] == 0).float().mean().item() - 0.2) < 0.02
+
+
+def test_edge_dropout_only_hits_edges():
+    depth = torch.full((1, 50, 50), 1.0)
+    depth[..., 25:] = 3.0  # one vertical edge
+    out = _noisy(DepthNoise(axial_scale=0.0, quantisation=False, dropout=0.0,
+                            edge_dropout=1.0), depth)
+    dropped = (out == 0).nonzero()[:, 2].unique().tolist()
+    assert dropped == [24, 25]
+
+
+def test_bad_strengths():
+    with pytest.raises(ValueError, match="probability"):
+        DepthNoise(dropout=1.5)
+    with pytest.raises(ValueError, match="axial_scale"):
+        DepthNoise(axial_scale=-1)
