@@ -1,6 +1,6 @@
 """Draw the documentation figures that need a plotting library (pip install qexplore[plots]).
 
-    python docs/make_figures.py          # writes docs/depth_noise.png
+python docs/make_figures.py          # writes docs/depth_noise.png
 """
 
 from pathlib import Path
@@ -26,7 +26,8 @@ def depth_noise_figure(path: Path = HERE / "depth_noise.png") -> Path:
         env.close()
     noisy = DepthNoise(seed=0)(TensorDict({"depth": clean.clone()}, []))["depth"]
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.9), constrained_layout=True)
-    for ax, image, title in zip(axes, (clean, noisy), ("clean depth", "DepthNoise (defaults)")):
+    titles = ("clean depth", "DepthNoise (defaults)")
+    for ax, image, title in zip(axes, (clean, noisy), titles, strict=True):
         shown = ax.imshow(image[0].numpy(), cmap="viridis", vmin=0, vmax=4)
         ax.set_title(title)
         ax.set_axis_off()

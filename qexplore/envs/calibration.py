@@ -74,11 +74,10 @@ def measure(config: CorridorConfig | None = None, max_steps: int = 400) -> Calib
     sim = CorridorSim("straight", config)
     try:
         sim.reset()
-        for steps in range(1, max_steps + 1):
-            result = sim.step(1)
-            if result.terminated:
-                break
-        straight_steps, straight_cause = steps, result.cause
+        straight_steps, result = 1, sim.step(1)
+        while not result.terminated and straight_steps < max_steps:
+            straight_steps, result = straight_steps + 1, sim.step(1)
+        straight_cause = result.cause
     finally:
         sim.close()
     sim = CorridorSim("circular", config)

@@ -82,6 +82,10 @@ class CorridorConfig:
     start_jitter_yaw: float = 0.0
 
     def __post_init__(self) -> None:
+        self._check_sizes()
+        self._check_robot_and_task()
+
+    def _check_sizes(self) -> None:
         for name in ("width", "height", "stuck_window"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
@@ -99,6 +103,8 @@ class CorridorConfig:
             raise ValueError(
                 f"min_range ({self.min_range}) must be lower than max_range ({self.max_range})."
             )
+
+    def _check_robot_and_task(self) -> None:
         if self.renderer not in RENDERERS:
             raise ValueError(f"renderer must be one of {RENDERERS}, got {self.renderer!r}.")
         if not 0 <= self.linear_speed <= 0.7:

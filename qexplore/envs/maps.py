@@ -65,56 +65,32 @@ def _error(source: str, line: int, col: int, message: str) -> ValueError:
     return ValueError(f"{source}: line {line}, column {col}: {message}")
 
 
-def parse_map(text: str, source: str = "<map>") -> GridMap:
-    """Parse the text of a ``.map`` file.
+def _parse_header(line: str, number: int, headers: dict[str, float], seen: set[str],
+                  source: str) -> None:
+    """Read one ``@key value`` line into ``headers``."""
+    col = line.index("@") + 1
+    key, _, value = line.strip()[1:].partition(" ")
+    if key not in HEADERS:
+        raise _error(source, number, col, f"unknown header '@{key}'; valid headers: "
+                     f"{', '.join('@' + k for k in HEADERS)}.")
+    if key in seen:
+        raise _error(source, number, col, f"header '@{key}' given twice.")
+    seen.add(key)
+    value_col = col + len(key) + 2
+    try:
+        size = float(value.strip())
+    except ValueError:
+        raise _error(source, number, value_col,
+                     f"'@{key}' needs a number in metres, got {value.strip()!r}.") from None
+    if not math.isfinite(size) or size <= 0:
+        raise _error(source, number, value_col,
+                     f"'@{key}' must be a positive size in metres, got {value.strip()}.")
+    headers[key] = size
 
-    Args:
-        text: The file's contents.
-        source: A name used in error messages (usually the path).
 
-    Returns:
-        The parsed :class:`GridMap`.
-
-    Raises:
-        ValueError: On any violation of the format, naming the line and column.
-    """
-    headers = dict(HEADERS)
-    seen_headers: set[str] = set()
-    rows: list[str] = []
-    row_lines: list[int] = []
-    for number, raw in enumerate(text.splitlines(), start=1):
-        line = raw.split(";", 1)[0].rstrip()
-        if not line.strip():
-            continue
-        if line.lstrip().startswith("@"):
-            col = line.index("@") + 1
-            if rows:
-                raise _error(source, number, col, "header lines must come before the grid.")
-            key, _, value = line.strip()[1:].partition(" ")
-            if key not in HEADERS:
-                raise _error(source, number, col,
-                             f"unknown header '@{key}'; valid headers: "
-                             f"{', '.join('@' + k for k in HEADERS)}.")
-            if key in seen_headers:
-                raise _error(source, number, col, f"header '@{key}' given twice.")
-            seen_headers.add(key)
-            try:
-                number_value = float(value.strip())
-            except ValueError:
-                raise _error(source, number, col + len(key) + 2,
-                             f"'@{key}' needs a number in metres, got {value.strip()!r}.") from None
-            if not math.isfinite(number_value) or number_value <= 0:
-                raise _error(source, number, col + len(key) + 2,
-                             f"'@{key}' must be a positive size in metres, got {value.strip()}.")
-            headers[key] = number_value
-            continue
-        if line != line.lstrip():
-            raise _error(source, number, 1, "grid rows must not be indented.")
-        rows.append(line)
-        row_lines.append(number)
-    last_line = len(text.splitlines()) or 1
-    if not rows:
-        raise _error(source, last_line, 1, "the map has no grid rows (empty grid).")
+def _parse_grid(rows: list[str], row_lines: list[int], source: str
+                ) -> tuple[np.ndarray, tuple[int, int], float]:
+    """Wall array, start cell and start heading of the grid rows."""
     width = len(rows[0])
     if len(rows) * width > MAX_CELLS:
         raise _error(source, row_lines[0], 1,
@@ -123,7 +99,7 @@ def parse_map(text: str, source: str = "<map>") -> GridMap:
     walls = np.zeros((len(rows), width), dtype=bool)
     start: tuple[int, int] | None = None
     start_yaw = 0.0
-    for r, (row, number) in enumerate(zip(rows, row_lines)):
+    for r, (row, number) in enumerate(zip(rows, row_lines, strict=True)):
         if len(row) != width:
             raise _error(source, number, min(len(row), width) + 1,
                          f"ragged row: {len(row)} cells where the first row has {width}; "
@@ -141,14 +117,51 @@ def parse_map(text: str, source: str = "<map>") -> GridMap:
                 raise _error(source, number, c + 1,
                              f"unknown character {char!r}; use '#' (wall), '.' (floor) or a "
                              "start marker (> < ^ v).")
-            on_border = r in (0, len(rows) - 1) or c in (0, width - 1)
-            if on_border and not walls[r, c]:
+            if not walls[r, c] and (r in (0, len(rows) - 1) or c in (0, width - 1)):
                 raise _error(source, number, c + 1,
                              "free cell on the outer border (open boundary); close the map "
                              "with '#' walls.")
     if start is None:
         raise _error(source, row_lines[0], 1,
                      "no start marker; put exactly one of > < ^ v on a free cell.")
+    return walls, start, start_yaw
+
+
+def parse_map(text: str, source: str = "<map>") -> GridMap:
+    """Parse the text of a ``.map`` file.
+
+    Args:
+        text: The file's contents.
+        source: A name used in error messages (usually the path).
+
+    Returns:
+        The parsed :class:`GridMap`.
+
+    Raises:
+        ValueError: On any violation of the format, naming the line and column.
+    """
+    headers = dict(HEADERS)
+    seen: set[str] = set()
+    rows: list[str] = []
+    row_lines: list[int] = []
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = raw.split(";", 1)[0].rstrip()
+        if not line.strip():
+            continue
+        if line.lstrip().startswith("@"):
+            if rows:
+                raise _error(source, number, line.index("@") + 1,
+                             "header lines must come before the grid.")
+            _parse_header(line, number, headers, seen, source)
+        elif line != line.lstrip():
+            raise _error(source, number, 1, "grid rows must not be indented.")
+        else:
+            rows.append(line)
+            row_lines.append(number)
+    if not rows:
+        raise _error(source, len(text.splitlines()) or 1, 1,
+                     "the map has no grid rows (empty grid).")
+    walls, start, start_yaw = _parse_grid(rows, row_lines, source)
     return GridMap(walls=walls, start=start, start_yaw=start_yaw, cell=headers["cell"],
                    wall_height=headers["wall_height"], name=source)
 

@@ -84,7 +84,7 @@ class TopDownRenderer:
 
     def _line(self, image: np.ndarray, points: np.ndarray, width_px: float,
               colour: Sequence[int]) -> None:
-        for (x0, y0), (x1, y1) in zip(points[:-1], points[1:]):
+        for (x0, y0), (x1, y1) in zip(points[:-1], points[1:], strict=True):
             n = max(2, int(math.hypot(x1 - x0, y1 - y0) * self.scale / max(width_px, 1)) + 2)
             for t in np.linspace(0, 1, n):
                 self._disc(image, x0 + t * (x1 - x0), y0 + t * (y1 - y0), width_px, colour)

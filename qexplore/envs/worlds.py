@@ -240,6 +240,36 @@ def junctions_world() -> World:
 # Procedural corridor networks
 
 
+def _corridor_graph(nx: int, ny: int, rng: np.random.Generator, extra_edge_prob: float
+                    ) -> set[tuple[tuple[int, int], tuple[int, int]]]:
+    """Lattice edges: a random spanning tree, dead ends closed, extra edges added."""
+    node_ids = [(i, j) for j in range(ny) for i in range(nx)]
+    lattice = [((i, j), (i + 1, j)) for (i, j) in node_ids if i + 1 < nx]
+    lattice += [((i, j), (i, j + 1)) for (i, j) in node_ids if j + 1 < ny]
+    parent = {n: n for n in node_ids}
+
+    def root(n: tuple[int, int]) -> tuple[int, int]:
+        while parent[n] != n:
+            n = parent[n]
+        return n
+
+    edges = set()
+    for k in rng.permutation(len(lattice)):
+        a, b = lattice[k]
+        if root(a) != root(b):
+            parent[root(a)] = root(b)
+            edges.add(lattice[k])
+    for node in node_ids:
+        incident = [e for e in lattice if node in e]
+        if sum(e in edges for e in incident) == 1:
+            spare = [e for e in incident if e not in edges]
+            edges.add(spare[rng.integers(len(spare))])
+    for e in lattice:
+        if e not in edges and rng.random() < extra_edge_prob:
+            edges.add(e)
+    return edges
+
+
 def procedural_grid(seed: int, *, nodes: tuple[int, int] = (3, 3), spacing: float = 4.0,
                     width_range: tuple[float, float] = (1.5, 2.0), cell: float = 0.25,
                     extra_edge_prob: float = 0.25, wall_height: float = 1.0) -> GridMap:
@@ -273,30 +303,7 @@ def procedural_grid(seed: int, *, nodes: tuple[int, int] = (3, 3), spacing: floa
         raise ValueError(f"extra_edge_prob must be in [0, 1], got {extra_edge_prob}.")
     rng = np.random.default_rng(seed)
     node_ids = [(i, j) for j in range(ny) for i in range(nx)]
-    lattice = [((i, j), (i + 1, j)) for (i, j) in node_ids if i + 1 < nx]
-    lattice += [((i, j), (i, j + 1)) for (i, j) in node_ids if j + 1 < ny]
-    parent = {n: n for n in node_ids}
-
-    def root(n: tuple[int, int]) -> tuple[int, int]:
-        while parent[n] != n:
-            n = parent[n]
-        return n
-
-    edges = set()
-    for k in rng.permutation(len(lattice)):
-        a, b = lattice[k]
-        if root(a) != root(b):
-            parent[root(a)] = root(b)
-            edges.add(lattice[k])
-    for node in node_ids:
-        incident = [e for e in lattice if node in e]
-        if sum(e in edges for e in incident) == 1:
-            spare = [e for e in incident if e not in edges]
-            edges.add(spare[rng.integers(len(spare))])
-    for e in lattice:
-        if e not in edges and rng.random() < extra_edge_prob:
-            edges.add(e)
-
+    edges = _corridor_graph(nx, ny, rng, extra_edge_prob)
     step = round(spacing / cell)
     margin = round(hi / cell / 2) + 2
     walls = np.ones((margin * 2 + step * (ny - 1) + 1, margin * 2 + step * (nx - 1) + 1), bool)

@@ -56,7 +56,7 @@ class DepthCNN(nn.Module):
         self.max_depth = float(max_depth)
         layers: list[nn.Module] = []
         previous = 1
-        for out, k in zip(self.channels, self.kernels):
+        for out, k in zip(self.channels, self.kernels, strict=True):
             layers += [nn.Conv2d(previous, out, k, padding=k // 2), nn.MaxPool2d(2), nn.ReLU()]
             previous = out
         self.conv = nn.Sequential(*layers)

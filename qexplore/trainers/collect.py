@@ -165,4 +165,4 @@ def class_balance(labels: torch.Tensor) -> str:
     counts = torch.bincount(labels, minlength=len(CLASSES)).double()
     share = counts / counts.sum().clamp_min(1)
     return ", ".join(f"{name} {100 * s:.1f}% ({int(c)})"
-                     for name, s, c in zip(CLASSES, share.tolist(), counts.tolist()))
+                     for name, s, c in zip(CLASSES, share.tolist(), counts.tolist(), strict=True))

@@ -86,7 +86,7 @@ def accuracy(matrix: torch.Tensor) -> float:
 def format_confusion(matrix: torch.Tensor) -> str:
     """A Markdown table of a confusion matrix (rows: expert, columns: CNN)."""
     lines = ["| expert \\ CNN | " + " | ".join(CLASSES) + " |", "|---|---:|---:|---:|"]
-    for name, row in zip(CLASSES, matrix.tolist()):
+    for name, row in zip(CLASSES, matrix.tolist(), strict=True):
         lines.append(f"| {name} | " + " | ".join(str(v) for v in row) + " |")
     return "\n".join(lines)
 

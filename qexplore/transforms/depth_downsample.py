@@ -94,7 +94,8 @@ class DepthDownsample(Transform):
         return Unbounded(shape=shape, dtype=spec.dtype, device=spec.device)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        for in_key, out_key in zip(self.in_keys, self.out_keys):
+        """Declare the resized depth spec for every output key."""
+        for in_key, out_key in zip(self.in_keys, self.out_keys, strict=True):
             if in_key in observation_spec.keys(True):
                 observation_spec[out_key] = self._resized_spec(observation_spec[in_key])
         return observation_spec

@@ -100,7 +100,8 @@ class FrozenCNNFeatures(Transform):
         return self._call(tensordict_reset)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        for in_key, out_key in zip(self.in_keys, self.out_keys):
+        """Declare the features spec; fails early if the depth spec has the wrong size."""
+        for in_key, out_key in zip(self.in_keys, self.out_keys, strict=True):
             if in_key in observation_spec.keys(True):
                 spec = observation_spec[in_key]
                 self._check_size(spec.shape)

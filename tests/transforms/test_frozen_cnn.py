@@ -65,7 +65,7 @@ def test_wrong_input_size_is_a_clear_error():
     try:
         # TorchRL builds transformed specs lazily: the first spec access or reset fails.
         with pytest.raises(ValueError, match=r"expects depth of shape \(\.\.\., 1, 120, 160\)"):
-            env.observation_spec
+            _ = env.observation_spec
         with pytest.raises(ValueError, match="Put DepthDownsample"):
             env.reset()
     finally:
