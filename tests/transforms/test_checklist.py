@@ -99,3 +99,38 @@ def test_replay_buffer_transform(case):
     sample = rb.sample()
     assert sample[key].shape == (4, *shape) and sample["next", key].shape == (4, *shape)
     assert rb.storage[:2]["depth"].shape == (2, 1, *size)  # storage keeps the raw data
+
+
+def corridor_env():
+    from qexplore.envs import CorridorEnv
+
+    return CorridorEnv("circular", width=160, height=120)
+
+
+CORRIDOR_CASES = {
+    "downsample": (lambda: DepthDownsample((60, 80), mode="min"), "depth", (1, 60, 80)),
+    "noise": (lambda: DepthNoise(seed=0), "depth", (1, 120, 160)),
+    "cnn": (lambda: FrozenCNNFeatures(), "features", (64, 15, 20)),
+}
+
+
+@pytest.mark.parametrize("case", CORRIDOR_CASES)
+def test_checklist_on_the_corridor_env(case):
+    factory, key, shape = CORRIDOR_CASES[case]
+    single = TransformedEnv(corridor_env(), factory())
+    serial = TransformedEnv(SerialEnv(2, corridor_env), factory())
+    parallel = TransformedEnv(ParallelEnv(2, corridor_env), factory())
+    try:
+        for env in (single, serial, parallel):
+            check_env_specs(env)
+        reset = single.reset()
+        assert reset[key].shape == shape
+        assert reset["pose"].shape == (3,)  # keys the transform does not own are untouched
+        assert parallel.rollout(4)["next", key].shape == (2, 4, *shape)
+        rb = TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=3,
+                                    transform=factory())
+        rb.extend(single.base_env.rollout(5))
+        assert rb.sample()[key].shape == (3, *shape)
+    finally:
+        for env in (single, serial, parallel):
+            env.close()
