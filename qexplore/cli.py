@@ -87,11 +87,11 @@ def cmd_rollout(args: argparse.Namespace) -> int:
     print("| episode | steps | return | end |\n|---:|---:|---:|---|")
     for episode, steps, total, cause in rows:
         print(f"| {episode} | {steps} | {total:.0f} | {cause} |")
-    steps = np.array([r[1] for r in rows])
+    lengths = np.array([r[1] for r in rows])
     returns = np.array([r[2] for r in rows])
-    print(f"\nmean steps {steps.mean():.1f} +- {steps.std():.1f}, mean return "
-          f"{returns.mean():.1f} +- {returns.std():.1f}; {steps.sum()} steps in {elapsed:.1f} s "
-          f"({steps.sum() / elapsed:.0f} steps/s)")
+    print(f"\nmean steps {lengths.mean():.1f} +- {lengths.std():.1f}, mean return "
+          f"{returns.mean():.1f} +- {returns.std():.1f}; {lengths.sum()} steps in {elapsed:.1f} s "
+          f"({lengths.sum() / elapsed:.0f} steps/s)")
     return 0
 
 

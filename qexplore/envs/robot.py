@@ -134,7 +134,7 @@ class Turtlebot:
             self.body, self._wheels, self._client.VELOCITY_CONTROL,
             targetVelocities=[left, right], forces=[5.0, 5.0])
 
-    def pose(self) -> tuple[np.ndarray, tuple[float, ...]]:
+    def pose(self) -> tuple[np.ndarray, tuple[tuple[float, ...], tuple[float, ...]]]:
         """Return (x, y, yaw) as float32 and the base orientation quaternion."""
         pos, quat = self._client.getBasePositionAndOrientation(self.body)
         x, y, z, w = quat

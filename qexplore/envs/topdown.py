@@ -89,13 +89,15 @@ class TopDownRenderer:
             for t in np.linspace(0, 1, n):
                 self._disc(image, x0 + t * (x1 - x0), y0 + t * (y1 - y0), width_px, colour)
 
-    def _robot(self, image: np.ndarray, pose: Sequence[float], colour: Sequence[int]) -> None:
+    def _robot(self, image: np.ndarray, pose: Sequence[float] | np.ndarray,
+               colour: Sequence[int]) -> None:
         x, y, yaw = (float(v) for v in pose)
         self._disc(image, x, y, self.robot_radius * self.scale, colour)
         tip = np.array([[x, y], [x + 0.3 * math.cos(yaw), y + 0.3 * math.sin(yaw)]])
         self._line(image, tip, max(1.0, 0.03 * self.scale), (255, 255, 255))
 
-    def draw(self, pose: Sequence[float] | None = None, path: np.ndarray | None = None,
+    def draw(self, pose: Sequence[float] | np.ndarray | None = None,
+             path: np.ndarray | None = None,
              show_start: bool = True) -> np.ndarray:
         """Draw the map with an optional path (N, 2+) and robot pose; returns (H, W, 3) uint8."""
         image = self.background.copy()

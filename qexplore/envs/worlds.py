@@ -8,7 +8,7 @@ tested without a simulator. :func:`resolve_world` turns the strings users pass
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -173,8 +173,8 @@ def grid_world(grid: GridMap) -> World:
                  f"{rows} x {cols} cell map ({grid.cell:g} m cells) from {grid.name}")
 
 
-def wall_along(p0: Sequence[float], p1: Sequence[float], normal: Sequence[float],
-               height: float) -> Box:
+def wall_along(p0: Sequence[float] | np.ndarray, p1: Sequence[float] | np.ndarray,
+               normal: Sequence[float] | np.ndarray, height: float) -> Box:
     """A thin wall whose face is the segment p0-p1, extending on the side of ``normal``."""
     (x0, y0), (x1, y1) = p0, p1
     t = WALL_THICKNESS
@@ -330,7 +330,7 @@ def procedural_world(seed: int, **kwargs: object) -> World:
                  f"procedural corridor network, seed {seed}")
 
 
-BUILTIN_WORLDS = {
+BUILTIN_WORLDS: dict[str, Callable[[], World]] = {
     "straight": straight_world,
     "circular": circular_world,
     "pretrain": pretrain_world,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import torch
 from tensordict import TensorDictBase
@@ -49,6 +50,7 @@ class FrozenCNNFeatures(Transform):
             raise ValueError(f"in_keys {in_keys} and out_keys {out_keys} must have the same "
                              "length.")
         super().__init__(in_keys=in_keys, out_keys=out_keys)
+        self.meta: dict[str, Any]
         if isinstance(weights, DepthCNN):
             cnn, self.meta = weights, {}
         else:
