@@ -1,3 +1,6 @@
+import shutil
+import subprocess
+import sys
 import warnings
 
 import gymnasium as gym
@@ -116,3 +119,30 @@ def test_two_made_envs_reset_with_the_same_seed_agree():
         finally:
             env.close()
     assert np.array_equal(*observations)
+
+
+GUI_SCRIPT = """
+import numpy as np, gymnasium as gym, qexplore
+from qexplore.envs import CorridorGymEnv
+gui = gym.make("qexplore/StraightCorridor-v0", render_mode="human", width=80, height=60)
+direct = CorridorGymEnv("straight", width=80, height=60)
+a, _ = gui.reset(seed=0)
+b, _ = direct.reset(seed=0)
+same = np.array_equal(a, b)
+for _ in range(5):
+    a = gui.step(1)[0]
+    b = direct.step(1)[0]
+    same &= np.array_equal(a, b)
+gui.close()
+direct.close()
+print("GUI_MATCHES_DIRECT", bool(same))
+"""
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None,
+                    reason="needs xvfb-run (apt-get install xvfb) for a virtual display")
+def test_human_mode_opens_the_gui_on_a_virtual_display():
+    # In a subprocess: a failing PyBullet GUI connection kills the interpreter.
+    result = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable,
+                             "-c", GUI_SCRIPT], capture_output=True, text=True, timeout=120)
+    assert "GUI_MATCHES_DIRECT True" in result.stdout, result.stdout[-2000:] + result.stderr[-2000:]
