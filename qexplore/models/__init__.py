@@ -1,5 +1,14 @@
-"""Networks: the depth CNN of Fig. 1 (and, with the trainer, the Q-network of Fig. 2)."""
+"""Networks: the depth CNN of Fig. 1 and the Q-network of Fig. 2."""
 
 from qexplore.models.cnn import CLASSES, DepthCNN, default_weights_path, load_cnn, save_cnn
+from qexplore.models.qnet import QNetwork, make_qvalue_actor
 
-__all__ = ["CLASSES", "DepthCNN", "default_weights_path", "load_cnn", "save_cnn"]
+__all__ = [
+    "CLASSES",
+    "DepthCNN",
+    "QNetwork",
+    "default_weights_path",
+    "load_cnn",
+    "make_qvalue_actor",
+    "save_cnn",
+]

@@ -1,0 +1,65 @@
+"""The Q-network of Fig. 2 and Algorithm 1's targets through TorchRL's DQNLoss."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.data import Categorical
+from torchrl.objectives import DQNLoss, ValueEstimators
+
+from qexplore.models import QNetwork, make_qvalue_actor
+
+SPEC = Categorical(3, shape=())
+
+
+def test_qnetwork_accepts_maps_and_flat_features():
+    net = QNetwork()
+    assert net(torch.zeros(5, 64, 15, 20)).shape == (5, 3)
+    assert net(torch.zeros(5, 19200)).shape == (5, 3)
+    assert net(torch.zeros(64, 15, 20)).shape == (3,)
+    with pytest.raises(ValueError, match="expects 19200 features"):
+        net(torch.zeros(2, 100))
+    with pytest.raises(ValueError, match="three positive layer widths"):
+        QNetwork(hidden=(64, 64))
+
+
+def test_actor_writes_greedy_action():
+    actor = make_qvalue_actor(SPEC)
+    td = actor(TensorDict({"features": torch.rand(4, 64, 15, 20)}, [4]))
+    assert td["action"].shape == (4,) and td["action_value"].shape == (4, 3)
+    assert torch.equal(td["action"], td["action_value"].argmax(-1))
+
+
+class _ConstantQ(torch.nn.Module):
+    """Q(x, a) = x[0] * (a + 1) on 1-d features: Q' is known in closed form."""
+
+    def __init__(self):
+        super().__init__()
+        self.scale = torch.nn.Parameter(torch.ones(()))
+
+    def forward(self, features):
+        return self.scale * features[..., :1] * torch.tensor([1.0, 2.0, 3.0])
+
+
+def test_targets_are_reward_at_collision_and_bellman_otherwise():
+    """Algorithm 1 lines 14-17, with gamma 0.85 set through make_value_estimator."""
+    from torchrl.modules import QValueActor
+
+    actor = QValueActor(_ConstantQ(), in_keys=["features"], spec=SPEC)
+    loss = DQNLoss(actor, loss_function="l2", delay_value=False)
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=0.85)
+    x = torch.tensor([[1.0], [1.0], [1.0]])
+    x_next = torch.tensor([[2.0], [2.0], [4.0]])  # max_a' Q(x', a') = 3 * x'
+    reward = torch.tensor([[1.0], [-50.0], [1.0]])
+    terminated = torch.tensor([[False], [True], [False]])
+    truncated = torch.tensor([[False], [False], [True]])
+    batch = TensorDict({
+        "features": x, "action": torch.tensor([1, 1, 1]),
+        "next": {"features": x_next, "reward": reward, "terminated": terminated,
+                 "truncated": truncated, "done": terminated | truncated},
+    }, [3])
+    target = loss.value_estimator.value_estimate(batch.clone()).squeeze(-1)
+    expected = torch.tensor([1 + 0.85 * 6.0, -50.0, 1 + 0.85 * 12.0])  # truncation bootstraps
+    assert torch.allclose(target, expected)
+    # And the loss is the mean squared error to those targets, Q(x, a=1) = 2.
+    value = loss(batch)["loss"]
+    assert torch.allclose(value, ((expected - 2.0) ** 2).mean())
