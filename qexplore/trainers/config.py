@@ -1,0 +1,418 @@
+"""The typed config tree of a Q-learning run, grouped like TorchRL's examples.
+
+Sections: ``env``, ``model``, ``collector``, ``exploration``, ``buffer``, ``optim``, ``loss``,
+``eval``, ``logger``, plus ``seed`` and ``device``. Presets are YAML files in the repository's
+``configs/`` folder, found by name from a source checkout or an editable install (any YAML
+path works everywhere); dotted overrides such as
+``optim.lr=1e-4`` replace single values. Every key and value is checked before any work
+starts, and errors name the key, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from qexplore.envs.worlds import resolve_world
+from qexplore.transforms.depth_downsample import MODES
+
+
+def _check(condition: bool, key: str, value: Any, allowed: str) -> None:
+    if not condition:
+        raise ValueError(f"Invalid config value {key}={value!r}: {allowed}.")
+
+
+@dataclass(frozen=True)
+class EnvSection:
+    """The corridor and its perception pipeline.
+
+    Attributes:
+        world: Built-in world, ``.map`` path or ``procedural:<seed>``.
+        camera_width: Rendered depth width (160 renders the CNN's input size directly).
+        camera_height: Rendered depth height.
+        downsample_mode: ``DepthDownsample`` mode (must match the CNN's training data).
+        noise: Add ``DepthNoise`` (off in the paper preset).
+        max_episode_steps: Truncation of training episodes.
+        start_jitter_xy: Start position jitter in metres.
+        start_jitter_yaw: Start heading jitter in radians.
+        cnn_weights: CNN weights file; ``None`` for the shipped weights.
+    """
+
+    world: str = "straight"
+    camera_width: int = 160
+    camera_height: int = 120
+    downsample_mode: str = "min"
+    noise: bool = False
+    max_episode_steps: int = 1000
+    start_jitter_xy: float = 0.0
+    start_jitter_yaw: float = 0.0
+    cnn_weights: str | None = None
+
+    def __post_init__(self) -> None:
+        try:
+            resolve_world(self.world)
+        except ValueError as err:
+            raise ValueError(f"Invalid config value env.world={self.world!r}: {err}") from None
+        _check(self.downsample_mode in MODES, "env.downsample_mode", self.downsample_mode,
+               f"one of {list(MODES)}")
+        for name in ("camera_width", "camera_height", "max_episode_steps"):
+            _check(getattr(self, name) >= 1, f"env.{name}", getattr(self, name), "must be >= 1")
+        for name in ("start_jitter_xy", "start_jitter_yaw"):
+            _check(getattr(self, name) >= 0, f"env.{name}", getattr(self, name), "must be >= 0")
+
+
+@dataclass(frozen=True)
+class ModelSection:
+    """The Q-network of Fig. 2.
+
+    Attributes:
+        hidden: Widths of its three fully connected hidden layers.
+    """
+
+    hidden: tuple[int, ...] = (256, 128, 64)
+
+    def __post_init__(self) -> None:
+        _check(len(self.hidden) == 3 and all(h >= 1 for h in self.hidden), "model.hidden",
+               list(self.hidden), "three positive layer widths")
+
+
+@dataclass(frozen=True)
+class CollectorSection:
+    """Data collection (Algorithm 1: one env step and one gradient step per iteration).
+
+    Attributes:
+        iterations: Training iterations.
+        frames_per_iteration: Env steps collected per iteration.
+        updates_per_iteration: Gradient steps per iteration.
+        init_random_frames: Frames of uniformly random commands before learning starts.
+    """
+
+    iterations: int = 15000
+    frames_per_iteration: int = 1
+    updates_per_iteration: int = 1
+    init_random_frames: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("iterations", "frames_per_iteration", "updates_per_iteration"):
+            _check(getattr(self, name) >= 1, f"collector.{name}", getattr(self, name),
+                   "must be >= 1")
+        _check(self.init_random_frames >= 0, "collector.init_random_frames",
+               self.init_random_frames, "must be >= 0")
+
+
+@dataclass(frozen=True)
+class ExplorationSection:
+    """Epsilon-greedy exploration, annealed linearly ("randomness less and less").
+
+    Attributes:
+        eps_init: Initial probability of a random command.
+        eps_end: Final probability of a random command.
+        annealing_iterations: Iterations over which epsilon goes from eps_init to eps_end.
+    """
+
+    eps_init: float = 1.0
+    eps_end: float = 0.1
+    annealing_iterations: int = 10000
+
+    def __post_init__(self) -> None:
+        for name in ("eps_init", "eps_end"):
+            _check(0 <= getattr(self, name) <= 1, f"exploration.{name}", getattr(self, name),
+                   "a probability in [0, 1]")
+        _check(self.eps_end <= self.eps_init, "exploration.eps_end", self.eps_end,
+               f"must not exceed exploration.eps_init ({self.eps_init})")
+        _check(self.annealing_iterations >= 1, "exploration.annealing_iterations",
+               self.annealing_iterations, "must be >= 1")
+
+
+@dataclass(frozen=True)
+class BufferSection:
+    """Experience replay.
+
+    Attributes:
+        size: Replay memory size (Table II: 5000).
+        batch_size: Transitions per gradient step (Table II: 32).
+    """
+
+    size: int = 5000
+    batch_size: int = 32
+
+    def __post_init__(self) -> None:
+        _check(self.size >= 1, "buffer.size", self.size, "must be >= 1")
+        _check(1 <= self.batch_size <= self.size, "buffer.batch_size", self.batch_size,
+               f"must be between 1 and buffer.size ({self.size})")
+
+
+OPTIMIZERS = ("sgd", "adam")
+
+
+@dataclass(frozen=True)
+class OptimSection:
+    """Optimizer and learning-rate schedule (Table II: SGD, lr 1e-6, momentum 0.9, x0.1 at 10000).
+
+    Attributes:
+        optimizer: ``"sgd"`` or ``"adam"``.
+        lr: Learning rate.
+        momentum: SGD momentum (ignored by Adam).
+        weight_decay: L2 weight decay.
+        lr_step: Iterations after which the learning rate is multiplied by ``lr_gamma``.
+        lr_gamma: Learning-rate factor of the step schedule.
+    """
+
+    optimizer: str = "sgd"
+    lr: float = 1e-6
+    momentum: float = 0.9
+    weight_decay: float = 0.0
+    lr_step: int = 10000
+    lr_gamma: float = 0.1
+
+    def __post_init__(self) -> None:
+        _check(self.optimizer in OPTIMIZERS, "optim.optimizer", self.optimizer,
+               f"one of {list(OPTIMIZERS)}")
+        _check(self.lr > 0, "optim.lr", self.lr, "must be > 0")
+        _check(0 <= self.momentum < 1, "optim.momentum", self.momentum, "must be in [0, 1)")
+        _check(self.weight_decay >= 0, "optim.weight_decay", self.weight_decay, "must be >= 0")
+        _check(self.lr_step >= 1, "optim.lr_step", self.lr_step, "must be >= 1")
+        _check(0 < self.lr_gamma <= 1, "optim.lr_gamma", self.lr_gamma, "must be in (0, 1]")
+
+
+LOSS_FUNCTIONS = ("l2", "l1", "smooth_l1")
+TARGET_UPDATES = ("none", "hard", "soft")
+
+
+@dataclass(frozen=True)
+class LossSection:
+    """The DQN loss (Algorithm 1 uses the online network for targets: no target network).
+
+    Attributes:
+        gamma: Discount factor (Table II: 0.85), set through ``make_value_estimator``.
+        loss_function: ``"l2"`` (the paper's Euclidean loss), ``"l1"`` or ``"smooth_l1"``.
+        double_dqn: Double-DQN targets (needs a target network).
+        target_update: ``"none"`` (paper), ``"hard"`` or ``"soft"``.
+        target_update_interval: Iterations between hard target copies.
+        tau: Soft target update rate.
+    """
+
+    gamma: float = 0.85
+    loss_function: str = "l2"
+    double_dqn: bool = False
+    target_update: str = "none"
+    target_update_interval: int = 1000
+    tau: float = 0.005
+
+    def __post_init__(self) -> None:
+        _check(0 <= self.gamma < 1, "loss.gamma", self.gamma, "must be in [0, 1)")
+        _check(self.loss_function in LOSS_FUNCTIONS, "loss.loss_function", self.loss_function,
+               f"one of {list(LOSS_FUNCTIONS)}")
+        _check(self.target_update in TARGET_UPDATES, "loss.target_update", self.target_update,
+               f"one of {list(TARGET_UPDATES)}")
+        _check(not self.double_dqn or self.target_update != "none", "loss.double_dqn",
+               self.double_dqn, "needs loss.target_update 'hard' or 'soft' (a target network)")
+        _check(self.target_update_interval >= 1, "loss.target_update_interval",
+               self.target_update_interval, "must be >= 1")
+        _check(0 < self.tau <= 1, "loss.tau", self.tau, "must be in (0, 1]")
+
+
+@dataclass(frozen=True)
+class EvalSection:
+    """The paper's evaluation (Sec. IV.B, Figs. 5 and 6).
+
+    Attributes:
+        checkpoint_interval: Iterations between checkpoints and test-set Q-values (paper: 300).
+        test_interval: Iterations between greedy test episodes (paper: 1000).
+        test_episodes: Test episodes each time (paper: 5).
+        test_max_steps: Step cap of a test episode.
+        qvalue_states: Size of the fixed test set of states for Fig. 5.
+    """
+
+    checkpoint_interval: int = 300
+    test_interval: int = 1000
+    test_episodes: int = 5
+    test_max_steps: int = 1000
+    qvalue_states: int = 64
+
+    def __post_init__(self) -> None:
+        for name in ("checkpoint_interval", "test_interval", "test_episodes",
+                     "test_max_steps", "qvalue_states"):
+            _check(getattr(self, name) >= 1, f"eval.{name}", getattr(self, name),
+                   "must be >= 1")
+
+
+LOGGERS = ("csv", "tensorboard", "wandb")
+
+
+@dataclass(frozen=True)
+class LoggerSection:
+    """Where and how a run is logged.
+
+    Attributes:
+        backend: ``"csv"`` (always written), plus ``"tensorboard"`` or ``"wandb"``.
+        run_dir: Parent folder of run folders.
+        name: Run folder name; ``None`` for ``<world>_<preset>_seed<seed>``.
+    """
+
+    backend: str = "csv"
+    run_dir: str = "runs"
+    name: str | None = None
+
+    def __post_init__(self) -> None:
+        _check(self.backend in LOGGERS, "logger.backend", self.backend,
+               f"one of {list(LOGGERS)}")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A whole Q-learning run. Defaults are the paper's Table II."""
+
+    seed: int = 0
+    device: str = "cpu"
+    env: EnvSection = field(default_factory=EnvSection)
+    model: ModelSection = field(default_factory=ModelSection)
+    collector: CollectorSection = field(default_factory=CollectorSection)
+    exploration: ExplorationSection = field(default_factory=ExplorationSection)
+    buffer: BufferSection = field(default_factory=BufferSection)
+    optim: OptimSection = field(default_factory=OptimSection)
+    loss: LossSection = field(default_factory=LossSection)
+    eval: EvalSection = field(default_factory=EvalSection)
+    logger: LoggerSection = field(default_factory=LoggerSection)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (tuples as lists), as written to ``config.yaml``."""
+        def plain(value: Any) -> Any:
+            if isinstance(value, tuple):
+                return list(value)
+            if isinstance(value, dict):
+                return {k: plain(v) for k, v in value.items()}
+            return value
+        return plain(dataclasses.asdict(self))
+
+
+def _coerce_number(key: str, value: Any, annotation: type) -> int | float:
+    if isinstance(value, bool):
+        raise ValueError(f"Config key {key} needs a number, got {value!r}.")
+    try:
+        number = float(value)  # YAML reads 1e-4 as a string; float() takes it
+    except (TypeError, ValueError):
+        raise ValueError(f"Config key {key} needs a number, got {value!r}.") from None
+    if annotation is float:
+        return number
+    if number != int(number):
+        raise ValueError(f"Config key {key} needs a whole number, got {value!r}.")
+    return int(number)
+
+
+def _coerce(key: str, value: Any, annotation: Any) -> Any:
+    """Convert a YAML or command-line value to a field's type, or raise naming the key."""
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):  # X | None
+        if value is None:
+            return None
+        annotation = next(a for a in typing.get_args(annotation) if a is not type(None))
+    if typing.get_origin(annotation) is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ValueError(f"Config key {key} needs a list, got {value!r}.")
+        item = typing.get_args(annotation)[0]
+        return tuple(_coerce(f"{key}[{i}]", v, item) for i, v in enumerate(value))
+    if annotation is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"Config key {key} needs true or false, got {value!r}.")
+        return value
+    if annotation in (int, float):
+        return _coerce_number(key, value, annotation)
+    if annotation is str and isinstance(value, str):
+        return value
+    raise ValueError(f"Config key {key} needs a {getattr(annotation, '__name__', annotation)}, "
+                     f"got {value!r}.")
+
+
+def _build(cls: type, values: dict[str, Any], prefix: str) -> Any:
+    if not isinstance(values, dict):
+        raise ValueError(f"Config section {prefix or 'root'} must be a mapping, got {values!r}.")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - fields)
+    if unknown:
+        where = f"section '{prefix.rstrip('.')}'" if prefix else "the config"
+        raise ValueError(f"Unknown config key(s) {[prefix + k for k in unknown]} in {where}; "
+                         f"valid keys: {sorted(prefix + f for f in fields)}.")
+    kwargs = {}
+    for name, value in values.items():
+        annotation = hints[name]
+        if dataclasses.is_dataclass(annotation):
+            kwargs[name] = _build(annotation, value, f"{prefix}{name}.")  # type: ignore[arg-type]
+        else:
+            kwargs[name] = _coerce(prefix + name, value, annotation)
+    return cls(**kwargs)
+
+
+#: The repository's preset folder (next to the package in a checkout or editable install).
+PRESET_DIR = Path(__file__).resolve().parents[2] / "configs"
+
+
+def preset_names() -> list[str]:
+    """Names of the presets in ``configs/`` (empty if the folder is not there)."""
+    return sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
+
+
+def _read_preset(preset: str | Path) -> tuple[dict[str, Any], str]:
+    path = Path(preset)
+    if path.suffix in (".yaml", ".yml"):
+        if not path.is_file():
+            raise ValueError(f"Config file {str(path)!r} does not exist.")
+        text, name = path.read_text("utf-8"), path.stem
+    elif str(preset) in preset_names():
+        text, name = (PRESET_DIR / f"{preset}.yaml").read_text("utf-8"), str(preset)
+    else:
+        where = "" if PRESET_DIR.is_dir() else (f" (no preset folder at {PRESET_DIR}: install "
+                                                "from a checkout with `pip install -e .`)")
+        raise ValueError(f"Unknown preset {str(preset)!r}; use one of {preset_names()} or a "
+                         f".yaml file path{where}.")
+    try:
+        values = yaml.safe_load(text) or {}
+    except yaml.YAMLError as err:
+        raise ValueError(f"Preset {name!r} is not valid YAML: {err}") from None
+    return values, name
+
+
+def _set_dotted(values: dict[str, Any], override: str) -> None:
+    key, sep, raw = override.partition("=")
+    if not sep or not key:
+        raise ValueError(f"Override {override!r} must look like section.key=value "
+                         "(e.g. optim.lr=1e-4).")
+    parts = key.strip().split(".")
+    node = values
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ValueError(f"Override {override!r}: {part!r} is not a section.")
+    node[parts[-1]] = yaml.safe_load(raw) if raw.strip() else None
+
+
+def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, ...] = ()
+                ) -> tuple[TrainConfig, str]:
+    """Read a preset (a name or a YAML path), apply dotted overrides and validate everything.
+
+    Returns:
+        The config and the preset's name.
+
+    Raises:
+        ValueError: Naming the key and the allowed values, for an unknown preset, key or
+            section, a value of the wrong type, or an out-of-range or contradictory value.
+    """
+    values, name = _read_preset(preset)
+    for override in overrides:
+        _set_dotted(values, override)
+    return _build(TrainConfig, values, ""), name
+
+
+def dump_config(config: TrainConfig, path: str | Path) -> Path:
+    """Write the resolved config as YAML, atomically (temp file + rename)."""
+    path = Path(path)
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+    partial.replace(path)
+    return path

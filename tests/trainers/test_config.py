@@ -1,0 +1,61 @@
+import time
+
+import pytest
+
+from qexplore.trainers.config import TrainConfig, dump_config, load_config, preset_names
+
+
+def test_paper_preset_is_table_ii():
+    config, name = load_config("paper")
+    assert name == "paper" and config == TrainConfig()
+    assert (config.buffer.batch_size, config.buffer.size, config.loss.gamma) == (32, 5000, 0.85)
+    assert (config.optim.optimizer, config.optim.lr, config.optim.momentum) == ("sgd", 1e-6, 0.9)
+    assert (config.collector.iterations, config.optim.lr_step, config.optim.lr_gamma) == \
+        (15000, 10000, 0.1)
+    assert "paper" in preset_names()
+
+
+def test_dotted_overrides_and_round_trip(tmp_path):
+    config, _ = load_config("paper", ["optim.lr=1e-4", "env.world=circular",
+                                      "model.hidden=[64, 32, 16]", "optim.optimizer=adam"])
+    assert config.optim.lr == 1e-4 and config.env.world == "circular"
+    assert config.model.hidden == (64, 32, 16)
+    path = dump_config(config, tmp_path / "config.yaml")
+    again, _ = load_config(path)
+    assert again == config
+
+
+BAD = [
+    (["optim.lrate=1"], r"Unknown config key\(s\) \['optim.lrate'\].*valid keys: .*'optim.lr'"),
+    (["trainer.lr=1"], r"Unknown config key\(s\) \['trainer'\].*valid keys"),
+    (["optim.lr=-1e-3"], r"optim.lr=-0.001: must be > 0"),
+    (["buffer.batch_size=6000"], r"buffer.batch_size=6000: must be between 1 and buffer.size"),
+    (["optim.optimizer=rmsprop"], r"optim.optimizer='rmsprop': one of \['sgd', 'adam'\]"),
+    (["env.world=moon"], r"env.world='moon'.*Unknown world 'moon'.*straight"),
+    (["eval.test_max_steps=0"], r"eval.test_max_steps=0: must be >= 1"),
+    (["collector.iterations=ten"], r"collector.iterations needs a number"),
+    (["collector.iterations=1.5"], r"collector.iterations needs a whole number"),
+    (["env.noise=maybe"], r"env.noise needs true or false"),
+    (["loss.double_dqn=true"], r"loss.double_dqn=True: needs loss.target_update"),
+    (["exploration.eps_end=0.9", "exploration.eps_init=0.5"], r"must not exceed"),
+    (["optim.lr"], r"must look like section.key=value"),
+]
+
+
+@pytest.mark.parametrize("overrides, message", BAD, ids=[b[1][:30] for b in BAD])
+def test_invalid_configs_fail_fast_with_the_key(overrides, message):
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match=message):
+        load_config("paper", overrides)
+    assert time.perf_counter() - start < 1.0
+
+
+def test_unknown_preset_lists_the_valid_ones(tmp_path):
+    with pytest.raises(ValueError, match=r"Unknown preset 'fast'; use one of \['paper'"):
+        load_config("fast")
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("optim: [unclosed\n")
+    with pytest.raises(ValueError, match="not valid YAML"):
+        load_config(broken)
+    with pytest.raises(ValueError, match="does not exist"):
+        load_config(tmp_path / "missing.yaml")
