@@ -5,6 +5,7 @@ Commands:
     rollout   drive a world with a random policy and print an episode summary
     collect   record expert-labelled depth frames (stage 1 data)
     pretrain  train the depth CNN of Fig. 1 on them and save its weights
+    train     train the Q-network (Algorithm 1) from a preset, writing runs/<name>/
 """
 
 from __future__ import annotations
@@ -157,6 +158,34 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    """Train the Q-network from a preset plus overrides; one run folder per run."""
+    import shutil
+
+    from qexplore.trainers.config import load_config
+    from qexplore.trainers.dqn import train
+
+    overrides = list(args.overrides)
+    if args.world:
+        overrides.append(f"env.world={args.world}")
+    if args.seed is not None:
+        overrides.append(f"seed={args.seed}")
+    config, preset = load_config(args.preset, overrides)  # validated before any work
+    name = config.logger.name or f"{Path(config.env.world).stem.replace(':', '_')}_{preset}" \
+        f"_seed{config.seed}"
+    run_dir = Path(config.logger.run_dir) / name
+    if run_dir.exists():
+        if not args.overwrite:
+            raise ValueError(f"Run folder {run_dir} exists already; pass --overwrite to replace "
+                             "it or logger.name=... for a new one.")
+        shutil.rmtree(run_dir)
+    summary = train(config, run_dir, preset, progress=not args.quiet)
+    print(f"{run_dir}: final test score {summary['final_test_score']:.1f}, best "
+          f"{summary['best_test_score']:.1f}, {summary['iterations']} iterations in "
+          f"{summary['wall_time_s']:.0f} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
     parser = argparse.ArgumentParser(
@@ -203,6 +232,16 @@ def build_parser() -> argparse.ArgumentParser:
     pre.add_argument("--overwrite", action="store_true")
     pre.add_argument("--quiet", action="store_true", help="no progress bar")
     pre.set_defaults(func=cmd_pretrain)
+
+    tr = sub.add_parser("train", help="train the Q-network (Algorithm 1, Table II presets)")
+    tr.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
+                    help="dotted config overrides, e.g. optim.lr=1e-4 buffer.batch_size=64")
+    tr.add_argument("--preset", default="paper", help="preset name in configs/ or a YAML path")
+    tr.add_argument("--world", help="shorthand for env.world=WORLD")
+    tr.add_argument("--seed", type=int, help="shorthand for seed=SEED")
+    tr.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
+    tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.set_defaults(func=cmd_train)
     return parser
 
 

@@ -1,0 +1,237 @@
+"""Stage 2: the Q-learning training graph of Algorithm 1, built from TorchRL pieces.
+
+``TransformedEnv(CorridorEnv, Compose(DepthDownsample, [DepthNoise], FrozenCNNFeatures))``
+-> ``Collector`` -> ``TensorDictReplayBuffer`` -> ``DQNLoss`` -> optimizer, with factories that
+other projects can reuse one by one. :func:`train` runs the loop and writes a run folder.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictSequential
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs import (
+    Compose,
+    ExcludeTransform,
+    ExplorationType,
+    TransformedEnv,
+    set_exploration_type,
+)
+from torchrl.modules import EGreedyModule, QValueActor
+from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
+from torchrl.record.loggers import CSVLogger
+from tqdm import tqdm
+
+from qexplore.envs import CorridorEnv
+from qexplore.models import make_qvalue_actor
+from qexplore.trainers.config import EnvSection, TrainConfig, dump_config
+from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
+
+CNN_INPUT = (120, 160)
+
+
+def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None
+             ) -> TransformedEnv:
+    """The corridor env with the perception pipeline; raw depth is dropped after the CNN.
+
+    Args:
+        env: The env section of the config.
+        seed: Seed of the start jitter and of the depth noise.
+        max_episode_steps: Overrides ``env.max_episode_steps`` (test episodes use the cap).
+    """
+    base = CorridorEnv(env.world, width=env.camera_width, height=env.camera_height,
+                       max_episode_steps=max_episode_steps or env.max_episode_steps,
+                       start_jitter_xy=env.start_jitter_xy, start_jitter_yaw=env.start_jitter_yaw,
+                       seed=seed)
+    cnn = FrozenCNNFeatures(env.cnn_weights)
+    cnn.check_metadata(downsample_mode=env.downsample_mode)
+    steps = [DepthDownsample(CNN_INPUT, mode=env.downsample_mode)]
+    if env.noise:
+        steps.append(DepthNoise(seed=seed))
+    # The replay buffer then stores features only, not the depth they came from.
+    return TransformedEnv(base, Compose(*steps, cnn, ExcludeTransform("depth")))
+
+
+def make_optimizer(config: TrainConfig, parameters: Any
+                   ) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.StepLR]:
+    """The optimizer of ``optim`` and its step schedule (stepped once per iteration)."""
+    o = config.optim
+    if o.optimizer == "sgd":
+        optimizer: torch.optim.Optimizer = torch.optim.SGD(
+            parameters, lr=o.lr, momentum=o.momentum, weight_decay=o.weight_decay)
+    else:
+        optimizer = torch.optim.Adam(parameters, lr=o.lr, weight_decay=o.weight_decay)
+    return optimizer, torch.optim.lr_scheduler.StepLR(optimizer, o.lr_step, o.lr_gamma)
+
+
+def make_loss(config: TrainConfig, actor: QValueActor
+              ) -> tuple[DQNLoss, HardUpdate | SoftUpdate | None]:
+    """``DQNLoss`` with the discount set through ``make_value_estimator``, and its updater."""
+    c = config.loss
+    loss = DQNLoss(actor, loss_function=c.loss_function, delay_value=c.target_update != "none",
+                   double_dqn=c.double_dqn)
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=c.gamma)
+    updater: HardUpdate | SoftUpdate | None = None
+    if c.target_update == "hard":
+        updater = HardUpdate(loss, value_network_update_interval=c.target_update_interval)
+    elif c.target_update == "soft":
+        updater = SoftUpdate(loss, tau=c.tau)
+    return loss, updater
+
+
+@dataclass
+class Episode:
+    """One greedy test episode.
+
+    Attributes:
+        score: Sum of rewards (the paper's test score).
+        steps: Steps taken.
+        cause: Termination cause (0 = none: the step cap was reached).
+        path: Poses (steps + 1, 3) from the start.
+    """
+
+    score: float
+    steps: int
+    cause: int
+    path: np.ndarray
+
+
+def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int
+                 ) -> list[Episode]:
+    """Greedy episodes (no exploration) of at most ``max_steps`` steps."""
+    results = []
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        for _ in range(episodes):
+            td = env.rollout(max_steps, actor, break_when_any_done=True)
+            path = torch.cat([td["pose"][:1], td["next", "pose"]]).numpy()
+            results.append(Episode(float(td["next", "reward"].sum()), td.shape[0],
+                                   int(td["next", "termination_cause"][-1]), path))
+    return results
+
+
+def sample_test_states(env: TransformedEnv, count: int, seed: int) -> torch.Tensor:
+    """A fixed set of feature maps from a seeded random drive (the Fig. 5 test set)."""
+    generator = torch.Generator().manual_seed(seed)
+    states: list[torch.Tensor] = []
+    td = env.reset()
+    while len(states) < count:
+        states.append(td["features"])
+        action = torch.randint(3, (), generator=generator)
+        td = env.step(td.set("action", action))["next"]
+        if td["done"].item():
+            td = env.reset()
+    return torch.stack(states)
+
+
+def _save(payload: dict[str, Any], path: Path) -> None:
+    partial = path.with_name(path.name + ".partial")
+    torch.save(payload, partial)
+    partial.replace(path)
+
+
+def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
+          progress: bool = True) -> dict[str, Any]:
+    """Run Algorithm 1 and write the run folder.
+
+    The folder gets ``config.yaml``, CSV scalars (``scalars/loss.csv`` every iteration,
+    ``scalars/q_left.csv`` etc. at each checkpoint, ``scalars/test_score.csv`` at each test),
+    ``checkpoints/iter_XXXXXX.pt`` (Q-network weights) every ``eval.checkpoint_interval``
+    iterations, ``tests.json`` (every test episode) and ``summary.json``.
+
+    Returns:
+        The summary: final and best mean test scores, iterations, wall time.
+    """
+    run_dir = Path(run_dir)
+    (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+    dump_config(config, run_dir / "config.yaml")
+    torch.manual_seed(config.seed)
+    env = make_env(config.env, config.seed)
+    test_env = make_env(config.env, config.seed + 1, max_episode_steps=config.eval.test_max_steps)
+    test_states = sample_test_states(test_env, config.eval.qvalue_states, config.seed)
+    torch.save(test_states, run_dir / "qvalue_states.pt")
+    actor = make_qvalue_actor(env.action_spec, config.model.hidden)
+    fpi = config.collector.frames_per_iteration
+    exploration = EGreedyModule(env.action_spec, eps_init=config.exploration.eps_init,
+                                eps_end=config.exploration.eps_end,
+                                annealing_num_steps=config.exploration.annealing_iterations * fpi)
+    loss, updater = make_loss(config, actor)
+    optimizer, scheduler = make_optimizer(config, loss.parameters())
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(config.buffer.size),
+                                    batch_size=config.buffer.batch_size)
+    iterations = config.collector.iterations
+    collector = Collector(env, TensorDictSequential(actor, exploration), frames_per_batch=fpi,
+                          total_frames=iterations * fpi,
+                          init_random_frames=config.collector.init_random_frames or None,
+                          auto_register_policy_transforms=False)
+    logger = CSVLogger(exp_name=run_dir.name, log_dir=str(run_dir.parent))
+    tests: list[dict[str, Any]] = []
+    scores: list[float] = []
+    start = time.perf_counter()
+    bar = tqdm(total=iterations, desc=f"train {config.env.world} ({preset})", unit="it",
+               disable=not progress)
+    try:
+        for iteration, data in enumerate(collector, start=1):
+            buffer.extend(data.reshape(-1))
+            exploration.step(data.numel())
+            loss_value = math.nan
+            if len(buffer) >= config.buffer.batch_size:
+                for _ in range(config.collector.updates_per_iteration):
+                    loss_value = _update(loss, optimizer, buffer.sample(), updater)
+                logger.log_scalar("loss", loss_value, step=iteration)
+                scheduler.step()  # the schedule counts iterations with gradient steps
+            if iteration % config.eval.checkpoint_interval == 0 or iteration == iterations:
+                _checkpoint(actor, test_states, iteration, run_dir, logger)
+            if iteration % config.eval.test_interval == 0 or iteration == iterations:
+                episodes = run_episodes(actor, test_env, config.eval.test_episodes,
+                                        config.eval.test_max_steps)
+                scores.append(float(np.mean([e.score for e in episodes])))
+                logger.log_scalar("test_score", scores[-1], step=iteration)
+                tests.append({"iteration": iteration, "episodes": [
+                    {"score": e.score, "steps": e.steps, "cause": e.cause,
+                     "path": e.path.round(3).tolist()} for e in episodes]})
+            bar.update()
+            bar.set_postfix(loss=f"{loss_value:.3g}", eps=f"{exploration.eps.item():.2f}",
+                            test=f"{scores[-1]:.0f}" if scores else "-")
+    finally:
+        bar.close()
+        collector.shutdown()
+        env.close()
+        test_env.close()
+    (run_dir / "tests.json").write_text(json.dumps(tests))
+    summary = {"preset": preset, "world": config.env.world, "seed": config.seed,
+               "iterations": iterations, "final_test_score": scores[-1],
+               "best_test_score": max(scores), "wall_time_s": round(time.perf_counter() - start, 1)}
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def _update(loss: DQNLoss, optimizer: torch.optim.Optimizer, batch: TensorDictBase,
+            updater: HardUpdate | SoftUpdate | None) -> float:
+    value = loss(batch)["loss"]
+    optimizer.zero_grad()
+    value.backward()
+    optimizer.step()
+    if updater is not None:
+        updater.step()
+    return float(value.detach())
+
+
+def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, run_dir: Path,
+                logger: CSVLogger) -> None:
+    """Save the Q-network weights and log the test set's mean Q-value per command (Fig. 5)."""
+    with torch.no_grad():
+        q = actor.module[0].module(test_states).mean(0)  # the QNetwork inside the actor
+    for name, value in zip(("q_left", "q_straight", "q_right"), q.tolist(), strict=True):
+        logger.log_scalar(name, value, step=iteration)
+    _save({"iteration": iteration, "actor": actor.state_dict(), "q_mean": q.tolist()},
+          run_dir / "checkpoints" / f"iter_{iteration:06d}.pt")

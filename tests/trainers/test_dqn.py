@@ -1,0 +1,70 @@
+import json
+
+import pytest
+import torch
+
+from qexplore.cli import main
+from qexplore.models import make_qvalue_actor
+from qexplore.trainers.config import load_config
+from qexplore.trainers.dqn import make_env, make_loss, train
+
+SHORT = ["collector.iterations=60", "buffer.size=50", "buffer.batch_size=8",
+         "eval.checkpoint_interval=20", "eval.test_interval=30", "eval.test_episodes=2",
+         "eval.test_max_steps=20", "eval.qvalue_states=8", "exploration.annealing_iterations=30",
+         "optim.optimizer=adam", "optim.lr=1e-3"]
+
+
+def test_short_run_writes_the_run_folder(tmp_path):
+    config, _ = load_config("paper", SHORT)
+    summary = train(config, tmp_path / "run", "paper", progress=False)
+    run = tmp_path / "run"
+    assert summary["iterations"] == 60
+    losses = (run / "scalars" / "loss.csv").read_text().splitlines()
+    assert len(losses) == 60 - 8 + 1  # one loss per iteration once the buffer holds a batch
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == [
+        "iter_000020.pt", "iter_000040.pt", "iter_000060.pt"]
+    tests = json.loads((run / "tests.json").read_text())
+    assert [t["iteration"] for t in tests] == [30, 60] and len(tests[0]["episodes"]) == 2
+    assert len((run / "scalars" / "q_left.csv").read_text().splitlines()) == 3
+    assert load_config(run / "config.yaml")[0] == config
+
+
+def test_checkpoint_weights_load_into_a_fresh_actor(tmp_path):
+    config, _ = load_config("paper", SHORT)
+    train(config, tmp_path / "run", progress=False)
+    env = make_env(config.env, seed=0)
+    try:
+        actor = make_qvalue_actor(env.action_spec, config.model.hidden)
+        state = torch.load(tmp_path / "run" / "checkpoints" / "iter_000060.pt", weights_only=True)
+        actor.load_state_dict(state["actor"])
+        assert actor(env.reset())["action"].item() in (0, 1, 2)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("update", ["none", "hard", "soft"])
+def test_target_network_switch(update):
+    config, _ = load_config("paper", [f"loss.target_update={update}"])
+    env = make_env(config.env, seed=0)
+    try:
+        loss, updater = make_loss(config, make_qvalue_actor(env.action_spec))
+    finally:
+        env.close()
+    assert (updater is None) == (update == "none")
+    assert loss.delay_value == (update != "none")
+    assert loss.value_estimator.gamma == pytest.approx(0.85)
+
+
+def test_train_command_refuses_to_overwrite(tmp_path, capsys):
+    args = ["train", "--world", "straight", "--quiet", f"logger.run_dir={tmp_path}", *SHORT]
+    assert main(args) == 0
+    assert "final test score" in capsys.readouterr().out
+    assert main(args) == 2
+    assert "exists already; pass --overwrite" in capsys.readouterr().err
+    assert main([*args, "--overwrite"]) == 0
+
+
+def test_train_command_rejects_bad_config_before_work(tmp_path, capsys):
+    assert main(["train", "--quiet", f"logger.run_dir={tmp_path}", "optim.lr=-1"]) == 2
+    assert "optim.lr=-1" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
