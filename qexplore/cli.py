@@ -183,6 +183,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(f"{run_dir}: final test score {summary['final_test_score']:.1f}, best "
           f"{summary['best_test_score']:.1f}, {summary['iterations']} iterations in "
           f"{summary['wall_time_s']:.0f} s")
+    try:
+        from qexplore.plots import plot_run
+
+        figures = plot_run(run_dir, config.env.world)
+        print("figures: " + ", ".join(f.name for f in figures))
+    except ImportError as err:
+        print(f"no figures: {err}")
     return 0
 
 

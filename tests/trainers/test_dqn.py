@@ -58,7 +58,12 @@ def test_target_network_switch(update):
 def test_train_command_refuses_to_overwrite(tmp_path, capsys):
     args = ["train", "--world", "straight", "--quiet", f"logger.run_dir={tmp_path}", *SHORT]
     assert main(args) == 0
-    assert "final test score" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "final test score" in out
+    assert "figures: fig4_loss.png, fig5_qvalues.png, fig6_scores.png, trajectories.png" in out
+    run = next(tmp_path.iterdir())
+    for name in ("fig4_loss.png", "fig5_qvalues.png", "fig6_scores.png", "trajectories.png"):
+        assert (run / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert main(args) == 2
     assert "exists already; pass --overwrite" in capsys.readouterr().err
     assert main([*args, "--overwrite"]) == 0

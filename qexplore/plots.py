@@ -1,0 +1,113 @@
+"""Figures of a run folder, drawn like the paper's (needs ``pip install qexplore[plots]``).
+
+- ``fig4_loss.png``: batch loss per iteration, raw and smoothed (Fig. 4);
+- ``fig5_qvalues.png``: mean Q-value of the fixed test set per command at each checkpoint (Fig. 5);
+- ``fig6_scores.png``: mean score of the greedy test episodes (Fig. 6);
+- ``trajectories.png``: the last test episodes' paths on the top-down map, collisions marked.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from qexplore.envs.topdown import TopDownRenderer
+from qexplore.envs.worlds import resolve_world
+from qexplore.models.cnn import CLASSES
+
+
+def _pyplot():  # type: ignore[no-untyped-def]
+    try:
+        import matplotlib
+    except ImportError:
+        raise ImportError("Figures need matplotlib: pip install 'qexplore[plots]'") from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def read_scalar(run_dir: str | Path, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Steps and values of ``scalars/<name>.csv`` (empty arrays if it is missing)."""
+    path = Path(run_dir) / "scalars" / f"{name}.csv"
+    if not path.is_file() or not path.read_text().strip():
+        return np.zeros(0), np.zeros(0)
+    data = np.loadtxt(path, delimiter=",", ndmin=2)
+    return data[:, 0], data[:, 1]
+
+
+def smooth(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing moving average (the first points average what exists so far)."""
+    if len(values) == 0:
+        return values
+    cumulative = np.cumsum(np.insert(values, 0, 0.0))
+    counts = np.minimum(np.arange(1, len(values) + 1), window)
+    return (cumulative[1:] - cumulative[np.arange(1, len(values) + 1) - counts]) / counts
+
+
+def plot_run(run_dir: str | Path, world: str) -> list[Path]:
+    """Draw the four figures of a run folder next to its data; returns their paths."""
+    plt = _pyplot()
+    run_dir = Path(run_dir)
+    written = []
+
+    steps, loss = read_scalar(run_dir, "loss")
+    fig, ax = plt.subplots(figsize=(6, 3.6), constrained_layout=True)
+    ax.plot(steps, loss, color="0.75", linewidth=0.6, label="batch loss")
+    ax.plot(steps, smooth(loss, 100), color="C0", label="moving average (100)")
+    ax.set(xlabel="iteration", ylabel="loss", title=f"Fig. 4: batch loss, {world}")
+    if len(loss) and loss.min() > 0:
+        ax.set_yscale("log")
+    ax.legend()
+    written.append(_save(fig, run_dir / "fig4_loss.png", plt))
+
+    fig, ax = plt.subplots(figsize=(6, 3.6), constrained_layout=True)
+    for command in CLASSES:
+        s, q = read_scalar(run_dir, f"q_{command}")
+        ax.plot(s, q, marker=".", label=command)
+    ax.set(xlabel="iteration", ylabel="mean Q-value of the test set",
+           title=f"Fig. 5: Q-values, {world}")
+    ax.legend()
+    written.append(_save(fig, run_dir / "fig5_qvalues.png", plt))
+
+    s, score = read_scalar(run_dir, "test_score")
+    fig, ax = plt.subplots(figsize=(6, 3.6), constrained_layout=True)
+    ax.plot(s, score, marker="o")
+    ax.set(xlabel="iteration", ylabel="mean test score", title=f"Fig. 6: test score, {world}")
+    written.append(_save(fig, run_dir / "fig6_scores.png", plt))
+
+    tests = json.loads((run_dir / "tests.json").read_text()) if \
+        (run_dir / "tests.json").is_file() else []
+    if tests:
+        written.append(plot_trajectories(tests[-1], world, run_dir / "trajectories.png"))
+    return written
+
+
+def plot_trajectories(test: dict, world: str, path: Path) -> Path:
+    """The paths of one test round on the top-down map; a red x where an episode collided."""
+    plt = _pyplot()
+    renderer = TopDownRenderer(resolve_world(world), max_pixels=800)
+    fig, ax = plt.subplots(figsize=(6, 6 * renderer.shape[0] / renderer.shape[1] + 0.6),
+                           constrained_layout=True)
+    ax.imshow(renderer.draw(show_start=True))
+    for i, episode in enumerate(test["episodes"]):
+        poses = np.asarray(episode["path"])
+        rows, cols = renderer.to_pixels(poses[:, 0], poses[:, 1])
+        ax.plot(cols, rows, linewidth=1.5, label=f"episode {i + 1}: {episode['steps']} steps, "
+                                                 f"score {episode['score']:.0f}")
+        if episode["cause"] != 0:
+            ax.plot(cols[-1], rows[-1], "rx", markersize=10, markeredgewidth=2)
+    ax.set_axis_off()
+    ax.set_title(f"test episodes at iteration {test['iteration']}, {world} (x: collision)")
+    ax.legend(loc="lower center", fontsize=7, bbox_to_anchor=(0.5, -0.02), ncol=2)
+    return _save(fig, path, plt)
+
+
+def _save(fig, path: Path, plt) -> Path:  # type: ignore[no-untyped-def]
+    partial = path.with_name(path.stem + ".partial.png")
+    fig.savefig(partial, dpi=100)
+    plt.close(fig)
+    partial.replace(path)
+    return path
