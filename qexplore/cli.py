@@ -6,6 +6,7 @@ Commands:
     collect   record expert-labelled depth frames (stage 1 data)
     pretrain  train the depth CNN of Fig. 1 on them and save its weights
     train     train the Q-network (Algorithm 1) from a preset, writing runs/<name>/
+    evaluate  greedy test episodes of a trained run or checkpoint in any world
 """
 
 from __future__ import annotations
@@ -193,6 +194,37 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """Run greedy episodes of a checkpoint and print a table and a summary."""
+    import dataclasses
+
+    from qexplore.trainers.config import load_config
+    from qexplore.trainers.dqn import find_checkpoint, load_actor, make_env, run_episodes
+
+    checkpoint, run_dir = find_checkpoint(args.run)
+    config, _ = load_config(run_dir / "config.yaml")
+    env_section = dataclasses.replace(config.env, world=args.world or config.env.world,
+                                      start_jitter_xy=args.jitter[0],
+                                      start_jitter_yaw=args.jitter[1],
+                                      noise=args.noise or config.env.noise)
+    env = make_env(env_section, args.seed, max_episode_steps=args.max_steps)
+    try:
+        actor = load_actor(checkpoint, config, env.action_spec)
+        episodes = run_episodes(actor, env, args.episodes, args.max_steps)
+    finally:
+        env.close()
+    ends = {0: "step cap", 1: "depth", 2: "contact", 3: "stuck"}
+    print(f"{checkpoint} in {env_section.world} (seed {args.seed}, cap {args.max_steps} steps)")
+    print("| episode | steps | score | end |\n|---:|---:|---:|---|")
+    for i, e in enumerate(episodes):
+        print(f"| {i} | {e.steps} | {e.score:.0f} | {ends[e.cause]} |")
+    scores = np.array([e.score for e in episodes])
+    survived = sum(e.cause == 0 for e in episodes)
+    print(f"\nmean score {scores.mean():.1f} +- {scores.std():.1f}; {survived} of "
+          f"{len(episodes)} episodes reached the step cap")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
     parser = argparse.ArgumentParser(
@@ -249,6 +281,18 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(func=cmd_train)
+
+    ev = sub.add_parser("evaluate", help="greedy test episodes of a run or checkpoint")
+    ev.add_argument("run", metavar="RUN_OR_CHECKPOINT",
+                    help="a run folder (its latest checkpoint) or a checkpoint file")
+    ev.add_argument("--world", help="world to test in (default: the training world)")
+    ev.add_argument("--episodes", type=int, default=5)
+    ev.add_argument("--max-steps", type=int, default=1000, help="step cap per episode")
+    ev.add_argument("--seed", type=int, default=0, help="seed of the start jitter")
+    ev.add_argument("--jitter", type=float, nargs=2, default=(0.1, 0.1), metavar=("XY", "YAW"),
+                    help="start jitter in metres and radians (default 0.1 0.1)")
+    ev.add_argument("--noise", action="store_true", help="add DepthNoise")
+    ev.set_defaults(func=cmd_evaluate)
     return parser
 
 

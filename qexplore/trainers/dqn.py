@@ -215,6 +215,40 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     return summary
 
 
+def find_checkpoint(run_or_checkpoint: str | Path) -> tuple[Path, Path]:
+    """The checkpoint file and its run folder, for a run folder (latest checkpoint) or a file.
+
+    Raises:
+        ValueError: If the path is neither a run folder with checkpoints nor a checkpoint file.
+    """
+    path = Path(run_or_checkpoint)
+    if path.is_dir():
+        found = sorted((path / "checkpoints").glob("iter_*.pt"))
+        if not found:
+            raise ValueError(f"{path} has no checkpoints/iter_*.pt; is it a qexplore run folder?")
+        return found[-1], path
+    if path.is_file() and path.parent.name == "checkpoints":
+        return path, path.parent.parent
+    raise ValueError(f"{str(path)!r} is neither a run folder nor a checkpoint file "
+                     "(runs/<name>/checkpoints/iter_XXXXXX.pt).")
+
+
+def load_actor(checkpoint: Path, config: TrainConfig, action_spec: Any) -> QValueActor:
+    """A Q-network actor with the weights of ``checkpoint``.
+
+    Raises:
+        ValueError: If the file is truncated, corrupt or of another architecture.
+    """
+    actor = make_qvalue_actor(action_spec, config.model.hidden)
+    try:
+        state = torch.load(checkpoint, map_location="cpu", weights_only=True)
+        actor.load_state_dict(state["actor"])
+    except Exception as err:  # torch raises many types for damaged or foreign files
+        raise ValueError(f"Cannot load Q-network weights from {checkpoint} (truncated, corrupt "
+                         f"or another architecture?): {type(err).__name__}: {err}") from None
+    return actor
+
+
 def _update(loss: DQNLoss, optimizer: torch.optim.Optimizer, batch: TensorDictBase,
             updater: HardUpdate | SoftUpdate | None) -> float:
     value = loss(batch)["loss"]

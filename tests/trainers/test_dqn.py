@@ -73,3 +73,20 @@ def test_train_command_rejects_bad_config_before_work(tmp_path, capsys):
     assert main(["train", "--quiet", f"logger.run_dir={tmp_path}", "optim.lr=-1"]) == 2
     assert "optim.lr=-1" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+def test_evaluate_command(tmp_path, capsys):
+    assert main(["train", "--quiet", f"logger.run_dir={tmp_path}", "logger.name=run", *SHORT]) == 0
+    capsys.readouterr()
+    run = tmp_path / "run"
+    assert main(["evaluate", str(run), "--world", "circular", "--episodes", "2",
+                 "--max-steps", "15"]) == 0
+    out = capsys.readouterr().out
+    assert "iter_000060.pt in circular" in out and "| episode | steps | score | end |" in out
+    assert "of 2 episodes reached the step cap" in out
+    checkpoint = run / "checkpoints" / "iter_000020.pt"
+    assert main(["evaluate", str(checkpoint), "--episodes", "1", "--max-steps", "5"]) == 0
+    checkpoint.write_bytes(checkpoint.read_bytes()[:100])  # truncate it
+    assert main(["evaluate", str(checkpoint), "--episodes", "1"]) == 2
+    assert "Cannot load Q-network weights" in capsys.readouterr().err
+    assert main(["evaluate", str(tmp_path)]) == 2
