@@ -7,6 +7,7 @@ Commands:
     pretrain  train the depth CNN of Fig. 1 on them and save its weights
     train     train the Q-network (Algorithm 1) from a preset, writing runs/<name>/
     evaluate  greedy test episodes of a trained run or checkpoint in any world
+    play      a GIF of a checkpoint driving: depth view beside the top-down view
 """
 
 from __future__ import annotations
@@ -225,6 +226,50 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_play(args: argparse.Namespace) -> int:
+    """Drive one greedy episode and write depth + top-down frames as a GIF."""
+    import dataclasses
+
+    import torch
+    from torchrl.envs import ExplorationType, set_exploration_type
+
+    from qexplore.plots import depth_to_rgb, write_video
+    from qexplore.trainers.config import load_config
+    from qexplore.trainers.dqn import find_checkpoint, load_actor, make_env
+
+    checkpoint, run_dir = find_checkpoint(args.run)
+    config, _ = load_config(run_dir / "config.yaml")
+    env_section = dataclasses.replace(config.env, world=args.world or config.env.world)
+    env = make_env(env_section, args.seed, max_episode_steps=args.max_steps)
+    # Keep the raw depth for the video: drop the transform that excludes it.
+    env.transform.pop(-1)
+    renderer = TopDownRenderer(env.base_env.world, max_pixels=240)
+    fps = 1 / env.base_env.config.control_period  # real time: one frame per command
+    frames, path = [], []
+    try:
+        actor = load_actor(checkpoint, config, env.action_spec)
+        td = env.reset()
+        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+            for _ in range(args.max_steps):
+                path.append(td["pose"].numpy())
+                depth = depth_to_rgb(td["depth"][0].numpy())
+                scale = max(1, 240 // depth.shape[0])  # show small depth images enlarged
+                depth = depth.repeat(scale, 0).repeat(scale, 1)
+                top = renderer.draw(td["pose"].numpy(), np.stack(path))
+                height = max(depth.shape[0], top.shape[0])
+                pad = [np.pad(im, ((0, height - im.shape[0]), (0, 4), (0, 0)))
+                       for im in (depth, top)]
+                frames.append(np.concatenate(pad, axis=1))
+                td = env.step(actor(td))["next"]
+                if td["done"].item():
+                    break
+    finally:
+        env.close()
+    out = write_video(frames, args.out, fps=fps)
+    print(f"{len(frames)} frames of {checkpoint.name} in {env_section.world} -> {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
     parser = argparse.ArgumentParser(
@@ -293,6 +338,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="start jitter in metres and radians (default 0.1 0.1)")
     ev.add_argument("--noise", action="store_true", help="add DepthNoise")
     ev.set_defaults(func=cmd_evaluate)
+
+    pl = sub.add_parser("play", help="GIF of a run or checkpoint driving")
+    pl.add_argument("run", metavar="RUN_OR_CHECKPOINT")
+    pl.add_argument("--world", help="world to drive in (default: the training world)")
+    pl.add_argument("--out", default="play.gif", help="output .gif")
+    pl.add_argument("--max-steps", type=int, default=300)
+    pl.add_argument("--seed", type=int, default=0)
+    pl.set_defaults(func=cmd_play)
     return parser
 
 

@@ -105,6 +105,31 @@ def plot_trajectories(test: dict, world: str, path: Path) -> Path:
     return _save(fig, path, plt)
 
 
+def depth_to_rgb(depth: np.ndarray, max_depth: float = 4.0) -> np.ndarray:
+    """(H, W) metres to an (H, W, 3) uint8 picture: near is bright, invalid (0) is black."""
+    scaled = np.where(depth > 0, 1.0 - np.clip(depth / max_depth, 0, 1) * 0.85, 0.0)
+    grey = (scaled * 255).astype(np.uint8)
+    return np.repeat(grey[..., None], 3, axis=-1)
+
+
+def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
+    """Write (H, W, 3) uint8 frames as an animated GIF (atomically)."""
+    try:
+        from PIL import Image
+    except ImportError:
+        raise ImportError("Videos need Pillow: pip install 'qexplore[plots]'") from None
+    path = Path(path)
+    if path.suffix.lower() != ".gif":
+        raise ValueError(f"Videos are written as .gif, got {path.name!r}; use a .gif name.")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(path.stem + ".partial.gif")
+    images = [Image.fromarray(f) for f in frames]
+    images[0].save(partial, save_all=True, append_images=images[1:],
+                   duration=round(1000 / fps), loop=0)
+    partial.replace(path)
+    return path
+
+
 def _save(fig, path: Path, plt) -> Path:  # type: ignore[no-untyped-def]
     partial = path.with_name(path.stem + ".partial.png")
     fig.savefig(partial, dpi=100)

@@ -90,3 +90,15 @@ def test_evaluate_command(tmp_path, capsys):
     assert main(["evaluate", str(checkpoint), "--episodes", "1"]) == 2
     assert "Cannot load Q-network weights" in capsys.readouterr().err
     assert main(["evaluate", str(tmp_path)]) == 2
+
+
+def test_play_writes_a_gif(tmp_path, capsys):
+    assert main(["train", "--quiet", f"logger.run_dir={tmp_path}", "logger.name=run", *SHORT]) == 0
+    out = tmp_path / "play.gif"
+    assert main(["play", str(tmp_path / "run"), "--world", "circular", "--max-steps", "6",
+                 "--out", str(out)]) == 0
+    from PIL import Image
+
+    with Image.open(out) as gif:
+        assert gif.n_frames >= 2 and gif.size[0] > 160  # depth beside the top-down view
+    assert main(["play", str(tmp_path / "run"), "--out", str(tmp_path / "x.mp4")]) == 2
