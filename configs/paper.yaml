@@ -36,5 +36,7 @@ eval:
   test_interval: 1000        # 5 test episodes every 1000 iterations (Fig. 6)
   test_episodes: 5
   test_max_steps: 1000
+  start_jitter_xy: 0.1       # test starts jittered: the simulator itself is deterministic
+  start_jitter_yaw: 0.1
 logger:
   backend: csv

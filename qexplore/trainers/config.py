@@ -228,6 +228,9 @@ class EvalSection:
         test_episodes: Test episodes each time (paper: 5).
         test_max_steps: Step cap of a test episode.
         qvalue_states: Size of the fixed test set of states for Fig. 5.
+        start_jitter_xy: Start position jitter of test episodes (metres). The simulator is
+            deterministic, so without jitter the test episodes would all be the same one.
+        start_jitter_yaw: Start heading jitter of test episodes (radians).
     """
 
     checkpoint_interval: int = 300
@@ -235,12 +238,16 @@ class EvalSection:
     test_episodes: int = 5
     test_max_steps: int = 1000
     qvalue_states: int = 64
+    start_jitter_xy: float = 0.1
+    start_jitter_yaw: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("checkpoint_interval", "test_interval", "test_episodes",
                      "test_max_steps", "qvalue_states"):
             _check(getattr(self, name) >= 1, f"eval.{name}", getattr(self, name),
                    "must be >= 1")
+        for name in ("start_jitter_xy", "start_jitter_yaw"):
+            _check(getattr(self, name) >= 0, f"eval.{name}", getattr(self, name), "must be >= 0")
 
 
 LOGGERS = ("csv", "tensorboard", "wandb")

@@ -7,6 +7,7 @@ other projects can reuse one by one. :func:`train` runs the loop and writes a ru
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -156,7 +157,9 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     dump_config(config, run_dir / "config.yaml")
     torch.manual_seed(config.seed)
     env = make_env(config.env, config.seed)
-    test_env = make_env(config.env, config.seed + 1, max_episode_steps=config.eval.test_max_steps)
+    test_env = make_env(dataclasses.replace(config.env, start_jitter_xy=config.eval.start_jitter_xy,
+                                            start_jitter_yaw=config.eval.start_jitter_yaw),
+                        config.seed + 1, max_episode_steps=config.eval.test_max_steps)
     test_states = sample_test_states(test_env, config.eval.qvalue_states, config.seed)
     torch.save(test_states, run_dir / "qvalue_states.pt")
     actor = make_qvalue_actor(env.action_spec, config.model.hidden)
