@@ -1,0 +1,93 @@
+"""Training iterations/s of the real loop vs the bound set by its parts measured alone.
+
+Parts, each timed on its own in this run: one env step (physics + 160 x 120 render, through
+CorridorEnv), one FrozenCNNFeatures forward (batch 1), one DQNLoss gradient step (batch 32 from a
+full buffer). The bound is 1 / (sum of the three); the loop is `qexplore.trainers.dqn.train` with
+Algorithm 1's one step and one update per iteration (evaluation pushed to the end). Also prints
+the process's peak RSS.
+
+    python benchmarks/train_throughput.py [--iterations 1500]
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import tempfile
+import time
+
+import torch
+
+from qexplore.envs import CorridorEnv
+from qexplore.models import make_qvalue_actor
+from qexplore.trainers.config import load_config
+from qexplore.trainers.dqn import make_env, make_loss, make_optimizer, train
+from qexplore.transforms import FrozenCNNFeatures
+
+
+def per_call(fn, repeats: int) -> float:
+    fn()
+    start = time.perf_counter()
+    for _ in range(repeats):
+        fn()
+    return (time.perf_counter() - start) / repeats
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--iterations", type=int, default=1500)
+    args = parser.parse_args()
+    n = args.iterations
+    overrides = [f"collector.iterations={n}", f"eval.checkpoint_interval={n}",
+                 f"eval.test_interval={n}", "eval.test_episodes=1", "eval.test_max_steps=1",
+                 "eval.qvalue_states=1", "env.world=circular", "env.max_episode_steps=200"]
+    config, _ = load_config("paper", overrides)
+
+    env = CorridorEnv("circular", width=160, height=120, max_episode_steps=None)
+    td = env.reset().set("action", torch.tensor(1))
+    steps = {"n": 0}
+
+    def env_step():
+        nonlocal td
+        out = env.step(td)["next"]
+        steps["n"] += 1
+        td = (env.reset() if out["done"].item() else out).set("action", torch.tensor(1))
+
+    t_env = per_call(env_step, 200)
+    env.close()
+    cnn = FrozenCNNFeatures()
+    depth = {"depth": torch.rand(1, 120, 160) * 4}
+    from tensordict import TensorDict
+    t_feat = per_call(lambda: cnn(TensorDict(dict(depth), [])), 200)
+
+    tenv = make_env(config.env, seed=0)
+    batch = tenv.rollout(32, break_when_any_done=False)
+    tenv.close()
+    actor = make_qvalue_actor(tenv.action_spec, config.model.hidden)
+    loss, _ = make_loss(config, actor)
+    optimizer, _ = make_optimizer(config, loss.parameters())
+
+    def grad_step():
+        value = loss(batch.clone())["loss"]
+        optimizer.zero_grad()
+        value.backward()
+        optimizer.step()
+
+    t_grad = per_call(grad_step, 200)
+    bound = 1 / (t_env + t_feat + t_grad)
+
+    with tempfile.TemporaryDirectory() as folder:
+        summary = train(config, f"{folder}/run", "paper", progress=False)
+    loop = n / summary["wall_time_s"]
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"torch threads {torch.get_num_threads()}, {n} iterations, paper preset on circular")
+    print("| part | ms |\n|---|---:|")
+    print(f"| env step (physics + 160x120 render) | {1000 * t_env:.2f} |")
+    print(f"| FrozenCNNFeatures, batch 1 | {1000 * t_feat:.2f} |")
+    print(f"| DQN gradient step, batch 32 | {1000 * t_grad:.2f} |")
+    print(f"\nbound {bound:.1f} it/s; real loop {loop:.1f} it/s; ratio {loop / bound:.2f}")
+    print(f"peak RSS {peak:.0f} MB (replay buffer holds at most {min(n, 5000)} transitions)")
+
+
+if __name__ == "__main__":
+    main()
