@@ -17,6 +17,7 @@ import tempfile
 import time
 
 import torch
+from tensordict import TensorDict
 
 from qexplore.envs import CorridorEnv
 from qexplore.models import make_qvalue_actor
@@ -45,19 +46,16 @@ def main() -> None:
 
     env = CorridorEnv("circular", width=160, height=120, max_episode_steps=None)
     td = env.reset().set("action", torch.tensor(1))
-    steps = {"n": 0}
 
     def env_step():
         nonlocal td
         out = env.step(td)["next"]
-        steps["n"] += 1
         td = (env.reset() if out["done"].item() else out).set("action", torch.tensor(1))
 
     t_env = per_call(env_step, 200)
     env.close()
     cnn = FrozenCNNFeatures()
     depth = {"depth": torch.rand(1, 120, 160) * 4}
-    from tensordict import TensorDict
     t_feat = per_call(lambda: cnn(TensorDict(dict(depth), [])), 200)
 
     tenv = make_env(config.env, seed=0)
