@@ -117,7 +117,7 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
     import torch
 
     from qexplore.models.cnn import save_cnn
-    from qexplore.trainers.collect import class_balance, collect, load_dataset
+    from qexplore.trainers.collect import class_balance, collect, describe, load_dataset
     from qexplore.trainers.pretrain import accuracy, confusion_matrix, format_confusion, pretrain
 
     torch.manual_seed(args.seed)
@@ -129,7 +129,7 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
     else:
         collect_config = CollectConfig(frames=args.frames, seed=args.seed)
         data = collect(collect_config, progress=not args.quiet)
-        dataset_meta = {"collect": collect_config.__dict__}
+        dataset_meta = describe(collect_config, data)
     print(f"dataset: {len(data)} frames; {class_balance(data['label'])}")
     cnn, report = pretrain(data, PretrainConfig(epochs=args.epochs, seed=args.seed),
                            progress=not args.quiet)
@@ -146,11 +146,12 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
                                           "confusion": matrix.tolist()}
         lines += [f"\nexpert-driven frames of {world} (never seen, {len(frames)} frames): "
                   f"accuracy {100 * accuracy(matrix):.1f}%", format_confusion(matrix)]
+    collected = dataset_meta["collect"]
     meta = {"dataset": dataset_meta, "dataset_frames": len(data), "seed": args.seed,
-            "downsample_mode": dataset_meta.get("collect", {}).get("downsample_mode", "min"),
-            "camera": [dataset_meta.get("collect", {}).get("camera_width", 160),
-                       dataset_meta.get("collect", {}).get("camera_height", 120)],
-            "depth_normalisation": f"depth / {cnn.max_depth} (metres; invalid pixels 0)",
+            "downsample_mode": collected["downsample_mode"],
+            "camera": [collected["camera_width"], collected["camera_height"]],
+            "depth_normalisation": f"invalid pixels read as {cnn.max_depth} m, then depth / "
+                                   f"{cnn.max_depth}",
             "report": report}
     save_cnn(cnn, out, meta)
     report_path = out.with_suffix(".json")
@@ -197,20 +198,12 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Run greedy episodes of a checkpoint and print a table and a summary."""
-    import dataclasses
+    from qexplore.trainers.dqn import load_run, run_episodes
 
-    from qexplore.trainers.config import load_config
-    from qexplore.trainers.dqn import find_checkpoint, load_actor, make_env, run_episodes
-
-    checkpoint, run_dir = find_checkpoint(args.run)
-    config, _ = load_config(run_dir / "config.yaml")
-    env_section = dataclasses.replace(config.env, world=args.world or config.env.world,
-                                      start_jitter_xy=args.jitter[0],
-                                      start_jitter_yaw=args.jitter[1],
-                                      noise=args.noise or config.env.noise)
-    env = make_env(env_section, args.seed, max_episode_steps=args.max_steps)
+    checkpoint, env_section, env, actor = load_run(
+        args.run, args.seed, args.max_steps, world=args.world, start_jitter_xy=args.jitter[0],
+        start_jitter_yaw=args.jitter[1], noise=args.noise or None)
     try:
-        actor = load_actor(checkpoint, config, env.action_spec)
         episodes = run_episodes(actor, env, args.episodes, args.max_steps)
     finally:
         env.close()
@@ -228,26 +221,18 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_play(args: argparse.Namespace) -> int:
     """Drive one greedy episode and write depth + top-down frames as a GIF."""
-    import dataclasses
-
     import torch
     from torchrl.envs import ExplorationType, set_exploration_type
 
     from qexplore.plots import depth_to_rgb, write_video
-    from qexplore.trainers.config import load_config
-    from qexplore.trainers.dqn import find_checkpoint, load_actor, make_env
+    from qexplore.trainers.dqn import load_run
 
-    checkpoint, run_dir = find_checkpoint(args.run)
-    config, _ = load_config(run_dir / "config.yaml")
-    env_section = dataclasses.replace(config.env, world=args.world or config.env.world)
-    env = make_env(env_section, args.seed, max_episode_steps=args.max_steps)
-    # Keep the raw depth for the video: drop the transform that excludes it.
-    env.transform.pop(-1)
+    checkpoint, env_section, env, actor = load_run(args.run, args.seed, args.max_steps,
+                                                   keep_depth=True, world=args.world)
     renderer = TopDownRenderer(env.base_env.world, max_pixels=240)
     fps = 1 / env.base_env.config.control_period  # real time: one frame per command
     frames, path = [], []
     try:
-        actor = load_actor(checkpoint, config, env.action_spec)
         td = env.reset()
         with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
             for _ in range(args.max_steps):

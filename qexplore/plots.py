@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from qexplore._atomic import atomic_path
 from qexplore.envs.topdown import TopDownRenderer
 from qexplore.envs.worlds import resolve_world
 from qexplore.models.cnn import CLASSES
@@ -121,18 +122,15 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
     path = Path(path)
     if path.suffix.lower() != ".gif":
         raise ValueError(f"Videos are written as .gif, got {path.name!r}; use a .gif name.")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(path.stem + ".partial.gif")
     images = [Image.fromarray(f) for f in frames]
-    images[0].save(partial, save_all=True, append_images=images[1:],
-                   duration=round(1000 / fps), loop=0)
-    partial.replace(path)
+    with atomic_path(path) as partial:
+        images[0].save(partial, save_all=True, append_images=images[1:],
+                       duration=round(1000 / fps), loop=0)
     return path
 
 
 def _save(fig, path: Path, plt) -> Path:  # type: ignore[no-untyped-def]
-    partial = path.with_name(path.stem + ".partial.png")
-    fig.savefig(partial, dpi=100)
+    with atomic_path(path) as partial:
+        fig.savefig(partial, dpi=100)
     plt.close(fig)
-    partial.replace(path)
     return path

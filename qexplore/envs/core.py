@@ -98,7 +98,7 @@ class CorridorSim:
         self.client.setTimeStep(self.config.physics_timestep)
         # The camera comes first: the EGL plugin only draws shapes created after it loads.
         self.camera = KinectCamera(self.client, self.config)
-        self.floor, self.wall_bodies = self._build_world()
+        self.floor = self._build_world()
         self.robot = Turtlebot(self.client, self.config)
         # Restoring this snapshot on reset makes every episode independent of the previous
         # ones (contact caches included), which keeps resets bitwise reproducible.
@@ -108,7 +108,8 @@ class CorridorSim:
         self._trail: collections.deque[np.ndarray] = collections.deque(
             maxlen=self.config.stuck_window + 1)
 
-    def _build_world(self) -> tuple[int, list[int]]:
+    def _build_world(self) -> int:
+        """Build the floor and the walls; returns the floor's body id (contact tests skip it)."""
         c = self._require_open()
         xmin, ymin, xmax, ymax = self.world.bounds(margin=5.0)
         floor_col = c.createCollisionShape(pybullet.GEOM_PLANE)
@@ -120,7 +121,6 @@ class CorridorSim:
                                                      0.001])
         floor = c.createMultiBody(0, floor_col, floor_vis,
                                   basePosition=[(xmin + xmax) / 2, (ymin + ymax) / 2, -0.001])
-        bodies = []
         walls = self.world.walls
         for i in range(0, len(walls), _BOXES_PER_BODY):
             chunk = walls[i:i + _BOXES_PER_BODY]
@@ -138,8 +138,7 @@ class CorridorSim:
             # (e.g. 17 or 33 boxes), so the colour is set afterwards.
             body = c.createMultiBody(0, col, vis)
             c.changeVisualShape(body, -1, rgbaColor=[0.85, 0.8, 0.7, 1])
-            bodies.append(body)
-        return floor, bodies
+        return floor
 
     @property
     def closed(self) -> bool:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from qexplore._atomic import atomic_path
 from qexplore.envs.worlds import World
 
 FLOOR = (245, 245, 240)
@@ -124,9 +125,6 @@ def write_png(path: str | Path, image: np.ndarray) -> Path:
 
     png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
            + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(path.name + ".partial")
-    partial.write_bytes(png)
-    partial.replace(path)
-    return path
+    with atomic_path(path) as partial:
+        partial.write_bytes(png)
+    return Path(path)

@@ -15,6 +15,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from qexplore._atomic import atomic_path
 from qexplore.envs.config import INVALID_DEPTH
 
 CLASSES = ("left", "straight", "right")
@@ -86,15 +87,12 @@ class DepthCNN(nn.Module):
 
 def save_cnn(cnn: DepthCNN, path: str | Path, meta: dict[str, Any]) -> Path:
     """Save weights, architecture and metadata to ``path`` atomically (temp file + rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     payload = {"format": FORMAT, "version": FORMAT_VERSION, "architecture": cnn.architecture(),
                "classes": list(CLASSES), "meta": meta,
                "state_dict": {k: v.detach().cpu() for k, v in cnn.state_dict().items()}}
-    partial = path.with_name(path.name + ".partial")
-    torch.save(payload, partial)
-    partial.replace(path)
-    return path
+    with atomic_path(path) as partial:
+        torch.save(payload, partial)
+    return Path(path)
 
 
 def default_weights_path() -> Path:

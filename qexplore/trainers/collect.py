@@ -130,10 +130,8 @@ def collect(config: CollectConfig, out: str | Path | None = None, progress: bool
     bar.close()
     data = TensorDict({"depth": depth, "label": label, "pose": pose, "episode": episode,
                        "executed": executed, "world": world_index}, batch_size=[n])
-    counts = torch.bincount(label, minlength=len(CLASSES)).tolist()
-    meta = {"collect": asdict(config), "classes": list(CLASSES), "class_counts": counts,
-            "episodes": ep}
     if out is not None:
+        meta = describe(config, data)
         partial = out.with_name(out.name + ".partial")
         if partial.exists():
             shutil.rmtree(partial)
@@ -141,6 +139,13 @@ def collect(config: CollectConfig, out: str | Path | None = None, progress: bool
         (partial / "dataset.json").write_text(json.dumps(meta, indent=2))
         partial.rename(out)
     return data
+
+
+def describe(config: CollectConfig, data: TensorDict) -> dict:
+    """The dataset's metadata (``dataset.json``): how it was collected and its class counts."""
+    counts = torch.bincount(data["label"], minlength=len(CLASSES)).tolist()
+    return {"collect": asdict(config), "classes": list(CLASSES), "class_counts": counts,
+            "episodes": int(data["episode"].max()) + 1}
 
 
 def load_dataset(path: str | Path) -> tuple[TensorDict, dict]:

@@ -19,6 +19,7 @@ from typing import Any
 
 import yaml
 
+from qexplore._atomic import atomic_path
 from qexplore.envs.worlds import resolve_world
 from qexplore.transforms.depth_downsample import MODES
 
@@ -418,8 +419,6 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
 
 def dump_config(config: TrainConfig, path: str | Path) -> Path:
     """Write the resolved config as YAML, atomically (temp file + rename)."""
-    path = Path(path)
-    partial = path.with_name(path.name + ".partial")
-    partial.write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
-    partial.replace(path)
-    return path
+    with atomic_path(path) as partial:
+        partial.write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+    return Path(path)

@@ -33,22 +33,24 @@ from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 from torchrl.record.loggers import CSVLogger
 from tqdm import tqdm
 
+from qexplore._atomic import atomic_path
 from qexplore.envs import CorridorEnv
 from qexplore.models import make_qvalue_actor
-from qexplore.trainers.config import EnvSection, TrainConfig, dump_config
+from qexplore.trainers.config import EnvSection, TrainConfig, dump_config, load_config
 from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
 
 CNN_INPUT = (120, 160)
 
 
-def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None
-             ) -> TransformedEnv:
+def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
+             keep_depth: bool = False) -> TransformedEnv:
     """The corridor env with the perception pipeline; raw depth is dropped after the CNN.
 
     Args:
         env: The env section of the config.
         seed: Seed of the start jitter and of the depth noise.
         max_episode_steps: Overrides ``env.max_episode_steps`` (test episodes use the cap).
+        keep_depth: Keep the downsampled depth in the output (for videos).
     """
     base = CorridorEnv(env.world, width=env.camera_width, height=env.camera_height,
                        max_episode_steps=max_episode_steps or env.max_episode_steps,
@@ -59,8 +61,10 @@ def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None
     steps = [DepthDownsample(CNN_INPUT, mode=env.downsample_mode)]
     if env.noise:
         steps.append(DepthNoise(seed=seed))
-    # The replay buffer then stores features only, not the depth they came from.
-    return TransformedEnv(base, Compose(*steps, cnn, ExcludeTransform("depth")))
+    steps.append(cnn)
+    if not keep_depth:  # the replay buffer then stores features only, not their depth
+        steps.append(ExcludeTransform("depth"))
+    return TransformedEnv(base, Compose(*steps))
 
 
 def make_optimizer(config: TrainConfig, parameters: Any
@@ -132,12 +136,6 @@ def sample_test_states(env: TransformedEnv, count: int, seed: int) -> torch.Tens
         if td["done"].item():
             td = env.reset()
     return torch.stack(states)
-
-
-def _save(payload: dict[str, Any], path: Path) -> None:
-    partial = path.with_name(path.name + ".partial")
-    torch.save(payload, partial)
-    partial.replace(path)
 
 
 def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
@@ -252,6 +250,29 @@ def load_actor(checkpoint: Path, config: TrainConfig, action_spec: Any) -> QValu
     return actor
 
 
+def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
+             keep_depth: bool = False, **env_changes: Any
+             ) -> tuple[Path, EnvSection, TransformedEnv, QValueActor]:
+    """Load a trained run: its checkpoint, an env built from its config, and the actor.
+
+    ``env_changes`` replace fields of the run's env section; ``None`` values keep the run's.
+
+    Raises:
+        ValueError: For a missing run, checkpoint or config, or damaged weights.
+    """
+    checkpoint, run_dir = find_checkpoint(run_or_checkpoint)
+    config, _ = load_config(run_dir / "config.yaml")
+    changes = {key: value for key, value in env_changes.items() if value is not None}
+    env_section = dataclasses.replace(config.env, **changes)
+    env = make_env(env_section, seed, max_episode_steps=max_steps, keep_depth=keep_depth)
+    try:
+        actor = load_actor(checkpoint, config, env.action_spec)
+    except ValueError:
+        env.close()
+        raise
+    return checkpoint, env_section, env, actor
+
+
 def _update(loss: DQNLoss, optimizer: torch.optim.Optimizer, batch: TensorDictBase,
             updater: HardUpdate | SoftUpdate | None) -> float:
     value = loss(batch)["loss"]
@@ -270,5 +291,6 @@ def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, r
         q = actor.module[0].module(test_states).mean(0)  # the QNetwork inside the actor
     for name, value in zip(("q_left", "q_straight", "q_right"), q.tolist(), strict=True):
         logger.log_scalar(name, value, step=iteration)
-    _save({"iteration": iteration, "actor": actor.state_dict(), "q_mean": q.tolist()},
-          run_dir / "checkpoints" / f"iter_{iteration:06d}.pt")
+    with atomic_path(run_dir / "checkpoints" / f"iter_{iteration:06d}.pt") as partial:
+        torch.save({"iteration": iteration, "actor": actor.state_dict(), "q_mean": q.tolist()},
+                   partial)
