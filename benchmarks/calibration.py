@@ -13,6 +13,6 @@ if __name__ == "__main__":
           f"period {config.control_period} s ({config.linear_speed * config.control_period:.2f}"
           " m per step)")
     print(f"straight: driving straight ends at the end wall after {result.straight_steps} steps "
-          "(paper: about 30; target 28-32)")
+          "(paper: 30 rewarded steps, then the end: score -20)")
     print(f"circular: centre-line lap in {result.circular_lap_steps} steps "
           "(paper: about 130; target 120-140)")

@@ -6,6 +6,7 @@ Commands:
     collect   record expert-labelled depth frames (stage 1 data)
     pretrain  train the depth CNN of Fig. 1 on them and save its weights
     train     train the Q-network (Algorithm 1) from a preset, writing runs/<name>/
+    reproduce the paper end to end: both worlds, Figs. 4-6, results beside the paper's
     evaluate  greedy test episodes of a trained run or checkpoint in any world
     play      a GIF of a checkpoint driving: depth view beside the top-down view
 """
@@ -17,6 +18,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -168,6 +170,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     from qexplore.trainers.config import load_config
     from qexplore.trainers.dqn import train
 
+    if args.resume:
+        return _resume(args)
     overrides = list(args.overrides)
     if args.world:
         overrides.append(f"env.world={args.world}")
@@ -183,16 +187,63 @@ def cmd_train(args: argparse.Namespace) -> int:
                              "it or logger.name=... for a new one.")
         shutil.rmtree(run_dir)
     summary = train(config, run_dir, preset, progress=not args.quiet)
+    return _finish(run_dir, summary)
+
+
+def _resume(args: argparse.Namespace) -> int:
+    """``qexplore train --resume RUN``: continue a stopped run with its saved config."""
+    from qexplore.trainers.config import load_config
+    from qexplore.trainers.dqn import train
+
+    if args.overrides or args.world or args.seed is not None or args.overwrite:
+        raise ValueError("--resume continues a run with the config saved in its folder; it "
+                         "takes no overrides, --world, --seed or --overwrite.")
+    run_dir = Path(args.resume)
+    if not (run_dir / "config.yaml").is_file():
+        raise ValueError(f"{run_dir} is not a qexplore run folder (no config.yaml).")
+    config, _ = load_config(run_dir / "config.yaml")
+    summary = train(config, run_dir, progress=not args.quiet, resume=True)
+    return _finish(run_dir, summary)
+
+
+def _finish(run_dir: Path, summary: dict[str, Any]) -> int:
+    """Print a finished run's summary; write its figures, ``results.md`` and video."""
+    from qexplore.trainers.report import write_results
+
     print(f"{run_dir}: final test score {summary['final_test_score']:.1f}, best "
           f"{summary['best_test_score']:.1f}, {summary['iterations']} iterations in "
           f"{summary['wall_time_s']:.0f} s")
     try:
         from qexplore.plots import plot_run
 
-        figures = plot_run(run_dir, config.env.world)
+        figures = plot_run(run_dir, summary["world"])
         print("figures: " + ", ".join(f.name for f in figures))
     except ImportError as err:
         print(f"no figures: {err}")
+    print(f"results: {write_results(run_dir)}")
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Stage 2 of the paper on straight and circular (optionally stage 1 first), one table."""
+    from qexplore.trainers.reproduce import plan, reproduce
+
+    out = Path(args.out)
+    overrides = list(args.overrides)
+    if args.pretrain:
+        overrides.append(f"env.cnn_weights={out / 'pretrain' / 'depth_cnn.pt'}")
+    jobs = plan(out, args.preset, args.worlds, args.seeds, overrides)  # validated first
+    start = time.perf_counter()
+    if args.pretrain:
+        weights = out / "pretrain" / "depth_cnn.pt"
+        if args.overwrite or not weights.is_file():
+            pretrain_args = build_parser().parse_args(
+                ["pretrain", "--out", str(weights), "--overwrite"] + (["--quiet"] * args.quiet))
+            cmd_pretrain(pretrain_args)
+    table = reproduce(jobs, args.preset, workers=args.workers, overwrite=args.overwrite,
+                      progress=not args.quiet)
+    print(table.read_text().split("\n\nRuns:")[0])
+    print(f"\n{table} ({time.perf_counter() - start:.0f} s in all)")
     return 0
 
 
@@ -221,37 +272,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_play(args: argparse.Namespace) -> int:
     """Drive one greedy episode and write depth + top-down frames as a GIF."""
-    import torch
-    from torchrl.envs import ExplorationType, set_exploration_type
+    from qexplore.plots import write_video
+    from qexplore.trainers.report import ENDS, drive
 
-    from qexplore.plots import depth_to_rgb, write_video
-    from qexplore.trainers.dqn import load_run
-
-    checkpoint, env_section, env, actor = load_run(args.run, args.seed, args.max_steps,
-                                                   keep_depth=True, world=args.world)
-    renderer = TopDownRenderer(env.base_env.world, max_pixels=240)
-    fps = 1 / env.base_env.config.control_period  # real time: one frame per command
-    frames, path = [], []
-    try:
-        td = env.reset()
-        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-            for _ in range(args.max_steps):
-                path.append(td["pose"].numpy())
-                depth = depth_to_rgb(td["depth"][0].numpy())
-                scale = max(1, 240 // depth.shape[0])  # show small depth images enlarged
-                depth = depth.repeat(scale, 0).repeat(scale, 1)
-                top = renderer.draw(td["pose"].numpy(), np.stack(path))
-                height = max(depth.shape[0], top.shape[0])
-                pad = [np.pad(im, ((0, height - im.shape[0]), (0, 4), (0, 0)))
-                       for im in (depth, top)]
-                frames.append(np.concatenate(pad, axis=1))
-                td = env.step(actor(td))["next"]
-                if td["done"].item():
-                    break
-    finally:
-        env.close()
-    out = write_video(frames, args.out, fps=fps)
-    print(f"{len(frames)} frames of {checkpoint.name} in {env_section.world} -> {out}")
+    recorded = drive(args.run, args.max_steps, args.seed, world=args.world)
+    out = write_video(recorded.frames, args.out, fps=recorded.fps)
+    print(f"{recorded.steps} steps, score {recorded.score:.0f}, ends: {ENDS[recorded.cause]}"
+          f" -> {out}")
     return 0
 
 
@@ -309,8 +336,26 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--world", help="shorthand for env.world=WORLD")
     tr.add_argument("--seed", type=int, help="shorthand for seed=SEED")
     tr.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
+    tr.add_argument("--resume", metavar="RUN", help="continue a stopped run folder exactly "
+                    "where its last resume point left it (its saved config is used)")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(func=cmd_train)
+
+    rp = sub.add_parser("reproduce", help="the paper's stage 2 on straight and circular, "
+                        "figures and a results table beside the paper's numbers")
+    rp.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
+                    help="dotted config overrides applied to every run")
+    rp.add_argument("--preset", default="paper", help="preset name in configs/ or a YAML path")
+    rp.add_argument("--seeds", type=int, nargs="+", default=[0], help="training seeds")
+    rp.add_argument("--worlds", nargs="+", default=["straight", "circular"])
+    rp.add_argument("--out", default="runs/reproduce", help="output folder")
+    rp.add_argument("--workers", type=int, help="runs at a time (default: one per CPU core)")
+    rp.add_argument("--pretrain", action="store_true",
+                    help="retrain the depth CNN first (stage 1) instead of the shipped weights")
+    rp.add_argument("--overwrite", action="store_true",
+                    help="start again instead of reusing finished and resuming stopped runs")
+    rp.add_argument("--quiet", action="store_true", help="no progress bars")
+    rp.set_defaults(func=cmd_reproduce)
 
     ev = sub.add_parser("evaluate", help="greedy test episodes of a run or checkpoint")
     ev.add_argument("run", metavar="RUN_OR_CHECKPOINT",
@@ -342,6 +387,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as err:
         print(f"qexplore {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except RuntimeError as err:
+        from qexplore.trainers.dqn import TrainingInterrupted
+
+        if not isinstance(err, TrainingInterrupted):
+            raise
+        print(f"qexplore {args.command}: {err}", file=sys.stderr)
+        return 130  # the shell's status for a run stopped by SIGINT
 
 
 if __name__ == "__main__":

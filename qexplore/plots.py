@@ -86,6 +86,67 @@ def plot_run(run_dir: str | Path, world: str) -> list[Path]:
     return written
 
 
+def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
+    """Figs. 4-6 of several runs, one column per world, seeds overlaid; returns the paths.
+
+    Written as ``paper_fig4_loss.png``, ``paper_fig5_qvalues.png`` and
+    ``paper_fig6_scores.png`` in ``out``; Fig. 6 marks the paper's own score.
+
+    Args:
+        runs: Run folder -> its world.
+        out: Folder for the figures.
+    """
+    from qexplore.trainers.report import PAPER
+
+    plt = _pyplot()
+    out = Path(out)
+    worlds = list(dict.fromkeys(runs.values()))
+    by_world = {w: [r for r, rw in runs.items() if rw == w] for w in worlds}
+
+    def figure(title: str):  # type: ignore[no-untyped-def]
+        fig, axes = plt.subplots(1, len(worlds), figsize=(5.2 * len(worlds), 3.6),
+                                 constrained_layout=True, squeeze=False)
+        fig.suptitle(title)
+        return fig, axes[0]
+
+    written = []
+    fig, axes = figure("Fig. 4: batch loss (grey: raw, first seed; lines: moving average of 100)")
+    for ax, world in zip(axes, worlds, strict=True):
+        for i, run in enumerate(by_world[world]):
+            steps, loss = read_scalar(run, "loss")
+            if i == 0:
+                ax.plot(steps, loss, color="0.8", linewidth=0.5)
+            ax.plot(steps, smooth(loss, 100), linewidth=1, label=run.name)
+        ax.set(xlabel="iteration", ylabel="loss", title=world, yscale="log")
+        ax.legend(fontsize=7)
+    written.append(_save(fig, out / "paper_fig4_loss.png", plt))
+
+    fig, axes = figure("Fig. 5: mean Q-value of the fixed test states (mean over seeds)")
+    for ax, world in zip(axes, worlds, strict=True):
+        for command in CLASSES:
+            series = [read_scalar(run, f"q_{command}") for run in by_world[world]]
+            length = min(len(s[1]) for s in series)
+            ax.plot(series[0][0][:length], np.mean([s[1][:length] for s in series], axis=0),
+                    marker=".", label=command)
+        ax.set(xlabel="iteration", ylabel="mean Q-value", title=world)
+        ax.legend(fontsize=7)
+    written.append(_save(fig, out / "paper_fig5_qvalues.png", plt))
+
+    fig, axes = figure("Fig. 6: mean score of the greedy test episodes")
+    for ax, world in zip(axes, worlds, strict=True):
+        for run in by_world[world]:
+            steps, score = read_scalar(run, "test_score")
+            ax.plot(steps, score, marker="o", markersize=3, linewidth=1, label=run.name)
+        if world in PAPER:
+            stat, value, _ = PAPER[world]
+            ax.axhline(value, color="k", linestyle="--", linewidth=1,
+                       label=f"paper ({stat}): {value:g}")
+        ax.set(xlabel="iteration", ylabel="mean test score", title=world)
+        ax.legend(fontsize=7)
+    written.append(_save(fig, out / "paper_fig6_scores.png", plt))
+    return written
+
+
 def plot_trajectories(test: dict, world: str, path: Path) -> Path:
     """The paths of one test round on the top-down map; a red x where an episode collided."""
     plt = _pyplot()

@@ -1,9 +1,10 @@
 """Calibration of speed and control period against the paper's step counts (Sec. IV.B).
 
-The paper's robot reaches the end of the straight corridor in about 30 steps and needs about
-130 steps for one lap of the circular corridor. :func:`measure` drives the default robot
-straight down ``straight`` and follows the centre line of ``circular`` with a privileged
-controller, and reports both counts (``python benchmarks/calibration.py`` prints them).
+The paper's robot reaches the end of the straight corridor after 30 rewarded steps (test score
+30 - 50 = -20, Fig. 6) and needs about 130 steps for one lap of the circular corridor.
+:func:`measure` drives the default robot straight down ``straight`` and follows the centre
+line of ``circular`` with a privileged controller, and reports both counts
+(``python benchmarks/calibration.py`` prints them).
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ import sys
 from dataclasses import dataclass
 from enum import IntEnum
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pybullet
@@ -105,6 +106,9 @@ class CorridorSim:
         self._initial_state = self.client.saveState()
         self.rng = np.random.default_rng()
         self.steps = 0
+        # What snapshot() needs to rebuild the episode: its start pose and every command.
+        self._episode_start: tuple[float, float, float] | None = None
+        self._episode_actions: list[int] = []
         self._trail: collections.deque[np.ndarray] = collections.deque(
             maxlen=self.config.stuck_window + 1)
 
@@ -168,7 +172,9 @@ class CorridorSim:
         """Start an episode at ``pose`` (default: the jittered world start)."""
         client = self._require_open()
         client.restoreState(self._initial_state)
-        self.robot.place(*(pose if pose is not None else self.start_pose()))
+        self._episode_start = pose if pose is not None else self.start_pose()
+        self._episode_actions = []
+        self.robot.place(*self._episode_start)
         self.steps = 0
         self._trail.clear()
         return self._observe(reward=0.0, check=False)
@@ -190,7 +196,45 @@ class CorridorSim:
         for _ in range(cfg.substeps):
             client.stepSimulation()
         self.steps += 1
+        self._episode_actions.append(action)
         return self._observe(reward=cfg.step_reward, check=True)
+
+    def snapshot(self) -> dict[str, Any]:
+        """Everything :meth:`restore` needs to bring a sim of the same world back to this moment.
+
+        PyBullet cannot serialise its solver state, so the snapshot holds the episode's start
+        pose and commands instead, and :meth:`restore` replays them: the simulation is
+        deterministic, so the replayed state is bitwise the same. Plain Python values only.
+        """
+        return {"episode_start": self._episode_start, "actions": list(self._episode_actions),
+                "rng": self.rng.bit_generator.state}
+
+    def restore(self, snapshot: dict[str, Any]) -> StepResult | None:
+        """Return to the moment of a :meth:`snapshot` (the same world and config).
+
+        Returns:
+            The observation of that moment, or ``None`` if the snapshot precedes any reset.
+
+        Raises:
+            ValueError: If the snapshot is malformed or its commands end the episode early
+                (it came from another world or config).
+        """
+        try:
+            start, actions, rng = snapshot["episode_start"], snapshot["actions"], snapshot["rng"]
+        except (KeyError, TypeError):
+            raise ValueError("Not a CorridorSim snapshot: it needs episode_start, actions "
+                             "and rng.") from None
+        result = None
+        if start is not None:
+            result = self.reset(tuple(start))
+            for i, action in enumerate(actions):
+                if result.terminated or result.truncated:
+                    raise ValueError(f"The snapshot's episode ends after {i} of its "
+                                     f"{len(actions)} commands here: it was taken in another "
+                                     "world or with another config.")
+                result = self.step(int(action))
+        self.rng.bit_generator.state = rng
+        return result
 
     def _observe(self, reward: float, check: bool) -> StepResult:
         cfg = self.config

@@ -78,7 +78,7 @@ class World:
 # Built-in worlds
 
 
-def straight_world(length: float = 4.85, width: float = 1.5, start_gap: float = 0.6,
+def straight_world(length: float = 5.0, width: float = 1.5, start_gap: float = 0.6,
                    wall_height: float = 1.0) -> World:
     """A straight dead-end corridor (paper Fig. 3a).
 

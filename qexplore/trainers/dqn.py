@@ -19,10 +19,12 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictSequential
+from torchrl.checkpoint import StopOnSignal
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import (
     Compose,
+    DTypeCastTransform,
     ExcludeTransform,
     ExplorationType,
     TransformedEnv,
@@ -36,6 +38,12 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore.envs import CorridorEnv
 from qexplore.models import make_qvalue_actor
+from qexplore.trainers.checkpoint import (
+    SimulatorState,
+    make_checkpointer,
+    resume_iteration,
+    truncate_scalars,
+)
 from qexplore.trainers.config import EnvSection, TrainConfig, dump_config, load_config
 from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
 
@@ -138,28 +146,63 @@ def sample_test_states(env: TransformedEnv, count: int, seed: int) -> torch.Tens
     return torch.stack(states)
 
 
+class TrainingInterrupted(RuntimeError):
+    """Raised when a signal stopped training; the run was saved and can be resumed."""
+
+    def __init__(self, run_dir: Path, iteration: int) -> None:
+        super().__init__(f"Training stopped at iteration {iteration}; a resume point was saved. "
+                         f"Continue with: qexplore train --resume {run_dir}")
+        self.run_dir, self.iteration = run_dir, iteration
+
+
 def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
-          progress: bool = True) -> dict[str, Any]:
+          progress: bool = True, resume: bool = False) -> dict[str, Any]:
     """Run Algorithm 1 and write the run folder.
 
     The folder gets ``config.yaml``, CSV scalars (``scalars/loss.csv`` every iteration,
     ``scalars/q_left.csv`` etc. at each checkpoint, ``scalars/test_score.csv`` at each test),
     ``checkpoints/iter_XXXXXX.pt`` (Q-network weights) every ``eval.checkpoint_interval``
-    iterations, ``tests.json`` (every test episode) and ``summary.json``.
+    iterations and at each test, ``resume/`` (the two newest resume points, see
+    :mod:`qexplore.trainers.checkpoint`), ``tests.json`` (every test episode) and
+    ``summary.json``. SIGINT or SIGTERM stop the run at the end of the current iteration,
+    after saving a resume point.
+
+    Args:
+        config: The run's config.
+        run_dir: The run folder.
+        preset: Preset name, recorded in the summary (a resumed run keeps its own).
+        progress: Show a progress bar.
+        resume: Continue the run in ``run_dir`` from its newest resume point; the result is
+            the same as if it had never stopped.
 
     Returns:
         The summary: final and best mean test scores, iterations, wall time.
+
+    Raises:
+        ValueError: If ``resume`` is set and the folder has no resume point or is finished.
+        TrainingInterrupted: If a signal stopped the run.
     """
     run_dir = Path(run_dir)
+    start_iteration = resume_iteration(run_dir) if resume else 0
+    if resume and start_iteration == 0:
+        make_checkpointer(run_dir, 1, resume=True)  # raises, naming the problem
+    if start_iteration >= config.collector.iterations:
+        raise ValueError(f"{run_dir} has finished its {config.collector.iterations} iterations "
+                         "already; there is nothing to resume.")
     (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
-    dump_config(config, run_dir / "config.yaml")
+    if not resume:
+        dump_config(config, run_dir / "config.yaml")
     torch.manual_seed(config.seed)
     env = make_env(config.env, config.seed)
     test_env = make_env(dataclasses.replace(config.env, start_jitter_xy=config.eval.start_jitter_xy,
                                             start_jitter_yaw=config.eval.start_jitter_yaw),
                         config.seed + 1, max_episode_steps=config.eval.test_max_steps)
-    test_states = sample_test_states(test_env, config.eval.qvalue_states, config.seed)
-    torch.save(test_states, run_dir / "qvalue_states.pt")
+    if resume:
+        test_states = torch.load(run_dir / "qvalue_states.pt", weights_only=True)
+    else:
+        test_states = sample_test_states(test_env, config.eval.qvalue_states, config.seed)
+        with atomic_path(run_dir / "qvalue_states.pt") as partial:
+            torch.save(test_states, partial)
     actor = make_qvalue_actor(env.action_spec, config.model.hidden)
     fpi = config.collector.frames_per_iteration
     exploration = EGreedyModule(env.action_spec, eps_init=config.exploration.eps_init,
@@ -167,53 +210,106 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                                 annealing_num_steps=config.exploration.annealing_iterations * fpi)
     loss, updater = make_loss(config, actor)
     optimizer, scheduler = make_optimizer(config, loss.parameters())
-    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(config.buffer.size),
-                                    batch_size=config.buffer.batch_size)
+    buffer = make_replay_buffer(config)
     iterations = config.collector.iterations
+    random_frames = max(0, config.collector.init_random_frames - start_iteration * fpi)
     collector = Collector(env, TensorDictSequential(actor, exploration), frames_per_batch=fpi,
-                          total_frames=iterations * fpi,
-                          init_random_frames=config.collector.init_random_frames or None,
+                          total_frames=(iterations - start_iteration) * fpi,
+                          init_random_frames=random_frames or None,
                           auto_register_policy_transforms=False)
+    state: dict[str, Any] = {"iteration": 0, "preset": preset, "scores": [], "tests": [],
+                             "wall_time_s": 0.0}
+    components = dict(actor=actor, loss=loss, optimizer=optimizer, scheduler=scheduler,
+                      replay_buffer=buffer, exploration=exploration, run_state=state,
+                      simulators=SimulatorState(collector, {"train": env, "test": test_env}))
+    if updater is not None:
+        components["target_updater"] = updater
+    checkpointer = make_checkpointer(run_dir, config.eval.checkpoint_interval, resume,
+                                     **components)
+    if resume:
+        checkpointer.restore()
+        truncate_scalars(run_dir, start_iteration)
+        preset = state["preset"]
     logger = CSVLogger(exp_name=run_dir.name, log_dir=str(run_dir.parent))
-    tests: list[dict[str, Any]] = []
-    scores: list[float] = []
-    start = time.perf_counter()
-    bar = tqdm(total=iterations, desc=f"train {config.env.world} ({preset})", unit="it",
-               disable=not progress)
+    scores, tests = state["scores"], state["tests"]
+    start = time.perf_counter() - state["wall_time_s"]
+    bar = tqdm(total=iterations, initial=start_iteration, unit="it", disable=not progress,
+               desc=f"train {config.env.world} ({preset})")
     try:
-        for iteration, data in enumerate(collector, start=1):
-            buffer.extend(data.reshape(-1))
-            exploration.step(data.numel())
-            loss_value = math.nan
-            if len(buffer) >= config.buffer.batch_size:
-                for _ in range(config.collector.updates_per_iteration):
-                    loss_value = _update(loss, optimizer, buffer.sample(), updater)
-                logger.log_scalar("loss", loss_value, step=iteration)
-                scheduler.step()  # the schedule counts iterations with gradient steps
-            if iteration % config.eval.checkpoint_interval == 0 or iteration == iterations:
-                _checkpoint(actor, test_states, iteration, run_dir, logger)
-            if iteration % config.eval.test_interval == 0 or iteration == iterations:
-                episodes = run_episodes(actor, test_env, config.eval.test_episodes,
-                                        config.eval.test_max_steps)
-                scores.append(float(np.mean([e.score for e in episodes])))
-                logger.log_scalar("test_score", scores[-1], step=iteration)
-                tests.append({"iteration": iteration, "episodes": [
-                    {"score": e.score, "steps": e.steps, "cause": e.cause,
-                     "path": e.path.round(3).tolist()} for e in episodes]})
-            bar.update()
-            bar.set_postfix(loss=f"{loss_value:.3g}", eps=f"{exploration.eps.item():.2f}",
-                            test=f"{scores[-1]:.0f}" if scores else "-")
+        with StopOnSignal() as stop:
+            for iteration, data in enumerate(collector, start=start_iteration + 1):
+                loss_value = _iteration(config, data, buffer, exploration, loss, optimizer,
+                                        scheduler, updater, logger, iteration)
+                test_now = iteration % config.eval.test_interval == 0 or iteration == iterations
+                if test_now or iteration % config.eval.checkpoint_interval == 0:
+                    # Tested weights are always saved: the best test picks the video's weights.
+                    _checkpoint(actor, test_states, iteration, run_dir, logger)
+                if test_now:
+                    tests.append(_test(actor, test_env, config, iteration))
+                    scores.append(float(np.mean([e["score"] for e in tests[-1]["episodes"]])))
+                    logger.log_scalar("test_score", scores[-1], step=iteration)
+                state.update(iteration=iteration, wall_time_s=time.perf_counter() - start)
+                checkpointer.save(iteration, force=iteration == iterations or stop.requested)
+                bar.update()
+                bar.set_postfix(loss=f"{loss_value:.3g}", eps=f"{exploration.eps.item():.2f}",
+                                test=f"{scores[-1]:.0f}" if scores else "-")
+                if stop.requested and iteration < iterations:
+                    raise TrainingInterrupted(run_dir, iteration)
     finally:
         bar.close()
         collector.shutdown()
         env.close()
         test_env.close()
-    (run_dir / "tests.json").write_text(json.dumps(tests))
+    with atomic_path(run_dir / "tests.json") as partial:
+        partial.write_text(json.dumps(tests))
     summary = {"preset": preset, "world": config.env.world, "seed": config.seed,
                "iterations": iterations, "final_test_score": scores[-1],
-               "best_test_score": max(scores), "wall_time_s": round(time.perf_counter() - start, 1)}
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+               "best_test_score": max(scores), "wall_time_s": round(state["wall_time_s"], 1)}
+    with atomic_path(run_dir / "summary.json") as partial:
+        partial.write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def make_replay_buffer(config: TrainConfig) -> TensorDictReplayBuffer:
+    """The replay memory; features are stored as float16 and sampled as float32.
+
+    The 64 x 15 x 20 feature maps of an observation and of its successor are nearly all of a
+    transition's size; half precision halves the memory (5000 transitions: 384 MB instead of
+    768 MB) and the time to save a resume point.
+    """
+    keys = ["features", ("next", "features")]
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(config.buffer.size),
+                                    batch_size=config.buffer.batch_size)
+    # A replay-buffer transform runs inv() on extend and forward() on sample.
+    buffer.append_transform(DTypeCastTransform(torch.float16, torch.float32, in_keys=keys,
+                                               in_keys_inv=keys))
+    return buffer
+
+
+def _iteration(config: TrainConfig, data: TensorDictBase, buffer: TensorDictReplayBuffer,
+               exploration: EGreedyModule, loss: DQNLoss, optimizer: torch.optim.Optimizer,
+               scheduler: torch.optim.lr_scheduler.StepLR,
+               updater: HardUpdate | SoftUpdate | None, logger: CSVLogger,
+               iteration: int) -> float:
+    """Store the collected frames and take the gradient steps of one iteration (Algorithm 1)."""
+    buffer.extend(data.reshape(-1))
+    exploration.step(data.numel())
+    loss_value = math.nan
+    if len(buffer) >= config.buffer.batch_size:
+        for _ in range(config.collector.updates_per_iteration):
+            loss_value = _update(loss, optimizer, buffer.sample(), updater)
+        logger.log_scalar("loss", loss_value, step=iteration)
+        scheduler.step()  # the schedule counts iterations with gradient steps
+    return loss_value
+
+
+def _test(actor: QValueActor, test_env: TransformedEnv, config: TrainConfig, iteration: int
+          ) -> dict[str, Any]:
+    """The greedy test episodes of one test (Fig. 6), as stored in ``tests.json``."""
+    episodes = run_episodes(actor, test_env, config.eval.test_episodes, config.eval.test_max_steps)
+    return {"iteration": iteration, "episodes": [
+        {"score": e.score, "steps": e.steps, "cause": e.cause, "path": e.path.round(3).tolist()}
+        for e in episodes]}
 
 
 def find_checkpoint(run_or_checkpoint: str | Path) -> tuple[Path, Path]:

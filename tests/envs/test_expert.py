@@ -37,7 +37,7 @@ def test_expert_reaches_the_end_of_straight(capsys):
     with capsys.disabled():
         print(f"\nexpert in straight: steps {[r[0] for r in results]}, final x "
               f"{[round(float(r[2][0]), 2) for r in results]}")
-    length = 4.85
+    length = 5.0
     for _steps, cause, pose in results:
         assert cause == TerminationCause.DEPTH and pose[0] > length - 0.9  # at the end wall
 

@@ -134,7 +134,8 @@ def test_calibration_matches_the_paper_step_counts(capsys):
     with capsys.disabled():
         print(f"\ncalibration: straight end in {result.straight_steps} steps, "
               f"circular lap in {result.circular_lap_steps} steps")
-    assert 28 <= result.straight_steps <= 32 and result.straight_cause == TerminationCause.DEPTH
+    # 30 rewarded steps, then the end: the score -20 of the paper's Fig. 6.
+    assert result.straight_steps == 31 and result.straight_cause == TerminationCause.DEPTH
     assert result.circular_lap_steps is not None and 120 <= result.circular_lap_steps <= 140
 
 

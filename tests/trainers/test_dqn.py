@@ -21,13 +21,13 @@ def test_short_run_writes_the_run_folder(tmp_path):
     assert summary["iterations"] == 60
     losses = (run / "scalars" / "loss.csv").read_text().splitlines()
     assert len(losses) == 60 - 8 + 1  # one loss per iteration once the buffer holds a batch
-    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == [
-        "iter_000020.pt", "iter_000040.pt", "iter_000060.pt"]
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == [  # and at each test
+        "iter_000020.pt", "iter_000030.pt", "iter_000040.pt", "iter_000060.pt"]
     tests = json.loads((run / "tests.json").read_text())
     assert [t["iteration"] for t in tests] == [30, 60] and len(tests[0]["episodes"]) == 2
     starts = [e["path"][0] for e in tests[0]["episodes"]]
     assert starts[0] != starts[1]  # jittered test starts: the episodes differ
-    assert len((run / "scalars" / "q_left.csv").read_text().splitlines()) == 3
+    assert len((run / "scalars" / "q_left.csv").read_text().splitlines()) == 4
     assert load_config(run / "config.yaml")[0] == config
 
 

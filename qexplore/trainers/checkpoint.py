@@ -1,0 +1,132 @@
+"""Exact resume of a training run, built on TorchRL's ``torchrl.checkpoint``.
+
+A resume point holds everything the next iteration depends on: the networks and the target
+network (inside ``DQNLoss``), the optimizer and its schedule, the replay buffer, the
+exploration state, the global RNGs, the loop's counters and test results, and the part
+TorchRL cannot save by itself: where the simulators are. PyBullet cannot serialise its solver
+state, so :class:`SimulatorState` stores each episode's start pose and commands and replays
+them on load (:meth:`qexplore.envs.core.CorridorSim.snapshot`), together with the depth-noise
+generators and the collector's current observation. A resumed run therefore continues with
+the very same numbers as one that was never stopped.
+
+Resume points are written by TorchRL's :class:`~torchrl.checkpoint.RunCheckpointer` into
+``<run>/resume/``: each is staged under a hidden name and renamed into place, the two newest
+are kept, so a kill at any moment leaves the previous one intact.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import TensorDict
+from torchrl.checkpoint import (
+    Checkpoint,
+    CheckpointError,
+    GlobalRNGState,
+    RunCheckpointer,
+    resolve_checkpoint_path,
+)
+from torchrl.collectors import Collector
+from torchrl.envs import TransformedEnv
+
+from qexplore._atomic import atomic_path
+from qexplore.transforms import DepthNoise
+
+RESUME_DIR = "resume"
+
+
+def _noise_generators(env: TransformedEnv) -> list[torch.Generator]:
+    return [t.generator for t in env.transform if isinstance(t, DepthNoise)]
+
+
+class SimulatorState:
+    """The simulators' part of a resume point, as a ``state_dict`` / ``load_state_dict`` object.
+
+    Args:
+        collector: The training collector (its current observation is saved).
+        envs: Named transformed corridor envs (training and test env).
+    """
+
+    def __init__(self, collector: Collector, envs: dict[str, TransformedEnv]) -> None:
+        self.collector = collector
+        self.envs = envs
+
+    def state_dict(self) -> dict[str, Any]:
+        """Episode snapshots, noise generator states and the collector's observation."""
+        return {
+            # The collector keeps the observation the next command is chosen from; with depth
+            # noise it cannot be recomputed, so it is saved as it is.
+            "carrier": self._carrier().to_dict(),
+            **{name: {"sim": env.base_env.sim.snapshot(),
+                      "noise": [g.get_state() for g in _noise_generators(env)]}
+               for name, env in self.envs.items()},
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Replay each env to its saved moment and put the saved observation back."""
+        for name, env in self.envs.items():
+            env.base_env.sim.restore(state[name]["sim"])
+            for generator, saved in zip(_noise_generators(env), state[name]["noise"],
+                                        strict=True):
+                generator.set_state(saved)
+        self._carrier().update(TensorDict(state["carrier"], batch_size=[]))
+
+    def _carrier(self) -> TensorDict:
+        # Collector has no public accessor for the tensordict it carries between steps;
+        # a test (tests/trainers/test_resume.py) fails if this private name changes.
+        return self.collector._carrier
+
+
+def resume_iteration(run_dir: Path) -> int:
+    """The iteration of the newest complete resume point in a run folder (0 if none)."""
+    directory = run_dir / RESUME_DIR
+    if not directory.is_dir():
+        return 0
+    for stale in directory.glob(".*"):  # stages of a save that was killed half-way
+        shutil.rmtree(stale, ignore_errors=True)
+    try:
+        return int(Checkpoint.manifest(resolve_checkpoint_path(directory))["metadata"]["step"])
+    except (FileNotFoundError, KeyError, ValueError, CheckpointError):
+        return 0
+
+
+def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: Any
+                      ) -> RunCheckpointer:
+    """A :class:`RunCheckpointer` writing to ``<run_dir>/resume`` every ``interval`` iterations.
+
+    Args:
+        run_dir: The run folder.
+        interval: Iterations between resume points.
+        resume: Restore from the newest complete resume point in the folder (call
+            ``restore()`` after building every component).
+        **components: What to save; the global RNGs are added as ``rng``.
+
+    Raises:
+        ValueError: If ``resume`` is set and the folder has no complete resume point.
+    """
+    directory = run_dir / RESUME_DIR
+    resume_path = None
+    if resume:
+        if resume_iteration(run_dir) == 0:
+            raise ValueError(f"{run_dir} has no complete resume point in {directory}; it was "
+                             "stopped before its first checkpoint. Start it again with "
+                             "--overwrite.")
+        resume_path = directory
+    checkpoint = Checkpoint(rng=GlobalRNGState(), **components)
+    return RunCheckpointer(checkpoint, directory=directory, interval=interval, keep_last=2,
+                           optional=(), resume_path=resume_path)
+
+
+def truncate_scalars(run_dir: Path, iteration: int) -> None:
+    """Drop CSV scalar rows logged after ``iteration`` (by a run that was then killed)."""
+    for path in (run_dir / "scalars").glob("*.csv"):
+        rows = path.read_text().splitlines(keepends=True)
+        # A row without its newline was cut by the kill; its step may be cut too.
+        kept = [row for row in rows
+                if row.endswith("\n") and int(row.split(",")[0]) <= iteration]
+        if len(kept) != len(rows):
+            with atomic_path(path) as partial:
+                partial.write_text("".join(kept))

@@ -1,0 +1,141 @@
+"""What a finished run leaves for people to read: ``results.md`` and a video of its best weights.
+
+The paper's own results (Sec. IV.B, Fig. 6) are :data:`PAPER`; every table puts ours beside them.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torchrl.envs import ExplorationType, set_exploration_type
+
+from qexplore._atomic import atomic_path
+from qexplore.envs.core import TerminationCause
+from qexplore.envs.topdown import TopDownRenderer
+from qexplore.trainers.dqn import load_run
+
+#: The paper's test scores (Fig. 6): which statistic, its value, and what it means.
+PAPER = {
+    "straight": ("final", -20.0, "30 steps, then the end wall"),
+    "circular": ("best", 80.0, "130 steps (about one lap), then a collision"),
+}
+
+ENDS = {int(c): c.name.lower() if c else "step cap" for c in TerminationCause}
+
+
+def read_tests(run_dir: Path) -> list[dict[str, Any]]:
+    """The test rounds of ``tests.json`` (empty if the run wrote none)."""
+    path = run_dir / "tests.json"
+    return json.loads(path.read_text()) if path.is_file() else []
+
+
+def best_checkpoint(run_dir: str | Path) -> tuple[Path, int, float]:
+    """The checkpoint of the best test round (the latest of equal ones), its iteration and score.
+
+    Raises:
+        ValueError: If the run has no test rounds or their checkpoint is missing.
+    """
+    run_dir = Path(run_dir)
+    tests = read_tests(run_dir)
+    if not tests:
+        raise ValueError(f"{run_dir} has no tests.json (the run has not finished).")
+    scores = [float(np.mean([e["score"] for e in t["episodes"]])) for t in tests]
+    best = max(range(len(tests)), key=lambda i: (scores[i], i))
+    iteration = tests[best]["iteration"]
+    path = run_dir / "checkpoints" / f"iter_{iteration:06d}.pt"
+    if not path.is_file():
+        raise ValueError(f"The best test (iteration {iteration}) has no checkpoint {path}.")
+    return path, iteration, scores[best]
+
+
+@dataclass
+class Drive:
+    """A recorded greedy episode: video frames and its outcome."""
+
+    frames: list[np.ndarray]
+    fps: float
+    steps: int
+    score: float
+    cause: int
+
+
+def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0,
+          world: str | None = None) -> Drive:
+    """Drive one greedy episode, keeping depth view + top-down view frames side by side."""
+    from qexplore.plots import depth_to_rgb
+
+    _, _, env, actor = load_run(run_or_checkpoint, seed, max_steps, keep_depth=True, world=world)
+    renderer = TopDownRenderer(env.base_env.world, max_pixels=240)
+    fps = 1 / env.base_env.config.control_period  # real time: one frame per command
+    frames, path, score, cause = [], [], 0.0, 0
+    try:
+        td = env.reset()
+        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+            for _ in range(max_steps):
+                path.append(td["pose"].numpy())
+                depth = depth_to_rgb(td["depth"][0].numpy())
+                scale = max(1, 240 // depth.shape[0])  # show small depth images enlarged
+                depth = depth.repeat(scale, 0).repeat(scale, 1)
+                top = renderer.draw(td["pose"].numpy(), np.stack(path))
+                height = max(depth.shape[0], top.shape[0])
+                pad = [np.pad(im, ((0, height - im.shape[0]), (0, 4), (0, 0)))
+                       for im in (depth, top)]
+                frames.append(np.concatenate(pad, axis=1))
+                td = env.step(actor(td))["next"]
+                score += float(td["reward"])
+                cause = int(td["termination_cause"])
+                if td["done"].item():
+                    break
+    finally:
+        env.close()
+    return Drive(frames, fps, len(frames), score, cause)
+
+
+def write_results(run_dir: str | Path, video_steps: int = 300) -> Path:
+    """Write ``results.md`` (and ``best.gif``, when Pillow is installed) for a finished run.
+
+    Args:
+        run_dir: The run folder.
+        video_steps: Step cap of the video of the best checkpoint.
+    """
+    from qexplore.plots import write_video
+
+    run_dir = Path(run_dir)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    world = summary["world"]
+    checkpoint, best_iteration, best_score = best_checkpoint(run_dir)
+    lines = [f"# {run_dir.name}", "",
+             f"Preset `{summary['preset']}`, world `{world}`, seed {summary['seed']}, "
+             f"{summary['iterations']} iterations in {summary['wall_time_s']:.0f} s.", "",
+             "| | final test score | best test score |", "|---|---:|---:|",
+             f"| this run | {summary['final_test_score']:.1f} | {best_score:.1f} "
+             f"(iteration {best_iteration}) |"]
+    if world in PAPER:
+        stat, value, meaning = PAPER[world]
+        cells = [f"{value:g} ({meaning})" if stat == s else "" for s in ("final", "best")]
+        lines.append(f"| paper (Fig. 6) | {cells[0]} | {cells[1]} |")
+    lines += ["", "Test rounds (greedy episodes from jittered starts):", "",
+              "| iteration | mean score | steps per episode | ends |", "|---:|---:|---|---|"]
+    for test in read_tests(run_dir):
+        episodes = test["episodes"]
+        lines.append(f"| {test['iteration']} | {np.mean([e['score'] for e in episodes]):.1f} | "
+                     f"{', '.join(str(e['steps']) for e in episodes)} | "
+                     f"{', '.join(ENDS[e['cause']] for e in episodes)} |")
+    lines += ["", "![Fig. 4](fig4_loss.png) ![Fig. 5](fig5_qvalues.png)",
+              "![Fig. 6](fig6_scores.png) ![trajectories](trajectories.png)", ""]
+    try:
+        recorded = drive(checkpoint, video_steps)
+        write_video(recorded.frames, run_dir / "best.gif", fps=recorded.fps)
+        lines += [f"Video of the best checkpoint ({checkpoint.name}): `best.gif`, "
+                  f"{recorded.steps} steps, score {recorded.score:.0f}, ends: "
+                  f"{ENDS[recorded.cause]}.", "", "![best](best.gif)", ""]
+    except ImportError as err:
+        lines += [f"No video: {err}", ""]
+    with atomic_path(run_dir / "results.md") as partial:
+        partial.write_text("\n".join(lines))
+    return run_dir / "results.md"

@@ -1,0 +1,188 @@
+"""``qexplore reproduce``: the paper's stage 2 on both of its worlds, with a results table.
+
+Each (world, seed) pair is one ordinary run folder ``<out>/<world>_seed<seed>`` trained by
+:func:`qexplore.trainers.dqn.train`, several at a time in worker processes (one per CPU core
+by default). Running the command again reuses finished runs and resumes stopped ones, so an
+interrupted reproduction loses at most the iterations since its last resume point.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import json
+import multiprocessing
+import os
+import shutil
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from qexplore._atomic import atomic_path
+from qexplore.envs.worlds import resolve_world
+from qexplore.trainers.checkpoint import resume_iteration
+from qexplore.trainers.config import TrainConfig, load_config
+from qexplore.trainers.report import PAPER, read_tests, write_results
+
+PAPER_WORLDS = ("straight", "circular")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One training run of a reproduction."""
+
+    world: str
+    seed: int
+    config: TrainConfig
+    run_dir: Path
+
+
+def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_WORLDS,
+         seeds: Sequence[int] = (0,), overrides: Sequence[str] = ()) -> list[Job]:
+    """The runs of a reproduction, every config validated before any work starts."""
+    if not seeds or not worlds:
+        raise ValueError("A reproduction needs at least one world and one seed.")
+    jobs = []
+    for seed in seeds:
+        for world in worlds:
+            name = f"{world}_seed{seed}"
+            config, _ = load_config(preset, [*overrides, f"env.world={world}", f"seed={seed}",
+                                             f"logger.run_dir={out}", f"logger.name={name}"])
+            jobs.append(Job(world, seed, config, Path(out) / name))
+    return jobs
+
+
+def _train_one(job: Job, preset: str, threads: int) -> dict[str, Any]:
+    """Worker process: train (or resume) one run and write its figures and results.md."""
+    from qexplore.trainers.dqn import train
+
+    torch.set_num_threads(threads)
+    resume = resume_iteration(job.run_dir) > 0
+    summary = train(job.config, job.run_dir, preset, progress=False, resume=resume)
+    try:
+        from qexplore.plots import plot_run
+
+        plot_run(job.run_dir, job.world)
+    except ImportError:
+        pass  # results.md says the figures are missing
+    write_results(job.run_dir)
+    return summary
+
+
+def _progress(run_dir: Path) -> tuple[int, str]:
+    """The last logged iteration and test score of a running run, read from its CSV logs."""
+    def last_row(name: str) -> list[str]:
+        path = run_dir / "scalars" / f"{name}.csv"
+        rows = path.read_text().splitlines() if path.is_file() else []
+        return rows[-1].split(",") if rows else []
+
+    loss, test = last_row("loss"), last_row("test_score")
+    return (int(loss[0]) if loss else 0), (f"{float(test[1]):.0f}" if test else "-")
+
+
+def reproduce(jobs: list[Job], preset: str = "paper", workers: int | None = None,
+              overwrite: bool = False, progress: bool = True) -> Path:
+    """Train every job (finished runs are reused, stopped ones resumed) and write the table.
+
+    Args:
+        jobs: From :func:`plan`; they share one output folder.
+        preset: Preset name recorded in the runs.
+        workers: Runs trained at the same time (default: one per CPU core, at most the jobs).
+        overwrite: Delete existing runs of these jobs first.
+        progress: One progress bar per run, with iteration and last test score.
+
+    Returns:
+        The path of ``<out>/results.md``.
+    """
+    out = jobs[0].run_dir.parent
+    out.mkdir(parents=True, exist_ok=True)
+    todo = []
+    for job in jobs:
+        if overwrite and job.run_dir.exists():
+            shutil.rmtree(job.run_dir)
+        if (job.run_dir / "summary.json").is_file():
+            continue  # finished earlier: reused
+        if job.run_dir.exists() and resume_iteration(job.run_dir) == 0:
+            shutil.rmtree(job.run_dir)  # stopped before its first resume point: nothing to keep
+        todo.append(job)
+    workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    start = time.perf_counter()
+    bars = {job.run_dir: tqdm(total=job.config.collector.iterations, desc=job.run_dir.name,
+                              unit="it", position=i, disable=not progress)
+            for i, job in enumerate(todo)}
+    # spawn: PyBullet clients and torch threads must not be inherited by a fork.
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+        futures = [pool.submit(_train_one, job, preset, threads) for job in todo]
+        while not all(f.done() for f in futures):
+            for run_dir, bar in bars.items():
+                iteration, score = _progress(run_dir)
+                bar.update(iteration - bar.n)
+                bar.set_postfix(test=score)
+            time.sleep(1.0)
+        for bar in bars.values():
+            bar.close()
+        for future in futures:
+            future.result()  # re-raises a worker's error here
+    wall_time = time.perf_counter() - start
+    return write_table(jobs, out, wall_time, workers)
+
+
+def _final_round_outcomes(world: str, test: dict[str, Any]) -> tuple[int, int]:
+    """(episodes that reached the straight corridor's end, episodes that hit the step cap)."""
+    xmax = resolve_world(world).bounds()[2]
+    ends = caps = 0
+    for episode in test["episodes"]:
+        caps += episode["cause"] == 0
+        # The depth threshold stops the robot about 0.7 m before the end wall's face.
+        ends += world == "straight" and episode["cause"] != 0 and \
+            episode["path"][-1][0] >= xmax - 1.2
+    return ends, caps
+
+
+def _mean_sd(values: list[float]) -> str:
+    return f"{np.mean(values):.1f} ± {np.std(values):.1f}" if len(values) > 1 else \
+        f"{values[0]:.1f}"
+
+
+def write_table(jobs: list[Job], out: Path, wall_time: float, workers: int) -> Path:
+    """``<out>/results.md``: ours (mean ± sd over seeds) beside the paper's Fig. 6 numbers."""
+    lines = ["# Reproduction of Tai & Liu (2016), stage 2", "",
+             f"{len(jobs)} runs, {workers} at a time; this invocation took {wall_time:.0f} s "
+             "(finished runs it reused took no time).", "",
+             "| world | paper (Fig. 6) | seeds | final test score | best test score | "
+             "final test: reached the end | final test: reached the step cap | "
+             "wall time per run (s) |",
+             "|---|---|---|---:|---:|---:|---:|---:|"]
+    for world in dict.fromkeys(job.world for job in jobs):
+        runs = [job for job in jobs if job.world == world]
+        summaries = [json.loads((j.run_dir / "summary.json").read_text()) for j in runs]
+        outcomes = [_final_round_outcomes(world, read_tests(j.run_dir)[-1]) for j in runs]
+        episodes = sum(len(read_tests(j.run_dir)[-1]["episodes"]) for j in runs)
+        stat, value, meaning = PAPER.get(world, ("", float("nan"), "not in the paper"))
+        paper = f"{stat} {value:g}: {meaning}" if stat else meaning
+        lines.append(
+            f"| {world} | {paper} | {', '.join(str(j.seed) for j in runs)} | "
+            f"{_mean_sd([s['final_test_score'] for s in summaries])} | "
+            f"{_mean_sd([s['best_test_score'] for s in summaries])} | "
+            f"{sum(o[0] for o in outcomes) if world == 'straight' else '-'} of {episodes} | "
+            f"{sum(o[1] for o in outcomes)} of {episodes} | "
+            f"{_mean_sd([s['wall_time_s'] for s in summaries])} |")
+    lines += ["", "Runs: " + ", ".join(f"[{j.run_dir.name}]({j.run_dir.name}/results.md)"
+                                       for j in jobs), ""]
+    try:
+        from qexplore.plots import plot_comparison
+
+        figures = plot_comparison({job.run_dir: job.world for job in jobs}, out)
+        lines += [f"![{f.stem}]({f.name})" for f in figures] + [""]
+    except ImportError as err:
+        lines += [f"No figures: {err}", ""]
+    with atomic_path(out / "results.md") as partial:
+        partial.write_text("\n".join(lines))
+    return out / "results.md"

@@ -1,0 +1,48 @@
+"""``qexplore reproduce`` end to end on tiny settings: runs, figures, tables, reuse."""
+
+import json
+
+import pytest
+
+from qexplore.cli import main
+from qexplore.trainers.reproduce import plan
+from qexplore.trainers.report import best_checkpoint
+
+TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
+        "eval.checkpoint_interval=20", "eval.test_interval=20", "eval.test_episodes=2",
+        "eval.test_max_steps=20", "eval.qvalue_states=8"]
+
+
+def test_reproduce_writes_both_worlds_and_reuses_finished_runs(tmp_path, capsys):
+    out = tmp_path / "repro"
+    assert main(["reproduce", "--out", str(out), "--quiet", *TINY]) == 0
+    printed = capsys.readouterr().out
+    assert "| straight | final -20" in printed and "| circular | best 80" in printed
+    for world in ("straight", "circular"):
+        run = out / f"{world}_seed0"
+        assert json.loads((run / "summary.json").read_text())["world"] == world
+        assert (run / "best.gif").stat().st_size > 0 and (run / "results.md").is_file()
+        assert "| paper (Fig. 6) |" in (run / "results.md").read_text()
+    for figure in ("paper_fig4_loss.png", "paper_fig5_qvalues.png", "paper_fig6_scores.png"):
+        assert (out / figure).stat().st_size > 0
+    finished = (out / "straight_seed0" / "summary.json").stat().st_mtime_ns
+    assert main(["reproduce", "--out", str(out), "--quiet", *TINY]) == 0  # reuses both runs
+    assert (out / "straight_seed0" / "summary.json").stat().st_mtime_ns == finished
+
+
+def test_best_checkpoint_is_the_latest_of_the_best_test_rounds(tmp_path):
+    (tmp_path / "checkpoints").mkdir()
+    for iteration in (10, 20, 30):
+        (tmp_path / "checkpoints" / f"iter_{iteration:06d}.pt").write_bytes(b"")
+    rounds = [{"iteration": i, "episodes": [{"score": s}]} for i, s in
+              ((10, -40.0), (20, 5.0), (30, 5.0))]
+    (tmp_path / "tests.json").write_text(json.dumps(rounds))
+    path, iteration, score = best_checkpoint(tmp_path)
+    assert (path.name, iteration, score) == ("iter_000030.pt", 30, 5.0)
+
+
+def test_reproduce_validates_every_config_before_work(tmp_path):
+    with pytest.raises(ValueError, match="optim.lr"):
+        plan(tmp_path, overrides=["optim.lr=-1"])
+    with pytest.raises(ValueError, match="env.world"):
+        plan(tmp_path, worlds=["nowhere"])

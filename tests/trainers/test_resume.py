@@ -1,0 +1,132 @@
+"""Exact resume: a stopped run continues with the numbers of a run that never stopped."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from qexplore.trainers import checkpoint as checkpoint_module
+from qexplore.trainers import dqn
+from qexplore.trainers.checkpoint import resume_iteration, truncate_scalars
+from qexplore.trainers.config import load_config
+
+# Every piece with state: depth noise and jittered starts (simulator and noise generators),
+# random warm-up frames, annealed exploration, Adam moments, a hard-updated double-DQN target.
+RESUMABLE = ["collector.iterations=60", "buffer.size=40", "buffer.batch_size=8",
+             "eval.checkpoint_interval=20", "eval.test_interval=30", "eval.test_episodes=2",
+             "eval.test_max_steps=15", "eval.qvalue_states=8", "env.noise=true",
+             "env.start_jitter_xy=0.05", "exploration.annealing_iterations=40",
+             "optim.optimizer=adam", "optim.lr=1e-3", "loss.target_update=hard",
+             "loss.target_update_interval=7", "loss.double_dqn=true",
+             "collector.init_random_frames=10"]
+
+
+@pytest.fixture(scope="module")
+def config():
+    return load_config("paper", RESUMABLE)[0]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(config, tmp_path_factory):
+    run = tmp_path_factory.mktemp("uninterrupted") / "run"
+    dqn.train(config, run, progress=False)
+    return run
+
+
+def _crash_at_update(monkeypatch, call):
+    """Make the ``call``-th gradient step raise, as a crash in the middle of an iteration."""
+    real, calls = dqn._update, [0]
+
+    def update(*args):
+        calls[0] += 1
+        if calls[0] == call:
+            raise KeyboardInterrupt("injected crash")
+        return real(*args)
+
+    monkeypatch.setattr(dqn, "_update", update)
+
+
+def _same_run(a, b):
+    weights_a = torch.load(a / "checkpoints" / "iter_000060.pt", weights_only=True)["actor"]
+    weights_b = torch.load(b / "checkpoints" / "iter_000060.pt", weights_only=True)["actor"]
+    same_weights = all(torch.equal(weights_a[k], weights_b[k]) for k in weights_a)
+    same_logs = all((a / "scalars" / f).read_text() == (b / "scalars" / f).read_text()
+                    for f in ("loss.csv", "test_score.csv", "q_left.csv"))
+    same_tests = json.loads((a / "tests.json").read_text()) == \
+        json.loads((b / "tests.json").read_text())
+    return same_weights, same_logs, same_tests
+
+
+def test_crashed_run_resumes_to_identical_parameters(config, uninterrupted, tmp_path,
+                                                     monkeypatch):
+    run = tmp_path / "run"
+    _crash_at_update(monkeypatch, call=45)  # iteration 52: after the resume point at 40
+    with pytest.raises(KeyboardInterrupt):
+        dqn.train(config, run, progress=False)
+    monkeypatch.undo()
+    assert resume_iteration(run) == 40
+    summary = dqn.train(config, run, progress=False, resume=True)
+    assert summary["iterations"] == 60
+    assert _same_run(uninterrupted, run) == (True, True, True)
+
+
+def test_the_comparison_detects_a_resume_without_the_simulators(config, uninterrupted,
+                                                                  tmp_path, monkeypatch):
+    # Resuming with fresh simulators (episode, noise and jitter state lost) must be caught.
+    run = tmp_path / "run"
+    _crash_at_update(monkeypatch, call=45)
+    with pytest.raises(KeyboardInterrupt):
+        dqn.train(config, run, progress=False)
+    monkeypatch.undo()
+    monkeypatch.setattr(checkpoint_module.SimulatorState, "load_state_dict",
+                        lambda self, state: None)
+    dqn.train(config, run, progress=False, resume=True)
+    assert _same_run(uninterrupted, run)[0] is False
+
+
+def test_resume_refuses_folders_without_a_resume_point_or_finished(config, uninterrupted,
+                                                                   tmp_path):
+    with pytest.raises(ValueError, match="no complete resume point"):
+        dqn.train(config, tmp_path / "empty", progress=False, resume=True)
+    with pytest.raises(ValueError, match="finished its 60 iterations"):
+        dqn.train(config, uninterrupted, progress=False, resume=True)
+
+
+def test_truncate_scalars_drops_rows_after_the_resume_point_and_cut_rows(tmp_path):
+    (tmp_path / "scalars").mkdir()
+    path = tmp_path / "scalars" / "loss.csv"
+    path.write_text("1,0.5\n2,0.4\n3,0.3\n4,0.")
+    truncate_scalars(tmp_path, 2)
+    assert path.read_text() == "1,0.5\n2,0.4\n"
+
+
+def test_sigint_stops_cleanly_and_the_cli_resumes(tmp_path):
+    run = tmp_path / "runs" / "run"
+    command = [sys.executable, "-m", "qexplore.cli", "train", "--quiet", "logger.name=run",
+               f"logger.run_dir={tmp_path / 'runs'}", *RESUMABLE, "collector.iterations=200",
+               "eval.test_interval=100", "eval.checkpoint_interval=50"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    deadline = time.monotonic() + 300
+    while not (run / "checkpoints").is_dir() or not list((run / "checkpoints").iterdir()):
+        assert process.poll() is None and time.monotonic() < deadline, process.stderr.read()
+        time.sleep(0.2)
+    process.send_signal(signal.SIGINT)
+    sent = time.monotonic()
+    _, stderr = process.communicate(timeout=60)
+    assert time.monotonic() - sent < 10, "SIGINT took more than 10 s to stop the run"
+    assert process.returncode == 130, stderr
+    assert "qexplore train --resume" in stderr
+    stopped_at = resume_iteration(run)
+    assert 50 <= stopped_at < 200
+    resumed = subprocess.run([sys.executable, "-m", "qexplore.cli", "train", "--quiet",
+                              "--resume", str(run)], capture_output=True, text=True,
+                             timeout=600)
+    assert resumed.returncode == 0, resumed.stderr
+    assert json.loads((run / "summary.json").read_text())["iterations"] == 200
+    assert (run / "results.md").is_file()
