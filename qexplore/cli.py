@@ -8,7 +8,7 @@ Commands:
     train     train the Q-network (Algorithm 1) from a preset, writing runs/<name>/
     reproduce the paper end to end: both worlds, Figs. 4-6, results beside the paper's
     evaluate  greedy test episodes of a trained run or checkpoint in any world
-    play      a GIF of a checkpoint driving: depth view beside the top-down view
+    play      a GIF or MP4 of a checkpoint driving: depth view beside the top-down view
 """
 
 from __future__ import annotations
@@ -271,7 +271,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_play(args: argparse.Namespace) -> int:
-    """Drive one greedy episode and write depth + top-down frames as a GIF."""
+    """Drive one greedy episode and write depth + top-down frames as a GIF or MP4."""
     from qexplore.plots import write_video
     from qexplore.trainers.report import ENDS, drive
 
@@ -369,10 +369,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--noise", action="store_true", help="add DepthNoise")
     ev.set_defaults(func=cmd_evaluate)
 
-    pl = sub.add_parser("play", help="GIF of a run or checkpoint driving")
+    pl = sub.add_parser("play", help="GIF or MP4 of a run or checkpoint driving")
     pl.add_argument("run", metavar="RUN_OR_CHECKPOINT")
     pl.add_argument("--world", help="world to drive in (default: the training world)")
-    pl.add_argument("--out", default="play.gif", help="output .gif")
+    pl.add_argument("--out", default="play.gif", help="output .gif (Pillow) or .mp4 "
+                    "(imageio-ffmpeg, the video extra)")
     pl.add_argument("--max-steps", type=int, default=300)
     pl.add_argument("--seed", type=int, default=0)
     pl.set_defaults(func=cmd_play)

@@ -175,18 +175,44 @@ def depth_to_rgb(depth: np.ndarray, max_depth: float = 4.0) -> np.ndarray:
 
 
 def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
-    """Write (H, W, 3) uint8 frames as an animated GIF (atomically)."""
+    """Write (H, W, 3) uint8 frames as an animated GIF or an H.264 MP4 (atomically).
+
+    GIFs need Pillow (``plots`` extra), MP4s imageio-ffmpeg (``video`` extra).
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"Videos are written as .gif or .mp4, got {path.name!r}.")
+    if suffix == ".mp4":
+        return _write_mp4(frames, path, fps)
     try:
         from PIL import Image
     except ImportError:
-        raise ImportError("Videos need Pillow: pip install 'qexplore[plots]'") from None
-    path = Path(path)
-    if path.suffix.lower() != ".gif":
-        raise ValueError(f"Videos are written as .gif, got {path.name!r}; use a .gif name.")
+        raise ImportError("GIF videos need Pillow: pip install 'qexplore[plots]'") from None
     images = [Image.fromarray(f) for f in frames]
     with atomic_path(path) as partial:
         images[0].save(partial, save_all=True, append_images=images[1:],
                        duration=round(1000 / fps), loop=0)
+    return path
+
+
+def _write_mp4(frames: list[np.ndarray], path: Path, fps: float) -> Path:
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise ImportError("MP4 videos need imageio-ffmpeg: pip install 'qexplore[video]' (or "
+                          "write a .gif)") from None
+    height, width = frames[0].shape[:2]
+    # H.264 players want sizes in multiples of 16: pad with black rather than resample.
+    pad = ((0, -height % 16), (0, -width % 16), (0, 0))
+    with atomic_path(path) as partial:
+        writer = imageio_ffmpeg.write_frames(str(partial), (width + pad[1][1], height + pad[0][1]),
+                                             fps=fps, codec="libx264", quality=7,
+                                             macro_block_size=16)
+        writer.send(None)  # start the encoder
+        for frame in frames:
+            writer.send(np.ascontiguousarray(np.pad(frame, pad)))
+        writer.close()
     return path
 
 

@@ -252,6 +252,7 @@ class EvalSection:
 
 
 LOGGERS = ("csv", "tensorboard", "wandb")
+WANDB_MODES = ("offline", "online")
 
 
 @dataclass(frozen=True)
@@ -262,20 +263,32 @@ class LoggerSection:
         backend: ``"csv"`` (always written), plus ``"tensorboard"`` or ``"wandb"``.
         run_dir: Parent folder of run folders.
         name: Run folder name; ``None`` for ``<world>_<preset>_seed<seed>``.
+        project: W&B project.
+        wandb_mode: ``"offline"`` (files in the run folder; ``wandb sync`` uploads them) or
+            ``"online"``.
     """
 
     backend: str = "csv"
     run_dir: str = "runs"
     name: str | None = None
+    project: str = "qexplore"
+    wandb_mode: str = "offline"
 
     def __post_init__(self) -> None:
         _check(self.backend in LOGGERS, "logger.backend", self.backend,
                f"one of {list(LOGGERS)}")
+        _check(self.wandb_mode in WANDB_MODES, "logger.wandb_mode", self.wandb_mode,
+               f"one of {list(WANDB_MODES)}")
 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """A whole Q-learning run. Defaults are the paper's Table II."""
+    """A whole Q-learning run. Defaults are the paper's Table II.
+
+    Attributes:
+        seed: Seed of the networks, exploration, sampling and the envs.
+        device: Where the networks and the loss run; only ``"cpu"`` in this version.
+    """
 
     seed: int = 0
     device: str = "cpu"
@@ -288,6 +301,10 @@ class TrainConfig:
     loss: LossSection = field(default_factory=LossSection)
     eval: EvalSection = field(default_factory=EvalSection)
     logger: LoggerSection = field(default_factory=LoggerSection)
+
+    def __post_init__(self) -> None:
+        _check(self.device == "cpu", "device", self.device,
+               "only 'cpu' is supported in this version (the simulator and CNN run on CPU)")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples as lists), as written to ``config.yaml``."""

@@ -32,7 +32,6 @@ from torchrl.envs import (
 )
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
-from torchrl.record.loggers import CSVLogger
 from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
@@ -45,6 +44,7 @@ from qexplore.trainers.checkpoint import (
     truncate_scalars,
 )
 from qexplore.trainers.config import EnvSection, TrainConfig, dump_config, load_config
+from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
 
 CNN_INPUT = (120, 160)
@@ -183,6 +183,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         TrainingInterrupted: If a signal stopped the run.
     """
     run_dir = Path(run_dir)
+    check_backend(config.logger)
     start_iteration = resume_iteration(run_dir) if resume else 0
     if resume and start_iteration == 0:
         make_checkpointer(run_dir, 1, resume=True)  # raises, naming the problem
@@ -230,7 +231,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         checkpointer.restore()
         truncate_scalars(run_dir, start_iteration)
         preset = state["preset"]
-    logger = CSVLogger(exp_name=run_dir.name, log_dir=str(run_dir.parent))
+    logger = RunLogger(run_dir, config.logger)
     scores, tests = state["scores"], state["tests"]
     start = time.perf_counter() - state["wall_time_s"]
     bar = tqdm(total=iterations, initial=start_iteration, unit="it", disable=not progress,
@@ -289,7 +290,7 @@ def make_replay_buffer(config: TrainConfig) -> TensorDictReplayBuffer:
 def _iteration(config: TrainConfig, data: TensorDictBase, buffer: TensorDictReplayBuffer,
                exploration: EGreedyModule, loss: DQNLoss, optimizer: torch.optim.Optimizer,
                scheduler: torch.optim.lr_scheduler.StepLR,
-               updater: HardUpdate | SoftUpdate | None, logger: CSVLogger,
+               updater: HardUpdate | SoftUpdate | None, logger: RunLogger,
                iteration: int) -> float:
     """Store the collected frames and take the gradient steps of one iteration (Algorithm 1)."""
     buffer.extend(data.reshape(-1))
@@ -381,7 +382,7 @@ def _update(loss: DQNLoss, optimizer: torch.optim.Optimizer, batch: TensorDictBa
 
 
 def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, run_dir: Path,
-                logger: CSVLogger) -> None:
+                logger: RunLogger) -> None:
     """Save the Q-network weights and log the test set's mean Q-value per command (Fig. 5)."""
     with torch.no_grad():
         q = actor.module[0].module(test_states).mean(0)  # the QNetwork inside the actor

@@ -117,7 +117,7 @@ def write_results(run_dir: str | Path, video_steps: int = 300) -> Path:
              f"(iteration {best_iteration}) |"]
     if world in PAPER:
         stat, value, meaning = PAPER[world]
-        cells = [f"{value:g} ({meaning})" if stat == s else "" for s in ("final", "best")]
+        cells = [f"{value:g}: {meaning}" if stat == s else "" for s in ("final", "best")]
         lines.append(f"| paper (Fig. 6) | {cells[0]} | {cells[1]} |")
     lines += ["", "Test rounds (greedy episodes from jittered starts):", "",
               "| iteration | mean score | steps per episode | ends |", "|---:|---:|---|---|"]

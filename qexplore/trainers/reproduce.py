@@ -74,15 +74,22 @@ def _train_one(job: Job, preset: str, threads: int) -> dict[str, Any]:
     return summary
 
 
-def _progress(run_dir: Path) -> tuple[int, str]:
-    """The last logged iteration and test score of a running run, read from its CSV logs."""
+def _progress(run_dir: Path) -> tuple[int, dict[str, str]]:
+    """The last logged iteration, loss and test score of a running run, from its CSV logs."""
     def last_row(name: str) -> list[str]:
         path = run_dir / "scalars" / f"{name}.csv"
-        rows = path.read_text().splitlines() if path.is_file() else []
+        if not path.is_file():
+            return []
+        with path.open("rb") as file:  # only the tail: loss.csv grows by a row per iteration
+            offset = max(0, path.stat().st_size - 200)
+            file.seek(offset)
+            rows = file.read().decode().split("\n")[1 if offset else 0:]  # skip a cut row
+        rows = [row for row in rows if row.count(",") == 1]
         return rows[-1].split(",") if rows else []
 
     loss, test = last_row("loss"), last_row("test_score")
-    return (int(loss[0]) if loss else 0), (f"{float(test[1]):.0f}" if test else "-")
+    return (int(loss[0]) if loss else 0), {"loss": f"{float(loss[1]):.3g}" if loss else "-",
+                                           "test": f"{float(test[1]):.0f}" if test else "-"}
 
 
 def reproduce(jobs: list[Job], preset: str = "paper", workers: int | None = None,
@@ -122,9 +129,9 @@ def reproduce(jobs: list[Job], preset: str = "paper", workers: int | None = None
         futures = [pool.submit(_train_one, job, preset, threads) for job in todo]
         while not all(f.done() for f in futures):
             for run_dir, bar in bars.items():
-                iteration, score = _progress(run_dir)
+                iteration, postfix = _progress(run_dir)
                 bar.update(iteration - bar.n)
-                bar.set_postfix(test=score)
+                bar.set_postfix(postfix)
             time.sleep(1.0)
         for bar in bars.values():
             bar.close()

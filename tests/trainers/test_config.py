@@ -39,6 +39,8 @@ BAD = [
     (["loss.double_dqn=true"], r"loss.double_dqn=True: needs loss.target_update"),
     (["exploration.eps_end=0.9", "exploration.eps_init=0.5"], r"must not exceed"),
     (["optim.lr"], r"must look like section.key=value"),
+    (["device=cuda"], r"device='cuda': only 'cpu' is supported"),
+    (["logger.wandb_mode=cloud"], r"logger.wandb_mode='cloud': one of \['offline', 'online'\]"),
 ]
 
 

@@ -94,7 +94,7 @@ def test_evaluate_command(tmp_path, capsys):
     assert main(["evaluate", str(tmp_path)]) == 2
 
 
-def test_play_writes_a_gif(tmp_path, capsys):
+def test_play_writes_a_gif_and_an_mp4(tmp_path, capsys):
     assert main(["train", "--quiet", f"logger.run_dir={tmp_path}", "logger.name=run", *SHORT]) == 0
     out = tmp_path / "play.gif"
     assert main(["play", str(tmp_path / "run"), "--world", "circular", "--max-steps", "6",
@@ -103,4 +103,12 @@ def test_play_writes_a_gif(tmp_path, capsys):
 
     with Image.open(out) as gif:
         assert gif.n_frames >= 2 and gif.size[0] > 160  # depth beside the top-down view
-    assert main(["play", str(tmp_path / "run"), "--out", str(tmp_path / "x.mp4")]) == 2
+    assert main(["play", str(tmp_path / "run"), "--out", str(tmp_path / "x.avi")]) == 2
+    pytest.importorskip("imageio_ffmpeg", reason="pip install imageio-ffmpeg for MP4 videos")
+    import imageio_ffmpeg
+
+    mp4 = tmp_path / "play.mp4"
+    assert main(["play", str(tmp_path / "run"), "--max-steps", "6", "--out", str(mp4)]) == 0
+    reader = imageio_ffmpeg.read_frames(str(mp4))
+    meta = next(reader)
+    assert meta["size"][0] % 16 == 0 and sum(1 for _ in reader) >= 2

@@ -5,8 +5,8 @@ import json
 import pytest
 
 from qexplore.cli import main
-from qexplore.trainers.reproduce import plan
 from qexplore.trainers.report import best_checkpoint
+from qexplore.trainers.reproduce import plan
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
         "eval.checkpoint_interval=20", "eval.test_interval=20", "eval.test_episodes=2",

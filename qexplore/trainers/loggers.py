@@ -1,0 +1,63 @@
+"""Where a run's scalars go: TorchRL's ``CSVLogger`` always, TensorBoard or W&B when asked for.
+
+The CSV files are the run's record (figures, ``results.md`` and resume read them); the other
+backends are views for people who already use them. Their packages are optional: asking for
+one that is not installed is refused before any work starts.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+from torchrl.record.loggers import CSVLogger, Logger
+
+from qexplore.trainers.config import LoggerSection
+
+#: Backend -> (package to import, pip requirement).
+PACKAGES = {"tensorboard": ("tensorboard", "tensorboard"), "wandb": ("wandb", "wandb")}
+
+
+def check_backend(section: LoggerSection) -> None:
+    """Refuse a backend whose package is missing, naming the install command.
+
+    Raises:
+        ValueError: If ``logger.backend`` needs a package that is not installed.
+    """
+    if section.backend in PACKAGES:
+        module, requirement = PACKAGES[section.backend]
+        if importlib.util.find_spec(module) is None:
+            raise ValueError(f"logger.backend={section.backend!r} needs the {module} package: "
+                             f"pip install {requirement} (or use logger.backend=csv).")
+
+
+class RunLogger:
+    """Log each scalar to every backend of a run folder.
+
+    Args:
+        run_dir: The run folder; CSV files go to ``scalars/``, TensorBoard events to
+            ``tensorboard/``, W&B files to ``wandb/``.
+        section: The ``logger`` config section.
+    """
+
+    def __init__(self, run_dir: Path, section: LoggerSection) -> None:
+        check_backend(section)
+        self.loggers: list[Logger] = [CSVLogger(exp_name=run_dir.name,
+                                                log_dir=str(run_dir.parent))]
+        if section.backend == "tensorboard":
+            from torchrl.record.loggers import TensorboardLogger
+
+            self.loggers.append(TensorboardLogger(run_dir.name, log_dir=str(run_dir /
+                                                                             "tensorboard")))
+        elif section.backend == "wandb":
+            from torchrl.record.loggers import WandbLogger
+
+            # The run folder's name is the W&B id, so a resumed run continues the same W&B run.
+            self.loggers.append(WandbLogger(run_dir.name, offline=section.wandb_mode == "offline",
+                                            save_dir=str(run_dir), id=run_dir.name,
+                                            project=section.project, resume="allow"))
+
+    def log_scalar(self, name: str, value: float, step: int) -> None:
+        """Write one value at one iteration to every backend."""
+        for logger in self.loggers:
+            logger.log_scalar(name, value, step=step)
