@@ -85,8 +85,6 @@ def resume_iteration(run_dir: Path) -> int:
     directory = run_dir / RESUME_DIR
     if not directory.is_dir():
         return 0
-    for stale in directory.glob(".*"):  # stages of a save that was killed half-way
-        shutil.rmtree(stale, ignore_errors=True)
     try:
         return int(Checkpoint.manifest(resolve_checkpoint_path(directory))["metadata"]["step"])
     except (FileNotFoundError, KeyError, ValueError, CheckpointError):
@@ -110,6 +108,8 @@ def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: 
     directory = run_dir / RESUME_DIR
     resume_path = None
     if resume:
+        for stale in directory.glob(".*"):  # stages of a save that was killed half-way
+            shutil.rmtree(stale, ignore_errors=True)
         if resume_iteration(run_dir) == 0:
             raise ValueError(f"{run_dir} has no complete resume point in {directory}; it was "
                              "stopped before its first checkpoint. Start it again with "

@@ -2,6 +2,7 @@
 
 import json
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -105,17 +106,49 @@ def test_truncate_scalars_drops_rows_after_the_resume_point_and_cut_rows(tmp_pat
     assert path.read_text() == "1,0.5\n2,0.4\n"
 
 
+def _train_command(runs, *extra):
+    return [sys.executable, "-m", "qexplore.cli", "train", "--quiet", "logger.name=run",
+            f"logger.run_dir={runs}", *RESUMABLE, *extra]
+
+
+def _wait_for_resume_point(process, run, timeout=300):
+    deadline = time.monotonic() + timeout
+    while resume_iteration(run) == 0:
+        assert process.poll() is None and time.monotonic() < deadline, process.stderr.read()
+        time.sleep(0.05)
+
+
+def test_sigkill_at_a_random_moment_then_resume_gives_identical_parameters(uninterrupted,
+                                                                          tmp_path):
+    run = tmp_path / "runs" / "run"
+    process = subprocess.Popen(_train_command(tmp_path / "runs"), stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True,
+                               env={**os.environ, "OMP_NUM_THREADS": "1"})
+    _wait_for_resume_point(process, run)
+    # A seeded moment after the first resume point (iteration 20) and before the end (60):
+    # wait for a logged iteration, then a seeded fraction of an iteration more.
+    rng = random.Random(0)
+    target, delay = rng.randint(21, 55), rng.uniform(0.0, 0.05)
+    loss_log = run / "scalars" / "loss.csv"
+    while int(loss_log.read_text().splitlines()[-1].split(",")[0]) < target:
+        assert process.poll() is None, process.stderr.read()
+        time.sleep(0.005)
+    time.sleep(delay)
+    process.kill()
+    process.wait(timeout=30)
+    resumed = subprocess.run(_train_command(tmp_path / "runs")[:5] + ["--resume", str(run)],
+                             capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr
+    assert _same_run(uninterrupted, run) == (True, True, True)
+
+
 def test_sigint_stops_cleanly_and_the_cli_resumes(tmp_path):
     run = tmp_path / "runs" / "run"
-    command = [sys.executable, "-m", "qexplore.cli", "train", "--quiet", "logger.name=run",
-               f"logger.run_dir={tmp_path / 'runs'}", *RESUMABLE, "collector.iterations=200",
-               "eval.test_interval=100", "eval.checkpoint_interval=50"]
+    command = _train_command(tmp_path / "runs", "collector.iterations=200",
+                             "eval.test_interval=100", "eval.checkpoint_interval=50")
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
-    deadline = time.monotonic() + 300
-    while not (run / "checkpoints").is_dir() or not list((run / "checkpoints").iterdir()):
-        assert process.poll() is None and time.monotonic() < deadline, process.stderr.read()
-        time.sleep(0.2)
+    _wait_for_resume_point(process, run)
     process.send_signal(signal.SIGINT)
     sent = time.monotonic()
     _, stderr = process.communicate(timeout=60)
