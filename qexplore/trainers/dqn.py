@@ -10,6 +10,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -370,6 +372,18 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
     return checkpoint, env_section, env, actor
 
 
+def resident_memory_mb() -> float:
+    """The process's resident memory now (Linux ``/proc``), else its peak (``getrusage``)."""
+    try:
+        pages = int(Path("/proc/self/statm").read_text().split()[1])
+        return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (OSError, ValueError, IndexError):
+        import resource
+
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kB on Linux, B on macOS
+        return peak / (2**20 if sys.platform == "darwin" else 2**10)
+
+
 def _update(loss: DQNLoss, optimizer: torch.optim.Optimizer, batch: TensorDictBase,
             updater: HardUpdate | SoftUpdate | None) -> float:
     value = loss(batch)["loss"]
@@ -383,11 +397,16 @@ def _update(loss: DQNLoss, optimizer: torch.optim.Optimizer, batch: TensorDictBa
 
 def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, run_dir: Path,
                 logger: RunLogger) -> None:
-    """Save the Q-network weights and log the test set's mean Q-value per command (Fig. 5)."""
+    """Save the Q-network weights and log Q-values and memory.
+
+    Logs the test set's mean Q-value per command (Fig. 5) and the process's resident memory
+    (``rss_mb``, flat once the replay buffer is full).
+    """
     with torch.no_grad():
         q = actor.module[0].module(test_states).mean(0)  # the QNetwork inside the actor
     for name, value in zip(("q_left", "q_straight", "q_right"), q.tolist(), strict=True):
         logger.log_scalar(name, value, step=iteration)
+    logger.log_scalar("rss_mb", resident_memory_mb(), step=iteration)
     with atomic_path(run_dir / "checkpoints" / f"iter_{iteration:06d}.pt") as partial:
         torch.save({"iteration": iteration, "actor": actor.state_dict(), "q_mean": q.tolist()},
                    partial)
