@@ -16,7 +16,9 @@ are kept, so a kill at any moment leaves the previous one intact.
 
 from __future__ import annotations
 
+import json
 import shutil
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -118,6 +120,58 @@ def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: 
     checkpoint = Checkpoint(rng=GlobalRNGState(), **components)
     return RunCheckpointer(checkpoint, directory=directory, interval=interval, keep_last=2,
                            optional=(), resume_path=resume_path)
+
+
+CHECKSUMS = "qexplore_checksums.json"
+
+
+def _file_checksums(point: Path) -> dict[str, list[int]]:
+    sums = {}
+    for path in sorted(point.rglob("*")):
+        if path.is_file() and path.name != CHECKSUMS:
+            crc = 0
+            with path.open("rb") as file:
+                while chunk := file.read(1 << 24):
+                    crc = zlib.crc32(chunk, crc)
+            sums[path.relative_to(point).as_posix()] = [path.stat().st_size, crc]
+    return sums
+
+
+def save(checkpointer: RunCheckpointer, iteration: int, force: bool = False) -> Path | None:
+    """Write a resume point when due (see ``RunCheckpointer.save``), with file checksums.
+
+    TorchRL's memory-mapped tensors load silently from a truncated or altered file, so each
+    resume point gets the size and CRC32 of its files, checked by :func:`restore`.
+    """
+    point = checkpointer.save(iteration, force=force)
+    if point is not None:
+        with atomic_path(point / CHECKSUMS) as partial:
+            partial.write_text(json.dumps(_file_checksums(point)))
+    return point
+
+
+def restore(checkpointer: RunCheckpointer) -> None:
+    """Load the newest resume point into the run's objects, after checking its files.
+
+    Raises:
+        ValueError: If it is damaged (truncated, corrupt, from another config or version),
+            naming it and the way out. Nothing in the run folder is changed.
+    """
+    path = checkpointer.resume_path
+    try:
+        recorded = path / CHECKSUMS if path else None
+        # A point without the file was killed just after it was published, files complete.
+        if recorded is not None and recorded.is_file():
+            if json.loads(recorded.read_text()) != _file_checksums(path):
+                raise OSError("its files differ from the sizes and checksums saved with it")
+        checkpointer.restore()
+    except Exception as err:  # torch, tensordict and json raise many types for damaged files
+        others = sorted(p for p in path.parent.glob("checkpoint-*") if p != path) if path else []
+        fallback = (f"delete it to resume from {others[-1].name}" if others else
+                    "start the run again with --overwrite")
+        raise ValueError(f"The resume point {path} cannot be loaded (truncated, corrupt, or "
+                         f"from another config or version?): {type(err).__name__}: {err}. "
+                         f"To go on, {fallback}.") from None
 
 
 def truncate_scalars(run_dir: Path, iteration: int) -> None:

@@ -42,7 +42,9 @@ from qexplore.models import make_qvalue_actor
 from qexplore.trainers.checkpoint import (
     SimulatorState,
     make_checkpointer,
+    restore,
     resume_iteration,
+    save,
     truncate_scalars,
 )
 from qexplore.trainers.config import EnvSection, TrainConfig, dump_config, load_config
@@ -192,7 +194,15 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     if start_iteration >= config.collector.iterations:
         raise ValueError(f"{run_dir} has finished its {config.collector.iterations} iterations "
                          "already; there is nothing to resume.")
-    (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+    try:
+        (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+        with atomic_path(run_dir / ".write_test") as probe:
+            probe.write_text("")
+        (run_dir / ".write_test").unlink()
+    except OSError as err:
+        raise ValueError(f"Cannot write the run folder {run_dir} ({err.strerror or err}); "
+                         "choose another one with logger.run_dir=... or fix its "
+                         "permissions.") from None
     if not resume:
         dump_config(config, run_dir / "config.yaml")
     torch.manual_seed(config.seed)
@@ -230,7 +240,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     checkpointer = make_checkpointer(run_dir, config.eval.checkpoint_interval, resume,
                                      **components)
     if resume:
-        checkpointer.restore()
+        restore(checkpointer)
         truncate_scalars(run_dir, start_iteration)
         preset = state["preset"]
     logger = RunLogger(run_dir, config.logger)
@@ -252,7 +262,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                     scores.append(float(np.mean([e["score"] for e in tests[-1]["episodes"]])))
                     logger.log_scalar("test_score", scores[-1], step=iteration)
                 state.update(iteration=iteration, wall_time_s=time.perf_counter() - start)
-                checkpointer.save(iteration, force=iteration == iterations or stop.requested)
+                save(checkpointer, iteration, force=iteration == iterations or stop.requested)
                 bar.update()
                 bar.set_postfix(loss=f"{loss_value:.3g}", eps=f"{exploration.eps.item():.2f}",
                                 test=f"{scores[-1]:.0f}" if scores else "-")

@@ -163,3 +163,34 @@ def test_sigint_stops_cleanly_and_the_cli_resumes(tmp_path):
     assert resumed.returncode == 0, resumed.stderr
     assert json.loads((run / "summary.json").read_text())["iterations"] == 200
     assert (run / "results.md").is_file()
+
+
+def _folder_bytes(folder):
+    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+@pytest.mark.parametrize("damage", ["truncated", "corrupted"])
+def test_damaged_resume_point_is_a_clear_error_and_changes_nothing(damage, config, tmp_path,
+                                                                  monkeypatch):
+    run = tmp_path / "run"
+    _crash_at_update(monkeypatch, call=45)
+    with pytest.raises(KeyboardInterrupt):
+        dqn.train(config, run, progress=False)
+    monkeypatch.undo()
+    newest = run / "resume" / "checkpoint-000000000040"
+    state = next(newest.rglob("*loss*/**/*.memmap"))
+    data = state.read_bytes()
+    state.write_bytes(data[:7] if damage == "truncated" else bytes([data[0] ^ 1]) + data[1:])
+    before = _folder_bytes(run)
+    with pytest.raises(ValueError, match=r"cannot be loaded.*delete it to resume from "
+                                         r"checkpoint-000000000020"):
+        dqn.train(config, run, progress=False, resume=True)
+    assert _folder_bytes(run) == before
+
+
+def test_unwritable_run_folder_is_a_clear_error(config, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    with pytest.raises(ValueError, match="Cannot write the run folder"):
+        dqn.train(config, blocker / "run", progress=False)
