@@ -178,7 +178,7 @@ def write_table(jobs: list[Job], out: Path, wall_time: float, workers: int) -> P
             f"| {world} | {paper} | {', '.join(str(j.seed) for j in runs)} | "
             f"{_mean_sd([s['final_test_score'] for s in summaries])} | "
             f"{_mean_sd([s['best_test_score'] for s in summaries])} | "
-            f"{sum(o[0] for o in outcomes) if world == 'straight' else '-'} of {episodes} | "
+            f"{f'{sum(o[0] for o in outcomes)} of {episodes}' if world == 'straight' else '-'} | "
             f"{sum(o[1] for o in outcomes)} of {episodes} | "
             f"{_mean_sd([s['wall_time_s'] for s in summaries])} |")
     lines += ["", "Runs: " + ", ".join(f"[{j.run_dir.name}]({j.run_dir.name}/results.md)"

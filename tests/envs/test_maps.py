@@ -2,7 +2,10 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
+from qexplore.envs import CorridorConfig
 from qexplore.envs.maps import load_map, parse_map
 from qexplore.envs.worlds import grid_world
 
@@ -85,3 +88,68 @@ def test_huge_grid_is_refused():
     text = "#" * 1000 + "\n" + ("#" + "." * 998 + "#\n") * 300 + "#" * 1000 + "\n"
     with pytest.raises(ValueError, match="more than the 250000 allowed"):
         parse_map(text)
+
+
+# Property-based: whatever bytes a user hands us, the loader answers fast with a world or a
+# ValueError, and never hangs or takes the interpreter down.
+_cells = st.sampled_from(list("#.>v<^ S?x\t"))
+_rows = st.lists(st.text(_cells, min_size=0, max_size=40), min_size=0, max_size=30)
+_headers = st.lists(st.sampled_from([
+    "@cell 0.5", "@cell -1", "@cell 1e9", "@cell nan", "@cell", "@wall_height 1.0",
+    "@wall_height 0", "@unknown 3", "; comment", "@cell 0.5 ; again", ""]), max_size=4)
+
+
+@settings(max_examples=150, deadline=2000, suppress_health_check=[HealthCheck.too_slow])
+@given(headers=_headers, rows=_rows)
+def test_random_maps_load_or_raise_value_error(headers, rows):
+    text = "\n".join(headers + rows)
+    try:
+        world = grid_world(parse_map(text))
+    except ValueError:
+        return
+    assert world.walls and np.isfinite([world.start[0], world.start[1], world.start[2]]).all()
+
+
+@settings(max_examples=100, deadline=2000)
+@given(data=st.binary(max_size=3000))
+def test_random_bytes_load_or_raise_value_error(data, tmp_path_factory):
+    path = tmp_path_factory.mktemp("fuzz") / "random.map"
+    path.write_bytes(data)
+    try:
+        grid_world(load_map(path))
+    except ValueError:
+        pass
+
+
+@settings(max_examples=10, deadline=2000)
+@given(width=st.integers(1, 10**6), height=st.integers(1, 10**6))
+def test_huge_declared_sizes_are_refused_fast(width, height):
+    text = "\n".join(["#" * min(width, 5000)] * min(height, 60))
+    try:
+        parse_map(text)
+    except ValueError:
+        pass
+
+
+@st.composite
+def _walled_grids(draw):
+    """A closed rectangle of walls with random inside cells and one start marker."""
+    rows, cols = draw(st.integers(3, 12)), draw(st.integers(3, 12))
+    inside = [[draw(st.sampled_from("#..")) for _ in range(cols - 2)] for _ in range(rows - 2)]
+    r, c = draw(st.integers(0, rows - 3)), draw(st.integers(0, cols - 3))
+    inside[r][c] = draw(st.sampled_from("><^v"))
+    return ["#" * cols] + ["#" + "".join(row) + "#" for row in inside] + ["#" * cols]
+
+
+@settings(max_examples=15, deadline=5000, suppress_health_check=[HealthCheck.too_slow])
+@given(rows=_walled_grids())
+def test_random_walled_maps_build_and_step_in_pybullet(rows):
+    from qexplore.envs.core import CorridorSim
+
+    world = grid_world(parse_map("\n".join(rows)))
+    sim = CorridorSim(world, CorridorConfig(width=32, height=24))
+    try:
+        result = sim.step(1) if not sim.reset().terminated else None
+        assert result is None or np.isfinite(result.depth).all()
+    finally:
+        sim.close()

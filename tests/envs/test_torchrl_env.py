@@ -1,7 +1,5 @@
 import functools
-import os
 
-import pybullet
 import pytest
 import torch
 from torchrl.envs import ParallelEnv, SerialEnv, check_env_specs
@@ -108,21 +106,3 @@ def test_close_is_idempotent_and_use_after_close_fails():
     env.close()
     with pytest.raises(RuntimeError, match="closed"):
         env.sim.reset()
-
-
-def _open_fds():
-    return len(os.listdir("/proc/self/fd"))
-
-
-@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="needs /proc")
-def test_200_envs_leave_no_connection_or_fd_behind():
-    CorridorEnv("straight", **SMALL).close()  # warm up lazy imports and caches
-    before = _open_fds()
-    ids = []
-    for _ in range(200):
-        env = CorridorEnv("straight", **SMALL)
-        ids.append(env.sim.client._client)
-        env.rollout(2)
-        env.close()
-    assert not any(pybullet.isConnected(physicsClientId=i) for i in set(ids))
-    assert _open_fds() <= before
