@@ -28,6 +28,8 @@ def test_short_run_writes_the_run_folder(tmp_path):
     starts = [e["path"][0] for e in tests[0]["episodes"]]
     assert starts[0] != starts[1]  # jittered test starts: the episodes differ
     assert len((run / "scalars" / "q_left.csv").read_text().splitlines()) == 4
+    memory = [float(r.split(",")[1]) for r in (run / "scalars" / "rss_mb.csv").read_text().split()]
+    assert len(memory) == 4 and all(100 < mb < 24000 for mb in memory)
     assert load_config(run / "config.yaml")[0] == config
 
 
@@ -92,6 +94,11 @@ def test_evaluate_command(tmp_path, capsys):
     assert main(["evaluate", str(checkpoint), "--episodes", "1"]) == 2
     assert "Cannot load Q-network weights" in capsys.readouterr().err
     assert main(["evaluate", str(tmp_path)]) == 2
+    config_file = run / "config.yaml"  # the run's weights no longer fit its architecture
+    config_file.write_text(config_file.read_text().replace("- 256", "- 512"))
+    capsys.readouterr()
+    assert main(["evaluate", str(run), "--episodes", "1"]) == 2
+    assert "another architecture" in capsys.readouterr().err
 
 
 def test_play_writes_a_gif_and_an_mp4(tmp_path, capsys):
