@@ -46,3 +46,26 @@ def test_reproduce_validates_every_config_before_work(tmp_path):
         plan(tmp_path, overrides=["optim.lr=-1"])
     with pytest.raises(ValueError, match="env.world"):
         plan(tmp_path, worlds=["nowhere"])
+
+
+def test_reproduce_resumes_a_stopped_run(tmp_path, monkeypatch):
+    from qexplore.trainers import dqn
+
+    out = tmp_path / "repro"
+    job = plan(out, worlds=["straight"], overrides=TINY)[0]
+    real, calls = dqn._update, [0]
+
+    def crash(*args):
+        calls[0] += 1
+        if calls[0] == 25:  # iteration 32, after the resume point at 20
+            raise KeyboardInterrupt("stopped")
+        return real(*args)
+
+    monkeypatch.setattr(dqn, "_update", crash)
+    with pytest.raises(KeyboardInterrupt):
+        dqn.train(job.config, job.run_dir, "paper", progress=False)
+    monkeypatch.undo()
+    assert main(["reproduce", "--out", str(out), "--worlds", "straight", "--quiet", *TINY]) == 0
+    steps = [int(r.split(",")[0]) for r in
+             (job.run_dir / "scalars" / "loss.csv").read_text().split()]
+    assert steps == list(range(8, 41))  # resumed at 20: no step lost or logged twice
