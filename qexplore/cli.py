@@ -237,6 +237,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.pretrain:
         weights = out / "pretrain" / "depth_cnn.pt"
         if args.overwrite or not weights.is_file():
+            weights.parent.mkdir(parents=True, exist_ok=True)
             pretrain_args = build_parser().parse_args(
                 ["pretrain", "--out", str(weights), "--overwrite"] + (["--quiet"] * args.quiet))
             cmd_pretrain(pretrain_args)

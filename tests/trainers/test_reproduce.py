@@ -69,3 +69,27 @@ def test_reproduce_resumes_a_stopped_run(tmp_path, monkeypatch):
     steps = [int(r.split(",")[0]) for r in
              (job.run_dir / "scalars" / "loss.csv").read_text().split()]
     assert steps == list(range(8, 41))  # resumed at 20: no step lost or logged twice
+
+
+def test_reproduce_pretrain_trains_on_its_own_cnn(tmp_path, monkeypatch):
+    import shutil
+
+    from qexplore import cli
+    from qexplore.models import default_weights_path
+    from qexplore.trainers.config import load_config
+
+    calls = []
+
+    def fake_pretrain(args):  # stage 1 itself is tested in test_collect_pretrain.py
+        calls.append(args.out)
+        shutil.copy(default_weights_path(), args.out)
+        return 0
+
+    monkeypatch.setattr(cli, "cmd_pretrain", fake_pretrain)
+    out = tmp_path / "repro"
+    assert main(["reproduce", "--pretrain", "--out", str(out), "--worlds", "straight",
+                 "--quiet", *TINY]) == 0
+    weights = out / "pretrain" / "depth_cnn.pt"
+    assert calls == [str(weights)]
+    config, _ = load_config(out / "straight_seed0" / "config.yaml")
+    assert config.env.cnn_weights == str(weights)
