@@ -93,6 +93,22 @@ def resume_iteration(run_dir: Path) -> int:
         return 0
 
 
+def require_resume_point(run_dir: Path) -> int:
+    """The iteration of the newest complete resume point, after removing half-written ones.
+
+    Raises:
+        ValueError: If the folder has no complete resume point.
+    """
+    for stale in (run_dir / RESUME_DIR).glob(".*"):  # stages of a save killed half-way
+        shutil.rmtree(stale, ignore_errors=True)
+    iteration = resume_iteration(run_dir)
+    if iteration == 0:
+        raise ValueError(f"{run_dir} has no complete resume point in {run_dir / RESUME_DIR}; "
+                         "it was stopped before its first checkpoint. Start it again with "
+                         "--overwrite.")
+    return iteration
+
+
 def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: Any
                       ) -> RunCheckpointer:
     """A :class:`RunCheckpointer` writing to ``<run_dir>/resume`` every ``interval`` iterations.
@@ -110,12 +126,7 @@ def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: 
     directory = run_dir / RESUME_DIR
     resume_path = None
     if resume:
-        for stale in directory.glob(".*"):  # stages of a save that was killed half-way
-            shutil.rmtree(stale, ignore_errors=True)
-        if resume_iteration(run_dir) == 0:
-            raise ValueError(f"{run_dir} has no complete resume point in {directory}; it was "
-                             "stopped before its first checkpoint. Start it again with "
-                             "--overwrite.")
+        require_resume_point(run_dir)
         resume_path = directory
     checkpoint = Checkpoint(rng=GlobalRNGState(), **components)
     return RunCheckpointer(checkpoint, directory=directory, interval=interval, keep_last=2,

@@ -42,8 +42,8 @@ from qexplore.models import make_qvalue_actor
 from qexplore.trainers.checkpoint import (
     SimulatorState,
     make_checkpointer,
+    require_resume_point,
     restore,
-    resume_iteration,
     save,
     truncate_scalars,
 )
@@ -187,24 +187,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         TrainingInterrupted: If a signal stopped the run.
     """
     run_dir = Path(run_dir)
-    check_backend(config.logger)
-    start_iteration = resume_iteration(run_dir) if resume else 0
-    if resume and start_iteration == 0:
-        make_checkpointer(run_dir, 1, resume=True)  # raises, naming the problem
-    if start_iteration >= config.collector.iterations:
-        raise ValueError(f"{run_dir} has finished its {config.collector.iterations} iterations "
-                         "already; there is nothing to resume.")
-    try:
-        (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
-        with atomic_path(run_dir / ".write_test") as probe:
-            probe.write_text("")
-        (run_dir / ".write_test").unlink()
-    except OSError as err:
-        raise ValueError(f"Cannot write the run folder {run_dir} ({err.strerror or err}); "
-                         "choose another one with logger.run_dir=... or fix its "
-                         "permissions.") from None
-    if not resume:
-        dump_config(config, run_dir / "config.yaml")
+    start_iteration = _open_run_dir(config, run_dir, resume)
     torch.manual_seed(config.seed)
     env = make_env(config.env, config.seed)
     test_env = make_env(dataclasses.replace(config.env, start_jitter_xy=config.eval.start_jitter_xy,
@@ -281,6 +264,27 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     with atomic_path(run_dir / "summary.json") as partial:
         partial.write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
+    """Check everything that can fail before any work; returns the iteration to start from."""
+    check_backend(config.logger)
+    start_iteration = require_resume_point(run_dir) if resume else 0
+    if start_iteration >= config.collector.iterations:
+        raise ValueError(f"{run_dir} has finished its {config.collector.iterations} iterations "
+                         "already; there is nothing to resume.")
+    try:
+        (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+        with atomic_path(run_dir / ".write_test") as probe:
+            probe.write_text("")
+        (run_dir / ".write_test").unlink()
+    except OSError as err:
+        raise ValueError(f"Cannot write the run folder {run_dir} ({err.strerror or err}); "
+                         "choose another one with logger.run_dir=... or fix its "
+                         "permissions.") from None
+    if not resume:
+        dump_config(config, run_dir / "config.yaml")
+    return start_iteration
 
 
 def make_replay_buffer(config: TrainConfig) -> TensorDictReplayBuffer:
