@@ -8,6 +8,7 @@ other projects can reuse one by one. :func:`train` runs the loop and writes a ru
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
 import os
@@ -52,6 +53,9 @@ from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
 
 CNN_INPUT = (120, 160)
+#: Q-network checkpoints (``checkpoints/iter_XXXXXX.pt``): format name and version.
+CHECKPOINT_FORMAT = "qexplore.qnetwork-checkpoint"
+CHECKPOINT_VERSION = 1
 
 
 def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
@@ -351,16 +355,37 @@ def load_actor(checkpoint: Path, config: TrainConfig, action_spec: Any) -> QValu
     """A Q-network actor with the weights of ``checkpoint``.
 
     Raises:
-        ValueError: If the file is truncated, corrupt or of another architecture.
+        ValueError: If the file is truncated, corrupt, not a qexplore checkpoint, of another
+            format version or of another architecture.
     """
     actor = make_qvalue_actor(action_spec, config.model.hidden)
     try:
         state = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    except Exception as err:  # torch raises many types for damaged files
+        raise ValueError(f"Cannot read the Q-network checkpoint {checkpoint} (truncated or "
+                         f"corrupt?): {type(err).__name__}: {err}") from None
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{checkpoint} is not a qexplore Q-network checkpoint.")
+    if state.get("version") != CHECKPOINT_VERSION:
+        raise ValueError(f"{checkpoint} has checkpoint format version {state.get('version')!r}; "
+                         f"this qexplore reads version {CHECKPOINT_VERSION}.")
+    if state.get("sha256") != _weights_digest(state["actor"]):
+        raise ValueError(f"{checkpoint} is corrupt: its weights do not match their checksum.")
+    try:
         actor.load_state_dict(state["actor"])
-    except Exception as err:  # torch raises many types for damaged or foreign files
-        raise ValueError(f"Cannot load Q-network weights from {checkpoint} (truncated, corrupt "
-                         f"or another architecture?): {type(err).__name__}: {err}") from None
+    except RuntimeError as err:
+        raise ValueError(f"The weights in {checkpoint} are of another architecture than "
+                         f"model.hidden={list(config.model.hidden)}: {err}") from None
     return actor
+
+
+def _weights_digest(weights: dict[str, torch.Tensor]) -> str:
+    """SHA-256 of a state dict (torch.load reads flipped bytes without complaint)."""
+    digest = hashlib.sha256()
+    for key in sorted(weights):
+        digest.update(key.encode())
+        digest.update(weights[key].detach().cpu().contiguous().numpy().tobytes())
+    return digest.hexdigest()
 
 
 def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
@@ -422,5 +447,7 @@ def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, r
         logger.log_scalar(name, value, step=iteration)
     logger.log_scalar("rss_mb", resident_memory_mb(), step=iteration)
     with atomic_path(run_dir / "checkpoints" / f"iter_{iteration:06d}.pt") as partial:
-        torch.save({"iteration": iteration, "actor": actor.state_dict(), "q_mean": q.tolist()},
-                   partial)
+        weights = actor.state_dict()
+        torch.save({"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
+                    "iteration": iteration, "actor": weights, "sha256": _weights_digest(weights),
+                    "q_mean": q.tolist()}, partial)

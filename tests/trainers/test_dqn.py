@@ -92,8 +92,20 @@ def test_evaluate_command(tmp_path, capsys):
     assert main(["evaluate", str(checkpoint), "--episodes", "1", "--max-steps", "5"]) == 0
     checkpoint.write_bytes(checkpoint.read_bytes()[:100])  # truncate it
     assert main(["evaluate", str(checkpoint), "--episodes", "1"]) == 2
-    assert "Cannot load Q-network weights" in capsys.readouterr().err
+    assert "Cannot read the Q-network checkpoint" in capsys.readouterr().err
     assert main(["evaluate", str(tmp_path)]) == 2
+    latest = run / "checkpoints" / "iter_000060.pt"
+    payload = torch.load(latest, weights_only=True)
+    for damage, message in [({"version": 2}, "format version 2"), ({"format": "x"}, "not a qex"),
+                            ({"sha256": "0"}, "is corrupt")]:
+        torch.save({**payload, **damage}, checkpoint)
+        assert main(["evaluate", str(checkpoint), "--episodes", "1"]) == 2
+        assert message in capsys.readouterr().err
+    flipped = bytearray(latest.read_bytes())
+    flipped[len(flipped) // 2] ^= 1  # torch.load reads this without an error
+    checkpoint.write_bytes(bytes(flipped))
+    assert main(["evaluate", str(checkpoint), "--episodes", "1"]) == 2
+    assert "corrupt" in capsys.readouterr().err
     config_file = run / "config.yaml"  # the run's weights no longer fit its architecture
     config_file.write_text(config_file.read_text().replace("- 256", "- 512"))
     capsys.readouterr()
