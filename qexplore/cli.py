@@ -213,14 +213,10 @@ def _finish(run_dir: Path, summary: dict[str, Any]) -> int:
     print(f"{run_dir}: final test score {summary['final_test_score']:.1f}, best "
           f"{summary['best_test_score']:.1f}, {summary['iterations']} iterations in "
           f"{summary['wall_time_s']:.0f} s")
-    try:
-        from qexplore.plots import plot_run
-
-        figures = plot_run(run_dir, summary["world"])
-        print("figures: " + ", ".join(f.name for f in figures))
-    except ImportError as err:
-        print(f"no figures: {err}")
-    print(f"results: {write_results(run_dir)}")
+    results, figures = write_results(run_dir)
+    print("figures: " + ", ".join(f.name for f in figures) if figures else
+          "no figures: pip install 'qexplore[plots]'")
+    print(f"results: {results}")
     return 0
 
 

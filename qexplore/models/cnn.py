@@ -15,7 +15,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from qexplore._atomic import atomic_path
+from qexplore._versioned import load_versioned, save_versioned
 from qexplore.envs.config import INVALID_DEPTH
 
 CLASSES = ("left", "straight", "right")
@@ -87,12 +87,9 @@ class DepthCNN(nn.Module):
 
 def save_cnn(cnn: DepthCNN, path: str | Path, meta: dict[str, Any]) -> Path:
     """Save weights, architecture and metadata to ``path`` atomically (temp file + rename)."""
-    payload = {"format": FORMAT, "version": FORMAT_VERSION, "architecture": cnn.architecture(),
-               "classes": list(CLASSES), "meta": meta,
-               "state_dict": {k: v.detach().cpu() for k, v in cnn.state_dict().items()}}
-    with atomic_path(path) as partial:
-        torch.save(payload, partial)
-    return Path(path)
+    return save_versioned(path, FORMAT, FORMAT_VERSION, {
+        "architecture": cnn.architecture(), "classes": list(CLASSES), "meta": meta,
+        "state_dict": {k: v.detach().cpu() for k, v in cnn.state_dict().items()}})
 
 
 def default_weights_path() -> Path:
@@ -114,17 +111,8 @@ def load_cnn(path: str | Path | None = None) -> tuple[DepthCNN, dict[str, Any]]:
     if not path.is_file():
         hint = " Run `qexplore pretrain` to make it." if path == default_weights_path() else ""
         raise ValueError(f"CNN weights file {str(path)!r} does not exist.{hint}")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises many types for truncated or foreign files
-        raise ValueError(f"{path} is not a readable CNN weights file (truncated or corrupt?): "
-                         f"{type(err).__name__}: {err}") from None
-    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise ValueError(f"{path} is not a qexplore depth-CNN file (no '{FORMAT}' header); "
-                         "make one with `qexplore pretrain`.")
-    if payload.get("version") != FORMAT_VERSION:
-        raise ValueError(f"{path} has CNN file format version {payload.get('version')}; this "
-                         f"qexplore reads version {FORMAT_VERSION}. Re-run `qexplore pretrain`.")
+    payload = load_versioned(path, FORMAT, FORMAT_VERSION, "depth-CNN file",
+                             "Make one with `qexplore pretrain`.")
     if payload.get("classes") != list(CLASSES):
         raise ValueError(f"{path} predicts classes {payload.get('classes')}, expected "
                          f"{list(CLASSES)}.")

@@ -116,21 +116,15 @@ def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: 
     Args:
         run_dir: The run folder.
         interval: Iterations between resume points.
-        resume: Restore from the newest complete resume point in the folder (call
-            ``restore()`` after building every component).
+        resume: Restore from the newest complete resume point in the folder, which
+            :func:`require_resume_point` has checked (call :func:`restore` after building
+            every component).
         **components: What to save; the global RNGs are added as ``rng``.
-
-    Raises:
-        ValueError: If ``resume`` is set and the folder has no complete resume point.
     """
     directory = run_dir / RESUME_DIR
-    resume_path = None
-    if resume:
-        require_resume_point(run_dir)
-        resume_path = directory
     checkpoint = Checkpoint(rng=GlobalRNGState(), **components)
     return RunCheckpointer(checkpoint, directory=directory, interval=interval, keep_last=2,
-                           optional=(), resume_path=resume_path)
+                           optional=(), resume_path=directory if resume else None)
 
 
 CHECKSUMS = "qexplore_checksums.json"
@@ -169,15 +163,17 @@ def restore(checkpointer: RunCheckpointer) -> None:
             naming it and the way out. Nothing in the run folder is changed.
     """
     path = checkpointer.resume_path
+    if path is None:
+        raise ValueError("This checkpointer was not made to resume: use "
+                         "make_checkpointer(..., resume=True).")
     try:
-        recorded = path / CHECKSUMS if path else None
+        recorded = path / CHECKSUMS
         # A point without the file was killed just after it was published, files complete.
-        if recorded is not None and recorded.is_file():
-            if json.loads(recorded.read_text()) != _file_checksums(path):
-                raise OSError("its files differ from the sizes and checksums saved with it")
+        if recorded.is_file() and json.loads(recorded.read_text()) != _file_checksums(path):
+            raise OSError("its files differ from the sizes and checksums saved with it")
         checkpointer.restore()
     except Exception as err:  # torch, tensordict and json raise many types for damaged files
-        others = sorted(p for p in path.parent.glob("checkpoint-*") if p != path) if path else []
+        others = sorted(p for p in path.parent.glob("checkpoint-*") if p != path)
         fallback = (f"delete it to resume from {others[-1].name}" if others else
                     "start the run again with --overwrite")
         raise ValueError(f"The resume point {path} cannot be loaded (truncated, corrupt, or "

@@ -38,6 +38,7 @@ from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
+from qexplore._versioned import load_versioned, save_versioned
 from qexplore.envs import CorridorEnv
 from qexplore.models import make_qvalue_actor
 from qexplore.trainers.checkpoint import (
@@ -217,8 +218,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                           total_frames=(iterations - start_iteration) * fpi,
                           init_random_frames=random_frames or None,
                           auto_register_policy_transforms=False)
-    state: dict[str, Any] = {"iteration": 0, "preset": preset, "scores": [], "tests": [],
-                             "wall_time_s": 0.0}
+    state: dict[str, Any] = {"iteration": 0, "preset": preset, "tests": [], "wall_time_s": 0.0}
     components = dict(actor=actor, loss=loss, optimizer=optimizer, scheduler=scheduler,
                       replay_buffer=buffer, exploration=exploration, run_state=state,
                       simulators=SimulatorState(collector, {"train": env, "test": test_env}))
@@ -231,7 +231,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         truncate_scalars(run_dir, start_iteration)
         preset = state["preset"]
     logger = RunLogger(run_dir, config.logger)
-    scores, tests = state["scores"], state["tests"]
+    tests = state["tests"]
     start = time.perf_counter() - state["wall_time_s"]
     bar = tqdm(total=iterations, initial=start_iteration, unit="it", disable=not progress,
                desc=f"train {config.env.world} ({preset})")
@@ -246,13 +246,12 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                     _checkpoint(actor, test_states, iteration, run_dir, logger)
                 if test_now:
                     tests.append(_test(actor, test_env, config, iteration))
-                    scores.append(float(np.mean([e["score"] for e in tests[-1]["episodes"]])))
-                    logger.log_scalar("test_score", scores[-1], step=iteration)
+                    logger.log_scalar("test_score", mean_score(tests[-1]), step=iteration)
                 state.update(iteration=iteration, wall_time_s=time.perf_counter() - start)
                 save(checkpointer, iteration, force=iteration == iterations or stop.requested)
                 bar.update()
                 bar.set_postfix(loss=f"{loss_value:.3g}", eps=f"{exploration.eps.item():.2f}",
-                                test=f"{scores[-1]:.0f}" if scores else "-")
+                                test=f"{mean_score(tests[-1]):.0f}" if tests else "-")
                 if stop.requested and iteration < iterations:
                     raise TrainingInterrupted(run_dir, iteration)
     finally:
@@ -263,8 +262,9 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     with atomic_path(run_dir / "tests.json") as partial:
         partial.write_text(json.dumps(tests))
     summary = {"preset": preset, "world": config.env.world, "seed": config.seed,
-               "iterations": iterations, "final_test_score": scores[-1],
-               "best_test_score": max(scores), "wall_time_s": round(state["wall_time_s"], 1)}
+               "iterations": iterations, "final_test_score": mean_score(tests[-1]),
+               "best_test_score": max(map(mean_score, tests)),
+               "wall_time_s": round(state["wall_time_s"], 1)}
     with atomic_path(run_dir / "summary.json") as partial:
         partial.write_text(json.dumps(summary, indent=2))
     return summary
@@ -333,6 +333,11 @@ def _test(actor: QValueActor, test_env: TransformedEnv, config: TrainConfig, ite
         for e in episodes]}
 
 
+def mean_score(test: dict[str, Any]) -> float:
+    """The mean score of one test round of ``tests.json`` (the value plotted in Fig. 6)."""
+    return float(np.mean([episode["score"] for episode in test["episodes"]]))
+
+
 def find_checkpoint(run_or_checkpoint: str | Path) -> tuple[Path, Path]:
     """The checkpoint file and its run folder, for a run folder (latest checkpoint) or a file.
 
@@ -359,16 +364,8 @@ def load_actor(checkpoint: Path, config: TrainConfig, action_spec: Any) -> QValu
             format version or of another architecture.
     """
     actor = make_qvalue_actor(action_spec, config.model.hidden)
-    try:
-        state = torch.load(checkpoint, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises many types for damaged files
-        raise ValueError(f"Cannot read the Q-network checkpoint {checkpoint} (truncated or "
-                         f"corrupt?): {type(err).__name__}: {err}") from None
-    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{checkpoint} is not a qexplore Q-network checkpoint.")
-    if state.get("version") != CHECKPOINT_VERSION:
-        raise ValueError(f"{checkpoint} has checkpoint format version {state.get('version')!r}; "
-                         f"this qexplore reads version {CHECKPOINT_VERSION}.")
+    state = load_versioned(checkpoint, CHECKPOINT_FORMAT, CHECKPOINT_VERSION,
+                           "Q-network checkpoint")
     if state.get("sha256") != _weights_digest(state["actor"]):
         raise ValueError(f"{checkpoint} is corrupt: its weights do not match their checksum.")
     try:
@@ -446,8 +443,7 @@ def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, r
     for name, value in zip(("q_left", "q_straight", "q_right"), q.tolist(), strict=True):
         logger.log_scalar(name, value, step=iteration)
     logger.log_scalar("rss_mb", resident_memory_mb(), step=iteration)
-    with atomic_path(run_dir / "checkpoints" / f"iter_{iteration:06d}.pt") as partial:
-        weights = actor.state_dict()
-        torch.save({"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
-                    "iteration": iteration, "actor": weights, "sha256": _weights_digest(weights),
-                    "q_mean": q.tolist()}, partial)
+    weights = actor.state_dict()
+    save_versioned(run_dir / "checkpoints" / f"iter_{iteration:06d}.pt", CHECKPOINT_FORMAT,
+                   CHECKPOINT_VERSION, {"iteration": iteration, "actor": weights,
+                                        "sha256": _weights_digest(weights), "q_mean": q.tolist()})

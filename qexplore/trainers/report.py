@@ -17,7 +17,7 @@ from torchrl.envs import ExplorationType, set_exploration_type
 from qexplore._atomic import atomic_path
 from qexplore.envs.core import TerminationCause
 from qexplore.envs.topdown import TopDownRenderer
-from qexplore.trainers.dqn import load_run
+from qexplore.trainers.dqn import load_run, mean_score
 
 #: The paper's test scores (Fig. 6): which statistic, its value, and what it means.
 PAPER = {
@@ -44,7 +44,7 @@ def best_checkpoint(run_dir: str | Path) -> tuple[Path, int, float]:
     tests = read_tests(run_dir)
     if not tests:
         raise ValueError(f"{run_dir} has no tests.json (the run has not finished).")
-    scores = [float(np.mean([e["score"] for e in t["episodes"]])) for t in tests]
+    scores = [mean_score(t) for t in tests]
     best = max(range(len(tests)), key=lambda i: (scores[i], i))
     iteration = tests[best]["iteration"]
     path = run_dir / "checkpoints" / f"iter_{iteration:06d}.pt"
@@ -96,12 +96,17 @@ def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0,
     return Drive(frames, fps, len(frames), score, cause)
 
 
-def write_results(run_dir: str | Path, video_steps: int = 300) -> Path:
-    """Write ``results.md`` (and ``best.gif``, when Pillow is installed) for a finished run.
+def write_results(run_dir: str | Path, video_steps: int = 300) -> tuple[Path, list[Path]]:
+    """Write the figures, ``results.md`` and ``best.gif`` of a finished run.
+
+    Figures and video need the ``plots`` extra; without it ``results.md`` says so.
 
     Args:
         run_dir: The run folder.
         video_steps: Step cap of the video of the best checkpoint.
+
+    Returns:
+        The path of ``results.md`` and those of the figures drawn.
     """
     from qexplore.plots import write_video
 
@@ -123,11 +128,16 @@ def write_results(run_dir: str | Path, video_steps: int = 300) -> Path:
               "| iteration | mean score | steps per episode | ends |", "|---:|---:|---|---|"]
     for test in read_tests(run_dir):
         episodes = test["episodes"]
-        lines.append(f"| {test['iteration']} | {np.mean([e['score'] for e in episodes]):.1f} | "
+        lines.append(f"| {test['iteration']} | {mean_score(test):.1f} | "
                      f"{', '.join(str(e['steps']) for e in episodes)} | "
                      f"{', '.join(ENDS[e['cause']] for e in episodes)} |")
-    lines += ["", "![Fig. 4](fig4_loss.png) ![Fig. 5](fig5_qvalues.png)",
-              "![Fig. 6](fig6_scores.png) ![trajectories](trajectories.png)", ""]
+    try:
+        from qexplore.plots import plot_run
+
+        figures = plot_run(run_dir, world)
+        lines += ["", " ".join(f"![{f.stem}]({f.name})" for f in figures), ""]
+    except ImportError as err:
+        figures, lines = [], lines + ["", f"No figures: {err}", ""]
     try:
         recorded = drive(checkpoint, video_steps)
         write_video(recorded.frames, run_dir / "best.gif", fps=recorded.fps)
@@ -138,4 +148,4 @@ def write_results(run_dir: str | Path, video_steps: int = 300) -> Path:
         lines += [f"No video: {err}", ""]
     with atomic_path(run_dir / "results.md") as partial:
         partial.write_text("\n".join(lines))
-    return run_dir / "results.md"
+    return run_dir / "results.md", figures

@@ -64,12 +64,6 @@ def _train_one(job: Job, preset: str, threads: int) -> dict[str, Any]:
     torch.set_num_threads(threads)
     resume = resume_iteration(job.run_dir) > 0
     summary = train(job.config, job.run_dir, preset, progress=False, resume=resume)
-    try:
-        from qexplore.plots import plot_run
-
-        plot_run(job.run_dir, job.world)
-    except ImportError:
-        pass  # results.md says the figures are missing
     write_results(job.run_dir)
     return summary
 
