@@ -22,7 +22,8 @@ from tensordict import TensorDict
 from qexplore.envs import CorridorEnv
 from qexplore.models import make_qvalue_actor
 from qexplore.trainers.config import load_config
-from qexplore.trainers.dqn import make_env, make_loss, make_optimizer, train
+from qexplore.trainers.dqn import make_loss, make_optimizer, train
+from qexplore.trainers.envs import make_env
 from qexplore.transforms import FrozenCNNFeatures
 
 

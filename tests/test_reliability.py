@@ -15,7 +15,8 @@ import torch
 
 from qexplore.envs import CorridorEnv
 from qexplore.trainers.config import EnvSection, load_config
-from qexplore.trainers.dqn import make_env, train
+from qexplore.trainers.dqn import train
+from qexplore.trainers.envs import make_env
 
 from .conftest import SMALL
 

@@ -22,7 +22,6 @@ import zlib
 from pathlib import Path
 from typing import Any
 
-import torch
 from tensordict import TensorDict
 from torchrl.checkpoint import (
     Checkpoint,
@@ -32,54 +31,47 @@ from torchrl.checkpoint import (
     resolve_checkpoint_path,
 )
 from torchrl.collectors import Collector
-from torchrl.envs import TransformedEnv
 
 from qexplore._atomic import atomic_path
-from qexplore.transforms import DepthNoise
+from qexplore.trainers.envs import CorridorPipeline
 
 RESUME_DIR = "resume"
-
-
-def _noise_generators(env: TransformedEnv) -> list[torch.Generator]:
-    return [t.generator for t in env.transform if isinstance(t, DepthNoise)]
 
 
 class SimulatorState:
     """The simulators' part of a resume point, as a ``state_dict`` / ``load_state_dict`` object.
 
     Args:
-        collector: The training collector (its current observation is saved).
-        envs: Named transformed corridor envs (training and test env).
+        collector: The training collector (its current observation is saved), or ``None``
+            when it runs elsewhere (Ray).
+        envs: Named corridor envs (training and test env), single or parallel.
     """
 
-    def __init__(self, collector: Collector, envs: dict[str, TransformedEnv]) -> None:
+    def __init__(self, collector: Collector | None, envs: dict[str, CorridorPipeline]) -> None:
         self.collector = collector
         self.envs = envs
 
     def state_dict(self) -> dict[str, Any]:
         """Episode snapshots, noise generator states and the collector's observation."""
-        return {
+        state: dict[str, Any] = {name: env.sim_state() for name, env in self.envs.items()}
+        if self.collector is not None:
             # The collector keeps the observation the next command is chosen from; with depth
             # noise it cannot be recomputed, so it is saved as it is.
-            "carrier": self._carrier().to_dict(),
-            **{name: {"sim": env.base_env.sim.snapshot(),
-                      "noise": [g.get_state() for g in _noise_generators(env)]}
-               for name, env in self.envs.items()},
-        }
+            state["carrier"] = self._carrier().to_dict()
+        return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Replay each env to its saved moment and put the saved observation back."""
         for name, env in self.envs.items():
-            env.base_env.sim.restore(state[name]["sim"])
-            for generator, saved in zip(_noise_generators(env), state[name]["noise"],
-                                        strict=True):
-                generator.set_state(saved)
-        self._carrier().update(TensorDict(state["carrier"], batch_size=[]))
+            env.load_sim_state(state[name])
+        if self.collector is not None:
+            carrier = self._carrier()
+            carrier.update(TensorDict(state["carrier"], batch_size=carrier.batch_size))
 
     def _carrier(self) -> TensorDict:
         # Collector has no public accessor for the tensordict it carries between steps;
         # a test (tests/trainers/test_resume.py) fails if this private name changes.
-        return self.collector._carrier
+        return self.collector._carrier  # type: ignore[union-attr]
 
 
 def resume_iteration(run_dir: Path) -> int:

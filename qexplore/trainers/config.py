@@ -11,6 +11,7 @@ starts, and errors name the key, the value and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import re
 import types
 import typing
 from dataclasses import dataclass, field
@@ -20,8 +21,11 @@ from typing import Any
 import yaml
 
 from qexplore._atomic import atomic_path
+from qexplore.envs.config import RENDERERS
 from qexplore.envs.worlds import resolve_world
 from qexplore.transforms.depth_downsample import MODES
+
+BACKENDS = ("local", "ray")
 
 
 def _check(condition: bool, key: str, value: Any, allowed: str) -> None:
@@ -43,6 +47,8 @@ class EnvSection:
         start_jitter_xy: Start position jitter in metres.
         start_jitter_yaw: Start heading jitter in radians.
         cnn_weights: CNN weights file; ``None`` for the shipped weights.
+        renderer: ``tiny`` (CPU, everywhere), ``egl`` (GPU, error if it does not load) or
+            ``auto`` (EGL when it loads, else tiny). Images differ slightly between them.
     """
 
     world: str = "straight"
@@ -54,12 +60,15 @@ class EnvSection:
     start_jitter_xy: float = 0.0
     start_jitter_yaw: float = 0.0
     cnn_weights: str | None = None
+    renderer: str = "tiny"
 
     def __post_init__(self) -> None:
         try:
             resolve_world(self.world)
         except ValueError as err:
             raise ValueError(f"Invalid config value env.world={self.world!r}: {err}") from None
+        _check(self.renderer in RENDERERS, "env.renderer", self.renderer,
+               f"one of {list(RENDERERS)}")
         _check(self.downsample_mode in MODES, "env.downsample_mode", self.downsample_mode,
                f"one of {list(MODES)}")
         for name in ("camera_width", "camera_height", "max_episode_steps"):
@@ -92,17 +101,37 @@ class CollectorSection:
         frames_per_iteration: Env steps collected per iteration.
         updates_per_iteration: Gradient steps per iteration.
         init_random_frames: Frames of uniformly random commands before learning starts.
+        num_envs: Corridors stepped together in worker processes (``local`` backend); an
+            iteration collects ``frames_per_iteration`` steps of each. The frozen CNN runs
+            once per step on all of them, in the main process.
+        backend: ``local`` (this machine, ``num_envs`` workers) or ``ray`` (TorchRL's
+            ``RayCollector``: ``num_workers`` Ray actors, each with its own corridor and CNN).
+        num_workers: Ray collector actors (``backend=ray``); each collects
+            ``frames_per_iteration`` steps per iteration.
     """
 
     iterations: int = 15000
     frames_per_iteration: int = 1
     updates_per_iteration: int = 1
     init_random_frames: int = 0
+    num_envs: int = 1
+    backend: str = "local"
+    num_workers: int = 2
 
     def __post_init__(self) -> None:
-        for name in ("iterations", "frames_per_iteration", "updates_per_iteration"):
+        for name in ("iterations", "frames_per_iteration", "updates_per_iteration", "num_envs",
+                     "num_workers"):
             _check(getattr(self, name) >= 1, f"collector.{name}", getattr(self, name),
                    "must be >= 1")
+        _check(self.backend in BACKENDS, "collector.backend", self.backend,
+               f"one of {list(BACKENDS)}")
+        _check(self.backend == "local" or self.num_envs == 1, "collector.num_envs",
+               self.num_envs, "must be 1 with collector.backend=ray (set collector.num_workers)")
+
+    @property
+    def envs_per_iteration(self) -> int:
+        """How many corridors each iteration steps (``num_envs`` or ``num_workers``)."""
+        return self.num_workers if self.backend == "ray" else self.num_envs
         _check(self.init_random_frames >= 0, "collector.init_random_frames",
                self.init_random_frames, "must be >= 0")
 
@@ -282,12 +311,43 @@ class LoggerSection:
 
 
 @dataclass(frozen=True)
+class RaySection:
+    """The Ray cluster used by ``collector.backend=ray``.
+
+    Attributes:
+        address: ``local`` (start a Ray instance on this machine for the run), ``auto`` (join
+            the cluster started with ``ray start --head``) or a ``ray://host:port`` address.
+        cpus_per_worker: CPUs Ray reserves for each collector actor.
+        memory_per_worker_mb: Memory Ray reserves for each collector actor.
+        weight_update_interval: Iterations between sending the Q-network's weights to the
+            actors (about 20 MB each time); they act with weights at most this old.
+    """
+
+    address: str = "local"
+    cpus_per_worker: float = 1.0
+    memory_per_worker_mb: int = 1500
+    weight_update_interval: int = 10
+
+    def __post_init__(self) -> None:
+        _check(self.address in ("local", "auto") or self.address.startswith("ray://")
+               or ":" in self.address, "ray.address", self.address,
+               "'local', 'auto', 'ray://host:port' or 'host:port'")
+        _check(self.cpus_per_worker > 0, "ray.cpus_per_worker", self.cpus_per_worker,
+               "must be > 0")
+        _check(self.weight_update_interval >= 1, "ray.weight_update_interval",
+               self.weight_update_interval, "must be >= 1")
+        _check(self.memory_per_worker_mb >= 100, "ray.memory_per_worker_mb",
+               self.memory_per_worker_mb, "must be >= 100")
+
+
+@dataclass(frozen=True)
 class TrainConfig:
     """A whole Q-learning run. Defaults are the paper's Table II.
 
     Attributes:
         seed: Seed of the networks, exploration, sampling and the envs.
-        device: Where the networks and the loss run; only ``"cpu"`` in this version.
+        device: Where the Q-network, the frozen CNN and the loss run: ``"cpu"``, ``"cuda"``
+            or ``"cuda:N"``. The simulators and the replay buffer stay on the CPU.
     """
 
     seed: int = 0
@@ -301,10 +361,11 @@ class TrainConfig:
     loss: LossSection = field(default_factory=LossSection)
     eval: EvalSection = field(default_factory=EvalSection)
     logger: LoggerSection = field(default_factory=LoggerSection)
+    ray: RaySection = field(default_factory=RaySection)
 
     def __post_init__(self) -> None:
-        _check(self.device == "cpu", "device", self.device,
-               "only 'cpu' is supported in this version (the simulator and CNN run on CPU)")
+        _check(re.fullmatch(r"cpu|cuda(:\d+)?", self.device) is not None, "device", self.device,
+               "'cpu', 'cuda' or 'cuda:N'")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples as lists), as written to ``config.yaml``."""

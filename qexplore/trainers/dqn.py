@@ -7,6 +7,7 @@ other projects can reuse one by one. :func:`train` runs the loop and writes a ru
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import json
@@ -14,6 +15,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,23 +25,14 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictSequential
 from torchrl.checkpoint import StopOnSignal
-from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.envs import (
-    Compose,
-    DTypeCastTransform,
-    ExcludeTransform,
-    ExplorationType,
-    TransformedEnv,
-    set_exploration_type,
-)
+from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
 from qexplore._versioned import load_versioned, save_versioned
-from qexplore.envs import CorridorEnv
 from qexplore.models import make_qvalue_actor
 from qexplore.trainers.checkpoint import (
     SimulatorState,
@@ -49,39 +42,15 @@ from qexplore.trainers.checkpoint import (
     save,
     truncate_scalars,
 )
+from qexplore.trainers.collectors import check_ray, make_collector, shutdown_collector
 from qexplore.trainers.config import EnvSection, TrainConfig, dump_config, load_config
+from qexplore.trainers.envs import make_env, make_training_env
+from qexplore.trainers.frames import SharedFrames, ring_size
 from qexplore.trainers.loggers import RunLogger, check_backend
-from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
 
-CNN_INPUT = (120, 160)
 #: Q-network checkpoints (``checkpoints/iter_XXXXXX.pt``): format name and version.
 CHECKPOINT_FORMAT = "qexplore.qnetwork-checkpoint"
 CHECKPOINT_VERSION = 1
-
-
-def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
-             keep_depth: bool = False) -> TransformedEnv:
-    """The corridor env with the perception pipeline; raw depth is dropped after the CNN.
-
-    Args:
-        env: The env section of the config.
-        seed: Seed of the start jitter and of the depth noise.
-        max_episode_steps: Overrides ``env.max_episode_steps`` (test episodes use the cap).
-        keep_depth: Keep the downsampled depth in the output (for videos).
-    """
-    base = CorridorEnv(env.world, width=env.camera_width, height=env.camera_height,
-                       max_episode_steps=max_episode_steps or env.max_episode_steps,
-                       start_jitter_xy=env.start_jitter_xy, start_jitter_yaw=env.start_jitter_yaw,
-                       seed=seed)
-    cnn = FrozenCNNFeatures(env.cnn_weights)
-    cnn.check_metadata(downsample_mode=env.downsample_mode)
-    steps = [DepthDownsample(CNN_INPUT, mode=env.downsample_mode)]
-    if env.noise:
-        steps.append(DepthNoise(seed=seed))
-    steps.append(cnn)
-    if not keep_depth:  # the replay buffer then stores features only, not their depth
-        steps.append(ExcludeTransform("depth"))
-    return TransformedEnv(base, Compose(*steps))
 
 
 def make_optimizer(config: TrainConfig, parameters: Any
@@ -193,8 +162,11 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     """
     run_dir = Path(run_dir)
     start_iteration = _open_run_dir(config, run_dir, resume)
+    device = torch.device(config.device)
     torch.manual_seed(config.seed)
-    env = make_env(config.env, config.seed)
+    c = config.collector
+    env = (make_training_env(config.env, config.seed, c.num_envs, device=device)
+           if c.backend == "local" else None)  # Ray actors build their own
     test_env = make_env(dataclasses.replace(config.env, start_jitter_xy=config.eval.start_jitter_xy,
                                             start_jitter_yaw=config.eval.start_jitter_yaw),
                         config.seed + 1, max_episode_steps=config.eval.test_max_steps)
@@ -204,24 +176,27 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         test_states = sample_test_states(test_env, config.eval.qvalue_states, config.seed)
         with atomic_path(run_dir / "qvalue_states.pt") as partial:
             torch.save(test_states, partial)
-    actor = make_qvalue_actor(env.action_spec, config.model.hidden)
-    fpi = config.collector.frames_per_iteration
-    exploration = EGreedyModule(env.action_spec, eps_init=config.exploration.eps_init,
+    actor = make_qvalue_actor(test_env.action_spec, config.model.hidden).to(device)
+    frames_per_iteration = c.frames_per_iteration * c.envs_per_iteration
+    exploration = EGreedyModule(test_env.action_spec.to(device),
+                                eps_init=config.exploration.eps_init,
                                 eps_end=config.exploration.eps_end,
-                                annealing_num_steps=config.exploration.annealing_iterations * fpi)
+                                annealing_num_steps=(config.exploration.annealing_iterations
+                                                     * frames_per_iteration)).to(device)
     loss, updater = make_loss(config, actor)
     optimizer, scheduler = make_optimizer(config, loss.parameters())
-    buffer = make_replay_buffer(config)
-    iterations = config.collector.iterations
-    random_frames = max(0, config.collector.init_random_frames - start_iteration * fpi)
-    collector = Collector(env, TensorDictSequential(actor, exploration), frames_per_batch=fpi,
-                          total_frames=(iterations - start_iteration) * fpi,
-                          init_random_frames=random_frames or None,
-                          auto_register_policy_transforms=False)
+    buffer = make_replay_buffer(config, test_env.observation_spec["features"].shape)
+    iterations = c.iterations
+    collector = make_collector(
+        config, env, TensorDictSequential(actor, exploration),
+        frames=(iterations - start_iteration) * frames_per_iteration,
+        random_frames=max(0, c.init_random_frames - start_iteration * frames_per_iteration),
+        device=device)
     state: dict[str, Any] = {"iteration": 0, "preset": preset, "tests": [], "wall_time_s": 0.0}
+    envs = {"test": test_env} if env is None else {"train": env, "test": test_env}
     components = dict(actor=actor, loss=loss, optimizer=optimizer, scheduler=scheduler,
                       replay_buffer=buffer, exploration=exploration, run_state=state,
-                      simulators=SimulatorState(collector, {"train": env, "test": test_env}))
+                      simulators=SimulatorState(collector if env is not None else None, envs))
     if updater is not None:
         components["target_updater"] = updater
     checkpointer = make_checkpointer(run_dir, config.eval.checkpoint_interval, resume,
@@ -233,17 +208,21 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     logger = RunLogger(run_dir, config.logger)
     tests = state["tests"]
     start = time.perf_counter() - state["wall_time_s"]
+    if c.backend == "ray":
+        collector.update_policy_weights_()  # the actors start from this process's weights
     bar = tqdm(total=iterations, initial=start_iteration, unit="it", disable=not progress,
                desc=f"train {config.env.world} ({preset})")
     try:
         with StopOnSignal() as stop:
             for iteration, data in enumerate(collector, start=start_iteration + 1):
                 loss_value = _iteration(config, data, buffer, exploration, loss, optimizer,
-                                        scheduler, updater, logger, iteration)
+                                        scheduler, updater, logger, iteration, device)
+                if c.backend == "ray" and iteration % config.ray.weight_update_interval == 0:
+                    collector.update_policy_weights_()
                 test_now = iteration % config.eval.test_interval == 0 or iteration == iterations
                 if test_now or iteration % config.eval.checkpoint_interval == 0:
                     # Tested weights are always saved: the best test picks the video's weights.
-                    _checkpoint(actor, test_states, iteration, run_dir, logger)
+                    _checkpoint(actor, test_states.to(device), iteration, run_dir, logger)
                 if test_now:
                     tests.append(_test(actor, test_env, config, iteration))
                     logger.log_scalar("test_score", mean_score(tests[-1]), step=iteration)
@@ -256,9 +235,9 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                     raise TrainingInterrupted(run_dir, iteration)
     finally:
         bar.close()
-        collector.shutdown()
-        env.close()
-        test_env.close()
+        shutdown_collector(collector, config)
+        for opened in envs.values():
+            opened.close(raise_if_closed=False)  # the collector may have closed it
     with atomic_path(run_dir / "tests.json") as partial:
         partial.write_text(json.dumps(tests))
     summary = {"preset": preset, "world": config.env.world, "seed": config.seed,
@@ -273,6 +252,13 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
 def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
     """Check everything that can fail before any work; returns the iteration to start from."""
     check_backend(config.logger)
+    check_ray(config)
+    check_device(config.device)
+    if resume and config.collector.backend == "ray":
+        raise ValueError(f"{run_dir} was collected with collector.backend=ray, whose simulators "
+                         "live in Ray actors and cannot be restored exactly; runs with "
+                         "collector.backend=local resume exactly. Start it again with "
+                         "--overwrite.")
     start_iteration = require_resume_point(run_dir) if resume else 0
     if start_iteration >= config.collector.iterations:
         raise ValueError(f"{run_dir} has finished its {config.collector.iterations} iterations "
@@ -291,19 +277,23 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
     return start_iteration
 
 
-def make_replay_buffer(config: TrainConfig) -> TensorDictReplayBuffer:
-    """The replay memory; features are stored as float16 and sampled as float32.
+def make_replay_buffer(config: TrainConfig, frame_shape: Sequence[int]) -> TensorDictReplayBuffer:
+    """The replay memory: transitions in a ``LazyTensorStorage``, feature maps stored once.
 
-    The 64 x 15 x 20 feature maps of an observation and of its successor are nearly all of a
-    transition's size; half precision halves the memory (5000 transitions: 384 MB instead of
-    768 MB) and the time to save a resume point.
+    Each 64 x 15 x 20 feature map is kept once, in half precision, in the ring of
+    :class:`~qexplore.trainers.frames.SharedFrames` (the paper preset's 5000 transitions:
+    about 192 MB instead of 768 MB for float32 observations and next observations); sampled
+    batches have float32 ``features`` and ``("next", "features")`` as usual. Extend it with
+    collector batches as they come (``[envs, steps]``).
     """
-    keys = ["features", ("next", "features")]
+    c = config.collector
+    frames = SharedFrames(ring_size(config.buffer.size, c.envs_per_iteration,
+                                    c.frames_per_iteration, config.env.max_episode_steps),
+                          frame_shape, streams=c.envs_per_iteration)
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(config.buffer.size),
                                     batch_size=config.buffer.batch_size)
     # A replay-buffer transform runs inv() on extend and forward() on sample.
-    buffer.append_transform(DTypeCastTransform(torch.float16, torch.float32, in_keys=keys,
-                                               in_keys_inv=keys))
+    buffer.append_transform(frames)
     return buffer
 
 
@@ -311,14 +301,14 @@ def _iteration(config: TrainConfig, data: TensorDictBase, buffer: TensorDictRepl
                exploration: EGreedyModule, loss: DQNLoss, optimizer: torch.optim.Optimizer,
                scheduler: torch.optim.lr_scheduler.StepLR,
                updater: HardUpdate | SoftUpdate | None, logger: RunLogger,
-               iteration: int) -> float:
+               iteration: int, device: torch.device) -> float:
     """Store the collected frames and take the gradient steps of one iteration (Algorithm 1)."""
-    buffer.extend(data.reshape(-1))
+    buffer.extend(data)  # SharedFrames flattens [envs, steps]
     exploration.step(data.numel())
     loss_value = math.nan
     if len(buffer) >= config.buffer.batch_size:
         for _ in range(config.collector.updates_per_iteration):
-            loss_value = _update(loss, optimizer, buffer.sample(), updater)
+            loss_value = _update(loss, optimizer, buffer.sample().to(device), updater)
         logger.log_scalar("loss", loss_value, step=iteration)
         scheduler.step()  # the schedule counts iterations with gradient steps
     return loss_value
@@ -327,10 +317,28 @@ def _iteration(config: TrainConfig, data: TensorDictBase, buffer: TensorDictRepl
 def _test(actor: QValueActor, test_env: TransformedEnv, config: TrainConfig, iteration: int
           ) -> dict[str, Any]:
     """The greedy test episodes of one test (Fig. 6), as stored in ``tests.json``."""
+    if config.device != "cpu":  # the test env and its CNN run on the CPU, like evaluate
+        actor = copy.deepcopy(actor).cpu()
     episodes = run_episodes(actor, test_env, config.eval.test_episodes, config.eval.test_max_steps)
     return {"iteration": iteration, "episodes": [
         {"score": e.score, "steps": e.steps, "cause": e.cause, "path": e.path.round(3).tolist()}
         for e in episodes]}
+
+
+def check_device(device: str) -> None:
+    """Refuse a CUDA device that torch cannot see, before any work.
+
+    Raises:
+        ValueError: If ``device`` is CUDA and no such device is available.
+    """
+    if device == "cpu":
+        return
+    count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+    index = torch.device(device).index or 0
+    if index >= count:
+        raise ValueError(f"device={device} but torch sees {count} CUDA device(s) "
+                         f"(torch {torch.__version__}, CUDA build: {torch.version.cuda}); "
+                         "use device=cpu, or install a CUDA build of torch on a GPU machine.")
 
 
 def mean_score(test: dict[str, Any]) -> float:
@@ -443,7 +451,7 @@ def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, r
     for name, value in zip(("q_left", "q_straight", "q_right"), q.tolist(), strict=True):
         logger.log_scalar(name, value, step=iteration)
     logger.log_scalar("rss_mb", resident_memory_mb(), step=iteration)
-    weights = actor.state_dict()
+    weights = {key: value.cpu() for key, value in actor.state_dict().items()}
     save_versioned(run_dir / "checkpoints" / f"iter_{iteration:06d}.pt", CHECKPOINT_FORMAT,
                    CHECKPOINT_VERSION, {"iteration": iteration, "actor": weights,
                                         "sha256": _weights_digest(weights), "q_mean": q.tolist()})

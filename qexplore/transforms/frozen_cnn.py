@@ -95,7 +95,8 @@ class FrozenCNNFeatures(Transform):
         lead = depth.shape[:-3]
         weight = self.cnn.classifier.weight
         features = self.cnn.features(depth.reshape(-1, 1, *size).to(weight.device, weight.dtype))
-        return features.reshape(*lead, *self.feature_shape)
+        # Back where the depth came from: a CNN on the GPU serves an env on the CPU.
+        return features.reshape(*lead, *self.feature_shape).to(depth.device)
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
                ) -> TensorDictBase:

@@ -39,7 +39,12 @@ BAD = [
     (["loss.double_dqn=true"], r"loss.double_dqn=True: needs loss.target_update"),
     (["exploration.eps_end=0.9", "exploration.eps_init=0.5"], r"must not exceed"),
     (["optim.lr"], r"must look like section.key=value"),
-    (["device=cuda"], r"device='cuda': only 'cpu' is supported"),
+    (["device=gpu"], r"device='gpu': 'cpu', 'cuda' or 'cuda:N'"),
+    (["env.renderer=opengl"], r"env.renderer='opengl': one of \['tiny', 'egl', 'auto'\]"),
+    (["collector.backend=mpi"], r"collector.backend='mpi': one of \['local', 'ray'\]"),
+    (["collector.num_envs=0"], r"collector.num_envs=0: must be >= 1"),
+    (["collector.backend=ray", "collector.num_envs=2"], r"num_envs=2: must be 1 with .*ray"),
+    (["ray.address=somewhere"], r"ray.address='somewhere'"),
     (["logger.wandb_mode=cloud"], r"logger.wandb_mode='cloud': one of \['offline', 'online'\]"),
 ]
 

@@ -6,7 +6,8 @@ import torch
 from qexplore.cli import main
 from qexplore.models import make_qvalue_actor
 from qexplore.trainers.config import load_config
-from qexplore.trainers.dqn import make_env, make_loss, train
+from qexplore.trainers.dqn import make_loss, train
+from qexplore.trainers.envs import make_env
 
 SHORT = ["collector.iterations=60", "buffer.size=50", "buffer.batch_size=8",
          "eval.checkpoint_interval=20", "eval.test_interval=30", "eval.test_episodes=2",

@@ -1,0 +1,99 @@
+"""Frames/s of the full perception env, in this process and in 1, 2 and 4 ParallelEnv workers.
+
+Two tables, every figure measured in this run, rounds interleaved and the best round kept:
+
+1. env frames/s: ``TransformedEnv(CorridorEnv, DepthDownsample + FrozenCNNFeatures)`` stepped
+   in this process, then ``make_training_env(num_envs=N)`` (N ``CorridorEnv`` workers, the
+   CNN once per step on the stacked depth in the main process) stepped with random commands;
+2. collector frames/s: TorchRL's ``Collector`` over the same envs with the Q-network actor
+   and epsilon-greedy exploration, as in training (``collector.num_envs=N``).
+
+Ratios are against one worker process (``N=1 worker``) and against the in-process env.
+
+    python benchmarks/parallel_throughput.py [--frames 400] [--rounds 3] [--workers 1 2 4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import torch
+from tensordict.nn import TensorDictSequential
+from torchrl.collectors import Collector
+from torchrl.modules import EGreedyModule
+
+from qexplore.models import make_qvalue_actor
+from qexplore.trainers.config import EnvSection
+from qexplore.trainers.envs import make_training_env
+
+SECTION = EnvSection(world="circular", max_episode_steps=200)
+
+
+def env_rate(num_envs: int, in_workers: bool, frames: int) -> float:
+    env = make_training_env(SECTION, seed=0, num_envs=num_envs, in_workers=in_workers)
+    generator = torch.Generator().manual_seed(0)
+    td = env.reset()
+    env.rand_step(td)  # warm-up: worker start and first render are not timed
+    steps = max(1, frames // num_envs)
+    start = time.perf_counter()
+    for _ in range(steps):
+        td.set("action", torch.randint(3, env.batch_size, generator=generator))
+        _, td = env.step_and_maybe_reset(td)
+    elapsed = time.perf_counter() - start
+    env.close(raise_if_closed=False)
+    return steps * num_envs / elapsed
+
+
+def collector_rate(num_envs: int, in_workers: bool, frames: int) -> float:
+    env = make_training_env(SECTION, seed=0, num_envs=num_envs, in_workers=in_workers)
+    actor = make_qvalue_actor(env.action_spec_unbatched, (256, 128, 64))
+    policy = TensorDictSequential(actor, EGreedyModule(env.action_spec_unbatched, eps_init=0.5,
+                                                       eps_end=0.5))
+    batch = 4 * num_envs
+    collector = Collector(env, policy, frames_per_batch=batch,
+                          total_frames=frames + batch, auto_register_policy_transforms=False)
+    iterator = iter(collector)
+    next(iterator)  # warm-up batch
+    start, collected = time.perf_counter(), 0
+    for data in iterator:
+        collected += data.numel()
+    elapsed = time.perf_counter() - start
+    collector.shutdown()
+    env.close(raise_if_closed=False)
+    return collected / elapsed
+
+
+def table(title: str, rates: dict[str, float]) -> None:
+    one = rates["N=1 worker"]
+    inproc = rates["in process"]
+    print(f"\n{title}")
+    print(f"| {'variant':<12} | {'frames/s':>8} | {'vs 1 worker':>11} | {'vs in process':>13} |")
+    print(f"|{'-' * 14}|{'-' * 10}|{'-' * 13}|{'-' * 15}|")
+    for name, rate in rates.items():
+        print(f"| {name:<12} | {rate:8.1f} | {rate / one:11.2f} | {rate / inproc:13.2f} |")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--frames", type=int, default=400)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2, 4])
+    args = parser.parse_args()
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+          f"torch {torch.__version__} ({torch.get_num_threads()} threads in the main process)")
+    variants = {"in process": (1, False)}
+    variants.update({f"N={n} worker{'s' if n > 1 else ''}": (n, True) for n in args.workers})
+    for title, measure in (("env frames/s (random commands)", env_rate),
+                           ("collector frames/s (Q-network + epsilon-greedy)", collector_rate)):
+        best = dict.fromkeys(variants, 0.0)
+        for _ in range(args.rounds):
+            for name, (n, in_workers) in variants.items():
+                best[name] = max(best[name], measure(n, in_workers, args.frames))
+        table(title, best)
+
+
+if __name__ == "__main__":
+    main()

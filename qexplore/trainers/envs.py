@@ -1,0 +1,173 @@
+"""The training envs: the corridor with its perception pipeline, in one process or in N.
+
+``make_env`` is one ``CorridorEnv`` with ``DepthDownsample``, optional ``DepthNoise`` and the
+frozen CNN. ``make_training_env(..., num_envs=N)`` with N > 1 runs N corridor workers in a
+``ParallelEnv`` (each with its own PyBullet client, downsampling and noise in the worker) and
+the frozen CNN once per step in the main process, on the stacked depth of all workers: one
+batched forward pass instead of N, and one copy of the weights.
+
+Both are :class:`CorridorPipeline` envs, which can save and restore where their simulators
+are (for exact resume, :mod:`qexplore.trainers.checkpoint`), across processes too.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from typing import Any
+
+import torch
+from torchrl.envs import Compose, ExcludeTransform, ParallelEnv, Transform, TransformedEnv
+
+from qexplore.envs import CorridorEnv
+from qexplore.trainers.config import EnvSection
+from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
+
+CNN_INPUT = (120, 160)
+#: Seconds between polls of the workers' done flags.
+POLL_INTERVAL = 1e-4
+
+
+class SleepPollingParallelEnv(ParallelEnv):
+    """``ParallelEnv`` whose main process sleeps while the workers step.
+
+    TorchRL's ``ParallelEnv`` busy-waits on the workers' shared-memory done flags. That is
+    fastest with a spare core, but with as many workers as cores (2 on a laptop-class
+    machine) the spinning main process takes the core a worker needs: 2 workers then step no
+    faster than 1. Polling the same flags every :data:`POLL_INTERVAL` seconds gives the cores
+    to the workers (measured in ``benchmarks/parallel_throughput.py``).
+    """
+
+    def _wait_for_workers(self, workers_range: Any) -> None:
+        if not self._use_buffers:  # the pipe mode already blocks
+            return super()._wait_for_workers(workers_range)
+        flags, index = self._shm_done_flags, self._worker_indices
+        deadline = time.monotonic() + self.BATCHED_PIPE_TIMEOUT
+        while not all(flags[index[i]] for i in workers_range):
+            if time.monotonic() > deadline:
+                dead = [i for i in workers_range if not self._workers[i].is_alive()]
+                raise RuntimeError(f"Env workers {dead or list(workers_range)} did not finish "
+                                   f"within {self.BATCHED_PIPE_TIMEOUT} s"
+                                   f"{' (dead)' if dead else ''}.")
+            time.sleep(POLL_INTERVAL)
+        for i in workers_range:
+            flags[index[i]] = 0
+
+
+class CorridorPipeline(TransformedEnv):
+    """A ``TransformedEnv`` over a ``CorridorEnv`` or a ``ParallelEnv`` of them.
+
+    It adds :meth:`sim_state` and :meth:`load_sim_state`: PyBullet cannot serialise its
+    solver, so the state is each simulator's episode snapshot (start pose and commands,
+    replayed on load, see :meth:`qexplore.envs.core.CorridorSim.snapshot`) and the state of
+    each depth-noise generator. For a ``ParallelEnv`` the calls go to each worker.
+    """
+
+    def _workers(self) -> ParallelEnv | None:
+        return self.base_env if isinstance(self.base_env, ParallelEnv) else None
+
+    def sim_state(self) -> list[dict[str, Any]]:
+        """One state per simulator (one for a single env, one per worker)."""
+        workers = self._workers()
+        if workers is not None:
+            # Indexing a ParallelEnv gives a view that talks to that worker alone.
+            return [workers[i].sim_state()[0][0] for i in range(workers.num_workers)]
+        return [{"sim": self.base_env.sim.snapshot(),
+                 "noise": [g.get_state() for g in self._noise_generators()]}]
+
+    def load_sim_state(self, states: list[dict[str, Any]]) -> None:
+        """Put each simulator (and noise generator) back where :meth:`sim_state` found it.
+
+        Raises:
+            ValueError: If the number of states is not the number of simulators.
+        """
+        workers = self._workers()
+        count = workers.num_workers if workers is not None else 1
+        if len(states) != count:
+            raise ValueError(f"The saved state has {len(states)} simulators but this env has "
+                             f"{count}; resume with the collector.num_envs it was saved with.")
+        if workers is not None:
+            for i, state in enumerate(states):
+                workers[i].load_sim_state([state])
+            return
+        self.base_env.sim.restore(states[0]["sim"])
+        for generator, saved in zip(self._noise_generators(), states[0]["noise"], strict=True):
+            generator.set_state(saved)
+
+    def _noise_generators(self) -> list[torch.Generator]:
+        return [t.generator for t in self.transform if isinstance(t, DepthNoise)]
+
+
+def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None) -> CorridorEnv:
+    return CorridorEnv(env.world, width=env.camera_width, height=env.camera_height,
+                       max_episode_steps=max_episode_steps or env.max_episode_steps,
+                       start_jitter_xy=env.start_jitter_xy,
+                       start_jitter_yaw=env.start_jitter_yaw, renderer=env.renderer, seed=seed)
+
+
+def _depth_steps(env: EnvSection, seed: int) -> list[Transform]:
+    steps: list[Transform] = [DepthDownsample(CNN_INPUT, mode=env.downsample_mode)]
+    if env.noise:
+        steps.append(DepthNoise(seed=seed))
+    return steps
+
+
+def _features(env: EnvSection, keep_depth: bool, device: torch.device | str) -> list[Transform]:
+    cnn = FrozenCNNFeatures(env.cnn_weights)
+    cnn.check_metadata(downsample_mode=env.downsample_mode)
+    cnn.cnn.to(device)  # the network only: the env and its specs stay on the CPU
+    # Without the depth the replay buffer stores features only.
+    return [cnn] if keep_depth else [cnn, ExcludeTransform("depth")]
+
+
+def make_worker_env(env: EnvSection, seed: int) -> CorridorPipeline:
+    """One parallel worker: corridor, downsampling and noise, no CNN (the main process runs it).
+
+    Module-level so that ``ParallelEnv`` can send it to a spawned process with
+    ``functools.partial``; the PyBullet client is built inside the worker.
+    """
+    return CorridorPipeline(_corridor(env, seed, None), Compose(*_depth_steps(env, seed)))
+
+
+def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
+             keep_depth: bool = False, device: torch.device | str = "cpu") -> CorridorPipeline:
+    """The corridor env with the perception pipeline; raw depth is dropped after the CNN.
+
+    Args:
+        env: The env section of the config.
+        seed: Seed of the start jitter and of the depth noise.
+        max_episode_steps: Overrides ``env.max_episode_steps`` (test episodes use the cap).
+        keep_depth: Keep the downsampled depth in the output (for videos).
+        device: Where the CNN runs (the simulator always runs on the CPU).
+    """
+    return CorridorPipeline(_corridor(env, seed, max_episode_steps),
+                            Compose(*_depth_steps(env, seed), *_features(env, keep_depth, device)))
+
+
+def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,
+                      device: torch.device | str = "cpu",
+                      in_workers: bool | None = None) -> CorridorPipeline:
+    """``num_envs`` corridors stepped together, features computed once per step for all.
+
+    Worker ``i`` is seeded with ``seed + i``, so a seed gives the same data for a given
+    ``num_envs``.
+
+    Args:
+        env: The env section of the config.
+        seed: Seed of the first corridor.
+        num_envs: Corridors stepped together.
+        device: Where the CNN runs.
+        in_workers: Run the corridors in worker processes; by default only when
+            ``num_envs > 1`` (one corridor runs in this process, as :func:`make_env`).
+
+    Raises:
+        ValueError: If ``num_envs < 1``.
+    """
+    if num_envs < 1:
+        raise ValueError(f"num_envs must be >= 1, got {num_envs}.")
+    if not (num_envs > 1 if in_workers is None else in_workers):
+        return make_env(env, seed, device=device)
+    workers = SleepPollingParallelEnv(
+        num_envs, [functools.partial(make_worker_env, env, seed + i) for i in range(num_envs)],
+        metadata_from_workers=True)  # no extra PyBullet client in the parent
+    return CorridorPipeline(workers, Compose(*_features(env, False, device)))

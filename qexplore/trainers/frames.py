@@ -1,0 +1,122 @@
+"""Replay memory that stores each observation once.
+
+A transition's next observation is the following transition's observation, so storing both
+(as ``TensorDictReplayBuffer`` does by default) keeps every 64 x 15 x 20 feature map twice.
+:class:`SharedFrames` is a replay-buffer transform that keeps the feature maps in one ring of
+frames, in half precision, and puts two frame numbers in each transition instead; sampling
+gathers them back as float32 ``features`` and ``("next", "features")``.
+
+Frames are written per stream (one stream per env worker): the first observation of an
+episode, then each next observation. A terminated transition's next observation is never
+written: its target is the reward alone (Algorithm 1), so its ``("next", "features")`` is
+filled with its own observation, which the loss multiplies by zero. Truncated transitions
+keep their real next observation, which bootstraps.
+
+The ring holds every frame a transition in the buffer can point to: at most one new frame per
+stored transition, plus one per truncated episode and per stream (see :func:`ring_size`). A
+sampled frame that was overwritten all the same raises an error rather than train on it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+from tensordict import NestedKey, TensorDictBase
+from torchrl.envs import Transform
+
+OBS_FRAME, NEXT_FRAME = "obs_frame", "next_frame"
+
+
+def ring_size(transitions: int, streams: int, frames_per_stream: int,
+              max_episode_steps: int) -> int:
+    """Frames the ring needs so that no stored transition loses its frames.
+
+    Args:
+        transitions: Replay buffer capacity.
+        streams: Env workers whose steps arrive together.
+        frames_per_stream: Steps of each stream per extend.
+        max_episode_steps: The only truncation: episodes longer than this are cut.
+    """
+    truncations = math.ceil(transitions / max_episode_steps) + streams
+    # + the frames of one extend that precede the oldest stored transition, + episode starts.
+    return transitions + truncations + streams * (2 * frames_per_stream + 1)
+
+
+class SharedFrames(Transform):
+    """Replay-buffer transform: observations stored once, in a ring of ``dtype`` frames.
+
+    Extend with collector batches as they come, shaped ``[streams, steps]`` (or ``[steps]``
+    for one env): the transform flattens them. Its state (ring, counters) is part of the
+    buffer's ``state_dict`` and of ``dumps``, so an exact resume keeps it.
+
+    Args:
+        capacity: Frames in the ring (:func:`ring_size`).
+        frame_shape: Shape of one observation.
+        streams: Env workers per batch.
+        key: Observation key (also read and written under ``"next"``).
+        dtype: Storage dtype of the frames.
+    """
+
+    def __init__(self, capacity: int, frame_shape: Sequence[int], streams: int = 1,
+                 key: NestedKey = "features", dtype: torch.dtype = torch.float16) -> None:
+        super().__init__(in_keys=[], out_keys=[])
+        self.key, self.capacity = key, capacity
+        self.register_buffer("frames", torch.zeros(capacity, *frame_shape, dtype=dtype))
+        # Which frame number each slot holds (-1: none yet), to catch an overwritten frame.
+        self.register_buffer("slot_frame", torch.full((capacity,), -1, dtype=torch.int64))
+        self.register_buffer("written", torch.zeros((), dtype=torch.int64))
+        self.register_buffer("last_next", torch.zeros(streams, dtype=torch.int64))
+        self.register_buffer("starts_episode", torch.ones(streams, dtype=torch.bool))
+
+    def _write(self, frames: torch.Tensor) -> torch.Tensor:
+        numbers = self.written + torch.arange(frames.shape[0])
+        slots = numbers % self.capacity
+        self.frames[slots] = frames.to(self.frames.dtype)
+        self.slot_frame[slots] = numbers
+        self.written += frames.shape[0]
+        return numbers
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """On extend: write the batch's new frames; return it flat, with frame numbers."""
+        data = tensordict if tensordict.ndim == 2 else tensordict.unsqueeze(0)
+        if data.shape[0] != self.last_next.shape[0]:
+            raise ValueError(f"SharedFrames was made for {self.last_next.shape[0]} stream(s), "
+                             f"got a batch of shape {tuple(tensordict.shape)}.")
+        obs_numbers, next_numbers = [], []
+        for step in range(data.shape[1]):  # in time order: a frame is written before reuse
+            current = data[:, step]
+            obs = self.last_next.clone()
+            starts = self.starts_episode.clone()
+            if starts.any():
+                obs[starts] = self._write(current[self.key][starts])
+            terminated = current["next", "terminated"].reshape(-1)
+            nxt = obs.clone()  # terminated: never read by the loss (multiplied by zero)
+            if (~terminated).any():
+                nxt[~terminated] = self._write(current["next", self.key][~terminated])
+            self.last_next.copy_(nxt)
+            self.starts_episode.copy_(current["next", "done"].reshape(-1))
+            obs_numbers.append(obs)
+            next_numbers.append(nxt)
+        flat = data.exclude(self.key, ("next", self.key))
+        flat.set(OBS_FRAME, torch.stack(obs_numbers, 1))
+        flat.set(NEXT_FRAME, torch.stack(next_numbers, 1))
+        return flat.reshape(-1)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """On sample: gather the sampled transitions' frames back as float32 features."""
+        out = tensordict.exclude(OBS_FRAME, NEXT_FRAME)
+        for name, key in ((OBS_FRAME, self.key), (NEXT_FRAME, ("next", self.key))):
+            numbers = tensordict[name]
+            slots = numbers % self.capacity
+            if not torch.equal(self.slot_frame[slots], numbers):
+                raise RuntimeError("A sampled transition's frame was overwritten in the ring; "
+                                   "ring_size() was too small for this data (a bug: please "
+                                   "report it with the config).")
+            out.set(key, self.frames[slots].float())
+        return out
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(capacity={self.capacity}, "
+                f"frame_shape={tuple(self.frames.shape[1:])}, dtype={self.frames.dtype})")

@@ -1,0 +1,96 @@
+"""SharedFrames: each observation stored once, transitions sampled back exactly."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+from qexplore.trainers.frames import SharedFrames, ring_size
+
+
+def _stream_batches(streams, steps, batches, episode_ends, max_steps, seed=0):
+    """Collector-like batches [streams, steps]: obs(t+1) = next obs(t) unless an episode ended.
+
+    ``action`` numbers the transitions. Frames are multiples of 1/16 in [0, 4), which float16
+    keeps exactly.
+    """
+    generator = torch.Generator().manual_seed(seed)
+
+    def frame():
+        return (torch.randint(0, 64, (2, 3), generator=generator) / 16).float()
+
+    current, length, number, out = [frame() for _ in range(streams)], [0] * streams, 0, []
+    for _ in range(batches):
+        rows = []
+        for s in range(streams):
+            row = []
+            for _ in range(steps):
+                length[s] += 1
+                truncated = length[s] == max_steps
+                terminated = not truncated and bool(torch.rand((), generator=generator)
+                                                    < episode_ends)
+                nxt = frame()
+                row.append(TensorDict({
+                    "features": current[s], "action": torch.tensor(number),
+                    "next": {"features": nxt, "terminated": torch.tensor([terminated]),
+                             "truncated": torch.tensor([truncated]),
+                             "done": torch.tensor([terminated or truncated]),
+                             "reward": torch.tensor([1.0])}}, []))
+                number += 1
+                current[s] = nxt
+                if terminated or truncated:
+                    current[s], length[s] = frame(), 0
+            rows.append(torch.stack(row))
+        out.append(torch.stack(rows))
+    return out
+
+
+@pytest.mark.parametrize("streams, steps", [(1, 1), (2, 1), (3, 2)])
+def test_sampled_transitions_equal_the_collected_ones(streams, steps):
+    size, max_steps = 50, 6
+    frames = SharedFrames(ring_size(size, streams, steps, max_steps), (2, 3), streams=streams)
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(size), batch_size=size)
+    buffer.append_transform(frames)
+    batches = _stream_batches(streams, steps, batches=80, episode_ends=0.15, max_steps=max_steps)
+    for batch in batches:
+        buffer.extend(batch)
+    expected = torch.cat([b.reshape(-1) for b in batches])
+    expected = expected[torch.argsort(expected["action"])][-size:]  # the newest, by number
+    stored = buffer[:]  # indexing applies the transform like sample() does
+    stored = stored[torch.argsort(stored["action"])]
+    assert torch.equal(stored["action"], expected["action"])
+    assert expected["next", "truncated"].any() and expected["next", "terminated"].any()
+    assert torch.equal(stored["features"], expected["features"])
+    terminated = expected["next", "terminated"].reshape(-1)
+    assert torch.equal(stored["next", "features"][~terminated],
+                       expected["next", "features"][~terminated])
+    # A terminated transition's next observation is its own (the loss multiplies it by 0).
+    assert torch.equal(stored["next", "features"][terminated], expected["features"][terminated])
+    assert stored["features"].dtype == torch.float32
+
+
+def test_each_frame_is_written_once():
+    frames = SharedFrames(100, (2, 3))
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(40), batch_size=8)
+    buffer.append_transform(frames)
+    batches = _stream_batches(1, 1, batches=30, episode_ends=0.0, max_steps=1000)
+    for batch in batches:
+        buffer.extend(batch)
+    assert int(frames.written) == 31  # the first observation, then one per transition
+    assert "features" not in buffer.storage[:].keys()
+
+
+def test_a_ring_too_small_is_an_error_not_wrong_data():
+    frames = SharedFrames(10, (2, 3))
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(40), batch_size=40)
+    buffer.append_transform(frames)
+    for batch in _stream_batches(1, 1, batches=30, episode_ends=0.0, max_steps=1000):
+        buffer.extend(batch)
+    with pytest.raises(RuntimeError, match="overwritten"):
+        buffer.sample()
+
+
+def test_wrong_stream_count_is_a_clear_error():
+    frames = SharedFrames(10, (2, 3), streams=2)
+    with pytest.raises(ValueError, match="made for 2 stream"):
+        frames.inv(_stream_batches(3, 1, 1, 0.0, 1000)[0])

@@ -1,0 +1,79 @@
+"""Parallel collection: N corridor workers, one batched CNN call, reproducible and resumable."""
+
+import pytest
+import torch
+from tensordict.nn import TensorDictSequential
+from torchrl.collectors import Collector
+from torchrl.envs import ParallelEnv
+from torchrl.modules import EGreedyModule
+
+from qexplore.models import make_qvalue_actor
+from qexplore.trainers import dqn
+from qexplore.trainers.config import EnvSection, load_config
+from qexplore.trainers.envs import make_training_env
+from tests.trainers.test_resume import RESUMABLE, _crash_at_update, _same_run
+
+SECTION = EnvSection(world="circular", noise=True, start_jitter_xy=0.05, start_jitter_yaw=0.05,
+                     max_episode_steps=12)  # short episodes: the 40 frames cross resets
+
+
+def _collect(num_envs, frames=40):
+    torch.manual_seed(0)
+    env = make_training_env(SECTION, seed=3, num_envs=num_envs)
+    actor = make_qvalue_actor(env.action_spec_unbatched, (16, 8, 4))
+    policy = TensorDictSequential(actor, EGreedyModule(env.action_spec_unbatched, eps_init=0.5,
+                                                       eps_end=0.5))
+    collector = Collector(env, policy, frames_per_batch=2 * num_envs, total_frames=frames,
+                          auto_register_policy_transforms=False)
+    try:
+        return torch.cat([data.reshape(-1) for data in collector])
+    finally:
+        collector.shutdown()
+        env.close(raise_if_closed=False)
+
+
+def test_two_workers_with_a_seed_give_the_same_transitions_twice():
+    first, second = _collect(2), _collect(2)
+    for key in ("features", "action", ("next", "features"), ("next", "reward"),
+                ("next", "terminated"), ("next", "truncated"), "pose"):
+        assert torch.equal(first[key], second[key]), key
+    assert first[("next", "done")].any(), "the episodes should cross a reset"
+    # The workers are seeded differently, so they do not drive the same episode.
+    assert not torch.equal(first["pose"][0::2], first["pose"][1::2])
+
+
+def test_the_cnn_runs_in_the_main_process_on_all_workers():
+    env = make_training_env(SECTION, seed=0, num_envs=2)
+    try:
+        assert isinstance(env.base_env, ParallelEnv)
+        td = env.reset()
+        assert td["features"].shape == (2, 64, 15, 20) and "depth" not in td.keys()
+        assert "features" not in env.base_env.observation_spec.keys()  # workers send depth
+    finally:
+        env.close(raise_if_closed=False)
+
+
+def test_num_envs_must_be_positive():
+    with pytest.raises(ValueError, match="num_envs must be >= 1"):
+        make_training_env(SECTION, seed=0, num_envs=0)
+
+
+def test_parallel_run_resumes_to_identical_parameters(tmp_path, monkeypatch):
+    config = load_config("paper", RESUMABLE + ["collector.num_envs=2"])[0]
+    dqn.train(config, tmp_path / "uninterrupted", progress=False)
+    run = tmp_path / "run"
+    _crash_at_update(monkeypatch, call=45)
+    with pytest.raises(KeyboardInterrupt):
+        dqn.train(config, run, progress=False)
+    monkeypatch.undo()
+    dqn.train(config, run, progress=False, resume=True)
+    assert _same_run(tmp_path / "uninterrupted", run) == (True, True, True)
+
+
+def test_resume_with_another_num_envs_is_a_clear_error(tmp_path):
+    config = load_config("paper", RESUMABLE + ["collector.num_envs=2",
+                                               "collector.iterations=25"])[0]
+    dqn.train(config, tmp_path / "run", progress=False)
+    longer = load_config("paper", RESUMABLE)[0]  # num_envs=1, 60 iterations
+    with pytest.raises(ValueError, match="cannot be loaded"):
+        dqn.train(longer, tmp_path / "run", progress=False, resume=True)
