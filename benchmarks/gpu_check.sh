@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The prepared GPU check: render frames/s (TinyRenderer vs EGL, 160x120 and 640x480) and
+# training iterations/s (CPU vs CUDA), within 5 minutes on a machine with an NVIDIA GPU.
+#   bash benchmarks/gpu_check.sh            # CPU and CUDA rows (CUDA says why if absent)
+#   bash benchmarks/gpu_check.sh cpu        # CPU rows only: runs anywhere (and in the tests)
+set -euo pipefail
+cd "$(dirname "$0")"
+if ! python -c "import qexplore" 2>/dev/null; then
+    echo "qexplore is not installed: run 'pip install -e .' in the repository first." >&2
+    exit 1
+fi
+command -v nvidia-smi >/dev/null && nvidia-smi --query-gpu=name,memory.total --format=csv
+exec timeout 300 python gpu_check.py --device "${1:-auto}" ${2:+--iterations "$2"}
