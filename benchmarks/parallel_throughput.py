@@ -9,6 +9,8 @@ Two tables, every figure measured in this run, rounds interleaved and the best r
    and epsilon-greedy exploration, as in training (``collector.num_envs=N``).
 
 Ratios are against one worker process (``N=1 worker``) and against the in-process env.
+``N=2, busy-wait`` is TorchRL's ``ParallelEnv`` as it is, whose main process spins while the
+workers step; the other worker rows poll every 0.1 ms (``SleepPollingParallelEnv``).
 
     python benchmarks/parallel_throughput.py [--frames 400] [--rounds 3] [--workers 1 2 4]
 """
@@ -27,7 +29,7 @@ from torchrl.modules import EGreedyModule
 
 from qexplore.models import make_qvalue_actor
 from qexplore.trainers.config import EnvSection
-from qexplore.trainers.envs import make_training_env
+from qexplore.trainers.envs import POLL_INTERVAL, SleepPollingParallelEnv, make_training_env
 
 SECTION = EnvSection(world="circular", max_episode_steps=200)
 
@@ -70,10 +72,10 @@ def table(title: str, rates: dict[str, float]) -> None:
     one = rates["N=1 worker"]
     inproc = rates["in process"]
     print(f"\n{title}")
-    print(f"| {'variant':<12} | {'frames/s':>8} | {'vs 1 worker':>11} | {'vs in process':>13} |")
-    print(f"|{'-' * 14}|{'-' * 10}|{'-' * 13}|{'-' * 15}|")
+    print(f"| {'variant':<15} | {'frames/s':>8} | {'vs 1 worker':>11} | {'vs in process':>13} |")
+    print(f"|{'-' * 17}|{'-' * 10}|{'-' * 13}|{'-' * 15}|")
     for name, rate in rates.items():
-        print(f"| {name:<12} | {rate:8.1f} | {rate / one:11.2f} | {rate / inproc:13.2f} |")
+        print(f"| {name:<15} | {rate:8.1f} | {rate / one:11.2f} | {rate / inproc:13.2f} |")
 
 
 def main() -> None:
@@ -84,13 +86,16 @@ def main() -> None:
     args = parser.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"torch {torch.__version__} ({torch.get_num_threads()} threads in the main process)")
-    variants = {"in process": (1, False)}
-    variants.update({f"N={n} worker{'s' if n > 1 else ''}": (n, True) for n in args.workers})
+    variants = {"in process": (1, False, False)}
+    variants.update({f"N={n} worker{'s' if n > 1 else ''}": (n, True, False)
+                     for n in args.workers})
+    variants["N=2, busy-wait"] = (2, True, True)  # TorchRL's own wait, for comparison
     for title, measure in (("env frames/s (random commands)", env_rate),
                            ("collector frames/s (Q-network + epsilon-greedy)", collector_rate)):
         best = dict.fromkeys(variants, 0.0)
         for _ in range(args.rounds):
-            for name, (n, in_workers) in variants.items():
+            for name, (n, in_workers, busy_wait) in variants.items():
+                SleepPollingParallelEnv.poll_interval = None if busy_wait else POLL_INTERVAL
                 best[name] = max(best[name], measure(n, in_workers, args.frames))
         table(title, best)
 

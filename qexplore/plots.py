@@ -189,10 +189,10 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
         from PIL import Image
     except ImportError:
         raise ImportError("GIF videos need Pillow: pip install 'qexplore[plots]'") from None
-    images = [Image.fromarray(f) for f in frames]
+    images = (Image.fromarray(f) for f in frames)  # one at a time: 300 frames are ~100 MB
     with atomic_path(path) as partial:
-        images[0].save(partial, save_all=True, append_images=images[1:],
-                       duration=round(1000 / fps), loop=0)
+        next(images).save(partial, save_all=True, append_images=images,
+                          duration=round(1000 / fps), loop=0)
     return path
 
 

@@ -34,12 +34,15 @@ class SleepPollingParallelEnv(ParallelEnv):
     TorchRL's ``ParallelEnv`` busy-waits on the workers' shared-memory done flags. That is
     fastest with a spare core, but with as many workers as cores (2 on a laptop-class
     machine) the spinning main process takes the core a worker needs: 2 workers then step no
-    faster than 1. Polling the same flags every :data:`POLL_INTERVAL` seconds gives the cores
+    faster than 1. Polling the same flags every :attr:`poll_interval` seconds gives the cores
     to the workers (measured in ``benchmarks/parallel_throughput.py``).
     """
 
+    #: Seconds between polls; ``None`` keeps TorchRL's busy-wait.
+    poll_interval: float | None = POLL_INTERVAL
+
     def _wait_for_workers(self, workers_range: Any) -> None:
-        if not self._use_buffers:  # the pipe mode already blocks
+        if not self._use_buffers or self.poll_interval is None:  # the pipe mode blocks
             return super()._wait_for_workers(workers_range)
         flags, index = self._shm_done_flags, self._worker_indices
         deadline = time.monotonic() + self.BATCHED_PIPE_TIMEOUT
@@ -49,7 +52,7 @@ class SleepPollingParallelEnv(ParallelEnv):
                 raise RuntimeError(f"Env workers {dead or list(workers_range)} did not finish "
                                    f"within {self.BATCHED_PIPE_TIMEOUT} s"
                                    f"{' (dead)' if dead else ''}.")
-            time.sleep(POLL_INTERVAL)
+            time.sleep(self.poll_interval)
         for i in workers_range:
             flags[index[i]] = 0
 

@@ -5,6 +5,7 @@ The paper's own results (Sec. IV.B, Fig. 6) are :data:`PAPER`; every table puts 
 
 from __future__ import annotations
 
+import gc
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -109,6 +110,10 @@ def write_results(run_dir: str | Path, video_steps: int = 300) -> tuple[Path, li
         The path of ``results.md`` and those of the figures drawn.
     """
     from qexplore.plots import write_video
+
+    # The finished training graph's reference cycles (TorchRL modules) still hold the replay
+    # memory until a collection; free it before drawing and recording.
+    gc.collect()
 
     run_dir = Path(run_dir)
     summary = json.loads((run_dir / "summary.json").read_text())
