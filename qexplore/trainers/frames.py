@@ -84,37 +84,40 @@ class SharedFrames(Transform):
         if data.shape[0] != self.last_next.shape[0]:
             raise ValueError(f"SharedFrames was made for {self.last_next.shape[0]} stream(s), "
                              f"got a batch of shape {tuple(tensordict.shape)}.")
-        obs_numbers, next_numbers = [], []
+        observations, next_observations = data.get(self.key), data.get(("next", self.key))
+        terminated = data.get(("next", "terminated")).reshape(data.shape)
+        done = data.get(("next", "done")).reshape(data.shape)
+        obs_numbers = torch.empty(data.shape, dtype=torch.int64)
+        next_numbers = torch.empty(data.shape, dtype=torch.int64)
         for step in range(data.shape[1]):  # in time order: a frame is written before reuse
-            current = data[:, step]
             obs = self.last_next.clone()
-            starts = self.starts_episode.clone()
+            starts = self.starts_episode
             if starts.any():
-                obs[starts] = self._write(current[self.key][starts])
-            terminated = current["next", "terminated"].reshape(-1)
+                obs[starts] = self._write(observations[:, step][starts])
+            keep = ~terminated[:, step]
             nxt = obs.clone()  # terminated: never read by the loss (multiplied by zero)
-            if (~terminated).any():
-                nxt[~terminated] = self._write(current["next", self.key][~terminated])
+            if keep.any():
+                nxt[keep] = self._write(next_observations[:, step][keep])
             self.last_next.copy_(nxt)
-            self.starts_episode.copy_(current["next", "done"].reshape(-1))
-            obs_numbers.append(obs)
-            next_numbers.append(nxt)
+            self.starts_episode.copy_(done[:, step])
+            obs_numbers[:, step], next_numbers[:, step] = obs, nxt
         flat = data.exclude(self.key, ("next", self.key))
-        flat.set(OBS_FRAME, torch.stack(obs_numbers, 1))
-        flat.set(NEXT_FRAME, torch.stack(next_numbers, 1))
+        flat.set(OBS_FRAME, obs_numbers)
+        flat.set(NEXT_FRAME, next_numbers)
         return flat.reshape(-1)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         """On sample: gather the sampled transitions' frames back as float32 features."""
+        numbers = torch.cat([tensordict.get(OBS_FRAME), tensordict.get(NEXT_FRAME)])
+        slots = numbers % self.capacity
+        if not torch.equal(self.slot_frame[slots], numbers):
+            raise RuntimeError("A sampled transition's frame was overwritten in the ring; "
+                               "ring_size() was too small for this data (a bug: please "
+                               "report it with the config).")
+        obs, nxt = self.frames[slots].float().chunk(2)
         out = tensordict.exclude(OBS_FRAME, NEXT_FRAME)
-        for name, key in ((OBS_FRAME, self.key), (NEXT_FRAME, ("next", self.key))):
-            numbers = tensordict[name]
-            slots = numbers % self.capacity
-            if not torch.equal(self.slot_frame[slots], numbers):
-                raise RuntimeError("A sampled transition's frame was overwritten in the ring; "
-                                   "ring_size() was too small for this data (a bug: please "
-                                   "report it with the config).")
-            out.set(key, self.frames[slots].float())
+        out.set(self.key, obs)
+        out.set(("next", self.key), nxt)
         return out
 
     def __repr__(self) -> str:
