@@ -99,14 +99,26 @@ class Episode:
 
 def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int
                  ) -> list[Episode]:
-    """Greedy episodes (no exploration) of at most ``max_steps`` steps."""
+    """Greedy episodes (no exploration) of at most ``max_steps`` steps.
+
+    Only poses and rewards are kept: a 1000-step rollout with its feature maps would hold
+    about 150 MB.
+    """
     results = []
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         for _ in range(episodes):
-            td = env.rollout(max_steps, actor, break_when_any_done=True)
-            path = torch.cat([td["pose"][:1], td["next", "pose"]]).numpy()
-            results.append(Episode(float(td["next", "reward"].sum()), td.shape[0],
-                                   int(td["next", "termination_cause"][-1]), path))
+            td = env.reset()
+            poses, score, cause, steps = [td["pose"]], 0.0, 0, 0
+            while steps < max_steps:
+                out = env.step(actor(td))["next"]
+                steps += 1
+                poses.append(out["pose"])
+                score += float(out["reward"])
+                cause = int(out["termination_cause"])
+                if out["done"].item():
+                    break
+                td = out
+            results.append(Episode(score, steps, cause, torch.stack(poses).numpy()))
     return results
 
 
