@@ -320,7 +320,10 @@ def _iteration(config: TrainConfig, data: TensorDictBase, buffer: TensorDictRepl
     loss_value = math.nan
     if len(buffer) >= config.buffer.batch_size:
         for _ in range(config.collector.updates_per_iteration):
-            loss_value = _update(loss, optimizer, buffer.sample().to(device), updater)
+            batch = buffer.sample()
+            if device.type != "cpu":  # a no-op move still rebuilds the tensordict every step
+                batch = batch.to(device)
+            loss_value = _update(loss, optimizer, batch, updater)
         logger.log_scalar("loss", loss_value, step=iteration)
         scheduler.step()  # the schedule counts iterations with gradient steps
     return loss_value
