@@ -8,8 +8,11 @@ from qexplore.envs.registration import GYM_IDS, register_envs
 from qexplore.envs.torchrl_env import CorridorEnv
 from qexplore.envs.worlds import (
     BUILTIN_WORLDS,
+    HELDOUT_SEED_START,
     Box,
+    ProceduralCorridors,
     World,
+    heldout_worlds,
     procedural_world,
     resolve_world,
 )
@@ -20,6 +23,7 @@ __all__ = [
     "ACTIONS",
     "BUILTIN_WORLDS",
     "GYM_IDS",
+    "HELDOUT_SEED_START",
     "INVALID_DEPTH",
     "Box",
     "CorridorConfig",
@@ -27,9 +31,11 @@ __all__ = [
     "CorridorGymEnv",
     "CorridorSim",
     "GridMap",
+    "ProceduralCorridors",
     "StepResult",
     "TerminationCause",
     "World",
+    "heldout_worlds",
     "load_map",
     "parse_map",
     "procedural_world",

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 from typing import Any
 
 RENDERERS = ("tiny", "egl", "auto")
+#: Reward functions (:mod:`qexplore.envs.rewards`).
+REWARDS = ("paper", "progress")
 
 #: Value given to depth pixels outside the sensor's valid range, as the Kinect driver does.
 INVALID_DEPTH = 0.0
@@ -47,6 +49,10 @@ class CorridorConfig:
         collision_depth: Minimum depth (metres) below which the step ends the episode.
         step_reward: Reward of a step that keeps moving.
         collision_reward: Reward of a terminating step (depth threshold, contact or stuck).
+        reward: ``"paper"`` (``step_reward`` for every moving step) or ``"progress"``
+            (``step_reward`` times the fraction of a full step made along the corridor, see
+            :mod:`qexplore.envs.rewards`).
+        turn_penalty: Subtracted from the reward of every non-terminal turning step.
         stuck_window: Number of steps over which progress is measured for the stuck test.
         stuck_distance: The robot is stuck when it moved less than this (metres) over
             ``stuck_window`` steps.
@@ -75,6 +81,8 @@ class CorridorConfig:
     collision_depth: float = 0.6
     step_reward: float = 1.0
     collision_reward: float = -50.0
+    reward: str = "paper"
+    turn_penalty: float = 0.0
     stuck_window: int = 10
     stuck_distance: float = 0.05
     max_episode_steps: int | None = 1000
@@ -120,6 +128,10 @@ class CorridorConfig:
                 f"control_period ({self.control_period}) must be at least one physics_timestep "
                 f"({self.physics_timestep})."
             )
+        if self.reward not in REWARDS:
+            raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}.")
+        if not self.turn_penalty >= 0:
+            raise ValueError(f"turn_penalty must be >= 0, got {self.turn_penalty!r}.")
         if self.stuck_distance < 0 or self.start_jitter_xy < 0 or self.start_jitter_yaw < 0:
             raise ValueError("stuck_distance, start_jitter_xy and start_jitter_yaw must be >= 0.")
         if self.max_episode_steps is not None and (

@@ -22,8 +22,9 @@ from pybullet_utils.bullet_client import BulletClient
 
 from qexplore.envs.camera import KinectCamera
 from qexplore.envs.config import CorridorConfig
+from qexplore.envs.rewards import WallAxes, progress_fraction
 from qexplore.envs.robot import Turtlebot
-from qexplore.envs.worlds import World, resolve_world
+from qexplore.envs.worlds import ProceduralCorridors, World, resolve_source
 
 #: Commands: index -> sign of the angular velocity (ROS convention, positive = left).
 ACTIONS = ("left", "straight", "right")
@@ -74,7 +75,9 @@ class CorridorSim:
     """Turtlebot 2 + Kinect in a corridor world, stepped with discrete commands.
 
     Args:
-        world: A built-in world name, a ``.map`` path, ``"procedural:<seed>"`` or a World.
+        world: A built-in world name, a ``.map`` path, ``"procedural:<seed>"`` or a World;
+            or ``"procedural"`` / a :class:`ProceduralCorridors` for a new procedural
+            network every ``new_world_every`` episodes (drawn with the instance's generator).
         config: Robot, camera and reward settings.
         gui: Open the PyBullet GUI instead of a headless DIRECT client.
 
@@ -83,9 +86,17 @@ class CorridorSim:
         RuntimeError: If ``gui=True`` and there is no display.
     """
 
-    def __init__(self, world: str | Path | World = "straight",
+    def __init__(self, world: str | Path | World | ProceduralCorridors = "straight",
                  config: CorridorConfig | None = None, *, gui: bool = False) -> None:
-        self.world = resolve_world(world)
+        source = resolve_source(world)
+        self.procedural = source if isinstance(source, ProceduralCorridors) else None
+        self.world_seed: int | None = None  # generator seed of the current procedural world
+        self.worlds_drawn = 0
+        self.episodes = 0
+        if isinstance(source, ProceduralCorridors):  # a first network; reset() draws the next
+            self.world_seed = source.draw_seed(0, np.random.default_rng(0))
+            source = source.world(self.world_seed)
+        self.world: World = source
         self.config = config or CorridorConfig()
         if gui and not display_available():
             # pybullet.connect(GUI) with no X server kills the interpreter without an exception.
@@ -95,15 +106,9 @@ class CorridorSim:
             connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
         if gui:
             self.client.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
-        self.client.setGravity(0, 0, -9.81)
-        self.client.setTimeStep(self.config.physics_timestep)
         # The camera comes first: the EGL plugin only draws shapes created after it loads.
         self.camera = KinectCamera(self.client, self.config)
-        self.floor = self._build_world()
-        self.robot = Turtlebot(self.client, self.config)
-        # Restoring this snapshot on reset makes every episode independent of the previous
-        # ones (contact caches included), which keeps resets bitwise reproducible.
-        self._initial_state = self.client.saveState()
+        self._load_world(self.world)
         self.rng = np.random.default_rng()
         self.steps = 0
         # What snapshot() needs to rebuild the episode: its start pose and every command.
@@ -111,6 +116,25 @@ class CorridorSim:
         self._episode_actions: list[int] = []
         self._trail: collections.deque[np.ndarray] = collections.deque(
             maxlen=self.config.stuck_window + 1)
+
+    def _load_world(self, world: World) -> None:
+        """Empty the client and build ``world`` and the robot into it."""
+        c = self._require_open()
+        c.resetSimulation()
+        c.setGravity(0, 0, -9.81)
+        c.setTimeStep(self.config.physics_timestep)
+        self.world = world
+        self.wall_axes = WallAxes(world) if self.config.reward == "progress" else None
+        self.floor = self._build_world()
+        self.robot = Turtlebot(c, self.config)
+        # Restoring this snapshot on reset makes every episode independent of the previous
+        # ones (contact caches included), which keeps resets bitwise reproducible.
+        self._initial_state = c.saveState()
+
+    def _use_procedural_world(self, seed: int) -> None:
+        if self.procedural is not None and seed != self.world_seed:
+            self._load_world(self.procedural.world(seed))
+            self.world_seed = seed
 
     def _build_world(self) -> int:
         """Build the floor and the walls; returns the floor's body id (contact tests skip it)."""
@@ -169,8 +193,17 @@ class CorridorSim:
         return float(x), float(y), float(yaw)
 
     def reset(self, pose: tuple[float, float, float] | None = None) -> StepResult:
-        """Start an episode at ``pose`` (default: the jittered world start)."""
+        """Start an episode at ``pose`` (default: the jittered world start).
+
+        With a procedural distribution, every ``new_world_every``-th reset without a ``pose``
+        first builds the next network.
+        """
         client = self._require_open()
+        if pose is None and self.procedural is not None:
+            if self.episodes % self.procedural.new_world_every == 0:
+                self._use_procedural_world(self.procedural.draw_seed(self.worlds_drawn, self.rng))
+                self.worlds_drawn += 1
+            self.episodes += 1
         client.restoreState(self._initial_state)
         self._episode_start = pose if pose is not None else self.start_pose()
         self._episode_actions = []
@@ -192,12 +225,29 @@ class CorridorSim:
         if action not in (0, 1, 2):
             raise ValueError(f"action must be 0 (left), 1 (straight) or 2 (right), got {action!r}.")
         cfg = self.config
+        if not self._trail:
+            raise RuntimeError("Call reset() before step().")
+        before = self._trail[-1]
         self.robot.drive(cfg.linear_speed, _TURN[action] * cfg.angular_speed)
         for _ in range(cfg.substeps):
             client.stepSimulation()
         self.steps += 1
         self._episode_actions.append(action)
-        return self._observe(reward=cfg.step_reward, check=True)
+        result = self._observe(reward=cfg.step_reward, check=True)
+        if not result.terminated:
+            result.reward = self._shaped_reward(result.pose[:2] - before, action)
+        return result
+
+    def _shaped_reward(self, displacement: np.ndarray, action: int) -> float:
+        """The configured reward of a non-terminal step (the paper's: ``step_reward``)."""
+        cfg = self.config
+        reward = cfg.step_reward
+        if self.wall_axes is not None:
+            axis = self.wall_axes.axis(self._trail[-1])
+            reward *= progress_fraction(displacement, axis, cfg.linear_speed * cfg.control_period)
+        if _TURN[action] != 0.0:
+            reward -= cfg.turn_penalty
+        return reward
 
     def snapshot(self) -> dict[str, Any]:
         """Everything :meth:`restore` needs to bring a sim of the same world back to this moment.
@@ -207,7 +257,8 @@ class CorridorSim:
         deterministic, so the replayed state is bitwise the same. Plain Python values only.
         """
         return {"episode_start": self._episode_start, "actions": list(self._episode_actions),
-                "rng": self.rng.bit_generator.state}
+                "rng": self.rng.bit_generator.state, "world_seed": self.world_seed,
+                "worlds_drawn": self.worlds_drawn, "episodes": self.episodes}
 
     def restore(self, snapshot: dict[str, Any]) -> StepResult | None:
         """Return to the moment of a :meth:`snapshot` (the same world and config).
@@ -225,6 +276,10 @@ class CorridorSim:
             raise ValueError("Not a CorridorSim snapshot: it needs episode_start, actions "
                              "and rng.") from None
         result = None
+        if snapshot.get("world_seed") is not None:
+            self._use_procedural_world(int(snapshot["world_seed"]))
+        self.worlds_drawn = int(snapshot.get("worlds_drawn", 0))
+        self.episodes = int(snapshot.get("episodes", 0))
         if start is not None:
             result = self.reset(tuple(start))
             for i, action in enumerate(actions):

@@ -12,7 +12,7 @@ from gymnasium import spaces
 from qexplore.envs.config import CorridorConfig, make_config
 from qexplore.envs.core import CorridorSim, StepResult, display_available
 from qexplore.envs.topdown import TopDownRenderer
-from qexplore.envs.worlds import World
+from qexplore.envs.worlds import ProceduralCorridors, World
 
 
 class CorridorGymEnv(gym.Env):
@@ -49,7 +49,8 @@ class CorridorGymEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array", *(["human"] if display_available() else [])],
                 "render_fps": 2}
 
-    def __init__(self, world: str | Path | World = "straight", render_mode: str | None = None,
+    def __init__(self, world: str | Path | World | ProceduralCorridors = "straight",
+                 render_mode: str | None = None,
                  config: CorridorConfig | None = None, **overrides: Any) -> None:
         if render_mode not in (None, "rgb_array", "human"):
             raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got "

@@ -12,7 +12,7 @@ from torchrl.envs import EnvBase
 
 from qexplore.envs.config import CorridorConfig, make_config
 from qexplore.envs.core import CorridorSim, StepResult
-from qexplore.envs.worlds import World
+from qexplore.envs.worlds import ProceduralCorridors, World
 
 
 class CorridorEnv(EnvBase):
@@ -58,7 +58,7 @@ class CorridorEnv(EnvBase):
 
     batch_locked = True
 
-    def __init__(self, world: str | Path | World = "straight", *,
+    def __init__(self, world: str | Path | World | ProceduralCorridors = "straight", *,
                  config: CorridorConfig | None = None, device: torch.device | str = "cpu",
                  seed: int | None = None, gui: bool = False, **overrides: Any) -> None:
         super().__init__(device=device, batch_size=torch.Size([]))

@@ -330,12 +330,87 @@ def procedural_world(seed: int, **kwargs: object) -> World:
                  f"procedural corridor network, seed {seed}")
 
 
+#: Generator seeds from here on are never drawn for training: the held-out test corridors.
+HELDOUT_SEED_START = 1_000_000
+
+
+@dataclass(frozen=True)
+class ProceduralCorridors:
+    """A distribution of procedural corridor networks, for training on many corridors.
+
+    A simulator given one draws a new network every ``new_world_every`` episodes. The
+    ``train`` split draws generator seeds below :data:`HELDOUT_SEED_START` with the
+    simulator's own generator; the ``heldout`` split goes through the seeds
+    ``HELDOUT_SEED_START + k`` for ``k`` in ``range(heldout_count)`` in order, so that tests
+    never see a training corridor and are the same for every run.
+
+    Attributes:
+        split: ``"train"`` or ``"heldout"``.
+        new_world_every: Episodes in each network before the next one is drawn.
+        width_range: (min, max) corridor width in metres, per corridor.
+        nodes: Lattice size (columns, rows): the number of turns and junctions grows with it.
+        extra_edge_prob: Probability of each extra lattice edge (loops and junctions).
+        heldout_count: Held-out networks the ``heldout`` split cycles through.
+    """
+
+    split: str = "train"
+    new_world_every: int = 1
+    width_range: tuple[float, float] = (1.5, 2.0)
+    nodes: tuple[int, int] = (3, 3)
+    extra_edge_prob: float = 0.25
+    heldout_count: int = 20
+
+    def __post_init__(self) -> None:
+        if self.split not in ("train", "heldout"):
+            raise ValueError(f"split must be 'train' or 'heldout', got {self.split!r}.")
+        if self.new_world_every < 1 or self.heldout_count < 1:
+            raise ValueError("new_world_every and heldout_count must be >= 1, got "
+                             f"{self.new_world_every} and {self.heldout_count}.")
+        self.world(HELDOUT_SEED_START)  # checks the generator's own parameters
+
+    @property
+    def name(self) -> str:
+        """``procedural`` or ``procedural:heldout``, as the split is named in configs."""
+        return "procedural" if self.split == "train" else "procedural:heldout"
+
+    def draw_seed(self, worlds_drawn: int, rng: np.random.Generator) -> int:
+        """The generator seed of the ``worlds_drawn``-th network of a simulator."""
+        if self.split == "heldout":
+            return HELDOUT_SEED_START + worlds_drawn % self.heldout_count
+        return int(rng.integers(HELDOUT_SEED_START))
+
+    def world(self, seed: int) -> World:
+        """The network of one generator seed."""
+        return procedural_world(seed, nodes=self.nodes, width_range=self.width_range,
+                                extra_edge_prob=self.extra_edge_prob)
+
+
+def heldout_worlds(count: int = 20) -> list[str]:
+    """Names of the first ``count`` held-out procedural networks (never drawn in training)."""
+    return [f"procedural:{HELDOUT_SEED_START + k}" for k in range(count)]
+
+
 BUILTIN_WORLDS: dict[str, Callable[[], World]] = {
     "straight": straight_world,
     "circular": circular_world,
     "pretrain": pretrain_world,
     "junctions": junctions_world,
 }
+
+
+def resolve_source(world: str | Path | World | ProceduralCorridors
+                   ) -> World | ProceduralCorridors:
+    """Like :func:`resolve_world`, and also the procedural distributions.
+
+    ``"procedural"`` is a new training network every episode and ``"procedural:heldout"``
+    the held-out networks in turn, as :class:`ProceduralCorridors` with the default
+    generator settings.
+    """
+    if isinstance(world, ProceduralCorridors):
+        return world
+    if str(world) in ("procedural", "procedural:heldout"):
+        return ProceduralCorridors(split="train" if str(world) == "procedural" else "heldout")
+    return resolve_world(world)
 
 
 def resolve_world(world: str | Path | World) -> World:
@@ -359,6 +434,9 @@ def resolve_world(world: str | Path | World) -> World:
         return BUILTIN_WORLDS[text]()
     if text.startswith("procedural:"):
         seed = text.partition(":")[2]
+        if seed == "heldout":
+            raise ValueError("'procedural:heldout' is a set of worlds, not one world; use "
+                             "'procedural:<seed>' for one network.")
         if not seed.isdigit():
             raise ValueError(f"Procedural worlds are named 'procedural:<seed>' with a "
                              f"non-negative integer seed, got {text!r}.")
@@ -367,5 +445,6 @@ def resolve_world(world: str | Path | World) -> World:
         return grid_world(load_map(text))
     raise ValueError(
         f"Unknown world {text!r}. Use one of {sorted(BUILTIN_WORLDS)}, a path to a .map "
-        "file, or 'procedural:<seed>' (e.g. 'procedural:0')."
+        "file, 'procedural:<seed>' (e.g. 'procedural:0'), or for training on many corridors "
+        "'procedural' (a new network every episode; 'procedural:heldout' for the held-out ones)."
     )

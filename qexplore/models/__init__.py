@@ -1,14 +1,21 @@
-"""Networks: the depth CNN of Fig. 1 and the Q-network of Fig. 2."""
+"""Networks: the depth CNN of Fig. 1, the Q-network of Fig. 2 and an end-to-end Q-network."""
 
 from qexplore.models.cnn import CLASSES, DepthCNN, default_weights_path, load_cnn, save_cnn
-from qexplore.models.qnet import QNetwork, make_qvalue_actor
+from qexplore.models.qnet import (
+    DepthQNetwork,
+    QNetwork,
+    make_depth_qvalue_actor,
+    make_qvalue_actor,
+)
 
 __all__ = [
     "CLASSES",
     "DepthCNN",
+    "DepthQNetwork",
     "QNetwork",
     "default_weights_path",
     "load_cnn",
+    "make_depth_qvalue_actor",
     "make_qvalue_actor",
     "save_cnn",
 ]

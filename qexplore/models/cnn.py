@@ -34,6 +34,7 @@ class DepthCNN(nn.Module):
         kernels: Kernel sizes of the three convolutions (odd, 'same' padding).
         max_depth: Depth is divided by this before the first convolution.
         num_classes: Number of moving commands.
+        in_channels: Depth images stacked on the channel axis (1 for the paper's CNN).
 
     Examples:
         >>> cnn = DepthCNN()
@@ -43,7 +44,8 @@ class DepthCNN(nn.Module):
 
     def __init__(self, input_size: Sequence[int] = (120, 160),
                  channels: Sequence[int] = (8, 32, 64), kernels: Sequence[int] = (5, 3, 3),
-                 max_depth: float = 4.0, num_classes: int = len(CLASSES)) -> None:
+                 max_depth: float = 4.0, num_classes: int = len(CLASSES),
+                 in_channels: int = 1) -> None:
         super().__init__()
         height, width = (int(s) for s in input_size)
         if height % 8 or width % 8:
@@ -56,7 +58,8 @@ class DepthCNN(nn.Module):
         self.kernels = tuple(int(k) for k in kernels)
         self.max_depth = float(max_depth)
         layers: list[nn.Module] = []
-        previous = 1
+        self.in_channels = int(in_channels)
+        previous = self.in_channels
         for out, k in zip(self.channels, self.kernels, strict=True):
             layers += [nn.Conv2d(previous, out, k, padding=k // 2), nn.MaxPool2d(2), nn.ReLU()]
             previous = out
@@ -82,7 +85,7 @@ class DepthCNN(nn.Module):
         """The constructor arguments (saved with the weights)."""
         return {"input_size": list(self.input_size), "channels": list(self.channels),
                 "kernels": list(self.kernels), "max_depth": self.max_depth,
-                "num_classes": self.classifier.out_features}
+                "num_classes": self.classifier.out_features, "in_channels": self.in_channels}
 
 
 def save_cnn(cnn: DepthCNN, path: str | Path, meta: dict[str, Any]) -> Path:

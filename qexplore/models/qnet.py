@@ -1,24 +1,37 @@
-"""The Q-network of Fig. 2: flattened CNN features, three hidden layers, one Q-value per command."""
+"""Q-networks: Fig. 2 of the paper on frozen CNN features, and an end-to-end one on depth.
+
+:class:`QNetwork` is the paper's head: flattened 64 x 15 x 20 features, three fully connected
+hidden layers, one Q-value per command; ``dueling=True`` splits it into TorchRL's
+``DuelingMlpDQNet`` (value and advantage streams after the second hidden layer).
+:class:`DepthQNetwork` puts the depth CNN's three convolution blocks in front of the same
+head and trains them too (the paper's future work: the whole DQN on raw depth), from scratch
+or starting from the pre-trained CNN (fine-tuning).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import torch
 from torch import nn
 from torchrl.data import TensorSpec
 from torchrl.modules import QValueActor
+from torchrl.modules.models import DuelingMlpDQNet
 
-from qexplore.models.cnn import CLASSES
+from qexplore.models.cnn import CLASSES, DepthCNN, load_cnn
 
 
 class QNetwork(nn.Module):
-    """Fig. 2 of the paper: features (..., 64, 15, 20) or (..., 19200) -> 3 Q-values.
+    """Fig. 2 of the paper: features (..., C, H, W) or (..., C*H*W) -> one Q-value per command.
 
     Args:
         in_features: Size of the flattened feature map (64 * 15 * 20 for the default CNN).
         hidden: Widths of the three fully connected hidden layers (ReLU).
         num_actions: Number of moving commands.
+        dueling: Share the first two hidden layers, then a value stream and an advantage
+            stream of ``hidden[2]`` units each (TorchRL's ``DuelingMlpDQNet``):
+            Q = V + A - mean(A).
 
     Examples:
         >>> QNetwork()(torch.zeros(4, 64, 15, 20)).shape
@@ -26,19 +39,30 @@ class QNetwork(nn.Module):
     """
 
     def __init__(self, in_features: int = 64 * 15 * 20, hidden: Sequence[int] = (256, 128, 64),
-                 num_actions: int = len(CLASSES)) -> None:
+                 num_actions: int = len(CLASSES), dueling: bool = False) -> None:
         super().__init__()
         if len(hidden) != 3 or any(int(h) < 1 for h in hidden):
             raise ValueError(f"hidden must be three positive layer widths (Fig. 2), got "
                              f"{tuple(hidden)}.")
         self.in_features = int(in_features)
-        layers: list[nn.Module] = []
-        previous = self.in_features
-        for width in hidden:
-            layers += [nn.Linear(previous, int(width)), nn.ReLU()]
-            previous = int(width)
-        layers.append(nn.Linear(previous, num_actions))
-        self.mlp = nn.Sequential(*layers)
+        widths = [int(h) for h in hidden]
+        self.mlp: nn.Module
+        if dueling:
+            self.mlp = DuelingMlpDQNet(
+                num_actions,
+                mlp_kwargs_feature={"in_features": self.in_features, "num_cells": widths[:1],
+                                    "out_features": widths[1], "activation_class": nn.ReLU,
+                                    "activate_last_layer": True},
+                mlp_kwargs_output={"in_features": widths[1], "depth": 1,
+                                   "num_cells": widths[2], "activation_class": nn.ReLU})
+        else:
+            layers: list[nn.Module] = []
+            previous = self.in_features
+            for width in widths:
+                layers += [nn.Linear(previous, width), nn.ReLU()]
+                previous = width
+            layers.append(nn.Linear(previous, num_actions))
+            self.mlp = nn.Sequential(*layers)
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
         """Q-values (..., num_actions) of feature maps or flattened features."""
@@ -50,11 +74,63 @@ class QNetwork(nn.Module):
         return self.mlp(features)
 
 
+class DepthQNetwork(nn.Module):
+    """End-to-end Q-network: the depth CNN's convolutions, then the :class:`QNetwork` head.
+
+    Args:
+        hidden: Widths of the head's three hidden layers.
+        num_actions: Number of moving commands.
+        dueling: Dueling head (see :class:`QNetwork`).
+        in_channels: Depth images stacked on the channel axis (frame stacking).
+        pretrained: Start the convolutions from these CNN weights (a path, or ``True`` for
+            the shipped ones); ``None`` trains them from scratch. Needs ``in_channels=1``.
+
+    Examples:
+        >>> DepthQNetwork()(torch.zeros(2, 1, 120, 160)).shape
+        torch.Size([2, 3])
+    """
+
+    def __init__(self, hidden: Sequence[int] = (256, 128, 64), num_actions: int = len(CLASSES),
+                 dueling: bool = False, in_channels: int = 1,
+                 pretrained: str | Path | bool | None = None) -> None:
+        super().__init__()
+        if pretrained is not None and pretrained is not False:
+            if in_channels != 1:
+                raise ValueError("Fine-tuning starts from the pre-trained CNN, which reads one "
+                                 f"depth image; got in_channels={in_channels} (frame stacking). "
+                                 "Use model.frame_stack=1 with model.kind=fine_tune.")
+            cnn, _ = load_cnn(None if pretrained is True else pretrained)
+        else:
+            cnn = DepthCNN(in_channels=in_channels)
+        self.cnn = cnn.train()
+        # The classifier is not part of the Q-network: drop it so the optimizer and the
+        # target network only hold what is trained.
+        del self.cnn.classifier
+        channels, height, width = cnn.feature_shape
+        self.head = QNetwork(channels * height * width, hidden, num_actions, dueling)
+
+    def forward(self, depth: torch.Tensor) -> torch.Tensor:
+        """Q-values (..., num_actions) of depth images (..., in_channels, H, W) in metres."""
+        batch = depth.shape[:-3]
+        features = self.cnn.features(depth.reshape(-1, *depth.shape[-3:]))
+        return self.head(features).reshape(*batch, -1)
+
+
 def make_qvalue_actor(action_spec: TensorSpec, hidden: Sequence[int] = (256, 128, 64),
-                      in_features: int = 64 * 15 * 20, in_key: str = "features") -> QValueActor:
+                      in_features: int = 64 * 15 * 20, in_key: str = "features",
+                      dueling: bool = False) -> QValueActor:
     """A TorchRL ``QValueActor`` (argmax head) around a :class:`QNetwork`.
 
     It reads ``in_key`` and writes ``action_value``, ``chosen_action_value`` and ``action``.
     """
-    return QValueActor(QNetwork(in_features, hidden, action_spec.space.n), in_keys=[in_key],
-                       spec=action_spec)
+    return QValueActor(QNetwork(in_features, hidden, action_spec.space.n, dueling),
+                       in_keys=[in_key], spec=action_spec)
+
+
+def make_depth_qvalue_actor(action_spec: TensorSpec, hidden: Sequence[int] = (256, 128, 64),
+                            dueling: bool = False, in_channels: int = 1,
+                            pretrained: str | Path | bool | None = None,
+                            in_key: str = "depth") -> QValueActor:
+    """A ``QValueActor`` around a :class:`DepthQNetwork` reading downsampled depth."""
+    return QValueActor(DepthQNetwork(hidden, action_spec.space.n, dueling, in_channels,
+                                     pretrained), in_keys=[in_key], spec=action_spec)

@@ -64,7 +64,7 @@ def make_collector(config: TrainConfig, env: CorridorPipeline | None, policy: An
                          auto_register_policy_transforms=False, **devices)
     from torchrl.collectors.distributed import RayCollector
 
-    env_makers = [functools.partial(make_env, config.env, config.seed + i)
+    env_makers = [functools.partial(make_env, config.env, config.seed + i, model=config.model)
                   for i in range(c.num_workers)]
     return RayCollector(
         env_makers, policy, frames_per_batch=per_batch, total_frames=frames,

@@ -21,8 +21,8 @@ from typing import Any
 import yaml
 
 from qexplore._atomic import atomic_path
-from qexplore.envs.config import RENDERERS
-from qexplore.envs.worlds import resolve_world
+from qexplore.envs.config import RENDERERS, REWARDS
+from qexplore.envs.worlds import ProceduralCorridors, resolve_source
 from qexplore.transforms.depth_downsample import MODES
 
 BACKENDS = ("local", "ray")
@@ -38,7 +38,9 @@ class EnvSection:
     """The corridor and its perception pipeline.
 
     Attributes:
-        world: Built-in world, ``.map`` path or ``procedural:<seed>``.
+        world: Built-in world, ``.map`` path or ``procedural:<seed>``; ``procedural`` trains
+            on a new procedural network every ``new_world_every`` episodes (the tests then
+            run on the held-out networks, never drawn in training).
         camera_width: Rendered depth width (160 renders the CNN's input size directly).
         camera_height: Rendered depth height.
         downsample_mode: ``DepthDownsample`` mode (must match the CNN's training data).
@@ -49,6 +51,13 @@ class EnvSection:
         cnn_weights: CNN weights file; ``None`` for the shipped weights.
         renderer: ``tiny`` (CPU, everywhere), ``egl`` (GPU, error if it does not load) or
             ``auto`` (EGL when it loads, else tiny). Images differ slightly between them.
+        reward: ``paper`` (+1 per step) or ``progress`` (motion along the corridor); test
+            scores are always also computed with the paper's reward.
+        turn_penalty: Subtracted from each non-terminal turning step's reward.
+        new_world_every: ``world=procedural``: episodes per drawn network.
+        procedural_widths: ``world=procedural``: (min, max) corridor width in metres.
+        procedural_nodes: ``world=procedural``: lattice (columns, rows) of the networks.
+        procedural_extra_edges: ``world=procedural``: probability of each extra corridor.
     """
 
     world: str = "straight"
@@ -61,12 +70,29 @@ class EnvSection:
     start_jitter_yaw: float = 0.0
     cnn_weights: str | None = None
     renderer: str = "tiny"
+    reward: str = "paper"
+    turn_penalty: float = 0.0
+    new_world_every: int = 1
+    procedural_widths: tuple[float, ...] = (1.5, 2.0)
+    procedural_nodes: tuple[int, ...] = (3, 3)
+    procedural_extra_edges: float = 0.25
 
     def __post_init__(self) -> None:
         try:
-            resolve_world(self.world)
+            resolve_source(self.world)
         except ValueError as err:
             raise ValueError(f"Invalid config value env.world={self.world!r}: {err}") from None
+        _check(self.reward in REWARDS, "env.reward", self.reward, f"one of {list(REWARDS)}")
+        _check(self.turn_penalty >= 0, "env.turn_penalty", self.turn_penalty, "must be >= 0")
+        _check(len(self.procedural_widths) == 2, "env.procedural_widths",
+               list(self.procedural_widths), "a [min, max] pair of widths in metres")
+        _check(len(self.procedural_nodes) == 2, "env.procedural_nodes",
+               list(self.procedural_nodes), "a [columns, rows] pair")
+        try:
+            self.procedural()
+        except ValueError as err:
+            raise ValueError(f"Invalid procedural settings (env.new_world_every, "
+                             f"env.procedural_*): {err}") from None
         _check(self.renderer in RENDERERS, "env.renderer", self.renderer,
                f"one of {list(RENDERERS)}")
         _check(self.downsample_mode in MODES, "env.downsample_mode", self.downsample_mode,
@@ -76,20 +102,56 @@ class EnvSection:
         for name in ("start_jitter_xy", "start_jitter_yaw"):
             _check(getattr(self, name) >= 0, f"env.{name}", getattr(self, name), "must be >= 0")
 
+    def procedural(self, split: str = "train") -> ProceduralCorridors:
+        """The procedural distribution these settings describe."""
+        low, high = self.procedural_widths
+        columns, rows = self.procedural_nodes
+        return ProceduralCorridors(split, self.new_world_every, (low, high), (columns, rows),
+                                   self.procedural_extra_edges)
+
+    def world_source(self, test: bool = False) -> str | ProceduralCorridors:
+        """What the simulator is given: the world, or the train or held-out distribution."""
+        if self.world == "procedural":
+            return self.procedural("heldout" if test else "train")
+        return self.world
+
+
+MODEL_KINDS = ("two_stage", "end_to_end", "fine_tune")
+
 
 @dataclass(frozen=True)
 class ModelSection:
-    """The Q-network of Fig. 2.
+    """The Q-network (``model=end_to_end`` is short for ``model.kind=end_to_end``).
 
     Attributes:
-        hidden: Widths of its three fully connected hidden layers.
+        kind: ``two_stage`` (the paper: frozen pre-trained CNN features -> Fig. 2's
+            network), ``end_to_end`` (the CNN's convolutions trained with the Q-network,
+            from scratch, on the downsampled depth) or ``fine_tune`` (the same, starting from
+            the pre-trained CNN, ``env.cnn_weights``).
+        hidden: Widths of the three fully connected hidden layers.
+        dueling: Dueling head (value and advantage streams, TorchRL's ``DuelingMlpDQNet``).
+        frame_stack: Observations stacked on the channel axis (TorchRL's ``CatFrames``);
+            the replay memory grows by the same factor.
     """
 
+    kind: str = "two_stage"
     hidden: tuple[int, ...] = (256, 128, 64)
+    dueling: bool = False
+    frame_stack: int = 1
 
     def __post_init__(self) -> None:
+        _check(self.kind in MODEL_KINDS, "model.kind", self.kind, f"one of {list(MODEL_KINDS)}")
         _check(len(self.hidden) == 3 and all(h >= 1 for h in self.hidden), "model.hidden",
                list(self.hidden), "three positive layer widths")
+        _check(self.frame_stack >= 1, "model.frame_stack", self.frame_stack, "must be >= 1")
+        _check(self.kind != "fine_tune" or self.frame_stack == 1, "model.frame_stack",
+               self.frame_stack, "must be 1 with model.kind=fine_tune (the pre-trained CNN "
+               "reads one depth image)")
+
+    @property
+    def observation_key(self) -> str:
+        """What the Q-network reads: ``features`` (two-stage) or ``depth``."""
+        return "features" if self.kind == "two_stage" else "depth"
 
 
 @dataclass(frozen=True)
@@ -123,6 +185,8 @@ class CollectorSection:
                      "num_workers"):
             _check(getattr(self, name) >= 1, f"collector.{name}", getattr(self, name),
                    "must be >= 1")
+        _check(self.init_random_frames >= 0, "collector.init_random_frames",
+               self.init_random_frames, "must be >= 0")
         _check(self.backend in BACKENDS, "collector.backend", self.backend,
                f"one of {list(BACKENDS)}")
         _check(self.backend == "local" or self.num_envs == 1, "collector.num_envs",
@@ -132,8 +196,6 @@ class CollectorSection:
     def envs_per_iteration(self) -> int:
         """How many corridors each iteration steps (``num_envs`` or ``num_workers``)."""
         return self.num_workers if self.backend == "ray" else self.num_envs
-        _check(self.init_random_frames >= 0, "collector.init_random_frames",
-               self.init_random_frames, "must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -167,15 +229,25 @@ class BufferSection:
     Attributes:
         size: Replay memory size (Table II: 5000).
         batch_size: Transitions per gradient step (Table II: 32).
+        prioritized: Prioritized replay (TorchRL's ``PrioritizedSampler``, priorities from
+            the TD errors, importance weights in the loss). Needs TorchRL's compiled
+            extension, which loads with torch >= 2.14; checked at start-up.
+        alpha: Priority exponent.
+        beta: Importance-weight exponent.
     """
 
     size: int = 5000
     batch_size: int = 32
+    prioritized: bool = False
+    alpha: float = 0.6
+    beta: float = 0.4
 
     def __post_init__(self) -> None:
         _check(self.size >= 1, "buffer.size", self.size, "must be >= 1")
         _check(1 <= self.batch_size <= self.size, "buffer.batch_size", self.batch_size,
                f"must be between 1 and buffer.size ({self.size})")
+        _check(self.alpha > 0, "buffer.alpha", self.alpha, "must be > 0")
+        _check(0 <= self.beta <= 1, "buffer.beta", self.beta, "must be in [0, 1]")
 
 
 OPTIMIZERS = ("sgd", "adam")
@@ -226,6 +298,8 @@ class LossSection:
         target_update: ``"none"`` (paper), ``"hard"`` or ``"soft"``.
         target_update_interval: Iterations between hard target copies.
         tau: Soft target update rate.
+        n_steps: Steps of the n-step return (TorchRL's ``MultiStepTransform`` in the replay
+            buffer); 1 is Algorithm 1's one-step target.
     """
 
     gamma: float = 0.85
@@ -234,8 +308,10 @@ class LossSection:
     target_update: str = "none"
     target_update_interval: int = 1000
     tau: float = 0.005
+    n_steps: int = 1
 
     def __post_init__(self) -> None:
+        _check(self.n_steps >= 1, "loss.n_steps", self.n_steps, "must be >= 1")
         _check(0 <= self.gamma < 1, "loss.gamma", self.gamma, "must be in [0, 1)")
         _check(self.loss_function in LOSS_FUNCTIONS, "loss.loss_function", self.loss_function,
                f"one of {list(LOSS_FUNCTIONS)}")
@@ -429,6 +505,8 @@ def _build(cls: type, values: dict[str, Any], prefix: str) -> Any:
     for name, value in values.items():
         annotation = hints[name]
         if dataclasses.is_dataclass(annotation):
+            if annotation is ModelSection and isinstance(value, str):
+                value = {"kind": value}  # model=end_to_end
             kwargs[name] = _build(annotation, value, f"{prefix}{name}.")  # type: ignore[arg-type]
         else:
             kwargs[name] = _coerce(prefix + name, value, annotation)
@@ -475,7 +553,11 @@ def _set_dotted(values: dict[str, Any], override: str) -> None:
         node = node.setdefault(part, {})
         if not isinstance(node, dict):
             raise ValueError(f"Override {override!r}: {part!r} is not a section.")
-    node[parts[-1]] = yaml.safe_load(raw) if raw.strip() else None
+    value = yaml.safe_load(raw) if raw.strip() else None
+    if isinstance(node.get(parts[-1]), dict) and isinstance(value, str) and parts == ["model"]:
+        node["model"]["kind"] = value  # model=end_to_end keeps the preset's other model keys
+        return
+    node[parts[-1]] = value
 
 
 def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, ...] = ()

@@ -15,7 +15,6 @@ import math
 import os
 import sys
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,7 +24,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictSequential
 from torchrl.checkpoint import StopOnSignal
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data import TensorDictReplayBuffer
 from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
@@ -33,7 +32,8 @@ from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
 from qexplore._versioned import load_versioned, save_versioned
-from qexplore.models import make_qvalue_actor
+from qexplore.envs.rewards import paper_score
+from qexplore.models import make_depth_qvalue_actor, make_qvalue_actor
 from qexplore.trainers.checkpoint import (
     SimulatorState,
     make_checkpointer,
@@ -45,12 +45,32 @@ from qexplore.trainers.checkpoint import (
 from qexplore.trainers.collectors import check_ray, make_collector, shutdown_collector
 from qexplore.trainers.config import EnvSection, TrainConfig, dump_config, load_config
 from qexplore.trainers.envs import make_env, make_training_env
-from qexplore.trainers.frames import SharedFrames, ring_size
 from qexplore.trainers.loggers import RunLogger, check_backend
+from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 
 #: Q-network checkpoints (``checkpoints/iter_XXXXXX.pt``): format name and version.
 CHECKPOINT_FORMAT = "qexplore.qnetwork-checkpoint"
 CHECKPOINT_VERSION = 1
+
+
+def make_actor(config: TrainConfig, env: TransformedEnv, pretrained: bool = True
+               ) -> QValueActor:
+    """The Q-network actor of ``model`` for the observations of ``env``.
+
+    Args:
+        config: The run's config (``model``, and ``env.cnn_weights`` for fine-tuning).
+        env: An env built for the same model (its spec gives the observation's shape).
+        pretrained: Start a ``fine_tune`` model from the pre-trained CNN (not needed when a
+            checkpoint's weights are loaded next).
+    """
+    model = config.model
+    shape = env.observation_spec[model.observation_key].shape
+    if model.kind == "two_stage":
+        return make_qvalue_actor(env.action_spec, model.hidden, in_features=math.prod(shape),
+                                 dueling=model.dueling)
+    weights = (config.env.cnn_weights or True) if model.kind == "fine_tune" and pretrained else None
+    return make_depth_qvalue_actor(env.action_spec, model.hidden, model.dueling,
+                                   in_channels=shape[-3], pretrained=weights)
 
 
 def make_optimizer(config: TrainConfig, parameters: Any
@@ -85,16 +105,21 @@ class Episode:
     """One greedy test episode.
 
     Attributes:
-        score: Sum of rewards (the paper's test score).
+        score: Return under the paper's reward (+1 per step, -50 on collision): the test
+            score of Fig. 6, whatever reward the policy was trained with.
         steps: Steps taken.
         cause: Termination cause (0 = none: the step cap was reached).
         path: Poses (steps + 1, 3) from the start.
+        world: Name of the world driven (procedural training tests on several).
+        reward_sum: Return under the env's own reward (equal to ``score`` for the paper's).
     """
 
     score: float
     steps: int
     cause: int
     path: np.ndarray
+    world: str = ""
+    reward_sum: float = 0.0
 
 
 def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int
@@ -108,27 +133,32 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         for _ in range(episodes):
             td = env.reset()
-            poses, score, cause, steps = [td["pose"]], 0.0, 0, 0
+            world = env.base_env.world.name
+            poses, reward_sum, cause, steps = [td["pose"]], 0.0, 0, 0
             while steps < max_steps:
                 out = env.step(actor(td))["next"]
                 steps += 1
                 poses.append(out["pose"])
-                score += float(out["reward"])
+                reward_sum += float(out["reward"])
                 cause = int(out["termination_cause"])
                 if out["done"].item():
                     break
                 td = out
-            results.append(Episode(score, steps, cause, torch.stack(poses).numpy()))
+            config = env.base_env.config
+            score = paper_score(steps, cause != 0, config.step_reward, config.collision_reward)
+            results.append(Episode(score, steps, cause, torch.stack(poses).numpy(), world,
+                                   reward_sum))
     return results
 
 
-def sample_test_states(env: TransformedEnv, count: int, seed: int) -> torch.Tensor:
-    """A fixed set of feature maps from a seeded random drive (the Fig. 5 test set)."""
+def sample_test_states(env: TransformedEnv, count: int, seed: int, key: str = "features"
+                       ) -> torch.Tensor:
+    """A fixed set of observations from a seeded random drive (the Fig. 5 test set)."""
     generator = torch.Generator().manual_seed(seed)
     states: list[torch.Tensor] = []
     td = env.reset()
     while len(states) < count:
-        states.append(td["features"])
+        states.append(td[key])
         action = torch.randint(3, (), generator=generator)
         td = env.step(td.set("action", action))["next"]
         if td["done"].item():
@@ -176,19 +206,23 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     start_iteration = _open_run_dir(config, run_dir, resume)
     device = torch.device(config.device)
     torch.manual_seed(config.seed)
+    np.random.seed(config.seed)  # PrioritizedSampler draws from numpy's global generator
     c = config.collector
-    env = (make_training_env(config.env, config.seed, c.num_envs, device=device)
+    env = (make_training_env(config.env, config.seed, c.num_envs, device=device,
+                             model=config.model)
            if c.backend == "local" else None)  # Ray actors build their own
     test_env = make_env(dataclasses.replace(config.env, start_jitter_xy=config.eval.start_jitter_xy,
                                             start_jitter_yaw=config.eval.start_jitter_yaw),
-                        config.seed + 1, max_episode_steps=config.eval.test_max_steps)
+                        config.seed + 1, max_episode_steps=config.eval.test_max_steps,
+                        model=config.model, test=True)
+    key = config.model.observation_key
     if resume:
         test_states = torch.load(run_dir / "qvalue_states.pt", weights_only=True)
     else:
-        test_states = sample_test_states(test_env, config.eval.qvalue_states, config.seed)
+        test_states = sample_test_states(test_env, config.eval.qvalue_states, config.seed, key)
         with atomic_path(run_dir / "qvalue_states.pt") as partial:
             torch.save(test_states, partial)
-    actor = make_qvalue_actor(test_env.action_spec, config.model.hidden).to(device)
+    actor = make_actor(config, test_env).to(device)
     frames_per_iteration = c.frames_per_iteration * c.envs_per_iteration
     exploration = EGreedyModule(test_env.action_spec.to(device),
                                 eps_init=config.exploration.eps_init,
@@ -197,7 +231,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                                                      * frames_per_iteration)).to(device)
     loss, updater = make_loss(config, actor)
     optimizer, scheduler = make_optimizer(config, loss.parameters())
-    buffer = make_replay_buffer(config, test_env.observation_spec["features"].shape)
+    buffer = make_replay_buffer(config, test_env.observation_spec[key].shape)
     iterations = c.iterations
     collector = make_collector(
         config, env, TensorDictSequential(actor, exploration),
@@ -265,6 +299,7 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
     """Check everything that can fail before any work; returns the iteration to start from."""
     check_backend(config.logger)
     check_ray(config)
+    check_prioritized(config)
     check_device(config.device)
     if resume and config.collector.backend == "ray":
         raise ValueError(f"{run_dir} was collected with collector.backend=ray, whose simulators "
@@ -289,26 +324,6 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
     return start_iteration
 
 
-def make_replay_buffer(config: TrainConfig, frame_shape: Sequence[int]) -> TensorDictReplayBuffer:
-    """The replay memory: transitions in a ``LazyTensorStorage``, feature maps stored once.
-
-    Each 64 x 15 x 20 feature map is kept once, in half precision, in the ring of
-    :class:`~qexplore.trainers.frames.SharedFrames` (the paper preset's 5000 transitions:
-    about 192 MB instead of 768 MB for float32 observations and next observations); sampled
-    batches have float32 ``features`` and ``("next", "features")`` as usual. Extend it with
-    collector batches as they come (``[envs, steps]``).
-    """
-    c = config.collector
-    frames = SharedFrames(ring_size(config.buffer.size, c.envs_per_iteration,
-                                    c.frames_per_iteration, config.env.max_episode_steps),
-                          frame_shape, streams=c.envs_per_iteration)
-    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(config.buffer.size),
-                                    batch_size=config.buffer.batch_size)
-    # A replay-buffer transform runs inv() on extend and forward() on sample.
-    buffer.append_transform(frames)
-    return buffer
-
-
 def _iteration(config: TrainConfig, data: TensorDictBase, buffer: TensorDictReplayBuffer,
                exploration: EGreedyModule, loss: DQNLoss, optimizer: torch.optim.Optimizer,
                scheduler: torch.optim.lr_scheduler.StepLR,
@@ -324,6 +339,8 @@ def _iteration(config: TrainConfig, data: TensorDictBase, buffer: TensorDictRepl
             if device.type != "cpu":  # a no-op move still rebuilds the tensordict every step
                 batch = batch.to(device)
             loss_value = _update(loss, optimizer, batch, updater)
+            if config.buffer.prioritized:  # DQNLoss wrote each transition's td_error
+                buffer.update_tensordict_priority(batch)
         logger.log_scalar("loss", loss_value, step=iteration)
         scheduler.step()  # the schedule counts iterations with gradient steps
     return loss_value
@@ -336,7 +353,8 @@ def _test(actor: QValueActor, test_env: TransformedEnv, config: TrainConfig, ite
         actor = copy.deepcopy(actor).cpu()
     episodes = run_episodes(actor, test_env, config.eval.test_episodes, config.eval.test_max_steps)
     return {"iteration": iteration, "episodes": [
-        {"score": e.score, "steps": e.steps, "cause": e.cause, "path": e.path.round(3).tolist()}
+        {"score": e.score, "steps": e.steps, "cause": e.cause, "world": e.world,
+         "reward_sum": round(e.reward_sum, 3), "path": e.path.round(3).tolist()}
         for e in episodes]}
 
 
@@ -379,14 +397,14 @@ def find_checkpoint(run_or_checkpoint: str | Path) -> tuple[Path, Path]:
                      "(runs/<name>/checkpoints/iter_XXXXXX.pt).")
 
 
-def load_actor(checkpoint: Path, config: TrainConfig, action_spec: Any) -> QValueActor:
-    """A Q-network actor with the weights of ``checkpoint``.
+def load_actor(checkpoint: Path, config: TrainConfig, env: TransformedEnv) -> QValueActor:
+    """A Q-network actor with the weights of ``checkpoint``, for observations of ``env``.
 
     Raises:
         ValueError: If the file is truncated, corrupt, not a qexplore checkpoint, of another
             format version or of another architecture.
     """
-    actor = make_qvalue_actor(action_spec, config.model.hidden)
+    actor = make_actor(config, env, pretrained=False)
     state = load_versioned(checkpoint, CHECKPOINT_FORMAT, CHECKPOINT_VERSION,
                            "Q-network checkpoint")
     if state.get("sha256") != _weights_digest(state["actor"]):
@@ -395,7 +413,7 @@ def load_actor(checkpoint: Path, config: TrainConfig, action_spec: Any) -> QValu
         actor.load_state_dict(state["actor"])
     except RuntimeError as err:
         raise ValueError(f"The weights in {checkpoint} are of another architecture than "
-                         f"model.hidden={list(config.model.hidden)}: {err}") from None
+                         f"the run's model section {config.model}: {err}") from None
     return actor
 
 
@@ -422,9 +440,10 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
     config, _ = load_config(run_dir / "config.yaml")
     changes = {key: value for key, value in env_changes.items() if value is not None}
     env_section = dataclasses.replace(config.env, **changes)
-    env = make_env(env_section, seed, max_episode_steps=max_steps, keep_depth=keep_depth)
+    env = make_env(env_section, seed, max_episode_steps=max_steps, keep_depth=keep_depth,
+                   model=config.model)
     try:
-        actor = load_actor(checkpoint, config, env.action_spec)
+        actor = load_actor(checkpoint, config, env)
     except ValueError:
         env.close()
         raise

@@ -1,10 +1,12 @@
 """The training envs: the corridor with its perception pipeline, in one process or in N.
 
-``make_env`` is one ``CorridorEnv`` with ``DepthDownsample``, optional ``DepthNoise`` and the
-frozen CNN. ``make_training_env(..., num_envs=N)`` with N > 1 runs N corridor workers in a
-``ParallelEnv`` (each with its own PyBullet client, downsampling and noise in the worker) and
-the frozen CNN once per step in the main process, on the stacked depth of all workers: one
-batched forward pass instead of N, and one copy of the weights.
+``make_env`` is one ``CorridorEnv`` with ``DepthDownsample``, optional ``DepthNoise``,
+the frozen CNN (two-stage models only: end-to-end ones read the depth) and, for frame
+stacking, TorchRL's ``CatFrames``. ``make_training_env(..., num_envs=N)`` with N > 1 runs
+N corridor workers in a ``ParallelEnv`` (each with its own PyBullet client, downsampling
+and noise in the worker) and the frozen CNN once per step in the main process, on the
+stacked depth of all workers: one batched forward pass instead of N, and one copy of the
+weights.
 
 Both are :class:`CorridorPipeline` envs, which can save and restore where their simulators
 are (for exact resume, :mod:`qexplore.trainers.checkpoint`), across processes too.
@@ -17,10 +19,17 @@ import time
 from typing import Any
 
 import torch
-from torchrl.envs import Compose, ExcludeTransform, ParallelEnv, Transform, TransformedEnv
+from torchrl.envs import (
+    CatFrames,
+    Compose,
+    ExcludeTransform,
+    ParallelEnv,
+    Transform,
+    TransformedEnv,
+)
 
 from qexplore.envs import CorridorEnv
-from qexplore.trainers.config import EnvSection
+from qexplore.trainers.config import EnvSection, ModelSection
 from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
 
 CNN_INPUT = (120, 160)
@@ -63,7 +72,8 @@ class CorridorPipeline(TransformedEnv):
     It adds :meth:`sim_state` and :meth:`load_sim_state`: PyBullet cannot serialise its
     solver, so the state is each simulator's episode snapshot (start pose and commands,
     replayed on load, see :meth:`qexplore.envs.core.CorridorSim.snapshot`) and the state of
-    each depth-noise generator. For a ``ParallelEnv`` the calls go to each worker.
+    each depth-noise generator. For a ``ParallelEnv`` the calls go to each worker. Frame
+    stacks (``CatFrames``, in this process) are saved with the first simulator's state.
     """
 
     def _workers(self) -> ParallelEnv | None:
@@ -74,9 +84,12 @@ class CorridorPipeline(TransformedEnv):
         workers = self._workers()
         if workers is not None:
             # Indexing a ParallelEnv gives a view that talks to that worker alone.
-            return [workers[i].sim_state()[0][0] for i in range(workers.num_workers)]
-        return [{"sim": self.base_env.sim.snapshot(),
-                 "noise": [g.get_state() for g in self._noise_generators()]}]
+            states = [workers[i].sim_state()[0][0] for i in range(workers.num_workers)]
+        else:
+            states = [{"sim": self.base_env.sim.snapshot(),
+                       "noise": [g.get_state() for g in self._noise_generators()]}]
+        states[0]["stacks"] = [buffer.clone() for buffer in self._stack_buffers()]
+        return states
 
     def load_sim_state(self, states: list[dict[str, Any]]) -> None:
         """Put each simulator (and noise generator) back where :meth:`sim_state` found it.
@@ -89,6 +102,9 @@ class CorridorPipeline(TransformedEnv):
         if len(states) != count:
             raise ValueError(f"The saved state has {len(states)} simulators but this env has "
                              f"{count}; resume with the collector.num_envs it was saved with.")
+        for buffer, saved in zip(self._stack_buffers(), states[0].get("stacks", []),
+                                 strict=False):
+            buffer.copy_(saved)
         if workers is not None:
             for i, state in enumerate(states):
                 workers[i].load_sim_state([state])
@@ -100,12 +116,20 @@ class CorridorPipeline(TransformedEnv):
     def _noise_generators(self) -> list[torch.Generator]:
         return [t.generator for t in self.transform if isinstance(t, DepthNoise)]
 
+    def _stack_buffers(self) -> list[torch.Tensor]:
+        """The frames each ``CatFrames`` holds (filled once the env has been reset)."""
+        return [buffer for t in self.transform if isinstance(t, CatFrames)
+                for buffer in t.buffers(recurse=False)
+                if not isinstance(buffer, torch.nn.parameter.UninitializedBuffer)]
 
-def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None) -> CorridorEnv:
-    return CorridorEnv(env.world, width=env.camera_width, height=env.camera_height,
+
+def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None, test: bool
+              ) -> CorridorEnv:
+    return CorridorEnv(env.world_source(test), width=env.camera_width, height=env.camera_height,
                        max_episode_steps=max_episode_steps or env.max_episode_steps,
                        start_jitter_xy=env.start_jitter_xy,
-                       start_jitter_yaw=env.start_jitter_yaw, renderer=env.renderer, seed=seed)
+                       start_jitter_yaw=env.start_jitter_yaw, renderer=env.renderer,
+                       reward=env.reward, turn_penalty=env.turn_penalty, seed=seed)
 
 
 def _depth_steps(env: EnvSection, seed: int) -> list[Transform]:
@@ -115,12 +139,19 @@ def _depth_steps(env: EnvSection, seed: int) -> list[Transform]:
     return steps
 
 
-def _features(env: EnvSection, keep_depth: bool, device: torch.device | str) -> list[Transform]:
-    cnn = FrozenCNNFeatures(env.cnn_weights)
-    cnn.check_metadata(downsample_mode=env.downsample_mode)
-    cnn.cnn.to(device)  # the network only: the env and its specs stay on the CPU
-    # Without the depth the replay buffer stores features only.
-    return [cnn] if keep_depth else [cnn, ExcludeTransform("depth")]
+def _observation_steps(env: EnvSection, model: ModelSection, keep_depth: bool,
+                       device: torch.device | str) -> list[Transform]:
+    """What runs after the depth steps: the frozen CNN (two-stage) and frame stacking."""
+    steps: list[Transform] = []
+    if model.kind == "two_stage":
+        cnn = FrozenCNNFeatures(env.cnn_weights)
+        cnn.check_metadata(downsample_mode=env.downsample_mode)
+        cnn.cnn.to(device)  # the network only: the env and its specs stay on the CPU
+        # Without the depth the replay buffer stores features only.
+        steps += [cnn] if keep_depth else [cnn, ExcludeTransform("depth")]
+    if model.frame_stack > 1:
+        steps.append(CatFrames(model.frame_stack, dim=-3, in_keys=[model.observation_key]))
+    return steps
 
 
 def make_worker_env(env: EnvSection, seed: int) -> CorridorPipeline:
@@ -129,11 +160,13 @@ def make_worker_env(env: EnvSection, seed: int) -> CorridorPipeline:
     Module-level so that ``ParallelEnv`` can send it to a spawned process with
     ``functools.partial``; the PyBullet client is built inside the worker.
     """
-    return CorridorPipeline(_corridor(env, seed, None), Compose(*_depth_steps(env, seed)))
+    return CorridorPipeline(_corridor(env, seed, None, test=False),
+                            Compose(*_depth_steps(env, seed)))
 
 
 def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
-             keep_depth: bool = False, device: torch.device | str = "cpu") -> CorridorPipeline:
+             keep_depth: bool = False, device: torch.device | str = "cpu",
+             model: ModelSection | None = None, test: bool = False) -> CorridorPipeline:
     """The corridor env with the perception pipeline; raw depth is dropped after the CNN.
 
     Args:
@@ -142,14 +175,18 @@ def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
         max_episode_steps: Overrides ``env.max_episode_steps`` (test episodes use the cap).
         keep_depth: Keep the downsampled depth in the output (for videos).
         device: Where the CNN runs (the simulator always runs on the CPU).
+        model: The model section: what the Q-network reads (default: the paper's).
+        test: With ``env.world=procedural``, drive the held-out networks.
     """
-    return CorridorPipeline(_corridor(env, seed, max_episode_steps),
-                            Compose(*_depth_steps(env, seed), *_features(env, keep_depth, device)))
+    steps = _observation_steps(env, model or ModelSection(), keep_depth, device)
+    return CorridorPipeline(_corridor(env, seed, max_episode_steps, test),
+                            Compose(*_depth_steps(env, seed), *steps))
 
 
 def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,
                       device: torch.device | str = "cpu",
-                      in_workers: bool | None = None) -> CorridorPipeline:
+                      in_workers: bool | None = None,
+                      model: ModelSection | None = None) -> CorridorPipeline:
     """``num_envs`` corridors stepped together, features computed once per step for all.
 
     Worker ``i`` is seeded with ``seed + i``, so a seed gives the same data for a given
@@ -162,6 +199,7 @@ def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,
         device: Where the CNN runs.
         in_workers: Run the corridors in worker processes; by default only when
             ``num_envs > 1`` (one corridor runs in this process, as :func:`make_env`).
+        model: The model section (default: the paper's).
 
     Raises:
         ValueError: If ``num_envs < 1``.
@@ -169,8 +207,9 @@ def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,
     if num_envs < 1:
         raise ValueError(f"num_envs must be >= 1, got {num_envs}.")
     if not (num_envs > 1 if in_workers is None else in_workers):
-        return make_env(env, seed, device=device)
+        return make_env(env, seed, device=device, model=model)
     workers = SleepPollingParallelEnv(
         num_envs, [functools.partial(make_worker_env, env, seed + i) for i in range(num_envs)],
         metadata_from_workers=True)  # no extra PyBullet client in the parent
-    return CorridorPipeline(workers, Compose(*_features(env, False, device)))
+    steps = _observation_steps(env, model or ModelSection(), False, device)
+    return CorridorPipeline(workers, Compose(*steps))

@@ -15,6 +15,10 @@ keep their real next observation, which bootstraps.
 The ring holds every frame a transition in the buffer can point to: at most one new frame per
 stored transition, plus one per truncated episode and per stream (see :func:`ring_size`). A
 sampled frame that was overwritten all the same raises an error rather than train on it.
+
+The next frame number is stored under ``"next"``, so TorchRL's ``MultiStepTransform`` placed
+after it (n-step returns) moves it to the observation n steps later like any next entry;
+:class:`FlattenSteps` then makes the ``[streams, steps]`` batch one row per transition.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ OBS_FRAME, NEXT_FRAME = "obs_frame", "next_frame"
 
 
 def ring_size(transitions: int, streams: int, frames_per_stream: int,
-              max_episode_steps: int) -> int:
+              max_episode_steps: int, delay: int = 0) -> int:
     """Frames the ring needs so that no stored transition loses its frames.
 
     Args:
@@ -38,17 +42,20 @@ def ring_size(transitions: int, streams: int, frames_per_stream: int,
         streams: Env workers whose steps arrive together.
         frames_per_stream: Steps of each stream per extend.
         max_episode_steps: The only truncation: episodes longer than this are cut.
+        delay: Steps per stream a later transform holds back (n-step returns: n).
     """
-    truncations = math.ceil(transitions / max_episode_steps) + streams
+    truncations = math.ceil((transitions + delay * streams) / max_episode_steps) + streams
     # + the frames of one extend that precede the oldest stored transition, + episode starts.
-    return transitions + truncations + streams * (2 * frames_per_stream + 1)
+    return (transitions + truncations + streams * (2 * frames_per_stream + 1)
+            + 2 * delay * streams)
 
 
 class SharedFrames(Transform):
     """Replay-buffer transform: observations stored once, in a ring of ``dtype`` frames.
 
     Extend with collector batches as they come, shaped ``[streams, steps]`` (or ``[steps]``
-    for one env): the transform flattens them. Its state (ring, counters) is part of the
+    for one env); it returns ``[streams, steps]`` (follow it with :class:`FlattenSteps`).
+    Its state (ring, counters) is part of the
     buffer's ``state_dict`` and of ``dumps``, so an exact resume keeps it.
 
     Args:
@@ -79,7 +86,7 @@ class SharedFrames(Transform):
         return numbers
 
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """On extend: write the batch's new frames; return it flat, with frame numbers."""
+        """On extend: write the batch's new frames; return it with frame numbers instead."""
         data = tensordict if tensordict.ndim == 2 else tensordict.unsqueeze(0)
         if data.shape[0] != self.last_next.shape[0]:
             raise ValueError(f"SharedFrames was made for {self.last_next.shape[0]} stream(s), "
@@ -101,21 +108,21 @@ class SharedFrames(Transform):
             self.last_next.copy_(nxt)
             self.starts_episode.copy_(done[:, step])
             obs_numbers[:, step], next_numbers[:, step] = obs, nxt
-        flat = data.exclude(self.key, ("next", self.key))
-        flat.set(OBS_FRAME, obs_numbers)
-        flat.set(NEXT_FRAME, next_numbers)
-        return flat.reshape(-1)
+        out = data.exclude(self.key, ("next", self.key))
+        out.set(OBS_FRAME, obs_numbers)
+        out.set(("next", NEXT_FRAME), next_numbers)
+        return out
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         """On sample: gather the sampled transitions' frames back as float32 features."""
-        numbers = torch.cat([tensordict.get(OBS_FRAME), tensordict.get(NEXT_FRAME)])
+        numbers = torch.cat([tensordict.get(OBS_FRAME), tensordict.get(("next", NEXT_FRAME))])
         slots = numbers % self.capacity
         if not torch.equal(self.slot_frame[slots], numbers):
             raise RuntimeError("A sampled transition's frame was overwritten in the ring; "
                                "ring_size() was too small for this data (a bug: please "
                                "report it with the config).")
         obs, nxt = self.frames[slots].float().chunk(2)
-        out = tensordict.exclude(OBS_FRAME, NEXT_FRAME)
+        out = tensordict.exclude(OBS_FRAME, ("next", NEXT_FRAME))
         out.set(self.key, obs)
         out.set(("next", self.key), nxt)
         return out
@@ -123,3 +130,20 @@ class SharedFrames(Transform):
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(capacity={self.capacity}, "
                 f"frame_shape={tuple(self.frames.shape[1:])}, dtype={self.frames.dtype})")
+
+
+class FlattenSteps(Transform):
+    """Replay-buffer transform: ``[streams, steps]`` batches become one row per transition.
+
+    ``None``, what ``MultiStepTransform`` returns while it fills up, passes through.
+    """
+
+    def __init__(self) -> None:
+        super().__init__(in_keys=[], out_keys=[])
+
+    def _inv_call(self, tensordict: TensorDictBase | None) -> TensorDictBase | None:
+        return None if tensordict is None else tensordict.reshape(-1)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Sampled transitions are rows already."""
+        return tensordict

@@ -46,6 +46,16 @@ BAD = [
     (["collector.backend=ray", "collector.num_envs=2"], r"num_envs=2: must be 1 with .*ray"),
     (["ray.address=somewhere"], r"ray.address='somewhere'"),
     (["logger.wandb_mode=cloud"], r"logger.wandb_mode='cloud': one of \['offline', 'online'\]"),
+    (["model=transformer"], r"model.kind='transformer': one of \['two_stage', 'end_to_end', "),
+    (["model.frame_stack=0"], r"model.frame_stack=0: must be >= 1"),
+    (["model=fine_tune", "model.frame_stack=2"],
+     r"model.frame_stack=2: must be 1 with .*fine_tune"),
+    (["loss.n_steps=0"], r"loss.n_steps=0: must be >= 1"),
+    (["buffer.beta=2"], r"buffer.beta=2.0: must be in \[0, 1\]"),
+    (["env.reward=speed"], r"env.reward='speed': one of \['paper', 'progress'\]"),
+    (["env.turn_penalty=-0.1"], r"env.turn_penalty=-0.1: must be >= 0"),
+    (["env.procedural_widths=[3.0, 3.5]"], r"procedural settings.*width_range"),
+    (["env.world=procedural", "env.new_world_every=0"], r"new_world_every"),
 ]
 
 
@@ -66,3 +76,9 @@ def test_unknown_preset_lists_the_valid_ones(tmp_path):
         load_config(broken)
     with pytest.raises(ValueError, match="does not exist"):
         load_config(tmp_path / "missing.yaml")
+
+
+def test_model_shorthand_keeps_the_other_model_keys():
+    config, _ = load_config("tuned", ["model=end_to_end", "model.dueling=true"])
+    assert config.model.kind == "end_to_end" and config.model.dueling
+    assert config.model.hidden == (256, 128, 64) and config.model.observation_key == "depth"

@@ -5,7 +5,8 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from qexplore.trainers.frames import SharedFrames, ring_size
+from qexplore.trainers.frames import FlattenSteps, SharedFrames, ring_size
+from qexplore.trainers.replay import ResumableMultiStep
 
 
 def _stream_batches(streams, steps, batches, episode_ends, max_steps, seed=0):
@@ -50,6 +51,7 @@ def test_sampled_transitions_equal_the_collected_ones(streams, steps):
     size, max_steps = 50, 6
     frames = SharedFrames(ring_size(size, streams, steps, max_steps), (2, 3), streams=streams)
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(size), batch_size=size)
+    buffer.append_transform(FlattenSteps())  # inv() runs last to first: frames, then flatten
     buffer.append_transform(frames)
     batches = _stream_batches(streams, steps, batches=80, episode_ends=0.15, max_steps=max_steps)
     for batch in batches:
@@ -72,6 +74,7 @@ def test_sampled_transitions_equal_the_collected_ones(streams, steps):
 def test_each_frame_is_written_once():
     frames = SharedFrames(100, (2, 3))
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(40), batch_size=8)
+    buffer.append_transform(FlattenSteps())
     buffer.append_transform(frames)
     batches = _stream_batches(1, 1, batches=30, episode_ends=0.0, max_steps=1000)
     for batch in batches:
@@ -83,6 +86,7 @@ def test_each_frame_is_written_once():
 def test_a_ring_too_small_is_an_error_not_wrong_data():
     frames = SharedFrames(10, (2, 3))
     buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(40), batch_size=40)
+    buffer.append_transform(FlattenSteps())
     buffer.append_transform(frames)
     for batch in _stream_batches(1, 1, batches=30, episode_ends=0.0, max_steps=1000):
         buffer.extend(batch)
@@ -94,3 +98,57 @@ def test_wrong_stream_count_is_a_clear_error():
     frames = SharedFrames(10, (2, 3), streams=2)
     with pytest.raises(ValueError, match="made for 2 stream"):
         frames.inv(_stream_batches(3, 1, 1, 0.0, 1000)[0])
+
+
+@pytest.mark.parametrize("streams", [1, 2])
+def test_n_step_transitions_equal_torchrl_multistep_on_full_observations(streams):
+    # The same batches through TorchRL's MultiStepTransform with observations stored whole,
+    # and with SharedFrames underneath: the sampled n-step transitions must be the same.
+    size, max_steps, n = 60, 7, 3
+    batches = _stream_batches(streams, 1, batches=80, episode_ends=0.15, max_steps=max_steps)
+    frames = SharedFrames(ring_size(size, streams, 1, max_steps, delay=n - 1), (2, 3),
+                          streams=streams)
+    compact = TensorDictReplayBuffer(storage=LazyTensorStorage(size), batch_size=size)
+    reference = TensorDictReplayBuffer(storage=LazyTensorStorage(size), batch_size=size)
+    for t in (FlattenSteps(), ResumableMultiStep(n, 0.9), frames):
+        compact.append_transform(t)
+    for t in (FlattenSteps(), ResumableMultiStep(n, 0.9)):
+        reference.append_transform(t)
+    for batch in batches:
+        compact.extend(batch.clone())
+        reference.extend(batch.clone())
+    got, want = compact[:], reference[:]
+    got, want = got[torch.argsort(got["action"])], want[torch.argsort(want["action"])]
+    assert torch.equal(got["action"], want["action"]) and len(got) == size
+    assert (want["steps_to_next_obs"] > 1).any()
+    for key in ("features", ("next", "reward"), "steps_to_next_obs", ("next", "done")):
+        assert torch.equal(got[key], want[key]), key
+    live = ~want["next", "terminated"].reshape(-1)  # terminated next maps are never read
+    assert torch.equal(got["next", "features"][live], want["next", "features"][live])
+
+
+def test_multistep_state_travels_with_the_buffer_state_dict():
+    batches = _stream_batches(1, 1, batches=5, episode_ends=0.0, max_steps=1000)
+    first, second = ResumableMultiStep(3, 0.9), ResumableMultiStep(3, 0.9)
+    for batch in batches:
+        first.inv(batch)
+    second.load_state_dict(first.state_dict())
+    following = _stream_batches(1, 1, batches=6, episode_ends=0.0, max_steps=1000)[5]
+    assert torch.equal(first.inv(following.clone())["next", "reward"],
+                       second.inv(following.clone())["next", "reward"])
+
+
+def test_an_n_step_window_that_reaches_a_collision_is_terminated():
+    # Steps 0..4 of one episode, collision at step 2: transition 0's 3-step window ends in it.
+    done = [False, False, True, False, False]
+    steps = TensorDict({
+        "features": torch.arange(5.0).view(5, 1), "action": torch.arange(5),
+        "next": {"features": torch.arange(1.0, 6.0).view(5, 1),
+                 "reward": torch.tensor([[1.0], [1.0], [-50.0], [1.0], [1.0]]),
+                 "terminated": torch.tensor(done).view(5, 1),
+                 "truncated": torch.zeros(5, 1, dtype=torch.bool),
+                 "done": torch.tensor(done).view(5, 1)}}, [5])
+    out = ResumableMultiStep(3, 0.5).inv(steps.unsqueeze(0))[0]
+    assert out["next", "terminated"].view(-1).tolist() == [True, True]
+    assert out["next", "reward"].view(-1).tolist() == [1 + 0.5 - 50 * 0.25, 1 - 50 * 0.5]
+    assert out["steps_to_next_obs"].tolist() == [3, 2]

@@ -1,0 +1,76 @@
+"""Reward functions of the corridor task, beyond the paper's +1 per step.
+
+The paper rewards "every non-collision state with the same score" (+1, -50 on collision);
+that stays the default (``reward="paper"``). ``reward="progress"`` pays for motion along the
+corridor instead: the step's displacement projected on the local corridor axis, as a
+fraction of a full step at the robot's speed (speed times the cosine of the heading error),
+so a robot that weaves or turns in place earns less than one that drives along the
+corridor. The local axis comes from the orientations of the nearby walls
+(:class:`WallAxes`), which works in every world (built-in, map files, procedural) without a
+hand-made centre line.
+``turn_penalty`` is subtracted from every non-terminal step that turns.
+
+Scores are always also reported with the paper's reward (:func:`paper_score`), so runs with
+different training rewards stay comparable.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from qexplore.envs.config import REWARDS
+from qexplore.envs.worlds import World
+
+__all__ = ["REWARDS", "WallAxes", "paper_score", "progress_fraction"]
+
+
+class WallAxes:
+    """The local corridor axis at a point, from the orientations of the walls around it.
+
+    Each wall box's long axis is weighted by ``exp(-(d / scale)^2)`` of its distance ``d``
+    and the axes are averaged as orientations (doubled angles, so that a wall's two
+    directions count the same). Two side walls then outweigh a single end wall close
+    behind the robot, and in a curve the axis follows the walls' tangent.
+
+    Args:
+        world: The world whose walls are used.
+        scale: Distance in metres over which a wall's weight falls by a factor e.
+    """
+
+    def __init__(self, world: World, scale: float = 1.0) -> None:
+        walls = world.walls
+        self.scale = scale
+        self.centres = np.array([[b.x, b.y] for b in walls])
+        yaw = np.array([b.yaw for b in walls])
+        self.cos, self.sin = np.cos(yaw), np.sin(yaw)
+        self.half = np.array([[b.length / 2, b.width / 2] for b in walls])
+        along_x = np.array([b.length >= b.width for b in walls])
+        doubled = 2 * np.where(along_x, yaw, yaw + np.pi / 2)
+        self.orientations = np.stack([np.cos(doubled), np.sin(doubled)], axis=1)
+
+    def axis(self, xy: np.ndarray) -> np.ndarray:
+        """Unit vector (2,) along the corridor at ``xy`` (sign arbitrary)."""
+        d = np.asarray(xy, dtype=float)[:2] - self.centres
+        local = np.stack([d[:, 0] * self.cos + d[:, 1] * self.sin,
+                          -d[:, 0] * self.sin + d[:, 1] * self.cos], axis=1)
+        distance2 = (np.maximum(np.abs(local) - self.half, 0.0) ** 2).sum(1)
+        weights = np.exp(-(distance2 - distance2.min()) / self.scale ** 2)  # min: no underflow
+        x, y = weights @ self.orientations
+        angle = 0.5 * np.arctan2(y, x)
+        return np.array([np.cos(angle), np.sin(angle)])
+
+
+def progress_fraction(displacement: np.ndarray, axis: np.ndarray, full_step: float) -> float:
+    """|displacement . axis| / full_step, clipped to [0, 1] (0 when the robot cannot move)."""
+    if full_step <= 0:
+        return 0.0
+    return float(min(1.0, abs(float(np.dot(displacement[:2], axis))) / full_step))
+
+
+def paper_score(steps: int, terminated: bool, step_reward: float = 1.0,
+                collision_reward: float = -50.0) -> float:
+    """The episode's return under the paper's reward.
+
+    +1 per step, and -50 instead for the last one if the episode terminated.
+    """
+    return (steps - int(terminated)) * step_reward + int(terminated) * collision_reward

@@ -1,0 +1,147 @@
+"""Reward variants and training on a distribution of procedural corridors."""
+
+import math
+
+import numpy as np
+import pytest
+
+from qexplore.envs import CorridorEnv
+from qexplore.envs.config import CorridorConfig
+from qexplore.envs.core import CorridorSim
+from qexplore.envs.rewards import WallAxes, paper_score, progress_fraction
+from qexplore.envs.worlds import (
+    HELDOUT_SEED_START,
+    ProceduralCorridors,
+    heldout_worlds,
+    resolve_source,
+    resolve_world,
+)
+
+SMALL = CorridorConfig(width=80, height=60)
+
+
+def _rewards(reward, actions, world="straight", **settings):
+    sim = CorridorSim(world, CorridorConfig(width=80, height=60, reward=reward, **settings))
+    try:
+        sim.reset()
+        return [sim.step(a).reward for a in actions]
+    finally:
+        sim.close()
+
+
+def test_progress_reward_pays_motion_along_the_corridor():
+    # Full speed along the corridor from the first step (which starts from rest; the end
+    # wall close behind the start does not count more than the two side walls).
+    assert _rewards("progress", [1] * 6) == pytest.approx([1.0] * 6, abs=0.05)
+    # Two left turns point the robot 0.4 rad off the axis: the straight step after pays
+    # about cos(0.4) of a step.
+    turning = _rewards("progress", [1, 0, 0, 1])
+    assert turning[-1] == pytest.approx(math.cos(0.4), abs=0.03)
+    assert _rewards("paper", [1, 0, 0, 1]) == [1.0] * 4  # the paper's reward ignores heading
+
+
+def test_turn_penalty_is_taken_from_turning_steps_only():
+    rewards = _rewards("paper", [1, 0, 2, 1], turn_penalty=0.25)
+    assert rewards == [1.0, 0.75, 0.75, 1.0]
+
+
+def test_collision_reward_is_unchanged_by_the_reward_variant():
+    rewards = _rewards("progress", [1] * 40, turn_penalty=0.5)
+    assert rewards[-1] == -50.0 or -50.0 in rewards
+
+
+def test_nearest_wall_axis_in_the_circular_world_is_the_tangent():
+    axes = WallAxes(resolve_world("circular"))
+    for angle in (0.3, 2.0, 4.1):
+        point = 2.5 * np.array([math.cos(angle), math.sin(angle)])
+        tangent = np.array([-math.sin(angle), math.cos(angle)])
+        assert abs(np.dot(axes.axis(point), tangent)) > 0.99
+    assert progress_fraction(np.array([0.1, 0.0]), np.array([0.0, 1.0]), 0.12) == 0.0
+    assert progress_fraction(np.array([0.5, 0.0]), np.array([1.0, 0.0]), 0.12) == 1.0
+
+
+def test_paper_score_of_an_episode():
+    assert paper_score(30, terminated=True) == -21.0
+    assert paper_score(1000, terminated=False) == 1000.0
+
+
+def test_reward_settings_are_checked():
+    with pytest.raises(ValueError, match="reward must be one of"):
+        CorridorConfig(reward="speed")
+    with pytest.raises(ValueError, match="turn_penalty must be >= 0"):
+        CorridorConfig(turn_penalty=-1)
+
+
+def test_procedural_training_draws_a_new_unseen_network_every_n_episodes():
+    sim = CorridorSim(ProceduralCorridors(new_world_every=2), SMALL)
+    try:
+        sim.seed(0)
+        names = []
+        for _ in range(6):
+            sim.reset()
+            names.append(sim.world.name)
+        assert names[0] == names[1] and names[2] == names[3] and names[4] == names[5]
+        assert len(set(names)) == 3
+        assert all(int(n.split(":")[1]) < HELDOUT_SEED_START for n in names)
+        sim.seed(0)
+        again = []
+        for _ in range(6):
+            sim.reset()
+            again.append(sim.world.name)
+        assert again == names  # one seed, one sequence of networks
+    finally:
+        sim.close()
+
+
+def test_heldout_split_cycles_through_the_heldout_networks():
+    sim = CorridorSim("procedural:heldout", SMALL)
+    try:
+        names = []
+        for _ in range(22):
+            sim.reset()
+            names.append(sim.world.name)
+    finally:
+        sim.close()
+    assert names[:20] == heldout_worlds(20) and names[20:] == heldout_worlds(2)
+
+
+def test_a_snapshot_brings_back_the_procedural_network_and_the_moment():
+    sim = CorridorSim("procedural", SMALL)
+    other = CorridorSim("procedural", SMALL)
+    try:
+        sim.seed(3)
+        for _ in range(3):
+            sim.reset()
+        for _ in range(5):
+            result = sim.step(1)
+        restored = other.restore(sim.snapshot())
+        assert other.world.name == sim.world.name
+        assert np.array_equal(restored.depth, result.depth)
+        sim.reset()
+        other.reset()
+        assert other.world.name == sim.world.name  # the same next draw
+    finally:
+        sim.close()
+        other.close()
+
+
+def test_procedural_sources_resolve_and_bad_settings_are_clear():
+    assert resolve_source("procedural") == ProceduralCorridors()
+    assert resolve_source("procedural:heldout").split == "heldout"
+    with pytest.raises(ValueError, match="set of worlds"):
+        resolve_world("procedural:heldout")
+    with pytest.raises(ValueError, match="width_range"):
+        ProceduralCorridors(width_range=(3.0, 3.5))
+    with pytest.raises(ValueError, match="new_world_every"):
+        ProceduralCorridors(new_world_every=0)
+
+
+def test_torchrl_env_on_the_procedural_distribution(tmp_path):
+    env = CorridorEnv("procedural", width=80, height=60, seed=0)
+    try:
+        first = env.world.name
+        env.rollout(3)
+        env.reset()
+        assert env.world.name != first
+    finally:
+        env.close()

@@ -1,0 +1,223 @@
+"""Each DQN variant switch changes the computation it names, not only that it runs."""
+
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.data import Categorical
+
+from qexplore.models import DepthQNetwork, QNetwork, load_cnn, make_qvalue_actor
+from qexplore.trainers import replay
+from qexplore.trainers.config import load_config
+from qexplore.trainers.dqn import make_actor, make_loss, make_optimizer, train
+from qexplore.trainers.envs import make_env
+from qexplore.trainers.replay import check_prioritized, make_replay_buffer
+
+SPEC = Categorical(3, shape=(), dtype=torch.int64)
+
+
+def _batch(size=16, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    terminated = torch.rand(size, 1, generator=g) < 0.3
+    return TensorDict({
+        "features": torch.randn(size, 4, generator=g),
+        "action": torch.randint(3, (size,), generator=g),
+        "next": {"features": torch.randn(size, 4, generator=g),
+                 "reward": torch.randn(size, 1, generator=g),
+                 "terminated": terminated, "done": terminated.clone()}}, [size])
+
+
+def _q(actor, params, features):
+    """Q-values of ``features`` with the loss's online or target parameters."""
+    with params.to_module(actor), torch.no_grad():
+        return actor(TensorDict(features=features, batch_size=features.shape[:1]))["action_value"]
+
+
+@pytest.mark.parametrize("double", [False, True])
+def test_double_dqn_target_uses_the_online_argmax_and_the_target_values(double):
+    config, _ = load_config("paper", ["loss.target_update=hard", f"loss.double_dqn={double}"])
+    torch.manual_seed(0)
+    actor = make_qvalue_actor(SPEC, (8, 8, 8), in_features=4)
+    loss, _ = make_loss(config, actor)
+    loss.target_value_network_params.apply(lambda t: t.data.add_(torch.randn_like(t)))
+    batch = _batch()
+    loss(batch)
+    nxt = batch["next", "features"]
+    online = _q(actor, loss.value_network_params.data, nxt)
+    target = _q(actor, loss.target_value_network_params, nxt)
+    if double:
+        next_value = target.gather(-1, online.argmax(-1, keepdim=True))
+    else:
+        next_value = target.max(-1, keepdim=True).values
+    alive = (~batch["next", "terminated"]).float()
+    expected = batch["next", "reward"] + 0.85 * alive * next_value
+    q = _q(actor, loss.value_network_params.data, batch["features"]).gather(
+        -1, batch["action"].unsqueeze(-1))
+    assert torch.allclose(batch["td_error"], (q - expected).pow(2), atol=1e-5)
+    # The two rules pick different next actions here, so they give different targets.
+    assert not torch.equal(online.argmax(-1), target.argmax(-1))
+
+
+def test_dueling_head_is_value_plus_centred_advantage():
+    torch.manual_seed(0)
+    net = QNetwork(in_features=4, hidden=(8, 6, 5), dueling=True)
+    x = torch.randn(7, 4)
+    shared = net.mlp.features(x)
+    value, advantage = net.mlp.value(shared), net.mlp.advantage(shared)
+    assert torch.allclose(net(x), value + advantage - advantage.mean(-1, keepdim=True))
+    assert net.mlp.value[-1].out_features == 1 and net.mlp.advantage[0].out_features == 5
+    # Shifting every advantage by a constant leaves Q unchanged (the identifiability rule).
+    before = net(x)
+    net.mlp.advantage[-1].bias.data += 3.0
+    assert torch.allclose(net(x), before, atol=1e-5)
+
+
+def test_n_step_target_discounts_the_bootstrap_by_gamma_to_the_n():
+    config, _ = load_config("paper", ["loss.n_steps=3"])
+    torch.manual_seed(0)
+    actor = make_qvalue_actor(SPEC, (8, 8, 8), in_features=4)
+    loss, _ = make_loss(config, actor)
+    batch = _batch()
+    batch["steps_to_next_obs"] = torch.full((16,), 3)
+    loss(batch)
+    net = actor.module[0].module
+    with torch.no_grad():
+        next_value = net(batch["next", "features"]).max(-1, keepdim=True).values
+        q = net(batch["features"]).gather(-1, batch["action"].unsqueeze(-1))
+    alive = (~batch["next", "terminated"]).float()
+    expected = batch["next", "reward"] + 0.85 ** 3 * alive * next_value
+    assert torch.allclose(batch["td_error"], (q - expected).pow(2), atol=1e-5)
+
+
+def test_n_step_buffer_samples_n_step_returns():
+    config, _ = load_config("paper", ["loss.n_steps=3", "buffer.size=20", "buffer.batch_size=20",
+                                      "loss.gamma=0.5"])
+    buffer = make_replay_buffer(config, (1,))
+    for t in range(30):  # one endless episode, reward t at step t
+        buffer.extend(TensorDict({
+            "features": torch.tensor([[float(t)]]), "action": torch.tensor([1]),
+            "next": {"features": torch.tensor([[t + 1.0]]), "reward": torch.tensor([[float(t)]]),
+                     "terminated": torch.tensor([[False]]), "done": torch.tensor([[False]]),
+                     "truncated": torch.tensor([[False]])}}, [1]))
+    batch = buffer.sample()
+    t = batch["features"].view(-1)
+    assert torch.equal(batch["next", "features"].view(-1), t + 3)
+    assert torch.allclose(batch["next", "reward"].view(-1), t + 0.5 * (t + 1) + 0.25 * (t + 2))
+
+
+def test_frame_stacking_stacks_the_previous_feature_maps():
+    config, _ = load_config("paper", ["model.frame_stack=3"])
+    env = make_env(config.env, seed=0, model=config.model)
+    try:
+        assert env.observation_spec["features"].shape == (3 * 64, 15, 20)
+        first = env.reset()
+        out = env.step(first.set("action", torch.tensor(1)))["next"]
+        after = env.step(out.clone().set("action", torch.tensor(1)))["next"]
+        newest = first["features"][-64:]
+        # At reset every slot holds the first map; each step shifts one slot.
+        assert torch.equal(first["features"][:64], newest)
+        assert torch.equal(after["features"][64:128], out["features"][-64:])
+        assert torch.equal(after["features"][:64], out["features"][64:128])
+        assert make_actor(config, env).module[0].module.in_features == 3 * 64 * 15 * 20
+    finally:
+        env.close()
+
+
+def test_prioritized_replay_uses_the_td_errors_and_weights_the_loss():
+    config, _ = load_config("paper", ["buffer.prioritized=true", "buffer.size=16",
+                                      "buffer.batch_size=16", "buffer.alpha=1.0",
+                                      "buffer.beta=1.0"])
+    buffer = make_replay_buffer(config, (4,))
+    batch = _batch()
+    for i in range(16):
+        row = batch[i:i + 1].clone()
+        row["next", "truncated"] = torch.zeros(1, 1, dtype=torch.bool)
+        buffer.extend(row)
+    priorities = torch.arange(1.0, 17.0)
+    buffer.update_priority(torch.arange(16), priorities)
+    counts = torch.zeros(16)
+    for _ in range(200):
+        sample = buffer.sample()
+        counts += torch.bincount(sample["index"], minlength=16)
+    assert counts[-4:].sum() > 3 * counts[:4].sum()  # sampled in proportion to priority
+    weights = sample["priority_weight"]
+    # Importance weights (N * P(i)) ** -beta, normalised by the largest, are in the sample.
+    assert torch.allclose(weights * priorities[sample["index"]],
+                          torch.full_like(weights, priorities.min().item()), rtol=1e-4)
+
+
+def test_prioritized_replay_without_the_extension_is_refused_before_work(monkeypatch):
+    config, _ = load_config("paper", ["buffer.prioritized=true"])
+
+    def missing(*args, **kwargs):
+        raise ImportError("SumSegmentTreeFp32 is not available")
+
+    monkeypatch.setattr(replay, "PrioritizedSampler", missing)
+    with pytest.raises(ValueError, match=r"compiled extension.*torch>=2\.14"):
+        check_prioritized(config)
+
+
+def test_end_to_end_trains_the_convolutions_and_fine_tune_starts_from_the_cnn():
+    shipped, _ = load_cnn()
+    scratch, tuned = DepthQNetwork(), DepthQNetwork(pretrained=True)
+    first = shipped.conv[0].weight
+    assert torch.equal(tuned.cnn.conv[0].weight, first)
+    assert not torch.equal(scratch.cnn.conv[0].weight, first)
+    for model in ("end_to_end", "fine_tune"):
+        config, _ = load_config("tuned", [f"model={model}"])
+        env = make_env(config.env, seed=0, model=config.model)
+        try:
+            assert "features" not in env.reset().keys()  # no frozen CNN in the pipeline
+            actor = make_actor(config, env)
+            loss, _ = make_loss(config, actor)
+            optimizer, _ = make_optimizer(config, loss.parameters())
+            data = env.rollout(4, actor)
+        finally:
+            env.close()
+        conv = actor.module[0].module.cnn.conv[0].weight
+        before = conv.detach().clone()
+        optimizer.zero_grad()
+        loss(data)["loss"].backward()
+        optimizer.step()
+        assert conv.grad is not None and not torch.equal(conv, before), model
+
+
+def test_two_stage_model_has_no_convolutions_to_train():
+    config, _ = load_config("paper")
+    env = make_env(config.env, seed=0)
+    try:
+        actor = make_actor(config, env)
+    finally:
+        env.close()
+    shapes = [tuple(p.shape) for p in actor.parameters()]
+    assert shapes[0] == (256, 64 * 15 * 20) and all(len(s) <= 2 for s in shapes)
+
+
+VARIANTS = ["collector.iterations=40", "buffer.size=30", "buffer.batch_size=8",
+            "eval.checkpoint_interval=20", "eval.test_interval=20", "eval.test_episodes=2",
+            "eval.test_max_steps=15", "eval.qvalue_states=8", "optim.optimizer=adam",
+            "optim.lr=1e-3", "exploration.annealing_iterations=30", "model.dueling=true",
+            "model.frame_stack=2", "loss.n_steps=3", "loss.target_update=soft",
+            "loss.double_dqn=true", "buffer.prioritized=true", "env.world=procedural",
+            "env.reward=progress", "env.turn_penalty=0.05", "env.max_episode_steps=12"]
+
+
+def test_all_variants_together_resume_exactly(tmp_path, monkeypatch):
+    from tests.trainers.test_resume import _crash_at_update
+
+    config, _ = load_config("tuned", VARIANTS)
+    train(config, tmp_path / "whole", progress=False)
+    _crash_at_update(monkeypatch, call=28)  # after the resume point at iteration 20
+    with pytest.raises(KeyboardInterrupt):
+        train(config, tmp_path / "resumed", progress=False)
+    monkeypatch.undo()
+    train(config, tmp_path / "resumed", progress=False, resume=True)
+    a = torch.load(tmp_path / "whole/checkpoints/iter_000040.pt", weights_only=True)["actor"]
+    b = torch.load(tmp_path / "resumed/checkpoints/iter_000040.pt", weights_only=True)["actor"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    for name in ("loss.csv", "test_score.csv"):
+        assert ((tmp_path / "whole/scalars" / name).read_text()
+                == (tmp_path / "resumed/scalars" / name).read_text())
+    assert not math.isnan(float((tmp_path / "whole/scalars/loss.csv").read_text().split()[-1]
+                                .split(",")[1]))
