@@ -8,6 +8,7 @@ Commands:
     train     train the Q-network (Algorithm 1) from a preset, writing runs/<name>/
     reproduce the paper end to end: both worlds, Figs. 4-6, results beside the paper's
     evaluate  greedy test episodes of a trained run or checkpoint in any world
+    compare   policies x worlds x clean/noisy depth: a table and a bar chart
     play      a GIF or MP4 of a checkpoint driving: depth view beside the top-down view
 """
 
@@ -237,7 +238,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             pretrain_args = build_parser().parse_args(
                 ["pretrain", "--out", str(weights), "--overwrite"] + (["--quiet"] * args.quiet))
             cmd_pretrain(pretrain_args)
-    table = reproduce(jobs, args.preset, workers=args.workers, overwrite=args.overwrite,
+    table = reproduce(jobs, workers=args.workers, overwrite=args.overwrite,
                       progress=not args.quiet)
     print(table.read_text().split("\n\nRuns:")[0])
     print(f"\n{table} ({time.perf_counter() - start:.0f} s in all)")
@@ -264,6 +265,18 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     survived = sum(e.cause == 0 for e in episodes)
     print(f"\nmean score {scores.mean():.1f} +- {scores.std():.1f}; {survived} of "
           f"{len(episodes)} episodes reached the step cap")
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Train what a plan is missing, evaluate every policy everywhere, print the table."""
+    from qexplore.trainers.compare import compare
+
+    command = "qexplore compare " + " ".join(sys.argv[2:] if args.argv is None else args.argv)
+    table = compare(args.out, args.runs, args.plan, args.worlds, args.noise, args.episodes,
+                    args.max_steps, args.workers, progress=not args.quiet, command=command)
+    print(table.read_text())
+    print(f"{table}, {table.with_suffix('.png')}, {table.with_suffix('.json')}")
     return 0
 
 
@@ -366,6 +379,23 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--noise", action="store_true", help="add DepthNoise")
     ev.set_defaults(func=cmd_evaluate)
 
+    cp = sub.add_parser("compare", help="evaluate policies on many worlds, clean and noisy "
+                        "depth, and write a table and a bar chart (training planned ones first)")
+    cp.add_argument("--runs", nargs="*", default=[], metavar="RUN",
+                    help="trained run folders; <label>_seed<N> folders share a label")
+    cp.add_argument("--plan", help="YAML plan of policies to train (e.g. configs/compare.yaml); "
+                    "finished runs are reused")
+    cp.add_argument("--worlds", nargs="*", default=[], metavar="WORLD",
+                    help="built-in names, .map files, procedural:<seed>, heldout:N (the first "
+                    "N held-out procedural networks); default: the plan's")
+    cp.add_argument("--noise", default="both", choices=["clean", "noisy", "both"])
+    cp.add_argument("--episodes", type=int, default=2, help="episodes per policy and world")
+    cp.add_argument("--max-steps", type=int, default=1000, help="step cap per episode")
+    cp.add_argument("--workers", type=int, default=1, help="processes at a time")
+    cp.add_argument("--out", default="runs/compare", help="output folder")
+    cp.add_argument("--quiet", action="store_true", help="no progress bars")
+    cp.set_defaults(func=cmd_compare)
+
     pl = sub.add_parser("play", help="GIF or MP4 of a run or checkpoint driving")
     pl.add_argument("run", metavar="RUN_OR_CHECKPOINT")
     pl.add_argument("--world", help="world to drive in (default: the training world)")
@@ -380,6 +410,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``qexplore`` command; returns the exit status."""
     args = build_parser().parse_args(argv)
+    args.argv = None if argv is None else list(argv)[1:]
     try:
         return int(args.func(args))
     except ValueError as err:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -148,13 +149,19 @@ def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
 
 
 def plot_trajectories(test: dict, world: str, path: Path) -> Path:
-    """The paths of one test round on the top-down map; a red x where an episode collided."""
+    """The paths of one test round on the top-down map; a red x where an episode collided.
+
+    Runs trained on procedural corridors test in several held-out networks: the first
+    episode's network is drawn with the episodes driven in it.
+    """
     plt = _pyplot()
+    world = test["episodes"][0].get("world") or world
+    episodes = [e for e in test["episodes"] if e.get("world", world) == world]
     renderer = TopDownRenderer(resolve_world(world), max_pixels=800)
     fig, ax = plt.subplots(figsize=(6, 6 * renderer.shape[0] / renderer.shape[1] + 0.6),
                            constrained_layout=True)
     ax.imshow(renderer.draw(show_start=True))
-    for i, episode in enumerate(test["episodes"]):
+    for i, episode in enumerate(episodes):
         poses = np.asarray(episode["path"])
         rows, cols = renderer.to_pixels(poses[:, 0], poses[:, 1])
         ax.plot(cols, rows, linewidth=1.5, label=f"episode {i + 1}: {episode['steps']} steps, "
@@ -214,6 +221,35 @@ def _write_mp4(frames: list[np.ndarray], path: Path, fps: float) -> Path:
             writer.send(np.ascontiguousarray(np.pad(frame, pad)))
         writer.close()
     return path
+
+
+def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
+    """Survival rate per policy and world group, clean and noisy depth side by side.
+
+    ``rows`` are :func:`qexplore.trainers.compare.summarise` rows.
+    """
+    plt = _pyplot()
+    modes = sorted({row["noisy"] for row in rows})
+    groups = list(dict.fromkeys(row["group"] for row in rows))
+    labels = list(dict.fromkeys(row["policy"] for row in rows))
+    fig, axes = plt.subplots(1, len(modes), figsize=(1.4 + 1.3 * len(groups) * len(modes) *
+                                                     max(1, len(labels)) / 3, 3.8),
+                             squeeze=False, sharey=True)
+    width = 0.8 / len(labels)
+    for ax, noisy in zip(axes[0], modes, strict=True):
+        for i, label in enumerate(labels):
+            found = {row["group"]: row for row in rows
+                     if row["policy"] == label and row["noisy"] == noisy}
+            mean = [100 * found[g]["survival"][0] if g in found else 0 for g in groups]
+            spread = [100 * found[g]["survival"][1] if g in found else 0 for g in groups]
+            ax.bar(np.arange(len(groups)) + (i - (len(labels) - 1) / 2) * width, mean, width,
+                   yerr=spread, capsize=2, label=label)
+        ax.set_xticks(np.arange(len(groups)), groups, rotation=20)
+        ax.set(title=f"{'noisy' if noisy else 'clean'} depth", ylim=(0, 105))
+    axes[0][0].set_ylabel("survival to the step cap, %")
+    axes[0][-1].legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    return _save(fig, path, plt)
 
 
 def _save(fig, path: Path, plt) -> Path:  # type: ignore[no-untyped-def]

@@ -17,6 +17,7 @@ from torchrl.envs import ExplorationType, set_exploration_type
 
 from qexplore._atomic import atomic_path
 from qexplore.envs.core import TerminationCause
+from qexplore.envs.rewards import paper_score
 from qexplore.envs.topdown import TopDownRenderer
 from qexplore.trainers.dqn import load_run, mean_score
 
@@ -73,7 +74,7 @@ def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0,
     _, _, env, actor = load_run(run_or_checkpoint, seed, max_steps, keep_depth=True, world=world)
     renderer = TopDownRenderer(env.base_env.world, max_pixels=240)
     fps = 1 / env.base_env.config.control_period  # real time: one frame per command
-    frames, path, score, cause = [], [], 0.0, 0
+    frames, path, cause = [], [], 0
     try:
         td = env.reset()
         with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
@@ -88,12 +89,13 @@ def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0,
                        for im in (depth, top)]
                 frames.append(np.concatenate(pad, axis=1))
                 td = env.step(actor(td))["next"]
-                score += float(td["reward"])
                 cause = int(td["termination_cause"])
                 if td["done"].item():
                     break
+        config = env.base_env.config
     finally:
         env.close()
+    score = paper_score(len(frames), cause != 0, config.step_reward, config.collision_reward)
     return Drive(frames, fps, len(frames), score, cause)
 
 
@@ -144,7 +146,9 @@ def write_results(run_dir: str | Path, video_steps: int = 300) -> tuple[Path, li
     except ImportError as err:
         figures, lines = [], lines + ["", f"No figures: {err}", ""]
     try:
-        recorded = drive(checkpoint, video_steps)
+        # A run trained on procedural corridors is filmed in a held-out network.
+        recorded = drive(checkpoint, video_steps,
+                         world="procedural:heldout" if world == "procedural" else None)
         write_video(recorded.frames, run_dir / "best.gif", fps=recorded.fps)
         lines += [f"Video of the best checkpoint ({checkpoint.name}): `best.gif`, "
                   f"{recorded.steps} steps, score {recorded.score:.0f}, ends: "

@@ -34,12 +34,13 @@ PAPER_WORLDS = ("straight", "circular")
 
 @dataclass(frozen=True)
 class Job:
-    """One training run of a reproduction."""
+    """One training run of a reproduction (or of a comparison)."""
 
     world: str
     seed: int
     config: TrainConfig
     run_dir: Path
+    preset: str = "paper"
 
 
 def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_WORLDS,
@@ -53,17 +54,17 @@ def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_W
             name = f"{world}_seed{seed}"
             config, _ = load_config(preset, [*overrides, f"env.world={world}", f"seed={seed}",
                                              f"logger.run_dir={out}", f"logger.name={name}"])
-            jobs.append(Job(world, seed, config, Path(out) / name))
+            jobs.append(Job(world, seed, config, Path(out) / name, str(preset)))
     return jobs
 
 
-def _train_one(job: Job, preset: str, threads: int) -> dict[str, Any]:
+def _train_one(job: Job, threads: int) -> dict[str, Any]:
     """Worker process: train (or resume) one run and write its figures and results.md."""
     from qexplore.trainers.dqn import train
 
     torch.set_num_threads(threads)
     resume = resume_iteration(job.run_dir) > 0
-    summary = train(job.config, job.run_dir, preset, progress=False, resume=resume)
+    summary = train(job.config, job.run_dir, job.preset, progress=False, resume=resume)
     write_results(job.run_dir)
     return summary
 
@@ -86,13 +87,12 @@ def _progress(run_dir: Path) -> tuple[int, dict[str, str]]:
                                            "test": f"{float(test[1]):.0f}" if test else "-"}
 
 
-def reproduce(jobs: list[Job], preset: str = "paper", workers: int | None = None,
-              overwrite: bool = False, progress: bool = True) -> Path:
+def reproduce(jobs: list[Job], workers: int | None = None, overwrite: bool = False,
+              progress: bool = True) -> Path:
     """Train every job (finished runs are reused, stopped ones resumed) and write the table.
 
     Args:
         jobs: From :func:`plan`; they share one output folder.
-        preset: Preset name recorded in the runs.
         workers: Runs trained at the same time (default: one per CPU core, at most the jobs).
         overwrite: Delete existing runs of these jobs first.
         progress: One progress bar per run, with iteration and last test score.
@@ -101,7 +101,19 @@ def reproduce(jobs: list[Job], preset: str = "paper", workers: int | None = None
         The path of ``<out>/results.md``.
     """
     out = jobs[0].run_dir.parent
-    out.mkdir(parents=True, exist_ok=True)
+    wall_time, workers = train_jobs(jobs, workers, overwrite, progress)
+    return write_table(jobs, out, wall_time, workers)
+
+
+def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool = False,
+               progress: bool = True) -> tuple[float, int]:
+    """Train jobs several at a time; finished runs are reused and stopped ones resumed.
+
+    Returns:
+        The wall time in seconds and the number of worker processes used.
+    """
+    for job in jobs:
+        job.run_dir.parent.mkdir(parents=True, exist_ok=True)
     todo = []
     for job in jobs:
         if overwrite and job.run_dir.exists():
@@ -120,7 +132,7 @@ def reproduce(jobs: list[Job], preset: str = "paper", workers: int | None = None
     # spawn: PyBullet clients and torch threads must not be inherited by a fork.
     context = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
-        futures = [pool.submit(_train_one, job, preset, threads) for job in todo]
+        futures = [pool.submit(_train_one, job, threads) for job in todo]
         while not all(f.done() for f in futures):
             for run_dir, bar in bars.items():
                 iteration, postfix = _progress(run_dir)
@@ -131,8 +143,7 @@ def reproduce(jobs: list[Job], preset: str = "paper", workers: int | None = None
             bar.close()
         for future in futures:
             future.result()  # re-raises a worker's error here
-    wall_time = time.perf_counter() - start
-    return write_table(jobs, out, wall_time, workers)
+    return time.perf_counter() - start, workers
 
 
 def _final_round_outcomes(world: str, test: dict[str, Any]) -> tuple[int, int]:

@@ -1,0 +1,35 @@
+# The policies of the README's comparison table (`qexplore compare --plan configs/compare.yaml`).
+# Each policy is trained once per seed into <out>/runs/<label>_seed<seed> (finished runs are
+# reused; a folder trained with another config is refused), then every policy is evaluated on
+# every world below, with clean and with noisy depth.
+seeds: [0, 1, 2]
+worlds:
+  - straight
+  - circular
+  - heldout:20                      # the first 20 held-out procedural networks
+  - qexplore/envs/maps/junctions.map
+  - configs/maps/long_loop.map
+  - configs/maps/wide_grid.map
+policies:
+  paper:                            # Table II exactly
+    preset: paper
+    world: circular
+  tuned:                            # configs/tuned.yaml; tests every 250 iterations, 200-step cap
+    preset: tuned
+    world: circular
+    overrides: [eval.test_interval=250, eval.test_max_steps=200]
+  end_to_end:                       # the CNN trained with the Q-network, from scratch
+    preset: tuned
+    world: circular
+    overrides: [model=end_to_end, eval.test_interval=250, eval.test_max_steps=200]
+  double_dueling:                   # double DQN + dueling head, soft target updates
+    preset: tuned
+    world: circular
+    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=soft, loss.tau=0.01,
+                eval.test_interval=250, eval.test_max_steps=200]
+  procedural_dd:                    # double + dueling trained on procedural corridors
+    preset: tuned
+    world: procedural
+    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=soft, loss.tau=0.01,
+                collector.iterations=6000, exploration.annealing_iterations=4000,
+                eval.test_interval=1500]

@@ -1,0 +1,309 @@
+"""``qexplore compare``: the project's benchmark of policies across worlds and depth noise.
+
+A comparison is a set of policies, each a label with one trained run per seed, evaluated on
+a set of worlds with clean and with noisy depth (``DepthNoise`` at its default strength).
+Policies come from run folders that exist (``--runs``) or from a plan file that says how to
+train them (``--plan``, see ``configs/compare.yaml``); planned runs that are missing are
+trained first, several at a time, and finished ones are reused.
+
+Every episode is scored with the paper's reward and measured in what a user of an explorer
+cares about: steps before a collision (capped), whether it collided, the distance driven
+and the floor area covered (distinct 0.5 m cells visited). Per policy, these are averaged
+over the worlds of each group (a built-in world, the held-out procedural networks, the map
+files) and then given as mean and spread over the training seeds. The output folder gets
+``compare.md`` (the table), ``compare.json`` (every episode) and ``compare.png`` (survival
+rate per group, clean beside noisy).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import json
+import multiprocessing
+import re
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+from tqdm import tqdm
+
+from qexplore._atomic import atomic_path
+from qexplore.envs.worlds import heldout_worlds, resolve_world
+from qexplore.plots import plot_survival
+from qexplore.trainers.config import load_config
+from qexplore.trainers.reproduce import Job, train_jobs
+
+#: Side of the floor cells counted for coverage, in metres.
+COVERAGE_CELL = 0.5
+NOISE_MODES = ("clean", "noisy", "both")
+
+
+@dataclass(frozen=True)
+class Policy:
+    """One trained run of a policy: its label, seed and run folder."""
+
+    label: str
+    seed: int
+    run_dir: Path
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One evaluation episode of a policy (a row of ``compare.json``)."""
+
+    label: str
+    seed: int
+    world: str
+    group: str
+    noisy: bool
+    steps: int
+    collided: bool
+    score: float
+    distance_m: float
+    coverage_m2: float
+
+
+def world_groups(tokens: Sequence[str]) -> dict[str, list[str]]:
+    """Evaluation worlds by table column, from command-line tokens.
+
+    ``straight``, ``circular`` and other built-ins are a column each; ``heldout:N`` is the
+    first N held-out procedural networks (never drawn in training), one column; ``.map``
+    files share the column ``maps``; ``procedural:<seed>`` worlds share ``procedural``.
+
+    Raises:
+        ValueError: For an unknown world or a bad ``heldout:N``.
+    """
+    groups: dict[str, list[str]] = {}
+    for token in tokens:
+        if token.startswith("heldout:"):
+            count = token.partition(":")[2]
+            if not count.isdigit() or int(count) < 1:
+                raise ValueError(f"{token!r}: use heldout:N with N >= 1 held-out networks.")
+            groups.setdefault(f"held-out x{count}", []).extend(heldout_worlds(int(count)))
+            continue
+        resolve_world(token)  # raises a clear error for an unknown world or a bad map
+        group = ("maps" if token.endswith(".map") else
+                 "procedural" if token.startswith("procedural:") else token)
+        groups.setdefault(group, []).append(token)
+    if not groups:
+        raise ValueError("A comparison needs at least one world.")
+    return groups
+
+
+def label_of(run_dir: Path) -> tuple[str, int]:
+    """A run folder's policy label and seed: ``tuned_seed2`` -> (``tuned``, 2)."""
+    match = re.fullmatch(r"(.+?)_?seed(\d+)", run_dir.name)
+    if match:
+        return match.group(1), int(match.group(2))
+    return run_dir.name, load_config(run_dir / "config.yaml")[0].seed
+
+
+def policies_from_runs(run_dirs: Sequence[str | Path]) -> list[Policy]:
+    """Policies of existing run folders, labelled by their names without ``_seedN``.
+
+    Raises:
+        ValueError: If a folder has no checkpoint or config.
+    """
+    policies = []
+    for run in map(Path, run_dirs):
+        if not (run / "config.yaml").is_file() or not any((run / "checkpoints").glob("*.pt")):
+            raise ValueError(f"{run} is not a trained run folder (config.yaml and "
+                             "checkpoints/iter_*.pt needed).")
+        label, seed = label_of(run)
+        policies.append(Policy(label, seed, run))
+    return policies
+
+
+def read_plan(path: str | Path, out: Path) -> tuple[list[Job], list[str]]:
+    """The training jobs and the evaluation worlds of a plan file, all checked up front.
+
+    A plan is YAML with ``seeds`` (list), ``worlds`` (evaluation tokens, see
+    :func:`world_groups`) and ``policies``: label -> ``{preset, world, overrides}``. Runs go
+    to ``<out>/runs/<label>_seed<seed>``.
+
+    Raises:
+        ValueError: For a missing or malformed plan, naming the key.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"Plan file {str(path)!r} does not exist.")
+    try:
+        plan = yaml.safe_load(path.read_text("utf-8")) or {}
+    except yaml.YAMLError as err:
+        raise ValueError(f"Plan file {path} is not valid YAML: {err}") from None
+    unknown = sorted(set(plan) - {"seeds", "worlds", "policies"})
+    if unknown or not isinstance(plan.get("policies"), dict) or not plan.get("seeds"):
+        raise ValueError(f"Plan file {path}: needs 'seeds' (a list), 'worlds' and 'policies' "
+                         f"(label: {{preset, world, overrides}}); unknown keys: {unknown}.")
+    jobs = []
+    for label, spec in plan["policies"].items():
+        spec = spec or {}
+        extra = sorted(set(spec) - {"preset", "world", "overrides"})
+        if extra:
+            raise ValueError(f"Plan file {path}: policy {label!r} has unknown keys {extra}; "
+                             "use preset, world and overrides.")
+        for seed in plan["seeds"]:
+            name = f"{label}_seed{seed}"
+            overrides = [*spec.get("overrides", []), f"env.world={spec.get('world', 'circular')}",
+                         f"seed={seed}", f"logger.run_dir={out / 'runs'}", f"logger.name={name}"]
+            try:
+                config, preset = load_config(spec.get("preset", "tuned"), overrides)
+            except ValueError as err:
+                raise ValueError(f"Plan file {path}, policy {label!r}: {err}") from None
+            job = Job(config.env.world, int(seed), config, out / "runs" / name, preset)
+            _check_existing(job)
+            jobs.append(job)
+    return jobs, list(plan.get("worlds") or [])
+
+
+def _check_existing(job: Job) -> None:
+    """Refuse to reuse a run folder trained with another config than the plan's."""
+    saved = job.run_dir / "config.yaml"
+    if not saved.is_file():
+        return
+    config, _ = load_config(saved)
+    planned = dataclasses.replace(job.config, logger=config.logger)  # where it was written
+    if config != planned:
+        raise ValueError(f"{job.run_dir} exists but was trained with another config than the "
+                         "plan's (compare its config.yaml with the plan); delete it or choose "
+                         "another --out.")
+
+
+def _evaluate_one(policy: Policy, world: str, group: str, noisy: bool, episodes: int,
+                  max_steps: int, seed: int, jitter: tuple[float, float]
+                  ) -> list[EpisodeResult]:
+    """Worker: greedy episodes of one policy in one world."""
+    from qexplore.trainers.dqn import load_run, run_episodes
+
+    torch.set_num_threads(1)
+    _, _, env, actor = load_run(policy.run_dir, seed, max_steps, world=world, noise=noisy,
+                                start_jitter_xy=jitter[0], start_jitter_yaw=jitter[1])
+    try:
+        driven = run_episodes(actor, env, episodes, max_steps)
+    finally:
+        env.close()
+    results = []
+    for e in driven:
+        xy = e.path[:, :2]
+        cells = {tuple(c) for c in np.floor(xy / COVERAGE_CELL).astype(int).tolist()}
+        results.append(EpisodeResult(
+            policy.label, policy.seed, world, group, noisy, e.steps, e.cause != 0, e.score,
+            round(float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()), 3),
+            len(cells) * COVERAGE_CELL ** 2))
+    return results
+
+
+def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: str = "both",
+             episodes: int = 2, max_steps: int = 1000, seed: int = 0,
+             jitter: tuple[float, float] = (0.1, 0.1), workers: int = 1,
+             progress: bool = True) -> list[EpisodeResult]:
+    """Every policy in every world, with clean and/or noisy depth.
+
+    Raises:
+        ValueError: For an unknown noise mode or no policies.
+    """
+    if noise not in NOISE_MODES:
+        raise ValueError(f"noise must be one of {list(NOISE_MODES)}, got {noise!r}.")
+    if not policies:
+        raise ValueError("A comparison needs at least one policy (--runs or --plan).")
+    modes = {"clean": [False], "noisy": [True], "both": [False, True]}[noise]
+    tasks = [(p, world, group, noisy, episodes, max_steps, seed, jitter)
+             for p in policies for group, worlds in groups.items() for world in worlds
+             for noisy in modes]
+    results: list[EpisodeResult] = []
+    bar = tqdm(total=len(tasks), unit="world", desc="compare", disable=not progress)
+    context = multiprocessing.get_context("spawn")  # PyBullet clients are not forked
+    with concurrent.futures.ProcessPoolExecutor(max(1, workers), mp_context=context) as pool:
+        for done in pool.map(_evaluate_one, *zip(*tasks, strict=True)):
+            results.extend(done)
+            bar.update()
+    bar.close()
+    return results
+
+
+def summarise(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
+    """Per policy, group and noise: each metric's mean and spread over the seeds."""
+    rows = []
+    keys = sorted({(r.label, r.group, r.noisy) for r in results},
+                  key=lambda k: (list(dict.fromkeys(r.label for r in results)).index(k[0]),
+                                 list(dict.fromkeys(r.group for r in results)).index(k[1]),
+                                 k[2]))
+    for label, group, noisy in keys:
+        chosen = [r for r in results if (r.label, r.group, r.noisy) == (label, group, noisy)]
+        seeds = sorted({r.seed for r in chosen})
+        per_seed = {name: [float(np.mean([getattr(r, name) for r in chosen if r.seed == s]))
+                           for s in seeds]
+                    for name in ("steps", "collided", "score", "distance_m", "coverage_m2")}
+        row: dict[str, Any] = {"policy": label, "group": group, "noisy": noisy,
+                               "seeds": len(seeds),
+                               "episodes": len(chosen)}
+        for name, values in per_seed.items():
+            row[name] = (float(np.mean(values)), float(np.std(values)))
+        row["survival"] = (1 - row["collided"][0], row["collided"][1])
+        rows.append(row)
+    return rows
+
+
+def _cell(value: tuple[float, float], scale: float = 1.0, digits: int = 0) -> str:
+    return f"{value[0] * scale:.{digits}f} ± {value[1] * scale:.{digits}f}"
+
+
+def write_report(results: Sequence[EpisodeResult], out: Path, command: str,
+                 wall_time_s: float) -> Path:
+    """``compare.md``, ``compare.json`` and ``compare.png`` in ``out``; returns the table."""
+    out.mkdir(parents=True, exist_ok=True)
+    rows = summarise(results)
+    with atomic_path(out / "compare.json") as partial:
+        partial.write_text(json.dumps({"command": command, "wall_time_s": round(wall_time_s, 1),
+                                       "episodes": [asdict(r) for r in results],
+                                       "summary": rows}, indent=1, default=str))
+    lines = [f"Command: `{command}` ({wall_time_s / 60:.1f} min). Mean ± spread over training "
+             "seeds; each seed's value is the mean over the group's worlds and episodes. "
+             "Survival: episodes that reached the step cap without a collision. Score: the "
+             "paper's reward.", "",
+             "| policy | worlds | depth | survival % | steps before collision | score | "
+             "distance m | coverage m² | seeds x episodes |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|"]
+    for row in rows:
+        lines.append(
+            f"| {row['policy']} | {row['group']} | {'noisy' if row['noisy'] else 'clean'} | "
+            f"{_cell(row['survival'], 100)} | {_cell(row['steps'])} | {_cell(row['score'])} | "
+            f"{_cell(row['distance_m'], digits=1)} | {_cell(row['coverage_m2'], digits=1)} | "
+            f"{row['seeds']} x {row['episodes'] // max(1, row['seeds'])} |")
+    table = out / "compare.md"
+    with atomic_path(table) as partial:
+        partial.write_text("\n".join(lines) + "\n")
+    plot_survival(rows, out / "compare.png")
+    return table
+
+
+def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path | None = None,
+            worlds: Sequence[str] = (), noise: str = "both", episodes: int = 2,
+            max_steps: int = 1000, workers: int = 1, progress: bool = True,
+            command: str = "qexplore compare") -> Path:
+    """Train what a plan is missing, evaluate every policy and write the report.
+
+    Everything (plan, configs, worlds, run folders) is checked before any training.
+
+    Returns:
+        The path of ``compare.md``.
+    """
+    out = Path(out)
+    jobs, plan_worlds = read_plan(plan, out) if plan is not None else ([], [])
+    groups = world_groups(list(worlds) or plan_worlds)
+    if noise not in NOISE_MODES:
+        raise ValueError(f"noise must be one of {list(NOISE_MODES)}, got {noise!r}.")
+    existing = policies_from_runs(runs)
+    start = time.perf_counter()
+    if jobs:
+        train_jobs(jobs, workers, progress=progress)
+    policies = [*(Policy(label_of(j.run_dir)[0], j.seed, j.run_dir) for j in jobs), *existing]
+    results = evaluate(policies, groups, noise, episodes, max_steps, workers=workers,
+                       progress=progress)
+    return write_report(results, out, command, time.perf_counter() - start)

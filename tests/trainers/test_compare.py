@@ -1,0 +1,79 @@
+"""``qexplore compare``: planned policies trained once, evaluated on worlds x depth noise."""
+
+import json
+
+import pytest
+import yaml
+
+from qexplore.cli import main
+from qexplore.trainers.compare import label_of, policies_from_runs, world_groups
+from tests.trainers.test_reproduce import TINY
+
+
+def _plan(path, overrides=()):
+    path.write_text(yaml.safe_dump({
+        "seeds": [0, 1],
+        "worlds": ["straight", "heldout:2", "tests/data/square_loop.map"],
+        "policies": {"tiny": {"preset": "paper", "world": "circular",
+                              "overrides": [*TINY, *overrides]}}}))
+    return path
+
+
+def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path, capsys):
+    plan, out = _plan(tmp_path / "plan.yaml"), tmp_path / "cmp"
+    args = ["compare", "--plan", str(plan), "--out", str(out), "--episodes", "1",
+            "--max-steps", "15", "--quiet"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    for group in ("straight", "held-out x2", "maps"):
+        for depth in ("clean", "noisy"):
+            assert f"| tiny | {group} | {depth} |" in printed
+    assert "| 2 x 1 |" in printed and "| 2 x 2 |" in printed  # seeds x episodes per seed
+    episodes = json.loads((out / "compare.json").read_text())["episodes"]
+    assert len(episodes) == 2 * 4 * 2  # seeds x worlds x clean/noisy
+    assert {e["world"] for e in episodes} == {"straight", "procedural:1000000",
+                                              "procedural:1000001",
+                                              "tests/data/square_loop.map"}
+    assert all(0 < e["steps"] <= 15 and e["distance_m"] > 0 for e in episodes)
+    assert all(e["score"] == (e["steps"] - 51 if e["collided"] else e["steps"])
+               for e in episodes)  # the paper's reward
+    assert (out / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    trained = (out / "runs" / "tiny_seed1" / "summary.json").stat().st_mtime_ns
+    assert main([*args, "--noise", "clean"]) == 0  # reuses the trained runs
+    assert (out / "runs" / "tiny_seed1" / "summary.json").stat().st_mtime_ns == trained
+    # Loading the same folders as runs gives the same policy label.
+    assert {p.label for p in policies_from_runs(sorted((out / "runs").iterdir()))} == {"tiny"}
+
+
+def test_compare_refuses_a_folder_trained_with_another_config(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    args = ["--out", str(out), "--episodes", "1", "--max-steps", "5", "--quiet",
+            "--noise", "clean", "--worlds", "straight"]
+    assert main(["compare", "--plan", str(_plan(tmp_path / "a.yaml")), *args]) == 0
+    capsys.readouterr()
+    changed = _plan(tmp_path / "b.yaml", ["optim.lr=1e-3"])
+    assert main(["compare", "--plan", str(changed), *args]) == 2
+    assert "trained with another config than the plan's" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("tokens, message", [
+    (["moon"], "Unknown world 'moon'"),
+    (["heldout:x"], "heldout:N with N >= 1"),
+    ([], "at least one world"),
+])
+def test_bad_worlds_are_clear_errors(tokens, message):
+    with pytest.raises(ValueError, match=message):
+        world_groups(tokens)
+
+
+def test_bad_plans_and_runs_are_clear_errors(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("seeds: [0]\npolicies: {p: {preset: paper, lr: 1}}\n")
+    assert main(["compare", "--plan", str(bad), "--worlds", "straight"]) == 2
+    assert "policy 'p' has unknown keys ['lr']" in capsys.readouterr().err
+    assert main(["compare", "--runs", str(tmp_path), "--worlds", "straight"]) == 2
+    assert "is not a trained run folder" in capsys.readouterr().err
+
+
+def test_labels_come_from_the_folder_names(tmp_path):
+    assert label_of(tmp_path / "double_dueling_seed2") == ("double_dueling", 2)
