@@ -254,6 +254,19 @@ def _cell(value: tuple[float, float], scale: float = 1.0, digits: int = 0) -> st
     return f"{value[0] * scale:.{digits}f} ± {value[1] * scale:.{digits}f}"
 
 
+def _survival_table(rows: list[dict[str, Any]]) -> list[str]:
+    """Survival % per policy (rows) and world group (columns), clean / noisy in each cell."""
+    groups = list(dict.fromkeys(row["group"] for row in rows))
+    found = {(row["policy"], row["group"], row["noisy"]): row["survival"] for row in rows}
+    lines = ["Survival to the step cap, % (clean / noisy depth):", "",
+             "| policy | " + " | ".join(groups) + " |", "|---|" + "---:|" * len(groups)]
+    for label in dict.fromkeys(row["policy"] for row in rows):
+        cells = [" / ".join(f"{100 * found[(label, g, n)][0]:.0f}" for n in (False, True)
+                            if (label, g, n) in found) for g in groups]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def write_report(results: Sequence[EpisodeResult], out: Path, command: str,
                  wall_time_s: float) -> Path:
     """``compare.md``, ``compare.json`` and ``compare.png`` in ``out``; returns the table."""
@@ -266,7 +279,7 @@ def write_report(results: Sequence[EpisodeResult], out: Path, command: str,
     lines = [f"Command: `{command}` ({wall_time_s / 60:.1f} min). Mean ± spread over training "
              "seeds; each seed's value is the mean over the group's worlds and episodes. "
              "Survival: episodes that reached the step cap without a collision. Score: the "
-             "paper's reward.", "",
+             "paper's reward.", "", *_survival_table(rows), "",
              "| policy | worlds | depth | survival % | steps before collision | score | "
              "distance m | coverage m² | seeds x episodes |",
              "|---|---|---|---:|---:|---:|---:|---:|---:|"]

@@ -29,6 +29,7 @@ def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path
         for depth in ("clean", "noisy"):
             assert f"| tiny | {group} | {depth} |" in printed
     assert "| 2 x 1 |" in printed and "| 2 x 2 |" in printed  # seeds x episodes per seed
+    assert "| policy | straight | held-out x2 | maps |" in printed  # the survival summary
     episodes = json.loads((out / "compare.json").read_text())["episodes"]
     assert len(episodes) == 2 * 4 * 2  # seeds x worlds x clean/noisy
     assert {e["world"] for e in episodes} == {"straight", "procedural:1000000",
