@@ -12,7 +12,8 @@ and the floor area covered (distinct 0.5 m cells visited). Per policy, these are
 over the worlds of each group (a built-in world, the held-out procedural networks, the map
 files) and then given as mean and spread over the training seeds. The output folder gets
 ``compare.md`` (the table), ``compare.json`` (every episode) and ``compare.png`` (survival
-rate per group, clean beside noisy).
+rate per group, clean beside noisy); ``episodes/`` caches each policy's episodes per world,
+so running a comparison again, or with a policy added, drives only what changed.
 """
 
 from __future__ import annotations
@@ -176,9 +177,39 @@ def _check_existing(job: Job) -> None:
 
 
 def _evaluate_one(policy: Policy, world: str, group: str, noisy: bool, episodes: int,
-                  max_steps: int, seed: int, jitter: tuple[float, float]
-                  ) -> list[EpisodeResult]:
-    """Worker: greedy episodes of one policy in one world."""
+                  max_steps: int, seed: int, jitter: tuple[float, float],
+                  cache_dir: Path | None = None) -> list[EpisodeResult]:
+    """Worker: greedy episodes of one policy in one world (from the cache when it has them).
+
+    The cache holds one file per policy, world and depth mode, keyed by the checkpoint (name,
+    size, modification time) and every evaluation setting, so a comparison run again, or
+    with a policy added, only drives what changed.
+    """
+    from qexplore.trainers.dqn import find_checkpoint
+
+    checkpoint, _ = find_checkpoint(policy.run_dir)
+    stat = checkpoint.stat()
+    key = [checkpoint.name, stat.st_size, stat.st_mtime_ns, world, noisy, episodes, max_steps,
+           seed, list(jitter)]
+    cached = None
+    if cache_dir is not None:
+        slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", world)
+        cached = (cache_dir / f"{policy.label}_seed{policy.seed}" /
+                  f"{slug}_{'noisy' if noisy else 'clean'}.json")
+        if cached.is_file():
+            saved = json.loads(cached.read_text())
+            if saved.get("key") == key:
+                return [EpisodeResult(**{**r, "group": group}) for r in saved["episodes"]]
+    results = _drive(policy, world, group, noisy, episodes, max_steps, seed, jitter)
+    if cached is not None:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(cached) as partial:
+            partial.write_text(json.dumps({"key": key, "episodes": [asdict(r) for r in results]}))
+    return results
+
+
+def _drive(policy: Policy, world: str, group: str, noisy: bool, episodes: int, max_steps: int,
+           seed: int, jitter: tuple[float, float]) -> list[EpisodeResult]:
     from qexplore.trainers.dqn import load_run, run_episodes
 
     torch.set_num_threads(1)
@@ -202,8 +233,11 @@ def _evaluate_one(policy: Policy, world: str, group: str, noisy: bool, episodes:
 def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: str = "both",
              episodes: int = 2, max_steps: int = 1000, seed: int = 0,
              jitter: tuple[float, float] = (0.1, 0.1), workers: int = 1,
-             progress: bool = True) -> list[EpisodeResult]:
+             progress: bool = True, cache_dir: Path | None = None) -> list[EpisodeResult]:
     """Every policy in every world, with clean and/or noisy depth.
+
+    ``cache_dir`` keeps each policy's episodes per world and depth mode (see
+    :func:`_evaluate_one`).
 
     Raises:
         ValueError: For an unknown noise mode or no policies.
@@ -213,7 +247,7 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
     if not policies:
         raise ValueError("A comparison needs at least one policy (--runs or --plan).")
     modes = {"clean": [False], "noisy": [True], "both": [False, True]}[noise]
-    tasks = [(p, world, group, noisy, episodes, max_steps, seed, jitter)
+    tasks = [(p, world, group, noisy, episodes, max_steps, seed, jitter, cache_dir)
              for p in policies for group, worlds in groups.items() for world in worlds
              for noisy in modes]
     results: list[EpisodeResult] = []
@@ -318,5 +352,5 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
         train_jobs(jobs, workers, progress=progress)
     policies = [*(Policy(label_of(j.run_dir)[0], j.seed, j.run_dir) for j in jobs), *existing]
     results = evaluate(policies, groups, noise, episodes, max_steps, workers=workers,
-                       progress=progress)
+                       progress=progress, cache_dir=out / "episodes")
     return write_report(results, out, command, time.perf_counter() - start)

@@ -40,8 +40,15 @@ def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path
                for e in episodes)  # the paper's reward
     assert (out / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     trained = (out / "runs" / "tiny_seed1" / "summary.json").stat().st_mtime_ns
-    assert main([*args, "--noise", "clean"]) == 0  # reuses the trained runs
+    cached = out / "episodes" / "tiny_seed0" / "straight_clean.json"
+    driven = cached.stat().st_mtime_ns
+    assert main([*args, "--noise", "clean"]) == 0  # reuses the trained runs and the episodes
     assert (out / "runs" / "tiny_seed1" / "summary.json").stat().st_mtime_ns == trained
+    assert cached.stat().st_mtime_ns == driven
+    assert main([*args, "--noise", "clean", "--max-steps", "10"]) == 0  # a new setting: driven
+    assert cached.stat().st_mtime_ns != driven
+    assert all(e["steps"] <= 10 for e in json.loads((out / "compare.json").read_text())
+               ["episodes"])
     # Loading the same folders as runs gives the same policy label.
     assert {p.label for p in policies_from_runs(sorted((out / "runs").iterdir()))} == {"tiny"}
 
