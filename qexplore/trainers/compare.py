@@ -3,7 +3,7 @@
 A comparison is a set of policies, each a label with one trained run per seed, evaluated on
 a set of worlds with clean and with noisy depth (``DepthNoise`` at its default strength).
 Policies come from run folders that exist (``--runs``) or from a plan file that says how to
-train them (``--plan``, see ``configs/compare.yaml``); planned runs that are missing are
+train them (``--plan``, see ``configs/plans/compare.yaml``); planned runs that are missing are
 trained first, several at a time, and finished ones are reused.
 
 Every episode is scored with the paper's reward and measured in what a user of an explorer

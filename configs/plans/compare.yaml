@@ -1,4 +1,4 @@
-# The policies of the README's comparison table (`qexplore compare --plan configs/compare.yaml`).
+# The policies of the README's comparison table (`qexplore compare --plan configs/plans/compare.yaml`).
 # Each policy is trained once per seed into <out>/runs/<label>_seed<seed> (finished runs are
 # reused; a folder trained with another config is refused), then every policy is evaluated on
 # every world below, with clean and with noisy depth.
