@@ -383,8 +383,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "depth, and write a table and a bar chart (training planned ones first)")
     cp.add_argument("--runs", nargs="*", default=[], metavar="RUN",
                     help="trained run folders; <label>_seed<N> folders share a label")
-    cp.add_argument("--plan", help="YAML plan of policies to train (e.g. configs/plans/compare.yaml); "
-                    "finished runs are reused")
+    cp.add_argument("--plan", help="YAML plan of policies to train (e.g. "
+                    "configs/plans/compare.yaml); finished runs are reused")
     cp.add_argument("--worlds", nargs="*", default=[], metavar="WORLD",
                     help="built-in names, .map files, procedural:<seed>, heldout:N (the first "
                     "N held-out procedural networks); default: the plan's")
