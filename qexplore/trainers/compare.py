@@ -264,10 +264,11 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
 def summarise(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
     """Per policy, group and noise: each metric's mean and spread over the seeds."""
     rows = []
+    # In order of first appearance: policies as given, world groups as given, clean first.
+    labels = list(dict.fromkeys(r.label for r in results))
+    groups = list(dict.fromkeys(r.group for r in results))
     keys = sorted({(r.label, r.group, r.noisy) for r in results},
-                  key=lambda k: (list(dict.fromkeys(r.label for r in results)).index(k[0]),
-                                 list(dict.fromkeys(r.group for r in results)).index(k[1]),
-                                 k[2]))
+                  key=lambda k: (labels.index(k[0]), groups.index(k[1]), k[2]))
     for label, group, noisy in keys:
         chosen = [r for r in results if (r.label, r.group, r.noisy) == (label, group, noisy)]
         seeds = sorted({r.seed for r in chosen})

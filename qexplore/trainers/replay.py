@@ -99,7 +99,7 @@ def make_replay_buffer(config: TrainConfig, frame_shape: Sequence[int]) -> Tenso
     n_steps = config.loss.n_steps
     frames = SharedFrames(ring_size(config.buffer.size, c.envs_per_iteration,
                                     c.frames_per_iteration, config.env.max_episode_steps,
-                                    delay=n_steps - 1 if n_steps > 1 else 0),
+                                    delay=n_steps - 1),
                           frame_shape, streams=c.envs_per_iteration,
                           key=config.model.observation_key)
     # A replay-buffer transform runs inv() on extend (last to first) and forward() on sample.
