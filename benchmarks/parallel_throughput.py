@@ -9,8 +9,9 @@ Two tables, every figure measured in this run, rounds interleaved and the best r
    and epsilon-greedy exploration, as in training (``collector.num_envs=N``).
 
 Ratios are against one worker process (``N=1 worker``) and against the in-process env.
-``N=2, busy-wait`` is TorchRL's ``ParallelEnv`` as it is, whose main process spins while the
-workers step; the other worker rows poll every 0.1 ms (``SleepPollingParallelEnv``).
+``N=2, busy-wait`` is TorchRL's ``ParallelEnv`` waiting as it does, whose main process spins
+while the workers step; the other worker rows poll every 0.1 ms (``CorridorWorkers``). Timing
+stops at the last frame counted: starting and stopping worker processes is not timed.
 
     python benchmarks/parallel_throughput.py [--frames 400] [--rounds 3] [--workers 1 2 4]
 """
@@ -29,7 +30,7 @@ from torchrl.modules import EGreedyModule
 
 from qexplore.models import make_qvalue_actor
 from qexplore.trainers.config import EnvSection
-from qexplore.trainers.envs import POLL_INTERVAL, SleepPollingParallelEnv, make_training_env
+from qexplore.trainers.envs import POLL_INTERVAL, CorridorWorkers, make_training_env
 
 SECTION = EnvSection(world="circular", max_episode_steps=200)
 
@@ -54,14 +55,15 @@ def collector_rate(num_envs: int, in_workers: bool, frames: int) -> float:
     actor = make_qvalue_actor(env.action_spec_unbatched, (256, 128, 64))
     policy = TensorDictSequential(actor, EGreedyModule(env.action_spec_unbatched, eps_init=0.5,
                                                        eps_end=0.5))
-    batch = 4 * num_envs
-    collector = Collector(env, policy, frames_per_batch=batch,
-                          total_frames=frames + batch, auto_register_policy_transforms=False)
+    # Endless, stopped by hand: a collector that reaches total_frames closes its env inside
+    # the last next(), and stopping worker processes takes a second or more.
+    collector = Collector(env, policy, frames_per_batch=4 * num_envs, total_frames=-1,
+                          auto_register_policy_transforms=False)
     iterator = iter(collector)
     next(iterator)  # warm-up batch
     start, collected = time.perf_counter(), 0
-    for data in iterator:
-        collected += data.numel()
+    while collected < frames:
+        collected += next(iterator).numel()
     elapsed = time.perf_counter() - start
     collector.shutdown()
     env.close(raise_if_closed=False)
@@ -95,7 +97,7 @@ def main() -> None:
         best = dict.fromkeys(variants, 0.0)
         for _ in range(args.rounds):
             for name, (n, in_workers, busy_wait) in variants.items():
-                SleepPollingParallelEnv.poll_interval = None if busy_wait else POLL_INTERVAL
+                CorridorWorkers.poll_interval = None if busy_wait else POLL_INTERVAL
                 best[name] = max(best[name], measure(n, in_workers, args.frames))
         table(title, best)
 

@@ -19,6 +19,7 @@ import time
 from typing import Any
 
 import torch
+from tensordict import TensorDictBase
 from torchrl.envs import (
     CatFrames,
     Compose,
@@ -37,30 +38,65 @@ CNN_INPUT = (120, 160)
 POLL_INTERVAL = 1e-4
 
 
-class SleepPollingParallelEnv(ParallelEnv):
-    """``ParallelEnv`` whose main process sleeps while the workers step.
+class CorridorWorkers(ParallelEnv):
+    """TorchRL's ``ParallelEnv``, made to share two cores with a main process.
 
-    TorchRL's ``ParallelEnv`` busy-waits on the workers' shared-memory done flags. That is
-    fastest with a spare core, but with as many workers as cores (2 on a laptop-class
-    machine) the spinning main process takes the core a worker needs: 2 workers then step no
-    faster than 1. Polling the same flags every :attr:`poll_interval` seconds gives the cores
-    to the workers (measured in ``benchmarks/parallel_throughput.py``).
+    Two changes, both measured in ``benchmarks/parallel_throughput.py``:
+
+    - **It sleeps while the workers step.** ``ParallelEnv`` busy-waits on the workers'
+      shared-memory done flags. That is fastest with a spare core, but with as many workers
+      as cores (2 on a laptop-class machine) the spinning main process takes the core a
+      worker needs: 2 workers then step no faster than 1. The same flags are polled every
+      :attr:`poll_interval` seconds instead.
+    - **A step and the reset it causes are one round trip.** Under a ``TransformedEnv``
+      (the frozen CNN in the main process), TorchRL steps the workers, then sends the ones
+      whose episode ended a second command to reset, while the others wait. Here each
+      worker runs ``step_and_maybe_reset`` itself (TorchRL's own batched call) and the reset
+      observations are handed to the ``reset`` that follows. The data are the same: each
+      worker resets at the same moment with the same random draws.
     """
 
     #: Seconds between polls; ``None`` keeps TorchRL's busy-wait.
     poll_interval: float | None = POLL_INTERVAL
+    #: The post-reset observations of the last step and which workers were reset.
+    _pending_reset: tuple[TensorDictBase, torch.Tensor] | None = None
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if not self._use_buffers:  # the pipe mode has no batched step-and-reset
+            return super()._step(tensordict)
+        # A "next" entry in the input (left by rand_step, say) would be passed on to the
+        # workers as recurrent state, which these envs do not read.
+        stepped, after_reset = ParallelEnv.step_and_maybe_reset(self, tensordict.exclude("next"))
+        next_td = stepped.get("next")
+        self._pending_reset = (after_reset, next_td.get("done").reshape(self.batch_size))
+        return next_td
+
+    def _reset(self, tensordict: TensorDictBase | None, **kwargs: Any) -> TensorDictBase:
+        pending, self._pending_reset = self._pending_reset, None
+        if pending is not None and tensordict is not None and not kwargs:
+            after_reset, done = pending
+            requested = tensordict.get("_reset", None)
+            if requested is not None and torch.equal(requested.reshape(done.shape), done):
+                return after_reset  # the workers reset already, at the end of the step
+        return super()._reset(tensordict, **kwargs)
 
     def _wait_for_workers(self, workers_range: Any) -> None:
         if not self._use_buffers or self.poll_interval is None:  # the pipe mode blocks
             return super()._wait_for_workers(workers_range)
         flags, index = self._shm_done_flags, self._worker_indices
-        deadline = time.monotonic() + self.BATCHED_PIPE_TIMEOUT
+        start = time.monotonic()
+        next_check = start + 1.0
         while not all(flags[index[i]] for i in workers_range):
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now > next_check:  # once a second: a worker that died never raises its flag
+                next_check = now + 1.0
                 dead = [i for i in workers_range if not self._workers[i].is_alive()]
-                raise RuntimeError(f"Env workers {dead or list(workers_range)} did not finish "
-                                   f"within {self.BATCHED_PIPE_TIMEOUT} s"
-                                   f"{' (dead)' if dead else ''}.")
+                if dead:
+                    raise RuntimeError(f"Env workers {dead} died (their error is printed "
+                                       "above).")
+                if now - start > self.BATCHED_PIPE_TIMEOUT:
+                    raise RuntimeError(f"Env workers {list(workers_range)} did not finish "
+                                       f"within {self.BATCHED_PIPE_TIMEOUT} s.")
             time.sleep(self.poll_interval)
         for i in workers_range:
             flags[index[i]] = 0
@@ -106,6 +142,7 @@ class CorridorPipeline(TransformedEnv):
                                  strict=False):
             buffer.copy_(saved)
         if workers is not None:
+            workers._pending_reset = None  # the simulators are no longer where it left them
             for i, state in enumerate(states):
                 workers[i].load_sim_state([state])
             return
@@ -208,7 +245,7 @@ def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,
         raise ValueError(f"num_envs must be >= 1, got {num_envs}.")
     if not (num_envs > 1 if in_workers is None else in_workers):
         return make_env(env, seed, device=device, model=model)
-    workers = SleepPollingParallelEnv(
+    workers = CorridorWorkers(
         num_envs, [functools.partial(make_worker_env, env, seed + i) for i in range(num_envs)],
         metadata_from_workers=True)  # no extra PyBullet client in the parent
     steps = _observation_steps(env, model or ModelSection(), False, device)

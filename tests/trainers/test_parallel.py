@@ -8,7 +8,7 @@ from torchrl.envs import ParallelEnv
 from torchrl.modules import EGreedyModule
 
 from qexplore.models import make_qvalue_actor
-from qexplore.trainers import dqn
+from qexplore.trainers import dqn, envs
 from qexplore.trainers.config import EnvSection, load_config
 from qexplore.trainers.envs import make_training_env
 from tests.trainers.test_resume import RESUMABLE, _crash_at_update, _same_run
@@ -40,6 +40,27 @@ def test_two_workers_with_a_seed_give_the_same_transitions_twice():
     assert first[("next", "done")].any(), "the episodes should cross a reset"
     # The workers are seeded differently, so they do not drive the same episode.
     assert not torch.equal(first["pose"][0::2], first["pose"][1::2])
+
+
+def test_a_step_and_its_reset_are_one_round_trip_with_torchrls_data(monkeypatch):
+    resets = []
+    torchrl_reset = ParallelEnv._reset
+
+    def counted_reset(self, *args, **kwargs):
+        resets.append(1)
+        return torchrl_reset(self, *args, **kwargs)
+
+    monkeypatch.setattr(ParallelEnv, "_reset", counted_reset)
+    merged = _collect(2)
+    assert merged[("next", "done")].any(), "the episodes should cross a reset"
+    assert len(resets) == 1  # the first reset only: later ones came back with their step
+    resets.clear()
+    monkeypatch.setattr(envs, "CorridorWorkers", ParallelEnv)  # TorchRL's two round trips
+    torchrl_own = _collect(2)
+    assert len(resets) > 1
+    for key in ("features", "action", ("next", "features"), ("next", "reward"),
+                ("next", "done"), "pose"):
+        assert torch.equal(merged[key], torchrl_own[key]), key
 
 
 def test_the_cnn_runs_in_the_main_process_on_all_workers():
