@@ -7,6 +7,7 @@ from torchrl.data import Categorical
 from torchrl.objectives import DQNLoss, ValueEstimators
 
 from qexplore.models import QNetwork, make_qvalue_actor
+from qexplore.models.cnn import load_cnn
 
 SPEC = Categorical(3, shape=())
 
@@ -20,6 +21,17 @@ def test_qnetwork_accepts_maps_and_flat_features():
         net(torch.zeros(2, 100))
     with pytest.raises(ValueError, match="three positive layer widths"):
         QNetwork(hidden=(64, 64))
+
+
+def test_cnn_features_of_a_batch_are_those_of_its_images_one_by_one():
+    cnn, _ = load_cnn()
+    assert cnn.conv[0].weight.is_contiguous(memory_format=torch.channels_last)
+    depth = torch.rand(5, 1, 120, 160, generator=torch.Generator().manual_seed(0)) * 4
+    with torch.no_grad():
+        batch = cnn.features(depth)
+        alone = torch.cat([cnn.features(image[None]) for image in depth])
+    assert batch.is_contiguous() and batch.shape == (5, 64, 15, 20)
+    assert torch.equal(batch, alone)
 
 
 def test_actor_writes_greedy_action():
