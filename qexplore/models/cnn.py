@@ -65,7 +65,8 @@ class DepthCNN(nn.Module):
             previous = out
         # Channels-last weights make the convolutions' outputs channels-last, where CPU
         # max-pooling is about 4x faster than on NCHW maps: the whole forward pass runs
-        # 2.5-4x faster, backward 1.8x (a batch gives the same result as its images one by one).
+        # 1.8-4x faster (batch 1 to 32), backward 1.8x; a batch still gives exactly the
+        # features of its images one by one.
         self.conv = nn.Sequential(*layers).to(memory_format=torch.channels_last)
         self.feature_shape = (self.channels[-1], height // 8, width // 8)
         self.classifier = nn.Linear(int(torch.tensor(self.feature_shape).prod()), num_classes)

@@ -52,8 +52,10 @@ class CorridorWorkers(ParallelEnv):
       (the frozen CNN in the main process), TorchRL steps the workers, then sends the ones
       whose episode ended a second command to reset, while the others wait. Here each
       worker runs ``step_and_maybe_reset`` itself (TorchRL's own batched call) and the reset
-      observations are handed to the ``reset`` that follows. The data are the same: each
-      worker resets at the same moment with the same random draws.
+      observations are handed to the ``reset`` that follows. A collector gets the same data
+      as with TorchRL's two round trips (each worker resets at the same moment with the same
+      random draws); a worker resets as soon as its episode ends, even under a plain
+      ``step``.
     """
 
     #: Seconds between polls; ``None`` keeps TorchRL's busy-wait.
