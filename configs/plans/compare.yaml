@@ -33,3 +33,10 @@ policies:
     overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=soft, loss.tau=0.01,
                 collector.iterations=6000, exploration.annealing_iterations=4000,
                 eval.test_interval=1500]
+  procedural_hard:                  # procedural_dd with hard target updates every 500 steps,
+    preset: tuned                   # half the learning rate, 4x the replay memory, 1.5x longer
+    world: procedural
+    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=hard,
+                loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
+                collector.iterations=9000, exploration.annealing_iterations=6000,
+                eval.test_interval=1500]
