@@ -77,40 +77,51 @@ class SharedFrames(Transform):
         self.register_buffer("last_next", torch.zeros(streams, dtype=torch.int64))
         self.register_buffer("starts_episode", torch.ones(streams, dtype=torch.bool))
 
-    def _write(self, frames: torch.Tensor) -> torch.Tensor:
-        numbers = self.written + torch.arange(frames.shape[0])
-        slots = numbers % self.capacity
-        self.frames.index_copy_(0, slots, frames.to(self.frames.dtype))
-        self.slot_frame[slots] = numbers
-        self.written += frames.shape[0]
-        return numbers
-
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
         """On extend: write the batch's new frames; return it with frame numbers instead."""
         data = tensordict if tensordict.ndim == 2 else tensordict.unsqueeze(0)
-        if data.shape[0] != self.last_next.shape[0]:
+        streams, steps = data.shape
+        if streams != self.last_next.shape[0]:
             raise ValueError(f"SharedFrames was made for {self.last_next.shape[0]} stream(s), "
                              f"got a batch of shape {tuple(tensordict.shape)}.")
         observations, next_observations = data.get(self.key), data.get(("next", self.key))
-        terminated = data.get(("next", "terminated")).reshape(data.shape)
-        done = data.get(("next", "done")).reshape(data.shape)
-        obs_numbers = torch.empty(data.shape, dtype=torch.int64)
-        next_numbers = torch.empty(data.shape, dtype=torch.int64)
-        for step in range(data.shape[1]):  # in time order: a frame is written before reuse
-            obs = self.last_next.clone()
-            starts = self.starts_episode
-            if starts.any():
-                obs[starts] = self._write(observations[:, step][starts])
-            keep = ~terminated[:, step]
-            nxt = obs.clone()  # terminated: never read by the loss (multiplied by zero)
-            if keep.any():
-                nxt[keep] = self._write(next_observations[:, step][keep])
-            self.last_next.copy_(nxt)
-            self.starts_episode.copy_(done[:, step])
-            obs_numbers[:, step], next_numbers[:, step] = obs, nxt
+        terminated = data.get(("next", "terminated")).reshape(streams, steps).tolist()
+        done = data.get(("next", "done")).reshape(streams, steps).tolist()
+        # The bookkeeping is a few Python ints per transition, and the new frames go into the
+        # ring in one write: per-transition tensor ops cost more than the copy (one env step
+        # per iteration extends with a single transition).
+        last_next, starts = self.last_next.tolist(), self.starts_episode.tolist()
+        written = int(self.written)
+        sources: list[torch.Tensor] = []
+        obs_numbers = [[0] * steps for _ in range(streams)]
+        next_numbers = [[0] * steps for _ in range(streams)]
+        for step in range(steps):  # in time order: a frame is written before reuse
+            for s in range(streams):
+                obs_numbers[s][step] = last_next[s]
+                if starts[s]:
+                    obs_numbers[s][step] = written
+                    written += 1
+                    sources.append(observations[s, step])
+            for s in range(streams):
+                # A terminated transition's next frame is never read (the loss multiplies it
+                # by zero): it points at its own observation.
+                next_numbers[s][step] = obs_numbers[s][step]
+                if not terminated[s][step]:
+                    next_numbers[s][step] = written
+                    written += 1
+                    sources.append(next_observations[s, step])
+                last_next[s], starts[s] = next_numbers[s][step], done[s][step]
+        if sources:
+            numbers = torch.arange(int(self.written), written)
+            slots = numbers % self.capacity
+            self.frames.index_copy_(0, slots, torch.stack(sources).to(self.frames.dtype))
+            self.slot_frame[slots] = numbers
+        self.written.fill_(written)
+        self.last_next.copy_(torch.tensor(last_next))
+        self.starts_episode.copy_(torch.tensor(starts))
         out = data.exclude(self.key, ("next", self.key))
-        out.set(OBS_FRAME, obs_numbers)
-        out.set(("next", NEXT_FRAME), next_numbers)
+        out.set(OBS_FRAME, torch.tensor(obs_numbers))
+        out.set(("next", NEXT_FRAME), torch.tensor(next_numbers))
         return out
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
