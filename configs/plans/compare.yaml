@@ -40,3 +40,10 @@ policies:
                 loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
                 collector.iterations=9000, exploration.annealing_iterations=6000,
                 eval.test_interval=1500]
+  procedural_cnn:                   # procedural_hard on the CNN pre-trained with procedural
+    preset: tuned                   # corridors too (shipped weights `procedural`)
+    world: procedural
+    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=hard,
+                loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
+                collector.iterations=9000, exploration.annealing_iterations=6000,
+                eval.test_interval=1500, env.cnn_weights=procedural]

@@ -1,6 +1,13 @@
 """Networks: the depth CNN of Fig. 1, the Q-network of Fig. 2 and an end-to-end Q-network."""
 
-from qexplore.models.cnn import CLASSES, DepthCNN, default_weights_path, load_cnn, save_cnn
+from qexplore.models.cnn import (
+    CLASSES,
+    SHIPPED_WEIGHTS,
+    DepthCNN,
+    default_weights_path,
+    load_cnn,
+    save_cnn,
+)
 from qexplore.models.qnet import (
     DepthQNetwork,
     QNetwork,
@@ -13,6 +20,7 @@ __all__ = [
     "DepthCNN",
     "DepthQNetwork",
     "QNetwork",
+    "SHIPPED_WEIGHTS",
     "default_weights_path",
     "load_cnn",
     "make_depth_qvalue_actor",

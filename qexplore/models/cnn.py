@@ -23,6 +23,10 @@ FORMAT = "qexplore-depth-cnn"
 FORMAT_VERSION = 1
 #: The CNN shipped with the package, made by ``qexplore pretrain`` with the default config.
 DEFAULT_WEIGHTS = "depth_cnn.pt"
+#: Every CNN shipped with the package, by the name ``load_cnn`` and ``env.cnn_weights`` take:
+#: ``pretrain`` (the paper's stage 1: the pre-training loop and the junctions grid) and
+#: ``procedural`` (the same plus procedural training corridors; see docs/beyond.md).
+SHIPPED_WEIGHTS = {"pretrain": DEFAULT_WEIGHTS, "procedural": "depth_cnn_procedural.pt"}
 
 
 class DepthCNN(nn.Module):
@@ -99,13 +103,18 @@ def save_cnn(cnn: DepthCNN, path: str | Path, meta: dict[str, Any]) -> Path:
         "state_dict": {k: v.detach().cpu() for k, v in cnn.state_dict().items()}})
 
 
-def default_weights_path() -> Path:
-    """Path of the CNN weights shipped inside the package."""
-    return Path(str(resources.files("qexplore.models").joinpath("weights", DEFAULT_WEIGHTS)))
+def default_weights_path(name: str = "pretrain") -> Path:
+    """Path of CNN weights shipped inside the package (a :data:`SHIPPED_WEIGHTS` name)."""
+    return Path(str(resources.files("qexplore.models").joinpath("weights",
+                                                                SHIPPED_WEIGHTS[name])))
 
 
 def load_cnn(path: str | Path | None = None) -> tuple[DepthCNN, dict[str, Any]]:
-    """Load a CNN saved by :func:`save_cnn` (``None``: the shipped default weights).
+    """Load a CNN saved by :func:`save_cnn`.
+
+    Args:
+        path: A weights file, the name of shipped weights (:data:`SHIPPED_WEIGHTS`) or
+            ``None`` for the shipped default (``pretrain``).
 
     Returns:
         The network (in eval mode) and its metadata.
@@ -114,9 +123,13 @@ def load_cnn(path: str | Path | None = None) -> tuple[DepthCNN, dict[str, Any]]:
         ValueError: If the file is missing, not a qexplore CNN file, truncated or corrupt, of
             another format version, or its weights do not fit its architecture.
     """
-    path = Path(path) if path is not None else default_weights_path()
+    if path is None or str(path) in SHIPPED_WEIGHTS:
+        path = default_weights_path(str(path or "pretrain"))
+        hint = " Run `qexplore pretrain` to make it (see the README)."
+    else:
+        path = Path(path)
+        hint = f" Give a file from `qexplore pretrain` or a shipped name {list(SHIPPED_WEIGHTS)}."
     if not path.is_file():
-        hint = " Run `qexplore pretrain` to make it." if path == default_weights_path() else ""
         raise ValueError(f"CNN weights file {str(path)!r} does not exist.{hint}")
     payload = load_versioned(path, FORMAT, FORMAT_VERSION, "depth-CNN file",
                              "Make one with `qexplore pretrain`.")

@@ -48,7 +48,9 @@ class EnvSection:
         max_episode_steps: Truncation of training episodes.
         start_jitter_xy: Start position jitter in metres.
         start_jitter_yaw: Start heading jitter in radians.
-        cnn_weights: CNN weights file; ``None`` for the shipped weights.
+        cnn_weights: CNN weights file, or the name of weights shipped in the package
+            (``pretrain``, ``procedural``: ``qexplore.models.SHIPPED_WEIGHTS``); ``None``
+            for ``pretrain``.
         renderer: ``tiny`` (CPU, everywhere), ``egl`` (GPU, error if it does not load) or
             ``auto`` (EGL when it loads, else tiny). Images differ slightly between them.
         reward: ``paper`` (+1 per step) or ``progress`` (motion along the corridor); test

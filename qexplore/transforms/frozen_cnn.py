@@ -21,8 +21,9 @@ class FrozenCNNFeatures(Transform):
     batched forward pass covers any leading batch dimensions; ``.to(device)`` moves it.
 
     Args:
-        weights: A weights file from ``qexplore pretrain``, a :class:`DepthCNN`, or ``None``
-            for the weights shipped with qexplore.
+        weights: A weights file from ``qexplore pretrain``, a :class:`DepthCNN`, the name
+            of weights shipped with qexplore (``"pretrain"``, ``"procedural"``) or ``None``
+            for ``"pretrain"``.
         in_keys: Depth key(s) read (default ``["depth"]``), shape (..., 1, 120, 160).
         out_keys: Feature key(s) written (default ``["features"]``).
         flatten: Write (..., 19200) vectors instead of (..., 64, 15, 20) maps.

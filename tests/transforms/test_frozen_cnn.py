@@ -4,7 +4,7 @@ from tensordict import TensorDict
 from torchrl.envs import Compose, TransformedEnv, check_env_specs
 
 from qexplore.envs import CorridorEnv
-from qexplore.models import DepthCNN, default_weights_path, load_cnn, save_cnn
+from qexplore.models import SHIPPED_WEIGHTS, DepthCNN, default_weights_path, load_cnn, save_cnn
 from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
 
 
@@ -14,6 +14,27 @@ def test_shipped_weights_load_and_are_small():
     cnn, meta = load_cnn()
     assert meta["report"]["heldout_accuracy"] >= 0.9
     assert cnn.feature_shape == (64, 15, 20)
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED_WEIGHTS))
+def test_shipped_weights_load_by_name_and_record_their_training_worlds(name):
+    cnn, meta = load_cnn(name)
+    path = default_weights_path(name)
+    assert path.stat().st_size <= 2 * 1024 * 1024
+    # Held-out frames of the procedural mix hold more junctions and corners: 89.3 % measured.
+    assert meta["report"]["heldout_accuracy"] >= (0.9 if name == "pretrain" else 0.85)
+    worlds = list(meta["dataset"]["collect"]["worlds"])
+    assert worlds == (["pretrain", "junctions"] if name == "pretrain"
+                      else ["pretrain", "junctions", "procedural"])
+    by_path, _ = load_cnn(path)
+    assert all(torch.equal(a, b) for a, b in zip(cnn.state_dict().values(),
+                                                 by_path.state_dict().values()))
+    assert FrozenCNNFeatures(name).meta == meta
+
+
+def test_unknown_weights_name_lists_the_shipped_ones():
+    with pytest.raises(ValueError, match="shipped name.*procedural"):
+        load_cnn("no_such_weights")
 
 
 def test_full_pipeline_on_the_corridor_env():
