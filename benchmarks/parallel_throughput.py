@@ -9,6 +9,9 @@ Two tables, every figure measured in this run, rounds interleaved and the best r
    and epsilon-greedy exploration, as in training (``collector.num_envs=N``).
 
 Ratios are against one worker process (``N=1 worker``) and against the in-process env.
+A third table is the machine's own ceiling: the bare simulator (``CorridorSim.step``: physics +
+160 x 120 render, no TorchRL, no CNN, no communication) in N independent processes started
+together; no N-worker figure above can scale better than it.
 ``N=2, busy-wait`` is TorchRL's ``ParallelEnv`` waiting as it does, whose main process spins
 while the workers step; the other worker rows poll every 0.1 ms (``CorridorWorkers``). Timing
 stops at the last frame counted: starting and stopping worker processes is not timed.
@@ -19,6 +22,8 @@ stops at the last frame counted: starting and stopping worker processes is not t
 from __future__ import annotations
 
 import argparse
+import multiprocessing
+import multiprocessing.synchronize
 import os
 import platform
 import time
@@ -28,6 +33,8 @@ from tensordict.nn import TensorDictSequential
 from torchrl.collectors import Collector
 from torchrl.modules import EGreedyModule
 
+from qexplore.envs.config import CorridorConfig
+from qexplore.envs.core import CorridorSim
 from qexplore.models import make_qvalue_actor
 from qexplore.trainers.config import EnvSection
 from qexplore.trainers.envs import POLL_INTERVAL, CorridorWorkers, make_training_env
@@ -70,6 +77,34 @@ def collector_rate(num_envs: int, in_workers: bool, frames: int) -> float:
     return collected / elapsed
 
 
+def _bare_sim_steps(frames: int, barrier: multiprocessing.synchronize.Barrier,
+                    rates: multiprocessing.Queue) -> None:
+    sim = CorridorSim("circular", CorridorConfig(width=160, height=120, max_episode_steps=200))
+    sim.reset()
+    sim.step(1)  # warm-up: the first render is not timed
+    barrier.wait()  # all processes step at the same time
+    start = time.perf_counter()
+    for i in range(frames):
+        if sim.step((0, 1, 1, 2)[i % 4]).terminated:
+            sim.reset()
+    rates.put(frames / (time.perf_counter() - start))
+    sim.close()
+
+
+def bare_sim_rate(processes: int, frames: int) -> float:
+    """Total steps/s of ``processes`` independent bare simulators stepping at once."""
+    context = multiprocessing.get_context("spawn")
+    barrier, rates = context.Barrier(processes), context.Queue()
+    workers = [context.Process(target=_bare_sim_steps, args=(frames, barrier, rates))
+               for _ in range(processes)]
+    for worker in workers:
+        worker.start()
+    total = sum(rates.get() for _ in workers)
+    for worker in workers:
+        worker.join()
+    return total
+
+
 def table(title: str, rates: dict[str, float]) -> None:
     one = rates["N=1 worker"]
     inproc = rates["in process"]
@@ -100,6 +135,14 @@ def main() -> None:
                 CorridorWorkers.poll_interval = None if busy_wait else POLL_INTERVAL
                 best[name] = max(best[name], measure(n, in_workers, args.frames))
         table(title, best)
+    ceiling = dict.fromkeys(sorted({1, *args.workers}), 0.0)
+    for _ in range(args.rounds):
+        for n in ceiling:
+            ceiling[n] = max(ceiling[n], bare_sim_rate(n, args.frames))
+    print("\nmachine ceiling: bare simulators in N independent processes, steps/s in all")
+    print(f"| {'processes':>9} | {'steps/s':>8} | {'vs 1':>5} |\n|{'-' * 11}|{'-' * 10}|{'-' * 7}|")
+    for n, rate in ceiling.items():
+        print(f"| {n:>9} | {rate:8.1f} | {rate / ceiling[1]:5.2f} |")
 
 
 if __name__ == "__main__":
