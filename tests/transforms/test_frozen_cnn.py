@@ -28,7 +28,7 @@ def test_shipped_weights_load_by_name_and_record_their_training_worlds(name):
                       else ["pretrain", "junctions", "procedural"])
     by_path, _ = load_cnn(path)
     assert all(torch.equal(a, b) for a, b in zip(cnn.state_dict().values(),
-                                                 by_path.state_dict().values()))
+                                                 by_path.state_dict().values(), strict=True))
     assert FrozenCNNFeatures(name).meta == meta
 
 
