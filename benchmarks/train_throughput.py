@@ -4,7 +4,8 @@ Parts, each timed on its own in this run: one env step (physics + 160 x 120 rend
 CorridorEnv), one FrozenCNNFeatures forward (batch 1), one DQNLoss gradient step (batch 32 from a
 full buffer). The bound is 1 / (sum of the three); the loop is `qexplore.trainers.dqn.train` with
 Algorithm 1's one step and one update per iteration (evaluation pushed to the end). Also prints
-the process's peak RSS.
+where the loop's time goes, each part timed inside the loop itself (so the gap between the
+loop and the bound is itemised), and the process's peak RSS.
 
     python benchmarks/train_throughput.py [--iterations 1500]
 """
@@ -12,17 +13,24 @@ the process's peak RSS.
 from __future__ import annotations
 
 import argparse
+import collections
+import functools
 import resource
 import tempfile
 import time
+from collections.abc import Callable
 
 import torch
 from tensordict import TensorDict
+from torchrl.data import TensorDictReplayBuffer
+from torchrl.modules import EGreedyModule, QValueActor
 
+import qexplore.trainers.dqn as dqn
 from qexplore.envs import CorridorEnv
+from qexplore.envs.core import CorridorSim
 from qexplore.models import make_qvalue_actor
 from qexplore.trainers.config import load_config
-from qexplore.trainers.dqn import make_loss, make_optimizer, train
+from qexplore.trainers.dqn import make_loss, make_optimizer
 from qexplore.trainers.envs import make_env
 from qexplore.transforms import FrozenCNNFeatures
 
@@ -33,6 +41,35 @@ def per_call(fn, repeats: int) -> float:
     for _ in range(repeats):
         fn()
     return (time.perf_counter() - start) / repeats
+
+
+class LoopClock:
+    """Seconds spent in named calls during the loop; a Q-network call inside a gradient step
+    counts as the gradient step's. Counting starts with the first iteration's replay write
+    (set-up, such as sampling the Q-value test states, is not part of the loop)."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = collections.defaultdict(float)
+        self._in_update = False
+        self.armed = False
+
+    def wrap(self, owner: object, attribute: str, name: str) -> None:
+        original: Callable = getattr(owner, attribute)
+
+        @functools.wraps(original)
+        def timed(*args, **kwargs):
+            self.armed |= name == "replay extend"
+            if not self.armed or (name == "policy forward" and self._in_update):
+                return original(*args, **kwargs)
+            self._in_update |= name == "gradient step"
+            start = time.perf_counter()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                self.seconds[name] += time.perf_counter() - start
+                self._in_update &= name != "gradient step"
+
+        setattr(owner, attribute, timed)
 
 
 def main() -> None:
@@ -75,8 +112,19 @@ def main() -> None:
     t_grad = per_call(grad_step, 200)
     bound = 1 / (t_env + t_feat + t_grad)
 
+    clock = LoopClock()
+    for owner, attribute, name in (
+            (CorridorSim, "step", "simulator step (physics + render)"),
+            (FrozenCNNFeatures, "_apply_transform", "FrozenCNNFeatures"),
+            (dqn, "_update", "gradient step"),
+            (QValueActor, "forward", "policy forward"),
+            (EGreedyModule, "forward", "epsilon-greedy"),
+            (TensorDictReplayBuffer, "extend", "replay extend"),
+            (TensorDictReplayBuffer, "sample", "replay sample"),
+            (dqn, "save", "resume point (written once, at the end)")):
+        clock.wrap(owner, attribute, name)
     with tempfile.TemporaryDirectory() as folder:
-        summary = train(config, f"{folder}/run", "paper", progress=False)
+        summary = dqn.train(config, f"{folder}/run", "paper", progress=False)
     loop = n / summary["wall_time_s"]
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"torch threads {torch.get_num_threads()}, {n} iterations, paper preset on circular")
@@ -85,6 +133,13 @@ def main() -> None:
     print(f"| FrozenCNNFeatures, batch 1 | {1000 * t_feat:.2f} |")
     print(f"| DQN gradient step, batch 32 | {1000 * t_grad:.2f} |")
     print(f"\nbound {bound:.1f} it/s; real loop {loop:.1f} it/s; ratio {loop / bound:.2f}")
+    print("\nwhere the loop's time goes (ms per iteration, timed inside the loop)")
+    print("| part | ms |\n|---|---:|")
+    for name, seconds in clock.seconds.items():
+        print(f"| {name} | {1000 * seconds / n:.2f} |")
+    rest = summary["wall_time_s"] - sum(clock.seconds.values())
+    print(f"| everything else (collector, TorchRL env, loop) | {1000 * rest / n:.2f} |")
+    print(f"| total | {1000 * summary['wall_time_s'] / n:.2f} |")
     print(f"peak RSS {peak:.0f} MB (replay buffer holds at most {min(n, 5000)} transitions)")
 
 
