@@ -21,12 +21,11 @@ from qexplore.envs.config import INVALID_DEPTH
 CLASSES = ("left", "straight", "right")
 FORMAT = "qexplore-depth-cnn"
 FORMAT_VERSION = 1
-#: The CNN shipped with the package, made by ``qexplore pretrain`` with the default config.
-DEFAULT_WEIGHTS = "depth_cnn.pt"
 #: Every CNN shipped with the package, by the name ``load_cnn`` and ``env.cnn_weights`` take:
-#: ``pretrain`` (the paper's stage 1: the pre-training loop and the junctions grid) and
-#: ``procedural`` (the same plus procedural training corridors; see docs/beyond.md).
-SHIPPED_WEIGHTS = {"pretrain": DEFAULT_WEIGHTS, "procedural": "depth_cnn_procedural.pt"}
+#: ``pretrain`` (the default, made by ``qexplore pretrain`` with the default config: the
+#: pre-training loop and the junctions grid) and ``procedural`` (the same plus procedural
+#: training corridors; see the README).
+SHIPPED_WEIGHTS = {"pretrain": "depth_cnn.pt", "procedural": "depth_cnn_procedural.pt"}
 
 
 class DepthCNN(nn.Module):

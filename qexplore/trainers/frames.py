@@ -91,7 +91,7 @@ class SharedFrames(Transform):
         # ring in one write: per-transition tensor ops cost more than the copy (one env step
         # per iteration extends with a single transition).
         last_next, starts = self.last_next.tolist(), self.starts_episode.tolist()
-        written = int(self.written)
+        first = written = int(self.written)
         sources: list[torch.Tensor] = []
         obs_numbers = [[0] * steps for _ in range(streams)]
         next_numbers = [[0] * steps for _ in range(streams)]
@@ -112,7 +112,7 @@ class SharedFrames(Transform):
                     sources.append(next_observations[s, step])
                 last_next[s], starts[s] = next_numbers[s][step], done[s][step]
         if sources:
-            numbers = torch.arange(int(self.written), written)
+            numbers = torch.arange(first, written)
             slots = numbers % self.capacity
             self.frames.index_copy_(0, slots, torch.stack(sources).to(self.frames.dtype))
             self.slot_frame[slots] = numbers
