@@ -7,7 +7,7 @@ Algorithm 1's one step and one update per iteration (evaluation pushed to the en
 where the loop's time goes, each part timed inside the loop itself (so the gap between the
 loop and the bound is itemised), and the process's peak RSS.
 
-    python benchmarks/train_throughput.py [--iterations 1500]
+    python benchmarks/train_throughput.py [--iterations 1500] [--preset paper|tuned]
 """
 
 from __future__ import annotations
@@ -75,12 +75,14 @@ class LoopClock:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--iterations", type=int, default=1500)
+    parser.add_argument("--preset", choices=["paper", "tuned"], default="paper",
+                        help="paper: Table II (SGD); tuned: configs/tuned.yaml (Adam)")
     args = parser.parse_args()
     n = args.iterations
     overrides = [f"collector.iterations={n}", f"eval.checkpoint_interval={n}",
                  f"eval.test_interval={n}", "eval.test_episodes=1", "eval.test_max_steps=1",
                  "eval.qvalue_states=1", "env.world=circular", "env.max_episode_steps=200"]
-    config, _ = load_config("paper", overrides)
+    config, _ = load_config(args.preset, overrides)
 
     env = CorridorEnv("circular", width=160, height=120, max_episode_steps=None)
     td = env.reset().set("action", torch.tensor(1))
@@ -124,10 +126,11 @@ def main() -> None:
             (dqn, "save", "resume point (written once, at the end)")):
         clock.wrap(owner, attribute, name)
     with tempfile.TemporaryDirectory() as folder:
-        summary = dqn.train(config, f"{folder}/run", "paper", progress=False)
+        summary = dqn.train(config, f"{folder}/run", args.preset, progress=False)
     loop = n / summary["wall_time_s"]
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"torch threads {torch.get_num_threads()}, {n} iterations, paper preset on circular")
+    print(f"torch threads {torch.get_num_threads()}, {n} iterations, {args.preset} preset "
+          f"({config.optim.optimizer}) on circular")
     print("| part | ms |\n|---|---:|")
     print(f"| env step (physics + 160x120 render) | {1000 * t_env:.2f} |")
     print(f"| FrozenCNNFeatures, batch 1 | {1000 * t_feat:.2f} |")
