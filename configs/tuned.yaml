@@ -34,6 +34,7 @@ loss:
   target_update: none
 eval:
   checkpoint_interval: 300
+  resume_interval: 1000
   test_interval: 1000
   test_episodes: 5
   test_max_steps: 1000

@@ -274,7 +274,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     command = "qexplore compare " + " ".join(sys.argv[2:] if args.argv is None else args.argv)
     table = compare(args.out, args.runs, args.plan, args.worlds, args.noise, args.episodes,
-                    args.max_steps, args.workers, progress=not args.quiet, command=command)
+                    args.max_steps, args.workers, progress=not args.quiet, command=command,
+                    checkpoint=args.checkpoint)
     print(table.read_text())
     print(f"{table}, {table.with_suffix('.png')}, {table.with_suffix('.json')}")
     return 0
@@ -392,6 +393,9 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--episodes", type=int, default=2, help="episodes per policy and world")
     cp.add_argument("--max-steps", type=int, default=1000, help="step cap per episode")
     cp.add_argument("--workers", type=int, default=1, help="processes at a time")
+    cp.add_argument("--checkpoint", default="final", choices=["final", "best"],
+                    help="each run's newest checkpoint, or its best test round's (procedural "
+                    "runs test on validation networks, never on the held-out ones)")
     cp.add_argument("--out", default="runs/compare", help="output folder")
     cp.add_argument("--quiet", action="store_true", help="no progress bars")
     cp.set_defaults(func=cmd_compare)

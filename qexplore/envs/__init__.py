@@ -9,6 +9,7 @@ from qexplore.envs.torchrl_env import CorridorEnv
 from qexplore.envs.worlds import (
     BUILTIN_WORLDS,
     HELDOUT_SEED_START,
+    VALIDATION_SEED_START,
     Box,
     ProceduralCorridors,
     World,
@@ -34,6 +35,7 @@ __all__ = [
     "ProceduralCorridors",
     "StepResult",
     "TerminationCause",
+    "VALIDATION_SEED_START",
     "World",
     "heldout_worlds",
     "load_map",

@@ -332,6 +332,10 @@ def procedural_world(seed: int, **kwargs: object) -> World:
 
 #: Generator seeds from here on are never drawn for training: the held-out test corridors.
 HELDOUT_SEED_START = 1_000_000
+#: Seeds from here on: the validation corridors that a run's own test rounds drive (to watch
+#: it learn and pick its best checkpoint), never drawn for training and never held out.
+VALIDATION_SEED_START = 2_000_000
+SPLIT_SEED_START = {"heldout": HELDOUT_SEED_START, "validation": VALIDATION_SEED_START}
 
 
 @dataclass(frozen=True)
@@ -342,15 +346,17 @@ class ProceduralCorridors:
     ``train`` split draws generator seeds below :data:`HELDOUT_SEED_START` with the
     simulator's own generator; the ``heldout`` split goes through the seeds
     ``HELDOUT_SEED_START + k`` for ``k`` in ``range(heldout_count)`` in order, so that tests
-    never see a training corridor and are the same for every run.
+    never see a training corridor and are the same for every run. The ``validation`` split
+    does the same from :data:`VALIDATION_SEED_START`: the networks a run's own test rounds
+    drive, so that choosing its best checkpoint never looks at the held-out ones.
 
     Attributes:
-        split: ``"train"`` or ``"heldout"``.
+        split: ``"train"``, ``"heldout"`` or ``"validation"``.
         new_world_every: Episodes in each network before the next one is drawn.
         width_range: (min, max) corridor width in metres, per corridor.
         nodes: Lattice size (columns, rows): the number of turns and junctions grows with it.
         extra_edge_prob: Probability of each extra lattice edge (loops and junctions).
-        heldout_count: Held-out networks the ``heldout`` split cycles through.
+        heldout_count: Networks the ``heldout`` or ``validation`` split cycles through.
     """
 
     split: str = "train"
@@ -361,8 +367,9 @@ class ProceduralCorridors:
     heldout_count: int = 20
 
     def __post_init__(self) -> None:
-        if self.split not in ("train", "heldout"):
-            raise ValueError(f"split must be 'train' or 'heldout', got {self.split!r}.")
+        if self.split not in ("train", *SPLIT_SEED_START):
+            raise ValueError(f"split must be one of {['train', *SPLIT_SEED_START]}, got "
+                             f"{self.split!r}.")
         if self.new_world_every < 1 or self.heldout_count < 1:
             raise ValueError("new_world_every and heldout_count must be >= 1, got "
                              f"{self.new_world_every} and {self.heldout_count}.")
@@ -370,13 +377,13 @@ class ProceduralCorridors:
 
     @property
     def name(self) -> str:
-        """``procedural`` or ``procedural:heldout``, as the split is named in configs."""
-        return "procedural" if self.split == "train" else "procedural:heldout"
+        """``procedural``, ``procedural:heldout`` or ``procedural:validation``."""
+        return "procedural" if self.split == "train" else f"procedural:{self.split}"
 
     def draw_seed(self, worlds_drawn: int, rng: np.random.Generator) -> int:
         """The generator seed of the ``worlds_drawn``-th network of a simulator."""
-        if self.split == "heldout":
-            return HELDOUT_SEED_START + worlds_drawn % self.heldout_count
+        if self.split != "train":
+            return SPLIT_SEED_START[self.split] + worlds_drawn % self.heldout_count
         return int(rng.integers(HELDOUT_SEED_START))
 
     def world(self, seed: int) -> World:
@@ -402,14 +409,16 @@ def resolve_source(world: str | Path | World | ProceduralCorridors
                    ) -> World | ProceduralCorridors:
     """Like :func:`resolve_world`, and also the procedural distributions.
 
-    ``"procedural"`` is a new training network every episode and ``"procedural:heldout"``
-    the held-out networks in turn, as :class:`ProceduralCorridors` with the default
-    generator settings.
+    ``"procedural"`` is a new training network every episode, ``"procedural:heldout"`` and
+    ``"procedural:validation"`` the held-out or validation networks in turn, as
+    :class:`ProceduralCorridors` with the default generator settings.
     """
     if isinstance(world, ProceduralCorridors):
         return world
-    if str(world) in ("procedural", "procedural:heldout"):
-        return ProceduralCorridors(split="train" if str(world) == "procedural" else "heldout")
+    if str(world) == "procedural":
+        return ProceduralCorridors()
+    if str(world).removeprefix("procedural:") in SPLIT_SEED_START:
+        return ProceduralCorridors(split=str(world).removeprefix("procedural:"))
     return resolve_world(world)
 
 
@@ -434,8 +443,8 @@ def resolve_world(world: str | Path | World) -> World:
         return BUILTIN_WORLDS[text]()
     if text.startswith("procedural:"):
         seed = text.partition(":")[2]
-        if seed == "heldout":
-            raise ValueError("'procedural:heldout' is a set of worlds, not one world; use "
+        if seed in SPLIT_SEED_START:
+            raise ValueError(f"{text!r} is a set of worlds, not one world; use "
                              "'procedural:<seed>' for one network.")
         if not seed.isdigit():
             raise ValueError(f"Procedural worlds are named 'procedural:<seed>' with a "

@@ -4,7 +4,9 @@ A comparison is a set of policies, each a label with one trained run per seed, e
 a set of worlds with clean and with noisy depth (``DepthNoise`` at its default strength).
 Policies come from run folders that exist (``--runs``) or from a plan file that says how to
 train them (``--plan``, see ``configs/plans/compare.yaml``); planned runs that are missing are
-trained first, several at a time, and finished ones are reused.
+trained first, several at a time, and finished ones are reused. Each run is evaluated with
+its newest checkpoint, or with ``checkpoint="best"`` (``--checkpoint best``) with that of its
+best test round.
 
 Every episode is scored with the paper's reward and measured in what a user of an explorer
 cares about: steps before a collision (capped), whether it collided, the distance driven
@@ -45,13 +47,33 @@ COVERAGE_CELL = 0.5
 NOISE_MODES = ("clean", "noisy", "both")
 
 
+#: Which checkpoint of a run is evaluated: its newest, or that of its best test round.
+CHECKPOINTS = ("final", "best")
+
+
 @dataclass(frozen=True)
 class Policy:
-    """One trained run of a policy: its label, seed and run folder."""
+    """One trained run of a policy: its label, seed, run folder and which checkpoint.
+
+    ``checkpoint="best"`` takes the weights of the run's best test round
+    (:func:`~qexplore.trainers.report.best_checkpoint`). A run trained on procedural
+    corridors tests on validation networks, so choosing among its checkpoints never looks at
+    the held-out networks it is compared on; a run trained in one world tests in that world.
+    """
 
     label: str
     seed: int
     run_dir: Path
+    checkpoint: str = "final"
+
+    def checkpoint_path(self) -> Path:
+        """The checkpoint file evaluated."""
+        from qexplore.trainers.dqn import find_checkpoint
+        from qexplore.trainers.report import best_checkpoint
+
+        if self.checkpoint == "best":
+            return best_checkpoint(self.run_dir)[0]
+        return find_checkpoint(self.run_dir)[0]
 
 
 @dataclass(frozen=True)
@@ -68,6 +90,7 @@ class EpisodeResult:
     score: float
     distance_m: float
     coverage_m2: float
+    checkpoint: str = ""
 
 
 def world_groups(tokens: Sequence[str]) -> dict[str, list[str]]:
@@ -105,11 +128,13 @@ def label_of(run_dir: Path) -> tuple[str, int]:
     return run_dir.name, load_config(run_dir / "config.yaml")[0].seed
 
 
-def policies_from_runs(run_dirs: Sequence[str | Path]) -> list[Policy]:
+def policies_from_runs(run_dirs: Sequence[str | Path], checkpoint: str = "final"
+                       ) -> list[Policy]:
     """Policies of existing run folders, labelled by their names without ``_seedN``.
 
     Raises:
-        ValueError: If a folder has no checkpoint or config.
+        ValueError: If a folder has no checkpoint or config, or (``checkpoint="best"``) no
+            finished test rounds.
     """
     policies = []
     for run in map(Path, run_dirs):
@@ -117,7 +142,7 @@ def policies_from_runs(run_dirs: Sequence[str | Path]) -> list[Policy]:
             raise ValueError(f"{run} is not a trained run folder (config.yaml and "
                              "checkpoints/iter_*.pt needed).")
         label, seed = label_of(run)
-        policies.append(Policy(label, seed, run))
+        policies.append(Policy(label, seed, run, checkpoint))
     return policies
 
 
@@ -185,9 +210,7 @@ def _evaluate_one(policy: Policy, world: str, group: str, noisy: bool, episodes:
     size, modification time) and every evaluation setting, so a comparison run again, or
     with a policy added, only drives what changed.
     """
-    from qexplore.trainers.dqn import find_checkpoint
-
-    checkpoint, _ = find_checkpoint(policy.run_dir)
+    checkpoint = policy.checkpoint_path()
     stat = checkpoint.stat()
     key = [checkpoint.name, stat.st_size, stat.st_mtime_ns, world, noisy, episodes, max_steps,
            seed, list(jitter)]
@@ -200,7 +223,7 @@ def _evaluate_one(policy: Policy, world: str, group: str, noisy: bool, episodes:
             saved = json.loads(cached.read_text())
             if saved.get("key") == key:
                 return [EpisodeResult(**{**r, "group": group}) for r in saved["episodes"]]
-    results = _drive(policy, world, group, noisy, episodes, max_steps, seed, jitter)
+    results = _drive(policy, checkpoint, world, group, noisy, episodes, max_steps, seed, jitter)
     if cached is not None:
         cached.parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(cached) as partial:
@@ -208,12 +231,13 @@ def _evaluate_one(policy: Policy, world: str, group: str, noisy: bool, episodes:
     return results
 
 
-def _drive(policy: Policy, world: str, group: str, noisy: bool, episodes: int, max_steps: int,
-           seed: int, jitter: tuple[float, float]) -> list[EpisodeResult]:
+def _drive(policy: Policy, checkpoint: Path, world: str, group: str, noisy: bool,
+           episodes: int, max_steps: int, seed: int, jitter: tuple[float, float]
+           ) -> list[EpisodeResult]:
     from qexplore.trainers.dqn import load_run, run_episodes
 
     torch.set_num_threads(1)
-    _, _, env, actor = load_run(policy.run_dir, seed, max_steps, world=world, noise=noisy,
+    _, _, env, actor = load_run(checkpoint, seed, max_steps, world=world, noise=noisy,
                                 start_jitter_xy=jitter[0], start_jitter_yaw=jitter[1])
     try:
         driven = run_episodes(actor, env, episodes, max_steps)
@@ -226,7 +250,7 @@ def _drive(policy: Policy, world: str, group: str, noisy: bool, episodes: int, m
         results.append(EpisodeResult(
             policy.label, policy.seed, world, group, noisy, e.steps, e.cause != 0, e.score,
             round(float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()), 3),
-            len(cells) * COVERAGE_CELL ** 2))
+            len(cells) * COVERAGE_CELL ** 2, checkpoint.name))
     return results
 
 
@@ -334,10 +358,12 @@ def write_report(results: Sequence[EpisodeResult], out: Path, command: str,
 def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path | None = None,
             worlds: Sequence[str] = (), noise: str = "both", episodes: int = 2,
             max_steps: int = 1000, workers: int = 1, progress: bool = True,
-            command: str = "qexplore compare") -> Path:
+            command: str = "qexplore compare", checkpoint: str = "final") -> Path:
     """Train what a plan is missing, evaluate every policy and write the report.
 
     Everything (plan, configs, worlds, run folders) is checked before any training.
+    ``checkpoint`` picks each run's evaluated weights (:data:`CHECKPOINTS`, see
+    :class:`Policy`).
 
     Returns:
         The path of ``compare.md``.
@@ -347,11 +373,16 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     groups = world_groups(list(worlds) or plan_worlds)
     if noise not in NOISE_MODES:
         raise ValueError(f"noise must be one of {list(NOISE_MODES)}, got {noise!r}.")
-    existing = policies_from_runs(runs)
+    if checkpoint not in CHECKPOINTS:
+        raise ValueError(f"checkpoint must be one of {list(CHECKPOINTS)}, got {checkpoint!r}.")
+    existing = policies_from_runs(runs, checkpoint)
+    for policy in existing:
+        policy.checkpoint_path()  # a run without test rounds fails here, before any work
     start = time.perf_counter()
     if jobs:
         train_jobs(jobs, workers, progress=progress)
-    policies = [*(Policy(label_of(j.run_dir)[0], j.seed, j.run_dir) for j in jobs), *existing]
+    policies = [*(Policy(label_of(j.run_dir)[0], j.seed, j.run_dir, checkpoint) for j in jobs),
+                *existing]
     results = evaluate(policies, groups, noise, episodes, max_steps, workers=workers,
                        progress=progress, cache_dir=out / "episodes")
     return write_report(results, out, command, time.perf_counter() - start)

@@ -104,17 +104,29 @@ class EnvSection:
         for name in ("start_jitter_xy", "start_jitter_yaw"):
             _check(getattr(self, name) >= 0, f"env.{name}", getattr(self, name), "must be >= 0")
 
-    def procedural(self, split: str = "train") -> ProceduralCorridors:
-        """The procedural distribution these settings describe."""
+    def procedural(self, split: str = "train", networks: int = 20) -> ProceduralCorridors:
+        """The procedural distribution these settings describe.
+
+        Args:
+            split: ``train``, ``heldout`` or ``validation``.
+            networks: How many networks the ``heldout`` or ``validation`` split cycles through.
+        """
         low, high = self.procedural_widths
         columns, rows = self.procedural_nodes
         return ProceduralCorridors(split, self.new_world_every, (low, high), (columns, rows),
-                                   self.procedural_extra_edges)
+                                   self.procedural_extra_edges, heldout_count=networks)
 
-    def world_source(self, test: bool = False) -> str | ProceduralCorridors:
-        """What the simulator is given: the world, or the train or held-out distribution."""
+    def world_source(self, test_networks: int = 0) -> str | ProceduralCorridors:
+        """What the simulator is given: the world, or a procedural distribution.
+
+        Args:
+            test_networks: 0 for training; else a run's test rounds, which with
+                ``world=procedural`` cycle through this many validation networks (as many
+                as episodes per round: every round drives the same ones).
+        """
         if self.world == "procedural":
-            return self.procedural("heldout" if test else "train")
+            return (self.procedural("validation", test_networks) if test_networks
+                    else self.procedural())
         return self.world
 
 
@@ -332,6 +344,10 @@ class EvalSection:
 
     Attributes:
         checkpoint_interval: Iterations between checkpoints and test-set Q-values (paper: 300).
+        resume_interval: Iterations between resume points (``<run>/resume/``). Each holds the
+            whole replay buffer (about 200 MB for the paper preset), so they are rarer than
+            the weight checkpoints; a stop by Ctrl-C or SIGTERM writes one at once, only a
+            hard kill loses the iterations since the last one.
         test_interval: Iterations between greedy test episodes (paper: 1000).
         test_episodes: Test episodes each time (paper: 5).
         test_max_steps: Step cap of a test episode.
@@ -342,6 +358,7 @@ class EvalSection:
     """
 
     checkpoint_interval: int = 300
+    resume_interval: int = 1000
     test_interval: int = 1000
     test_episodes: int = 5
     test_max_steps: int = 1000
@@ -350,7 +367,7 @@ class EvalSection:
     start_jitter_yaw: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("checkpoint_interval", "test_interval", "test_episodes",
+        for name in ("checkpoint_interval", "resume_interval", "test_interval", "test_episodes",
                      "test_max_steps", "qvalue_states"):
             _check(getattr(self, name) >= 1, f"eval.{name}", getattr(self, name),
                    "must be >= 1")

@@ -186,10 +186,10 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     The folder gets ``config.yaml``, CSV scalars (``scalars/loss.csv`` every iteration,
     ``scalars/q_left.csv`` etc. at each checkpoint, ``scalars/test_score.csv`` at each test),
     ``checkpoints/iter_XXXXXX.pt`` (Q-network weights) every ``eval.checkpoint_interval``
-    iterations and at each test, ``resume/`` (the two newest resume points, see
-    :mod:`qexplore.trainers.checkpoint`), ``tests.json`` (every test episode) and
-    ``summary.json``. SIGINT or SIGTERM stop the run at the end of the current iteration,
-    after saving a resume point.
+    iterations and at each test, ``resume/`` (the two newest resume points, written every
+    ``eval.resume_interval`` iterations, see :mod:`qexplore.trainers.checkpoint`),
+    ``tests.json`` (every test episode) and ``summary.json``. SIGINT or SIGTERM stop the run
+    at the end of the current iteration, after saving a resume point.
 
     Args:
         config: The run's config.
@@ -218,7 +218,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     test_env = make_env(dataclasses.replace(config.env, start_jitter_xy=config.eval.start_jitter_xy,
                                             start_jitter_yaw=config.eval.start_jitter_yaw),
                         config.seed + 1, max_episode_steps=config.eval.test_max_steps,
-                        model=config.model, test=True)
+                        model=config.model, test_networks=config.eval.test_episodes)
     key = config.model.observation_key
     if resume:
         test_states = torch.load(run_dir / "qvalue_states.pt", weights_only=True)
@@ -249,7 +249,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                       simulators=SimulatorState(collector if env is not None else None, envs))
     if updater is not None:
         components["target_updater"] = updater
-    checkpointer = make_checkpointer(run_dir, config.eval.checkpoint_interval, resume,
+    checkpointer = make_checkpointer(run_dir, config.eval.resume_interval, resume,
                                      **components)
     if resume:
         restore(checkpointer)

@@ -162,9 +162,10 @@ class CorridorPipeline(TransformedEnv):
                 if not isinstance(buffer, torch.nn.parameter.UninitializedBuffer)]
 
 
-def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None, test: bool
+def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None, test_networks: int
               ) -> CorridorEnv:
-    return CorridorEnv(env.world_source(test), width=env.camera_width, height=env.camera_height,
+    return CorridorEnv(env.world_source(test_networks), width=env.camera_width,
+                       height=env.camera_height,
                        max_episode_steps=max_episode_steps or env.max_episode_steps,
                        start_jitter_xy=env.start_jitter_xy,
                        start_jitter_yaw=env.start_jitter_yaw, renderer=env.renderer,
@@ -199,13 +200,13 @@ def make_worker_env(env: EnvSection, seed: int) -> CorridorPipeline:
     Module-level so that ``ParallelEnv`` can send it to a spawned process with
     ``functools.partial``; the PyBullet client is built inside the worker.
     """
-    return CorridorPipeline(_corridor(env, seed, None, test=False),
+    return CorridorPipeline(_corridor(env, seed, None, test_networks=0),
                             Compose(*_depth_steps(env, seed)))
 
 
 def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
              keep_depth: bool = False, device: torch.device | str = "cpu",
-             model: ModelSection | None = None, test: bool = False) -> CorridorPipeline:
+             model: ModelSection | None = None, test_networks: int = 0) -> CorridorPipeline:
     """The corridor env with the perception pipeline; raw depth is dropped after the CNN.
 
     Args:
@@ -215,10 +216,11 @@ def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
         keep_depth: Keep the downsampled depth in the output (for videos).
         device: Where the CNN runs (the simulator always runs on the CPU).
         model: The model section: what the Q-network reads (default: the paper's).
-        test: With ``env.world=procedural``, drive the held-out networks.
+        test_networks: For a run's test rounds: with ``env.world=procedural`` they cycle
+            through this many validation networks (never trained on, never held out).
     """
     steps = _observation_steps(env, model or ModelSection(), keep_depth, device)
-    return CorridorPipeline(_corridor(env, seed, max_episode_steps, test),
+    return CorridorPipeline(_corridor(env, seed, max_episode_steps, test_networks),
                             Compose(*_depth_steps(env, seed), *steps))
 
 

@@ -11,11 +11,13 @@ from qexplore.envs.core import CorridorSim
 from qexplore.envs.rewards import WallAxes, paper_score, progress_fraction
 from qexplore.envs.worlds import (
     HELDOUT_SEED_START,
+    VALIDATION_SEED_START,
     ProceduralCorridors,
     heldout_worlds,
     resolve_source,
     resolve_world,
 )
+from qexplore.trainers.config import EnvSection
 
 SMALL = CorridorConfig(width=80, height=60)
 
@@ -105,6 +107,23 @@ def test_heldout_split_cycles_through_the_heldout_networks():
     assert names[:20] == heldout_worlds(20) and names[20:] == heldout_worlds(2)
 
 
+def test_procedural_test_rounds_drive_the_same_validation_networks():
+    # A run's test env (3 episodes a round): validation seeds, the same 3 every round.
+    source = EnvSection(world="procedural").world_source(test_networks=3)
+    sim = CorridorSim(source, SMALL)
+    try:
+        names = []
+        for _ in range(6):
+            sim.reset()
+            names.append(sim.world.name)
+    finally:
+        sim.close()
+    seeds = [int(name.split(":")[1]) for name in names]
+    assert seeds == [VALIDATION_SEED_START + k for k in (0, 1, 2, 0, 1, 2)]
+    assert not set(names) & set(heldout_worlds(20))
+    assert EnvSection(world="procedural").world_source() == ProceduralCorridors()
+
+
 def test_a_snapshot_brings_back_the_procedural_network_and_the_moment():
     sim = CorridorSim("procedural", SMALL)
     other = CorridorSim("procedural", SMALL)
@@ -128,8 +147,10 @@ def test_a_snapshot_brings_back_the_procedural_network_and_the_moment():
 def test_procedural_sources_resolve_and_bad_settings_are_clear():
     assert resolve_source("procedural") == ProceduralCorridors()
     assert resolve_source("procedural:heldout").split == "heldout"
-    with pytest.raises(ValueError, match="set of worlds"):
-        resolve_world("procedural:heldout")
+    assert resolve_source("procedural:validation").name == "procedural:validation"
+    for split in ("heldout", "validation"):
+        with pytest.raises(ValueError, match="set of worlds"):
+            resolve_world(f"procedural:{split}")
     with pytest.raises(ValueError, match="width_range"):
         ProceduralCorridors(width_range=(3.0, 3.5))
     with pytest.raises(ValueError, match="new_world_every"):

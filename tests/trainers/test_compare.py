@@ -6,7 +6,8 @@ import pytest
 import yaml
 
 from qexplore.cli import main
-from qexplore.trainers.compare import label_of, policies_from_runs, world_groups
+from qexplore.trainers.compare import Policy, label_of, policies_from_runs, world_groups
+from qexplore.trainers.report import best_checkpoint
 from tests.trainers.test_reproduce import TINY
 
 
@@ -51,6 +52,28 @@ def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path
                ["episodes"])
     # Loading the same folders as runs gives the same policy label.
     assert {p.label for p in policies_from_runs(sorted((out / "runs").iterdir()))} == {"tiny"}
+    assert {e["checkpoint"] for e in episodes} == {"iter_000040.pt"}  # the newest
+    run = out / "runs" / "tiny_seed0"
+    assert main(["compare", "--runs", str(run), "--checkpoint", "best", "--out",
+                 str(tmp_path / "best"), "--episodes", "1", "--max-steps", "15", "--quiet",
+                 "--noise", "clean", "--worlds", "straight"]) == 0
+    best = json.loads((tmp_path / "best" / "compare.json").read_text())["episodes"]
+    assert [e["checkpoint"] for e in best] == [best_checkpoint(run)[0].name]
+
+
+def test_the_best_checkpoint_is_the_best_test_rounds(tmp_path):
+    run = tmp_path / "p_seed0"
+    (run / "checkpoints").mkdir(parents=True)
+    for iteration in (20, 40):
+        (run / "checkpoints" / f"iter_{iteration:06d}.pt").write_bytes(b"")
+    rounds = [{"iteration": 20, "episodes": [{"score": 100.0}]},
+              {"iteration": 40, "episodes": [{"score": 5.0}]}]
+    (run / "tests.json").write_text(json.dumps(rounds))
+    assert Policy("p", 0, run).checkpoint_path().name == "iter_000040.pt"
+    assert Policy("p", 0, run, "best").checkpoint_path().name == "iter_000020.pt"
+    (run / "tests.json").unlink()
+    with pytest.raises(ValueError, match="no tests.json"):
+        Policy("p", 0, run, "best").checkpoint_path()
 
 
 def test_compare_refuses_a_folder_trained_with_another_config(tmp_path, capsys):

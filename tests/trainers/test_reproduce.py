@@ -9,8 +9,8 @@ from qexplore.trainers.report import best_checkpoint
 from qexplore.trainers.reproduce import plan
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
-        "eval.checkpoint_interval=20", "eval.test_interval=20", "eval.test_episodes=2",
-        "eval.test_max_steps=20", "eval.qvalue_states=8"]
+        "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.test_interval=20",
+        "eval.test_episodes=2", "eval.test_max_steps=20", "eval.qvalue_states=8"]
 
 
 def test_reproduce_writes_both_worlds_and_reuses_finished_runs(tmp_path, capsys):

@@ -1,5 +1,6 @@
 """Exact resume: a stopped run continues with the numbers of a run that never stopped."""
 
+import dataclasses
 import json
 import os
 import random
@@ -19,7 +20,8 @@ from qexplore.trainers.config import load_config
 # Every piece with state: depth noise and jittered starts (simulator and noise generators),
 # random warm-up frames, annealed exploration, Adam moments, a hard-updated double-DQN target.
 RESUMABLE = ["collector.iterations=60", "buffer.size=40", "buffer.batch_size=8",
-             "eval.checkpoint_interval=20", "eval.test_interval=30", "eval.test_episodes=2",
+             "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.test_interval=30",
+             "eval.test_episodes=2",
              "eval.test_max_steps=15", "eval.qvalue_states=8", "env.noise=true",
              "env.start_jitter_xy=0.05", "exploration.annealing_iterations=40",
              "optim.optimizer=adam", "optim.lr=1e-3", "loss.target_update=hard",
@@ -73,6 +75,24 @@ def test_crashed_run_resumes_to_identical_parameters(config, uninterrupted, tmp_
     assert resume_iteration(run) == 40
     summary = dqn.train(config, run, progress=False, resume=True)
     assert summary["iterations"] == 60
+    assert _same_run(uninterrupted, run) == (True, True, True)
+
+
+def test_resume_points_follow_their_own_interval(config, uninterrupted, tmp_path,
+                                                  monkeypatch):
+    # Weights every 20 iterations, resume points every 25: the crash at iteration 52 resumes
+    # from 50, which is no weight checkpoint, and still ends identical.
+    config = dataclasses.replace(config, eval=dataclasses.replace(config.eval,
+                                                                  resume_interval=25))
+    run = tmp_path / "run"
+    _crash_at_update(monkeypatch, call=45)
+    with pytest.raises(KeyboardInterrupt):
+        dqn.train(config, run, progress=False)
+    monkeypatch.undo()
+    assert sorted(p.name for p in (run / "resume").glob("checkpoint-*")) == [
+        "checkpoint-000000000025", "checkpoint-000000000050"]
+    assert (run / "checkpoints" / "iter_000040.pt").is_file()
+    dqn.train(config, run, progress=False, resume=True)
     assert _same_run(uninterrupted, run) == (True, True, True)
 
 
@@ -145,7 +165,8 @@ def test_sigkill_at_a_random_moment_then_resume_gives_identical_parameters(unint
 def test_sigint_stops_cleanly_and_the_cli_resumes(tmp_path):
     run = tmp_path / "runs" / "run"
     command = _train_command(tmp_path / "runs", "collector.iterations=200",
-                             "eval.test_interval=100", "eval.checkpoint_interval=50")
+                             "eval.test_interval=100", "eval.checkpoint_interval=50",
+                             "eval.resume_interval=50")
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
     _wait_for_resume_point(process, run)

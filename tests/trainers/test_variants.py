@@ -195,8 +195,9 @@ def test_two_stage_model_has_no_convolutions_to_train():
 
 
 VARIANTS = ["collector.iterations=40", "buffer.size=30", "buffer.batch_size=8",
-            "eval.checkpoint_interval=20", "eval.test_interval=20", "eval.test_episodes=2",
-            "eval.test_max_steps=15", "eval.qvalue_states=8", "optim.optimizer=adam",
+            "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.test_interval=20",
+            "eval.test_episodes=2", "eval.test_max_steps=15", "eval.qvalue_states=8",
+            "optim.optimizer=adam",
             "optim.lr=1e-3", "exploration.annealing_iterations=30", "model.dueling=true",
             "model.frame_stack=2", "loss.n_steps=3", "loss.target_update=soft",
             "loss.double_dqn=true", "buffer.prioritized=true", "env.world=procedural",
