@@ -47,3 +47,10 @@ policies:
                 loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
                 collector.iterations=9000, exploration.annealing_iterations=6000,
                 eval.test_interval=1500, env.cnn_weights=procedural]
+  procedural_cnn_val:               # procedural_cnn, tested every 500 iterations on 10 validation
+    preset: tuned                   # networks: the same training, more checkpoints to choose
+    world: procedural               # from (compare --checkpoint best)
+    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=hard,
+                loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
+                collector.iterations=9000, exploration.annealing_iterations=6000,
+                eval.test_interval=500, eval.test_episodes=10, env.cnn_weights=procedural]

@@ -143,6 +143,7 @@ def policies_from_runs(run_dirs: Sequence[str | Path], checkpoint: str = "final"
                              "checkpoints/iter_*.pt needed).")
         label, seed = label_of(run)
         policies.append(Policy(label, seed, run, checkpoint))
+        policies[-1].checkpoint_path()  # no test rounds for "best": fail before any work
     return policies
 
 
@@ -376,8 +377,6 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     if checkpoint not in CHECKPOINTS:
         raise ValueError(f"checkpoint must be one of {list(CHECKPOINTS)}, got {checkpoint!r}.")
     existing = policies_from_runs(runs, checkpoint)
-    for policy in existing:
-        policy.checkpoint_path()  # a run without test rounds fails here, before any work
     start = time.perf_counter()
     if jobs:
         train_jobs(jobs, workers, progress=progress)

@@ -95,29 +95,26 @@ def test_procedural_training_draws_a_new_unseen_network_every_n_episodes():
         sim.close()
 
 
-def test_heldout_split_cycles_through_the_heldout_networks():
-    sim = CorridorSim("procedural:heldout", SMALL)
+def _networks_drawn(source, resets):
+    sim = CorridorSim(source, SMALL)
     try:
         names = []
-        for _ in range(22):
+        for _ in range(resets):
             sim.reset()
             names.append(sim.world.name)
+        return names
     finally:
         sim.close()
+
+
+def test_heldout_split_cycles_through_the_heldout_networks():
+    names = _networks_drawn("procedural:heldout", 22)
     assert names[:20] == heldout_worlds(20) and names[20:] == heldout_worlds(2)
 
 
 def test_procedural_test_rounds_drive_the_same_validation_networks():
     # A run's test env (3 episodes a round): validation seeds, the same 3 every round.
-    source = EnvSection(world="procedural").world_source(test_networks=3)
-    sim = CorridorSim(source, SMALL)
-    try:
-        names = []
-        for _ in range(6):
-            sim.reset()
-            names.append(sim.world.name)
-    finally:
-        sim.close()
+    names = _networks_drawn(EnvSection(world="procedural").world_source(test_networks=3), 6)
     seeds = [int(name.split(":")[1]) for name in names]
     assert seeds == [VALIDATION_SEED_START + k for k in (0, 1, 2, 0, 1, 2)]
     assert not set(names) & set(heldout_worlds(20))
