@@ -33,7 +33,7 @@ loss:
   target_update: none        # Algorithm 1 bootstraps from the online network
 eval:
   checkpoint_interval: 300   # weights saved every 300 iterations (Fig. 5)
-  resume_interval: 1000     # resume points (not in the paper): replay buffer included
+  resume_interval: 1000      # resume points (not in the paper): replay buffer included
   test_interval: 1000        # 5 test episodes every 1000 iterations (Fig. 6)
   test_episodes: 5
   test_max_steps: 1000

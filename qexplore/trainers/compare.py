@@ -66,6 +66,11 @@ class Policy:
     run_dir: Path
     checkpoint: str = "final"
 
+    def __post_init__(self) -> None:
+        if self.checkpoint not in CHECKPOINTS:
+            raise ValueError(f"checkpoint must be one of {list(CHECKPOINTS)}, got "
+                             f"{self.checkpoint!r}.")
+
     def checkpoint_path(self) -> Path:
         """The checkpoint file evaluated."""
         from qexplore.trainers.dqn import find_checkpoint
@@ -374,7 +379,7 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     groups = world_groups(list(worlds) or plan_worlds)
     if noise not in NOISE_MODES:
         raise ValueError(f"noise must be one of {list(NOISE_MODES)}, got {noise!r}.")
-    if checkpoint not in CHECKPOINTS:
+    if checkpoint not in CHECKPOINTS:  # before any training, not when the first run is done
         raise ValueError(f"checkpoint must be one of {list(CHECKPOINTS)}, got {checkpoint!r}.")
     existing = policies_from_runs(runs, checkpoint)
     start = time.perf_counter()

@@ -81,9 +81,10 @@ def make_optimizer(config: TrainConfig, parameters: Any
         optimizer: torch.optim.Optimizer = torch.optim.SGD(
             parameters, lr=o.lr, momentum=o.momentum, weight_decay=o.weight_decay)
     else:
-        # The fused kernel updates each weight in one pass: 3 x faster than the default
-        # per-tensor loop on the 19200 x 256 first layer (benchmarks/train_throughput.py
-        # --preset tuned); SGD's loop is within 5 % of its fused kernel and stays as it is.
+        # The fused kernel updates each weight in one pass instead of a loop of tensor ops:
+        # the tuned gradient step 37.6 -> 15.1 ms with the 19200 x 256 first layer
+        # (benchmarks/train_throughput.py --preset tuned). SGD's loop measured within 5 % of
+        # its fused kernel and stays, which keeps the paper preset's numbers.
         optimizer = torch.optim.Adam(parameters, lr=o.lr, weight_decay=o.weight_decay,
                                      fused=True)
     return optimizer, torch.optim.lr_scheduler.StepLR(optimizer, o.lr_step, o.lr_gamma)

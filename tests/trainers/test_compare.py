@@ -6,7 +6,13 @@ import pytest
 import yaml
 
 from qexplore.cli import main
-from qexplore.trainers.compare import Policy, label_of, policies_from_runs, world_groups
+from qexplore.trainers.compare import (
+    Policy,
+    compare,
+    label_of,
+    policies_from_runs,
+    world_groups,
+)
 from qexplore.trainers.report import best_checkpoint
 from tests.trainers.test_reproduce import TINY
 
@@ -74,6 +80,10 @@ def test_the_best_checkpoint_is_the_best_test_rounds(tmp_path):
     (run / "tests.json").unlink()
     with pytest.raises(ValueError, match="no tests.json"):
         Policy("p", 0, run, "best").checkpoint_path()
+    with pytest.raises(ValueError, match=r"checkpoint must be one of \['final', 'best'\]"):
+        Policy("p", 0, run, "worst")
+    with pytest.raises(ValueError, match="checkpoint must be one of"):
+        compare(tmp_path / "out", worlds=["straight"], checkpoint="worst")
 
 
 def test_compare_refuses_a_folder_trained_with_another_config(tmp_path, capsys):
