@@ -415,10 +415,11 @@ def resolve_source(world: str | Path | World | ProceduralCorridors
     """
     if isinstance(world, ProceduralCorridors):
         return world
+    prefix, _, split = str(world).partition(":")
     if str(world) == "procedural":
         return ProceduralCorridors()
-    if str(world).removeprefix("procedural:") in SPLIT_SEED_START:
-        return ProceduralCorridors(split=str(world).removeprefix("procedural:"))
+    if prefix == "procedural" and split in SPLIT_SEED_START:
+        return ProceduralCorridors(split=split)
     return resolve_world(world)
 
 

@@ -207,8 +207,8 @@ def _check_existing(job: Job) -> None:
                          "another --out.")
 
 
-def _evaluate_one(policy: Policy, world: str, group: str, noisy: bool, episodes: int,
-                  max_steps: int, seed: int, jitter: tuple[float, float],
+def _evaluate_one(policy: Policy, checkpoint: Path, world: str, group: str, noisy: bool,
+                  episodes: int, max_steps: int, seed: int, jitter: tuple[float, float],
                   cache_dir: Path | None = None) -> list[EpisodeResult]:
     """Worker: greedy episodes of one policy in one world (from the cache when it has them).
 
@@ -216,7 +216,6 @@ def _evaluate_one(policy: Policy, world: str, group: str, noisy: bool, episodes:
     size, modification time) and every evaluation setting, so a comparison run again, or
     with a policy added, only drives what changed.
     """
-    checkpoint = policy.checkpoint_path()
     stat = checkpoint.stat()
     key = [checkpoint.name, stat.st_size, stat.st_mtime_ns, world, noisy, episodes, max_steps,
            seed, list(jitter)]
@@ -277,9 +276,11 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
     if not policies:
         raise ValueError("A comparison needs at least one policy (--runs or --plan).")
     modes = {"clean": [False], "noisy": [True], "both": [False, True]}[noise]
-    tasks = [(p, world, group, noisy, episodes, max_steps, seed, jitter, cache_dir)
-             for p in policies for group, worlds in groups.items() for world in worlds
-             for noisy in modes]
+    # Each run's checkpoint is chosen once ("best" reads its tests.json), not once per world.
+    checkpoints = [p.checkpoint_path() for p in policies]
+    tasks = [(p, checkpoint, world, group, noisy, episodes, max_steps, seed, jitter, cache_dir)
+             for p, checkpoint in zip(policies, checkpoints, strict=True)
+             for group, worlds in groups.items() for world in worlds for noisy in modes]
     results: list[EpisodeResult] = []
     bar = tqdm(total=len(tasks), unit="world", desc="compare", disable=not progress)
     context = multiprocessing.get_context("spawn")  # PyBullet clients are not forked
