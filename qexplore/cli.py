@@ -393,9 +393,10 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--episodes", type=int, default=2, help="episodes per policy and world")
     cp.add_argument("--max-steps", type=int, default=1000, help="step cap per episode")
     cp.add_argument("--workers", type=int, default=1, help="processes at a time")
-    cp.add_argument("--checkpoint", default="final", choices=["final", "best"],
-                    help="each run's newest checkpoint, or its best test round's (procedural "
-                    "runs test on validation networks, never on the held-out ones)")
+    cp.add_argument("--checkpoint", default="final", metavar="{final,best,best:K}",
+                    help="each run's newest checkpoint, its best test round's, or its K best "
+                    "rounds' together, acting on their mean Q-values (procedural runs test on "
+                    "validation networks, never on the held-out ones)")
     cp.add_argument("--out", default="runs/compare", help="output folder")
     cp.add_argument("--quiet", action="store_true", help="no progress bars")
     cp.set_defaults(func=cmd_compare)

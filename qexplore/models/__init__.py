@@ -10,7 +10,9 @@ from qexplore.models.cnn import (
 )
 from qexplore.models.qnet import (
     DepthQNetwork,
+    QEnsemble,
     QNetwork,
+    ensemble_qvalue_actor,
     make_depth_qvalue_actor,
     make_qvalue_actor,
 )
@@ -19,9 +21,11 @@ __all__ = [
     "CLASSES",
     "DepthCNN",
     "DepthQNetwork",
+    "QEnsemble",
     "QNetwork",
     "SHIPPED_WEIGHTS",
     "default_weights_path",
+    "ensemble_qvalue_actor",
     "load_cnn",
     "make_depth_qvalue_actor",
     "make_qvalue_actor",

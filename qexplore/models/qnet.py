@@ -5,7 +5,8 @@ hidden layers, one Q-value per command; ``dueling=True`` splits it into TorchRL'
 ``DuelingMlpDQNet`` (value and advantage streams after the second hidden layer).
 :class:`DepthQNetwork` puts the depth CNN's three convolution blocks in front of the same
 head and trains them too (the paper's future work: the whole DQN on raw depth), from scratch
-or starting from the pre-trained CNN (fine-tuning).
+or starting from the pre-trained CNN (fine-tuning). :class:`QEnsemble` averages the Q-values
+of several trained networks (a snapshot ensemble of one run's checkpoints).
 """
 
 from __future__ import annotations
@@ -134,3 +135,38 @@ def make_depth_qvalue_actor(action_spec: TensorSpec, hidden: Sequence[int] = (25
     """A ``QValueActor`` around a :class:`DepthQNetwork` reading downsampled depth."""
     return QValueActor(DepthQNetwork(hidden, action_spec.space.n, dueling, in_channels,
                                      pretrained), in_keys=[in_key], spec=action_spec)
+
+
+class QEnsemble(nn.Module):
+    """The mean Q-values of several Q-networks of one architecture.
+
+    Greedy on the mean, an ensemble of checkpoints of one run (a snapshot ensemble) acts
+    where its members agree on average, which evens out the errors of any one checkpoint.
+
+    Args:
+        networks: Q-networks mapping the same observation to the same commands.
+
+    Examples:
+        >>> QEnsemble([QNetwork(10), QNetwork(10)])(torch.zeros(4, 10)).shape
+        torch.Size([4, 3])
+    """
+
+    def __init__(self, networks: Sequence[nn.Module]) -> None:
+        super().__init__()
+        if not networks:
+            raise ValueError("QEnsemble needs at least one Q-network.")
+        self.networks = nn.ModuleList(networks)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        """Q-values (..., num_actions): the members' mean."""
+        return torch.stack([net(observation) for net in self.networks]).mean(0)
+
+
+def ensemble_qvalue_actor(actors: Sequence[QValueActor], action_spec: TensorSpec
+                          ) -> QValueActor:
+    """A ``QValueActor`` acting greedily on the mean Q-values of ``actors`` (same in_keys)."""
+    keys = {tuple(actor.in_keys) for actor in actors}
+    if len(keys) != 1:
+        raise ValueError(f"An ensemble's actors must read the same keys, got {sorted(keys)}.")
+    return QValueActor(QEnsemble([actor.module[0].module for actor in actors]),
+                       in_keys=list(keys.pop()), spec=action_spec)

@@ -5,8 +5,9 @@ a set of worlds with clean and with noisy depth (``DepthNoise`` at its default s
 Policies come from run folders that exist (``--runs``) or from a plan file that says how to
 train them (``--plan``, see ``configs/plans/compare.yaml``); planned runs that are missing are
 trained first, several at a time, and finished ones are reused. Each run is evaluated with
-its newest checkpoint, or with ``checkpoint="best"`` (``--checkpoint best``) with that of its
-best test round.
+its newest checkpoint, with ``checkpoint="best"`` (``--checkpoint best``) with that of its
+best test round, or with ``checkpoint="best:K"`` with its K best rounds' weights together, a
+snapshot ensemble that acts on their mean Q-values.
 
 Every episode is scored with the paper's reward and measured in what a user of an explorer
 cares about: steps before a collision (capped), whether it collided, the distance driven
@@ -47,16 +48,33 @@ COVERAGE_CELL = 0.5
 NOISE_MODES = ("clean", "noisy", "both")
 
 
-#: Which checkpoint of a run is evaluated: its newest, or that of its best test round.
-CHECKPOINTS = ("final", "best")
+#: Which checkpoints of a run are evaluated: its newest, that of its best test round, or those
+#: of its K best test rounds as one ensemble (mean Q-values).
+CHECKPOINTS = ("final", "best", "best:K")
+
+
+def checkpoint_count(choice: str) -> int:
+    """How many checkpoints a :data:`CHECKPOINTS` choice evaluates together.
+
+    Raises:
+        ValueError: For anything but ``final``, ``best`` or ``best:K`` with K >= 1.
+    """
+    if choice in ("final", "best"):
+        return 1
+    kind, _, count = choice.partition(":")
+    if kind != "best" or not count.isdigit() or int(count) < 1:
+        raise ValueError(f"checkpoint must be one of {list(CHECKPOINTS)} (K >= 1 test rounds), "
+                         f"got {choice!r}.")
+    return int(count)
 
 
 @dataclass(frozen=True)
 class Policy:
-    """One trained run of a policy: its label, seed, run folder and which checkpoint.
+    """One trained run of a policy: its label, seed, run folder and which checkpoints.
 
     ``checkpoint="best"`` takes the weights of the run's best test round
-    (:func:`~qexplore.trainers.report.best_checkpoint`). A run trained on procedural
+    (:func:`~qexplore.trainers.report.best_checkpoints`), ``"best:K"`` those of its K best
+    rounds, driving on their mean Q-values. A run trained on procedural
     corridors tests on validation networks, so choosing among its checkpoints never looks at
     the held-out networks it is compared on; a run trained in one world tests in that world.
     """
@@ -67,18 +85,17 @@ class Policy:
     checkpoint: str = "final"
 
     def __post_init__(self) -> None:
-        if self.checkpoint not in CHECKPOINTS:
-            raise ValueError(f"checkpoint must be one of {list(CHECKPOINTS)}, got "
-                             f"{self.checkpoint!r}.")
+        checkpoint_count(self.checkpoint)
 
-    def checkpoint_path(self) -> Path:
-        """The checkpoint file evaluated."""
+    def checkpoint_paths(self) -> tuple[Path, ...]:
+        """The checkpoint files evaluated (together, when more than one)."""
         from qexplore.trainers.dqn import find_checkpoint
-        from qexplore.trainers.report import best_checkpoint
+        from qexplore.trainers.report import best_checkpoints
 
-        if self.checkpoint == "best":
-            return best_checkpoint(self.run_dir)[0]
-        return find_checkpoint(self.run_dir)[0]
+        if self.checkpoint == "final":
+            return (find_checkpoint(self.run_dir)[0],)
+        return tuple(path for path, _, _ in
+                     best_checkpoints(self.run_dir, checkpoint_count(self.checkpoint)))
 
 
 @dataclass(frozen=True)
@@ -148,7 +165,7 @@ def policies_from_runs(run_dirs: Sequence[str | Path], checkpoint: str = "final"
                              "checkpoints/iter_*.pt needed).")
         label, seed = label_of(run)
         policies.append(Policy(label, seed, run, checkpoint))
-        policies[-1].checkpoint_path()  # no test rounds for "best": fail before any work
+        policies[-1].checkpoint_paths()  # too few test rounds for "best": fail before any work
     return policies
 
 
@@ -207,18 +224,18 @@ def _check_existing(job: Job) -> None:
                          "another --out.")
 
 
-def _evaluate_one(policy: Policy, checkpoint: Path, world: str, group: str, noisy: bool,
-                  episodes: int, max_steps: int, seed: int, jitter: tuple[float, float],
-                  cache_dir: Path | None = None) -> list[EpisodeResult]:
+def _evaluate_one(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str,
+                  noisy: bool, episodes: int, max_steps: int, seed: int,
+                  jitter: tuple[float, float], cache_dir: Path | None = None
+                  ) -> list[EpisodeResult]:
     """Worker: greedy episodes of one policy in one world (from the cache when it has them).
 
-    The cache holds one file per policy, world and depth mode, keyed by the checkpoint (name,
-    size, modification time) and every evaluation setting, so a comparison run again, or
-    with a policy added, only drives what changed.
+    The cache holds one file per policy, world and depth mode, keyed by the checkpoints
+    (names, sizes, modification times) and every evaluation setting, so a comparison run
+    again, or with a policy added, only drives what changed.
     """
-    stat = checkpoint.stat()
-    key = [checkpoint.name, stat.st_size, stat.st_mtime_ns, world, noisy, episodes, max_steps,
-           seed, list(jitter)]
+    files = [[c.name, c.stat().st_size, c.stat().st_mtime_ns] for c in checkpoints]
+    key = [files, world, noisy, episodes, max_steps, seed, list(jitter)]
     cached = None
     if cache_dir is not None:
         slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", world)
@@ -228,7 +245,8 @@ def _evaluate_one(policy: Policy, checkpoint: Path, world: str, group: str, nois
             saved = json.loads(cached.read_text())
             if saved.get("key") == key:
                 return [EpisodeResult(**{**r, "group": group}) for r in saved["episodes"]]
-    results = _drive(policy, checkpoint, world, group, noisy, episodes, max_steps, seed, jitter)
+    results = _drive(policy, checkpoints, world, group, noisy, episodes, max_steps, seed,
+                     jitter)
     if cached is not None:
         cached.parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(cached) as partial:
@@ -236,15 +254,20 @@ def _evaluate_one(policy: Policy, checkpoint: Path, world: str, group: str, nois
     return results
 
 
-def _drive(policy: Policy, checkpoint: Path, world: str, group: str, noisy: bool,
+def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str, noisy: bool,
            episodes: int, max_steps: int, seed: int, jitter: tuple[float, float]
            ) -> list[EpisodeResult]:
-    from qexplore.trainers.dqn import load_run, run_episodes
+    from qexplore.models import ensemble_qvalue_actor
+    from qexplore.trainers.dqn import load_actor, load_run, run_episodes
 
     torch.set_num_threads(1)
-    _, _, env, actor = load_run(checkpoint, seed, max_steps, world=world, noise=noisy,
+    _, _, env, actor = load_run(checkpoints[0], seed, max_steps, world=world, noise=noisy,
                                 start_jitter_xy=jitter[0], start_jitter_yaw=jitter[1])
     try:
+        if len(checkpoints) > 1:
+            config, _ = load_config(policy.run_dir / "config.yaml")
+            members = [actor, *(load_actor(c, config, env) for c in checkpoints[1:])]
+            actor = ensemble_qvalue_actor(members, env.action_spec)
         driven = run_episodes(actor, env, episodes, max_steps)
     finally:
         env.close()
@@ -255,7 +278,7 @@ def _drive(policy: Policy, checkpoint: Path, world: str, group: str, noisy: bool
         results.append(EpisodeResult(
             policy.label, policy.seed, world, group, noisy, e.steps, e.cause != 0, e.score,
             round(float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()), 3),
-            len(cells) * COVERAGE_CELL ** 2, checkpoint.name))
+            len(cells) * COVERAGE_CELL ** 2, "+".join(c.name for c in checkpoints)))
     return results
 
 
@@ -276,8 +299,8 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
     if not policies:
         raise ValueError("A comparison needs at least one policy (--runs or --plan).")
     modes = {"clean": [False], "noisy": [True], "both": [False, True]}[noise]
-    # Each run's checkpoint is chosen once ("best" reads its tests.json), not once per world.
-    checkpoints = [p.checkpoint_path() for p in policies]
+    # Each run's checkpoints are chosen once ("best" reads its tests.json), not once per world.
+    checkpoints = [p.checkpoint_paths() for p in policies]
     tasks = [(p, checkpoint, world, group, noisy, episodes, max_steps, seed, jitter, cache_dir)
              for p, checkpoint in zip(policies, checkpoints, strict=True)
              for group, worlds in groups.items() for world in worlds for noisy in modes]
@@ -380,8 +403,7 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     groups = world_groups(list(worlds) or plan_worlds)
     if noise not in NOISE_MODES:
         raise ValueError(f"noise must be one of {list(NOISE_MODES)}, got {noise!r}.")
-    if checkpoint not in CHECKPOINTS:  # before any training, not when the first run is done
-        raise ValueError(f"checkpoint must be one of {list(CHECKPOINTS)}, got {checkpoint!r}.")
+    checkpoint_count(checkpoint)  # checked before any training, not when the first run is done
     existing = policies_from_runs(runs, checkpoint)
     start = time.perf_counter()
     if jobs:

@@ -36,23 +36,41 @@ def read_tests(run_dir: Path) -> list[dict[str, Any]]:
     return json.loads(path.read_text()) if path.is_file() else []
 
 
+def best_checkpoints(run_dir: str | Path, count: int = 1) -> list[tuple[Path, int, float]]:
+    """The checkpoints of the ``count`` best test rounds, best first, with iteration and score.
+
+    Of equal scores the later round ranks first.
+
+    Raises:
+        ValueError: If the run has fewer test rounds than ``count`` or a chosen round's
+            checkpoint is missing.
+    """
+    run_dir = Path(run_dir)
+    tests = read_tests(run_dir)
+    if not tests:
+        raise ValueError(f"{run_dir} has no tests.json (the run has not finished).")
+    if len(tests) < count:
+        raise ValueError(f"{run_dir} has {len(tests)} test rounds, fewer than the {count} "
+                         "asked for; choose fewer.")
+    scores = [mean_score(t) for t in tests]
+    ranked = sorted(range(len(tests)), key=lambda i: (scores[i], i), reverse=True)[:count]
+    chosen = []
+    for i in ranked:
+        iteration = tests[i]["iteration"]
+        path = run_dir / "checkpoints" / f"iter_{iteration:06d}.pt"
+        if not path.is_file():
+            raise ValueError(f"The test at iteration {iteration} has no checkpoint {path}.")
+        chosen.append((path, iteration, scores[i]))
+    return chosen
+
+
 def best_checkpoint(run_dir: str | Path) -> tuple[Path, int, float]:
     """The checkpoint of the best test round (the latest of equal ones), its iteration and score.
 
     Raises:
         ValueError: If the run has no test rounds or their checkpoint is missing.
     """
-    run_dir = Path(run_dir)
-    tests = read_tests(run_dir)
-    if not tests:
-        raise ValueError(f"{run_dir} has no tests.json (the run has not finished).")
-    scores = [mean_score(t) for t in tests]
-    best = max(range(len(tests)), key=lambda i: (scores[i], i))
-    iteration = tests[best]["iteration"]
-    path = run_dir / "checkpoints" / f"iter_{iteration:06d}.pt"
-    if not path.is_file():
-        raise ValueError(f"The best test (iteration {iteration}) has no checkpoint {path}.")
-    return path, iteration, scores[best]
+    return best_checkpoints(run_dir)[0]
 
 
 @dataclass

@@ -6,7 +6,7 @@ from tensordict import TensorDict
 from torchrl.data import Categorical
 from torchrl.objectives import DQNLoss, ValueEstimators
 
-from qexplore.models import QNetwork, make_qvalue_actor
+from qexplore.models import QEnsemble, QNetwork, ensemble_qvalue_actor, make_qvalue_actor
 from qexplore.models.cnn import load_cnn
 
 SPEC = Categorical(3, shape=())
@@ -39,6 +39,32 @@ def test_actor_writes_greedy_action():
     td = actor(TensorDict({"features": torch.rand(4, 64, 15, 20)}, [4]))
     assert td["action"].shape == (4,) and td["action_value"].shape == (4, 3)
     assert torch.equal(td["action"], td["action_value"].argmax(-1))
+
+
+def test_ensemble_acts_on_the_members_mean_q_values():
+    class Fixed(torch.nn.Module):
+        def __init__(self, values):
+            super().__init__()
+            self.values = torch.tensor(values)
+
+        def forward(self, features):
+            return self.values.expand(*features.shape[:-1], 3)
+
+    # Each member alone prefers another command; their mean prefers "straight".
+    members = [make_qvalue_actor(SPEC, in_features=4) for _ in range(2)]
+    members[0].module[0].module = Fixed([3.0, 2.0, -9.0])
+    members[1].module[0].module = Fixed([-9.0, 2.0, 3.0])
+    td = TensorDict({"features": torch.zeros(5, 4)}, [5])
+    assert members[0](td.clone())["action"].tolist() == [0] * 5
+    assert members[1](td.clone())["action"].tolist() == [2] * 5
+    out = ensemble_qvalue_actor(members, SPEC)(td)
+    assert out["action"].tolist() == [1] * 5
+    assert torch.equal(out["action_value"], torch.tensor([-3.0, 2.0, -3.0]).expand(5, 3))
+    nets = [QNetwork(4), QNetwork(4)]
+    x = torch.rand(2, 4)
+    assert torch.allclose(QEnsemble(nets)(x), (nets[0](x) + nets[1](x)) / 2)
+    with pytest.raises(ValueError, match="at least one"):
+        QEnsemble([])
 
 
 class _ConstantQ(torch.nn.Module):

@@ -13,7 +13,7 @@ from qexplore.trainers.compare import (
     policies_from_runs,
     world_groups,
 )
-from qexplore.trainers.report import best_checkpoint
+from qexplore.trainers.report import best_checkpoint, best_checkpoints
 from tests.trainers.test_reproduce import TINY
 
 
@@ -65,6 +65,12 @@ def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path
                  "--noise", "clean", "--worlds", "straight"]) == 0
     best = json.loads((tmp_path / "best" / "compare.json").read_text())["episodes"]
     assert [e["checkpoint"] for e in best] == [best_checkpoint(run)[0].name]
+    assert main(["compare", "--runs", str(run), "--checkpoint", "best:2", "--out",
+                 str(tmp_path / "ensemble"), "--episodes", "1", "--max-steps", "15", "--quiet",
+                 "--noise", "clean", "--worlds", "straight"]) == 0
+    both = json.loads((tmp_path / "ensemble" / "compare.json").read_text())["episodes"]
+    assert [e["checkpoint"] for e in both] == [
+        "+".join(path.name for path, _, _ in best_checkpoints(run, 2))]
 
 
 def test_the_best_checkpoint_is_the_best_test_rounds(tmp_path):
@@ -75,13 +81,20 @@ def test_the_best_checkpoint_is_the_best_test_rounds(tmp_path):
     rounds = [{"iteration": 20, "episodes": [{"score": 100.0}]},
               {"iteration": 40, "episodes": [{"score": 5.0}]}]
     (run / "tests.json").write_text(json.dumps(rounds))
-    assert Policy("p", 0, run).checkpoint_path().name == "iter_000040.pt"
-    assert Policy("p", 0, run, "best").checkpoint_path().name == "iter_000020.pt"
+    def names(choice):
+        return [path.name for path in Policy("p", 0, run, choice).checkpoint_paths()]
+
+    assert names("final") == ["iter_000040.pt"]
+    assert names("best") == ["iter_000020.pt"]
+    assert names("best:2") == ["iter_000020.pt", "iter_000040.pt"]  # best first
+    with pytest.raises(ValueError, match="2 test rounds, fewer than the 3"):
+        names("best:3")
     (run / "tests.json").unlink()
     with pytest.raises(ValueError, match="no tests.json"):
-        Policy("p", 0, run, "best").checkpoint_path()
-    with pytest.raises(ValueError, match=r"checkpoint must be one of \['final', 'best'\]"):
-        Policy("p", 0, run, "worst")
+        names("best")
+    for wrong in ("worst", "best:0", "best:", "final:2"):
+        with pytest.raises(ValueError, match=r"checkpoint must be one of \['final', 'best', "):
+            Policy("p", 0, run, wrong)
     with pytest.raises(ValueError, match="checkpoint must be one of"):
         compare(tmp_path / "out", worlds=["straight"], checkpoint="worst")
 
