@@ -13,8 +13,7 @@ A third table is the machine's own ceiling: the bare simulator (``CorridorSim.st
 160 x 120 render, no TorchRL, no CNN, no communication) in N independent processes started
 together; no N-worker figure above can scale better than it.
 ``N=2, busy-wait`` is TorchRL's ``ParallelEnv`` waiting as it does, whose main process spins
-while the workers step; the other worker rows sleep most of a step, then poll every 0.1 ms
-(``CorridorWorkers``), and ``N=2, poll only`` polls from the start of each step. Timing
+while the workers step; the other worker rows poll every 0.1 ms (``CorridorWorkers``). Timing
 stops at the last frame counted: starting and stopping worker processes is not timed.
 
     python benchmarks/parallel_throughput.py [--frames 400] [--rounds 3] [--workers 1 2 4]
@@ -38,12 +37,7 @@ from qexplore.envs.config import CorridorConfig
 from qexplore.envs.core import CorridorSim
 from qexplore.models import make_qvalue_actor
 from qexplore.trainers.config import EnvSection
-from qexplore.trainers.envs import (
-    POLL_INTERVAL,
-    SLEEP_SHARE,
-    CorridorWorkers,
-    make_training_env,
-)
+from qexplore.trainers.envs import POLL_INTERVAL, CorridorWorkers, make_training_env
 
 SECTION = EnvSection(world="circular", max_episode_steps=200)
 
@@ -129,19 +123,16 @@ def main() -> None:
     args = parser.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"torch {torch.__version__} ({torch.get_num_threads()} threads in the main process)")
-    # name: (workers, in worker processes, how the main process waits for them)
-    variants = {"in process": (1, False, "sleep")}
-    variants.update({f"N={n} worker{'s' if n > 1 else ''}": (n, True, "sleep")
+    variants = {"in process": (1, False, False)}
+    variants.update({f"N={n} worker{'s' if n > 1 else ''}": (n, True, False)
                      for n in args.workers})
-    variants["N=2, poll only"] = (2, True, "poll")  # no first sleep
-    variants["N=2, busy-wait"] = (2, True, "busy")  # TorchRL's own wait, for comparison
+    variants["N=2, busy-wait"] = (2, True, True)  # TorchRL's own wait, for comparison
     for title, measure in (("env frames/s (random commands)", env_rate),
                            ("collector frames/s (Q-network + epsilon-greedy)", collector_rate)):
         best = dict.fromkeys(variants, 0.0)
         for _ in range(args.rounds):
-            for name, (n, in_workers, wait) in variants.items():
-                CorridorWorkers.poll_interval = None if wait == "busy" else POLL_INTERVAL
-                CorridorWorkers.sleep_share = SLEEP_SHARE if wait == "sleep" else 0.0
+            for name, (n, in_workers, busy_wait) in variants.items():
+                CorridorWorkers.poll_interval = None if busy_wait else POLL_INTERVAL
                 best[name] = max(best[name], measure(n, in_workers, args.frames))
         table(title, best)
     ceiling = dict.fromkeys(sorted({1, *args.workers}), 0.0)

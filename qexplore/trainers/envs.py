@@ -14,7 +14,6 @@ are (for exact resume, :mod:`qexplore.trainers.checkpoint`), across processes to
 
 from __future__ import annotations
 
-import collections
 import functools
 import time
 from typing import Any
@@ -37,10 +36,6 @@ from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
 CNN_INPUT = (120, 160)
 #: Seconds between polls of the workers' done flags.
 POLL_INTERVAL = 1e-4
-#: Share of the shortest of the last :data:`RECENT_WAITS` waits for the workers slept in one
-#: go before polling starts.
-SLEEP_SHARE = 0.7
-RECENT_WAITS = 8
 
 
 class CorridorWorkers(ParallelEnv):
@@ -52,9 +47,7 @@ class CorridorWorkers(ParallelEnv):
       shared-memory done flags. That is fastest with a spare core, but with as many workers
       as cores (2 on a laptop-class machine) the spinning main process takes the core a
       worker needs: 2 workers then step no faster than 1. The same flags are polled every
-      :attr:`poll_interval` seconds instead, after a first sleep of :attr:`sleep_share` of
-      the shortest recent wait: the steps take about as long every time, and each poll
-      before the end would only take a moment of a worker's core.
+      :attr:`poll_interval` seconds instead.
     - **A step and the reset it causes are one round trip.** Under a ``TransformedEnv``
       (the frozen CNN in the main process), TorchRL steps the workers, then sends the ones
       whose episode ended a second command to reset, while the others wait. Here each
@@ -67,12 +60,8 @@ class CorridorWorkers(ParallelEnv):
 
     #: Seconds between polls; ``None`` keeps TorchRL's busy-wait.
     poll_interval: float | None = POLL_INTERVAL
-    #: Share of the shortest of the last :data:`RECENT_WAITS` waits slept before polling.
-    sleep_share: float = SLEEP_SHARE
     #: The post-reset observations of the last step and which workers were reset.
     _pending_reset: tuple[TensorDictBase, torch.Tensor] | None = None
-    #: Seconds of the last waits for the workers, newest last.
-    _recent_waits: collections.deque[float] | None = None
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         if not self._use_buffers:  # the pipe mode has no batched step-and-reset
@@ -99,10 +88,6 @@ class CorridorWorkers(ParallelEnv):
         flags, index = self._shm_done_flags, self._worker_indices
         start = time.monotonic()
         next_check = start + 1.0
-        if self._recent_waits is None:
-            self._recent_waits = collections.deque(maxlen=RECENT_WAITS)
-        elif len(self._recent_waits) == RECENT_WAITS:
-            time.sleep(self.sleep_share * min(self._recent_waits))
         while not all(flags[index[i]] for i in workers_range):
             now = time.monotonic()
             if now > next_check:  # once a second: a worker that died never raises its flag
@@ -115,7 +100,6 @@ class CorridorWorkers(ParallelEnv):
                     raise RuntimeError(f"Env workers {list(workers_range)} did not finish "
                                        f"within {self.BATCHED_PIPE_TIMEOUT} s.")
             time.sleep(self.poll_interval)
-        self._recent_waits.append(time.monotonic() - start)
         for i in workers_range:
             flags[index[i]] = 0
 
