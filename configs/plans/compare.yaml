@@ -54,3 +54,11 @@ policies:
                 loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
                 collector.iterations=9000, exploration.annealing_iterations=6000,
                 eval.test_interval=500, eval.test_episodes=10, env.cnn_weights=procedural]
+  procedural_decay:                 # procedural_cnn with the learning rate x 0.2 after 4500
+    preset: tuned                   # iterations, tested every 750 on 10 validation networks
+    world: procedural
+    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=hard,
+                loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
+                collector.iterations=9000, exploration.annealing_iterations=6000,
+                optim.lr_step=4500, optim.lr_gamma=0.2,
+                eval.test_interval=750, eval.test_episodes=10, env.cnn_weights=procedural]
