@@ -168,5 +168,6 @@ def ensemble_qvalue_actor(actors: Sequence[QValueActor], action_spec: TensorSpec
     keys = {tuple(actor.in_keys) for actor in actors}
     if len(keys) != 1:
         raise ValueError(f"An ensemble's actors must read the same keys, got {sorted(keys)}.")
+    # A QValueActor is [TensorDictModule(Q-network), QValueModule]: take each Q-network.
     return QValueActor(QEnsemble([actor.module[0].module for actor in actors]),
                        in_keys=list(keys.pop()), spec=action_spec)

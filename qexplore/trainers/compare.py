@@ -234,7 +234,8 @@ def _evaluate_one(policy: Policy, checkpoints: tuple[Path, ...], world: str, gro
     (names, sizes, modification times) and every evaluation setting, so a comparison run
     again, or with a policy added, only drives what changed.
     """
-    files = [[c.name, c.stat().st_size, c.stat().st_mtime_ns] for c in checkpoints]
+    stats = [(c.name, c.stat()) for c in checkpoints]
+    files = [[name, stat.st_size, stat.st_mtime_ns] for name, stat in stats]
     key = [files, world, noisy, episodes, max_steps, seed, list(jitter)]
     cached = None
     if cache_dir is not None:
