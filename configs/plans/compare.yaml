@@ -62,3 +62,11 @@ policies:
                 collector.iterations=9000, exploration.annealing_iterations=6000,
                 optim.lr_step=4500, optim.lr_gamma=0.2,
                 eval.test_interval=750, eval.test_episodes=10, env.cnn_weights=procedural]
+  procedural_noise:                 # procedural_decay trained (and validated) on noisy depth:
+    preset: tuned                   # DepthNoise at its default strength in every training step
+    world: procedural
+    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=hard,
+                loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
+                collector.iterations=9000, exploration.annealing_iterations=6000,
+                optim.lr_step=4500, optim.lr_gamma=0.2, env.noise=true,
+                eval.test_interval=750, eval.test_episodes=10, env.cnn_weights=procedural]
