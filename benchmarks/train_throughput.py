@@ -3,11 +3,9 @@
 Parts, each timed on its own in this run: one env step (physics + 160 x 120 render, through
 CorridorEnv), one FrozenCNNFeatures forward (batch 1), one DQNLoss gradient step (batch 32 from a
 full buffer). The bound is 1 / (sum of the three); the loop is `qexplore.trainers.dqn.train` with
-Algorithm 1's one step and one update per iteration (evaluation pushed to the end), run twice:
-as Algorithm 1 orders it (step, then update) and with ``collector.overlap=true`` (the update runs
-while a worker process steps the corridor). Also prints where the sequential loop's time goes,
-each part timed inside the loop itself (so the gap between the loop and the bound is itemised),
-and the peak RSS of this process and of its worker.
+Algorithm 1's one step and one update per iteration (evaluation pushed to the end). Also prints
+where the loop's time goes, each part timed inside the loop itself (so the gap between the
+loop and the bound is itemised), and the process's peak RSS.
 
     python benchmarks/train_throughput.py [--iterations 1500] [--preset paper|tuned]
 """
@@ -116,17 +114,6 @@ def main() -> None:
     t_grad = per_call(grad_step, 200)
     bound = 1 / (t_env + t_feat + t_grad)
 
-    def loop_rate(overlap: bool) -> float:
-        switch = f"collector.overlap={str(overlap).lower()}"
-        overlapped = load_config(args.preset, overrides + [switch])[0]
-        with tempfile.TemporaryDirectory() as folder:
-            summary = dqn.train(overlapped, f"{folder}/run", args.preset, progress=False)
-        return n / summary["wall_time_s"]
-
-    # Before the clock's wrappers go in, so that they cost it nothing; the sim step runs in
-    # the worker, where the clock could not see it anyway.
-    overlapped_loop = loop_rate(True)
-
     clock = LoopClock()
     for owner, attribute, name in (
             (CorridorSim, "step", "simulator step (physics + render)"),
@@ -149,18 +136,14 @@ def main() -> None:
     print(f"| FrozenCNNFeatures, batch 1 | {1000 * t_feat:.2f} |")
     print(f"| DQN gradient step, batch 32 | {1000 * t_grad:.2f} |")
     print(f"\nbound {bound:.1f} it/s; real loop {loop:.1f} it/s; ratio {loop / bound:.2f}")
-    print(f"overlapped loop (collector.overlap=true) {overlapped_loop:.1f} it/s; "
-          f"ratio {overlapped_loop / bound:.2f}")
-    print("\nwhere the sequential loop's time goes (ms per iteration, timed inside the loop)")
+    print("\nwhere the loop's time goes (ms per iteration, timed inside the loop)")
     print("| part | ms |\n|---|---:|")
     for name, seconds in clock.seconds.items():
         print(f"| {name} | {1000 * seconds / n:.2f} |")
     rest = summary["wall_time_s"] - sum(clock.seconds.values())
     print(f"| everything else (collector, TorchRL env, loop) | {1000 * rest / n:.2f} |")
     print(f"| total | {1000 * summary['wall_time_s'] / n:.2f} |")
-    worker_peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-    print(f"peak RSS {peak:.0f} MB (replay buffer holds at most {min(n, 5000)} transitions); "
-          f"overlapped loop's worker process {worker_peak:.0f} MB")
+    print(f"peak RSS {peak:.0f} MB (replay buffer holds at most {min(n, 5000)} transitions)")
 
 
 if __name__ == "__main__":

@@ -184,11 +184,6 @@ class CollectorSection:
             ``RayCollector``: ``num_workers`` Ray actors, each with its own corridor and CNN).
         num_workers: Ray collector actors (``backend=ray``); each collects
             ``frames_per_iteration`` steps per iteration.
-        overlap: Run each iteration's gradient steps while the corridors take the
-            iteration's (first) env step, in worker processes (``num_envs`` of them, 1
-            included). The commands are still chosen by the newest weights, as in
-            Algorithm 1; the minibatches are drawn from the replay memory as it was before
-            the step (Algorithm 1 stores the step's transition first). ``local`` backend only.
     """
 
     iterations: int = 15000
@@ -198,7 +193,6 @@ class CollectorSection:
     num_envs: int = 1
     backend: str = "local"
     num_workers: int = 2
-    overlap: bool = False
 
     def __post_init__(self) -> None:
         for name in ("iterations", "frames_per_iteration", "updates_per_iteration", "num_envs",
@@ -211,8 +205,6 @@ class CollectorSection:
                f"one of {list(BACKENDS)}")
         _check(self.backend == "local" or self.num_envs == 1, "collector.num_envs",
                self.num_envs, "must be 1 with collector.backend=ray (set collector.num_workers)")
-        _check(self.backend == "local" or not self.overlap, "collector.overlap", self.overlap,
-               "must be false with collector.backend=ray (its actors step on their own)")
 
     @property
     def envs_per_iteration(self) -> int:

@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import functools
 import hashlib
 import json
 import math
 import os
 import sys
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -46,7 +44,7 @@ from qexplore.trainers.checkpoint import (
 )
 from qexplore.trainers.collectors import check_ray, make_collector, shutdown_collector
 from qexplore.trainers.config import EnvSection, TrainConfig, dump_config, load_config
-from qexplore.trainers.envs import CorridorWorkers, make_env, make_training_env
+from qexplore.trainers.envs import make_env, make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 
@@ -216,7 +214,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     np.random.seed(config.seed)  # PrioritizedSampler draws from numpy's global generator
     c = config.collector
     env = (make_training_env(config.env, config.seed, c.num_envs, device=device,
-                             in_workers=True if c.overlap else None, model=config.model)
+                             model=config.model)
            if c.backend == "local" else None)  # Ray actors build their own
     test_env = make_env(dataclasses.replace(config.env, start_jitter_xy=config.eval.start_jitter_xy,
                                             start_jitter_yaw=config.eval.start_jitter_yaw),
@@ -259,9 +257,6 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         truncate_scalars(run_dir, start_iteration)
         preset = state["preset"]
     logger = RunLogger(run_dir, config.logger)
-    updates = IterationUpdates(
-        functools.partial(_updates, config, buffer, loss, optimizer, scheduler, updater, device),
-        logger, env.base_env if env is not None and c.overlap else None)
     tests = state["tests"]
     start = time.perf_counter() - state["wall_time_s"]
     if c.backend == "ray":
@@ -270,11 +265,9 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                desc=f"train {config.env.world} ({preset})")
     try:
         with StopOnSignal() as stop:
-            updates.before_step()
             for iteration, data in enumerate(collector, start=start_iteration + 1):
-                buffer.extend(data)  # SharedFrames flattens [envs, steps]
-                exploration.step(data.numel())
-                loss_value = updates.after_step(iteration)
+                loss_value = _iteration(config, data, buffer, exploration, loss, optimizer,
+                                        scheduler, updater, logger, iteration, device)
                 if c.backend == "ray" and iteration % config.ray.weight_update_interval == 0:
                     collector.update_policy_weights_()
                 test_now = iteration % config.eval.test_interval == 0 or iteration == iterations
@@ -291,7 +284,6 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                                 test=f"{mean_score(tests[-1]):.0f}" if tests else "-")
                 if stop.requested and iteration < iterations:
                     raise TrainingInterrupted(run_dir, iteration)
-                updates.before_step()  # the last thing before the collector steps
     finally:
         bar.close()
         shutdown_collector(collector, config)
@@ -337,73 +329,25 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
     return start_iteration
 
 
-class IterationUpdates:
-    """Each iteration's gradient steps: after its env step (Algorithm 1), or during it.
-
-    With ``workers`` (``collector.overlap``), :meth:`before_step` hands the updates to the
-    workers' env (:meth:`~qexplore.trainers.envs.CorridorWorkers.run_while_stepping`) before
-    the collector's next step: the collector picks the command with the current weights,
-    sends it, and the updates run while the workers step. Without, :meth:`after_step` runs
-    them once the step's transition is stored.
-
-    Args:
-        updates: One iteration's gradient steps; returns the loss, ``None`` for no update.
-        logger: Where the loss goes, every iteration with an update (Fig. 4).
-        workers: The training env's workers, to overlap with; ``None`` runs them after.
-    """
-
-    def __init__(self, updates: Callable[[], float | None], logger: RunLogger,
-                 workers: CorridorWorkers | None = None) -> None:
-        self._updates, self._logger, self._workers = updates, logger, workers
-        self._ran = False
-        self._loss: float | None = None
-
-    def before_step(self) -> None:
-        """Call before the collector's next step (the overlapped updates run during it)."""
-        if self._workers is not None:
-            self._ran = False
-            self._workers.run_while_stepping(self._run)
-
-    def _run(self) -> None:
-        with torch.enable_grad():  # the collector steps under no_grad
-            self._loss, self._ran = self._updates(), True
-
-    def after_step(self, iteration: int) -> float:
-        """Call once the step's transition is stored; logs and returns the loss (NaN: none).
-
-        Raises:
-            RuntimeError: If an overlapped step did not run the updates handed to it.
-        """
-        if self._workers is None:
-            self._loss = self._updates()
-        elif not self._ran:
-            raise RuntimeError("collector.overlap: the env step did not run the scheduled "
-                               "gradient steps; this is a bug, please report it (set "
-                               "collector.overlap=false meanwhile).")
-        if self._loss is None:
-            return math.nan
-        self._logger.log_scalar("loss", self._loss, step=iteration)
-        return self._loss
-
-
-def _updates(config: TrainConfig, buffer: TensorDictReplayBuffer, loss: DQNLoss,
-             optimizer: torch.optim.Optimizer, scheduler: torch.optim.lr_scheduler.StepLR,
-             updater: HardUpdate | SoftUpdate | None, device: torch.device) -> float | None:
-    """One iteration's gradient steps on the replay memory as it is.
-
-    Returns:
-        The last step's loss; ``None`` while the memory holds less than a minibatch.
-    """
-    if len(buffer) < config.buffer.batch_size:
-        return None
-    for _ in range(config.collector.updates_per_iteration):
-        batch = buffer.sample()
-        if device.type != "cpu":  # a no-op move still rebuilds the tensordict every step
-            batch = batch.to(device)
-        loss_value = _update(loss, optimizer, batch, updater)
-        if config.buffer.prioritized:  # DQNLoss wrote each transition's td_error
-            buffer.update_tensordict_priority(batch)
-    scheduler.step()  # the schedule counts iterations with gradient steps
+def _iteration(config: TrainConfig, data: TensorDictBase, buffer: TensorDictReplayBuffer,
+               exploration: EGreedyModule, loss: DQNLoss, optimizer: torch.optim.Optimizer,
+               scheduler: torch.optim.lr_scheduler.StepLR,
+               updater: HardUpdate | SoftUpdate | None, logger: RunLogger,
+               iteration: int, device: torch.device) -> float:
+    """Store the collected frames and take the gradient steps of one iteration (Algorithm 1)."""
+    buffer.extend(data)  # SharedFrames flattens [envs, steps]
+    exploration.step(data.numel())
+    loss_value = math.nan
+    if len(buffer) >= config.buffer.batch_size:
+        for _ in range(config.collector.updates_per_iteration):
+            batch = buffer.sample()
+            if device.type != "cpu":  # a no-op move still rebuilds the tensordict every step
+                batch = batch.to(device)
+            loss_value = _update(loss, optimizer, batch, updater)
+            if config.buffer.prioritized:  # DQNLoss wrote each transition's td_error
+                buffer.update_tensordict_priority(batch)
+        logger.log_scalar("loss", loss_value, step=iteration)
+        scheduler.step()  # the schedule counts iterations with gradient steps
     return loss_value
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import functools
 import time
-from collections.abc import Callable
 from typing import Any
 
 import torch
@@ -63,24 +62,9 @@ class CorridorWorkers(ParallelEnv):
     poll_interval: float | None = POLL_INTERVAL
     #: The post-reset observations of the last step and which workers were reset.
     _pending_reset: tuple[TensorDictBase, torch.Tensor] | None = None
-    #: The task for the next step (:meth:`run_while_stepping`), and the one of this step.
-    _next_step_task: Callable[[], None] | None = None
-    _step_task: Callable[[], None] | None = None
-
-    def run_while_stepping(self, task: Callable[[], None]) -> None:
-        """Run ``task`` here once, during the next step, while the workers step.
-
-        It runs after the commands are sent and before the results are read, so it costs
-        no time of its own when it is no longer than the workers' step. Only a step runs it
-        (a reset or a state query in between does not), and it runs before the step
-        returns, so the order of work, and the results, never depend on timing.
-        """
-        self._next_step_task = task
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        self._step_task, self._next_step_task = self._next_step_task, None
         if not self._use_buffers:  # the pipe mode has no batched step-and-reset
-            self._run_step_task()  # before the step, as it would run during it
             return super()._step(tensordict)
         # A "next" entry in the input (left by rand_step, say) would be passed on to the
         # workers as recurrent state, which these envs do not read.
@@ -98,13 +82,7 @@ class CorridorWorkers(ParallelEnv):
                 return after_reset  # the workers reset already, at the end of the step
         return super()._reset(tensordict, **kwargs)
 
-    def _run_step_task(self) -> None:
-        task, self._step_task = self._step_task, None
-        if task is not None:
-            task()
-
     def _wait_for_workers(self, workers_range: Any) -> None:
-        self._run_step_task()  # the commands are out: the workers step meanwhile
         if not self._use_buffers or self.poll_interval is None:  # the pipe mode blocks
             return super()._wait_for_workers(workers_range)
         flags, index = self._shm_done_flags, self._worker_indices

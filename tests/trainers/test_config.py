@@ -44,8 +44,6 @@ BAD = [
     (["collector.backend=mpi"], r"collector.backend='mpi': one of \['local', 'ray'\]"),
     (["collector.num_envs=0"], r"collector.num_envs=0: must be >= 1"),
     (["collector.backend=ray", "collector.num_envs=2"], r"num_envs=2: must be 1 with .*ray"),
-    (["collector.backend=ray", "collector.overlap=true"],
-     r"collector.overlap=True: must be false with collector.backend=ray"),
     (["ray.address=somewhere"], r"ray.address='somewhere'"),
     (["logger.wandb_mode=cloud"], r"logger.wandb_mode='cloud': one of \['offline', 'online'\]"),
     (["model=transformer"], r"model.kind='transformer': one of \['two_stage', 'end_to_end', "),
