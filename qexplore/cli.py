@@ -275,7 +275,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     command = "qexplore compare " + " ".join(sys.argv[2:] if args.argv is None else args.argv)
     table = compare(args.out, args.runs, args.plan, args.worlds, args.noise, args.episodes,
                     args.max_steps, args.workers, progress=not args.quiet, command=command,
-                    checkpoint=args.checkpoint)
+                    checkpoint=args.checkpoint, only=args.policies)
     print(table.read_text())
     print(f"{table}, {table.with_suffix('.png')}, {table.with_suffix('.json')}")
     return 0
@@ -386,6 +386,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="trained run folders; <label>_seed<N> folders share a label")
     cp.add_argument("--plan", help="YAML plan of policies to train (e.g. "
                     "configs/plans/compare.yaml); finished runs are reused")
+    cp.add_argument("--policies", nargs="*", default=[], metavar="LABEL",
+                    help="only these policies of the plan (default: all)")
     cp.add_argument("--worlds", nargs="*", default=[], metavar="WORLD",
                     help="built-in names, .map files, procedural:<seed>, heldout:N (the first "
                     "N held-out procedural networks); default: the plan's")

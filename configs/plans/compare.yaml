@@ -1,7 +1,8 @@
 # The policies of the README's comparison table (`qexplore compare --plan configs/plans/compare.yaml`).
 # Each policy is trained once per seed into <out>/runs/<label>_seed<seed> (finished runs are
 # reused; a folder trained with another config is refused), then every policy is evaluated on
-# every world below, with clean and with noisy depth.
+# every world below, with clean and with noisy depth. `extends: other` starts from the policy
+# `other` (its preset, world and overrides); the policy's own overrides come after and win.
 seeds: [0, 1, 2]
 worlds:
   - straight
@@ -19,14 +20,11 @@ policies:
     world: circular
     overrides: [eval.test_interval=250, eval.test_max_steps=200]
   end_to_end:                       # the CNN trained with the Q-network, from scratch
-    preset: tuned
-    world: circular
-    overrides: [model=end_to_end, eval.test_interval=250, eval.test_max_steps=200]
+    extends: tuned
+    overrides: [model=end_to_end]
   double_dueling:                   # double DQN + dueling head, soft target updates
-    preset: tuned
-    world: circular
-    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=soft, loss.tau=0.01,
-                eval.test_interval=250, eval.test_max_steps=200]
+    extends: tuned
+    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=soft, loss.tau=0.01]
   procedural_dd:                    # double + dueling trained on procedural corridors
     preset: tuned
     world: procedural
@@ -41,32 +39,15 @@ policies:
                 collector.iterations=9000, exploration.annealing_iterations=6000,
                 eval.test_interval=1500]
   procedural_cnn:                   # procedural_hard on the CNN pre-trained with procedural
-    preset: tuned                   # corridors too (shipped weights `procedural`)
-    world: procedural
-    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=hard,
-                loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
-                collector.iterations=9000, exploration.annealing_iterations=6000,
-                eval.test_interval=1500, env.cnn_weights=procedural]
+    extends: procedural_hard        # corridors too (shipped weights `procedural`)
+    overrides: [env.cnn_weights=procedural]
   procedural_cnn_val:               # procedural_cnn, tested every 500 iterations on 10 validation
-    preset: tuned                   # networks: the same training, more checkpoints to choose
-    world: procedural               # from (compare --checkpoint best)
-    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=hard,
-                loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
-                collector.iterations=9000, exploration.annealing_iterations=6000,
-                eval.test_interval=500, eval.test_episodes=10, env.cnn_weights=procedural]
+    extends: procedural_cnn         # networks: the same training, more checkpoints to choose
+    overrides: [eval.test_interval=500, eval.test_episodes=10]   # from (compare --checkpoint best)
   procedural_decay:                 # procedural_cnn with the learning rate x 0.2 after 4500
-    preset: tuned                   # iterations, tested every 750 on 10 validation networks
-    world: procedural
-    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=hard,
-                loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
-                collector.iterations=9000, exploration.annealing_iterations=6000,
-                optim.lr_step=4500, optim.lr_gamma=0.2,
-                eval.test_interval=750, eval.test_episodes=10, env.cnn_weights=procedural]
+    extends: procedural_cnn         # iterations, tested every 750 on 10 validation networks
+    overrides: [optim.lr_step=4500, optim.lr_gamma=0.2, eval.test_interval=750,
+                eval.test_episodes=10]
   procedural_noise:                 # procedural_decay trained (and validated) on noisy depth:
-    preset: tuned                   # DepthNoise at its default strength in every training step
-    world: procedural
-    overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=hard,
-                loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
-                collector.iterations=9000, exploration.annealing_iterations=6000,
-                optim.lr_step=4500, optim.lr_gamma=0.2, env.noise=true,
-                eval.test_interval=750, eval.test_episodes=10, env.cnn_weights=procedural]
+    extends: procedural_decay       # DepthNoise at its default strength in every training step
+    overrides: [env.noise=true]

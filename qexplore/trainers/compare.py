@@ -169,15 +169,61 @@ def policies_from_runs(run_dirs: Sequence[str | Path], checkpoint: str = "final"
     return policies
 
 
-def read_plan(path: str | Path, out: Path) -> tuple[list[Job], list[str]]:
+#: The keys of one policy in a plan file.
+POLICY_KEYS = ("preset", "world", "overrides", "extends")
+
+
+def _resolve_policy(label: str, policies: dict[str, Any], path: Path,
+                    seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A plan policy's preset, world and overrides, with those of the policy it extends.
+
+    ``extends: other`` starts from ``other``'s resolved entry; the policy's own preset and
+    world replace the inherited ones and its overrides come after the inherited ones (the
+    later of two overrides of one key wins).
+
+    Raises:
+        ValueError: For unknown keys, an unknown parent or a cycle of ``extends``.
+    """
+    spec = policies[label] or {}
+    if not isinstance(spec, dict):
+        raise ValueError(f"Plan file {path}: policy {label!r} must be a mapping of "
+                         f"{', '.join(POLICY_KEYS)}, got {spec!r}.")
+    extra = sorted(set(spec) - set(POLICY_KEYS))
+    if extra:
+        raise ValueError(f"Plan file {path}: policy {label!r} has unknown keys {extra}; "
+                         f"use {', '.join(POLICY_KEYS)}.")
+    overrides = spec.get("overrides") or []
+    if not isinstance(overrides, list):
+        raise ValueError(f"Plan file {path}: policy {label!r}: overrides must be a list of "
+                         f"key=value strings, got {overrides!r}.")
+    resolved = {"preset": "tuned", "world": "circular", "overrides": []}
+    parent = spec.get("extends")
+    if parent is not None:
+        if parent not in policies:
+            raise ValueError(f"Plan file {path}: policy {label!r} extends {parent!r}, which "
+                             f"is not a policy of the plan ({sorted(policies)}).")
+        if parent in (*seen, label):
+            chain = " -> ".join((*seen, label, parent))
+            raise ValueError(f"Plan file {path}: policies extend each other in a cycle: "
+                             f"{chain}.")
+        resolved = _resolve_policy(parent, policies, path, (*seen, label))
+    return {"preset": spec.get("preset", resolved["preset"]),
+            "world": spec.get("world", resolved["world"]),
+            "overrides": [*resolved["overrides"], *map(str, overrides)]}
+
+
+def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()
+              ) -> tuple[list[Job], list[str]]:
     """The training jobs and the evaluation worlds of a plan file, all checked up front.
 
     A plan is YAML with ``seeds`` (list), ``worlds`` (evaluation tokens, see
-    :func:`world_groups`) and ``policies``: label -> ``{preset, world, overrides}``. Runs go
-    to ``<out>/runs/<label>_seed<seed>``.
+    :func:`world_groups`) and ``policies``: label -> ``{preset, world, overrides, extends}``
+    (``extends: label`` inherits that policy's entry, see :func:`_resolve_policy`). Runs go
+    to ``<out>/runs/<label>_seed<seed>``. ``only`` keeps the named policies (all if empty).
 
     Raises:
-        ValueError: For a missing or malformed plan, naming the key.
+        ValueError: For a missing or malformed plan, naming the key, or an ``only`` label
+            the plan does not have.
     """
     path = Path(path)
     if not path.is_file():
@@ -189,20 +235,22 @@ def read_plan(path: str | Path, out: Path) -> tuple[list[Job], list[str]]:
     unknown = sorted(set(plan) - {"seeds", "worlds", "policies"})
     if unknown or not isinstance(plan.get("policies"), dict) or not plan.get("seeds"):
         raise ValueError(f"Plan file {path}: needs 'seeds' (a list), 'worlds' and 'policies' "
-                         f"(label: {{preset, world, overrides}}); unknown keys: {unknown}.")
+                         f"(label: {{{', '.join(POLICY_KEYS)}}}); unknown keys: {unknown}.")
+    missing = sorted(set(only) - set(plan["policies"]))
+    if missing:
+        raise ValueError(f"Plan file {path} has no policies {missing}; it has "
+                         f"{sorted(plan['policies'])}.")
     jobs = []
-    for label, spec in plan["policies"].items():
-        spec = spec or {}
-        extra = sorted(set(spec) - {"preset", "world", "overrides"})
-        if extra:
-            raise ValueError(f"Plan file {path}: policy {label!r} has unknown keys {extra}; "
-                             "use preset, world and overrides.")
+    for label in plan["policies"]:
+        spec = _resolve_policy(label, plan["policies"], path)  # every entry checked
+        if only and label not in only:
+            continue
         for seed in plan["seeds"]:
             name = f"{label}_seed{seed}"
-            overrides = [*spec.get("overrides", []), f"env.world={spec.get('world', 'circular')}",
-                         f"seed={seed}", f"logger.run_dir={out / 'runs'}", f"logger.name={name}"]
+            overrides = [*spec["overrides"], f"env.world={spec['world']}", f"seed={seed}",
+                         f"logger.run_dir={out / 'runs'}", f"logger.name={name}"]
             try:
-                config, preset = load_config(spec.get("preset", "tuned"), overrides)
+                config, preset = load_config(spec["preset"], overrides)
             except ValueError as err:
                 raise ValueError(f"Plan file {path}, policy {label!r}: {err}") from None
             job = Job(config.env.world, int(seed), config, out / "runs" / name, preset)
@@ -389,18 +437,24 @@ def write_report(results: Sequence[EpisodeResult], out: Path, command: str,
 def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path | None = None,
             worlds: Sequence[str] = (), noise: str = "both", episodes: int = 2,
             max_steps: int = 1000, workers: int = 1, progress: bool = True,
-            command: str = "qexplore compare", checkpoint: str = "final") -> Path:
+            command: str = "qexplore compare", checkpoint: str = "final",
+            only: Sequence[str] = ()) -> Path:
     """Train what a plan is missing, evaluate every policy and write the report.
 
     Everything (plan, configs, worlds, run folders) is checked before any training.
     ``checkpoint`` picks each run's evaluated weights (:data:`CHECKPOINTS`, see
-    :class:`Policy`).
+    :class:`Policy`). ``only`` keeps the named policies of the plan (all if empty).
 
     Returns:
         The path of ``compare.md``.
+
+    Raises:
+        ValueError: For ``only`` without a plan, or any bad input named above.
     """
     out = Path(out)
-    jobs, plan_worlds = read_plan(plan, out) if plan is not None else ([], [])
+    if only and plan is None:
+        raise ValueError("--policies picks policies of a plan; give the plan with --plan.")
+    jobs, plan_worlds = read_plan(plan, out, only) if plan is not None else ([], [])
     groups = world_groups(list(worlds) or plan_worlds)
     if noise not in NOISE_MODES:
         raise ValueError(f"noise must be one of {list(NOISE_MODES)}, got {noise!r}.")

@@ -1,5 +1,6 @@
 """``qexplore compare``: planned policies trained once, evaluated on worlds x depth noise."""
 
+import dataclasses
 import json
 
 import pytest
@@ -11,6 +12,7 @@ from qexplore.trainers.compare import (
     compare,
     label_of,
     policies_from_runs,
+    read_plan,
     world_groups,
 )
 from qexplore.trainers.report import best_checkpoint, best_checkpoints
@@ -127,6 +129,57 @@ def test_bad_plans_and_runs_are_clear_errors(tmp_path, capsys):
     assert "policy 'p' has unknown keys ['lr']" in capsys.readouterr().err
     assert main(["compare", "--runs", str(tmp_path), "--worlds", "straight"]) == 2
     assert "is not a trained run folder" in capsys.readouterr().err
+
+
+def _policies_plan(path, policies):
+    path.write_text(yaml.safe_dump({"seeds": [0], "worlds": ["straight"], "policies": policies}))
+    return path
+
+
+def test_extends_inherits_a_policy_and_its_own_overrides_win(tmp_path):
+    plan = _policies_plan(tmp_path / "plan.yaml", {
+        "base": {"preset": "paper", "world": "straight",
+                 "overrides": ["optim.lr=1e-3", "buffer.size=400"]},
+        "child": {"extends": "base", "overrides": ["optim.lr=2e-3"]},
+        "grandchild": {"extends": "child", "world": "circular"}})
+    jobs = {job.run_dir.name: job for job in read_plan(plan, tmp_path / "out")[0]}
+    child, grandchild = jobs["child_seed0"].config, jobs["grandchild_seed0"].config
+    assert jobs["base_seed0"].config.optim.lr == 1e-3
+    assert (child.optim.lr, child.buffer.size, child.env.world) == (2e-3, 400, "straight")
+    assert (grandchild.optim.lr, grandchild.env.world) == (2e-3, "circular")
+    assert child.optim.optimizer == grandchild.optim.optimizer == "sgd"  # the paper preset's
+
+
+@pytest.mark.parametrize("policies, message", [
+    ({"a": {"extends": "b"}}, r"policy 'a' extends 'b', which is not a policy of the plan"),
+    ({"a": {"extends": "b"}, "b": {"extends": "a"}}, r"cycle: a -> b -> a"),
+    ({"a": {"extends": "a"}}, r"cycle: a -> a"),
+    ({"a": {"overrides": "optim.lr=1"}}, r"overrides must be a list"),
+    ({"a": "tuned"}, r"policy 'a' must be a mapping"),
+])
+def test_bad_extends_and_overrides_are_clear_errors(tmp_path, policies, message):
+    with pytest.raises(ValueError, match=message):
+        read_plan(_policies_plan(tmp_path / "plan.yaml", policies), tmp_path / "out")
+
+
+def test_policies_picks_plan_entries_and_rejects_unknown_labels(tmp_path, capsys):
+    plan = _policies_plan(tmp_path / "plan.yaml", {"a": {"preset": "paper"},
+                                                  "b": {"extends": "a"}})
+    assert [j.run_dir.name for j in read_plan(plan, tmp_path, ["b"])[0]] == ["b_seed0"]
+    assert main(["compare", "--plan", str(plan), "--policies", "c", "--quiet"]) == 2
+    assert "has no policies ['c']; it has ['a', 'b']" in capsys.readouterr().err
+    assert main(["compare", "--policies", "a", "--worlds", "straight", "--quiet"]) == 2
+    assert "give the plan with --plan" in capsys.readouterr().err
+
+
+def test_the_shipped_plan_resolves_every_policy(tmp_path):
+    jobs, worlds = read_plan("configs/plans/compare.yaml", tmp_path)
+    noise = {j.run_dir.name: j.config for j in jobs}["procedural_noise_seed0"]
+    decay = {j.run_dir.name: j.config for j in jobs}["procedural_decay_seed0"]
+    assert noise.env.noise and not decay.env.noise
+    assert dataclasses.replace(noise, env=decay.env, logger=decay.logger,
+                               seed=decay.seed) == decay  # only the noise differs
+    assert len(worlds) == 6
 
 
 def test_labels_come_from_the_folder_names(tmp_path):
