@@ -56,12 +56,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
     parser.add_argument("--iterations", type=int, default=600)
+    parser.add_argument("--frames", type=int, default=None,
+                        help="render only the lap's first N steps (default: the whole lap)")
     args = parser.parse_args()
+    if args.iterations < 1 or (args.frames is not None and args.frames < 1):
+        parser.error("--iterations and --frames must be >= 1")
     gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else "none visible"
     print(f"machine: {platform.processor() or platform.machine()}, GPU: {gpu}, "
           f"torch {torch.__version__} (CUDA build {torch.version.cuda})")
     actions = lap_actions(CorridorConfig(width=160, height=120, max_episode_steps=None))
-    print(f"\nsimulator steps/s, {len(actions)}-step lap of circular (best of 2)")
+    actions = actions[:args.frames]
+    print(f"\nsimulator steps/s, the first {len(actions)} steps of a lap of circular (best of 2)")
     print("| renderer | 160 x 120 | 640 x 480 |\n|---|---:|---:|")
     for renderer in ("tiny", "egl"):
         cells = [render_rate(renderer, w, h, actions) for w, h in ((160, 120), (640, 480))]

@@ -153,8 +153,12 @@ def test_same_seed_same_depth_rewards_actions_across_two_processes(kind, tmp_pat
 
 
 def test_training_repeated_gives_identical_losses_on_cpu(tmp_path):
+    # The whole loop (simulator, CNN, exploration, replay, Adam) with smaller hidden layers:
+    # the paper's 19200 x 256 first layer would make the gradient steps most of the test's
+    # time without adding a source of randomness.
     config, _ = load_config("paper", [
         "collector.iterations=500", "buffer.size=200", "eval.checkpoint_interval=250",
+        "model.hidden=[64,32,16]",
         "eval.test_interval=500", "eval.test_episodes=1", "eval.test_max_steps=20",
         "eval.qvalue_states=8", "optim.optimizer=adam", "optim.lr=1e-4"])
     losses = []

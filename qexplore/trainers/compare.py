@@ -22,12 +22,13 @@ so running a comparison again, or with a policy added, drives only what changed.
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import dataclasses
 import json
 import multiprocessing
 import re
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -272,35 +273,70 @@ def _check_existing(job: Job) -> None:
                          "another --out.")
 
 
+def _cache_file(cache_dir: Path, policy: Policy, world: str, noisy: bool) -> Path:
+    slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", world)
+    return (cache_dir / f"{policy.label}_seed{policy.seed}" /
+            f"{slug}_{'noisy' if noisy else 'clean'}.json")
+
+
+def _cache_key(checkpoints: tuple[Path, ...], world: str, noisy: bool, episodes: int,
+               max_steps: int, seed: int, jitter: tuple[float, float]) -> list[Any]:
+    """What cached episodes must match: checkpoint names, sizes, times and the settings."""
+    files = [[c.name, c.stat().st_size, c.stat().st_mtime_ns] for c in checkpoints]
+    return [files, world, noisy, episodes, max_steps, seed, list(jitter)]
+
+
+def _cached(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str,
+            noisy: bool, episodes: int, max_steps: int, seed: int,
+            jitter: tuple[float, float], cache_dir: Path | None = None
+            ) -> list[EpisodeResult] | None:
+    """The cached episodes of one policy in one world, or ``None`` if they must be driven.
+
+    The cache holds one file per policy, world and depth mode, keyed by :func:`_cache_key`,
+    so a comparison run again, or with a policy added, only drives what changed.
+    """
+    if cache_dir is None:
+        return None
+    cached = _cache_file(cache_dir, policy, world, noisy)
+    if not cached.is_file():
+        return None
+    saved = json.loads(cached.read_text())
+    if saved.get("key") != _cache_key(checkpoints, world, noisy, episodes, max_steps, seed,
+                                      jitter):
+        return None
+    return [EpisodeResult(**{**r, "group": group}) for r in saved["episodes"]]
+
+
 def _evaluate_one(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str,
                   noisy: bool, episodes: int, max_steps: int, seed: int,
                   jitter: tuple[float, float], cache_dir: Path | None = None
                   ) -> list[EpisodeResult]:
-    """Worker: greedy episodes of one policy in one world (from the cache when it has them).
-
-    The cache holds one file per policy, world and depth mode, keyed by the checkpoints
-    (names, sizes, modification times) and every evaluation setting, so a comparison run
-    again, or with a policy added, only drives what changed.
-    """
-    stats = [(c.name, c.stat()) for c in checkpoints]
-    files = [[name, stat.st_size, stat.st_mtime_ns] for name, stat in stats]
-    key = [files, world, noisy, episodes, max_steps, seed, list(jitter)]
-    cached = None
-    if cache_dir is not None:
-        slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", world)
-        cached = (cache_dir / f"{policy.label}_seed{policy.seed}" /
-                  f"{slug}_{'noisy' if noisy else 'clean'}.json")
-        if cached.is_file():
-            saved = json.loads(cached.read_text())
-            if saved.get("key") == key:
-                return [EpisodeResult(**{**r, "group": group}) for r in saved["episodes"]]
+    """Worker: drive greedy episodes of one policy in one world and cache them."""
     results = _drive(policy, checkpoints, world, group, noisy, episodes, max_steps, seed,
                      jitter)
-    if cached is not None:
+    if cache_dir is not None:
+        cached = _cache_file(cache_dir, policy, world, noisy)
         cached.parent.mkdir(parents=True, exist_ok=True)
+        key = _cache_key(checkpoints, world, noisy, episodes, max_steps, seed, jitter)
         with atomic_path(cached) as partial:
             partial.write_text(json.dumps({"key": key, "episodes": [asdict(r) for r in results]}))
     return results
+
+
+def _one_torch_thread() -> None:
+    """Evaluation workers' initializer: every episode is driven with one torch thread."""
+    torch.set_num_threads(1)
+
+
+def _in_this_process(tasks: list[tuple[Any, ...]]) -> Iterator[list[EpisodeResult]]:
+    """Drive ``tasks`` here, with one torch thread as in the workers (the same episodes)."""
+    threads = torch.get_num_threads()
+    _one_torch_thread()
+    try:
+        for task in tasks:
+            yield _evaluate_one(*task)
+    finally:
+        torch.set_num_threads(threads)
 
 
 def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str, noisy: bool,
@@ -309,7 +345,6 @@ def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str
     from qexplore.models import ensemble_qvalue_actor
     from qexplore.trainers.dqn import load_actor, load_run, run_episodes
 
-    torch.set_num_threads(1)
     _, _, env, actor = load_run(checkpoints[0], seed, max_steps, world=world, noise=noisy,
                                 start_jitter_xy=jitter[0], start_jitter_yaw=jitter[1])
     try:
@@ -337,8 +372,9 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
              progress: bool = True, cache_dir: Path | None = None) -> list[EpisodeResult]:
     """Every policy in every world, with clean and/or noisy depth.
 
-    ``cache_dir`` keeps each policy's episodes per world and depth mode (see
-    :func:`_evaluate_one`).
+    ``cache_dir`` keeps each policy's episodes per world and depth mode (see :func:`_cached`).
+    With ``workers`` > 1 the episodes are driven in that many fresh processes, else in this
+    one; both with one torch thread, so they are the same episodes.
 
     Raises:
         ValueError: For an unknown noise mode or no policies.
@@ -353,15 +389,27 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
     tasks = [(p, checkpoint, world, group, noisy, episodes, max_steps, seed, jitter, cache_dir)
              for p, checkpoint in zip(policies, checkpoints, strict=True)
              for group, worlds in groups.items() for world in worlds for noisy in modes]
-    results: list[EpisodeResult] = []
-    bar = tqdm(total=len(tasks), unit="world", desc="compare", disable=not progress)
-    context = multiprocessing.get_context("spawn")  # PyBullet clients are not forked
-    with concurrent.futures.ProcessPoolExecutor(max(1, workers), mp_context=context) as pool:
-        for done in pool.map(_evaluate_one, *zip(*tasks, strict=True)):
-            results.extend(done)
+    # Cached episodes are read here; only the others are driven, in this process for one
+    # worker (no process start-up) or in a pool of fresh processes.
+    per_task = [_cached(*task) for task in tasks]
+    to_drive = [i for i, done in enumerate(per_task) if done is None]
+    bar = tqdm(total=len(tasks), initial=len(tasks) - len(to_drive), unit="world",
+               desc="compare", disable=not progress)
+    driving = [tasks[i] for i in to_drive]
+    with contextlib.ExitStack() as stack:
+        driven: Iterable[list[EpisodeResult]]
+        if workers <= 1 or len(driving) <= 1:
+            driven = _in_this_process(driving)
+        else:
+            context = multiprocessing.get_context("spawn")  # PyBullet clients are not forked
+            pool = stack.enter_context(concurrent.futures.ProcessPoolExecutor(
+                min(workers, len(driving)), mp_context=context, initializer=_one_torch_thread))
+            driven = pool.map(_evaluate_one, *zip(*driving, strict=True))
+        for i, done in zip(to_drive, driven, strict=True):
+            per_task[i] = done
             bar.update()
     bar.close()
-    return results
+    return [episode for done in per_task for episode in done or []]  # in task order
 
 
 def summarise(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:

@@ -10,6 +10,7 @@ from qexplore.cli import main
 from qexplore.trainers.compare import (
     Policy,
     compare,
+    evaluate,
     label_of,
     policies_from_runs,
     read_plan,
@@ -19,9 +20,9 @@ from qexplore.trainers.report import best_checkpoint, best_checkpoints
 from tests.trainers.test_reproduce import TINY
 
 
-def _plan(path, overrides=()):
+def _plan(path, overrides=(), seeds=(0, 1)):
     path.write_text(yaml.safe_dump({
-        "seeds": [0, 1],
+        "seeds": list(seeds),
         "worlds": ["straight", "heldout:2", "tests/data/square_loop.map"],
         "policies": {"tiny": {"preset": "paper", "world": "circular",
                               "overrides": [*TINY, *overrides]}}}))
@@ -59,7 +60,13 @@ def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path
     assert all(e["steps"] <= 10 for e in json.loads((out / "compare.json").read_text())
                ["episodes"])
     # Loading the same folders as runs gives the same policy label.
-    assert {p.label for p in policies_from_runs(sorted((out / "runs").iterdir()))} == {"tiny"}
+    runs = policies_from_runs(sorted((out / "runs").iterdir()))
+    assert {p.label for p in runs} == {"tiny"}
+    # Worker processes (no cache) drive the same episodes as this process did.
+    pooled = evaluate(runs[:1], {"straight": ["straight"]}, episodes=1, max_steps=15,
+                      workers=2, progress=False)
+    assert [dataclasses.asdict(e) for e in pooled] == [
+        e for e in episodes if e["seed"] == 0 and e["world"] == "straight"]
     assert {e["checkpoint"] for e in episodes} == {"iter_000040.pt"}  # the newest
     run = out / "runs" / "tiny_seed0"
     assert main(["compare", "--runs", str(run), "--checkpoint", "best", "--out",
@@ -105,9 +112,9 @@ def test_compare_refuses_a_folder_trained_with_another_config(tmp_path, capsys):
     out = tmp_path / "cmp"
     args = ["--out", str(out), "--episodes", "1", "--max-steps", "5", "--quiet",
             "--noise", "clean", "--worlds", "straight"]
-    assert main(["compare", "--plan", str(_plan(tmp_path / "a.yaml")), *args]) == 0
+    assert main(["compare", "--plan", str(_plan(tmp_path / "a.yaml", seeds=[0])), *args]) == 0
     capsys.readouterr()
-    changed = _plan(tmp_path / "b.yaml", ["optim.lr=1e-3"])
+    changed = _plan(tmp_path / "b.yaml", ["optim.lr=1e-3"], seeds=[0])
     assert main(["compare", "--plan", str(changed), *args]) == 2
     assert "trained with another config than the plan's" in capsys.readouterr().err
 

@@ -1,5 +1,7 @@
 """Parallel collection: N corridor workers, one batched CNN call, reproducible and resumable."""
 
+import shutil
+
 import pytest
 import torch
 from tensordict.nn import TensorDictSequential
@@ -79,22 +81,28 @@ def test_num_envs_must_be_positive():
         make_training_env(SECTION, seed=0, num_envs=0)
 
 
-def test_parallel_run_resumes_to_identical_parameters(tmp_path, monkeypatch):
+@pytest.fixture(scope="module")
+def parallel_runs(tmp_path_factory):
+    """A 2-worker run that never stopped and one that crashed at iteration 52 (resume point 40)."""
     config = load_config("paper", RESUMABLE + ["collector.num_envs=2"])[0]
-    dqn.train(config, tmp_path / "uninterrupted", progress=False)
-    run = tmp_path / "run"
-    _crash_at_update(monkeypatch, call=45)
-    with pytest.raises(KeyboardInterrupt):
-        dqn.train(config, run, progress=False)
-    monkeypatch.undo()
+    root = tmp_path_factory.mktemp("parallel")
+    dqn.train(config, root / "uninterrupted", progress=False)
+    with pytest.MonkeyPatch.context() as patch:
+        _crash_at_update(patch, call=45)
+        with pytest.raises(KeyboardInterrupt):
+            dqn.train(config, root / "crashed", progress=False)
+    return config, root
+
+
+def test_parallel_run_resumes_to_identical_parameters(parallel_runs, tmp_path):
+    config, root = parallel_runs
+    run = shutil.copytree(root / "crashed", tmp_path / "run")
     dqn.train(config, run, progress=False, resume=True)
-    assert _same_run(tmp_path / "uninterrupted", run) == (True, True, True)
+    assert _same_run(root / "uninterrupted", run) == (True, True, True)
 
 
-def test_resume_with_another_num_envs_is_a_clear_error(tmp_path):
-    config = load_config("paper", RESUMABLE + ["collector.num_envs=2",
-                                               "collector.iterations=25"])[0]
-    dqn.train(config, tmp_path / "run", progress=False)
-    longer = load_config("paper", RESUMABLE)[0]  # num_envs=1, 60 iterations
+def test_resume_with_another_num_envs_is_a_clear_error(parallel_runs, tmp_path):
+    run = shutil.copytree(parallel_runs[1] / "crashed", tmp_path / "run")
+    one_worker = load_config("paper", RESUMABLE)[0]  # num_envs=1
     with pytest.raises(ValueError, match="cannot be loaded"):
-        dqn.train(longer, tmp_path / "run", progress=False, resume=True)
+        dqn.train(one_worker, run, progress=False, resume=True)
