@@ -300,11 +300,14 @@ def _cached(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: st
     cached = _cache_file(cache_dir, policy, world, noisy)
     if not cached.is_file():
         return None
-    saved = json.loads(cached.read_text())
-    if saved.get("key") != _cache_key(checkpoints, world, noisy, episodes, max_steps, seed,
-                                      jitter):
-        return None
-    return [EpisodeResult(**{**r, "group": group}) for r in saved["episodes"]]
+    try:
+        saved = json.loads(cached.read_text())
+        if saved.get("key") != _cache_key(checkpoints, world, noisy, episodes, max_steps,
+                                          seed, jitter):
+            return None
+        return [EpisodeResult(**{**r, "group": group}) for r in saved["episodes"]]
+    except (ValueError, TypeError, KeyError, AttributeError):
+        return None  # damaged or from another version: driven again and rewritten
 
 
 def _evaluate_one(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str,

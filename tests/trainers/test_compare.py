@@ -55,6 +55,11 @@ def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path
     assert main([*args, "--noise", "clean"]) == 0  # reuses the trained runs and the episodes
     assert (out / "runs" / "tiny_seed1" / "summary.json").stat().st_mtime_ns == trained
     assert cached.stat().st_mtime_ns == driven
+    before = json.loads(cached.read_text())
+    cached.write_text('{"key": [')  # a damaged cache file is driven again, not an error
+    assert main([*args, "--noise", "clean"]) == 0
+    assert json.loads(cached.read_text()) == before  # the same episodes, driven again
+    driven = cached.stat().st_mtime_ns
     assert main([*args, "--noise", "clean", "--max-steps", "10"]) == 0  # a new setting: driven
     assert cached.stat().st_mtime_ns != driven
     assert all(e["steps"] <= 10 for e in json.loads((out / "compare.json").read_text())
