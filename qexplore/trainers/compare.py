@@ -282,7 +282,8 @@ def _cache_file(cache_dir: Path, policy: Policy, world: str, noisy: bool) -> Pat
 def _cache_key(checkpoints: tuple[Path, ...], world: str, noisy: bool, episodes: int,
                max_steps: int, seed: int, jitter: tuple[float, float]) -> list[Any]:
     """What cached episodes must match: checkpoint names, sizes, times and the settings."""
-    files = [[c.name, c.stat().st_size, c.stat().st_mtime_ns] for c in checkpoints]
+    stats = [(c.name, c.stat()) for c in checkpoints]
+    files = [[name, stat.st_size, stat.st_mtime_ns] for name, stat in stats]
     return [files, world, noisy, episodes, max_steps, seed, list(jitter)]
 
 
