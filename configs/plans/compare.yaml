@@ -31,6 +31,8 @@ policies:
     overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=soft, loss.tau=0.01,
                 collector.iterations=6000, exploration.annealing_iterations=4000,
                 eval.test_interval=1500]
+  # procedural_hard spells out its list: extending procedural_dd would inherit loss.tau=0.01
+  # (unused by hard updates but part of the config), and its trained folders would be refused.
   procedural_hard:                  # procedural_dd with hard target updates every 500 steps,
     preset: tuned                   # half the learning rate, 4x the replay memory, 1.5x longer
     world: procedural
