@@ -126,7 +126,9 @@ def test_checklist_on_the_corridor_env(case):
         reset = single.reset()
         assert reset[key].shape == shape
         assert reset["pose"].shape == (3,)  # keys the transform does not own are untouched
-        assert parallel.rollout(4)["next", key].shape == (2, 4, *shape)
+        # Random commands may collide within 4 steps; the shape check needs all of them.
+        rollout = parallel.rollout(4, break_when_any_done=False)
+        assert rollout["next", key].shape == (2, 4, *shape)
         rb = TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=3,
                                     transform=factory())
         rb.extend(single.base_env.rollout(5))
