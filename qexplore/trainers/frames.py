@@ -144,6 +144,30 @@ class SharedFrames(Transform):
                 f"frame_shape={tuple(self.frames.shape[1:])}, dtype={self.frames.dtype})")
 
 
+class KeepKeys(Transform):
+    """Replay-buffer transform: on extend, keep only the entries the loss reads.
+
+    A collector batch carries 20 entries per transition (poses, depth margins, the
+    policy's Q-values, trajectory ids, ...); each stored entry costs a write on extend and a
+    gather on sample, which one env step and one gradient step per iteration pay every
+    iteration. Keys absent from a batch are skipped.
+
+    Args:
+        keys: The entries to store.
+    """
+
+    def __init__(self, keys: Sequence[NestedKey]) -> None:
+        super().__init__(in_keys=[], out_keys=[])
+        self.keys = list(keys)
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return tensordict.select(*self.keys, strict=False)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Sampled transitions hold the kept entries already."""
+        return tensordict
+
+
 class FlattenSteps(Transform):
     """Replay-buffer transform: ``[streams, steps]`` batches become one row per transition.
 

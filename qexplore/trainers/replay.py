@@ -19,7 +19,7 @@ from torchrl.envs import Compose, Transform
 from torchrl.envs.transforms import MultiStepTransform
 
 from qexplore.trainers.config import TrainConfig
-from qexplore.trainers.frames import FlattenSteps, SharedFrames, ring_size
+from qexplore.trainers.frames import FlattenSteps, KeepKeys, SharedFrames, ring_size
 
 
 class ResumableMultiStep(MultiStepTransform):
@@ -84,7 +84,8 @@ def check_prioritized(config: TrainConfig) -> None:
 def make_replay_buffer(config: TrainConfig, frame_shape: Sequence[int]) -> TensorDictReplayBuffer:
     """The replay memory: transitions in a ``LazyTensorStorage``, observations stored once.
 
-    Each observation (a 64 x 15 x 20 feature map, or a depth image for end-to-end models) is
+    Only what the loss reads is stored (observation, action, and the next observation,
+    reward and done flags: :class:`~qexplore.trainers.frames.KeepKeys`). Each observation (a 64 x 15 x 20 feature map, or a depth image for end-to-end models) is
     kept once, in half precision, in the ring of
     :class:`~qexplore.trainers.frames.SharedFrames` (the paper preset's 5000 transitions:
     about 192 MB instead of 768 MB for float32 observations and next observations); sampled
@@ -96,17 +97,18 @@ def make_replay_buffer(config: TrainConfig, frame_shape: Sequence[int]) -> Tenso
     priorities from the loss's ``td_error`` with ``update_tensordict_priority``.
     """
     c = config.collector
-    n_steps = config.loss.n_steps
+    n_steps, key = config.loss.n_steps, config.model.observation_key
     frames = SharedFrames(ring_size(config.buffer.size, c.envs_per_iteration,
                                     c.frames_per_iteration, config.env.max_episode_steps,
                                     delay=n_steps - 1),
                           frame_shape, streams=c.envs_per_iteration,
-                          key=config.model.observation_key)
+                          key=key)
     # A replay-buffer transform runs inv() on extend (last to first) and forward() on sample.
     steps: list[Transform] = [FlattenSteps()]
     if n_steps > 1:
         steps.append(ResumableMultiStep(n_steps, config.loss.gamma))
-    steps.append(frames)
+    steps += [frames, KeepKeys([key, "action", *(("next", name) for name in (
+        key, "reward", "done", "terminated", "truncated"))])]
     sampler = (PrioritizedSampler(config.buffer.size, config.buffer.alpha, config.buffer.beta)
                if config.buffer.prioritized else None)
     return TensorDictReplayBuffer(storage=LazyTensorStorage(config.buffer.size),

@@ -152,3 +152,22 @@ def test_an_n_step_window_that_reaches_a_collision_is_terminated():
     assert out["next", "terminated"].view(-1).tolist() == [True, True]
     assert out["next", "reward"].view(-1).tolist() == [1 + 0.5 - 50 * 0.25, 1 - 50 * 0.5]
     assert out["steps_to_next_obs"].tolist() == [3, 2]
+
+
+@pytest.mark.parametrize("n_steps", [1, 3])
+def test_the_run_buffer_stores_only_what_the_loss_reads(n_steps):
+    from qexplore.trainers.config import load_config
+    from qexplore.trainers.replay import make_replay_buffer
+
+    config, _ = load_config("paper", [f"loss.n_steps={n_steps}", "buffer.size=20",
+                                      "buffer.batch_size=8", "env.max_episode_steps=6"])
+    buffer = make_replay_buffer(config, (2, 3))
+    for batch in _stream_batches(1, 1, batches=30, episode_ends=0.15, max_steps=6):
+        extra = {"pose": torch.zeros(1, 1, 3), "action_value": torch.zeros(1, 1, 3)}
+        buffer.extend(batch.update(extra).set(("next", "pose"), torch.zeros(1, 1, 3)))
+    stored = set(buffer.storage[:].keys(include_nested=True, leaves_only=True))
+    assert not stored & {"pose", "action_value", ("next", "pose")}
+    assert stored >= {"obs_frame", "action", ("next", "next_frame"), ("next", "reward"),
+                      ("next", "done"), ("next", "terminated"), ("next", "truncated")}
+    sample = buffer.sample()
+    assert sample["features"].shape == sample["next", "features"].shape == (8, 2, 3)
