@@ -3,11 +3,14 @@
 Parts, each timed on its own in this run: one env step (physics + 160 x 120 render, through
 CorridorEnv), one FrozenCNNFeatures forward (batch 1), one DQNLoss gradient step (batch 32 from a
 full buffer). The bound is 1 / (sum of the three); the loop is `qexplore.trainers.dqn.train` with
-Algorithm 1's one step and one update per iteration (evaluation pushed to the end). Also prints
+Algorithm 1's one step and one update per iteration (evaluation pushed to the end, resume
+points as the preset writes them). The parts are timed before and after each of ``--rounds``
+loops, a round's bound from their mean, and the median ratio is the figure (the machine's
+speed drifts within minutes). Also prints
 where the loop's time goes, each part timed inside the loop itself (so the gap between the
 loop and the bound is itemised), and the process's peak RSS.
 
-    python benchmarks/train_throughput.py [--iterations 1500] [--preset paper|tuned]
+    python benchmarks/train_throughput.py [--iterations 1500] [--preset paper|tuned] [--rounds 3]
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import argparse
 import collections
 import functools
 import resource
+import statistics
 import tempfile
 import time
 from collections.abc import Callable
@@ -72,18 +76,8 @@ class LoopClock:
         setattr(owner, attribute, timed)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--iterations", type=int, default=1500)
-    parser.add_argument("--preset", choices=["paper", "tuned"], default="paper",
-                        help="paper: Table II (SGD); tuned: configs/tuned.yaml (Adam)")
-    args = parser.parse_args()
-    n = args.iterations
-    overrides = [f"collector.iterations={n}", f"eval.checkpoint_interval={n}",
-                 f"eval.test_interval={n}", "eval.test_episodes=1", "eval.test_max_steps=1",
-                 "eval.qvalue_states=1", "env.world=circular", "env.max_episode_steps=200"]
-    config, _ = load_config(args.preset, overrides)
-
+def time_parts(config) -> tuple[float, float, float]:
+    """Seconds per call of the bound's three parts, each timed alone."""
     env = CorridorEnv("circular", width=160, height=120, max_episode_steps=None)
     td = env.reset().set("action", torch.tensor(1))
 
@@ -111,8 +105,22 @@ def main() -> None:
         value.backward()
         optimizer.step()
 
-    t_grad = per_call(grad_step, 200)
-    bound = 1 / (t_env + t_feat + t_grad)
+    return t_env, t_feat, per_call(grad_step, 200)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--iterations", type=int, default=1500)
+    parser.add_argument("--preset", choices=["paper", "tuned"], default="paper",
+                        help="paper: Table II (SGD); tuned: configs/tuned.yaml (Adam)")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="parts-then-loop rounds; the ratio's median is the figure")
+    args = parser.parse_args()
+    n = args.iterations
+    overrides = [f"collector.iterations={n}", f"eval.checkpoint_interval={n}",
+                 f"eval.test_interval={n}", "eval.test_episodes=1", "eval.test_max_steps=1",
+                 "eval.qvalue_states=1", "env.world=circular", "env.max_episode_steps=200"]
+    config, _ = load_config(args.preset, overrides)
 
     clock = LoopClock()
     for owner, attribute, name in (
@@ -123,26 +131,42 @@ def main() -> None:
             (EGreedyModule, "forward", "epsilon-greedy"),
             (TensorDictReplayBuffer, "extend", "replay extend"),
             (TensorDictReplayBuffer, "sample", "replay sample"),
-            (dqn, "save", "resume point (written once, at the end)")):
+            (dqn, "save", f"resume points (every {config.eval.resume_interval} "
+                          "iterations and at the end)")):
         clock.wrap(owner, attribute, name)
-    with tempfile.TemporaryDirectory() as folder:
-        summary = dqn.train(config, f"{folder}/run", args.preset, progress=False)
-    loop = n / summary["wall_time_s"]
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"torch threads {torch.get_num_threads()}, {n} iterations, {args.preset} preset "
-          f"({config.optim.optimizer}) on circular")
-    print("| part | ms |\n|---|---:|")
-    print(f"| env step (physics + 160x120 render) | {1000 * t_env:.2f} |")
-    print(f"| FrozenCNNFeatures, batch 1 | {1000 * t_feat:.2f} |")
-    print(f"| DQN gradient step, batch 32 | {1000 * t_grad:.2f} |")
-    print(f"\nbound {bound:.1f} it/s; real loop {loop:.1f} it/s; ratio {loop / bound:.2f}")
-    print("\nwhere the loop's time goes (ms per iteration, timed inside the loop)")
+          f"({config.optim.optimizer}) on circular; ms per call of each part timed alone, "
+          "mean of before and after the round's loop")
+    print("| round | env step (physics + 160x120 render) | FrozenCNNFeatures, batch 1 | "
+          "DQN gradient step, batch 32 | bound (it/s) | real loop (it/s) | loop / bound |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    ratios = []
+    before = time_parts(config)
+    for round_ in range(1, args.rounds + 1):
+        clock.seconds.clear()
+        with tempfile.TemporaryDirectory() as folder:
+            summary = dqn.train(config, f"{folder}/run", args.preset, progress=False)
+        clock.armed = False  # the parts timed alone are not the loop's
+        after = time_parts(config)
+        # The parts timed just before and just after the loop: the machine's speed drifts.
+        t_env, t_feat, t_grad = ((b + a) / 2 for b, a in zip(before, after, strict=True))
+        before = after
+        bound = 1 / (t_env + t_feat + t_grad)
+        loop = n / summary["wall_time_s"]
+        ratios.append(loop / bound)
+        print(f"| {round_} | {1000 * t_env:.2f} | {1000 * t_feat:.2f} | {1000 * t_grad:.2f} | "
+              f"{bound:.1f} | {loop:.1f} | {loop / bound:.2f} |", flush=True)
+    print(f"\nloop / bound: median {statistics.median(ratios):.2f} over {args.rounds} "
+          f"round(s) (min {min(ratios):.2f}, max {max(ratios):.2f})")
+    print("\nwhere the loop's time goes in the last round (ms per iteration, timed inside "
+          "the loop)")
     print("| part | ms |\n|---|---:|")
     for name, seconds in clock.seconds.items():
         print(f"| {name} | {1000 * seconds / n:.2f} |")
     rest = summary["wall_time_s"] - sum(clock.seconds.values())
     print(f"| everything else (collector, TorchRL env, loop) | {1000 * rest / n:.2f} |")
     print(f"| total | {1000 * summary['wall_time_s'] / n:.2f} |")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak RSS {peak:.0f} MB (replay buffer holds at most {min(n, 5000)} transitions)")
 
 
