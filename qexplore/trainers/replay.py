@@ -85,16 +85,17 @@ def make_replay_buffer(config: TrainConfig, frame_shape: Sequence[int]) -> Tenso
     """The replay memory: transitions in a ``LazyTensorStorage``, observations stored once.
 
     Only what the loss reads is stored (observation, action, and the next observation,
-    reward and done flags: :class:`~qexplore.trainers.frames.KeepKeys`). Each observation (a 64 x 15 x 20 feature map, or a depth image for end-to-end models) is
-    kept once, in half precision, in the ring of
-    :class:`~qexplore.trainers.frames.SharedFrames` (the paper preset's 5000 transitions:
-    about 192 MB instead of 768 MB for float32 observations and next observations); sampled
-    batches have float32 observations and next observations as usual. Extend it with
-    collector batches as they come (``[envs, steps]``). With ``loss.n_steps > 1`` the
-    sampled transitions carry n-step discounted rewards, the observation n steps later and
-    ``steps_to_next_obs``, which ``DQNLoss``'s TD(0) estimator uses as the discount's power.
-    With ``buffer.prioritized``, sampled batches carry ``priority_weight``; update the
-    priorities from the loss's ``td_error`` with ``update_tensordict_priority``.
+    reward and done flags: :class:`~qexplore.trainers.frames.KeepKeys`). Each observation (a
+    64 x 15 x 20 feature map, or a depth image for end-to-end models) is kept once, in half
+    precision, in the ring of :class:`~qexplore.trainers.frames.SharedFrames` (the paper
+    preset's 5000 transitions: about 192 MB instead of 768 MB for float32 observations and
+    next observations); sampled batches have float32 observations and next observations as
+    usual. Extend it with collector batches as they come (``[envs, steps]``). With
+    ``loss.n_steps > 1`` the sampled transitions carry n-step discounted rewards, the
+    observation n steps later and ``steps_to_next_obs``, which ``DQNLoss``'s TD(0) estimator
+    uses as the discount's power. With ``buffer.prioritized``, sampled batches carry
+    ``priority_weight``; update the priorities from the loss's ``td_error`` with
+    ``update_tensordict_priority``.
     """
     c = config.collector
     n_steps, key = config.loss.n_steps, config.model.observation_key

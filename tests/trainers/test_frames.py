@@ -4,9 +4,11 @@ import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs import Compose
 
-from qexplore.trainers.frames import FlattenSteps, SharedFrames, ring_size
-from qexplore.trainers.replay import ResumableMultiStep
+from qexplore.trainers.config import load_config
+from qexplore.trainers.frames import FlattenSteps, KeepKeys, SharedFrames, ring_size
+from qexplore.trainers.replay import ResumableMultiStep, make_replay_buffer
 
 
 def _stream_batches(streams, steps, batches, episode_ends, max_steps, seed=0):
@@ -156,9 +158,6 @@ def test_an_n_step_window_that_reaches_a_collision_is_terminated():
 
 @pytest.mark.parametrize("n_steps", [1, 3])
 def test_the_run_buffer_stores_only_what_the_loss_reads(n_steps):
-    from qexplore.trainers.config import load_config
-    from qexplore.trainers.replay import make_replay_buffer
-
     config, _ = load_config("paper", [f"loss.n_steps={n_steps}", "buffer.size=20",
                                       "buffer.batch_size=8", "env.max_episode_steps=6"])
     buffer = make_replay_buffer(config, (2, 3))
@@ -175,12 +174,6 @@ def test_the_run_buffer_stores_only_what_the_loss_reads(n_steps):
 
 def test_a_buffer_state_saved_with_every_entry_still_loads():
     # Resume points written before KeepKeys hold all 20 collector entries per transition.
-    from torchrl.envs import Compose
-
-    from qexplore.trainers.config import load_config
-    from qexplore.trainers.frames import KeepKeys
-    from qexplore.trainers.replay import make_replay_buffer
-
     config, _ = load_config("paper", ["buffer.size=20", "buffer.batch_size=8"])
     old, new = make_replay_buffer(config, (2, 3)), make_replay_buffer(config, (2, 3))
     old._transform = Compose(*(t for t in old._transform if not isinstance(t, KeepKeys)))
