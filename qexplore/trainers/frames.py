@@ -147,7 +147,7 @@ class SharedFrames(Transform):
 class KeepKeys(Transform):
     """Replay-buffer transform: on extend, keep only the entries the loss reads.
 
-    A collector batch carries 20 entries per transition (poses, depth margins, the
+    A collector batch carries 19 entries per transition (poses, depth margins, the
     policy's Q-values, trajectory ids, ...); each stored entry costs a write on extend and a
     gather on sample, which one env step and one gradient step per iteration pay every
     iteration. Keys absent from a batch are skipped.

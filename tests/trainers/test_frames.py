@@ -173,7 +173,7 @@ def test_the_run_buffer_stores_only_what_the_loss_reads(n_steps):
 
 
 def test_a_buffer_state_saved_with_every_entry_still_loads():
-    # Resume points written before KeepKeys hold all 20 collector entries per transition.
+    # Resume points written before KeepKeys hold all 19 collector entries per transition.
     config, _ = load_config("paper", ["buffer.size=20", "buffer.batch_size=8"])
     old, new = make_replay_buffer(config, (2, 3)), make_replay_buffer(config, (2, 3))
     old._transform = Compose(*(t for t in old._transform if not isinstance(t, KeepKeys)))
