@@ -6,9 +6,13 @@ through qexplore's registered Gymnasium env wrapped in
 :class:`qexplore.transforms.FeatureObservation`. Same Q-network (19200 -> 256 -> 128 -> 64 -> 3,
 ReLU), batch 32, replay memory 5000, discount 0.85, SGD lr 1e-6 momentum 0.9, one env step and
 one gradient step per iteration, learning from the 32nd step, exploration annealed over the
-run. What differs is each library's own design: SB3 keeps a target network (copied every
-10000 steps here, i.e. never within the run) and clips gradients; qexplore's paper preset
-bootstraps from the online network. Rounds alternate and the best round of each is kept.
+run. Timed like SB3's ``learn()``: qexplore's training loop from its first iteration (its
+final test and resume point included); its whole ``train()`` call, which also builds the
+envs and samples the Q-value test states, is printed beside it. What differs is each
+library's own design: SB3 keeps a target network (copied every 10000 steps here, i.e. never
+within the run) and clips gradients; qexplore's paper preset bootstraps from the online
+network. Rounds alternate; printed are the best round of each and the median of the
+per-round ratios (this machine's speed drifts between minutes).
 
 Needs the benchmark extra: ``pip install -e ".[bench]"``.
 
@@ -19,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import platform
+import statistics
 import tempfile
 import time
 
@@ -31,7 +36,8 @@ from qexplore.trainers.dqn import train
 from qexplore.transforms import FeatureObservation
 
 
-def qexplore_rate(iterations: int) -> float:
+def qexplore_rate(iterations: int) -> tuple[float, float]:
+    """Iterations/s of the training loop, and of the whole ``train()`` call."""
     config, _ = load_config("paper", [
         f"collector.iterations={iterations}", f"eval.checkpoint_interval={iterations}",
         f"eval.test_interval={iterations}", "eval.test_episodes=1", "eval.test_max_steps=1",
@@ -39,8 +45,11 @@ def qexplore_rate(iterations: int) -> float:
         f"exploration.annealing_iterations={iterations}"])
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
-        train(config, f"{folder}/run", "paper", progress=False)
-        return iterations / (time.perf_counter() - start)
+        summary = train(config, f"{folder}/run", "paper", progress=False)
+        whole = time.perf_counter() - start
+    # The loop's clock, like SB3's learn(): from the first iteration to the end of the last
+    # (its final test, checkpoint and resume point included), without building the envs.
+    return iterations / summary["wall_time_s"], iterations / whole
 
 
 def sb3_rate(iterations: int) -> float:
@@ -72,17 +81,25 @@ def main() -> None:
 
     print(f"machine: {platform.processor() or platform.machine()}, torch {torch.__version__} "
           f"({torch.get_num_threads()} threads), stable-baselines3 {stable_baselines3.__version__}")
-    best = {"qexplore (TorchRL)": 0.0, "Stable-Baselines3 DQN": 0.0}
-    for _ in range(args.rounds):
-        best["qexplore (TorchRL)"] = max(best["qexplore (TorchRL)"], qexplore_rate(args.iterations))
-        best["Stable-Baselines3 DQN"] = max(best["Stable-Baselines3 DQN"],
-                                            sb3_rate(args.iterations))
-    sb3 = best["Stable-Baselines3 DQN"]
+    best = {"qexplore (TorchRL), training loop": 0.0, "qexplore (TorchRL), whole train()": 0.0,
+            "Stable-Baselines3 DQN, learn()": 0.0}
+    ratios = []  # loop / SB3 within each round: both ran within a minute of each other
+    for round_ in range(1, args.rounds + 1):
+        rates = (*qexplore_rate(args.iterations), sb3_rate(args.iterations))
+        for name, rate in zip(best, rates, strict=True):
+            best[name] = max(best[name], rate)
+        ratios.append(rates[0] / rates[2])
+        print(f"round {round_}: " + ", ".join(f"{name} {rate:.1f}"
+                                              for name, rate in zip(best, rates, strict=True))
+              + f"; loop / SB3 {ratios[-1]:.2f}", flush=True)
+    sb3 = best["Stable-Baselines3 DQN, learn()"]
     print(f"\n{args.iterations} iterations x {args.rounds} rounds (best round), paper settings")
-    print(f"| {'trainer':<22} | {'it/s':>6} | {'vs SB3':>6} |")
-    print(f"|{'-' * 24}|{'-' * 8}|{'-' * 8}|")
+    print(f"| {'trainer':<34} | {'it/s':>6} | {'vs SB3':>6} |")
+    print(f"|{'-' * 36}|{'-' * 8}|{'-' * 8}|")
     for name, rate in best.items():
-        print(f"| {name:<22} | {rate:6.1f} | {rate / sb3:6.2f} |")
+        print(f"| {name:<34} | {rate:6.1f} | {rate / sb3:6.2f} |")
+    print(f"\nqexplore's loop / SB3 per round: median {statistics.median(ratios):.2f} "
+          f"(min {min(ratios):.2f}, max {max(ratios):.2f})")
 
 
 if __name__ == "__main__":
