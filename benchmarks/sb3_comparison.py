@@ -77,6 +77,8 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=1000)
     parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args()
+    if args.iterations < 1 or args.rounds < 1:
+        parser.error("--iterations and --rounds must be >= 1")
     import stable_baselines3
 
     print(f"machine: {platform.processor() or platform.machine()}, torch {torch.__version__} "

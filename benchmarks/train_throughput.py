@@ -116,6 +116,8 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3,
                         help="parts-then-loop rounds; the ratio's median is the figure")
     args = parser.parse_args()
+    if args.iterations < 1 or args.rounds < 1:
+        parser.error("--iterations and --rounds must be >= 1")
     n = args.iterations
     overrides = [f"collector.iterations={n}", f"eval.checkpoint_interval={n}",
                  f"eval.test_interval={n}", "eval.test_episodes=1", "eval.test_max_steps=1",

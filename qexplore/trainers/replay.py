@@ -104,7 +104,8 @@ def make_replay_buffer(config: TrainConfig, frame_shape: Sequence[int]) -> Tenso
                                     delay=n_steps - 1),
                           frame_shape, streams=c.envs_per_iteration,
                           key=key)
-    # A replay-buffer transform runs inv() on extend (last to first) and forward() on sample.
+    # A replay-buffer transform runs inv() on extend (last to first) and forward() on sample;
+    # KeepKeys, last, drops the entries nothing reads before any other transform sees them.
     steps: list[Transform] = [FlattenSteps()]
     if n_steps > 1:
         steps.append(ResumableMultiStep(n_steps, config.loss.gamma))
