@@ -37,7 +37,9 @@ eval:
   test_interval: 1000        # 5 test episodes every 1000 iterations (Fig. 6)
   test_episodes: 5
   test_max_steps: 1000
-  start_jitter_xy: 0.1       # test starts jittered: the simulator itself is deterministic
+  start_jitter_xy: 0.1       # test starts jittered (the simulator itself is deterministic) ...
   start_jitter_yaw: 0.1
+  start_jitter_along: 0.0    # ... across the corridor and in heading only: Algorithm 1 tests
+                             # from "the start position", so the end wall is as far every time
 logger:
   backend: csv

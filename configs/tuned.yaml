@@ -40,5 +40,6 @@ eval:
   test_max_steps: 1000
   start_jitter_xy: 0.1
   start_jitter_yaw: 0.1
+  start_jitter_along: 0.0
 logger:
   backend: csv

@@ -251,7 +251,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     checkpoint, env_section, env, actor = load_run(
         args.run, args.seed, args.max_steps, world=args.world, start_jitter_xy=args.jitter[0],
-        start_jitter_yaw=args.jitter[1], noise=args.noise or None)
+        start_jitter_yaw=args.jitter[1], start_jitter_along=args.jitter_along,
+        noise=args.noise or None)
     try:
         episodes = run_episodes(actor, env, args.episodes, args.max_steps)
     finally:
@@ -377,6 +378,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="seed of the start jitter")
     ev.add_argument("--jitter", type=float, nargs=2, default=(0.1, 0.1), metavar=("XY", "YAW"),
                     help="start jitter in metres and radians (default 0.1 0.1)")
+    ev.add_argument("--jitter-along", type=float, metavar="M",
+                    help="start jitter along the start heading in metres, XY then being the "
+                    "jitter across it (0: the training tests' protocol, the paper's start "
+                    "position); default: XY on both world axes")
     ev.add_argument("--noise", action="store_true", help="add DepthNoise")
     ev.set_defaults(func=cmd_evaluate)
 

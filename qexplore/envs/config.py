@@ -58,8 +58,14 @@ class CorridorConfig:
             ``stuck_window`` steps.
         max_episode_steps: Steps after which the episode is truncated; ``None`` for no limit
             (the Gymnasium ids leave it to ``TimeLimit``).
-        start_jitter_xy: Half-width in metres of the uniform jitter of the start position.
+        start_jitter_xy: Half-width in metres of the uniform jitter of the start position:
+            along both world axes, or only across the start heading when
+            ``start_jitter_along`` is set.
         start_jitter_yaw: Half-width in radians of the uniform jitter of the start heading.
+        start_jitter_along: Half-width in metres of the jitter along the start heading, drawn
+            in the start pose's frame with ``start_jitter_xy`` across it; ``0`` keeps the
+            start's distance along the corridor (the paper tests from "the start position").
+            ``None`` (the default) jitters the world axes instead.
     """
 
     width: int = 640
@@ -88,6 +94,7 @@ class CorridorConfig:
     max_episode_steps: int | None = 1000
     start_jitter_xy: float = 0.0
     start_jitter_yaw: float = 0.0
+    start_jitter_along: float | None = None
 
     def __post_init__(self) -> None:
         self._check_sizes()
@@ -132,8 +139,11 @@ class CorridorConfig:
             raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}.")
         if not self.turn_penalty >= 0:
             raise ValueError(f"turn_penalty must be >= 0, got {self.turn_penalty!r}.")
-        if self.stuck_distance < 0 or self.start_jitter_xy < 0 or self.start_jitter_yaw < 0:
-            raise ValueError("stuck_distance, start_jitter_xy and start_jitter_yaw must be >= 0.")
+        for name in ("stuck_distance", "start_jitter_xy", "start_jitter_yaw",
+                     "start_jitter_along"):
+            value = getattr(self, name)
+            if value is not None and not value >= 0:  # None only for start_jitter_along
+                raise ValueError(f"{name} must be >= 0, got {value!r}.")
         if self.max_episode_steps is not None and (
             not isinstance(self.max_episode_steps, int) or self.max_episode_steps < 1
         ):

@@ -9,6 +9,7 @@ or when the robot is stuck. The TorchRL and Gymnasium adapters only convert its 
 from __future__ import annotations
 
 import collections
+import math
 import os
 import sys
 from dataclasses import dataclass
@@ -186,8 +187,14 @@ class CorridorSim:
         """The world's start pose with the configured seeded jitter applied."""
         x, y, yaw = self.world.start
         cfg = self.config
-        if cfg.start_jitter_xy > 0 or cfg.start_jitter_yaw > 0:
-            dx, dy = self.rng.uniform(-cfg.start_jitter_xy, cfg.start_jitter_xy, size=2)
+        xy, along = cfg.start_jitter_xy, cfg.start_jitter_along
+        if xy > 0 or cfg.start_jitter_yaw > 0 or along:
+            if along is None:
+                dx, dy = self.rng.uniform(-xy, xy, size=2)
+            else:  # forward and leftward offsets, turned into the world frame
+                forward, left = self.rng.uniform((-along, -xy), (along, xy))
+                dx = forward * math.cos(yaw) - left * math.sin(yaw)
+                dy = forward * math.sin(yaw) + left * math.cos(yaw)
             dyaw = self.rng.uniform(-cfg.start_jitter_yaw, cfg.start_jitter_yaw)
             x, y, yaw = x + dx, y + dy, yaw + dyaw
         return float(x), float(y), float(yaw)

@@ -33,6 +33,16 @@ def _check(condition: bool, key: str, value: Any, allowed: str) -> None:
         raise ValueError(f"Invalid config value {key}={value!r}: {allowed}.")
 
 
+def _check_jitters(section: Any, prefix: str) -> None:
+    """Start jitters are half-widths, so >= 0; ``start_jitter_along`` may also be null."""
+    for name in ("start_jitter_xy", "start_jitter_yaw"):
+        _check(getattr(section, name) >= 0, f"{prefix}.{name}", getattr(section, name),
+               "must be >= 0")
+    along = section.start_jitter_along
+    _check(along is None or along >= 0, f"{prefix}.start_jitter_along", along,
+           "must be >= 0 or null")
+
+
 @dataclass(frozen=True)
 class EnvSection:
     """The corridor and its perception pipeline.
@@ -46,8 +56,11 @@ class EnvSection:
         downsample_mode: ``DepthDownsample`` mode (must match the CNN's training data).
         noise: Add ``DepthNoise`` (off in the paper preset).
         max_episode_steps: Truncation of training episodes.
-        start_jitter_xy: Start position jitter in metres.
+        start_jitter_xy: Start position jitter in metres (both world axes, or across the
+            start heading when ``start_jitter_along`` is set).
         start_jitter_yaw: Start heading jitter in radians.
+        start_jitter_along: Start position jitter along the start heading in metres;
+            ``None`` jitters the world axes by ``start_jitter_xy`` instead.
         cnn_weights: CNN weights file, or the name of weights shipped in the package
             (``pretrain``, ``procedural``: ``qexplore.models.SHIPPED_WEIGHTS``); ``None``
             for ``pretrain``.
@@ -70,6 +83,7 @@ class EnvSection:
     max_episode_steps: int = 1000
     start_jitter_xy: float = 0.0
     start_jitter_yaw: float = 0.0
+    start_jitter_along: float | None = None
     cnn_weights: str | None = None
     renderer: str = "tiny"
     reward: str = "paper"
@@ -101,8 +115,7 @@ class EnvSection:
                f"one of {list(MODES)}")
         for name in ("camera_width", "camera_height", "max_episode_steps"):
             _check(getattr(self, name) >= 1, f"env.{name}", getattr(self, name), "must be >= 1")
-        for name in ("start_jitter_xy", "start_jitter_yaw"):
-            _check(getattr(self, name) >= 0, f"env.{name}", getattr(self, name), "must be >= 0")
+        _check_jitters(self, "env")
 
     def procedural(self, split: str = "train", networks: int = 20) -> ProceduralCorridors:
         """The procedural distribution these settings describe.
@@ -355,6 +368,11 @@ class EvalSection:
         start_jitter_xy: Start position jitter of test episodes (metres). The simulator is
             deterministic, so without jitter the test episodes would all be the same one.
         start_jitter_yaw: Start heading jitter of test episodes (radians).
+        start_jitter_along: Start jitter of test episodes along the start heading (metres),
+            ``start_jitter_xy`` then being the jitter across it. ``0`` (the default) tests
+            from the start's distance along the corridor, as the paper tests from "the start
+            position": on a dead end, the score then measures the policy, not where the
+            jitter put the start. ``None`` jitters both world axes by ``start_jitter_xy``.
     """
 
     checkpoint_interval: int = 300
@@ -365,14 +383,14 @@ class EvalSection:
     qvalue_states: int = 64
     start_jitter_xy: float = 0.1
     start_jitter_yaw: float = 0.1
+    start_jitter_along: float | None = 0.0
 
     def __post_init__(self) -> None:
         for name in ("checkpoint_interval", "resume_interval", "test_interval", "test_episodes",
                      "test_max_steps", "qvalue_states"):
             _check(getattr(self, name) >= 1, f"eval.{name}", getattr(self, name),
                    "must be >= 1")
-        for name in ("start_jitter_xy", "start_jitter_yaw"):
-            _check(getattr(self, name) >= 0, f"eval.{name}", getattr(self, name), "must be >= 0")
+        _check_jitters(self, "eval")
 
 
 LOGGERS = ("csv", "tensorboard", "wandb")

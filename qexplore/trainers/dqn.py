@@ -217,7 +217,8 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                              model=config.model)
            if c.backend == "local" else None)  # Ray actors build their own
     test_env = make_env(dataclasses.replace(config.env, start_jitter_xy=config.eval.start_jitter_xy,
-                                            start_jitter_yaw=config.eval.start_jitter_yaw),
+                                            start_jitter_yaw=config.eval.start_jitter_yaw,
+                                            start_jitter_along=config.eval.start_jitter_along),
                         config.seed + 1, max_episode_steps=config.eval.test_max_steps,
                         model=config.model, test_networks=config.eval.test_episodes)
     key = config.model.observation_key

@@ -168,7 +168,8 @@ def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None, test_ne
                        height=env.camera_height,
                        max_episode_steps=max_episode_steps or env.max_episode_steps,
                        start_jitter_xy=env.start_jitter_xy,
-                       start_jitter_yaw=env.start_jitter_yaw, renderer=env.renderer,
+                       start_jitter_yaw=env.start_jitter_yaw,
+                       start_jitter_along=env.start_jitter_along, renderer=env.renderer,
                        reward=env.reward, turn_penalty=env.turn_penalty, seed=seed)
 
 

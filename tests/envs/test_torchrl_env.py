@@ -1,4 +1,5 @@
 import functools
+import math
 
 import pytest
 import torch
@@ -82,6 +83,24 @@ def test_same_seed_same_actions_bitwise_identical_for_200_steps():
         assert torch.equal(a[key], b[key]), key
     other = _rollout(6, actions)
     assert not torch.equal(a["pose"][0], other["pose"][0])  # the seed reaches the jitter
+
+
+@pytest.mark.parametrize("along", [None, 0.0, 0.02])
+def test_start_jitter_along_the_start_heading(along):
+    # circular starts on the x axis heading +y: along the heading is world y, across it x.
+    env = CorridorEnv("circular", seed=0, start_jitter_xy=0.1, start_jitter_yaw=0.1,
+                      start_jitter_along=along, **SMALL)
+    try:
+        poses = torch.stack([env.reset()["pose"] for _ in range(20)]).double()
+        x0, y0, yaw0 = env.world.start
+    finally:
+        env.close()
+    assert (y0, yaw0) == (0.0, math.pi / 2)
+    across, forward = (poses[:, 0] - x0).abs(), (poses[:, 1] - y0).abs()
+    assert across.max() <= 0.1 + 1e-6 and across.max() > 0.05  # the full width across
+    assert (poses[:, 2] - yaw0).abs().max() <= 0.1 + 1e-6
+    assert forward.max() <= (0.1 if along is None else along) + 1e-6
+    assert (forward.max() > 0.05) == (along is None)  # world axes: both jittered alike
 
 
 @pytest.mark.parametrize("action", [3, -1])

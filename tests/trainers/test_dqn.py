@@ -27,7 +27,9 @@ def test_short_run_writes_the_run_folder(tmp_path):
     tests = json.loads((run / "tests.json").read_text())
     assert [t["iteration"] for t in tests] == [30, 60] and len(tests[0]["episodes"]) == 2
     starts = [e["path"][0] for e in tests[0]["episodes"]]
-    assert starts[0] != starts[1]  # jittered test starts: the episodes differ
+    assert starts[0] != starts[1]  # jittered test starts: the episodes differ ...
+    # ... across the corridor only (eval.start_jitter_along=0): the end wall as far every time.
+    assert [s[0] for s in starts] == pytest.approx([0.6, 0.6], abs=1e-6)
     assert len((run / "scalars" / "q_left.csv").read_text().splitlines()) == 4
     memory = [float(r.split(",")[1]) for r in (run / "scalars" / "rss_mb.csv").read_text().split()]
     assert len(memory) == 4 and all(100 < mb < 24000 for mb in memory)
@@ -89,6 +91,10 @@ def test_evaluate_command(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "iter_000060.pt in circular" in out and "| episode | steps | score | end |" in out
     assert "of 2 episodes reached the step cap" in out
+    assert main(["evaluate", str(run), "--episodes", "1", "--max-steps", "5",
+                 "--jitter-along", "0"]) == 0
+    assert main(["evaluate", str(run), "--episodes", "1", "--jitter-along", "-1"]) == 2
+    assert "start_jitter_along=-1.0: must be >= 0" in capsys.readouterr().err
     checkpoint = run / "checkpoints" / "iter_000020.pt"
     assert main(["evaluate", str(checkpoint), "--episodes", "1", "--max-steps", "5"]) == 0
     checkpoint.write_bytes(checkpoint.read_bytes()[:100])  # truncate it
