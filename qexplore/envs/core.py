@@ -187,14 +187,15 @@ class CorridorSim:
         """The world's start pose with the configured seeded jitter applied."""
         x, y, yaw = self.world.start
         cfg = self.config
-        xy, along = cfg.start_jitter_xy, cfg.start_jitter_along
-        if xy > 0 or cfg.start_jitter_yaw > 0 or along:
-            if along is None:
-                dx, dy = self.rng.uniform(-xy, xy, size=2)
-            else:  # forward and leftward offsets, turned into the world frame
-                forward, left = self.rng.uniform((-along, -xy), (along, xy))
-                dx = forward * math.cos(yaw) - left * math.sin(yaw)
-                dy = forward * math.sin(yaw) + left * math.cos(yaw)
+        xy = cfg.start_jitter_xy
+        # Offsets along and across a frame: the start heading's, or (no start_jitter_along)
+        # the world axes', the same draws as a uniform square of half-width xy.
+        along, frame = ((xy, 0.0) if cfg.start_jitter_along is None
+                        else (cfg.start_jitter_along, yaw))
+        if along > 0 or xy > 0 or cfg.start_jitter_yaw > 0:
+            forward, left = self.rng.uniform((-along, -xy), (along, xy))
+            dx = forward * math.cos(frame) - left * math.sin(frame)
+            dy = forward * math.sin(frame) + left * math.cos(frame)
             dyaw = self.rng.uniform(-cfg.start_jitter_yaw, cfg.start_jitter_yaw)
             x, y, yaw = x + dx, y + dy, yaw + dyaw
         return float(x), float(y), float(yaw)
