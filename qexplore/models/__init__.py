@@ -8,6 +8,7 @@ from qexplore.models.cnn import (
     load_cnn,
     save_cnn,
 )
+from qexplore.models.exploration import EGreedyPolicy
 from qexplore.models.qnet import (
     DepthQNetwork,
     QEnsemble,
@@ -21,6 +22,7 @@ __all__ = [
     "CLASSES",
     "DepthCNN",
     "DepthQNetwork",
+    "EGreedyPolicy",
     "QEnsemble",
     "QNetwork",
     "SHIPPED_WEIGHTS",

@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 import torch
 from tensordict import TensorDictBase
-from tensordict.nn import TensorDictSequential
 from torchrl.checkpoint import StopOnSignal
 from torchrl.data import TensorDictReplayBuffer
 from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
@@ -33,7 +32,7 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore._versioned import load_versioned, save_versioned
 from qexplore.envs.rewards import paper_score
-from qexplore.models import make_depth_qvalue_actor, make_qvalue_actor
+from qexplore.models import EGreedyPolicy, make_depth_qvalue_actor, make_qvalue_actor
 from qexplore.trainers.checkpoint import (
     SimulatorState,
     make_checkpointer,
@@ -240,7 +239,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     buffer = make_replay_buffer(config, test_env.observation_spec[key].shape)
     iterations = c.iterations
     collector = make_collector(
-        config, env, TensorDictSequential(actor, exploration),
+        config, env, EGreedyPolicy(actor, exploration),
         frames=(iterations - start_iteration) * frames_per_iteration,
         random_frames=max(0, c.init_random_frames - start_iteration * frames_per_iteration),
         device=device)
