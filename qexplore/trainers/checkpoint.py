@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import shutil
 import zlib
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,8 @@ from qexplore._atomic import atomic_path
 from qexplore.trainers.envs import CorridorPipeline
 
 RESUME_DIR = "resume"
+#: The scalars logged with each test round.
+TEST_SCALARS = ("test_score", "rss_mb_tests")
 
 
 class SimulatorState:
@@ -173,13 +176,21 @@ def restore(checkpointer: RunCheckpointer) -> None:
                          f"To go on, {fallback}.") from None
 
 
-def truncate_scalars(run_dir: Path, iteration: int) -> None:
-    """Drop CSV scalar rows logged after ``iteration`` (by a run that was then killed)."""
+def truncate_scalars(run_dir: Path, iteration: int, retested: Collection[int] = ()) -> None:
+    """Drop CSV scalar rows logged after ``iteration`` (by a run that was then killed).
+
+    Args:
+        run_dir: The run folder.
+        iteration: The resume point's iteration.
+        retested: Iterations whose test round the resumed run drives again (rounds still
+            testing in the background at the resume point): their test rows go too.
+    """
     for path in (run_dir / "scalars").glob("*.csv"):
         rows = path.read_text().splitlines(keepends=True)
+        again = set(retested) if path.stem in TEST_SCALARS else set()
         # A row without its newline was cut by the kill; its step may be cut too.
-        kept = [row for row in rows
-                if row.endswith("\n") and int(row.split(",")[0]) <= iteration]
+        kept = [row for row in rows if row.endswith("\n")
+                and int(row.split(",")[0]) <= iteration and int(row.split(",")[0]) not in again]
         if len(kept) != len(rows):
             with atomic_path(path) as partial:
                 partial.write_text("".join(kept))

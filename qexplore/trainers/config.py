@@ -373,6 +373,10 @@ class EvalSection:
             from the start's distance along the corridor, as the paper tests from "the start
             position": on a dead end, the score then measures the policy, not where the
             jitter put the start. ``None`` jitters both world axes by ``start_jitter_xy``.
+        background: Drive the test rounds in a worker process while training goes on
+            (:mod:`qexplore.trainers.testers`): the same episodes, number for number, and
+            a core that would idle does the testing. The worker holds its own torch, test env
+            and Q-network (about 0.5 GB); ``qexplore reproduce`` turns it on.
     """
 
     checkpoint_interval: int = 300
@@ -384,6 +388,7 @@ class EvalSection:
     start_jitter_xy: float = 0.1
     start_jitter_yaw: float = 0.1
     start_jitter_along: float | None = 0.0
+    background: bool = False
 
     def __post_init__(self) -> None:
         for name in ("checkpoint_interval", "resume_interval", "test_interval", "test_episodes",

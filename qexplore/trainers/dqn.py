@@ -43,9 +43,10 @@ from qexplore.trainers.checkpoint import (
 )
 from qexplore.trainers.collectors import check_ray, make_collector, shutdown_collector
 from qexplore.trainers.config import EnvSection, TrainConfig, dump_config, load_config
-from qexplore.trainers.envs import make_env, make_training_env
+from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
+from qexplore.trainers.testers import BackgroundTests, InProcessTests, make_tester
 
 #: Q-network checkpoints (``checkpoints/iter_XXXXXX.pt``): format name and version.
 CHECKPOINT_FORMAT = "qexplore.qnetwork-checkpoint"
@@ -155,6 +156,24 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
     return results
 
 
+def make_test_env(config: TrainConfig) -> CorridorPipeline:
+    """The env of a run's test rounds, seeded ``seed + 1``.
+
+    It is the training env with the ``eval`` section's start jitter and step cap.
+    """
+    e = config.eval
+    section = dataclasses.replace(config.env, start_jitter_xy=e.start_jitter_xy,
+                                  start_jitter_yaw=e.start_jitter_yaw,
+                                  start_jitter_along=e.start_jitter_along)
+    return make_env(section, config.seed + 1, max_episode_steps=e.test_max_steps,
+                    model=config.model, test_networks=e.test_episodes)
+
+
+def checkpoint_path(run_dir: Path, iteration: int) -> Path:
+    """Where a run saves the Q-network weights of ``iteration``."""
+    return run_dir / "checkpoints" / f"iter_{iteration:06d}.pt"
+
+
 def sample_test_states(env: TransformedEnv, count: int, seed: int, key: str = "features"
                        ) -> torch.Tensor:
     """A fixed set of observations from a seeded random drive (the Fig. 5 test set)."""
@@ -215,11 +234,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     env = (make_training_env(config.env, config.seed, c.num_envs, device=device,
                              model=config.model)
            if c.backend == "local" else None)  # Ray actors build their own
-    test_env = make_env(dataclasses.replace(config.env, start_jitter_xy=config.eval.start_jitter_xy,
-                                            start_jitter_yaw=config.eval.start_jitter_yaw,
-                                            start_jitter_along=config.eval.start_jitter_along),
-                        config.seed + 1, max_episode_steps=config.eval.test_max_steps,
-                        model=config.model, test_networks=config.eval.test_episodes)
+    test_env = make_test_env(config)
     key = config.model.observation_key
     if resume:
         test_states = torch.load(run_dir / "qvalue_states.pt", weights_only=True)
@@ -228,6 +243,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         with atomic_path(run_dir / "qvalue_states.pt") as partial:
             torch.save(test_states, partial)
     actor = make_actor(config, test_env).to(device)
+    tester = make_tester(config, run_dir, actor, test_env)  # a worker starts from here
     frames_per_iteration = c.frames_per_iteration * c.envs_per_iteration
     exploration = EGreedyModule(test_env.action_spec.to(device),
                                 eps_init=config.exploration.eps_init,
@@ -244,20 +260,24 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         random_frames=max(0, c.init_random_frames - start_iteration * frames_per_iteration),
         device=device)
     state: dict[str, Any] = {"iteration": 0, "preset": preset, "tests": [], "wall_time_s": 0.0}
-    envs = {"test": test_env} if env is None else {"train": env, "test": test_env}
+    envs = {"train": env} if env is not None else {}
     components = dict(actor=actor, loss=loss, optimizer=optimizer, scheduler=scheduler,
                       replay_buffer=buffer, exploration=exploration, run_state=state,
-                      simulators=SimulatorState(collector if env is not None else None, envs))
+                      simulators=SimulatorState(collector if env is not None else None,
+                                                {**envs, **tester.simulators()}),
+                      **tester.checkpointed())
     if updater is not None:
         components["target_updater"] = updater
     checkpointer = make_checkpointer(run_dir, config.eval.resume_interval, resume,
                                      **components)
     if resume:
         restore(checkpointer)
-        truncate_scalars(run_dir, start_iteration)
+        # Rounds still testing at the resume point are tested again: their rows go too.
+        truncate_scalars(run_dir, start_iteration, tester.pending)
         preset = state["preset"]
     logger = RunLogger(run_dir, config.logger)
     tests = state["tests"]
+    tester.start()
     start = time.perf_counter() - state["wall_time_s"]
     if c.backend == "ray":
         collector.update_policy_weights_()  # the actors start from this process's weights
@@ -275,8 +295,9 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                     # Tested weights are always saved: the best test picks the video's weights.
                     _checkpoint(actor, test_states.to(device), iteration, run_dir, logger)
                 if test_now:
-                    tests.append(_test(actor, test_env, config, iteration))
-                    logger.log_scalar("test_score", mean_score(tests[-1]), step=iteration)
+                    tester.submit(iteration)
+                # The last resume point waits for the last round: nothing is left to resume.
+                _record(tester.finished(wait=iteration == iterations), tests, tester, logger)
                 state.update(iteration=iteration, wall_time_s=time.perf_counter() - start)
                 save(checkpointer, iteration, force=iteration == iterations or stop.requested)
                 bar.update()
@@ -287,8 +308,10 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     finally:
         bar.close()
         shutdown_collector(collector, config)
-        for opened in envs.values():
-            opened.close(raise_if_closed=False)  # the collector may have closed it
+        tester.close()
+        for opened in (env, test_env):
+            if opened is not None:
+                opened.close(raise_if_closed=False)  # the collector may have closed it
     with atomic_path(run_dir / "tests.json") as partial:
         partial.write_text(json.dumps(tests))
     summary = {"preset": preset, "world": config.env.world, "seed": config.seed,
@@ -351,8 +374,18 @@ def _iteration(config: TrainConfig, data: TensorDictBase, buffer: TensorDictRepl
     return loss_value
 
 
-def _test(actor: QValueActor, test_env: TransformedEnv, config: TrainConfig, iteration: int
-          ) -> dict[str, Any]:
+def _record(new_tests: list[dict[str, Any]], tests: list[dict[str, Any]],
+            tester: InProcessTests | BackgroundTests, logger: RunLogger) -> None:
+    """Append finished test rounds to the run's and log their scores (and test memory)."""
+    for test in new_tests:
+        tests.append(test)
+        logger.log_scalar("test_score", mean_score(test), step=test["iteration"])
+        if tester.worker_rss_mb is not None:
+            logger.log_scalar("rss_mb_tests", tester.worker_rss_mb, step=test["iteration"])
+
+
+def run_test_round(actor: QValueActor, test_env: TransformedEnv, config: TrainConfig,
+               iteration: int) -> dict[str, Any]:
     """The greedy test episodes of one test (Fig. 6), as stored in ``tests.json``."""
     if config.device != "cpu":  # the test env and its CNN run on the CPU, like evaluate
         actor = copy.deepcopy(actor).cpu()
@@ -491,6 +524,6 @@ def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, r
         logger.log_scalar(name, value, step=iteration)
     logger.log_scalar("rss_mb", resident_memory_mb(), step=iteration)
     weights = {key: value.cpu() for key, value in actor.state_dict().items()}
-    save_versioned(run_dir / "checkpoints" / f"iter_{iteration:06d}.pt", CHECKPOINT_FORMAT,
+    save_versioned(checkpoint_path(run_dir, iteration), CHECKPOINT_FORMAT,
                    CHECKPOINT_VERSION, {"iteration": iteration, "actor": weights,
                                         "sha256": _weights_digest(weights), "q_mean": q.tolist()})

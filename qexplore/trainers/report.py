@@ -19,7 +19,7 @@ from qexplore._atomic import atomic_path
 from qexplore.envs.core import TerminationCause
 from qexplore.envs.rewards import paper_score
 from qexplore.envs.topdown import TopDownRenderer
-from qexplore.trainers.dqn import load_run, mean_score
+from qexplore.trainers.dqn import checkpoint_path, load_run, mean_score
 
 #: The paper's test scores (Fig. 6): which statistic, its value, and what it means.
 PAPER = {
@@ -57,7 +57,7 @@ def best_checkpoints(run_dir: str | Path, count: int = 1) -> list[tuple[Path, in
     chosen = []
     for i in ranked:
         iteration = tests[i]["iteration"]
-        path = run_dir / "checkpoints" / f"iter_{iteration:06d}.pt"
+        path = checkpoint_path(run_dir, iteration)
         if not path.is_file():
             raise ValueError(f"The test at iteration {iteration} has no checkpoint {path}.")
         chosen.append((path, iteration, scores[i]))

@@ -52,7 +52,10 @@ def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_W
     for seed in seeds:
         for world in worlds:
             name = f"{world}_seed{seed}"
-            config, _ = load_config(preset, [*overrides, f"env.world={world}", f"seed={seed}",
+            # Test rounds in a worker: when one run ends first (straight), its core tests the
+            # other's rounds instead of idling. The same results; eval.background=false undoes it.
+            config, _ = load_config(preset, ["eval.background=true", *overrides,
+                                             f"env.world={world}", f"seed={seed}",
                                              f"logger.run_dir={out}", f"logger.name={name}"])
             jobs.append(Job(world, seed, config, Path(out) / name, str(preset)))
     return jobs

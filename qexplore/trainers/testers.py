@@ -1,0 +1,235 @@
+"""Where a run's test rounds are driven: in the training process, or in a worker process.
+
+A test round of the paper's protocol drives 5 greedy episodes; once the policy survives, each
+runs to the 1000-step cap and a round costs a minute of simulation, during which an in-process
+run (:class:`InProcessTests`, the default) does not train. With ``eval.background=true``,
+:class:`BackgroundTests` drives the rounds in a worker process instead, on another core. The
+worker owns the test env, started where the trainer's test env stood, and loads each round's
+weights from the checkpoint the trainer saved at that iteration. Rounds run one after the other
+in the order submitted, so the test env's random draws follow the same sequence as in-process
+rounds and every episode is the same, number for number (``tests/trainers/test_background.py``).
+
+For an exact resume, :meth:`BackgroundTests.state_dict` holds the test env's state after the
+last round the trainer has received and the iterations still being tested; a resumed run
+starts its worker from that state and submits those rounds again. (In-process, the test env is
+saved with the other simulators.)
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import queue
+import signal
+import traceback
+from pathlib import Path
+from typing import Any
+
+import torch
+from torchrl.modules import QValueActor
+
+from qexplore.trainers.config import TrainConfig
+from qexplore.trainers.envs import CorridorPipeline
+
+#: Seconds between checks that the worker is alive while waiting for a round.
+POLL_S = 1.0
+
+
+def _serve(config: TrainConfig, run_dir: Path, env_state: list[dict[str, Any]], threads: int,
+           jobs: Any, results: Any) -> None:
+    """Worker process: run each submitted round, send back its episodes and the env's state."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the trainer, which stops us
+    torch.set_num_threads(threads)
+    from qexplore.trainers.dqn import (  # here: the worker imports what it needs once
+        checkpoint_path,
+        load_actor,
+        make_test_env,
+        resident_memory_mb,
+        run_test_round,
+    )
+
+    env, iteration = make_test_env(config), None
+    try:
+        env.load_sim_state(env_state)
+        while (iteration := jobs.get()) is not None:
+            actor = load_actor(checkpoint_path(run_dir, iteration), config, env)
+            test = run_test_round(actor, env, config, iteration)
+            results.put((iteration, test, env.sim_state(), resident_memory_mb()))
+    except Exception as err:  # the trainer raises it, with the worker's traceback
+        results.put((None, (iteration, f"{type(err).__name__}: {err}"), traceback.format_exc(),
+                     None))
+    finally:
+        env.close()
+
+
+class InProcessTests:
+    """The test rounds of one run, each driven in this process when it is submitted.
+
+    Args:
+        actor: The Q-network actor being trained.
+        env: The test env (:func:`qexplore.trainers.dqn.make_test_env`).
+        config: The run's config.
+    """
+
+    #: Rounds submitted and not yet driven: none, each is driven at once.
+    pending: tuple[int, ...] = ()
+    #: No worker process: no memory of its own.
+    worker_rss_mb: float | None = None
+
+    def __init__(self, actor: QValueActor, env: CorridorPipeline, config: TrainConfig) -> None:
+        self.actor, self.env, self.config = actor, env, config
+        self._done: list[dict[str, Any]] = []
+
+    def start(self) -> None:
+        """Nothing to start."""
+
+    def submit(self, iteration: int) -> None:
+        """Drive the test round of ``iteration`` now, with the actor as it is."""
+        from qexplore.trainers.dqn import run_test_round  # dqn imports this module
+
+        self._done.append(run_test_round(self.actor, self.env, self.config, iteration))
+
+    def finished(self, wait: bool = False) -> list[dict[str, Any]]:
+        """The rounds driven since the last call (``tests.json`` entries); none is waited for."""
+        done, self._done = self._done, []
+        return done
+
+    def close(self) -> None:
+        """Nothing to stop."""
+
+    def simulators(self) -> dict[str, CorridorPipeline]:
+        """The test env, saved in resume points with the other simulators."""
+        return {"test": self.env}
+
+    def checkpointed(self) -> dict[str, Any]:
+        """Nothing else to save in resume points."""
+        return {}
+
+
+class BackgroundTests:
+    """The test rounds of one run, driven in order by a worker process.
+
+    Args:
+        config: The run's config (the worker builds the test env and the actor from it).
+        run_dir: The run folder, whose ``checkpoints/`` hold each round's weights.
+        env_state: Where the test env starts (``CorridorPipeline.sim_state()`` of the
+            trainer's test env after sampling the Q-value test states); a resume replaces it.
+        threads: Torch threads of the worker.
+    """
+
+    def __init__(self, config: TrainConfig, run_dir: Path, env_state: list[dict[str, Any]],
+                 threads: int = 1) -> None:
+        self.config, self.run_dir, self.threads = config, run_dir, threads
+        self.env_state = env_state
+        #: Iterations submitted whose round has not been received.
+        self.pending: list[int] = []
+        #: Resident memory of the worker after its last round (MiB).
+        self.worker_rss_mb: float | None = None
+        self._process: Any = None
+
+    def start(self) -> None:
+        """Start the worker and submit the rounds a resume point left pending.
+
+        Call it after :meth:`load_state_dict` when resuming.
+        """
+        # spawn: a forked PyBullet client or torch thread pool is not safe to use.
+        context = multiprocessing.get_context("spawn")
+        self._jobs, self._results = context.Queue(), context.Queue()
+        self._process = context.Process(
+            target=_serve, name="qexplore-tests", daemon=True,
+            args=(self.config, self.run_dir, self.env_state, self.threads, self._jobs,
+                  self._results))
+        self._process.start()
+        for iteration in self.pending:
+            self._jobs.put(iteration)
+
+    def submit(self, iteration: int) -> None:
+        """Test the weights saved at ``iteration`` once the rounds before it are done.
+
+        Raises:
+            RuntimeError: If the worker was not started.
+        """
+        if self._process is None:
+            raise RuntimeError("Start BackgroundTests before submitting rounds.")
+        self.pending.append(iteration)
+        self._jobs.put(iteration)
+
+    def finished(self, wait: bool = False) -> list[dict[str, Any]]:
+        """The rounds done since the last call (``tests.json`` entries).
+
+        Args:
+            wait: Wait for every submitted round, instead of taking only those done.
+
+        Raises:
+            RuntimeError: If a round failed in the worker (with its traceback), or the worker
+                died.
+        """
+        done = []
+        while self.pending:
+            try:
+                iteration, test, env_state, rss = self._results.get(timeout=POLL_S) if wait \
+                    else self._results.get_nowait()
+            except queue.Empty:
+                if not wait:
+                    break
+                if not self._process.is_alive():
+                    raise RuntimeError(
+                        f"The test process died (exit code {self._process.exitcode}) while "
+                        f"testing iteration {self.pending[0]}; the run can be resumed with "
+                        f"qexplore train --resume {self.run_dir}.") from None
+                continue
+            if iteration is None:
+                (failed, error), worker_traceback = test, env_state
+                raise RuntimeError(f"The test round of iteration {failed} failed in the test "
+                                   f"process: {error}\n\nThe test process's traceback:\n"
+                                   f"{worker_traceback}")
+            self.pending.remove(iteration)
+            self.env_state, self.worker_rss_mb = env_state, rss
+            done.append(test)
+        return done
+
+    def close(self) -> None:
+        """Stop the worker (rounds still pending stay in :meth:`state_dict`)."""
+        if self._process is None:
+            return
+        if self._process.is_alive():
+            self._jobs.put(None)
+            self._process.join(timeout=5.0)
+            if self._process.is_alive():  # busy with a round: its result is not needed
+                self._process.terminate()
+                self._process.join()
+        self._jobs.close()
+        self._results.close()
+        self._process = None
+
+    def simulators(self) -> dict[str, CorridorPipeline]:
+        """No simulator here: the test env lives in the worker."""
+        return {}
+
+    def checkpointed(self) -> dict[str, Any]:
+        """This object, saved in resume points (see :meth:`state_dict`)."""
+        return {"background_tests": self}
+
+    def state_dict(self) -> dict[str, Any]:
+        """The test env's state after the last received round, and the rounds pending."""
+        return {"env": self.env_state, "pending": list(self.pending)}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Continue from a resume point: :meth:`start` then resubmits its pending rounds.
+
+        Raises:
+            RuntimeError: If the worker is running already.
+        """
+        if self._process is not None:
+            raise RuntimeError("Load the state of BackgroundTests before starting it.")
+        self.env_state, self.pending = state["env"], list(state["pending"])
+
+
+def make_tester(config: TrainConfig, run_dir: Path, actor: QValueActor, env: CorridorPipeline
+                ) -> InProcessTests | BackgroundTests:
+    """The test rounds of a run as ``eval.background`` asks; ``env`` is the trainer's test env.
+
+    A worker starts from where ``env`` stands now, with this process's number of threads.
+    """
+    if config.eval.background:
+        return BackgroundTests(config, run_dir, env.sim_state(), torch.get_num_threads())
+    return InProcessTests(actor, env, config)

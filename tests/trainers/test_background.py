@@ -1,0 +1,102 @@
+"""Test rounds in a worker process: the same episodes as in-process ones, resumable, and
+failures that name their cause."""
+
+import json
+
+import pytest
+
+from qexplore.trainers import dqn
+from qexplore.trainers.config import load_config
+from qexplore.trainers.testers import BackgroundTests
+from tests.trainers.test_resume import RESUMABLE, _crash_at_update, _same_run
+
+# Resume points at test iterations: the round submitted just before a save is still testing.
+BACKGROUND = [*RESUMABLE, "eval.resume_interval=30", "eval.background=true"]
+
+
+@pytest.fixture(scope="module")
+def in_process(tmp_path_factory):
+    config = load_config("paper", [*BACKGROUND, "eval.background=false"])[0]
+    run = tmp_path_factory.mktemp("in_process") / "run"
+    dqn.train(config, run, progress=False)
+    return run
+
+
+def test_background_rounds_equal_in_process_rounds(in_process, tmp_path):
+    config = load_config("paper", BACKGROUND)[0]
+    run = tmp_path / "run"
+    summary = dqn.train(config, run, progress=False)
+    assert summary["iterations"] == 60
+    assert _same_run(in_process, run) == (True, True, True)
+    assert [t["iteration"] for t in json.loads((run / "tests.json").read_text())] == [30, 60]
+    rss = (run / "scalars" / "rss_mb_tests.csv").read_text().splitlines()
+    assert [row.split(",")[0] for row in rss] == ["30", "60"]
+
+
+def test_resume_retests_the_rounds_pending_at_the_resume_point(in_process, tmp_path,
+                                                                monkeypatch):
+    config = load_config("paper", BACKGROUND)[0]
+    saved_pending = []
+    real_state_dict = BackgroundTests.state_dict
+
+    def state_dict(self):
+        state = real_state_dict(self)
+        saved_pending.append(state["pending"])
+        return state
+
+    monkeypatch.setattr(BackgroundTests, "state_dict", state_dict)
+    run = tmp_path / "run"
+    _crash_at_update(monkeypatch, call=40)  # iteration 47: after the resume point at 30
+    with pytest.raises(KeyboardInterrupt):
+        dqn.train(config, run, progress=False)
+    assert saved_pending == [[30]]  # the worker was still starting when round 30 was saved
+    monkeypatch.undo()
+    dqn.train(config, run, progress=False, resume=True)
+    assert _same_run(in_process, run) == (True, True, True)
+
+
+def _tester(tmp_path):
+    config = load_config("paper", BACKGROUND)[0]
+    env = dqn.make_test_env(config)
+    state = env.sim_state()
+    env.close()
+    (tmp_path / "checkpoints").mkdir()
+    return BackgroundTests(config, tmp_path, state)
+
+
+def test_a_failing_round_raises_with_the_workers_traceback(tmp_path):
+    tester = _tester(tmp_path)
+    tester.start()
+    try:
+        tester.submit(30)  # no checkpoint was saved at iteration 30
+        with pytest.raises(RuntimeError, match="iteration 30 failed in the test process: "
+                           "ValueError: Cannot read the Q-network checkpoint .*iter_000030.pt"):
+            tester.finished(wait=True)
+    finally:
+        tester.close()
+
+
+def test_a_dead_worker_is_reported_with_the_resume_command(tmp_path):
+    tester = _tester(tmp_path)
+    tester.start()
+    try:
+        tester._process.kill()
+        tester.submit(30)
+        with pytest.raises(RuntimeError, match="died.*iteration 30.*--resume"):
+            tester.finished(wait=True)
+    finally:
+        tester.close()
+
+
+def test_state_is_loaded_before_the_worker_starts(tmp_path):
+    tester = _tester(tmp_path)
+    with pytest.raises(RuntimeError, match="Start BackgroundTests"):
+        tester.submit(30)
+    tester.load_state_dict({"env": tester.env_state, "pending": [30, 60]})
+    assert tester.state_dict()["pending"] == [30, 60]
+    tester.start()
+    try:
+        with pytest.raises(RuntimeError, match="before starting"):
+            tester.load_state_dict(tester.state_dict())
+    finally:
+        tester.close()
