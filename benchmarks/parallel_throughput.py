@@ -29,13 +29,12 @@ import platform
 import time
 
 import torch
-from tensordict.nn import TensorDictSequential
 from torchrl.collectors import Collector
 from torchrl.modules import EGreedyModule
 
 from qexplore.envs.config import CorridorConfig
 from qexplore.envs.core import CorridorSim
-from qexplore.models import make_qvalue_actor
+from qexplore.models import EGreedyPolicy, make_qvalue_actor
 from qexplore.trainers.config import EnvSection
 from qexplore.trainers.envs import POLL_INTERVAL, CorridorWorkers, make_training_env
 
@@ -60,8 +59,9 @@ def env_rate(num_envs: int, in_workers: bool, frames: int) -> float:
 def collector_rate(num_envs: int, in_workers: bool, frames: int) -> float:
     env = make_training_env(SECTION, seed=0, num_envs=num_envs, in_workers=in_workers)
     actor = make_qvalue_actor(env.action_spec_unbatched, (256, 128, 64))
-    policy = TensorDictSequential(actor, EGreedyModule(env.action_spec_unbatched, eps_init=0.5,
-                                                       eps_end=0.5))
+    # The trainer's policy: the Q-network is skipped on steps where every worker explores.
+    policy = EGreedyPolicy(actor, EGreedyModule(env.action_spec_unbatched, eps_init=0.5,
+                                                eps_end=0.5))
     # Endless, stopped by hand: a collector that reaches total_frames closes its env inside
     # the last next(), and stopping worker processes takes a second or more.
     collector = Collector(env, policy, frames_per_batch=4 * num_envs, total_frames=-1,

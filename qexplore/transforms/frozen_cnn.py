@@ -101,7 +101,20 @@ class FrozenCNNFeatures(Transform):
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
                ) -> TensorDictBase:
-        return self._call(tensordict_reset)
+        reset = tensordict.get("_reset", None) if tensordict is not None else None
+        if reset is None or not tensordict_reset.batch_dims or bool(reset.all()):
+            return self._call(tensordict_reset)
+        # A partial reset of batched envs: TorchRL keeps the other envs' step output (it merges
+        # by the mask), so only the envs being reset get a forward pass; the others' rows are
+        # zeros that nothing reads. Their features equal those of the whole batch's pass.
+        rows = reset.reshape(tensordict_reset.batch_size)
+        for in_key, out_key in zip(self.in_keys, self.out_keys, strict=True):
+            depth = tensordict_reset.get(in_key)
+            features = self._apply_transform(depth[rows])
+            full = features.new_zeros((*tensordict_reset.batch_size, *features.shape[1:]))
+            full[rows] = features
+            tensordict_reset.set(out_key, full)
+        return tensordict_reset
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         """Declare the features spec; fails early if the depth spec has the wrong size."""

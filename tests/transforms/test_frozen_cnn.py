@@ -139,3 +139,25 @@ def test_shipped_cnn_matches_the_expert_in_worlds_it_never_saw(world, capsys):
         print(f"\nshipped CNN vs expert in {world}: {100 * measured:.1f}%")
     assert measured >= 0.80
     assert abs(measured - meta["report"]["unseen_worlds"][world]["accuracy"]) < 1e-6
+
+
+def test_a_partial_reset_computes_features_for_the_reset_envs_only():
+    cnn = FrozenCNNFeatures()
+    depth = torch.rand(3, 1, 120, 160) * 4
+    whole = cnn._call(TensorDict({"depth": depth}, [3]))["features"]
+    calls, forward = [], cnn._apply_transform
+
+    def counted(batch):
+        calls.append(batch.shape[0])
+        return forward(batch)
+
+    cnn._apply_transform = counted
+    mask = torch.tensor([[True], [False], [True]])
+    out = cnn._reset(TensorDict({"_reset": mask}, [3]), TensorDict({"depth": depth}, [3]))
+    assert calls == [2]  # one pass over the two envs being reset
+    assert torch.equal(out["features"][[0, 2]], whole[[0, 2]])
+    assert not out["features"][1].any()  # TorchRL keeps env 1's step output instead
+    calls.clear()
+    out = cnn._reset(TensorDict({"_reset": torch.ones(3, 1, dtype=torch.bool)}, [3]),
+                     TensorDict({"depth": depth}, [3]))
+    assert calls == [3] and torch.equal(out["features"], whole)
