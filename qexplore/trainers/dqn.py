@@ -385,7 +385,7 @@ def _record(new_tests: list[dict[str, Any]], tests: list[dict[str, Any]],
 
 
 def run_test_round(actor: QValueActor, test_env: TransformedEnv, config: TrainConfig,
-               iteration: int) -> dict[str, Any]:
+                   iteration: int) -> dict[str, Any]:
     """The greedy test episodes of one test (Fig. 6), as stored in ``tests.json``."""
     if config.device != "cpu":  # the test env and its CNN run on the CPU, like evaluate
         actor = copy.deepcopy(actor).cpu()

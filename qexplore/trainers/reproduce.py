@@ -52,8 +52,9 @@ def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_W
     for seed in seeds:
         for world in worlds:
             name = f"{world}_seed{seed}"
-            # Test rounds in a worker: when one run ends first (straight), its core tests the
-            # other's rounds instead of idling. The same results; eval.background=false undoes it.
+            # Test rounds in a worker: circular's 1000-step rounds no longer stall its training
+            # while straight, which tests in seconds, leaves CPU time free. The same results;
+            # eval.background=false undoes it.
             config, _ = load_config(preset, ["eval.background=true", *overrides,
                                              f"env.world={world}", f"seed={seed}",
                                              f"logger.run_dir={out}", f"logger.name={name}"])
