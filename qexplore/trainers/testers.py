@@ -47,8 +47,9 @@ def _serve(config: TrainConfig, run_dir: Path, env_state: list[dict[str, Any]], 
         run_test_round,
     )
 
-    env, iteration = make_test_env(config), None
+    env, iteration = None, None
     try:
+        env = make_test_env(config)
         env.load_sim_state(env_state)
         while (iteration := jobs.get()) is not None:
             actor = load_actor(checkpoint_path(run_dir, iteration), config, env)
@@ -58,7 +59,8 @@ def _serve(config: TrainConfig, run_dir: Path, env_state: list[dict[str, Any]], 
         results.put((None, (iteration, f"{type(err).__name__}: {err}"), traceback.format_exc(),
                      None))
     finally:
-        env.close()
+        if env is not None:
+            env.close()
 
 
 class InProcessTests:
@@ -165,27 +167,38 @@ class BackgroundTests:
         """
         done = []
         while self.pending:
-            try:
-                iteration, test, env_state, rss = self._results.get(timeout=POLL_S) if wait \
-                    else self._results.get_nowait()
-            except queue.Empty:
-                if not wait:
-                    break
-                if not self._process.is_alive():
-                    raise RuntimeError(
-                        f"The test process died (exit code {self._process.exitcode}) while "
-                        f"testing iteration {self.pending[0]}; the run can be resumed with "
-                        f"qexplore train --resume {self.run_dir}.") from None
-                continue
+            message = self._next(wait)
+            if message is None:
+                break
+            iteration, test, env_state, rss = message
             if iteration is None:
                 (failed, error), worker_traceback = test, env_state
-                raise RuntimeError(f"The test round of iteration {failed} failed in the test "
-                                   f"process: {error}\n\nThe test process's traceback:\n"
-                                   f"{worker_traceback}")
+                where = f"the test round of iteration {failed}" if failed is not None else \
+                    "building the test env"
+                raise RuntimeError(f"The test process failed in {where}: {error}\n\nThe test "
+                                   f"process's traceback:\n{worker_traceback}")
             self.pending.remove(iteration)
             self.env_state, self.worker_rss_mb = env_state, rss
             done.append(test)
         return done
+
+    def _next(self, wait: bool) -> tuple[Any, ...] | None:
+        """The worker's next message; ``None`` if there is none yet and ``wait`` is false."""
+        while True:
+            try:
+                return self._results.get(timeout=POLL_S) if wait else self._results.get_nowait()
+            except queue.Empty:
+                if self._process.is_alive():
+                    if not wait:
+                        return None
+                    continue
+            try:  # a worker that failed sent its error just before it exited
+                return self._results.get(timeout=POLL_S)
+            except queue.Empty:
+                raise RuntimeError(
+                    f"The test process died (exit code {self._process.exitcode}) while "
+                    f"testing iteration {self.pending[0]}; the run can be resumed with "
+                    f"qexplore train --resume {self.run_dir}.") from None
 
     def close(self) -> None:
         """Stop the worker (rounds still pending stay in :meth:`state_dict`)."""

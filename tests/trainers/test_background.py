@@ -69,21 +69,24 @@ def test_a_failing_round_raises_with_the_workers_traceback(tmp_path):
     tester.start()
     try:
         tester.submit(30)  # no checkpoint was saved at iteration 30
-        with pytest.raises(RuntimeError, match="iteration 30 failed in the test process: "
+        with pytest.raises(RuntimeError, match="failed in the test round of iteration 30: "
                            "ValueError: Cannot read the Q-network checkpoint .*iter_000030.pt"):
             tester.finished(wait=True)
     finally:
         tester.close()
 
 
-def test_a_dead_worker_is_reported_with_the_resume_command(tmp_path):
+@pytest.mark.parametrize("wait", [True, False])
+def test_a_dead_worker_is_reported_with_the_resume_command(tmp_path, wait):
     tester = _tester(tmp_path)
     tester.start()
     try:
         tester._process.kill()
+        tester._process.join()
         tester.submit(30)
+        # Also between rounds (no wait): training must not go on for hours with a dead worker.
         with pytest.raises(RuntimeError, match="died.*iteration 30.*--resume"):
-            tester.finished(wait=True)
+            tester.finished(wait=wait)
     finally:
         tester.close()
 
