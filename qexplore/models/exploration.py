@@ -39,15 +39,16 @@ class EGreedyPolicy(TensorDictModuleBase):
         self.actor, self.exploration = actor, exploration
         self.in_keys = list(actor.in_keys)
         self.out_keys = [exploration.action_key]
+        spec = exploration.spec
+        # The spec of the placeholder command, resolved once instead of on every step.
+        self._command_spec = spec[exploration.action_key] if isinstance(spec, Composite) else spec
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         """Write the exploring command of each env into ``tensordict``."""
         key = self.exploration.action_key
         if self._all_explore(tensordict):
-            spec = self.exploration.spec
-            if isinstance(spec, Composite):
-                spec = spec[key]
-            tensordict.set(key, spec.zero(tensordict.shape))  # replaced by the module's draw
+            # A placeholder command, which the module's draw replaces.
+            tensordict.set(key, self._command_spec.zero(tensordict.shape))
             return self.exploration(tensordict)
         out = self.exploration(self.actor(tensordict.empty().update(tensordict)))
         return tensordict.set(key, out.get(key))

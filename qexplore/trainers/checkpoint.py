@@ -190,7 +190,7 @@ def truncate_scalars(run_dir: Path, iteration: int, retested: Collection[int] = 
         again = set(retested) if path.stem in TEST_SCALARS else set()
         # A row without its newline was cut by the kill; its step may be cut too.
         kept = [row for row in rows if row.endswith("\n")
-                and int(row.split(",")[0]) <= iteration and int(row.split(",")[0]) not in again]
+                and (step := int(row.split(",")[0])) <= iteration and step not in again]
         if len(kept) != len(rows):
             with atomic_path(path) as partial:
                 partial.write_text("".join(kept))
