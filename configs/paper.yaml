@@ -29,7 +29,7 @@ optim:
   lr_gamma: 0.1              # gamma (lr x 0.1 after 10000 iterations)
 loss:
   gamma: 0.85                # discount factor
-  loss_function: l2          # Euclidean loss
+  loss_function: euclidean   # Caffe's Euclidean loss, 1/(2N) sum (Q - y)^2 (Sec. III.A)
   target_update: none        # Algorithm 1 bootstraps from the online network
 eval:
   checkpoint_interval: 300   # weights saved every 300 iterations (Fig. 5)

@@ -310,7 +310,7 @@ class OptimSection:
         _check(0 < self.lr_gamma <= 1, "optim.lr_gamma", self.lr_gamma, "must be in (0, 1]")
 
 
-LOSS_FUNCTIONS = ("l2", "l1", "smooth_l1")
+LOSS_FUNCTIONS = ("euclidean", "l2", "l1", "smooth_l1")
 TARGET_UPDATES = ("none", "hard", "soft")
 
 
@@ -320,7 +320,9 @@ class LossSection:
 
     Attributes:
         gamma: Discount factor (Table II: 0.85), set through ``make_value_estimator``.
-        loss_function: ``"l2"`` (the paper's Euclidean loss), ``"l1"`` or ``"smooth_l1"``.
+        loss_function: ``"euclidean"`` (the paper's: Caffe's Euclidean loss, half the squared
+            TD error), ``"l2"`` (the squared TD error: twice the gradient), ``"l1"`` or
+            ``"smooth_l1"``.
         double_dqn: Double-DQN targets (needs a target network).
         target_update: ``"none"`` (paper), ``"hard"`` or ``"soft"``.
         target_update_interval: Iterations between hard target copies.

@@ -90,12 +90,30 @@ def make_optimizer(config: TrainConfig, parameters: Any
     return optimizer, torch.optim.lr_scheduler.StepLR(optimizer, o.lr_step, o.lr_gamma)
 
 
+class EuclideanDQNLoss(DQNLoss):
+    """``DQNLoss`` with Caffe's Euclidean loss: half the squared TD error, batch-averaged.
+
+    Caffe's ``EuclideanLoss``, which the paper trained with, is 1/(2N) sum (Q - y)^2, whose
+    gradient is the paper's (Q - y) grad Q; TorchRL's ``"l2"`` is the squared error itself,
+    twice that gradient, so under SGD twice Table II's learning rate. The logged loss is
+    Caffe's value too (Fig. 4). Priorities and everything else are ``DQNLoss``'s.
+    """
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """``DQNLoss``'s output with ``loss`` halved."""
+        out = super().forward(tensordict)
+        out.set("loss", out.get("loss") / 2)
+        return out
+
+
 def make_loss(config: TrainConfig, actor: QValueActor
               ) -> tuple[DQNLoss, HardUpdate | SoftUpdate | None]:
     """``DQNLoss`` with the discount set through ``make_value_estimator``, and its updater."""
     c = config.loss
-    loss = DQNLoss(actor, loss_function=c.loss_function, delay_value=c.target_update != "none",
-                   double_dqn=c.double_dqn)
+    euclidean = c.loss_function == "euclidean"
+    loss = (EuclideanDQNLoss if euclidean else DQNLoss)(
+        actor, loss_function="l2" if euclidean else c.loss_function,
+        delay_value=c.target_update != "none", double_dqn=c.double_dqn)
     loss.make_value_estimator(ValueEstimators.TD0, gamma=c.gamma)
     updater: HardUpdate | SoftUpdate | None = None
     if c.target_update == "hard":

@@ -78,13 +78,7 @@ class _ConstantQ(torch.nn.Module):
         return self.scale * features[..., :1] * torch.tensor([1.0, 2.0, 3.0])
 
 
-def test_targets_are_reward_at_collision_and_bellman_otherwise():
-    """Algorithm 1 lines 14-17, with gamma 0.85 set through make_value_estimator."""
-    from torchrl.modules import QValueActor
-
-    actor = QValueActor(_ConstantQ(), in_keys=["features"], spec=SPEC)
-    loss = DQNLoss(actor, loss_function="l2", delay_value=False)
-    loss.make_value_estimator(ValueEstimators.TD0, gamma=0.85)
+def _hand_made_batch():
     x = torch.tensor([[1.0], [1.0], [1.0]])
     x_next = torch.tensor([[2.0], [2.0], [4.0]])  # max_a' Q(x', a') = 3 * x'
     reward = torch.tensor([[1.0], [-50.0], [1.0]])
@@ -95,9 +89,46 @@ def test_targets_are_reward_at_collision_and_bellman_otherwise():
         "next": {"features": x_next, "reward": reward, "terminated": terminated,
                  "truncated": truncated, "done": terminated | truncated},
     }, [3])
-    target = loss.value_estimator.value_estimate(batch.clone()).squeeze(-1)
     expected = torch.tensor([1 + 0.85 * 6.0, -50.0, 1 + 0.85 * 12.0])  # truncation bootstraps
+    return batch, expected
+
+
+def _loss(loss_class=DQNLoss):
+    from torchrl.modules import QValueActor
+
+    actor = QValueActor(_ConstantQ(), in_keys=["features"], spec=SPEC)
+    loss = loss_class(actor, loss_function="l2", delay_value=False)
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=0.85)
+    return loss
+
+
+def test_targets_are_reward_at_collision_and_bellman_otherwise():
+    """Algorithm 1 lines 14-17, with gamma 0.85 set through make_value_estimator."""
+    loss = _loss()
+    batch, expected = _hand_made_batch()
+    target = loss.value_estimator.value_estimate(batch.clone()).squeeze(-1)
     assert torch.allclose(target, expected)
     # And the loss is the mean squared error to those targets, Q(x, a=1) = 2.
     value = loss(batch)["loss"]
     assert torch.allclose(value, ((expected - 2.0) ** 2).mean())
+
+
+def test_the_paper_loss_is_caffes_euclidean_loss_with_the_papers_gradient():
+    """Half the squared TD error: gradient mean((Q - y) dQ), half that of TorchRL's l2."""
+    from qexplore.trainers.config import load_config
+    from qexplore.trainers.dqn import EuclideanDQNLoss, make_loss
+
+    batch, target = _hand_made_batch()
+    grads = {}
+    for name, loss_class in (("l2", DQNLoss), ("euclidean", EuclideanDQNLoss)):
+        loss = _loss(loss_class)
+        value = loss(batch.clone())["loss"]
+        value.backward()
+        grads[name] = loss.value_network_params["module", "0", "module", "scale"].grad
+        if name == "euclidean":  # Q(x, a=1) = 2 * scale * x, so dQ/dscale = 2 here
+            assert torch.allclose(value, ((2.0 - target) ** 2).mean() / 2)
+            assert torch.allclose(grads[name], ((2.0 - target) * 2.0).mean())
+    assert torch.allclose(grads["l2"], 2 * grads["euclidean"])
+    config, _ = load_config("paper")
+    assert config.loss.loss_function == "euclidean"
+    assert type(make_loss(config, _loss().value_network)[0]) is EuclideanDQNLoss
