@@ -15,6 +15,7 @@ are (for exact resume, :mod:`qexplore.trainers.checkpoint`), across processes to
 from __future__ import annotations
 
 import functools
+import os
 import time
 from typing import Any
 
@@ -56,7 +57,20 @@ class CorridorWorkers(ParallelEnv):
       as with TorchRL's two round trips (each worker resets at the same moment with the same
       random draws); a worker resets as soon as its episode ends, even under a plain
       ``step``.
+    - **Woken workers do not preempt the main process** (Linux). The main process sends
+      each worker its command in turn; a worker woken by the first command took the main
+      process's core, and the second command left about 2 ms later (median 2.1 ms of a
+      20 ms step, 2 workers on 2 cores). The workers run under ``SCHED_BATCH``, which a
+      woken task uses to wait for the running one to sleep instead of preempting it; the
+      second command then leaves 0.02 ms after the first. No privilege is needed, and where
+      the call is refused the workers run as before.
     """
+
+    def __init__(self, num_workers: int, create_env_fn: Any, **kwargs: Any) -> None:
+        if callable(create_env_fn):
+            create_env_fn = [create_env_fn] * num_workers
+        super().__init__(num_workers, [functools.partial(_as_batch_process, make)
+                                       for make in create_env_fn], **kwargs)
 
     #: Seconds between polls; ``None`` keeps TorchRL's busy-wait.
     poll_interval: float | None = POLL_INTERVAL
@@ -102,6 +116,16 @@ class CorridorWorkers(ParallelEnv):
             time.sleep(self.poll_interval)
         for i in workers_range:
             flags[index[i]] = 0
+
+
+def _as_batch_process(make_env: Any) -> Any:
+    """Build a worker's env after switching the worker to ``SCHED_BATCH`` (see above)."""
+    if hasattr(os, "sched_setscheduler") and hasattr(os, "SCHED_BATCH"):
+        try:
+            os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+        except OSError:  # a sandbox may refuse it: the worker only loses speed
+            pass
+    return make_env()
 
 
 class CorridorPipeline(TransformedEnv):

@@ -1,5 +1,6 @@
 """Parallel collection: N corridor workers, one batched CNN call, reproducible and resumable."""
 
+import os
 import shutil
 
 import pytest
@@ -72,6 +73,10 @@ def test_the_cnn_runs_in_the_main_process_on_all_workers():
         td = env.reset()
         assert td["features"].shape == (2, 64, 15, 20) and "depth" not in td.keys()
         assert "features" not in env.base_env.observation_spec.keys()  # workers send depth
+        if hasattr(os, "SCHED_BATCH"):  # woken workers wait for the main process to sleep
+            for worker in env.base_env._workers:
+                assert os.sched_getscheduler(worker.pid) == os.SCHED_BATCH
+            assert os.sched_getscheduler(0) != os.SCHED_BATCH
     finally:
         env.close(raise_if_closed=False)
 
