@@ -332,7 +332,7 @@ class LossSection:
     """
 
     gamma: float = 0.85
-    loss_function: str = "l2"
+    loss_function: str = "euclidean"
     double_dqn: bool = False
     target_update: str = "none"
     target_update_interval: int = 1000

@@ -15,6 +15,7 @@ are (for exact resume, :mod:`qexplore.trainers.checkpoint`), across processes to
 from __future__ import annotations
 
 import functools
+import multiprocessing
 import os
 import time
 from typing import Any
@@ -118,14 +119,19 @@ class CorridorWorkers(ParallelEnv):
             flags[index[i]] = 0
 
 
-def _as_batch_process(make_env: Any) -> Any:
-    """Build a worker's env after switching the worker to ``SCHED_BATCH`` (see above)."""
-    if hasattr(os, "sched_setscheduler") and hasattr(os, "SCHED_BATCH"):
+def _as_batch_process(make_env: Any, *args: Any, **kwargs: Any) -> Any:
+    """Build a worker's env after switching the worker to ``SCHED_BATCH`` (see above).
+
+    Only in a child process: an env built in the main process (TorchRL may build one there
+    for metadata) leaves the main process's policy alone.
+    """
+    in_worker = multiprocessing.parent_process() is not None
+    if in_worker and hasattr(os, "sched_setscheduler") and hasattr(os, "SCHED_BATCH"):
         try:
             os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
         except OSError:  # a sandbox may refuse it: the worker only loses speed
             pass
-    return make_env()
+    return make_env(*args, **kwargs)
 
 
 class CorridorPipeline(TransformedEnv):

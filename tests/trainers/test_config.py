@@ -9,6 +9,7 @@ def test_paper_preset_is_table_ii():
     config, name = load_config("paper")
     assert name == "paper" and config == TrainConfig()
     assert (config.buffer.batch_size, config.buffer.size, config.loss.gamma) == (32, 5000, 0.85)
+    assert config.loss.loss_function == "euclidean"  # Caffe's, as the paper trained with
     assert (config.optim.optimizer, config.optim.lr, config.optim.momentum) == ("sgd", 1e-6, 0.9)
     assert (config.collector.iterations, config.optim.lr_step, config.optim.lr_gamma) == \
         (15000, 10000, 0.1)

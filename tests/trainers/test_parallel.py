@@ -81,6 +81,13 @@ def test_the_cnn_runs_in_the_main_process_on_all_workers():
         env.close(raise_if_closed=False)
 
 
+def test_an_env_built_in_the_main_process_leaves_its_scheduling_policy_alone():
+    policy = os.sched_getscheduler(0) if hasattr(os, "sched_getscheduler") else None
+    assert envs._as_batch_process(dict, seed=1) == {"seed": 1}  # arguments are passed on
+    if policy is not None:
+        assert os.sched_getscheduler(0) == policy
+
+
 def test_num_envs_must_be_positive():
     with pytest.raises(ValueError, match="num_envs must be >= 1"):
         make_training_env(SECTION, seed=0, num_envs=0)
