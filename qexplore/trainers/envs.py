@@ -67,16 +67,16 @@ class CorridorWorkers(ParallelEnv):
       the call is refused the workers run as before.
     """
 
+    #: Seconds between polls; ``None`` keeps TorchRL's busy-wait.
+    poll_interval: float | None = POLL_INTERVAL
+    #: The post-reset observations of the last step and which workers were reset.
+    _pending_reset: tuple[TensorDictBase, torch.Tensor] | None = None
+
     def __init__(self, num_workers: int, create_env_fn: Any, **kwargs: Any) -> None:
         if callable(create_env_fn):
             create_env_fn = [create_env_fn] * num_workers
         super().__init__(num_workers, [functools.partial(_as_batch_process, make)
                                        for make in create_env_fn], **kwargs)
-
-    #: Seconds between polls; ``None`` keeps TorchRL's busy-wait.
-    poll_interval: float | None = POLL_INTERVAL
-    #: The post-reset observations of the last step and which workers were reset.
-    _pending_reset: tuple[TensorDictBase, torch.Tensor] | None = None
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         if not self._use_buffers:  # the pipe mode has no batched step-and-reset
