@@ -53,3 +53,9 @@ policies:
   procedural_noise:                 # procedural_decay trained (and validated) on noisy depth:
     extends: procedural_decay       # DepthNoise at its default strength in every training step
     overrides: [env.noise=true]
+  procedural_nstep:                 # procedural_decay with 3-step returns (TorchRL's
+    extends: procedural_decay       # MultiStepTransform): a collision's penalty reaches
+    overrides: [loss.n_steps=3]     # the states 3 steps before it in one update
+  procedural_mixnoise:              # procedural_decay with Kinect noise in half of the episodes
+    extends: procedural_decay       # (drawn at each reset, training and validation rounds):
+    overrides: [env.noise=true, env.noise_probability=0.5]   # clean and noisy depth both seen

@@ -55,6 +55,8 @@ class EnvSection:
         camera_height: Rendered depth height.
         downsample_mode: ``DepthDownsample`` mode (must match the CNN's training data).
         noise: Add ``DepthNoise`` (off in the paper preset).
+        noise_probability: With ``noise``, the probability that an episode (training or
+            test round) is noisy, drawn at each reset; 1 makes every episode noisy.
         max_episode_steps: Truncation of training episodes.
         start_jitter_xy: Start position jitter in metres (both world axes, or across the
             start heading when ``start_jitter_along`` is set).
@@ -80,6 +82,7 @@ class EnvSection:
     camera_height: int = 120
     downsample_mode: str = "min"
     noise: bool = False
+    noise_probability: float = 1.0
     max_episode_steps: int = 1000
     start_jitter_xy: float = 0.0
     start_jitter_yaw: float = 0.0
@@ -100,6 +103,8 @@ class EnvSection:
             raise ValueError(f"Invalid config value env.world={self.world!r}: {err}") from None
         _check(self.reward in REWARDS, "env.reward", self.reward, f"one of {list(REWARDS)}")
         _check(self.turn_penalty >= 0, "env.turn_penalty", self.turn_penalty, "must be >= 0")
+        _check(0 < self.noise_probability <= 1, "env.noise_probability",
+               self.noise_probability, "must be in (0, 1]; env.noise=false turns noise off")
         _check(len(self.procedural_widths) == 2, "env.procedural_widths",
                list(self.procedural_widths), "a [min, max] pair of widths in metres")
         _check(len(self.procedural_nodes) == 2, "env.procedural_nodes",

@@ -488,6 +488,8 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
     """Load a trained run: its checkpoint, an env built from its config, and the actor.
 
     ``env_changes`` replace fields of the run's env section; ``None`` values keep the run's.
+    ``noise=True`` means noisy depth in every episode, whatever share of episodes the run
+    trained with (``env.noise_probability``), unless ``noise_probability`` is given too.
 
     Raises:
         ValueError: For a missing run, checkpoint or config, or damaged weights.
@@ -495,6 +497,8 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
     checkpoint, run_dir = find_checkpoint(run_or_checkpoint)
     config, _ = load_config(run_dir / "config.yaml")
     changes = {key: value for key, value in env_changes.items() if value is not None}
+    if changes.get("noise"):
+        changes.setdefault("noise_probability", 1.0)
     env_section = dataclasses.replace(config.env, **changes)
     env = make_env(env_section, seed, max_episode_steps=max_steps, keep_depth=keep_depth,
                    model=config.model)

@@ -155,7 +155,8 @@ class CorridorPipeline(TransformedEnv):
             states = [workers[i].sim_state()[0][0] for i in range(workers.num_workers)]
         else:
             states = [{"sim": self.base_env.sim.snapshot(),
-                       "noise": [g.get_state() for g in self._noise_generators()]}]
+                       "noise": [t.generator.get_state() for t in self._noise_transforms()],
+                       "noise_active": [t.active for t in self._noise_transforms()]}]
         states[0]["stacks"] = [buffer.clone() for buffer in self._stack_buffers()]
         return states
 
@@ -179,11 +180,15 @@ class CorridorPipeline(TransformedEnv):
                 workers[i].load_sim_state([state])
             return
         self.base_env.sim.restore(states[0]["sim"])
-        for generator, saved in zip(self._noise_generators(), states[0]["noise"], strict=True):
-            generator.set_state(saved)
+        noises = self._noise_transforms()
+        # Resume points older than env.noise_probability hold no flags: every episode was noisy.
+        actives = states[0].get("noise_active", [True] * len(noises))
+        for noise, saved, active in zip(noises, states[0]["noise"], actives, strict=True):
+            noise.generator.set_state(saved)
+            noise.active = active
 
-    def _noise_generators(self) -> list[torch.Generator]:
-        return [t.generator for t in self.transform if isinstance(t, DepthNoise)]
+    def _noise_transforms(self) -> list[DepthNoise]:
+        return [t for t in self.transform if isinstance(t, DepthNoise)]
 
     def _stack_buffers(self) -> list[torch.Tensor]:
         """The frames each ``CatFrames`` holds (filled once the env has been reset)."""
@@ -206,7 +211,7 @@ def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None, test_ne
 def _depth_steps(env: EnvSection, seed: int) -> list[Transform]:
     steps: list[Transform] = [DepthDownsample(CNN_INPUT, mode=env.downsample_mode)]
     if env.noise:
-        steps.append(DepthNoise(seed=seed))
+        steps.append(DepthNoise(seed=seed, episode_probability=env.noise_probability))
     return steps
 
 

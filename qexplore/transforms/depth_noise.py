@@ -13,6 +13,8 @@ Four effects, each with its own strength, applied in this order to valid pixels:
 
 Dropped pixels, and noisy values that leave the sensor range, read ``invalid_value``.
 The transform owns a seeded ``torch.Generator``: the same seed gives the same noise.
+With ``episode_probability`` below 1 each episode is noisy or clean, drawn at its reset (a
+mix of sensor conditions in one training run, as domain randomisation does).
 """
 
 from __future__ import annotations
@@ -48,6 +50,9 @@ class DepthNoise(Transform):
         min_range: Nearest valid depth; noisier values become invalid.
         max_range: Farthest valid depth; noisier values become invalid.
         seed: Seed of the transform's own generator.
+        episode_probability: Probability that an episode is noisy, drawn at each reset (1:
+            every step is noisy, the default; 0: none). One draw covers everything the
+            transform sees, so a batched env's episodes share it: give each env its own.
         in_keys: Keys to transform (default ``["depth"]``).
         out_keys: Output keys (default: the same as ``in_keys``).
         invalid_value: The value marking invalid pixels.
@@ -65,9 +70,11 @@ class DepthNoise(Transform):
     def __init__(self, axial_scale: float = 1.0, quantisation: bool = True,
                  dropout: float = 0.005, edge_dropout: float = 0.3,
                  edge_threshold: float = 0.1, min_range: float = 0.5, max_range: float = 4.0,
-                 seed: int | None = 0, in_keys: Sequence | None = None,
+                 seed: int | None = 0, episode_probability: float = 1.0,
+                 in_keys: Sequence | None = None,
                  out_keys: Sequence | None = None, invalid_value: float = INVALID_DEPTH) -> None:
-        for name, p in (("dropout", dropout), ("edge_dropout", edge_dropout)):
+        for name, p in (("dropout", dropout), ("edge_dropout", edge_dropout),
+                        ("episode_probability", episode_probability)):
             if not 0 <= p <= 1:
                 raise ValueError(f"{name} is a probability in [0, 1], got {p}.")
         if axial_scale < 0 or edge_threshold <= 0:
@@ -82,6 +89,8 @@ class DepthNoise(Transform):
         self.edge_threshold = float(edge_threshold)
         self.min_range, self.max_range = float(min_range), float(max_range)
         self.invalid_value = float(invalid_value)
+        self.episode_probability = float(episode_probability)
+        self.active = self.episode_probability > 0  # whether this episode is noisy
         self.generator = torch.Generator()
         self.set_seed(seed)
 
@@ -107,6 +116,8 @@ class DepthNoise(Transform):
 
     @torch.no_grad()
     def _apply_transform(self, depth: torch.Tensor) -> torch.Tensor:
+        if not self.active:
+            return depth
         valid = depth != self.invalid_value
         z = torch.where(valid, depth, torch.ones_like(depth))
         if self.quantisation:
@@ -124,9 +135,13 @@ class DepthNoise(Transform):
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
                ) -> TensorDictBase:
+        if 0 < self.episode_probability < 1:  # no draw otherwise: the noise stream is unchanged
+            self.active = bool(torch.rand((), generator=self.generator)
+                               < self.episode_probability)
         return self._call(tensordict_reset)
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(axial_scale={self.axial_scale}, "
                 f"quantisation={self.quantisation}, dropout={self.dropout}, "
-                f"edge_dropout={self.edge_dropout}, in_keys={self.in_keys})")
+                f"edge_dropout={self.edge_dropout}, "
+                f"episode_probability={self.episode_probability}, in_keys={self.in_keys})")

@@ -37,6 +37,8 @@ BAD = [
     (["collector.iterations=ten"], r"collector.iterations needs a number"),
     (["collector.iterations=1.5"], r"collector.iterations needs a whole number"),
     (["env.noise=maybe"], r"env.noise needs true or false"),
+    (["env.noise_probability=0"],
+     r"env.noise_probability=0.0: must be in \(0, 1\]; env.noise=false"),
     (["loss.double_dqn=true"], r"loss.double_dqn=True: needs loss.target_update"),
     (["exploration.eps_end=0.9", "exploration.eps_init=0.5"], r"must not exceed"),
     (["optim.lr"], r"must look like section.key=value"),

@@ -201,7 +201,8 @@ VARIANTS = ["collector.iterations=40", "buffer.size=30", "buffer.batch_size=8",
             "optim.lr=1e-3", "exploration.annealing_iterations=30", "model.dueling=true",
             "model.frame_stack=2", "loss.n_steps=3", "loss.target_update=soft",
             "loss.double_dqn=true", "buffer.prioritized=true", "env.world=procedural",
-            "env.reward=progress", "env.turn_penalty=0.05", "env.max_episode_steps=12"]
+            "env.reward=progress", "env.turn_penalty=0.05", "env.max_episode_steps=12",
+            "env.noise=true", "env.noise_probability=0.5"]
 
 
 def test_all_variants_together_resume_exactly(tmp_path, monkeypatch):
@@ -222,3 +223,35 @@ def test_all_variants_together_resume_exactly(tmp_path, monkeypatch):
                 == (tmp_path / "resumed/scalars" / name).read_text())
     assert not math.isnan(float((tmp_path / "whole/scalars/loss.csv").read_text().split()[-1]
                                 .split(",")[1]))
+
+
+def test_noise_in_a_share_of_episodes_resumes_and_compares_as_every_episode(tmp_path):
+    from qexplore.trainers.dqn import load_run
+    from qexplore.transforms import DepthNoise
+
+    overrides = ["env.noise=true", "env.noise_probability=0.5", "collector.iterations=2",
+                 "buffer.batch_size=1", "eval.test_episodes=1", "eval.test_max_steps=2",
+                 "eval.qvalue_states=2"]
+    config, _ = load_config("paper", overrides)
+    env = make_env(config.env, seed=0)
+    noise = next(t for t in env.transform if isinstance(t, DepthNoise))
+    draws = []
+    for _ in range(12):
+        env.reset()
+        draws.append(noise.active)
+    assert 3 <= sum(draws) <= 9  # one draw per episode
+    while noise.active:
+        env.reset()
+    state = env.sim_state()  # a resume point taken in a clean episode ...
+    noise.active = True
+    env.load_sim_state(state)
+    assert noise.active is False  # ... resumes clean
+    env.close()
+    train(config, tmp_path / "run", progress=False)
+    sections = []
+    for changes in ({}, {"noise": True}, {"noise": False}):
+        _, section, run_env, _ = load_run(tmp_path / "run", 0, 5, **changes)
+        run_env.close()
+        sections.append(section)
+    assert [(s.noise, s.noise_probability) for s in sections] == [(True, 0.5), (True, 1.0),
+                                                                  (False, 0.5)]

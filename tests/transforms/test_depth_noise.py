@@ -57,3 +57,36 @@ def test_bad_strengths():
         DepthNoise(dropout=1.5)
     with pytest.raises(ValueError, match="axial_scale"):
         DepthNoise(axial_scale=-1)
+
+
+def _episodes_noisy(noise, episodes=300, steps=3):
+    """Per episode of a fake env under ``noise``: whether its frames differ from the clean ones."""
+    from torchrl.envs import TransformedEnv
+
+    from tests.transforms.fake_env import FakeDepthEnv
+
+    noisy, clean = TransformedEnv(FakeDepthEnv(40, 50), noise), FakeDepthEnv(40, 50)
+    flags = []
+    for _ in range(episodes):
+        changed = [not torch.equal(noisy.reset()["depth"], clean.reset()["depth"])]
+        for _ in range(steps):
+            action = TensorDict({"action": clean.action_spec.rand()}, [])
+            changed.append(not torch.equal(noisy.step(action.clone())["next", "depth"],
+                                           clean.step(action.clone())["next", "depth"]))
+        assert len(set(changed)) == 1, changed  # every frame of an episode, reset included
+        flags.append(changed[0])
+    return flags
+
+
+def test_episode_probability_makes_whole_episodes_noisy_or_clean():
+    flags = _episodes_noisy(DepthNoise(seed=0, episode_probability=0.3))
+    assert 0.22 < sum(flags) / len(flags) < 0.38
+    assert all(_episodes_noisy(DepthNoise(seed=0), episodes=20))
+
+
+def test_every_episode_noisy_draws_the_noise_of_the_plain_transform():
+    depth = torch.rand(1, 60, 80) * 3 + 0.6
+    assert torch.equal(_noisy(DepthNoise(seed=4, episode_probability=1.0), depth),
+                       _noisy(DepthNoise(seed=4), depth))
+    with pytest.raises(ValueError, match="episode_probability"):
+        DepthNoise(episode_probability=1.2)
