@@ -49,8 +49,9 @@ class EnvSection:
 
     Attributes:
         world: Built-in world, ``.map`` path or ``procedural:<seed>``; ``procedural`` trains
-            on a new procedural network every ``new_world_every`` episodes (the tests then
-            run on the held-out networks, never drawn in training).
+            on a new procedural network every ``new_world_every`` episodes (the run's test
+            rounds then drive validation networks; the held-out ones are left for
+            ``qexplore compare``, and neither split is drawn in training).
         camera_width: Rendered depth width (160 renders the CNN's input size directly).
         camera_height: Rendered depth height.
         downsample_mode: ``DepthDownsample`` mode (must match the CNN's training data).
