@@ -85,8 +85,16 @@ def test_episode_probability_makes_whole_episodes_noisy_or_clean():
 
 
 def test_every_episode_noisy_draws_the_noise_of_the_plain_transform():
-    depth = torch.rand(1, 60, 80) * 3 + 0.6
-    assert torch.equal(_noisy(DepthNoise(seed=4, episode_probability=1.0), depth),
-                       _noisy(DepthNoise(seed=4), depth))
+    from torchrl.envs import TransformedEnv
+
+    from tests.transforms.fake_env import FakeDepthEnv
+
+    # With p = 1 the reset draws nothing before the noise: a run's noise stream is the one
+    # it had before episode_probability existed. Below 1 the draw comes first.
+    clean = FakeDepthEnv(40, 50).reset()["depth"]
+    plain = _noisy(DepthNoise(seed=4), clean)
+    for p, same in ((1.0, True), (0.999, False)):
+        reset = TransformedEnv(FakeDepthEnv(40, 50), DepthNoise(seed=4, episode_probability=p))
+        assert torch.equal(reset.reset()["depth"], plain) is same
     with pytest.raises(ValueError, match="episode_probability"):
         DepthNoise(episode_probability=1.2)
