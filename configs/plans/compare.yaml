@@ -59,3 +59,10 @@ policies:
   procedural_mixnoise:              # procedural_decay with Kinect noise in half of the episodes
     extends: procedural_decay       # (drawn at each reset, training and validation rounds):
     overrides: [env.noise=true, env.noise_probability=0.5]   # clean and noisy depth both seen
+  procedural_gamma:                 # procedural_decay with discount 0.95 (the paper's 0.85 looks
+    extends: procedural_decay       # about 7 steps ahead, 1 m of corridor) and the target copied
+    overrides: [loss.gamma=0.95, loss.target_update_interval=250]   # twice as often: 36 copies
+                                    # shrink the error by 0.95^36 = 0.16, as 18 did by 0.85^18
+  procedural_gamma_noise:           # procedural_gamma trained (and validated) on noisy depth,
+    extends: procedural_gamma       # as procedural_noise is procedural_decay on noisy depth
+    overrides: [env.noise=true]

@@ -186,11 +186,15 @@ def test_policies_picks_plan_entries_and_rejects_unknown_labels(tmp_path, capsys
 
 def test_the_shipped_plan_resolves_every_policy(tmp_path):
     jobs, worlds = read_plan("configs/plans/compare.yaml", tmp_path)
-    noise = {j.run_dir.name: j.config for j in jobs}["procedural_noise_seed0"]
-    decay = {j.run_dir.name: j.config for j in jobs}["procedural_decay_seed0"]
+    configs = {j.run_dir.name: j.config for j in jobs}
+    noise, decay = configs["procedural_noise_seed0"], configs["procedural_decay_seed0"]
     assert noise.env.noise and not decay.env.noise
     assert dataclasses.replace(noise, env=decay.env, logger=decay.logger,
                                seed=decay.seed) == decay  # only the noise differs
+    gamma, gamma_noise = configs["procedural_gamma_seed0"], configs["procedural_gamma_noise_seed0"]
+    assert (gamma.loss.gamma, gamma.loss.target_update_interval) == (0.95, 250)
+    assert dataclasses.replace(gamma, loss=decay.loss, logger=decay.logger) == decay
+    assert dataclasses.replace(gamma_noise, env=gamma.env, logger=gamma.logger) == gamma
     assert len(worlds) == 6
 
 
