@@ -1,8 +1,11 @@
 import pytest
 import torch
 from tensordict import TensorDict
+from torchrl.envs import TransformedEnv
 
 from qexplore.transforms import DepthNoise, axial_sigma
+
+from .fake_env import FakeDepthEnv
 
 
 def _noisy(noise, depth):
@@ -61,10 +64,6 @@ def test_bad_strengths():
 
 def _episodes_noisy(noise, episodes=300, steps=3):
     """Per episode of a fake env under ``noise``: whether its frames differ from the clean ones."""
-    from torchrl.envs import TransformedEnv
-
-    from tests.transforms.fake_env import FakeDepthEnv
-
     noisy, clean = TransformedEnv(FakeDepthEnv(40, 50), noise), FakeDepthEnv(40, 50)
     flags = []
     for _ in range(episodes):
@@ -85,10 +84,6 @@ def test_episode_probability_makes_whole_episodes_noisy_or_clean():
 
 
 def test_every_episode_noisy_draws_the_noise_of_the_plain_transform():
-    from torchrl.envs import TransformedEnv
-
-    from tests.transforms.fake_env import FakeDepthEnv
-
     # With p = 1 the reset draws nothing before the noise: a run's noise stream is the one
     # it had before episode_probability existed. Below 1 the draw comes first.
     clean = FakeDepthEnv(40, 50).reset()["depth"]
