@@ -66,3 +66,10 @@ policies:
   procedural_gamma_noise:           # procedural_gamma trained (and validated) on noisy depth,
     extends: procedural_gamma       # as procedural_noise is procedural_decay on noisy depth
     overrides: [env.noise=true]
+  procedural_short:                 # procedural_decay with training episodes cut at 200 steps
+    extends: procedural_decay       # (truncated, so they bootstrap): late in training, when
+    overrides: [env.max_episode_steps=200]   # episodes last, more networks and more starts
+                                    # per transition; test rounds keep the 1000-step cap
+  procedural_batch64:               # procedural_decay with 64 transitions per gradient step
+    extends: procedural_decay       # instead of 32: half the gradient noise's variance,
+    overrides: [buffer.batch_size=64]   # against the swings between validation rounds

@@ -195,6 +195,11 @@ def test_the_shipped_plan_resolves_every_policy(tmp_path):
     assert (gamma.loss.gamma, gamma.loss.target_update_interval) == (0.95, 250)
     assert dataclasses.replace(gamma, loss=decay.loss, logger=decay.logger) == decay
     assert dataclasses.replace(gamma_noise, env=gamma.env, logger=gamma.logger) == gamma
+    short, batch64 = configs["procedural_short_seed0"], configs["procedural_batch64_seed0"]
+    assert (short.env.max_episode_steps, short.eval.test_max_steps) == (200, 1000)
+    assert dataclasses.replace(short, env=decay.env, logger=decay.logger) == decay
+    assert batch64.buffer.batch_size == 64
+    assert dataclasses.replace(batch64, buffer=decay.buffer, logger=decay.logger) == decay
     assert len(worlds) == 6
 
 
