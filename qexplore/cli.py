@@ -2,7 +2,7 @@
 
 Commands:
     worlds    list the worlds, or draw them top-down (``--draw``)
-    rollout   drive a world with a random policy and print an episode summary
+    rollout   drive worlds with random commands or the expert: an episode summary
     collect   record expert-labelled depth frames (stage 1 data)
     pretrain  train the depth CNN of Fig. 1 on them and save its weights
     train     train the Q-network (Algorithm 1) from a preset, writing runs/<name>/
@@ -63,40 +63,61 @@ def cmd_worlds(args: argparse.Namespace) -> int:
 
 
 def cmd_rollout(args: argparse.Namespace) -> int:
-    """Drive a world with uniformly random commands and summarise the episodes."""
+    """Drive worlds with random commands or the scripted expert and summarise the episodes.
+
+    The expert reads the exact wall geometry (:mod:`qexplore.envs.expert`): its survival on a
+    world says whether the world can be driven at all with the three commands, a ceiling for
+    learned policies.
+    """
     from tqdm import tqdm
 
+    from qexplore.envs.expert import Expert
+    from qexplore.trainers.compare import world_groups
+
+    worlds = [w for group in world_groups(args.world).values() for w in group]
     width, height = args.size
-    config = CorridorConfig(width=width, height=height, max_episode_steps=args.max_steps)
-    sim = CorridorSim(args.world, config)
+    jitter_xy, jitter_yaw = args.start_jitter
+    config = CorridorConfig(width=width, height=height, max_episode_steps=args.max_steps,
+                            start_jitter_xy=jitter_xy, start_jitter_yaw=jitter_yaw)
     rng = np.random.default_rng(args.seed)
-    sim.seed(args.seed)
     rows = []
     start = time.perf_counter()
-    try:
-        for episode in tqdm(range(args.episodes), desc=f"random policy in {sim.world.name}",
-                            unit="episode", disable=args.quiet):
-            sim.reset()
-            steps, total = 0, 0.0
-            while True:
-                result = sim.step(int(rng.integers(3)))
-                steps, total = steps + 1, total + result.reward
-                if result.terminated or result.truncated:
-                    break
-            cause = TerminationCause(result.cause).name.lower() if result.terminated else \
-                "time limit"
-            rows.append((episode, steps, total, cause))
-    finally:
-        sim.close()
+    progress = tqdm(total=len(worlds) * args.episodes, desc=f"{args.policy} policy",
+                    unit="episode", disable=args.quiet)
+    for index, world in enumerate(worlds):
+        sim = CorridorSim(world, config)
+        sim.seed(args.seed + index)
+        expert = Expert(sim) if args.policy == "expert" else None
+        try:
+            for episode in range(args.episodes):
+                result = sim.reset()
+                steps, total = 0, 0.0
+                while True:
+                    action = (expert.act(result.pose) if expert is not None
+                              else int(rng.integers(3)))
+                    result = sim.step(action)
+                    steps, total = steps + 1, total + result.reward
+                    if result.terminated or result.truncated:
+                        break
+                cause = (TerminationCause(result.cause).name.lower() if result.terminated
+                         else "time limit")
+                rows.append((sim.world.name, episode, steps, total, cause))
+                progress.update()
+        finally:
+            sim.close()
+    progress.close()
     elapsed = time.perf_counter() - start
-    print(f"\nworld {sim.world.name}, random policy, seed {args.seed}, depth {width}x{height}")
-    print("| episode | steps | return | end |\n|---:|---:|---:|---|")
-    for episode, steps, total, cause in rows:
-        print(f"| {episode} | {steps} | {total:.0f} | {cause} |")
-    lengths = np.array([r[1] for r in rows])
-    returns = np.array([r[2] for r in rows])
+    print(f"\n{args.policy} policy, seed {args.seed}, depth {width}x{height}, start jitter "
+          f"{jitter_xy} m / {jitter_yaw} rad, step cap {args.max_steps}")
+    print("| world | episode | steps | return | end |\n|---|---:|---:|---:|---|")
+    for name, episode, steps, total, cause in rows:
+        print(f"| {name} | {episode} | {steps} | {total:.0f} | {cause} |")
+    lengths = np.array([r[2] for r in rows])
+    returns = np.array([r[3] for r in rows])
+    survived = sum(r[4] == "time limit" for r in rows)
     print(f"\nmean steps {lengths.mean():.1f} +- {lengths.std():.1f}, mean return "
-          f"{returns.mean():.1f} +- {returns.std():.1f}; {lengths.sum()} steps in {elapsed:.1f} s "
+          f"{returns.mean():.1f} +- {returns.std():.1f}; reached the step cap in {survived} of "
+          f"{len(rows)} episodes; {lengths.sum()} steps in {elapsed:.1f} s "
           f"({lengths.sum() / elapsed:.0f} steps/s)")
     return 0
 
@@ -308,8 +329,16 @@ def build_parser() -> argparse.ArgumentParser:
     worlds.add_argument("--pixels", type=int, default=640, help="longer image side in pixels")
     worlds.set_defaults(func=cmd_worlds)
 
-    rollout = sub.add_parser("rollout", help="random-policy episodes with a summary")
-    rollout.add_argument("--world", default="circular")
+    rollout = sub.add_parser("rollout", help="random-policy or expert episodes with a summary")
+    rollout.add_argument("--world", nargs="+", default=["circular"],
+                         help="worlds: built-in names, .map files, procedural:<seed>, "
+                              "heldout:N (the first N held-out procedural networks)")
+    rollout.add_argument("--policy", choices=("random", "expert"), default="random",
+                         help="uniformly random commands, or the scripted expert that reads "
+                              "the exact walls (can the world be driven at all?)")
+    rollout.add_argument("--start-jitter", type=float, nargs=2, default=(0.0, 0.0),
+                         metavar=("XY", "YAW"), help="start jitter in metres and radians "
+                         "(qexplore compare drives from 0.1 0.1)")
     rollout.add_argument("--episodes", type=int, default=5)
     rollout.add_argument("--seed", type=int, default=0)
     rollout.add_argument("--size", type=_size, default=(160, 120), help="depth WxH")

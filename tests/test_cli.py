@@ -27,7 +27,21 @@ def test_rollout_summary(capsys):
     assert main(["rollout", "--world", "straight", "--episodes", "2", "--size", "80x60",
                  "--quiet"]) == 0
     out = capsys.readouterr().out
-    assert "| episode | steps | return | end |" in out and "mean steps" in out
+    assert "| world | episode | steps | return | end |" in out and "mean steps" in out
+
+
+def test_expert_rollout_over_several_worlds_counts_the_survivors(capsys):
+    assert main(["rollout", "--policy", "expert", "--world", "circular", "heldout:1",
+                 "--episodes", "1", "--max-steps", "40", "--size", "80x60",
+                 "--start-jitter", "0.1", "0.1", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "| circular | 0 | 40 |" in out and "| procedural:1000000 | 0 | 40 |" in out
+    assert "reached the step cap in 2 of 2 episodes" in out
+
+
+def test_rollout_rejects_a_bad_world_list(capsys):
+    assert main(["rollout", "--world", "heldout:0", "--quiet"]) == 2
+    assert "heldout:N with N >= 1" in capsys.readouterr().err
 
 
 def test_bad_size_is_rejected():
