@@ -40,6 +40,16 @@ def _size(text: str) -> tuple[int, int]:
     return width, height
 
 
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
 def cmd_worlds(args: argparse.Namespace) -> int:
     """List worlds, or draw the named ones (all built-ins by default) as PNG files."""
     if args.draw is None:
@@ -62,6 +72,21 @@ def cmd_worlds(args: argparse.Namespace) -> int:
     return 0
 
 
+def _rollout_episode(sim: CorridorSim, expert: Any, rng: np.random.Generator
+                     ) -> tuple[int, float, str]:
+    """Steps, return and end of one episode of the expert (or random commands if ``None``)."""
+    result = sim.reset()
+    steps, total = 0, 0.0
+    while True:
+        action = expert.act(result.pose) if expert is not None else int(rng.integers(3))
+        result = sim.step(action)
+        steps, total = steps + 1, total + result.reward
+        if result.terminated or result.truncated:
+            break
+    return steps, total, (TerminationCause(result.cause).name.lower() if result.terminated
+                          else "time limit")
+
+
 def cmd_rollout(args: argparse.Namespace) -> int:
     """Drive worlds with random commands or the scripted expert and summarise the episodes.
 
@@ -82,30 +107,18 @@ def cmd_rollout(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(args.seed)
     rows = []
     start = time.perf_counter()
-    progress = tqdm(total=len(worlds) * args.episodes, desc=f"{args.policy} policy",
-                    unit="episode", disable=args.quiet)
-    for index, world in enumerate(worlds):
-        sim = CorridorSim(world, config)
-        sim.seed(args.seed + index)
-        expert = Expert(sim) if args.policy == "expert" else None
-        try:
-            for episode in range(args.episodes):
-                result = sim.reset()
-                steps, total = 0, 0.0
-                while True:
-                    action = (expert.act(result.pose) if expert is not None
-                              else int(rng.integers(3)))
-                    result = sim.step(action)
-                    steps, total = steps + 1, total + result.reward
-                    if result.terminated or result.truncated:
-                        break
-                cause = (TerminationCause(result.cause).name.lower() if result.terminated
-                         else "time limit")
-                rows.append((sim.world.name, episode, steps, total, cause))
-                progress.update()
-        finally:
-            sim.close()
-    progress.close()
+    with tqdm(total=len(worlds) * args.episodes, desc=f"{args.policy} policy",
+              unit="episode", disable=args.quiet) as progress:
+        for index, world in enumerate(worlds):  # one simulator at a time: one PyBullet client
+            sim = CorridorSim(world, config)
+            sim.seed(args.seed + index)
+            expert = Expert(sim) if args.policy == "expert" else None
+            try:
+                for episode in range(args.episodes):
+                    rows.append((sim.world.name, episode, *_rollout_episode(sim, expert, rng)))
+                    progress.update()
+            finally:
+                sim.close()
     elapsed = time.perf_counter() - start
     print(f"\n{args.policy} policy, seed {args.seed}, depth {width}x{height}, start jitter "
           f"{jitter_xy} m / {jitter_yaw} rad, step cap {args.max_steps}")
@@ -339,10 +352,10 @@ def build_parser() -> argparse.ArgumentParser:
     rollout.add_argument("--start-jitter", type=float, nargs=2, default=(0.0, 0.0),
                          metavar=("XY", "YAW"), help="start jitter in metres and radians "
                          "(qexplore compare drives from 0.1 0.1)")
-    rollout.add_argument("--episodes", type=int, default=5)
+    rollout.add_argument("--episodes", type=_positive, default=5, help="episodes per world")
     rollout.add_argument("--seed", type=int, default=0)
     rollout.add_argument("--size", type=_size, default=(160, 120), help="depth WxH")
-    rollout.add_argument("--max-steps", type=int, default=1000)
+    rollout.add_argument("--max-steps", type=_positive, default=1000)
     rollout.add_argument("--quiet", action="store_true", help="no progress bar")
     rollout.set_defaults(func=cmd_rollout)
 

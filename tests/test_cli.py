@@ -47,3 +47,10 @@ def test_rollout_rejects_a_bad_world_list(capsys):
 def test_bad_size_is_rejected():
     with pytest.raises(SystemExit):
         main(["rollout", "--size", "big"])
+
+
+@pytest.mark.parametrize("flag", ["--episodes", "--max-steps"])
+def test_rollout_needs_at_least_one_episode_and_step(flag, capsys):
+    with pytest.raises(SystemExit):
+        main(["rollout", flag, "0"])
+    assert "must be at least 1, got 0" in capsys.readouterr().err
