@@ -19,7 +19,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,6 +28,9 @@ from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.worlds import resolve_world
 from qexplore.trainers.collect import CollectConfig
 from qexplore.trainers.pretrain import PretrainConfig
+
+if TYPE_CHECKING:  # imported where used: the expert is needed by one command only
+    from qexplore.envs.expert import Expert
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -72,7 +75,7 @@ def cmd_worlds(args: argparse.Namespace) -> int:
     return 0
 
 
-def _rollout_episode(sim: CorridorSim, expert: Any, rng: np.random.Generator
+def _rollout_episode(sim: CorridorSim, expert: Expert | None, rng: np.random.Generator
                      ) -> tuple[int, float, str]:
     """Steps, return and end of one episode of the expert (or random commands if ``None``)."""
     result = sim.reset()
