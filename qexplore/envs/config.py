@@ -53,6 +53,11 @@ class CorridorConfig:
             (``step_reward`` times the fraction of a full step made along the corridor, see
             :mod:`qexplore.envs.rewards`).
         turn_penalty: Subtracted from the reward of every non-terminal turning step.
+        clearance_penalty: Subtracted, in full at wall contact and linearly less up to
+            ``clearance_margin``, from every non-terminal step that ends with the base
+            closer than ``clearance_margin`` to a wall (0: the paper's reward).
+        clearance_margin: Gap in metres between the base and the nearest wall from which
+            on ``clearance_penalty`` is not due.
         stuck_window: Number of steps over which progress is measured for the stuck test.
         stuck_distance: The robot is stuck when it moved less than this (metres) over
             ``stuck_window`` steps.
@@ -89,6 +94,8 @@ class CorridorConfig:
     collision_reward: float = -50.0
     reward: str = "paper"
     turn_penalty: float = 0.0
+    clearance_penalty: float = 0.0
+    clearance_margin: float = 0.5
     stuck_window: int = 10
     stuck_distance: float = 0.05
     max_episode_steps: int | None = 1000
@@ -137,8 +144,12 @@ class CorridorConfig:
             )
         if self.reward not in REWARDS:
             raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}.")
-        if not self.turn_penalty >= 0:
-            raise ValueError(f"turn_penalty must be >= 0, got {self.turn_penalty!r}.")
+        for name in ("turn_penalty", "clearance_penalty"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}.")
+        if not self.clearance_margin > 0:
+            raise ValueError(f"clearance_margin must be > 0 metres, got "
+                             f"{self.clearance_margin!r}.")
         for name in ("stuck_distance", "start_jitter_xy", "start_jitter_yaw",
                      "start_jitter_along"):
             value = getattr(self, name)

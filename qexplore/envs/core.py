@@ -23,7 +23,7 @@ from pybullet_utils.bullet_client import BulletClient
 
 from qexplore.envs.camera import KinectCamera
 from qexplore.envs.config import CorridorConfig
-from qexplore.envs.rewards import WallAxes, progress_fraction
+from qexplore.envs.rewards import WallAxes, clearance_shortfall, progress_fraction
 from qexplore.envs.robot import Turtlebot
 from qexplore.envs.worlds import ProceduralCorridors, World, resolve_source
 
@@ -125,7 +125,8 @@ class CorridorSim:
         c.setGravity(0, 0, -9.81)
         c.setTimeStep(self.config.physics_timestep)
         self.world = world
-        self.wall_axes = WallAxes(world) if self.config.reward == "progress" else None
+        shaped = self.config.reward == "progress" or self.config.clearance_penalty > 0
+        self.wall_axes = WallAxes(world) if shaped else None
         self.floor = self._build_world()
         self.robot = Turtlebot(c, self.config)
         # Restoring this snapshot on reset makes every episode independent of the previous
@@ -250,11 +251,14 @@ class CorridorSim:
         """The configured reward of a non-terminal step (the paper's: ``step_reward``)."""
         cfg = self.config
         reward = cfg.step_reward
-        if self.wall_axes is not None:
+        if cfg.reward == "progress" and self.wall_axes is not None:
             axis = self.wall_axes.axis(self._trail[-1])
             reward *= progress_fraction(displacement, axis, cfg.linear_speed * cfg.control_period)
         if _TURN[action] != 0.0:
             reward -= cfg.turn_penalty
+        if cfg.clearance_penalty > 0 and self.wall_axes is not None:
+            gap = self.wall_axes.clearance(self._trail[-1]) - cfg.base_radius
+            reward -= cfg.clearance_penalty * clearance_shortfall(gap, cfg.clearance_margin)
         return reward
 
     def snapshot(self) -> dict[str, Any]:

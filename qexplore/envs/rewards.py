@@ -8,7 +8,13 @@ so a robot that weaves or turns in place earns less than one that drives along t
 corridor. The local axis comes from the orientations of the nearby walls
 (:class:`WallAxes`), which works in every world (built-in, map files, procedural) without a
 hand-made centre line.
-``turn_penalty`` is subtracted from every non-terminal step that turns.
+``turn_penalty`` is subtracted from every non-terminal step that turns, and
+``clearance_penalty`` from every non-terminal step that ends closer to a wall than
+``clearance_margin`` (linearly, the full penalty at contact: :func:`clearance_shortfall`).
+The paper's reward pays the same for a step along the wall as for one down the middle, and
+its discount (0.85) sees a collision only a few steps ahead, so nothing in it asks for a
+margin from the walls; the clearance term does, from the exact wall geometry (the policy
+still sees depth only).
 
 Scores are always also reported with the paper's reward (:func:`paper_score`), so runs with
 different training rewards stay comparable.
@@ -21,7 +27,7 @@ import numpy as np
 from qexplore.envs.config import REWARDS
 from qexplore.envs.worlds import World
 
-__all__ = ["REWARDS", "WallAxes", "paper_score", "progress_fraction"]
+__all__ = ["REWARDS", "WallAxes", "clearance_shortfall", "paper_score", "progress_fraction"]
 
 
 class WallAxes:
@@ -48,12 +54,20 @@ class WallAxes:
         doubled = 2 * np.where(along_x, yaw, yaw + np.pi / 2)
         self.orientations = np.stack([np.cos(doubled), np.sin(doubled)], axis=1)
 
-    def axis(self, xy: np.ndarray) -> np.ndarray:
-        """Unit vector (2,) along the corridor at ``xy`` (sign arbitrary)."""
+    def _distance2(self, xy: np.ndarray) -> np.ndarray:
+        """Squared distance from ``xy`` to each wall box (0 inside a box)."""
         d = np.asarray(xy, dtype=float)[:2] - self.centres
         local = np.stack([d[:, 0] * self.cos + d[:, 1] * self.sin,
                           -d[:, 0] * self.sin + d[:, 1] * self.cos], axis=1)
-        distance2 = (np.maximum(np.abs(local) - self.half, 0.0) ** 2).sum(1)
+        return (np.maximum(np.abs(local) - self.half, 0.0) ** 2).sum(1)
+
+    def clearance(self, xy: np.ndarray) -> float:
+        """Distance in metres from ``xy`` to the nearest wall face."""
+        return float(np.sqrt(self._distance2(xy).min()))
+
+    def axis(self, xy: np.ndarray) -> np.ndarray:
+        """Unit vector (2,) along the corridor at ``xy`` (sign arbitrary)."""
+        distance2 = self._distance2(xy)
         weights = np.exp(-(distance2 - distance2.min()) / self.scale ** 2)  # min: no underflow
         x, y = weights @ self.orientations
         angle = 0.5 * np.arctan2(y, x)
@@ -65,6 +79,16 @@ def progress_fraction(displacement: np.ndarray, axis: np.ndarray, full_step: flo
     if full_step <= 0:
         return 0.0
     return float(min(1.0, abs(float(np.dot(displacement[:2], axis))) / full_step))
+
+
+def clearance_shortfall(clearance: float, margin: float) -> float:
+    """How far inside ``margin`` a clearance is, as a fraction: 0 at ``margin`` or more, 1 at 0.
+
+    Args:
+        clearance: Gap in metres between the robot's base and the nearest wall.
+        margin: Gap from which on no penalty is due (> 0).
+    """
+    return float(min(1.0, max(0.0, 1.0 - clearance / margin)))
 
 
 def paper_score(steps: int, terminated: bool, step_reward: float = 1.0,

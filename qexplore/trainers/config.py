@@ -72,6 +72,10 @@ class EnvSection:
         reward: ``paper`` (+1 per step) or ``progress`` (motion along the corridor); test
             scores are always also computed with the paper's reward.
         turn_penalty: Subtracted from each non-terminal turning step's reward.
+        clearance_penalty: Subtracted from each non-terminal step's reward in full at wall
+            contact, linearly less up to ``clearance_margin`` (0: off).
+        clearance_margin: Gap in metres between base and wall from which on no clearance
+            penalty is due.
         new_world_every: ``world=procedural``: episodes per drawn network.
         procedural_widths: ``world=procedural``: (min, max) corridor width in metres.
         procedural_nodes: ``world=procedural``: lattice (columns, rows) of the networks.
@@ -92,6 +96,8 @@ class EnvSection:
     renderer: str = "tiny"
     reward: str = "paper"
     turn_penalty: float = 0.0
+    clearance_penalty: float = 0.0
+    clearance_margin: float = 0.5
     new_world_every: int = 1
     procedural_widths: tuple[float, ...] = (1.5, 2.0)
     procedural_nodes: tuple[int, ...] = (3, 3)
@@ -104,6 +110,10 @@ class EnvSection:
             raise ValueError(f"Invalid config value env.world={self.world!r}: {err}") from None
         _check(self.reward in REWARDS, "env.reward", self.reward, f"one of {list(REWARDS)}")
         _check(self.turn_penalty >= 0, "env.turn_penalty", self.turn_penalty, "must be >= 0")
+        _check(self.clearance_penalty >= 0, "env.clearance_penalty", self.clearance_penalty,
+               "must be >= 0")
+        _check(self.clearance_margin > 0, "env.clearance_margin", self.clearance_margin,
+               "must be > 0 metres")
         _check(0 < self.noise_probability <= 1, "env.noise_probability",
                self.noise_probability, "must be in (0, 1]; env.noise=false turns noise off")
         _check(len(self.procedural_widths) == 2, "env.procedural_widths",

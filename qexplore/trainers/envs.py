@@ -205,7 +205,9 @@ def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None, test_ne
                        start_jitter_xy=env.start_jitter_xy,
                        start_jitter_yaw=env.start_jitter_yaw,
                        start_jitter_along=env.start_jitter_along, renderer=env.renderer,
-                       reward=env.reward, turn_penalty=env.turn_penalty, seed=seed)
+                       reward=env.reward, turn_penalty=env.turn_penalty,
+                       clearance_penalty=env.clearance_penalty,
+                       clearance_margin=env.clearance_margin, seed=seed)
 
 
 def _depth_steps(env: EnvSection, seed: int) -> list[Transform]:

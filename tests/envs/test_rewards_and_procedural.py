@@ -8,7 +8,7 @@ import pytest
 from qexplore.envs import CorridorEnv
 from qexplore.envs.config import CorridorConfig
 from qexplore.envs.core import CorridorSim
-from qexplore.envs.rewards import WallAxes, paper_score, progress_fraction
+from qexplore.envs.rewards import WallAxes, clearance_shortfall, paper_score, progress_fraction
 from qexplore.envs.worlds import (
     HELDOUT_SEED_START,
     VALIDATION_SEED_START,
@@ -18,6 +18,7 @@ from qexplore.envs.worlds import (
     resolve_world,
 )
 from qexplore.trainers.config import EnvSection
+from qexplore.trainers.envs import make_env
 
 SMALL = CorridorConfig(width=80, height=60)
 
@@ -62,6 +63,37 @@ def test_nearest_wall_axis_in_the_circular_world_is_the_tangent():
     assert progress_fraction(np.array([0.5, 0.0]), np.array([1.0, 0.0]), 0.12) == 1.0
 
 
+def test_clearance_is_the_distance_to_the_nearest_wall_face():
+    axes = WallAxes(resolve_world("straight"))  # 5 m x 1.5 m, its end walls at x=0 and x=5
+    assert axes.clearance(np.array([2.5, 0.0])) == pytest.approx(0.75)
+    assert axes.clearance(np.array([2.5, 0.5])) == pytest.approx(0.25)
+    assert axes.clearance(np.array([0.3, 0.0])) == pytest.approx(0.3)  # the end wall is nearer
+    assert [clearance_shortfall(gap, 0.4) for gap in (0.6, 0.4, 0.3, 0.0, -0.1)] == \
+        pytest.approx([0.0, 0.0, 0.25, 1.0, 1.0])
+
+
+def test_clearance_penalty_follows_the_gap_to_the_nearest_wall():
+    config = CorridorConfig(width=80, height=60, clearance_penalty=0.8, clearance_margin=0.6)
+    sim = CorridorSim("straight", config)
+    axes = WallAxes(sim.world)
+    try:
+        sim.reset()
+        rewards, expected = [], []
+        for action in [1, 1, 1, 0, 0] + [1] * 30:  # turn left, then drive into the side wall
+            result = sim.step(action)
+            if result.terminated:
+                break
+            gap = axes.clearance(result.pose[:2]) - config.base_radius
+            rewards.append(result.reward)
+            expected.append(1.0 - 0.8 * clearance_shortfall(gap, 0.6))
+    finally:
+        sim.close()
+    assert result.terminated and result.reward == -50.0  # the collision's reward is unchanged
+    assert rewards == pytest.approx(expected)
+    assert rewards[2] > rewards[-1] + 0.2  # less and less as the robot nears the wall
+    assert _rewards("paper", [1, 1, 1, 0, 0] + [1] * 3) == [1.0] * 8  # off by default
+
+
 def test_paper_score_of_an_episode():
     assert paper_score(30, terminated=True) == -21.0
     assert paper_score(1000, terminated=False) == 1000.0
@@ -72,6 +104,24 @@ def test_reward_settings_are_checked():
         CorridorConfig(reward="speed")
     with pytest.raises(ValueError, match="turn_penalty must be >= 0"):
         CorridorConfig(turn_penalty=-1)
+    with pytest.raises(ValueError, match="clearance_penalty must be >= 0"):
+        CorridorConfig(clearance_penalty=-0.5)
+    with pytest.raises(ValueError, match="clearance_margin must be > 0 metres"):
+        CorridorConfig(clearance_margin=0.0)
+    with pytest.raises(ValueError, match="env.clearance_margin"):
+        EnvSection(clearance_margin=-1.0)
+
+
+def test_trainer_env_hands_the_reward_settings_to_the_simulator():
+    section = EnvSection(reward="progress", turn_penalty=0.1, clearance_penalty=0.5,
+                         clearance_margin=0.6)
+    env = make_env(section, seed=0)
+    try:
+        config = env.base_env.sim.config
+        assert (config.reward, config.turn_penalty, config.clearance_penalty,
+                config.clearance_margin) == ("progress", 0.1, 0.5, 0.6)
+    finally:
+        env.close()
 
 
 def test_procedural_training_draws_a_new_unseen_network_every_n_episodes():

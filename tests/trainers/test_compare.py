@@ -200,6 +200,11 @@ def test_the_shipped_plan_resolves_every_policy(tmp_path):
     assert dataclasses.replace(short, env=decay.env, logger=decay.logger) == decay
     assert batch64.buffer.batch_size == 64
     assert dataclasses.replace(batch64, buffer=decay.buffer, logger=decay.logger) == decay
+    clearance = configs["procedural_clearance_seed0"]
+    for name, penalty in (("procedural_clearance", 0.5), ("procedural_clearance_x2", 1.0)):
+        env = configs[f"{name}_seed0"].env
+        assert (env.clearance_penalty, env.clearance_margin) == (penalty, 0.6)
+    assert dataclasses.replace(clearance, env=decay.env, logger=decay.logger) == decay
     assert len(worlds) == 6
 
 
