@@ -31,7 +31,7 @@ __all__ = ["REWARDS", "WallAxes", "clearance_shortfall", "paper_score", "progres
 
 
 class WallAxes:
-    """The local corridor axis at a point, from the orientations of the walls around it.
+    """The walls around a point: the local corridor axis and the distance to the nearest wall.
 
     Each wall box's long axis is weighted by ``exp(-(d / scale)^2)`` of its distance ``d``
     and the axes are averaged as orientations (doubled angles, so that a wall's two
