@@ -76,8 +76,8 @@ policies:
   procedural_clearance:             # procedural_decay with a clearance penalty: up to 0.5 off a
     extends: procedural_decay       # step's reward as the base nears a wall within 0.6 m (the
     overrides: [env.clearance_penalty=0.5, env.clearance_margin=0.6]   # centre of a 1.5 m
-                                    # corridor is 0.57 m away); held-out failures end with 0.45 m
-                                    # to the nearest wall, turning late into a corner
+                                    # corridor is 0.57 m away); held-out failures end 0.38-0.49 m
+                                    # from the nearest wall, turning late into a wall ahead
   procedural_clearance_x2:          # procedural_clearance with twice the penalty (1 at contact)
     extends: procedural_clearance
     overrides: [env.clearance_penalty=1.0]
