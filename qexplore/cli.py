@@ -406,7 +406,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--seeds", type=int, nargs="+", default=[0], help="training seeds")
     rp.add_argument("--worlds", nargs="+", default=["straight", "circular"])
     rp.add_argument("--out", default="runs/reproduce", help="output folder")
-    rp.add_argument("--workers", type=int, help="runs at a time (default: one per CPU core)")
+    rp.add_argument("--workers", type=_positive, help="runs at a time (default: one per CPU core)")
     rp.add_argument("--pretrain", action="store_true",
                     help="retrain the depth CNN first (stage 1) instead of the shipped weights")
     rp.add_argument("--overwrite", action="store_true",
@@ -418,8 +418,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("run", metavar="RUN_OR_CHECKPOINT",
                     help="a run folder (its latest checkpoint) or a checkpoint file")
     ev.add_argument("--world", help="world to test in (default: the training world)")
-    ev.add_argument("--episodes", type=int, default=5)
-    ev.add_argument("--max-steps", type=int, default=1000, help="step cap per episode")
+    ev.add_argument("--episodes", type=_positive, default=5)
+    ev.add_argument("--max-steps", type=_positive, default=1000, help="step cap per episode")
     ev.add_argument("--seed", type=int, default=0, help="seed of the start jitter")
     ev.add_argument("--jitter", type=float, nargs=2, default=(0.1, 0.1), metavar=("XY", "YAW"),
                     help="start jitter in metres and radians (default 0.1 0.1)")
@@ -442,9 +442,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="built-in names, .map files, procedural:<seed>, heldout:N (the first "
                     "N held-out procedural networks); default: the plan's")
     cp.add_argument("--noise", default="both", choices=["clean", "noisy", "both"])
-    cp.add_argument("--episodes", type=int, default=2, help="episodes per policy and world")
-    cp.add_argument("--max-steps", type=int, default=1000, help="step cap per episode")
-    cp.add_argument("--workers", type=int, default=1, help="processes at a time")
+    cp.add_argument("--episodes", type=_positive, default=2, help="episodes per policy and world")
+    cp.add_argument("--max-steps", type=_positive, default=1000, help="step cap per episode")
+    cp.add_argument("--workers", type=_positive, default=1, help="processes at a time")
     cp.add_argument("--checkpoint", default="final", metavar="{final,best,best:K}",
                     help="each run's newest checkpoint, its best test round's, or its K best "
                     "rounds' together, acting on their mean Q-values (procedural runs test on "
@@ -458,7 +458,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--world", help="world to drive in (default: the training world)")
     pl.add_argument("--out", default="play.gif", help="output .gif (Pillow) or .mp4 "
                     "(imageio-ffmpeg, the video extra)")
-    pl.add_argument("--max-steps", type=int, default=300)
+    pl.add_argument("--max-steps", type=_positive, default=300)
     pl.add_argument("--seed", type=int, default=0)
     pl.set_defaults(func=cmd_play)
     return parser

@@ -54,3 +54,14 @@ def test_rollout_needs_at_least_one_episode_and_step(flag, capsys):
     with pytest.raises(SystemExit):
         main(["rollout", flag, "0"])
     assert "must be at least 1, got 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [
+    ["evaluate", "run", "--episodes"], ["evaluate", "run", "--max-steps"],
+    ["compare", "--episodes"], ["compare", "--max-steps"], ["compare", "--workers"],
+    ["play", "run", "--max-steps"], ["reproduce", "--workers"],
+])
+def test_every_count_option_needs_at_least_one(command, capsys):
+    with pytest.raises(SystemExit):
+        main([*command, "0"])
+    assert "must be at least 1, got 0" in capsys.readouterr().err
