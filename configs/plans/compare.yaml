@@ -81,3 +81,10 @@ policies:
   procedural_clearance_x2:          # procedural_clearance with twice the penalty (1 at contact)
     extends: procedural_clearance
     overrides: [env.clearance_penalty=1.0]
+  procedural_eps30:                 # procedural_decay still exploring at the end: epsilon falls
+    extends: procedural_decay       # to 0.3 instead of 0.1 (at iteration 6000); validation
+    overrides: [exploration.eps_end=0.3]   # rounds peak while epsilon is still 0.66-0.8 and
+                                    # fall as it nears 0.1
+  procedural_eps50:                 # the same with epsilon falling to 0.5 only
+    extends: procedural_decay
+    overrides: [exploration.eps_end=0.5]

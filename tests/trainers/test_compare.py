@@ -205,6 +205,11 @@ def test_the_shipped_plan_resolves_every_policy(tmp_path):
         env = configs[f"{name}_seed0"].env
         assert (env.clearance_penalty, env.clearance_margin) == (penalty, 0.6)
     assert dataclasses.replace(clearance, env=decay.env, logger=decay.logger) == decay
+    for name, eps_end in (("procedural_eps30", 0.3), ("procedural_eps50", 0.5)):
+        explore = configs[f"{name}_seed0"]
+        assert explore.exploration.eps_end == eps_end
+        assert dataclasses.replace(explore, exploration=decay.exploration,
+                                   logger=decay.logger) == decay
     assert len(worlds) == 6
 
 
