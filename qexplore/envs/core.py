@@ -9,9 +9,11 @@ or when the robot is stuck. The TorchRL and Gymnasium adapters only convert its 
 from __future__ import annotations
 
 import collections
+import contextlib
 import math
 import os
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
 from enum import IntEnum
 from pathlib import Path
@@ -33,6 +35,31 @@ _TURN = (1.0, 0.0, -1.0)
 # PyBullet silently drops every child past the 16th of a compound shape (its
 # MAX_COMPOUND_COLLISION_SHAPES), so walls are built as bodies of at most 16 boxes.
 _BOXES_PER_BODY = 16
+
+
+@contextlib.contextmanager
+def _stdout_silenced() -> Iterator[None]:
+    """Send file descriptor 1 to /dev/null for a moment.
+
+    PyBullet's C code prints ``argv[0]=`` to stdout on every connection made with an
+    ``options`` string, as ``BulletClient`` always does; in a command's output it lands inside
+    tables piped to files.
+    """
+    if sys.stdout is not None:
+        sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no stdout at all (a daemon): nothing to keep clean
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
 
 
 class TerminationCause(IntEnum):
@@ -103,8 +130,9 @@ class CorridorSim:
             # pybullet.connect(GUI) with no X server kills the interpreter without an exception.
             raise RuntimeError("The PyBullet GUI needs a display (DISPLAY is not set). Use "
                                "render_mode='rgb_array' or run under a desktop or Xvfb.")
-        self.client: BulletClient | None = BulletClient(
-            connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        with _stdout_silenced():
+            self.client: BulletClient | None = BulletClient(
+                connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
         if gui:
             self.client.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
         # The camera comes first: the EGL plugin only draws shapes created after it loads.

@@ -178,3 +178,13 @@ def test_egl_renderer_agrees_with_tinyrenderer_or_fails_clearly():
             env.close()
     assert abs(depths["egl"][30, 40].item() - 1.5) < 0.01
     assert (depths["egl"] - depths["tiny"]).abs()[:25].max() < 0.01
+
+
+def test_creating_a_simulator_prints_nothing_on_stdout(capfd):
+    from qexplore.envs import CorridorConfig, CorridorSim
+
+    capfd.readouterr()
+    sim = CorridorSim("straight", CorridorConfig(**SMALL))  # PyBullet's C code prints argv[0]=
+    sim.close()
+    print("after")  # stdout works again afterwards
+    assert capfd.readouterr().out == "after\n"
