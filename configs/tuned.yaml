@@ -1,4 +1,4 @@
-# The best settings we found: paper.yaml with four changes (README, "Tuned preset", has the
+# The best settings we found: paper.yaml with five changes (README, "Tuned preset", has the
 # measurements). Everything not listed here is Table II.
 seed: 0
 device: cpu
@@ -30,7 +30,7 @@ optim:
   lr_gamma: 1.0              # was 0.1: no decay in a 3000-iteration run
 loss:
   gamma: 0.85
-  loss_function: l2
+  loss_function: l2          # was euclidean (Caffe's, half of l2): the scale Adam ignores
   target_update: none
 eval:
   checkpoint_interval: 300
