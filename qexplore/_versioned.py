@@ -31,17 +31,18 @@ def load_versioned(path: str | Path, format_name: str, version: int, what: str,
         format_name: The format it must have.
         version: The version this qexplore reads.
         what: What the file is, for messages (e.g. ``"Q-network checkpoint"``).
-        fix: A sentence appended to format and version errors, telling how to get a good file.
+        fix: A sentence appended to the errors, telling how to get a good file.
 
     Raises:
         ValueError: If the file cannot be read, has another format or another version.
     """
+    suffix = f" {fix}" if fix else ""
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # torch raises many types for truncated or foreign files
-        raise ValueError(f"Cannot read the {what} {path} (truncated or corrupt?): "
-                         f"{type(err).__name__}: {err}") from None
-    suffix = f" {fix}" if fix else ""
+        # Only the error's type: torch's own text advises weights_only=False, an unsafe load.
+        raise ValueError(f"Cannot read the {what} {path}: it is truncated, corrupt or not a "
+                         f"torch file ({type(err).__name__}).{suffix}") from None
     if not isinstance(payload, dict) or payload.get("format") != format_name:
         raise ValueError(f"{path} is not a qexplore {what} (no '{format_name}' header).{suffix}")
     if payload.get("version") != version:

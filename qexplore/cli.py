@@ -53,6 +53,15 @@ def _positive(text: str) -> int:
     return value
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """``--help`` with each option's default, where it has one worth reading."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default is None or action.default is False or action.default == []:
+            return action.help
+        return super()._get_help_string(action)
+
+
 def cmd_worlds(args: argparse.Namespace) -> int:
     """List worlds, or draw the named ones (all built-ins by default) as PNG files."""
     if args.draw is None:
@@ -60,7 +69,10 @@ def cmd_worlds(args: argparse.Namespace) -> int:
         for name in BUILTIN_WORLDS:
             world = resolve_world(name)
             print(f"{name:<16} {len(world.walls):>5}  {world.description}")
-        print("\nAlso: any .map file path (format in DESIGN.md) and 'procedural:<seed>'.")
+        print("\nAlso: any .map file path (format: docs/map_format.md), 'procedural:<seed>' "
+              "(one generated network); for training and `qexplore compare`, 'procedural' (a "
+              "new network every episode) and 'heldout:N' (compare: the first N held-out "
+              "networks).")
         return 0
     out = Path(args.out)
     for name in args.draw or list(BUILTIN_WORLDS):
@@ -144,6 +156,7 @@ def cmd_collect(args: argparse.Namespace) -> int:
 
     config = CollectConfig(worlds=tuple(args.worlds), frames=args.frames, seed=args.seed,
                            random_burst_prob=args.random_burst_prob)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # a bad --out fails before driving
     data = collect(config, out=args.out, progress=not args.quiet)
     print(f"{len(data)} frames from {', '.join(config.worlds)} -> {args.out}")
     print(f"class balance (expert labels): {class_balance(data['label'])}")
@@ -164,6 +177,14 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not args.overwrite:
         raise ValueError(f"{out} exists already; pass --overwrite to replace it.")
+    # Every argument is checked before minutes of collecting and training.
+    train_config = PretrainConfig(epochs=args.epochs, seed=args.seed)
+    eval_configs = {world: CollectConfig(worlds=(world,), frames=args.eval_frames,
+                                         random_burst_prob=0.0, seed=args.seed + 100)
+                    for world in args.eval_worlds}
+    for world in args.eval_worlds:
+        resolve_world(world)
+    out.parent.mkdir(parents=True, exist_ok=True)
     if args.data:
         data, dataset_meta = load_dataset(args.data)
     else:
@@ -171,16 +192,13 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
         data = collect(collect_config, progress=not args.quiet)
         dataset_meta = describe(collect_config, data)
     print(f"dataset: {len(data)} frames; {class_balance(data['label'])}")
-    cnn, report = pretrain(data, PretrainConfig(epochs=args.epochs, seed=args.seed),
-                           progress=not args.quiet)
+    cnn, report = pretrain(data, train_config, progress=not args.quiet)
     lines = [f"held-out pretrain episodes ({report['heldout_frames']} frames): accuracy "
              f"{100 * report['heldout_accuracy']:.1f}%",
              format_confusion(torch.tensor(report["heldout_confusion"]))]
     report["unseen_worlds"] = {}
-    for world in args.eval_worlds:
-        frames = collect(CollectConfig(worlds=(world,), frames=args.eval_frames,
-                                       random_burst_prob=0.0, seed=args.seed + 100),
-                         progress=False)
+    for world, eval_config in eval_configs.items():
+        frames = collect(eval_config, progress=False)
         matrix = confusion_matrix(cnn, frames["depth"], frames["label"])
         report["unseen_worlds"][world] = {"accuracy": accuracy(matrix),
                                           "confusion": matrix.tolist()}
@@ -206,7 +224,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     import shutil
 
     from qexplore.trainers.config import load_config
-    from qexplore.trainers.dqn import train
+    from qexplore.trainers.dqn import check_startup, train
+    from qexplore.trainers.reproduce import run_name
 
     if args.resume:
         return _resume(args)
@@ -216,13 +235,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     config, preset = load_config(args.preset, overrides)  # validated before any work
-    name = config.logger.name or f"{Path(config.env.world).stem.replace(':', '_')}_{preset}" \
-        f"_seed{config.seed}"
+    name = config.logger.name or f"{run_name(config.env.world)}_{preset}_seed{config.seed}"
     run_dir = Path(config.logger.run_dir) / name
     if run_dir.exists():
         if not args.overwrite:
             raise ValueError(f"Run folder {run_dir} exists already; pass --overwrite to replace "
                              "it or logger.name=... for a new one.")
+        check_startup(config)  # a run that cannot start must not cost the old one
         shutil.rmtree(run_dir)
     summary = train(config, run_dir, preset, progress=not args.quiet)
     return _finish(run_dir, summary)
@@ -266,7 +285,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     overrides = list(args.overrides)
     if args.pretrain:
         overrides.append(f"env.cnn_weights={out / 'pretrain' / 'depth_cnn.pt'}")
-    jobs = plan(out, args.preset, args.worlds, args.seeds, overrides)  # validated first
+    jobs = plan(out, args.preset, args.worlds, args.seeds, overrides,  # validated first
+                overwrite=args.overwrite)
     start = time.perf_counter()
     if args.pretrain:
         weights = out / "pretrain" / "depth_cnn.pt"
@@ -289,13 +309,16 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     checkpoint, env_section, env, actor = load_run(
         args.run, args.seed, args.max_steps, world=args.world, start_jitter_xy=args.jitter[0],
         start_jitter_yaw=args.jitter[1], start_jitter_along=args.jitter_along,
-        noise=args.noise or None)
+        noise=args.noise)
     try:
         episodes = run_episodes(actor, env, args.episodes, args.max_steps)
     finally:
         env.close()
     ends = {0: "step cap", 1: "depth", 2: "contact", 3: "stuck"}
-    print(f"{checkpoint} in {env_section.world} (seed {args.seed}, cap {args.max_steps} steps)")
+    noise = (f"noisy depth in {env_section.noise_probability:.0%} of episodes"
+             if env_section.noise else "clean depth")
+    print(f"{checkpoint} in {env_section.world} (seed {args.seed}, cap {args.max_steps} steps, "
+          f"{noise})")
     print("| episode | steps | score | end |\n|---:|---:|---:|---|")
     for i, e in enumerate(episodes):
         print(f"| {i} | {e.steps} | {e.score:.0f} | {ends[e.cause]} |")
@@ -321,9 +344,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_play(args: argparse.Namespace) -> int:
     """Drive one greedy episode and write depth + top-down frames as a GIF or MP4."""
-    from qexplore.plots import write_video
+    from qexplore.plots import check_video_path, write_video
     from qexplore.trainers.report import ENDS, drive
 
+    check_video_path(args.out).parent.mkdir(parents=True, exist_ok=True)  # before driving
     recorded = drive(args.run, args.max_steps, args.seed, world=args.world)
     out = write_video(recorded.frames, args.out, fps=recorded.fps)
     print(f"{recorded.steps} steps, score {recorded.score:.0f}, ends: {ENDS[recorded.cause]}"
@@ -342,7 +366,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="draw these worlds (default: all built-ins); names, .map paths "
                              "or procedural:<seed>")
     worlds.add_argument("--out", default="runs/worlds", help="folder for the PNG files")
-    worlds.add_argument("--pixels", type=int, default=640, help="longer image side in pixels")
+    worlds.add_argument("--pixels", type=_positive, default=640,
+                        help="longer image side in pixels")
     worlds.set_defaults(func=cmd_worlds)
 
     rollout = sub.add_parser("rollout", help="random-policy or expert episodes with a summary")
@@ -356,16 +381,19 @@ def build_parser() -> argparse.ArgumentParser:
                          metavar=("XY", "YAW"), help="start jitter in metres and radians "
                          "(qexplore compare drives from 0.1 0.1)")
     rollout.add_argument("--episodes", type=_positive, default=5, help="episodes per world")
-    rollout.add_argument("--seed", type=int, default=0)
+    rollout.add_argument("--seed", type=int, default=0, help="seed of the starts and commands")
     rollout.add_argument("--size", type=_size, default=(160, 120), help="depth WxH")
-    rollout.add_argument("--max-steps", type=_positive, default=1000)
+    rollout.add_argument("--max-steps", type=_positive, default=1000, help="step cap per episode")
     rollout.add_argument("--quiet", action="store_true", help="no progress bar")
     rollout.set_defaults(func=cmd_rollout)
 
     collect = sub.add_parser("collect", help="record expert-labelled depth frames")
-    collect.add_argument("--worlds", nargs="+", default=list(CollectConfig.worlds))
-    collect.add_argument("--frames", type=int, default=CollectConfig.frames)
-    collect.add_argument("--seed", type=int, default=CollectConfig.seed)
+    collect.add_argument("--worlds", nargs="+", default=list(CollectConfig.worlds),
+                         help="worlds to drive in, frames split evenly")
+    collect.add_argument("--frames", type=int, default=CollectConfig.frames,
+                         help="labelled frames in all")
+    collect.add_argument("--seed", type=int, default=CollectConfig.seed,
+                         help="seed of the starts and random bursts")
     collect.add_argument("--random-burst-prob", type=float,
                          default=CollectConfig.random_burst_prob,
                          help="per-step chance of a burst of random commands")
@@ -375,14 +403,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     pre = sub.add_parser("pretrain", help="train the depth CNN (Fig. 1) on expert labels")
     pre.add_argument("--data", help="dataset folder from `qexplore collect` (default: collect "
-                                    "--frames frames of the pretrain world now)")
-    pre.add_argument("--frames", type=int, default=CollectConfig.frames)
-    pre.add_argument("--epochs", type=int, default=PretrainConfig.epochs)
-    pre.add_argument("--seed", type=int, default=PretrainConfig.seed)
-    pre.add_argument("--eval-worlds", nargs="*", default=["straight", "circular"])
-    pre.add_argument("--eval-frames", type=int, default=1000)
-    pre.add_argument("--out", default="runs/pretrain/depth_cnn.pt")
-    pre.add_argument("--overwrite", action="store_true")
+                                    "--frames frames of the pre-training worlds, "
+                                    f"{', '.join(CollectConfig.worlds)}, now)")
+    pre.add_argument("--frames", type=int, default=CollectConfig.frames,
+                     help="frames to collect when no --data is given")
+    pre.add_argument("--epochs", type=_positive, default=PretrainConfig.epochs,
+                     help="passes over the training split")
+    pre.add_argument("--seed", type=int, default=PretrainConfig.seed,
+                     help="seed of the data, the split and the weights")
+    pre.add_argument("--eval-worlds", nargs="*", default=["straight", "circular"],
+                     help="worlds the CNN never saw, whose expert frames it is scored on")
+    pre.add_argument("--eval-frames", type=_positive, default=1000,
+                     help="frames per evaluation world")
+    pre.add_argument("--out", default="runs/pretrain/depth_cnn.pt",
+                     help="weights file; a .json report goes beside it")
+    pre.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     pre.add_argument("--quiet", action="store_true", help="no progress bar")
     pre.set_defaults(func=cmd_pretrain)
 
@@ -418,16 +453,18 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("run", metavar="RUN_OR_CHECKPOINT",
                     help="a run folder (its latest checkpoint) or a checkpoint file")
     ev.add_argument("--world", help="world to test in (default: the training world)")
-    ev.add_argument("--episodes", type=_positive, default=5)
+    ev.add_argument("--episodes", type=_positive, default=5, help="greedy episodes")
     ev.add_argument("--max-steps", type=_positive, default=1000, help="step cap per episode")
     ev.add_argument("--seed", type=int, default=0, help="seed of the start jitter")
     ev.add_argument("--jitter", type=float, nargs=2, default=(0.1, 0.1), metavar=("XY", "YAW"),
-                    help="start jitter in metres and radians (default 0.1 0.1)")
+                    help="start jitter in metres and radians")
     ev.add_argument("--jitter-along", type=float, metavar="M",
                     help="start jitter along the start heading in metres, XY then being the "
                     "jitter across it (0: the training tests' protocol, the paper's start "
                     "position); default: XY on both world axes")
-    ev.add_argument("--noise", action="store_true", help="add DepthNoise")
+    ev.add_argument("--noise", action=argparse.BooleanOptionalAction, default=None,
+                    help="DepthNoise in every episode (--no-noise: clean depth); default: as "
+                    "the run trained")
     ev.set_defaults(func=cmd_evaluate)
 
     cp = sub.add_parser("compare", help="evaluate policies on many worlds, clean and noisy "
@@ -441,7 +478,8 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--worlds", nargs="*", default=[], metavar="WORLD",
                     help="built-in names, .map files, procedural:<seed>, heldout:N (the first "
                     "N held-out procedural networks); default: the plan's")
-    cp.add_argument("--noise", default="both", choices=["clean", "noisy", "both"])
+    cp.add_argument("--noise", default="both", choices=["clean", "noisy", "both"],
+                    help="depth to evaluate with: clean, with DepthNoise, or both")
     cp.add_argument("--episodes", type=_positive, default=2, help="episodes per policy and world")
     cp.add_argument("--max-steps", type=_positive, default=1000, help="step cap per episode")
     cp.add_argument("--workers", type=_positive, default=1, help="processes at a time")
@@ -454,13 +492,16 @@ def build_parser() -> argparse.ArgumentParser:
     cp.set_defaults(func=cmd_compare)
 
     pl = sub.add_parser("play", help="GIF or MP4 of a run or checkpoint driving")
-    pl.add_argument("run", metavar="RUN_OR_CHECKPOINT")
+    pl.add_argument("run", metavar="RUN_OR_CHECKPOINT",
+                    help="a run folder (its latest checkpoint) or a checkpoint file")
     pl.add_argument("--world", help="world to drive in (default: the training world)")
     pl.add_argument("--out", default="play.gif", help="output .gif (Pillow) or .mp4 "
                     "(imageio-ffmpeg, the video extra)")
-    pl.add_argument("--max-steps", type=_positive, default=300)
-    pl.add_argument("--seed", type=int, default=0)
+    pl.add_argument("--max-steps", type=_positive, default=300, help="step cap of the episode")
+    pl.add_argument("--seed", type=int, default=0, help="seed of the start jitter")
     pl.set_defaults(func=cmd_play)
+    for command in sub.choices.values():
+        command.formatter_class = _HelpFormatter
     return parser
 
 
@@ -473,6 +514,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as err:
         print(f"qexplore {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # an output folder that cannot be made, a full disk, ...
+        where = f": {err.filename}" if err.filename else ""
+        print(f"qexplore {args.command}: error: {err.strerror or err}{where}; check the path "
+              "and its permissions.", file=sys.stderr)
+        return 1
     except RuntimeError as err:
         from qexplore.trainers.dqn import TrainingInterrupted
 

@@ -181,21 +181,41 @@ def depth_to_rgb(depth: np.ndarray, max_depth: float = 4.0) -> np.ndarray:
     return np.repeat(grey[..., None], 3, axis=-1)
 
 
-def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
-    """Write (H, W, 3) uint8 frames as an animated GIF or an H.264 MP4 (atomically).
+def check_video_path(path: str | Path) -> Path:
+    """Refuse, before any frame is driven, a video path that :func:`write_video` cannot write.
 
-    GIFs need Pillow (``plots`` extra), MP4s imageio-ffmpeg (``video`` extra).
+    Raises:
+        ValueError: If the name does not end in .gif or .mp4.
+        ImportError: If the package that writes that format is missing.
     """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ValueError(f"Videos are written as .gif or .mp4, got {path.name!r}.")
-    if suffix == ".mp4":
-        return _write_mp4(frames, path, fps)
     try:
-        from PIL import Image
+        if suffix == ".mp4":
+            import imageio_ffmpeg  # noqa: F401
+        else:
+            from PIL import Image  # noqa: F401
     except ImportError:
-        raise ImportError("GIF videos need Pillow: pip install 'qexplore[plots]'") from None
+        extra = "imageio-ffmpeg: pip install 'qexplore[video]' (or write a .gif)" \
+            if suffix == ".mp4" else "Pillow: pip install 'qexplore[plots]'"
+        raise ImportError(f"{suffix[1:].upper()} videos need {extra}") from None
+    return path
+
+
+def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
+    """Write (H, W, 3) uint8 frames as an animated GIF or an H.264 MP4 (atomically).
+
+    GIFs need Pillow (``plots`` extra), MP4s imageio-ffmpeg (``video`` extra).
+
+    Raises:
+        ValueError, ImportError: As :func:`check_video_path`.
+    """
+    path = check_video_path(path)
+    if path.suffix.lower() == ".mp4":
+        return _write_mp4(frames, path, fps)
+    from PIL import Image
     images = (Image.fromarray(f) for f in frames)  # one at a time: 300 frames are ~100 MB
     with atomic_path(path) as partial:
         next(images).save(partial, save_all=True, append_images=images,
@@ -204,11 +224,7 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
 
 
 def _write_mp4(frames: list[np.ndarray], path: Path, fps: float) -> Path:
-    try:
-        import imageio_ffmpeg
-    except ImportError:
-        raise ImportError("MP4 videos need imageio-ffmpeg: pip install 'qexplore[video]' (or "
-                          "write a .gif)") from None
+    import imageio_ffmpeg
     height, width = frames[0].shape[:2]
     # H.264 players want sizes in multiples of 16: pad with black rather than resample.
     pad = ((0, -height % 16), (0, -width % 16), (0, 0))

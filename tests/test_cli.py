@@ -21,6 +21,35 @@ def test_worlds_draw_writes_pngs(tmp_path, capsys, map_path):
 def test_unknown_world_is_a_clear_error(capsys):
     assert main(["worlds", "--draw", "nowhere"]) == 2
     assert "Unknown world 'nowhere'" in capsys.readouterr().err
+    assert main(["worlds", "--draw", "procedural"]) == 2  # a distribution, not one world
+    assert "'procedural' is a set of worlds" in capsys.readouterr().err
+
+
+def test_an_output_path_that_cannot_be_made_is_an_error_not_a_traceback(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["worlds", "--draw", "straight", "--out", str(blocker / "sub")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("qexplore worlds: error: ") and str(blocker) in err
+    assert "Traceback" not in err
+
+
+def test_pretrain_checks_its_arguments_before_collecting(tmp_path, capsys, monkeypatch):
+    from qexplore.trainers import collect
+
+    monkeypatch.setattr(collect, "collect", lambda *a, **k: pytest.fail("collected first"))
+    out = str(tmp_path / "cnn.pt")
+    assert main(["pretrain", "--out", out, "--eval-worlds", "nowhere"]) == 2
+    assert "Unknown world 'nowhere'" in capsys.readouterr().err
+    assert main(["pretrain", "--out", out, "--frames", "1"]) == 2  # fewer frames than worlds
+    assert "frames must be >=" in capsys.readouterr().err
+
+
+def test_help_shows_the_defaults(capsys):
+    for command, default in (("train", "(default: paper)"), ("pretrain", "(default: 6000)")):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        assert default in " ".join(capsys.readouterr().out.split())  # however it wraps
 
 
 def test_rollout_summary(capsys):
@@ -60,6 +89,7 @@ def test_rollout_needs_at_least_one_episode_and_step(flag, capsys):
     ["evaluate", "run", "--episodes"], ["evaluate", "run", "--max-steps"],
     ["compare", "--episodes"], ["compare", "--max-steps"], ["compare", "--workers"],
     ["play", "run", "--max-steps"], ["reproduce", "--workers"],
+    ["worlds", "--pixels"], ["pretrain", "--epochs"], ["pretrain", "--eval-frames"],
 ])
 def test_every_count_option_needs_at_least_one(command, capsys):
     with pytest.raises(SystemExit):

@@ -1,4 +1,4 @@
-"""The ``.map`` text format of corridor worlds (see DESIGN.md), parsed into a grid.
+"""The ``.map`` text format of corridor worlds (reference: docs/map_format.md), parsed into a grid.
 
 Example::
 

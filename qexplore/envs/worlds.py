@@ -442,11 +442,12 @@ def resolve_world(world: str | Path | World) -> World:
     text = str(world)
     if text in BUILTIN_WORLDS:
         return BUILTIN_WORLDS[text]()
-    if text.startswith("procedural:"):
-        seed = text.partition(":")[2]
-        if seed in SPLIT_SEED_START:
-            raise ValueError(f"{text!r} is a set of worlds, not one world; use "
-                             "'procedural:<seed>' for one network.")
+    seed = text.partition(":")[2] if text.startswith("procedural:") else None
+    if text == "procedural" or seed in SPLIT_SEED_START:
+        raise ValueError(f"{text!r} is a set of worlds (for training, or for "
+                         "`qexplore compare` as heldout:N), not one world; use "
+                         "'procedural:<seed>' for one network, e.g. 'procedural:0'.")
+    if seed is not None:
         if not seed.isdigit():
             raise ValueError(f"Procedural worlds are named 'procedural:<seed>' with a "
                              f"non-negative integer seed, got {text!r}.")

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
-import dataclasses
 import json
 import multiprocessing
 import re
@@ -42,7 +41,7 @@ from qexplore._atomic import atomic_path
 from qexplore.envs.worlds import heldout_worlds, resolve_world
 from qexplore.plots import plot_survival
 from qexplore.trainers.config import load_config
-from qexplore.trainers.reproduce import Job, train_jobs
+from qexplore.trainers.reproduce import Job, refuse_other_config, train_jobs
 
 #: Side of the floor cells counted for coverage, in metres.
 COVERAGE_CELL = 0.5
@@ -255,22 +254,9 @@ def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()
             except ValueError as err:
                 raise ValueError(f"Plan file {path}, policy {label!r}: {err}") from None
             job = Job(config.env.world, int(seed), config, out / "runs" / name, preset)
-            _check_existing(job)
+            refuse_other_config(job, "delete it or choose another --out")
             jobs.append(job)
     return jobs, list(plan.get("worlds") or [])
-
-
-def _check_existing(job: Job) -> None:
-    """Refuse to reuse a run folder trained with another config than the plan's."""
-    saved = job.run_dir / "config.yaml"
-    if not saved.is_file():
-        return
-    config, _ = load_config(saved)
-    planned = dataclasses.replace(job.config, logger=config.logger)  # where it was written
-    if config != planned:
-        raise ValueError(f"{job.run_dir} exists but was trained with another config than the "
-                         "plan's (compare its config.yaml with the plan); delete it or choose "
-                         "another --out.")
 
 
 def _cache_file(cache_dir: Path, policy: Policy, world: str, noisy: bool) -> Path:

@@ -502,6 +502,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         _check(re.fullmatch(r"cpu|cuda(:\d+)?", self.device) is not None, "device", self.device,
                "'cpu', 'cuda' or 'cuda:N'")
+        _check(0 <= self.seed < 2**32, "seed", self.seed, "must be in [0, 2**32 - 1] (numpy's "
+               "seed range)")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples as lists), as written to ``config.yaml``."""
@@ -599,6 +601,9 @@ def _read_preset(preset: str | Path) -> tuple[dict[str, Any], str]:
         values = yaml.safe_load(text) or {}
     except yaml.YAMLError as err:
         raise ValueError(f"Preset {name!r} is not valid YAML: {err}") from None
+    if not isinstance(values, dict):
+        raise ValueError(f"Preset {name!r} must be a YAML mapping of sections (env:, optim:, "
+                         f"...), got a {type(values).__name__}.")
     return values, name
 
 

@@ -32,7 +32,7 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore._versioned import load_versioned, save_versioned
 from qexplore.envs.rewards import paper_score
-from qexplore.models import EGreedyPolicy, make_depth_qvalue_actor, make_qvalue_actor
+from qexplore.models import EGreedyPolicy, load_cnn, make_depth_qvalue_actor, make_qvalue_actor
 from qexplore.trainers.checkpoint import (
     SimulatorState,
     make_checkpointer,
@@ -341,12 +341,26 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     return summary
 
 
-def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
-    """Check everything that can fail before any work; returns the iteration to start from."""
+def check_startup(config: TrainConfig) -> None:
+    """Refuse, before any work or any deletion, what the config asks and this host lacks.
+
+    Checks the logger backends, Ray, prioritized replay's extension, the device and the CNN
+    weights file: what a valid config can still name but not get here.
+
+    Raises:
+        ValueError: Naming the missing piece and how to get it.
+    """
     check_backend(config.logger)
     check_ray(config)
     check_prioritized(config)
     check_device(config.device)
+    if config.env.cnn_weights is not None:
+        load_cnn(config.env.cnn_weights)  # missing or damaged: a ValueError naming the file
+
+
+def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
+    """Check everything that can fail before any work; returns the iteration to start from."""
+    check_startup(config)
     if resume and config.collector.backend == "ray":
         raise ValueError(f"{run_dir} was collected with collector.backend=ray, whose simulators "
                          "live in Ray actors and cannot be restored exactly; runs with "

@@ -9,6 +9,7 @@ interrupted reproduction loses at most the iterations since its last resume poin
 from __future__ import annotations
 
 import concurrent.futures
+import dataclasses
 import json
 import multiprocessing
 import os
@@ -43,23 +44,73 @@ class Job:
     preset: str = "paper"
 
 
+def run_name(world: str) -> str:
+    """A world as the start of a run folder's name.
+
+    ``configs/maps/loop.map`` gives ``loop``, ``procedural:3`` gives ``procedural_3``.
+    """
+    return Path(world).stem.replace(":", "_")
+
+
 def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_WORLDS,
-         seeds: Sequence[int] = (0,), overrides: Sequence[str] = ()) -> list[Job]:
-    """The runs of a reproduction, every config validated before any work starts."""
+         seeds: Sequence[int] = (0,), overrides: Sequence[str] = (),
+         overwrite: bool = False) -> list[Job]:
+    """The runs of a reproduction, every config validated before any work starts.
+
+    Args:
+        out: The output folder; run ``<world>_seed<seed>`` goes to ``out/<world>_seed<seed>``.
+        preset: Preset name or YAML path.
+        worlds: World names or map files.
+        seeds: Training seeds.
+        overrides: Dotted overrides applied to every run.
+        overwrite: The runs will replace existing folders; without it, an existing run
+            folder (reused or resumed) must have been trained with the same config.
+
+    Raises:
+        ValueError: For an invalid config, a world and seed named twice, or an existing run
+            folder trained with another config.
+    """
     if not seeds or not worlds:
         raise ValueError("A reproduction needs at least one world and one seed.")
-    jobs = []
+    jobs: list[Job] = []
     for seed in seeds:
         for world in worlds:
-            name = f"{world}_seed{seed}"
+            name = f"{run_name(world)}_seed{seed}"
+            if any(job.run_dir.name == name for job in jobs):
+                raise ValueError(f"The worlds {list(worlds)} and seeds {list(seeds)} name the "
+                                 f"run {name} twice; give each world and seed once.")
             # Test rounds in a worker: circular's 1000-step rounds no longer stall its training
             # while straight, which tests in seconds, leaves CPU time free. The same results;
             # eval.background=false undoes it.
             config, _ = load_config(preset, ["eval.background=true", *overrides,
                                              f"env.world={world}", f"seed={seed}",
                                              f"logger.run_dir={out}", f"logger.name={name}"])
-            jobs.append(Job(world, seed, config, Path(out) / name, str(preset)))
+            job = Job(world, seed, config, Path(out) / name, str(preset))
+            if not overwrite:
+                refuse_other_config(job, "pass --overwrite to train it again, or choose "
+                                         "another --out")
+            jobs.append(job)
     return jobs
+
+
+def refuse_other_config(job: Job, fix: str) -> None:
+    """Refuse to reuse or resume a run folder trained with another config than the job's.
+
+    Args:
+        job: The planned run.
+        fix: What the user can do instead, ending the error message.
+
+    Raises:
+        ValueError: If ``job.run_dir/config.yaml`` holds another config (the logger section,
+            where the run was written, aside).
+    """
+    saved = job.run_dir / "config.yaml"
+    if not saved.is_file():
+        return
+    config, _ = load_config(saved)
+    if config != dataclasses.replace(job.config, logger=config.logger):
+        raise ValueError(f"{job.run_dir} exists but was trained with another config than this "
+                         f"one (compare its config.yaml with your preset and overrides); {fix}.")
 
 
 def _train_one(job: Job, threads: int) -> dict[str, Any]:
@@ -116,6 +167,10 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
     Returns:
         The wall time in seconds and the number of worker processes used.
     """
+    from qexplore.trainers.dqn import check_startup
+
+    for job in jobs:  # before deleting anything: a refused run must not cost a finished one
+        check_startup(job.config)
     for job in jobs:
         job.run_dir.parent.mkdir(parents=True, exist_ok=True)
     todo = []

@@ -121,7 +121,7 @@ def test_compare_refuses_a_folder_trained_with_another_config(tmp_path, capsys):
     capsys.readouterr()
     changed = _plan(tmp_path / "b.yaml", ["optim.lr=1e-3"], seeds=[0])
     assert main(["compare", "--plan", str(changed), *args]) == 2
-    assert "trained with another config than the plan's" in capsys.readouterr().err
+    assert "trained with another config" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("tokens, message", [

@@ -61,6 +61,8 @@ BAD = [
     (["env.start_jitter_yaw=-1"], r"env.start_jitter_yaw=-1.0: must be >= 0"),
     (["env.procedural_widths=[3.0, 3.5]"], r"procedural settings.*width_range"),
     (["env.world=procedural", "env.new_world_every=0"], r"new_world_every"),
+    (["seed=-1"], r"seed=-1: must be in \[0, 2\*\*32 - 1\]"),
+    (["seed=4294967296"], r"seed=4294967296: must be in"),
 ]
 
 
@@ -79,6 +81,10 @@ def test_unknown_preset_lists_the_valid_ones(tmp_path):
     broken.write_text("optim: [unclosed\n")
     with pytest.raises(ValueError, match="not valid YAML"):
         load_config(broken)
+    listed = tmp_path / "listed.yaml"
+    listed.write_text("- optim\n- env\n")
+    with pytest.raises(ValueError, match="'listed' must be a YAML mapping of sections .* list"):
+        load_config(listed, ["optim.lr=1"])
     with pytest.raises(ValueError, match="does not exist"):
         load_config(tmp_path / "missing.yaml")
 

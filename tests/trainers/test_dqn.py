@@ -74,6 +74,11 @@ def test_train_command_refuses_to_overwrite(tmp_path, capsys):
     assert main(args) == 2
     assert "exists already; pass --overwrite" in capsys.readouterr().err
     assert main([*args, "--overwrite"]) == 0
+    finished = (run / "summary.json").read_bytes()
+    # A replacement that cannot start is refused before the finished run is deleted.
+    assert main([*args, f"env.cnn_weights={tmp_path / 'none.pt'}", "--overwrite"]) == 2
+    assert "none.pt' does not exist" in capsys.readouterr().err
+    assert (run / "summary.json").read_bytes() == finished
 
 
 def test_train_command_rejects_bad_config_before_work(tmp_path, capsys):
@@ -113,14 +118,25 @@ def test_evaluate_command(tmp_path, capsys):
     checkpoint.write_bytes(bytes(flipped))
     assert main(["evaluate", str(checkpoint), "--episodes", "1"]) == 2
     assert "corrupt" in capsys.readouterr().err
-    config_file = run / "config.yaml"  # the run's weights no longer fit its architecture
+    config_file = run / "config.yaml"
+    capsys.readouterr()
+    assert main(["evaluate", str(run), "--episodes", "1", "--max-steps", "3", "--noise"]) == 0
+    assert "noisy depth in 100% of episodes" in capsys.readouterr().out
+    config_file.write_text(config_file.read_text().replace("  noise: false\n", "  noise: true\n"))
+    assert main(["evaluate", str(run), "--episodes", "1", "--max-steps", "3"]) == 0
+    assert "noisy depth" in capsys.readouterr().out  # as the run (now) trained
+    assert main(["evaluate", str(run), "--episodes", "1", "--max-steps", "3", "--no-noise"]) == 0
+    assert "clean depth" in capsys.readouterr().out
+    # the run's weights no longer fit its architecture
     config_file.write_text(config_file.read_text().replace("- 256", "- 512"))
     capsys.readouterr()
     assert main(["evaluate", str(run), "--episodes", "1"]) == 2
     assert "another architecture" in capsys.readouterr().err
 
 
-def test_play_writes_a_gif_and_an_mp4(tmp_path, capsys):
+def test_play_writes_a_gif_and_an_mp4(tmp_path, capsys, monkeypatch):
+    from qexplore.trainers import report
+
     assert main(["train", "--quiet", f"logger.run_dir={tmp_path}", "logger.name=run", *SHORT]) == 0
     out = tmp_path / "play.gif"
     assert main(["play", str(tmp_path / "run"), "--world", "circular", "--max-steps", "6",
@@ -129,7 +145,11 @@ def test_play_writes_a_gif_and_an_mp4(tmp_path, capsys):
 
     with Image.open(out) as gif:
         assert gif.n_frames >= 2 and gif.size[0] > 160  # depth beside the top-down view
+    real_drive = report.drive
+    monkeypatch.setattr(report, "drive", lambda *a, **k: pytest.fail("drove before the check"))
     assert main(["play", str(tmp_path / "run"), "--out", str(tmp_path / "x.avi")]) == 2
+    assert "Videos are written as .gif or .mp4, got 'x.avi'" in capsys.readouterr().err
+    monkeypatch.setattr(report, "drive", real_drive)
     pytest.importorskip("imageio_ffmpeg", reason="pip install imageio-ffmpeg for MP4 videos")
     import imageio_ffmpeg
 

@@ -6,7 +6,8 @@ import pytest
 
 from qexplore.cli import main
 from qexplore.trainers.report import best_checkpoint
-from qexplore.trainers.reproduce import plan
+from qexplore.trainers.config import dump_config
+from qexplore.trainers.reproduce import plan, train_jobs
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
         "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.test_interval=20",
@@ -93,3 +94,31 @@ def test_reproduce_pretrain_trains_on_its_own_cnn(tmp_path, monkeypatch):
     assert calls == [str(weights)]
     config, _ = load_config(out / "straight_seed0" / "config.yaml")
     assert config.env.cnn_weights == str(weights)
+
+
+def test_reproduce_names_runs_after_the_world_and_refuses_doubles(tmp_path, map_path):
+    jobs = plan(tmp_path, worlds=[str(map_path), "procedural:3"], overrides=TINY)
+    assert [job.run_dir for job in jobs] == [tmp_path / f"{map_path.stem}_seed0",
+                                              tmp_path / "procedural_3_seed0"]  # inside --out
+    with pytest.raises(ValueError, match="name the run straight_seed0 twice"):
+        plan(tmp_path, worlds=["straight", "straight"])
+    with pytest.raises(ValueError, match="name the run circular_seed1 twice"):
+        plan(tmp_path, worlds=["circular"], seeds=[1, 1])
+
+
+def test_reproduce_refuses_a_run_of_another_config_and_keeps_it(tmp_path):
+    job = plan(tmp_path, worlds=["straight"], overrides=TINY)[0]
+    job.run_dir.mkdir(parents=True)
+    dump_config(job.config, job.run_dir / "config.yaml")
+    (job.run_dir / "summary.json").write_text("{}")  # a finished run
+    assert plan(tmp_path, worlds=["straight"], overrides=TINY)  # the same config: reused
+    other = [*TINY, "optim.lr=0.5"]
+    with pytest.raises(ValueError, match="trained with another config .* pass --overwrite"):
+        plan(tmp_path, worlds=["straight"], overrides=other)
+    assert plan(tmp_path, worlds=["straight"], overrides=other, overwrite=True)
+    # --overwrite with a run that cannot start: refused before the finished run is deleted.
+    broken = plan(tmp_path, worlds=["straight"], overwrite=True,
+                  overrides=[*TINY, f"env.cnn_weights={tmp_path / 'none.pt'}"])
+    with pytest.raises(ValueError, match="none.pt' does not exist"):
+        train_jobs(broken, overwrite=True, progress=False)
+    assert (job.run_dir / "summary.json").read_text() == "{}"

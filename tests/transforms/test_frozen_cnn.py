@@ -1,3 +1,5 @@
+import types
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -107,8 +109,13 @@ def test_bad_weight_files(tmp_path):
     good = save_cnn(DepthCNN(), tmp_path / "good.pt", {})
     truncated = tmp_path / "truncated.pt"
     truncated.write_bytes(good.read_bytes()[:1000])
-    with pytest.raises(ValueError, match="truncated or corrupt"):
+    with pytest.raises(ValueError, match="truncated, corrupt"):
         FrozenCNNFeatures(truncated)
+    pickled = tmp_path / "pickled.pt"  # torch.load(weights_only=True) refuses its class
+    torch.save(types.SimpleNamespace(weights=1), pickled)
+    with pytest.raises(ValueError, match="qexplore pretrain") as refused:
+        FrozenCNNFeatures(pickled)
+    assert "weights_only" not in str(refused.value)  # not torch's advice to load unsafely
     foreign = tmp_path / "foreign.pt"
     torch.save({"weights": torch.zeros(3)}, foreign)
     with pytest.raises(ValueError, match="not a qexplore depth-CNN file"):
