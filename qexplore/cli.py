@@ -514,10 +514,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as err:
         print(f"qexplore {args.command}: error: {err}", file=sys.stderr)
         return 2
-    except OSError as err:  # an output folder that cannot be made, a full disk, ...
-        where = f": {err.filename}" if err.filename else ""
-        print(f"qexplore {args.command}: error: {err.strerror or err}{where}; check the path "
-              "and its permissions.", file=sys.stderr)
+    except OSError as err:
+        if err.filename is None:  # not about a path (a socket, a worker): a bug to see whole
+            raise
+        # An output folder that cannot be made, no permission, a full disk: the user's to fix.
+        print(f"qexplore {args.command}: error: {err.strerror or err}: {err.filename}; check "
+              "the path and its permissions.", file=sys.stderr)
         return 1
     except RuntimeError as err:
         from qexplore.trainers.dqn import TrainingInterrupted
