@@ -5,8 +5,8 @@ import json
 import pytest
 
 from qexplore.cli import main
-from qexplore.trainers.report import best_checkpoint
 from qexplore.trainers.config import dump_config
+from qexplore.trainers.report import best_checkpoint
 from qexplore.trainers.reproduce import plan, train_jobs
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
