@@ -221,10 +221,8 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
 
 def cmd_train(args: argparse.Namespace) -> int:
     """Train the Q-network from a preset plus overrides; one run folder per run."""
-    import shutil
-
     from qexplore.trainers.config import load_config
-    from qexplore.trainers.dqn import check_startup, train
+    from qexplore.trainers.dqn import train
     from qexplore.trainers.reproduce import run_name
 
     if args.resume:
@@ -237,13 +235,11 @@ def cmd_train(args: argparse.Namespace) -> int:
     config, preset = load_config(args.preset, overrides)  # validated before any work
     name = config.logger.name or f"{run_name(config.env.world)}_{preset}_seed{config.seed}"
     run_dir = Path(config.logger.run_dir) / name
-    if run_dir.exists():
-        if not args.overwrite:
-            raise ValueError(f"Run folder {run_dir} exists already; pass --overwrite to replace "
-                             "it or logger.name=... for a new one.")
-        check_startup(config)  # a run that cannot start must not cost the old one
-        shutil.rmtree(run_dir)
-    summary = train(config, run_dir, preset, progress=not args.quiet)
+    if run_dir.exists() and not args.overwrite:
+        raise ValueError(f"Run folder {run_dir} exists already; pass --overwrite to replace "
+                         "it or logger.name=... for a new one.")
+    # train() deletes the old folder only once the new run's start-up checks pass.
+    summary = train(config, run_dir, preset, progress=not args.quiet, overwrite=args.overwrite)
     return _finish(run_dir, summary)
 
 

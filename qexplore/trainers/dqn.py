@@ -13,6 +13,7 @@ import hashlib
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from dataclasses import dataclass
@@ -217,7 +218,8 @@ class TrainingInterrupted(RuntimeError):
 
 
 def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
-          progress: bool = True, resume: bool = False) -> dict[str, Any]:
+          progress: bool = True, resume: bool = False, overwrite: bool = False
+          ) -> dict[str, Any]:
     """Run Algorithm 1 and write the run folder.
 
     The folder gets ``config.yaml``, CSV scalars (``scalars/loss.csv`` every iteration,
@@ -235,6 +237,8 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         progress: Show a progress bar.
         resume: Continue the run in ``run_dir`` from its newest resume point; the result is
             the same as if it had never stopped.
+        overwrite: Delete an existing ``run_dir`` first, once the start-up checks
+            (:func:`check_startup`) have passed: a run that cannot start keeps the old folder.
 
     Returns:
         The summary: final and best mean test scores, iterations, wall time.
@@ -244,7 +248,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         TrainingInterrupted: If a signal stopped the run.
     """
     run_dir = Path(run_dir)
-    start_iteration = _open_run_dir(config, run_dir, resume)
+    start_iteration = _open_run_dir(config, run_dir, resume, overwrite)
     device = torch.device(config.device)
     torch.manual_seed(config.seed)
     np.random.seed(config.seed)  # PrioritizedSampler draws from numpy's global generator
@@ -358,9 +362,11 @@ def check_startup(config: TrainConfig) -> None:
         load_cnn(config.env.cnn_weights)  # missing or damaged: a ValueError naming the file
 
 
-def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
+def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool, overwrite: bool) -> int:
     """Check everything that can fail before any work; returns the iteration to start from."""
     check_startup(config)
+    if overwrite and not resume and run_dir.exists():
+        shutil.rmtree(run_dir)
     if resume and config.collector.backend == "ray":
         raise ValueError(f"{run_dir} was collected with collector.backend=ray, whose simulators "
                          "live in Ray actors and cannot be restored exactly; runs with "
