@@ -26,8 +26,7 @@ import numpy as np
 from qexplore.envs import BUILTIN_WORLDS, CorridorConfig, CorridorSim, TerminationCause
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.worlds import resolve_world
-from qexplore.trainers.collect import CollectConfig
-from qexplore.trainers.pretrain import PretrainConfig
+from qexplore.trainers.stage1 import CollectConfig, PretrainConfig
 
 if TYPE_CHECKING:  # imported where used: the expert is needed by one command only
     from qexplore.envs.expert import Expert

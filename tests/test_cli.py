@@ -1,3 +1,6 @@
+import subprocess
+import sys
+
 import pytest
 
 from qexplore.cli import main
@@ -50,6 +53,22 @@ def test_help_shows_the_defaults(capsys):
         with pytest.raises(SystemExit):
             main([command, "--help"])
         assert default in " ".join(capsys.readouterr().out.split())  # however it wraps
+
+
+def test_help_and_the_gym_envs_start_without_loading_torch():
+    # torch, tensordict and TorchRL take seconds to import: `qexplore --help`, `qexplore
+    # worlds` and a Gymnasium user's `import qexplore` need none of them.
+    code = ("import sys, qexplore.cli, qexplore.envs; "
+            "qexplore.cli.build_parser().format_help(); "
+            "print(sorted(m for m in ('torch', 'tensordict', 'torchrl') if m in sys.modules))")
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True).stdout
+    assert loaded.strip() == "[]"
+    # ... and the TorchRL adapter is still there when asked for.
+    from qexplore.envs import CorridorEnv
+    from qexplore.envs.torchrl_env import CorridorEnv as defined
+
+    assert CorridorEnv is defined
 
 
 def test_rollout_summary(capsys):

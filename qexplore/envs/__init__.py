@@ -1,11 +1,17 @@
-"""Corridor worlds, the PyBullet simulation core and its TorchRL and Gymnasium adapters."""
+"""Corridor worlds, the PyBullet simulation core and its TorchRL and Gymnasium adapters.
+
+The TorchRL adapter, :class:`CorridorEnv`, is imported on first use: the simulator, the
+Gymnasium env and the command line's ``--help`` then start without loading torch and TorchRL
+(several seconds).
+"""
+
+from typing import TYPE_CHECKING, Any
 
 from qexplore.envs.config import INVALID_DEPTH, CorridorConfig
 from qexplore.envs.core import ACTIONS, CorridorSim, StepResult, TerminationCause
 from qexplore.envs.gym_env import CorridorGymEnv
 from qexplore.envs.maps import GridMap, load_map, parse_map
 from qexplore.envs.registration import GYM_IDS, register_envs
-from qexplore.envs.torchrl_env import CorridorEnv
 from qexplore.envs.worlds import (
     BUILTIN_WORLDS,
     HELDOUT_SEED_START,
@@ -18,7 +24,11 @@ from qexplore.envs.worlds import (
     resolve_world,
 )
 
+if TYPE_CHECKING:
+    from qexplore.envs.torchrl_env import CorridorEnv
+
 register_envs()
+
 
 __all__ = [
     "ACTIONS",
@@ -44,3 +54,11 @@ __all__ = [
     "register_envs",
     "resolve_world",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "CorridorEnv":
+        from qexplore.envs.torchrl_env import CorridorEnv
+
+        return CorridorEnv
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

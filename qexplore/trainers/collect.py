@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import shutil
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -23,52 +23,8 @@ from tqdm import tqdm
 from qexplore.envs import CorridorConfig, CorridorSim
 from qexplore.envs.expert import Expert
 from qexplore.models.cnn import CLASSES
+from qexplore.trainers.stage1 import CollectConfig
 from qexplore.transforms import DepthDownsample
-
-
-@dataclass(frozen=True)
-class CollectConfig:
-    """How a labelled depth dataset is collected.
-
-    Attributes:
-        worlds: Worlds to drive in, frames split evenly (default: the two pre-training
-            worlds, never used for RL).
-        frames: Number of labelled frames in all.
-        seed: Seed of the perturbations and the start jitter.
-        camera_width: Rendered depth width in pixels.
-        camera_height: Rendered depth height in pixels.
-        size: (height, width) after :class:`DepthDownsample` (the CNN's input).
-        downsample_mode: :class:`DepthDownsample` mode.
-        random_burst_prob: Per-step probability of starting a burst of random commands.
-        max_burst: Longest random burst in steps.
-        start_jitter_xy: Start position jitter (metres).
-        start_jitter_yaw: Start heading jitter (radians).
-        max_episode_steps: Episodes are cut after this many steps to vary the starts.
-    """
-
-    worlds: tuple[str, ...] = ("pretrain", "junctions")
-    frames: int = 6000
-    seed: int = 0
-    camera_width: int = 160
-    camera_height: int = 120
-    size: tuple[int, int] = (120, 160)
-    downsample_mode: str = "min"
-    random_burst_prob: float = 0.08
-    max_burst: int = 3
-    start_jitter_xy: float = 0.3
-    start_jitter_yaw: float = 0.35
-    max_episode_steps: int = 400
-
-    def __post_init__(self) -> None:
-        if self.frames < len(self.worlds):
-            raise ValueError(f"frames must be >= the number of worlds, got {self.frames}.")
-        if not self.worlds or isinstance(self.worlds, str):
-            raise ValueError(f"worlds must be a non-empty tuple of world names, got "
-                             f"{self.worlds!r}.")
-        if not 0 <= self.random_burst_prob <= 1:
-            raise ValueError(f"random_burst_prob must be in [0, 1], got {self.random_burst_prob}.")
-        if self.max_burst < 1:
-            raise ValueError(f"max_burst must be >= 1, got {self.max_burst}.")
 
 
 def collect(config: CollectConfig, out: str | Path | None = None, progress: bool = True

@@ -8,7 +8,7 @@ whose left/right labels are swapped, and evaluated with accuracy and a confusion
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 
 import torch
 import torch.nn.functional as F
@@ -16,40 +16,10 @@ from tensordict import TensorDict
 from tqdm import tqdm
 
 from qexplore.models.cnn import CLASSES, DepthCNN
+from qexplore.trainers.stage1 import PretrainConfig
 
 #: Label permutation of a left-right mirrored image: left <-> right.
 MIRROR = torch.tensor([2, 1, 0])
-
-
-@dataclass(frozen=True)
-class PretrainConfig:
-    """CNN pre-training settings.
-
-    Attributes:
-        epochs: Passes over the training split.
-        batch_size: Mini-batch size.
-        lr: Adam learning rate.
-        weight_decay: Adam weight decay.
-        holdout: Fraction of episodes held out for evaluation.
-        mirror: Add left-right mirrored copies with swapped labels.
-        seed: Seed of initialisation, split and shuffling.
-    """
-
-    epochs: int = 4
-    batch_size: int = 64
-    lr: float = 1e-3
-    weight_decay: float = 1e-4
-    holdout: float = 0.2
-    mirror: bool = True
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        if self.epochs < 1 or self.batch_size < 1:
-            raise ValueError("epochs and batch_size must be >= 1.")
-        if not 0 < self.holdout < 1:
-            raise ValueError(f"holdout must be in (0, 1), got {self.holdout}.")
-        if self.lr <= 0:
-            raise ValueError(f"lr must be > 0, got {self.lr}.")
 
 
 def split_by_episode(data: TensorDict, holdout: float, seed: int

@@ -1,0 +1,86 @@
+"""The settings of stage 1: collecting labelled depth frames and pre-training the CNN.
+
+Kept apart from :mod:`~qexplore.trainers.collect` and :mod:`~qexplore.trainers.pretrain`,
+which import torch, so that the command line can show these defaults in ``--help`` without
+loading it; both modules re-export their config.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    """How a labelled depth dataset is collected.
+
+    Attributes:
+        worlds: Worlds to drive in, frames split evenly (default: the two pre-training
+            worlds, never used for RL).
+        frames: Number of labelled frames in all.
+        seed: Seed of the perturbations and the start jitter.
+        camera_width: Rendered depth width in pixels.
+        camera_height: Rendered depth height in pixels.
+        size: (height, width) after :class:`DepthDownsample` (the CNN's input).
+        downsample_mode: :class:`DepthDownsample` mode.
+        random_burst_prob: Per-step probability of starting a burst of random commands.
+        max_burst: Longest random burst in steps.
+        start_jitter_xy: Start position jitter (metres).
+        start_jitter_yaw: Start heading jitter (radians).
+        max_episode_steps: Episodes are cut after this many steps to vary the starts.
+    """
+
+    worlds: tuple[str, ...] = ("pretrain", "junctions")
+    frames: int = 6000
+    seed: int = 0
+    camera_width: int = 160
+    camera_height: int = 120
+    size: tuple[int, int] = (120, 160)
+    downsample_mode: str = "min"
+    random_burst_prob: float = 0.08
+    max_burst: int = 3
+    start_jitter_xy: float = 0.3
+    start_jitter_yaw: float = 0.35
+    max_episode_steps: int = 400
+
+    def __post_init__(self) -> None:
+        if self.frames < len(self.worlds):
+            raise ValueError(f"frames must be >= the number of worlds, got {self.frames}.")
+        if not self.worlds or isinstance(self.worlds, str):
+            raise ValueError(f"worlds must be a non-empty tuple of world names, got "
+                             f"{self.worlds!r}.")
+        if not 0 <= self.random_burst_prob <= 1:
+            raise ValueError(f"random_burst_prob must be in [0, 1], got {self.random_burst_prob}.")
+        if self.max_burst < 1:
+            raise ValueError(f"max_burst must be >= 1, got {self.max_burst}.")
+
+
+@dataclass(frozen=True)
+class PretrainConfig:
+    """CNN pre-training settings.
+
+    Attributes:
+        epochs: Passes over the training split.
+        batch_size: Mini-batch size.
+        lr: Adam learning rate.
+        weight_decay: Adam weight decay.
+        holdout: Fraction of episodes held out for evaluation.
+        mirror: Add left-right mirrored copies with swapped labels.
+        seed: Seed of initialisation, split and shuffling.
+    """
+
+    epochs: int = 4
+    batch_size: int = 64
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    holdout: float = 0.2
+    mirror: bool = True
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.epochs < 1 or self.batch_size < 1:
+            raise ValueError("epochs and batch_size must be >= 1.")
+        if not 0 < self.holdout < 1:
+            raise ValueError(f"holdout must be in (0, 1), got {self.holdout}.")
+        if self.lr <= 0:
+            raise ValueError(f"lr must be > 0, got {self.lr}.")
