@@ -88,3 +88,10 @@ policies:
   procedural_eps50:                 # the same with epsilon falling to 0.5 only
     extends: procedural_decay
     overrides: [exploration.eps_end=0.5]
+  procedural_eps30_b64:             # the two settings whose noisy held-out survival fell least
+    extends: procedural_eps30       # (eps30 -3 points, batch64 +12), together: epsilon to 0.3
+    overrides: [buffer.batch_size=64]   # and 64 transitions per gradient step
+  procedural_stack2:                # procedural_decay seeing its last 2 observations (CatFrames):
+    extends: procedural_decay       # held-out failures turn 3-5 steps in a row into a wall ahead
+    overrides: [model.frame_stack=2]   # that one 57-degree frame shows only late; two frames
+                                    # show how the view moves while turning

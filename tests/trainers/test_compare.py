@@ -210,6 +210,12 @@ def test_the_shipped_plan_resolves_every_policy(tmp_path):
         assert explore.exploration.eps_end == eps_end
         assert dataclasses.replace(explore, exploration=decay.exploration,
                                    logger=decay.logger) == decay
+    eps30, eps30_b64 = configs["procedural_eps30_seed0"], configs["procedural_eps30_b64_seed0"]
+    assert eps30_b64.buffer.batch_size == 64
+    assert dataclasses.replace(eps30_b64, buffer=eps30.buffer, logger=eps30.logger) == eps30
+    stack2 = configs["procedural_stack2_seed0"]
+    assert stack2.model.frame_stack == 2
+    assert dataclasses.replace(stack2, model=decay.model, logger=decay.logger) == decay
     assert len(worlds) == 6
 
 
