@@ -58,11 +58,17 @@ def test_help_shows_the_defaults(capsys):
 def test_help_and_the_gym_envs_start_without_loading_torch():
     # torch, tensordict and TorchRL take seconds to import: `qexplore --help`, `qexplore
     # worlds` and a Gymnasium user's `import qexplore` need none of them.
-    code = ("import sys, qexplore.cli, qexplore.envs; "
-            "qexplore.cli.build_parser().format_help(); "
+    commands = ["worlds", "rollout", "collect", "pretrain", "train", "reproduce", "evaluate",
+                "compare", "play"]
+    code = ("import contextlib, io, sys, qexplore.cli, qexplore.envs\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    qexplore.cli.main(['worlds'])\n"
+            f"    for command in ([], *([name] for name in {commands!r})):\n"
+            "        with contextlib.suppress(SystemExit):\n"
+            "            qexplore.cli.main([*command, '--help'])\n"
             "print(sorted(m for m in ('torch', 'tensordict', 'torchrl') if m in sys.modules))")
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            check=True).stdout
+                            check=True, timeout=120).stdout
     assert loaded.strip() == "[]"
     # ... and the TorchRL adapter is still there when asked for.
     from qexplore.envs import CorridorEnv

@@ -2,7 +2,7 @@
 
 The TorchRL adapter, :class:`CorridorEnv`, is imported on first use: the simulator, the
 Gymnasium env and the command line's ``--help`` then start without loading torch and TorchRL
-(several seconds).
+(several seconds, with tensordict).
 """
 
 from typing import TYPE_CHECKING, Any
@@ -24,11 +24,7 @@ from qexplore.envs.worlds import (
     resolve_world,
 )
 
-if TYPE_CHECKING:
-    from qexplore.envs.torchrl_env import CorridorEnv
-
 register_envs()
-
 
 __all__ = [
     "ACTIONS",
@@ -55,10 +51,17 @@ __all__ = [
     "resolve_world",
 ]
 
+if TYPE_CHECKING:
+    from qexplore.envs.torchrl_env import CorridorEnv
+else:  # hidden from type checkers, which would otherwise accept any name from this module
 
-def __getattr__(name: str) -> Any:
-    if name == "CorridorEnv":
-        from qexplore.envs.torchrl_env import CorridorEnv
+    def __getattr__(name: str) -> Any:
+        if name == "CorridorEnv":
+            from qexplore.envs.torchrl_env import CorridorEnv
 
-        return CorridorEnv
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+            globals()["CorridorEnv"] = CorridorEnv  # imported once
+            return CorridorEnv
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+    def __dir__() -> list[str]:
+        return sorted({*globals(), "CorridorEnv"})
