@@ -95,3 +95,7 @@ policies:
     extends: procedural_decay       # held-out failures turn 3-5 steps in a row into a wall ahead
     overrides: [model.frame_stack=2]   # that one 57-degree frame shows only late; two frames
                                     # show how the view moves while turning
+  procedural_eps30_b64_vnoise:      # procedural_eps30_b64 validated on clean and noisy depth:
+    extends: procedural_eps30_b64   # each test round also drives its 10 networks with Kinect
+    overrides: [eval.noisy_too=true]   # noise, and the best round is best on both (the same
+                                    # training, number for number: only the choice changes)

@@ -395,6 +395,12 @@ class EvalSection:
             (:mod:`qexplore.trainers.testers`): the same episodes, number for number, and
             a core that would idle does the testing. The worker holds its own torch, test env
             and Q-network (about 0.5 GB); ``qexplore reproduce`` turns it on.
+        noisy_too: Drive each test round's episodes twice, on clean depth and with
+            ``DepthNoise`` at its default strength (a second test env seeded like the first:
+            the same validation networks). The round's score, which ``compare --checkpoint
+            best`` selects on, is then the mean of both, so the weights chosen are those that
+            drive well with the noise the comparison also tests. Only for runs trained on
+            clean depth (``env.noise=false``).
     """
 
     checkpoint_interval: int = 300
@@ -407,6 +413,7 @@ class EvalSection:
     start_jitter_yaw: float = 0.1
     start_jitter_along: float | None = 0.0
     background: bool = False
+    noisy_too: bool = False
 
     def __post_init__(self) -> None:
         for name in ("checkpoint_interval", "resume_interval", "test_interval", "test_episodes",
@@ -504,6 +511,10 @@ class TrainConfig:
                "'cpu', 'cuda' or 'cuda:N'")
         _check(0 <= self.seed < 2**32, "seed", self.seed, "must be in [0, 2**32 - 1] (numpy's "
                "seed range)")
+        _check(not (self.eval.noisy_too and self.env.noise), "eval.noisy_too", True,
+               "adds noisy test episodes to a run trained on clean depth, but with env.noise=true "
+               "the test episodes are noisy already (in env.noise_probability of them); drop "
+               "one of the two")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples as lists), as written to ``config.yaml``."""

@@ -175,17 +175,33 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
     return results
 
 
-def make_test_env(config: TrainConfig) -> CorridorPipeline:
+def make_test_env(config: TrainConfig, noisy: bool = False) -> CorridorPipeline:
     """The env of a run's test rounds, seeded ``seed + 1``.
 
-    It is the training env with the ``eval`` section's start jitter and step cap.
+    It is the training env with the ``eval`` section's start jitter and step cap; ``noisy``
+    adds ``DepthNoise`` to every episode (``eval.noisy_too``).
     """
     e = config.eval
     section = dataclasses.replace(config.env, start_jitter_xy=e.start_jitter_xy,
                                   start_jitter_yaw=e.start_jitter_yaw,
                                   start_jitter_along=e.start_jitter_along)
+    if noisy:
+        section = dataclasses.replace(section, noise=True, noise_probability=1.0)
     return make_env(section, config.seed + 1, max_episode_steps=e.test_max_steps,
                     model=config.model, test_networks=e.test_episodes)
+
+
+def make_test_envs(config: TrainConfig) -> dict[str, CorridorPipeline]:
+    """The envs of a run's test rounds by name: ``test``, and ``test_noisy`` with
+    ``eval.noisy_too`` (the names under which resume points save their simulators)."""
+    envs = {"test": make_test_env(config)}
+    if config.eval.noisy_too:
+        # Building an env draws from torch's global generator (the CNN's layers are
+        # initialised before its weights are loaded): fork it, so that the Q-network and
+        # exploration draw what they would without eval.noisy_too and only the tests change.
+        with torch.random.fork_rng(devices=[]):
+            envs["test_noisy"] = make_test_env(config, noisy=True)
+    return envs
 
 
 def checkpoint_path(run_dir: Path, iteration: int) -> Path:
@@ -256,7 +272,8 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     env = (make_training_env(config.env, config.seed, c.num_envs, device=device,
                              model=config.model)
            if c.backend == "local" else None)  # Ray actors build their own
-    test_env = make_test_env(config)
+    test_envs = make_test_envs(config)
+    test_env = test_envs["test"]
     key = config.model.observation_key
     if resume:
         test_states = torch.load(run_dir / "qvalue_states.pt", weights_only=True)
@@ -265,7 +282,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         with atomic_path(run_dir / "qvalue_states.pt") as partial:
             torch.save(test_states, partial)
     actor = make_actor(config, test_env).to(device)
-    tester = make_tester(config, run_dir, actor, test_env)  # a worker starts from here
+    tester = make_tester(config, run_dir, actor, test_envs)  # a worker starts from here
     frames_per_iteration = c.frames_per_iteration * c.envs_per_iteration
     exploration = EGreedyModule(test_env.action_spec.to(device),
                                 eps_init=config.exploration.eps_init,
@@ -331,7 +348,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         bar.close()
         shutdown_collector(collector, config)
         tester.close()
-        for opened in (env, test_env):
+        for opened in (env, *test_envs.values()):
             if opened is not None:
                 opened.close(raise_if_closed=False)  # the collector may have closed it
     with atomic_path(run_dir / "tests.json") as partial:
@@ -418,20 +435,31 @@ def _record(new_tests: list[dict[str, Any]], tests: list[dict[str, Any]],
     for test in new_tests:
         tests.append(test)
         logger.log_scalar("test_score", mean_score(test), step=test["iteration"])
+        if any(episode["noisy"] for episode in test["episodes"]):
+            for noisy in (False, True):
+                logger.log_scalar(f"test_score_{'noisy' if noisy else 'clean'}",
+                                  mean_score(test, noisy), step=test["iteration"])
         if tester.worker_rss_mb is not None:
             logger.log_scalar("rss_mb_tests", tester.worker_rss_mb, step=test["iteration"])
 
 
-def run_test_round(actor: QValueActor, test_env: TransformedEnv, config: TrainConfig,
-                   iteration: int) -> dict[str, Any]:
-    """The greedy test episodes of one test (Fig. 6), as stored in ``tests.json``."""
+def run_test_round(actor: QValueActor, test_envs: dict[str, TransformedEnv],
+                   config: TrainConfig, iteration: int) -> dict[str, Any]:
+    """The greedy test episodes of one test (Fig. 6), as stored in ``tests.json``.
+
+    Each env of :func:`make_test_envs` drives ``eval.test_episodes`` episodes, the clean ones
+    first; an episode's ``noisy`` says which env drove it.
+    """
     if config.device != "cpu":  # the test env and its CNN run on the CPU, like evaluate
         actor = copy.deepcopy(actor).cpu()
-    episodes = run_episodes(actor, test_env, config.eval.test_episodes, config.eval.test_max_steps)
+    driven = []
+    for name, env in test_envs.items():
+        episodes = run_episodes(actor, env, config.eval.test_episodes, config.eval.test_max_steps)
+        driven += [(name == "test_noisy", e) for e in episodes]
     return {"iteration": iteration, "episodes": [
         {"score": e.score, "steps": e.steps, "cause": e.cause, "world": e.world,
-         "reward_sum": round(e.reward_sum, 3), "path": e.path.round(3).tolist()}
-        for e in episodes]}
+         "reward_sum": round(e.reward_sum, 3), "noisy": noisy, "path": e.path.round(3).tolist()}
+        for noisy, e in driven]}
 
 
 def check_device(device: str) -> None:
@@ -450,9 +478,17 @@ def check_device(device: str) -> None:
                          "use device=cpu, or install a CUDA build of torch on a GPU machine.")
 
 
-def mean_score(test: dict[str, Any]) -> float:
-    """The mean score of one test round of ``tests.json`` (the value plotted in Fig. 6)."""
-    return float(np.mean([episode["score"] for episode in test["episodes"]]))
+def mean_score(test: dict[str, Any], noisy: bool | None = None) -> float:
+    """The mean score of one test round of ``tests.json`` (the value plotted in Fig. 6).
+
+    Args:
+        test: The round.
+        noisy: ``None`` for all its episodes (with ``eval.noisy_too``, clean and noisy: the
+            score that picks a run's best round); ``True`` or ``False`` for those with or
+            without ``eval.noisy_too``'s noise (runs from before it have clean ones only).
+    """
+    return float(np.mean([episode["score"] for episode in test["episodes"]
+                          if noisy is None or episode.get("noisy", False) == noisy]))
 
 
 def find_checkpoint(run_or_checkpoint: str | Path) -> tuple[Path, Path]:

@@ -4,15 +4,15 @@ A test round of the paper's protocol drives 5 greedy episodes; once the policy s
 runs to the 1000-step cap and a round costs a minute of simulation, during which an in-process
 run (:class:`InProcessTests`, the default) does not train. With ``eval.background=true``,
 :class:`BackgroundTests` drives the rounds in a worker process instead, on another core. The
-worker owns the test env, started where the trainer's test env stood, and loads each round's
+worker owns the test envs, started where the trainer's test envs stood, and loads each round's
 weights from the checkpoint the trainer saved at that iteration. Rounds run one after the other
 in the order submitted, so the test env's random draws follow the same sequence as in-process
 rounds and every episode is the same, number for number (``tests/trainers/test_background.py``).
 
-For an exact resume, :meth:`BackgroundTests.state_dict` holds the test env's state after the
+For an exact resume, :meth:`BackgroundTests.state_dict` holds the test envs' state after the
 last round the trainer has received and the iterations still being tested; a resumed run
-starts its worker from that state and submits those rounds again. (In-process, the test env is
-saved with the other simulators.)
+starts its worker from that state and submits those rounds again. (In-process, the test envs
+are saved with the other simulators.)
 """
 
 from __future__ import annotations
@@ -34,33 +34,40 @@ from qexplore.trainers.envs import CorridorPipeline
 POLL_S = 1.0
 
 
-def _serve(config: TrainConfig, run_dir: Path, env_state: list[dict[str, Any]], threads: int,
-           jobs: Any, results: Any) -> None:
-    """Worker process: run each submitted round, send back its episodes and the env's state."""
+def _serve(config: TrainConfig, run_dir: Path, env_state: dict[str, list[dict[str, Any]]],
+           threads: int, jobs: Any, results: Any) -> None:
+    """Worker process: run each submitted round, send back its episodes and the envs' state."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the trainer, which stops us
     torch.set_num_threads(threads)
     from qexplore.trainers.dqn import (  # here: the worker imports what it needs once
         checkpoint_path,
         load_actor,
-        make_test_env,
+        make_test_envs,
         resident_memory_mb,
         run_test_round,
     )
 
-    env, iteration = None, None
+    envs: dict[str, CorridorPipeline] = {}
+    iteration = None
     try:
-        env = make_test_env(config)
-        env.load_sim_state(env_state)
+        envs = make_test_envs(config)
+        for name, env in envs.items():
+            env.load_sim_state(env_state[name])
         while (iteration := jobs.get()) is not None:
-            actor = load_actor(checkpoint_path(run_dir, iteration), config, env)
-            test = run_test_round(actor, env, config, iteration)
-            results.put((iteration, test, env.sim_state(), resident_memory_mb()))
+            actor = load_actor(checkpoint_path(run_dir, iteration), config, envs["test"])
+            test = run_test_round(actor, envs, config, iteration)
+            results.put((iteration, test, _states(envs), resident_memory_mb()))
     except Exception as err:  # the trainer raises it, with the worker's traceback
         results.put((None, (iteration, f"{type(err).__name__}: {err}"), traceback.format_exc(),
                      None))
     finally:
-        if env is not None:
+        for env in envs.values():
             env.close()
+
+
+def _states(envs: dict[str, CorridorPipeline]) -> dict[str, list[dict[str, Any]]]:
+    """Where each test env stands (``CorridorPipeline.sim_state()``), by name."""
+    return {name: env.sim_state() for name, env in envs.items()}
 
 
 class InProcessTests:
@@ -68,7 +75,7 @@ class InProcessTests:
 
     Args:
         actor: The Q-network actor being trained.
-        env: The test env (:func:`qexplore.trainers.dqn.make_test_env`).
+        envs: The test envs (:func:`qexplore.trainers.dqn.make_test_envs`).
         config: The run's config.
     """
 
@@ -77,8 +84,9 @@ class InProcessTests:
     #: No worker process: no memory of its own.
     worker_rss_mb: float | None = None
 
-    def __init__(self, actor: QValueActor, env: CorridorPipeline, config: TrainConfig) -> None:
-        self.actor, self.env, self.config = actor, env, config
+    def __init__(self, actor: QValueActor, envs: dict[str, CorridorPipeline],
+                 config: TrainConfig) -> None:
+        self.actor, self.envs, self.config = actor, envs, config
         self._done: list[dict[str, Any]] = []
 
     def start(self) -> None:
@@ -88,7 +96,7 @@ class InProcessTests:
         """Drive the test round of ``iteration`` now, with the actor as it is."""
         from qexplore.trainers.dqn import run_test_round  # dqn imports this module
 
-        self._done.append(run_test_round(self.actor, self.env, self.config, iteration))
+        self._done.append(run_test_round(self.actor, self.envs, self.config, iteration))
 
     def finished(self, wait: bool = False) -> list[dict[str, Any]]:
         """The rounds driven since the last call (``tests.json`` entries); none is waited for."""
@@ -99,8 +107,8 @@ class InProcessTests:
         """Nothing to stop."""
 
     def simulators(self) -> dict[str, CorridorPipeline]:
-        """The test env, saved in resume points with the other simulators."""
-        return {"test": self.env}
+        """The test envs, saved in resume points with the other simulators."""
+        return self.envs
 
     def checkpointed(self) -> dict[str, Any]:
         """Nothing else to save in resume points."""
@@ -111,15 +119,16 @@ class BackgroundTests:
     """The test rounds of one run, driven in order by a worker process.
 
     Args:
-        config: The run's config (the worker builds the test env and the actor from it).
+        config: The run's config (the worker builds the test envs and the actor from it).
         run_dir: The run folder, whose ``checkpoints/`` hold each round's weights.
-        env_state: Where the test env starts (``CorridorPipeline.sim_state()`` of the
-            trainer's test env after sampling the Q-value test states); a resume replaces it.
+        env_state: Where each test env starts, by name (``CorridorPipeline.sim_state()`` of
+            the trainer's test envs after sampling the Q-value test states); a resume
+            replaces it.
         threads: Torch threads of the worker.
     """
 
-    def __init__(self, config: TrainConfig, run_dir: Path, env_state: list[dict[str, Any]],
-                 threads: int = 1) -> None:
+    def __init__(self, config: TrainConfig, run_dir: Path,
+                 env_state: dict[str, list[dict[str, Any]]], threads: int = 1) -> None:
         self.config, self.run_dir, self.threads = config, run_dir, threads
         self.env_state = env_state
         #: Iterations submitted whose round has not been received.
@@ -223,7 +232,7 @@ class BackgroundTests:
         return {"background_tests": self}
 
     def state_dict(self) -> dict[str, Any]:
-        """The test env's state after the last received round, and the rounds pending."""
+        """The test envs' state after the last received round, and the rounds pending."""
         return {"env": self.env_state, "pending": list(self.pending)}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -234,15 +243,19 @@ class BackgroundTests:
         """
         if self._process is not None:
             raise RuntimeError("Load the state of BackgroundTests before starting it.")
-        self.env_state, self.pending = state["env"], list(state["pending"])
+        env_state = state["env"]
+        if isinstance(env_state, list):  # a resume point from before eval.noisy_too: one env
+            env_state = {"test": env_state}
+        self.env_state, self.pending = env_state, list(state["pending"])
 
 
-def make_tester(config: TrainConfig, run_dir: Path, actor: QValueActor, env: CorridorPipeline
-                ) -> InProcessTests | BackgroundTests:
-    """The test rounds of a run as ``eval.background`` asks; ``env`` is the trainer's test env.
+def make_tester(config: TrainConfig, run_dir: Path, actor: QValueActor,
+                envs: dict[str, CorridorPipeline]) -> InProcessTests | BackgroundTests:
+    """The test rounds of a run as ``eval.background`` asks; ``envs`` are the trainer's test
+    envs (:func:`qexplore.trainers.dqn.make_test_envs`).
 
-    A worker starts from where ``env`` stands now, with this process's number of threads.
+    A worker starts from where they stand now, with this process's number of threads.
     """
     if config.eval.background:
-        return BackgroundTests(config, run_dir, env.sim_state(), torch.get_num_threads())
-    return InProcessTests(actor, env, config)
+        return BackgroundTests(config, run_dir, _states(envs), torch.get_num_threads())
+    return InProcessTests(actor, envs, config)

@@ -58,7 +58,7 @@ def test_resume_retests_the_rounds_pending_at_the_resume_point(in_process, tmp_p
 def _tester(tmp_path):
     config = load_config("paper", BACKGROUND)[0]
     env = dqn.make_test_env(config)
-    state = env.sim_state()
+    state = {"test": env.sim_state()}
     env.close()
     (tmp_path / "checkpoints").mkdir()
     return BackgroundTests(config, tmp_path, state)

@@ -216,6 +216,9 @@ def test_the_shipped_plan_resolves_every_policy(tmp_path):
     stack2 = configs["procedural_stack2_seed0"]
     assert stack2.model.frame_stack == 2
     assert dataclasses.replace(stack2, model=decay.model, logger=decay.logger) == decay
+    vnoise = configs["procedural_eps30_b64_vnoise_seed0"]
+    assert vnoise.eval.noisy_too and not eps30_b64.eval.noisy_too
+    assert dataclasses.replace(vnoise, eval=eps30_b64.eval, logger=eps30_b64.logger) == eps30_b64
     assert len(worlds) == 6
 
 

@@ -61,6 +61,8 @@ BAD = [
     (["env.start_jitter_yaw=-1"], r"env.start_jitter_yaw=-1.0: must be >= 0"),
     (["env.procedural_widths=[3.0, 3.5]"], r"procedural settings.*width_range"),
     (["env.world=procedural", "env.new_world_every=0"], r"new_world_every"),
+    (["env.noise=true", "eval.noisy_too=true"], r"eval.noisy_too=True: adds noisy test "
+     r"episodes to a run trained on clean depth"),
     (["seed=-1"], r"seed=-1: must be in \[0, 2\*\*32 - 1\]"),
     (["seed=4294967296"], r"seed=4294967296: must be in"),
 ]

@@ -255,3 +255,39 @@ def test_noise_in_a_share_of_episodes_resumes_and_compares_as_every_episode(tmp_
         sections.append(section)
     assert [(s.noise, s.noise_probability) for s in sections] == [(True, 0.5), (True, 1.0),
                                                                   (False, 0.5)]
+
+
+def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path):
+    import json
+
+    from qexplore.trainers.dqn import make_test_envs, mean_score
+    from tests.trainers.test_resume import RESUMABLE
+
+    clean_training = [o for o in RESUMABLE if o != "env.noise=true"]
+    runs = {}
+    for noisy_too in (False, True):
+        config, _ = load_config("paper", [*clean_training, f"eval.noisy_too={noisy_too}"])
+        runs[noisy_too] = tmp_path / f"noisy_too_{noisy_too}"
+        train(config, runs[noisy_too], progress=False)
+    # The noisy env starts where the clean one does, and sees other depth there.
+    envs = make_test_envs(config)
+    clean, noisy = (envs[name].reset() for name in ("test", "test_noisy"))
+    assert torch.equal(clean["pose"], noisy["pose"])
+    assert not torch.equal(clean["features"], noisy["features"])
+    for env in envs.values():
+        env.close()
+    # Only the test rounds changed: the same training, and the same clean episodes.
+    a, b = (torch.load(runs[k] / "checkpoints/iter_000060.pt", weights_only=True)["actor"]
+            for k in (False, True))
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert (runs[False] / "scalars/loss.csv").read_text() == \
+        (runs[True] / "scalars/loss.csv").read_text()
+    plain, both = (json.loads((runs[k] / "tests.json").read_text()) for k in (False, True))
+    for round_plain, round_both in zip(plain, both, strict=True):
+        assert [e["noisy"] for e in round_both["episodes"]] == [False, False, True, True]
+        assert round_both["episodes"][:2] == round_plain["episodes"]
+        assert mean_score(round_both) == pytest.approx(
+            (mean_score(round_both, noisy=False) + mean_score(round_both, noisy=True)) / 2)
+    rows = (runs[True] / "scalars/test_score_noisy.csv").read_text().splitlines()
+    assert [row.split(",")[0] for row in rows] == ["30", "60"]
+    assert not (runs[False] / "scalars/test_score_noisy.csv").exists()
