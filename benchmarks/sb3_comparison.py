@@ -7,7 +7,7 @@ through qexplore's registered Gymnasium env wrapped in
 ReLU), batch 32, replay memory 5000, discount 0.85, SGD lr 1e-6 momentum 0.9, one env step and
 one gradient step per iteration, learning from the 32nd step, exploration annealed over the
 run. Timed like SB3's ``learn()``: qexplore's training loop from its first iteration (its
-final test and resume point included); its whole ``train()`` call, which also builds the
+final test and checkpoint included); its whole ``train()`` call, which also builds the
 envs and samples the Q-value test states, is printed beside it. What differs is each
 library's own design: SB3 keeps a target network (copied every 10000 steps here, i.e. never
 within the run) and clips gradients; qexplore's paper preset bootstraps from the online
@@ -48,7 +48,7 @@ def qexplore_rate(iterations: int) -> tuple[float, float]:
         summary = train(config, f"{folder}/run", "paper", progress=False)
         whole = time.perf_counter() - start
     # The loop's clock, like SB3's learn(): from the first iteration to the end of the last
-    # (its final test, checkpoint and resume point included), without building the envs.
+    # (its final test and checkpoint included), without building the envs.
     return iterations / summary["wall_time_s"], iterations / whole
 
 

@@ -134,7 +134,7 @@ def main() -> None:
             (TensorDictReplayBuffer, "extend", "replay extend"),
             (TensorDictReplayBuffer, "sample", "replay sample"),
             (dqn, "save", f"resume points (every {config.eval.resume_interval} "
-                          "iterations and at the end)")):
+                          "iterations)")):
         clock.wrap(owner, attribute, name)
     print(f"torch threads {torch.get_num_threads()}, {n} iterations, {args.preset} preset "
           f"({config.optim.optimizer}) on circular; ms per call of each part timed alone, "

@@ -11,7 +11,8 @@ the very same numbers as one that was never stopped.
 
 Resume points are written by TorchRL's :class:`~torchrl.checkpoint.RunCheckpointer` into
 ``<run>/resume/``: each is staged under a hidden name and renamed into place, the two newest
-are kept, so a kill at any moment leaves the previous one intact.
+are kept, so a kill at any moment leaves the previous one intact. A run that finishes deletes
+them once its ``summary.json`` is written (:func:`discard_resume_points`).
 """
 
 from __future__ import annotations
@@ -102,6 +103,13 @@ def require_resume_point(run_dir: Path) -> int:
                          "it was stopped before its first checkpoint. Start it again with "
                          "--overwrite.")
     return iteration
+
+
+def discard_resume_points(run_dir: Path) -> None:
+    """Delete a finished run's resume points: it has nothing to resume, and each holds the
+    whole replay buffer (0.2 GB for the paper preset, 1.5 GB for 20000 frame-stacked
+    transitions)."""
+    shutil.rmtree(run_dir / RESUME_DIR, ignore_errors=True)
 
 
 def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: Any

@@ -36,6 +36,7 @@ from qexplore.envs.rewards import paper_score
 from qexplore.models import EGreedyPolicy, load_cnn, make_depth_qvalue_actor, make_qvalue_actor
 from qexplore.trainers.checkpoint import (
     SimulatorState,
+    discard_resume_points,
     make_checkpointer,
     require_resume_point,
     restore,
@@ -338,7 +339,8 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                 # The last resume point waits for the last round: nothing is left to resume.
                 _record(tester.finished(wait=iteration == iterations), tests, tester, logger)
                 state.update(iteration=iteration, wall_time_s=time.perf_counter() - start)
-                save(checkpointer, iteration, force=iteration == iterations or stop.requested)
+                if iteration < iterations:  # a finished run has nothing to resume
+                    save(checkpointer, iteration, force=stop.requested)
                 bar.update()
                 bar.set_postfix(loss=f"{loss_value:.3g}", eps=f"{exploration.eps.item():.2f}",
                                 test=f"{mean_score(tests[-1]):.0f}" if tests else "-")
@@ -359,6 +361,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                "wall_time_s": round(state["wall_time_s"], 1)}
     with atomic_path(run_dir / "summary.json") as partial:
         partial.write_text(json.dumps(summary, indent=2))
+    discard_resume_points(run_dir)  # only now: until summary.json, a crash leaves one to resume
     return summary
 
 
@@ -389,8 +392,11 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool, overwrite: b
                          "live in Ray actors and cannot be restored exactly; runs with "
                          "collector.backend=local resume exactly. Start it again with "
                          "--overwrite.")
+    if resume and (run_dir / "summary.json").is_file():
+        raise ValueError(f"{run_dir} has finished its {config.collector.iterations} iterations "
+                         "already; there is nothing to resume.")
     start_iteration = require_resume_point(run_dir) if resume else 0
-    if start_iteration >= config.collector.iterations:
+    if start_iteration >= config.collector.iterations:  # older versions saved a final point
         raise ValueError(f"{run_dir} has finished its {config.collector.iterations} iterations "
                          "already; there is nothing to resume.")
     try:

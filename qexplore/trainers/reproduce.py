@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
 from qexplore.envs.worlds import resolve_world
-from qexplore.trainers.checkpoint import resume_iteration
+from qexplore.trainers.checkpoint import discard_resume_points, resume_iteration
 from qexplore.trainers.config import TrainConfig, load_config
 from qexplore.trainers.report import PAPER, read_tests, write_results
 
@@ -178,6 +178,7 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
         if overwrite and job.run_dir.exists():
             shutil.rmtree(job.run_dir)
         if (job.run_dir / "summary.json").is_file():
+            discard_resume_points(job.run_dir)  # left by older versions: nothing to resume
             continue  # finished earlier: reused
         if job.run_dir.exists() and resume_iteration(job.run_dir) == 0:
             shutil.rmtree(job.run_dir)  # stopped before its first resume point: nothing to keep

@@ -26,9 +26,13 @@ def test_reproduce_writes_both_worlds_and_reuses_finished_runs(tmp_path, capsys)
         assert "| paper (Fig. 6) |" in (run / "results.md").read_text()
     for figure in ("paper_fig4_loss.png", "paper_fig5_qvalues.png", "paper_fig6_scores.png"):
         assert (out / figure).stat().st_size > 0
+    assert not (out / "straight_seed0" / "resume").exists()  # finished: nothing to resume
     finished = (out / "straight_seed0" / "summary.json").stat().st_mtime_ns
+    left = out / "circular_seed0" / "resume" / "checkpoint-000000000040"  # an older version's
+    left.mkdir(parents=True)
     assert main(["reproduce", "--out", str(out), "--quiet", *TINY]) == 0  # reuses both runs
     assert (out / "straight_seed0" / "summary.json").stat().st_mtime_ns == finished
+    assert not left.parent.exists()  # a reused finished run loses the resume points left in it
 
 
 def test_best_checkpoint_is_the_latest_of_the_best_test_rounds(tmp_path):

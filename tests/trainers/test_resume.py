@@ -114,6 +114,7 @@ def test_resume_refuses_folders_without_a_resume_point_or_finished(config, unint
                                                                    tmp_path):
     with pytest.raises(ValueError, match="no complete resume point"):
         dqn.train(config, tmp_path / "empty", progress=False, resume=True)
+    assert not (uninterrupted / "resume").exists()  # deleted when the run finished
     with pytest.raises(ValueError, match="finished its 60 iterations"):
         dqn.train(config, uninterrupted, progress=False, resume=True)
 
