@@ -106,9 +106,11 @@ def require_resume_point(run_dir: Path) -> int:
 
 
 def discard_resume_points(run_dir: Path) -> None:
-    """Delete a finished run's resume points: it has nothing to resume, and each holds the
-    whole replay buffer (0.2 GB for the paper preset, 1.5 GB for 20000 frame-stacked
-    transitions)."""
+    """Delete a finished run's resume points.
+
+    A finished run has nothing to resume, and each point holds the whole replay buffer (0.2 GB
+    for the paper preset, 1.5 GB for 20000 frame-stacked transitions).
+    """
     shutil.rmtree(run_dir / RESUME_DIR, ignore_errors=True)
 
 

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 from tensordict import TensorDictBase
-from torchrl.checkpoint import StopOnSignal
+from torchrl.checkpoint import RunCheckpointer, StopOnSignal
 from torchrl.data import TensorDictReplayBuffer
 from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
 from torchrl.modules import EGreedyModule, QValueActor
@@ -193,8 +193,11 @@ def make_test_env(config: TrainConfig, noisy: bool = False) -> CorridorPipeline:
 
 
 def make_test_envs(config: TrainConfig) -> dict[str, CorridorPipeline]:
-    """The envs of a run's test rounds by name: ``test``, and ``test_noisy`` with
-    ``eval.noisy_too`` (the names under which resume points save their simulators)."""
+    """The envs of a run's test rounds by name.
+
+    ``test``, and ``test_noisy`` with ``eval.noisy_too``: the names under which resume points
+    save their simulators.
+    """
     envs = {"test": make_test_env(config)}
     if config.eval.noisy_too:
         # Building an env draws from torch's global generator (the CNN's layers are
@@ -339,8 +342,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                 # The last resume point waits for the last round: nothing is left to resume.
                 _record(tester.finished(wait=iteration == iterations), tests, tester, logger)
                 state.update(iteration=iteration, wall_time_s=time.perf_counter() - start)
-                if iteration < iterations:  # a finished run has nothing to resume
-                    save(checkpointer, iteration, force=stop.requested)
+                _save_resume_point(checkpointer, iteration, iterations, stop.requested)
                 bar.update()
                 bar.set_postfix(loss=f"{loss_value:.3g}", eps=f"{exploration.eps.item():.2f}",
                                 test=f"{mean_score(tests[-1]):.0f}" if tests else "-")
@@ -411,6 +413,17 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool, overwrite: b
     if not resume:
         dump_config(config, run_dir / "config.yaml")
     return start_iteration
+
+
+def _save_resume_point(checkpointer: RunCheckpointer, iteration: int, iterations: int,
+                       stop_requested: bool) -> None:
+    """Write a resume point when one is due or a stop was asked for.
+
+    None at the last iteration: a finished run has nothing to resume
+    (:func:`~qexplore.trainers.checkpoint.discard_resume_points`).
+    """
+    if iteration < iterations:
+        save(checkpointer, iteration, force=stop_requested)
 
 
 def _iteration(config: TrainConfig, data: TensorDictBase, buffer: TensorDictReplayBuffer,

@@ -251,10 +251,10 @@ class BackgroundTests:
 
 def make_tester(config: TrainConfig, run_dir: Path, actor: QValueActor,
                 envs: dict[str, CorridorPipeline]) -> InProcessTests | BackgroundTests:
-    """The test rounds of a run as ``eval.background`` asks; ``envs`` are the trainer's test
-    envs (:func:`qexplore.trainers.dqn.make_test_envs`).
+    """The test rounds of a run as ``eval.background`` asks.
 
-    A worker starts from where they stand now, with this process's number of threads.
+    ``envs`` are the trainer's test envs (:func:`qexplore.trainers.dqn.make_test_envs`); a
+    worker starts from where they stand now, with this process's number of threads.
     """
     if config.eval.background:
         return BackgroundTests(config, run_dir, _states(envs), torch.get_num_threads())
