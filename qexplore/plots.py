@@ -2,7 +2,8 @@
 
 - ``fig4_loss.png``: batch loss per iteration, raw and smoothed (Fig. 4);
 - ``fig5_qvalues.png``: mean Q-value of the fixed test set per command at each checkpoint (Fig. 5);
-- ``fig6_scores.png``: mean score of the greedy test episodes (Fig. 6);
+- ``fig6_scores.png``: mean score of the greedy test episodes (Fig. 6), and of the clean and
+  the noisy ones apart for runs tested on both (``eval.noisy_too``);
 - ``trajectories.png``: the last test episodes' paths on the top-down map, collisions marked.
 """
 
@@ -76,8 +77,14 @@ def plot_run(run_dir: str | Path, world: str) -> list[Path]:
 
     s, score = read_scalar(run_dir, "test_score")
     fig, ax = plt.subplots(figsize=(6, 3.6), constrained_layout=True)
-    ax.plot(s, score, marker="o")
+    ax.plot(s, score, marker="o", label="all test episodes")
+    for depth in ("clean", "noisy"):  # logged by runs tested on both (eval.noisy_too)
+        s_depth, score_depth = read_scalar(run_dir, f"test_score_{depth}")
+        if len(s_depth):
+            ax.plot(s_depth, score_depth, marker=".", linestyle="--", label=f"{depth} depth")
     ax.set(xlabel="iteration", ylabel="mean test score", title=f"Fig. 6: test score, {world}")
+    if len(ax.get_lines()) > 1:
+        ax.legend()
     written.append(_save(fig, run_dir / "fig6_scores.png", plt))
 
     tests = json.loads((run_dir / "tests.json").read_text()) if \

@@ -257,7 +257,7 @@ def test_noise_in_a_share_of_episodes_resumes_and_compares_as_every_episode(tmp_
                                                                   (False, 0.5)]
 
 
-def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path):
+def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, monkeypatch):
     import json
 
     from qexplore.trainers.dqn import make_test_envs, mean_score
@@ -291,3 +291,13 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path):
     rows = (runs[True] / "scalars/test_score_noisy.csv").read_text().splitlines()
     assert [row.split(",")[0] for row in rows] == ["30", "60"]
     assert not (runs[False] / "scalars/test_score_noisy.csv").exists()
+    # Fig. 6 draws the clean and the noisy episodes' scores beside their mean.
+    from qexplore import plots
+
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path, plt: figures.append(fig) or path)
+    for noisy_too in (False, True):
+        plots.plot_run(runs[noisy_too], "straight")
+    fig6 = [f for f in figures if f.axes[0].get_title().startswith("Fig. 6")]
+    assert [[line.get_label() for line in f.axes[0].get_lines()] for f in fig6] == [
+        ["all test episodes"], ["all test episodes", "clean depth", "noisy depth"]]
