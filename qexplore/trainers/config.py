@@ -397,10 +397,10 @@ class EvalSection:
             and Q-network (about 0.5 GB); ``qexplore reproduce`` turns it on.
         noisy_too: Drive each test round's episodes twice, on clean depth and with
             ``DepthNoise`` at its default strength (a second test env seeded like the first:
-            every validation network once per round in both). The round's score, which ``compare --checkpoint
-            best`` selects on, is then the mean of both, so the weights chosen are those that
-            drive well with the noise the comparison also tests. Only for runs trained on
-            clean depth (``env.noise=false``).
+            every validation network once per round in both). The round's score, which
+            ``compare --checkpoint best`` selects on, is then the mean of both, so the weights
+            chosen are those that drive well with the noise the comparison also tests. Only
+            for runs trained on clean depth (``env.noise=false``).
     """
 
     checkpoint_interval: int = 300

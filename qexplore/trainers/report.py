@@ -153,7 +153,10 @@ def write_results(run_dir: str | Path, video_steps: int = 300) -> tuple[Path, li
               "| iteration | mean score | steps per episode | ends |", "|---:|---:|---|---|"]
     for test in read_tests(run_dir):
         episodes = test["episodes"]
-        lines.append(f"| {test['iteration']} | {mean_score(test):.1f} | "
+        score = f"{mean_score(test):.1f}"
+        if any(e.get("noisy") for e in episodes):  # eval.noisy_too: the clean ones come first
+            score += f" (clean {mean_score(test, False):.1f}, noisy {mean_score(test, True):.1f})"
+        lines.append(f"| {test['iteration']} | {score} | "
                      f"{', '.join(str(e['steps']) for e in episodes)} | "
                      f"{', '.join(ENDS[e['cause']] for e in episodes)} |")
     try:

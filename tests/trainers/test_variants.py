@@ -261,6 +261,7 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
     import json
 
     from qexplore.trainers.dqn import make_test_envs, mean_score
+    from qexplore.trainers.report import write_results
     from tests.trainers.test_resume import RESUMABLE
 
     clean_training = [o for o in RESUMABLE if o != "env.noise=true"]
@@ -301,3 +302,8 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
     fig6 = [f for f in figures if f.axes[0].get_title().startswith("Fig. 6")]
     assert [[line.get_label() for line in f.axes[0].get_lines()] for f in fig6] == [
         ["all test episodes"], ["all test episodes", "clean depth", "noisy depth"]]
+    monkeypatch.setattr(plots, "write_video", lambda *args, **kwargs: None)
+    results = write_results(runs[True], video_steps=5)[0].read_text()
+    last = both[-1]
+    assert (f"| 60 | {mean_score(last):.1f} (clean {mean_score(last, False):.1f}, noisy "
+            f"{mean_score(last, True):.1f}) |") in results
