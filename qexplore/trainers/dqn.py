@@ -339,7 +339,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                     _checkpoint(actor, test_states.to(device), iteration, run_dir, logger)
                 if test_now:
                     tester.submit(iteration)
-                # The last resume point waits for the last round: nothing is left to resume.
+                # The last iteration waits for the last round: tests.json holds every round.
                 _record(tester.finished(wait=iteration == iterations), tests, tester, logger)
                 state.update(iteration=iteration, wall_time_s=time.perf_counter() - start)
                 _save_resume_point(checkpointer, iteration, iterations, stop.requested)
