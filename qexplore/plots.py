@@ -171,8 +171,10 @@ def plot_trajectories(test: dict, world: str, path: Path) -> Path:
     for i, episode in enumerate(episodes):
         poses = np.asarray(episode["path"])
         rows, cols = renderer.to_pixels(poses[:, 0], poses[:, 1])
-        ax.plot(cols, rows, linewidth=1.5, label=f"episode {i + 1}: {episode['steps']} steps, "
-                                                 f"score {episode['score']:.0f}")
+        noisy = " (noisy depth)" if episode.get("noisy") else ""  # eval.noisy_too
+        ax.plot(cols, rows, linewidth=1.5, linestyle="--" if noisy else "-",
+                label=f"episode {i + 1}{noisy}: {episode['steps']} steps, "
+                      f"score {episode['score']:.0f}")
         if episode["cause"] != 0:
             ax.plot(cols[-1], rows[-1], "rx", markersize=10, markeredgewidth=2)
     ax.set_axis_off()

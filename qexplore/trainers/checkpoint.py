@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import warnings
 import zlib
 from collections.abc import Collection
 from pathlib import Path
@@ -38,8 +39,8 @@ from qexplore._atomic import atomic_path
 from qexplore.trainers.envs import CorridorPipeline
 
 RESUME_DIR = "resume"
-#: The scalars logged with each test round.
-TEST_SCALARS = ("test_score", "rss_mb_tests")
+#: The scalars logged with each test round (clean and noisy: ``eval.noisy_too``).
+TEST_SCALARS = ("test_score", "test_score_clean", "test_score_noisy", "rss_mb_tests")
 
 
 class SimulatorState:
@@ -111,7 +112,14 @@ def discard_resume_points(run_dir: Path) -> None:
     A finished run has nothing to resume, and each point holds the whole replay buffer (0.2 GB
     for the paper preset, 1.5 GB for 20000 frame-stacked transitions).
     """
-    shutil.rmtree(run_dir / RESUME_DIR, ignore_errors=True)
+    try:
+        shutil.rmtree(run_dir / RESUME_DIR)
+    except FileNotFoundError:
+        pass
+    except OSError as err:  # the run is finished all the same: say what is left, not fail
+        warnings.warn(f"Could not delete the finished run's resume points in "
+                      f"{run_dir / RESUME_DIR} ({err}); nothing needs them, delete them by hand "
+                      "to free the space.", stacklevel=2)
 
 
 def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: Any

@@ -394,11 +394,10 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool, overwrite: b
                          "live in Ray actors and cannot be restored exactly; runs with "
                          "collector.backend=local resume exactly. Start it again with "
                          "--overwrite.")
-    if resume and (run_dir / "summary.json").is_file():
-        raise ValueError(f"{run_dir} has finished its {config.collector.iterations} iterations "
-                         "already; there is nothing to resume.")
-    start_iteration = require_resume_point(run_dir) if resume else 0
-    if start_iteration >= config.collector.iterations:  # older versions saved a final point
+    # A finished run has a summary.json (and, from older versions, a resume point at its end).
+    finished = resume and (run_dir / "summary.json").is_file()
+    start_iteration = require_resume_point(run_dir) if resume and not finished else 0
+    if finished or start_iteration >= config.collector.iterations:
         raise ValueError(f"{run_dir} has finished its {config.collector.iterations} iterations "
                          "already; there is nothing to resume.")
     try:

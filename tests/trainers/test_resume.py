@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 
 import pytest
 import torch
@@ -125,6 +126,31 @@ def test_truncate_scalars_drops_rows_after_the_resume_point_and_cut_rows(tmp_pat
     path.write_text("1,0.5\n2,0.4\n3,0.3\n4,0.")
     truncate_scalars(tmp_path, 2)
     assert path.read_text() == "1,0.5\n2,0.4\n"
+    # A round still testing at the resume point is tested again: each of its scores goes.
+    for name in ("test_score", "test_score_clean", "test_score_noisy", "loss"):
+        (tmp_path / "scalars" / f"{name}.csv").write_text("1,5\n2,6\n")
+    truncate_scalars(tmp_path, 2, retested=[2])
+    assert [(tmp_path / "scalars" / f"{name}.csv").read_text() for name in (
+        "test_score", "test_score_clean", "test_score_noisy", "loss")] == ["1,5\n"] * 3 + [
+        "1,5\n2,6\n"]
+
+
+def test_a_resume_point_that_cannot_be_deleted_is_a_warning_not_a_failure(tmp_path,
+                                                                            monkeypatch):
+    (tmp_path / "resume" / "checkpoint-000000000040").mkdir(parents=True)
+
+    def refuse(path):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(checkpoint_module.shutil, "rmtree", refuse)
+    with pytest.warns(UserWarning, match="Could not delete the finished run's resume points"):
+        checkpoint_module.discard_resume_points(tmp_path)
+    monkeypatch.undo()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        checkpoint_module.discard_resume_points(tmp_path)
+        assert not (tmp_path / "resume").exists()
+        checkpoint_module.discard_resume_points(tmp_path)  # none left: nothing to say
 
 
 def _train_command(runs, *extra):

@@ -270,7 +270,7 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
         config, _ = load_config("paper", [*clean_training, f"eval.noisy_too={noisy_too}"])
         runs[noisy_too] = tmp_path / f"noisy_too_{noisy_too}"
         train(config, runs[noisy_too], progress=False)
-    # The noisy env starts where the clean one does, and sees other depth there.
+    # Fresh, the noisy env starts where the clean one does, and sees other depth there.
     envs = make_test_envs(config)
     clean, noisy = (envs[name].reset() for name in ("test", "test_noisy"))
     assert torch.equal(clean["pose"], noisy["pose"])
