@@ -149,9 +149,15 @@ def write_results(run_dir: str | Path, video_steps: int = 300) -> tuple[Path, li
         stat, value, meaning = PAPER[world]
         cells = [f"{value:g}: {meaning}" if stat == s else "" for s in ("final", "best")]
         lines.append(f"| paper (Fig. 6) | {cells[0]} | {cells[1]} |")
+    tests = read_tests(run_dir)
+    if any(e.get("noisy") for e in tests[-1]["episodes"]):
+        clean = [mean_score(t, noisy=False) for t in tests]
+        lines += ["", f"Tested on clean and noisy depth (`eval.noisy_too`): the scores above are "
+                  f"the mean of both; the clean episodes alone score {clean[-1]:.1f} in the "
+                  f"final round and {max(clean):.1f} at best."]
     lines += ["", "Test rounds (greedy episodes from jittered starts):", "",
               "| iteration | mean score | steps per episode | ends |", "|---:|---:|---|---|"]
-    for test in read_tests(run_dir):
+    for test in tests:
         episodes = test["episodes"]
         score = f"{mean_score(test):.1f}"
         if any(e.get("noisy") for e in episodes):  # eval.noisy_too: the clean ones come first

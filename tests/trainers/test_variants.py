@@ -307,3 +307,5 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
     last = both[-1]
     assert (f"| 60 | {mean_score(last):.1f} (clean {mean_score(last, False):.1f}, noisy "
             f"{mean_score(last, True):.1f}) |") in results
+    assert (f"the clean episodes alone score {mean_score(last, False):.1f} in the final round "
+            f"and {max(mean_score(t, False) for t in both):.1f} at best") in results
