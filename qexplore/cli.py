@@ -262,7 +262,10 @@ def _finish(run_dir: Path, summary: dict[str, Any]) -> int:
     """Print a finished run's summary; write its figures, ``results.md`` and video."""
     from qexplore.trainers.report import write_results
 
-    print(f"{run_dir}: final test score {summary['final_test_score']:.1f}, best "
+    depths = (f" (clean {summary['final_test_score_clean']:.1f}, noisy "
+              f"{summary['final_test_score_noisy']:.1f})"
+              if "final_test_score_noisy" in summary else "")  # eval.noisy_too
+    print(f"{run_dir}: final test score {summary['final_test_score']:.1f}{depths}, best "
           f"{summary['best_test_score']:.1f}, {summary['iterations']} iterations in "
           f"{summary['wall_time_s']:.0f} s")
     results, figures = write_results(run_dir)

@@ -360,7 +360,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     summary = {"preset": preset, "world": config.env.world, "seed": config.seed,
                "iterations": iterations, "final_test_score": mean_score(tests[-1]),
                "best_test_score": max(map(mean_score, tests)),
-               "wall_time_s": round(state["wall_time_s"], 1)}
+               "wall_time_s": round(state["wall_time_s"], 1), **_final_by_depth(tests[-1])}
     with atomic_path(run_dir / "summary.json") as partial:
         partial.write_text(json.dumps(summary, indent=2))
     discard_resume_points(run_dir)  # only now: until summary.json, a crash leaves one to resume
@@ -478,6 +478,14 @@ def run_test_round(actor: QValueActor, test_envs: dict[str, TransformedEnv],
         {"score": e.score, "steps": e.steps, "cause": e.cause, "world": e.world,
          "reward_sum": round(e.reward_sum, 3), "noisy": noisy, "path": e.path.round(3).tolist()}
         for noisy, e in driven]}
+
+
+def _final_by_depth(test: dict[str, Any]) -> dict[str, float]:
+    """The last round's clean and noisy mean scores, for a run tested on both (else none)."""
+    if not any(episode["noisy"] for episode in test["episodes"]):
+        return {}
+    return {f"final_test_score_{depth}": mean_score(test, depth == "noisy")
+            for depth in ("clean", "noisy")}
 
 
 def check_device(device: str) -> None:

@@ -289,6 +289,10 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
         assert round_both["episodes"][:2] == round_plain["episodes"]
         assert mean_score(round_both) == pytest.approx(
             (mean_score(round_both, noisy=False) + mean_score(round_both, noisy=True)) / 2)
+    summaries = [json.loads((runs[k] / "summary.json").read_text()) for k in (False, True)]
+    assert "final_test_score_noisy" not in summaries[0]
+    assert [summaries[1][f"final_test_score_{d}"] for d in ("clean", "noisy")] == [
+        mean_score(both[-1], noisy=False), mean_score(both[-1], noisy=True)]
     rows = (runs[True] / "scalars/test_score_noisy.csv").read_text().splitlines()
     assert [row.split(",")[0] for row in rows] == ["30", "60"]
     assert not (runs[False] / "scalars/test_score_noisy.csv").exists()
