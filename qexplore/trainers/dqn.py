@@ -192,11 +192,15 @@ def make_test_env(config: TrainConfig, noisy: bool = False) -> CorridorPipeline:
                     model=config.model, test_networks=e.test_episodes)
 
 
+#: The name of the noisy test env of ``eval.noisy_too`` (resume points save envs by name).
+NOISY_TEST_ENV = "test_noisy"
+
+
 def make_test_envs(config: TrainConfig) -> dict[str, CorridorPipeline]:
     """The envs of a run's test rounds by name.
 
-    ``test``, and ``test_noisy`` with ``eval.noisy_too``: the names under which resume points
-    save their simulators.
+    ``test``, and :data:`NOISY_TEST_ENV` with ``eval.noisy_too``: the names under which resume
+    points save their simulators.
     """
     envs = {"test": make_test_env(config)}
     if config.eval.noisy_too:
@@ -204,7 +208,7 @@ def make_test_envs(config: TrainConfig) -> dict[str, CorridorPipeline]:
         # initialised before its weights are loaded): fork it, so that the Q-network and
         # exploration draw what they would without eval.noisy_too and only the tests change.
         with torch.random.fork_rng(devices=[]):
-            envs["test_noisy"] = make_test_env(config, noisy=True)
+            envs[NOISY_TEST_ENV] = make_test_env(config, noisy=True)
     return envs
 
 
@@ -360,7 +364,8 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     summary = {"preset": preset, "world": config.env.world, "seed": config.seed,
                "iterations": iterations, "final_test_score": mean_score(tests[-1]),
                "best_test_score": max(map(mean_score, tests)),
-               "wall_time_s": round(state["wall_time_s"], 1), **_final_by_depth(tests[-1])}
+               "wall_time_s": round(state["wall_time_s"], 1),
+               **{f"final_test_score_{d}": s for d, s in depth_scores(tests[-1]).items()}}
     with atomic_path(run_dir / "summary.json") as partial:
         partial.write_text(json.dumps(summary, indent=2))
     discard_resume_points(run_dir)  # only now: until summary.json, a crash leaves one to resume
@@ -453,10 +458,8 @@ def _record(new_tests: list[dict[str, Any]], tests: list[dict[str, Any]],
     for test in new_tests:
         tests.append(test)
         logger.log_scalar("test_score", mean_score(test), step=test["iteration"])
-        if any(episode["noisy"] for episode in test["episodes"]):
-            for noisy in (False, True):
-                logger.log_scalar(f"test_score_{'noisy' if noisy else 'clean'}",
-                                  mean_score(test, noisy), step=test["iteration"])
+        for depth, score in depth_scores(test).items():
+            logger.log_scalar(f"test_score_{depth}", score, step=test["iteration"])
         if tester.worker_rss_mb is not None:
             logger.log_scalar("rss_mb_tests", tester.worker_rss_mb, step=test["iteration"])
 
@@ -473,19 +476,11 @@ def run_test_round(actor: QValueActor, test_envs: dict[str, TransformedEnv],
     driven = []
     for name, env in test_envs.items():
         episodes = run_episodes(actor, env, config.eval.test_episodes, config.eval.test_max_steps)
-        driven += [(name == "test_noisy", e) for e in episodes]
+        driven += [(name == NOISY_TEST_ENV, e) for e in episodes]
     return {"iteration": iteration, "episodes": [
         {"score": e.score, "steps": e.steps, "cause": e.cause, "world": e.world,
          "reward_sum": round(e.reward_sum, 3), "noisy": noisy, "path": e.path.round(3).tolist()}
         for noisy, e in driven]}
-
-
-def _final_by_depth(test: dict[str, Any]) -> dict[str, float]:
-    """The last round's clean and noisy mean scores, for a run tested on both (else none)."""
-    if not any(episode["noisy"] for episode in test["episodes"]):
-        return {}
-    return {f"final_test_score_{depth}": mean_score(test, depth == "noisy")
-            for depth in ("clean", "noisy")}
 
 
 def check_device(device: str) -> None:
@@ -515,6 +510,16 @@ def mean_score(test: dict[str, Any], noisy: bool | None = None) -> float:
     """
     return float(np.mean([episode["score"] for episode in test["episodes"]
                           if noisy is None or episode.get("noisy", False) == noisy]))
+
+
+def depth_scores(test: dict[str, Any]) -> dict[str, float]:
+    """The ``clean`` and ``noisy`` mean scores of a round tested on both depths.
+
+    Empty for a round tested on one depth (runs without ``eval.noisy_too``).
+    """
+    if not any(episode.get("noisy") for episode in test["episodes"]):
+        return {}
+    return {"clean": mean_score(test, noisy=False), "noisy": mean_score(test, noisy=True)}
 
 
 def find_checkpoint(run_or_checkpoint: str | Path) -> tuple[Path, Path]:

@@ -19,7 +19,7 @@ from qexplore._atomic import atomic_path
 from qexplore.envs.core import TerminationCause
 from qexplore.envs.rewards import paper_score
 from qexplore.envs.topdown import TopDownRenderer
-from qexplore.trainers.dqn import checkpoint_path, load_run, mean_score
+from qexplore.trainers.dqn import checkpoint_path, depth_scores, load_run, mean_score
 
 #: The paper's test scores (Fig. 6): which statistic, its value, and what it means.
 PAPER = {
@@ -150,7 +150,7 @@ def write_results(run_dir: str | Path, video_steps: int = 300) -> tuple[Path, li
         cells = [f"{value:g}: {meaning}" if stat == s else "" for s in ("final", "best")]
         lines.append(f"| paper (Fig. 6) | {cells[0]} | {cells[1]} |")
     tests = read_tests(run_dir)
-    if any(e.get("noisy") for e in tests[-1]["episodes"]):
+    if depth_scores(tests[-1]):
         clean = [mean_score(t, noisy=False) for t in tests]
         lines += ["", f"Tested on clean and noisy depth (`eval.noisy_too`): the scores above are "
                   f"the mean of both; the clean episodes alone score {clean[-1]:.1f} in the "
@@ -160,8 +160,8 @@ def write_results(run_dir: str | Path, video_steps: int = 300) -> tuple[Path, li
     for test in tests:
         episodes = test["episodes"]
         score = f"{mean_score(test):.1f}"
-        if any(e.get("noisy") for e in episodes):  # eval.noisy_too: the clean ones come first
-            score += f" (clean {mean_score(test, False):.1f}, noisy {mean_score(test, True):.1f})"
+        if depths := depth_scores(test):  # eval.noisy_too: the clean episodes come first
+            score += f" (clean {depths['clean']:.1f}, noisy {depths['noisy']:.1f})"
         lines.append(f"| {test['iteration']} | {score} | "
                      f"{', '.join(str(e['steps']) for e in episodes)} | "
                      f"{', '.join(ENDS[e['cause']] for e in episodes)} |")

@@ -27,6 +27,7 @@ from typing import Any
 import torch
 from torchrl.modules import QValueActor
 
+from qexplore.trainers.checkpoint import SimulatorState
 from qexplore.trainers.config import TrainConfig
 from qexplore.trainers.envs import CorridorPipeline
 
@@ -51,23 +52,18 @@ def _serve(config: TrainConfig, run_dir: Path, env_state: dict[str, list[dict[st
     iteration = None
     try:
         envs = make_test_envs(config)
-        for name, env in envs.items():
-            env.load_sim_state(env_state[name])
+        SimulatorState(None, envs).load_state_dict(env_state)
         while (iteration := jobs.get()) is not None:
             actor = load_actor(checkpoint_path(run_dir, iteration), config, envs["test"])
             test = run_test_round(actor, envs, config, iteration)
-            results.put((iteration, test, _states(envs), resident_memory_mb()))
+            results.put((iteration, test, SimulatorState(None, envs).state_dict(),
+                         resident_memory_mb()))
     except Exception as err:  # the trainer raises it, with the worker's traceback
         results.put((None, (iteration, f"{type(err).__name__}: {err}"), traceback.format_exc(),
                      None))
     finally:
         for env in envs.values():
             env.close()
-
-
-def _states(envs: dict[str, CorridorPipeline]) -> dict[str, list[dict[str, Any]]]:
-    """Where each test env stands (``CorridorPipeline.sim_state()``), by name."""
-    return {name: env.sim_state() for name, env in envs.items()}
 
 
 class InProcessTests:
@@ -257,5 +253,6 @@ def make_tester(config: TrainConfig, run_dir: Path, actor: QValueActor,
     worker starts from where they stand now, with this process's number of threads.
     """
     if config.eval.background:
-        return BackgroundTests(config, run_dir, _states(envs), torch.get_num_threads())
+        return BackgroundTests(config, run_dir, SimulatorState(None, envs).state_dict(),
+                               torch.get_num_threads())
     return InProcessTests(actor, envs, config)
