@@ -340,6 +340,30 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_validate(args: argparse.Namespace) -> int:
+    """Drive finished runs' test-round checkpoints again and print each round's scores."""
+    from qexplore.trainers.dqn import depth_scores, mean_score
+    from qexplore.trainers.report import read_tests
+    from qexplore.trainers.validate import VALIDATION_FILE, validate
+
+    validated = validate(args.runs, args.episodes, args.rounds, args.noisy_too, args.max_steps,
+                         args.workers, progress=not args.quiet)
+    for run, rounds in validated.items():
+        tested = {t["iteration"]: mean_score(t) for t in read_tests(run)}
+        best = max(rounds, key=lambda r: (mean_score(r), r["iteration"]))["iteration"]
+        print(f"\n{run / VALIDATION_FILE}\n| iteration | test round | validation | clean | noisy "
+              "| reached the cap |\n|---:|---:|---:|---:|---:|---:|")
+        for r in rounds:
+            depths = depth_scores(r)
+            capped = sum(e["cause"] == 0 for e in r["episodes"])
+            mark = " (best)" if r["iteration"] == best else ""
+            print(f"| {r['iteration']}{mark} | {tested.get(r['iteration'], float('nan')):.0f} | "
+                  f"{mean_score(r):.0f} | {depths.get('clean', mean_score(r)):.0f} | "
+                  f"{depths.get('noisy', float('nan')):.0f} | {capped} of {len(r['episodes'])} |")
+    print("\nqexplore compare --checkpoint validated evaluates each run's best validated round.")
+    return 0
+
+
 def cmd_play(args: argparse.Namespace) -> int:
     """Drive one greedy episode and write depth + top-down frames as a GIF or MP4."""
     from qexplore.plots import check_video_path, write_video
@@ -481,13 +505,31 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--episodes", type=_positive, default=2, help="episodes per policy and world")
     cp.add_argument("--max-steps", type=_positive, default=1000, help="step cap per episode")
     cp.add_argument("--workers", type=_positive, default=1, help="processes at a time")
-    cp.add_argument("--checkpoint", default="final", metavar="{final,best,best:K}",
+    cp.add_argument("--checkpoint", default="final",
+                    metavar="{final,best,best:K,validated,validated:K}",
                     help="each run's newest checkpoint, its best test round's, or its K best "
-                    "rounds' together, acting on their mean Q-values (procedural runs test on "
+                    "rounds' together, acting on their mean Q-values; validated ranks the "
+                    "rounds of `qexplore validate` (procedural runs test and validate on "
                     "validation networks, never on the held-out ones)")
     cp.add_argument("--out", default="runs/compare", help="output folder")
     cp.add_argument("--quiet", action="store_true", help="no progress bars")
     cp.set_defaults(func=cmd_compare)
+
+    va = sub.add_parser("validate", help="drive finished runs' test-round checkpoints again on "
+                        "more validation episodes, to choose their weights (validation.json)")
+    va.add_argument("runs", nargs="+", metavar="RUN", help="finished run folders")
+    va.add_argument("--episodes", type=_positive, default=20, help="episodes per round and "
+                    "depth (procedural runs: the first N validation networks, never held out)")
+    va.add_argument("--rounds", type=_positive, metavar="K",
+                    help="only each run's K best test rounds (default: all)")
+    va.add_argument("--noisy-too", action=argparse.BooleanOptionalAction, default=None,
+                    help="also drive every round with DepthNoise; default: as the run's "
+                    "eval.noisy_too")
+    va.add_argument("--max-steps", type=_positive, help="step cap per episode (default: the "
+                    "run's eval.test_max_steps)")
+    va.add_argument("--workers", type=_positive, default=1, help="processes at a time")
+    va.add_argument("--quiet", action="store_true", help="no progress bar")
+    va.set_defaults(func=cmd_validate)
 
     pl = sub.add_parser("play", help="GIF or MP4 of a run or checkpoint driving")
     pl.add_argument("run", metavar="RUN_OR_CHECKPOINT",

@@ -27,10 +27,10 @@ import json
 import multiprocessing
 import re
 import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import torch
@@ -46,23 +46,25 @@ from qexplore.trainers.reproduce import Job, refuse_other_config, train_jobs
 #: Side of the floor cells counted for coverage, in metres.
 COVERAGE_CELL = 0.5
 NOISE_MODES = ("clean", "noisy", "both")
+T = TypeVar("T")
 
 
 #: Which checkpoints of a run are evaluated: its newest, that of its best test round, or those
-#: of its K best test rounds as one ensemble (mean Q-values).
-CHECKPOINTS = ("final", "best", "best:K")
+#: of its K best test rounds as one ensemble (mean Q-values); ``validated`` ranks the rounds
+#: by ``qexplore validate``'s ``validation.json`` instead of ``tests.json``.
+CHECKPOINTS = ("final", "best", "best:K", "validated", "validated:K")
 
 
 def checkpoint_count(choice: str) -> int:
     """How many checkpoints a :data:`CHECKPOINTS` choice evaluates together.
 
     Raises:
-        ValueError: For anything but ``final``, ``best`` or ``best:K`` with K >= 1.
+        ValueError: For anything but ``final``, ``best[:K]`` or ``validated[:K]``, K >= 1.
     """
-    if choice in ("final", "best"):
+    if choice in ("final", "best", "validated"):
         return 1
     kind, _, count = choice.partition(":")
-    if kind != "best" or not count.isdigit() or int(count) < 1:
+    if kind not in ("best", "validated") or not count.isdigit() or int(count) < 1:
         raise ValueError(f"checkpoint must be one of {list(CHECKPOINTS)} (K >= 1 test rounds), "
                          f"got {choice!r}.")
     return int(count)
@@ -74,9 +76,11 @@ class Policy:
 
     ``checkpoint="best"`` takes the weights of the run's best test round
     (:func:`~qexplore.trainers.report.best_checkpoints`), ``"best:K"`` those of its K best
-    rounds, driving on their mean Q-values. A run trained on procedural
-    corridors tests on validation networks, so choosing among its checkpoints never looks at
-    the held-out networks it is compared on; a run trained in one world tests in that world.
+    rounds, driving on their mean Q-values; ``"validated"`` and ``"validated:K"`` rank the
+    rounds by their scores in ``validation.json`` (:mod:`qexplore.trainers.validate`). A run
+    trained on procedural corridors tests (and validates) on validation networks, so choosing
+    among its checkpoints never looks at the held-out networks it is compared on; a run
+    trained in one world tests in that world.
     """
 
     label: str
@@ -91,11 +95,14 @@ class Policy:
         """The checkpoint files evaluated (together, when more than one)."""
         from qexplore.trainers.dqn import find_checkpoint
         from qexplore.trainers.report import best_checkpoints
+        from qexplore.trainers.validate import validated_rounds
 
         if self.checkpoint == "final":
             return (find_checkpoint(self.run_dir)[0],)
+        rounds = (validated_rounds(self.run_dir) if self.checkpoint.startswith("validated")
+                  else None)
         return tuple(path for path, _, _ in
-                     best_checkpoints(self.run_dir, checkpoint_count(self.checkpoint)))
+                     best_checkpoints(self.run_dir, checkpoint_count(self.checkpoint), rounds))
 
 
 @dataclass(frozen=True)
@@ -318,15 +325,33 @@ def _one_torch_thread() -> None:
     torch.set_num_threads(1)
 
 
-def _in_this_process(tasks: list[tuple[Any, ...]]) -> Iterator[list[EpisodeResult]]:
-    """Drive ``tasks`` here, with one torch thread as in the workers (the same episodes)."""
+def _in_this_process(function: Callable[..., T], tasks: list[tuple[Any, ...]]) -> Iterator[T]:
+    """Run ``tasks`` here, with one torch thread as in the workers (the same episodes)."""
     threads = torch.get_num_threads()
     _one_torch_thread()
     try:
         for task in tasks:
-            yield _evaluate_one(*task)
+            yield function(*task)
     finally:
         torch.set_num_threads(threads)
+
+
+@contextlib.contextmanager
+def task_results(function: Callable[..., T], tasks: list[tuple[Any, ...]], workers: int
+                 ) -> Iterator[Iterable[T]]:
+    """``function(*task)`` of each task, in task order, as each is done.
+
+    In this process for one worker or one task (no process start-up), else in a pool of
+    ``workers`` fresh processes; both with one torch thread, so the results are the same.
+    ``function`` must be importable by name (the pool spawns its processes).
+    """
+    if workers <= 1 or len(tasks) <= 1:
+        yield _in_this_process(function, tasks)
+        return
+    context = multiprocessing.get_context("spawn")  # PyBullet clients are not forked
+    with concurrent.futures.ProcessPoolExecutor(
+            min(workers, len(tasks)), mp_context=context, initializer=_one_torch_thread) as pool:
+        yield pool.map(function, *zip(*tasks, strict=True))
 
 
 def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str, noisy: bool,
@@ -379,22 +404,12 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
     tasks = [(p, checkpoint, world, group, noisy, episodes, max_steps, seed, jitter, cache_dir)
              for p, checkpoint in zip(policies, checkpoints, strict=True)
              for group, worlds in groups.items() for world in worlds for noisy in modes]
-    # Cached episodes are read here; only the others are driven, in this process for one
-    # worker (no process start-up) or in a pool of fresh processes.
+    # Cached episodes are read here; only the others are driven (see task_results).
     per_task = [_cached(*task) for task in tasks]
     to_drive = [i for i, done in enumerate(per_task) if done is None]
     bar = tqdm(total=len(tasks), initial=len(tasks) - len(to_drive), unit="world",
                desc="compare", disable=not progress)
-    driving = [tasks[i] for i in to_drive]
-    with contextlib.ExitStack() as stack:
-        driven: Iterable[list[EpisodeResult]]
-        if workers <= 1 or len(driving) <= 1:
-            driven = _in_this_process(driving)
-        else:
-            context = multiprocessing.get_context("spawn")  # PyBullet clients are not forked
-            pool = stack.enter_context(concurrent.futures.ProcessPoolExecutor(
-                min(workers, len(driving)), mp_context=context, initializer=_one_torch_thread))
-            driven = pool.map(_evaluate_one, *zip(*driving, strict=True))
+    with task_results(_evaluate_one, [tasks[i] for i in to_drive], workers) as driven:
         for i, done in zip(to_drive, driven, strict=True):
             per_task[i] = done
             bar.update()

@@ -36,17 +36,24 @@ def read_tests(run_dir: Path) -> list[dict[str, Any]]:
     return json.loads(path.read_text()) if path.is_file() else []
 
 
-def best_checkpoints(run_dir: str | Path, count: int = 1) -> list[tuple[Path, int, float]]:
+def best_checkpoints(run_dir: str | Path, count: int = 1,
+                     rounds: list[dict[str, Any]] | None = None
+                     ) -> list[tuple[Path, int, float]]:
     """The checkpoints of the ``count`` best test rounds, best first, with iteration and score.
 
     Of equal scores the later round ranks first.
+
+    Args:
+        run_dir: The run folder.
+        count: How many rounds.
+        rounds: The rounds to rank, as in ``tests.json`` (default: the run's ``tests.json``).
 
     Raises:
         ValueError: If the run has fewer test rounds than ``count`` or a chosen round's
             checkpoint is missing.
     """
     run_dir = Path(run_dir)
-    tests = read_tests(run_dir)
+    tests = read_tests(run_dir) if rounds is None else rounds
     if not tests:
         raise ValueError(f"{run_dir} has no tests.json (the run has not finished).")
     if len(tests) < count:

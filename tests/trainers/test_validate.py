@@ -1,0 +1,126 @@
+"""``qexplore validate``: a finished run's test rounds driven again, to choose its weights."""
+
+import json
+import shutil
+
+import pytest
+
+from qexplore.cli import main
+from qexplore.envs.worlds import VALIDATION_SEED_START
+from qexplore.trainers import validate as validate_module
+from qexplore.trainers.compare import Policy
+from qexplore.trainers.config import load_config
+from qexplore.trainers.dqn import mean_score, train
+from qexplore.trainers.validate import VALIDATION_FILE, read_validation, validate
+from tests.trainers.test_reproduce import TINY
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A tiny run on procedural corridors with test rounds at iterations 20 and 40."""
+    config, _ = load_config("paper", [*TINY, "env.world=procedural"])
+    run = tmp_path_factory.mktemp("validate") / "proc_seed0"
+    train(config, run, progress=False)
+    return run
+
+
+@pytest.fixture
+def run(trained, tmp_path):
+    copy = tmp_path / trained.name
+    shutil.copytree(trained, copy)
+    return copy
+
+
+def test_every_round_drives_the_same_networks_from_the_same_starts(run):
+    rounds = validate([run], episodes=3, max_steps=15, progress=False)[run]
+    assert [r["iteration"] for r in rounds] == [20, 40]  # the test rounds of tests.json
+    networks = [f"procedural:{VALIDATION_SEED_START + k}" for k in range(3)]
+    starts = []
+    for r in rounds:
+        assert [e["world"] for e in r["episodes"]] == networks  # never a held-out one
+        assert [e["noisy"] for e in r["episodes"]] == [False] * 3  # as the run's eval.noisy_too
+        starts.append([e["path"][0] for e in r["episodes"]])
+    assert starts[0] == starts[1]  # fresh envs per round: each checkpoint gets the same starts
+    assert len(set(map(tuple, starts[0]))) == 3  # and the episodes' starts differ
+    settings, saved = read_validation(run)
+    assert (settings.episodes, settings.noisy_too, settings.max_steps) == (3, False, 15)
+    assert saved == rounds
+    # The training's own test rounds drove 2 episodes from the test env's running state.
+    tests = json.loads((run / "tests.json").read_text())
+    assert [len(t["episodes"]) for t in tests] == [2, 2]
+
+
+def test_validation_continues_where_it_stopped_and_refuses_other_settings(run, monkeypatch):
+    first = validate([run], episodes=2, rounds=1, max_steps=10, progress=False)[run]
+    assert len(first) == 1  # the shortlist: the best test round only
+    driven = []
+    real = validate_module._validate_round
+
+    def counting(run_dir, settings, iteration):
+        driven.append(iteration)
+        return real(run_dir, settings, iteration)
+
+    monkeypatch.setattr(validate_module, "_validate_round", counting)
+    both = validate([run], episodes=2, max_steps=10, progress=False)[run]
+    assert driven == [r["iteration"] for r in both if r["iteration"] != first[0]["iteration"]]
+    assert first[0] in both  # kept, not driven again
+    driven.clear()
+    validate([run], episodes=2, max_steps=10, progress=False)
+    assert driven == []
+    with pytest.raises(ValueError, match=rf"{VALIDATION_FILE} was driven with .*episodes=2.*"
+                       "move it away"):
+        validate([run], episodes=3, max_steps=10, progress=False)
+    (run / VALIDATION_FILE).write_text('{"settings": {"episodes": 2}')
+    with pytest.raises(ValueError, match="not a validation file qexplore wrote"):
+        validate([run], episodes=2, max_steps=10, progress=False)
+
+
+def test_noisy_too_and_workers_drive_the_same_rounds(run, tmp_path):
+    other = tmp_path / "other" / run.name
+    shutil.copytree(run, other)
+    here = validate([run], episodes=1, noisy_too=True, max_steps=12, progress=False)[run]
+    pooled = validate([other], episodes=1, noisy_too=True, max_steps=12, workers=2,
+                      progress=False)[other]
+    assert here == pooled
+    assert all([e["noisy"] for e in r["episodes"]] == [False, True] for r in here)
+
+
+def test_compare_validated_evaluates_the_best_validated_round(tmp_path):
+    run = tmp_path / "p_seed0"
+    (run / "checkpoints").mkdir(parents=True)
+    for iteration in (20, 40):
+        (run / "checkpoints" / f"iter_{iteration:06d}.pt").write_bytes(b"")
+    tests = [{"iteration": 20, "episodes": [{"score": 100.0}]},
+             {"iteration": 40, "episodes": [{"score": 5.0}]}]
+    (run / "tests.json").write_text(json.dumps(tests))
+    def names(choice):
+        return [path.name for path in Policy("p", 0, run, choice).checkpoint_paths()]
+
+    with pytest.raises(ValueError, match="no validated rounds.*qexplore validate"):
+        names("validated")
+    rounds = [{"iteration": 20, "episodes": [{"score": 50.0}, {"score": -40.0}]},
+              {"iteration": 40, "episodes": [{"score": 300.0}, {"score": 200.0}]}]
+    (run / VALIDATION_FILE).write_text(json.dumps({
+        "settings": {"episodes": 2, "noisy_too": False, "max_steps": 1000}, "rounds": rounds}))
+    assert names("best") == ["iter_000020.pt"]  # tests.json's ranking
+    assert names("validated") == ["iter_000040.pt"]  # validation.json's
+    assert names("validated:2") == ["iter_000040.pt", "iter_000020.pt"]
+    assert mean_score(rounds[1]) == 250.0
+    for wrong in ("validated:0", "valid"):
+        with pytest.raises(ValueError, match="checkpoint must be one of"):
+            Policy("p", 0, run, wrong)
+
+
+def test_the_command_prints_each_round_and_marks_the_best(run, capsys):
+    args = ["validate", str(run), "--episodes", "2", "--max-steps", "10", "--quiet"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    rounds = read_validation(run)[1]
+    best = max(rounds, key=lambda r: (mean_score(r), r["iteration"]))
+    assert f"| {best['iteration']} (best) | " in printed
+    assert printed.count("(best)") == 1 and "of 2 |" in printed
+    assert main(["validate", str(run), "--episodes", "3", "--max-steps", "10",
+                 "--quiet"]) == 2  # other settings than the file's: a clear error
+    assert "was driven with" in capsys.readouterr().err
+    assert main(["validate", str(run.parent / "missing"), "--quiet"]) == 2
+    assert "is not a run folder" in capsys.readouterr().err
