@@ -343,23 +343,23 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     """Drive finished runs' test-round checkpoints again and print each round's scores."""
     from qexplore.trainers.dqn import depth_scores, mean_score
-    from qexplore.trainers.report import read_tests
+    from qexplore.trainers.report import best_checkpoints, read_tests
     from qexplore.trainers.validate import VALIDATION_FILE, validate
 
     validated = validate(args.runs, args.episodes, args.rounds, args.noisy_too, args.max_steps,
                          args.workers, progress=not args.quiet)
     for run, rounds in validated.items():
         tested = {t["iteration"]: mean_score(t) for t in read_tests(run)}
-        best = max(rounds, key=lambda r: (mean_score(r), r["iteration"]))["iteration"]
+        best = best_checkpoints(run, 1, rounds)[0][1]  # what compare --checkpoint validated takes
         print(f"\n{run / VALIDATION_FILE}\n| iteration | test round | validation | clean | noisy "
               "| reached the cap |\n|---:|---:|---:|---:|---:|---:|")
         for r in rounds:
-            depths = depth_scores(r)
+            depths = {k: f"{v:.0f}" for k, v in depth_scores(r).items()}
             capped = sum(e["cause"] == 0 for e in r["episodes"])
             mark = " (best)" if r["iteration"] == best else ""
             print(f"| {r['iteration']}{mark} | {tested.get(r['iteration'], float('nan')):.0f} | "
-                  f"{mean_score(r):.0f} | {depths.get('clean', mean_score(r)):.0f} | "
-                  f"{depths.get('noisy', float('nan')):.0f} | {capped} of {len(r['episodes'])} |")
+                  f"{mean_score(r):.0f} | {depths.get('clean', '-')} | "
+                  f"{depths.get('noisy', '-')} | {capped} of {len(r['episodes'])} |")
     print("\nqexplore compare --checkpoint validated evaluates each run's best validated round.")
     return 0
 
@@ -519,7 +519,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "more validation episodes, to choose their weights (validation.json)")
     va.add_argument("runs", nargs="+", metavar="RUN", help="finished run folders")
     va.add_argument("--episodes", type=_positive, default=20, help="episodes per round and "
-                    "depth (procedural runs: the first N validation networks, never held out)")
+                    "depth (procedural runs: on validation networks, never held-out ones; a run "
+                    "trained in one world validates in it)")
     va.add_argument("--rounds", type=_positive, metavar="K",
                     help="only each run's K best test rounds (default: all)")
     va.add_argument("--noisy-too", action=argparse.BooleanOptionalAction, default=None,

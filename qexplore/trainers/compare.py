@@ -27,7 +27,7 @@ import json
 import multiprocessing
 import re
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, TypeVar
@@ -99,10 +99,15 @@ class Policy:
 
         if self.checkpoint == "final":
             return (find_checkpoint(self.run_dir)[0],)
-        rounds = (validated_rounds(self.run_dir) if self.checkpoint.startswith("validated")
-                  else None)
-        return tuple(path for path, _, _ in
-                     best_checkpoints(self.run_dir, checkpoint_count(self.checkpoint), rounds))
+        count = checkpoint_count(self.checkpoint)
+        rounds = None
+        if self.checkpoint.startswith("validated"):
+            rounds = validated_rounds(self.run_dir)
+            if len(rounds) < count:
+                raise ValueError(f"{self.run_dir} has {len(rounds)} validated rounds, fewer than "
+                                 f"the {count} asked for; validate more (qexplore validate "
+                                 f"{self.run_dir} --rounds {count}) or choose fewer.")
+        return tuple(path for path, _, _ in best_checkpoints(self.run_dir, count, rounds))
 
 
 @dataclass(frozen=True)
@@ -325,25 +330,39 @@ def _one_torch_thread() -> None:
     torch.set_num_threads(1)
 
 
-def _in_this_process(function: Callable[..., T], tasks: list[tuple[Any, ...]]) -> Iterator[T]:
+def _in_this_process(function: Callable[..., T], tasks: list[tuple[Any, ...]]
+                     ) -> Iterator[tuple[int, T]]:
     """Run ``tasks`` here, with one torch thread as in the workers (the same episodes)."""
     threads = torch.get_num_threads()
     _one_torch_thread()
     try:
-        for task in tasks:
-            yield function(*task)
+        for i, task in enumerate(tasks):
+            yield i, function(*task)
     finally:
         torch.set_num_threads(threads)
 
 
+def _in_pool(pool: concurrent.futures.Executor, function: Callable[..., T],
+             tasks: list[tuple[Any, ...]]) -> Iterator[tuple[int, T]]:
+    futures = {pool.submit(function, *task): i for i, task in enumerate(tasks)}
+    try:
+        for future in concurrent.futures.as_completed(futures):
+            yield futures[future], future.result()
+    finally:  # a failed task (or Ctrl-C) drops the tasks that have not started
+        for future in futures:
+            future.cancel()
+
+
 @contextlib.contextmanager
 def task_results(function: Callable[..., T], tasks: list[tuple[Any, ...]], workers: int
-                 ) -> Iterator[Iterable[T]]:
-    """``function(*task)`` of each task, in task order, as each is done.
+                 ) -> Iterator[Iterator[tuple[int, T]]]:
+    """``(i, function(*tasks[i]))`` for each task, as each is done.
 
-    In this process for one worker or one task (no process start-up), else in a pool of
-    ``workers`` fresh processes; both with one torch thread, so the results are the same.
-    ``function`` must be importable by name (the pool spawns its processes).
+    In this process for one worker or one task (no process start-up, in task order), else in
+    a pool of ``workers`` fresh processes (in the order they finish); both with one torch
+    thread, so the results are the same. ``function`` must be importable by name (the pool
+    spawns its processes). A task that raises raises here, after the results of those done
+    before it.
     """
     if workers <= 1 or len(tasks) <= 1:
         yield _in_this_process(function, tasks)
@@ -351,7 +370,7 @@ def task_results(function: Callable[..., T], tasks: list[tuple[Any, ...]], worke
     context = multiprocessing.get_context("spawn")  # PyBullet clients are not forked
     with concurrent.futures.ProcessPoolExecutor(
             min(workers, len(tasks)), mp_context=context, initializer=_one_torch_thread) as pool:
-        yield pool.map(function, *zip(*tasks, strict=True))
+        yield _in_pool(pool, function, tasks)
 
 
 def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str, noisy: bool,
@@ -410,8 +429,8 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
     bar = tqdm(total=len(tasks), initial=len(tasks) - len(to_drive), unit="world",
                desc="compare", disable=not progress)
     with task_results(_evaluate_one, [tasks[i] for i in to_drive], workers) as driven:
-        for i, done in zip(to_drive, driven, strict=True):
-            per_task[i] = done
+        for j, done in driven:
+            per_task[to_drive[j]] = done
             bar.update()
     bar.close()
     return [episode for done in per_task for episode in done or []]  # in task order
@@ -512,6 +531,16 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     if noise not in NOISE_MODES:
         raise ValueError(f"noise must be one of {list(NOISE_MODES)}, got {noise!r}.")
     checkpoint_count(checkpoint)  # checked before any training, not when the first run is done
+    if checkpoint.startswith("validated"):
+        from qexplore.trainers.validate import validated_rounds
+
+        for job in jobs:  # a run still to train has no validation.json: say so before training
+            if not (job.run_dir / "summary.json").is_file():
+                raise ValueError(f"--checkpoint {checkpoint} evaluates validated rounds, and "
+                                 f"{job.run_dir} is not trained yet: train the plan first "
+                                 "(e.g. with --checkpoint best), run `qexplore validate` on its "
+                                 "runs, then compare again.")
+            validated_rounds(job.run_dir)
     existing = policies_from_runs(runs, checkpoint)
     start = time.perf_counter()
     if jobs:

@@ -49,6 +49,7 @@ from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 from qexplore.trainers.testers import BackgroundTests, InProcessTests, make_tester
+from qexplore.transforms import DepthNoise
 
 #: Q-network checkpoints (``checkpoints/iter_XXXXXX.pt``): format name and version.
 CHECKPOINT_FORMAT = "qexplore.qnetwork-checkpoint"
@@ -147,16 +148,29 @@ class Episode:
     reward_sum: float = 0.0
 
 
-def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int
-                 ) -> list[Episode]:
+def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int,
+                 noise_seed: int | None = None) -> list[Episode]:
     """Greedy episodes (no exploration) of at most ``max_steps`` steps.
 
     Only poses and rewards are kept: a 1000-step rollout with its feature maps would hold
     about 150 MB.
+
+    Args:
+        actor: The policy.
+        env: The env, driven on from its state.
+        episodes: How many.
+        max_steps: Step cap of each.
+        noise_seed: Reseed the env's ``DepthNoise`` with ``noise_seed + k`` before episode
+            ``k``, so that its noise does not depend on how long the episodes before it
+            lasted (``qexplore validate``: every checkpoint meets the same noise).
     """
+    noises = [t for t in env.transform if isinstance(t, DepthNoise)]
     results = []
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-        for _ in range(episodes):
+        for k in range(episodes):
+            if noise_seed is not None:
+                for noise in noises:  # before the reset: its noisy-or-clean draw too
+                    noise.set_seed(noise_seed + k)
             td = env.reset()
             world = env.base_env.world.name
             poses, reward_sum, cause, steps = [td["pose"]], 0.0, 0, 0
@@ -465,17 +479,20 @@ def _record(new_tests: list[dict[str, Any]], tests: list[dict[str, Any]],
 
 
 def run_test_round(actor: QValueActor, test_envs: dict[str, TransformedEnv],
-                   config: TrainConfig, iteration: int) -> dict[str, Any]:
+                   config: TrainConfig, iteration: int, noise_seed: int | None = None
+                   ) -> dict[str, Any]:
     """The greedy test episodes of one test (Fig. 6), as stored in ``tests.json``.
 
     Each env of :func:`make_test_envs` drives ``eval.test_episodes`` episodes, the clean ones
-    first; an episode's ``noisy`` says which env drove it.
+    first; an episode's ``noisy`` says which env drove it. ``noise_seed``: see
+    :func:`run_episodes`.
     """
     if config.device != "cpu":  # the test env and its CNN run on the CPU, like evaluate
         actor = copy.deepcopy(actor).cpu()
     driven = []
     for name, env in test_envs.items():
-        episodes = run_episodes(actor, env, config.eval.test_episodes, config.eval.test_max_steps)
+        episodes = run_episodes(actor, env, config.eval.test_episodes, config.eval.test_max_steps,
+                                noise_seed)
         driven += [(name == NOISY_TEST_ENV, e) for e in episodes]
     return {"iteration": iteration, "episodes": [
         {"score": e.score, "steps": e.steps, "cause": e.cause, "world": e.world,

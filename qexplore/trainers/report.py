@@ -66,7 +66,9 @@ def best_checkpoints(run_dir: str | Path, count: int = 1,
         iteration = tests[i]["iteration"]
         path = checkpoint_path(run_dir, iteration)
         if not path.is_file():
-            raise ValueError(f"The test at iteration {iteration} has no checkpoint {path}.")
+            raise ValueError(f"The round at iteration {iteration} of {run_dir} has no "
+                             f"checkpoint {path} (deleted?); choose fewer rounds, or "
+                             "--checkpoint final.")
         chosen.append((path, iteration, scores[i]))
     return chosen
 

@@ -4,21 +4,27 @@ A run's test rounds choose the weights that ``compare --checkpoint best`` evalua
 round drives only ``eval.test_episodes`` episodes (10 validation networks in the procedural
 plan entries), each from its own start, so the best round is partly luck: one episode of
 ten moves a round's survival by 10 points. :func:`validate` drives the checkpoints of a
-finished run's test rounds again, every round on the same ``episodes`` episodes (fresh test
-envs seeded as the run's, so the same validation networks, starts and depth noise, until the
-policies' paths part), with clean and optionally noisy depth, and writes ``validation.json``
-in the run folder; ``compare --checkpoint validated`` then evaluates its best round. It never
-trains and never drives the held-out networks that comparisons report.
+finished run's test rounds again, every round on the same ``episodes`` episodes, with clean
+and optionally noisy depth, and writes ``validation.json`` in the run folder;
+``compare --checkpoint validated`` then evaluates its best round.
 
-``validation.json`` keeps the settings and every round driven so far, written after each
-round: a stopped validation continues where it stopped, and rounds already driven with the
-same settings are never driven again.
+Every round gets fresh test envs seeded as the run's, and each episode's depth noise is
+reseeded before it starts, so every checkpoint meets the same worlds (for a procedural run,
+the validation networks its test rounds drive, never a held-out one), the same start poses
+and, until its path parts from another's, the same noise: the rounds differ by their weights.
+A run trained in one world (``circular``) validates in that world, the world a comparison
+then reports, so its choice is tuned on it as ``--checkpoint best``'s is.
+
+``validation.json`` keeps the settings and every round driven so far, written as each round
+is done: a stopped validation continues where it stopped, and rounds already driven with
+the same settings are never driven again.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +33,7 @@ from typing import Any
 from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
+from qexplore.trainers.compare import task_results
 from qexplore.trainers.config import TrainConfig, load_config
 
 #: The file :func:`validate` writes in a run folder.
@@ -73,6 +80,9 @@ def read_validation(run_dir: str | Path) -> tuple[ValidationSettings, list[dict[
         saved = json.loads(path.read_text())
         settings = ValidationSettings(**saved["settings"])
         rounds = list(saved["rounds"])
+        if not all(isinstance(r["iteration"], int) and isinstance(r["episodes"], list)
+                   for r in rounds):
+            raise ValueError("a round without its iteration or episodes")
     except (ValueError, KeyError, TypeError) as err:
         raise ValueError(f"{path} is not a validation file qexplore wrote ({err}); move it "
                          "away and run qexplore validate again.") from None
@@ -108,31 +118,64 @@ def _validate_round(run_dir: Path, settings: ValidationSettings, iteration: int
     envs = make_test_envs(config)
     try:
         actor = load_actor(checkpoint_path(run_dir, iteration), config, envs["test"])
-        return run_test_round(actor, envs, config, iteration)
+        return run_test_round(actor, envs, config, iteration, noise_seed=config.seed + 1)
     finally:
         for env in envs.values():
             env.close()
 
 
+def _flags(settings: ValidationSettings) -> str:
+    noisy = "--noisy-too" if settings.noisy_too else "--no-noisy-too"
+    return f"--episodes {settings.episodes} {noisy} --max-steps {settings.max_steps}"
+
+
 def _settings(run_dir: Path, episodes: int, noisy_too: bool | None, max_steps: int | None
-              ) -> ValidationSettings:
-    """The settings of one run's validation, checked against what it validated before."""
+              ) -> tuple[ValidationSettings, list[dict[str, Any]]]:
+    """One run's validation settings and the rounds it validated before with them.
+
+    Raises:
+        ValueError: For a folder that is not a finished run, noise on a run trained on noisy
+            depth, or a ``validation.json`` driven with other settings.
+    """
     if not (run_dir / "config.yaml").is_file():
         raise ValueError(f"{run_dir} is not a run folder (no config.yaml).")
     if not (run_dir / "summary.json").is_file():
         raise ValueError(f"{run_dir} has not finished training (no summary.json); validate it "
                          "when it has.")
     config = load_config(run_dir / "config.yaml")[0]
+    if noisy_too and config.env.noise:
+        raise ValueError(f"{run_dir} was trained on noisy depth (env.noise=true), so its "
+                         "validation episodes are noisy already; drop --noisy-too.")
     settings = ValidationSettings(
         episodes, config.eval.noisy_too if noisy_too is None else noisy_too,
         config.eval.test_max_steps if max_steps is None else max_steps)
-    settings.config(config)  # e.g. noisy_too with a run trained on noisy depth: refused here
     saved = read_validation(run_dir)
     if saved is not None and saved[0] != settings:
-        raise ValueError(f"{run_dir / VALIDATION_FILE} was driven with {saved[0]}, not "
-                         f"{settings}; give its settings to add rounds to it, or move it "
-                         "away to validate anew.")
-    return settings
+        raise ValueError(f"{run_dir / VALIDATION_FILE} was driven with {_flags(saved[0])}, not "
+                         f"{_flags(settings)}; give its settings to add rounds to it, or move "
+                         "it away to validate anew.")
+    return settings, saved[1] if saved else []
+
+
+def _rounds_to_validate(run_dir: Path, rounds: int | None) -> list[int]:
+    """Iterations of the test rounds to validate, skipping (with a warning) deleted checkpoints.
+
+    Raises:
+        ValueError: If the run has no test rounds with checkpoints, or fewer than ``rounds``.
+    """
+    from qexplore.trainers.dqn import checkpoint_path
+    from qexplore.trainers.report import best_checkpoints, read_tests
+
+    tests = read_tests(run_dir)
+    kept = [t for t in tests if checkpoint_path(run_dir, t["iteration"]).is_file()]
+    if len(kept) < len(tests):
+        missing = sorted({t["iteration"] for t in tests} - {t["iteration"] for t in kept})
+        warnings.warn(f"{run_dir}: the test rounds at iterations {missing} have no "
+                      "checkpoint (deleted?) and are not validated.", stacklevel=3)
+    if tests and not kept:
+        raise ValueError(f"{run_dir}: none of its test rounds has a checkpoint left.")
+    chosen = best_checkpoints(run_dir, rounds or len(kept), kept or None)
+    return sorted(iteration for _, iteration, _ in chosen)
 
 
 def validate(run_dirs: Sequence[str | Path], episodes: int = 20, rounds: int | None = None,
@@ -144,7 +187,7 @@ def validate(run_dirs: Sequence[str | Path], episodes: int = 20, rounds: int | N
         run_dirs: Finished run folders.
         episodes: Episodes per round and depth.
         rounds: Validate only the ``rounds`` best test rounds of each run's ``tests.json``
-            (a shortlist; default: every round).
+            (a shortlist; default: every round that has its checkpoint).
         noisy_too: Also drive each round with noisy depth (default: as the run's
             ``eval.noisy_too``).
         max_steps: Step cap (default: the run's ``eval.test_max_steps``).
@@ -156,29 +199,27 @@ def validate(run_dirs: Sequence[str | Path], episodes: int = 20, rounds: int | N
 
     Raises:
         ValueError: Before any driving, for a folder that is not a finished run, fewer test
-            rounds than ``rounds``, or a ``validation.json`` driven with other settings.
+            rounds than ``rounds``, or a ``validation.json`` driven with other settings; while
+            driving, for a damaged checkpoint (the rounds done before it are kept).
     """
-    from qexplore.trainers.compare import task_results
-    from qexplore.trainers.report import best_checkpoints, read_tests
-
     if rounds is not None and rounds < 1:
         raise ValueError(f"rounds must be >= 1, got {rounds}.")
-    runs = [Path(run) for run in run_dirs]
+    runs = list(dict.fromkeys(Path(run).resolve() for run in run_dirs))  # each once
     if not runs:
         raise ValueError("Give at least one run folder to validate.")
-    settings, done, tasks = {}, {}, []
+    settings: dict[Path, ValidationSettings] = {}
+    done: dict[Path, dict[int, dict[str, Any]]] = {}
+    tasks = []
     for run in runs:
-        settings[run] = _settings(run, episodes, noisy_too, max_steps)
-        chosen = best_checkpoints(run, rounds or len(read_tests(run)) or 1)
-        saved = read_validation(run)
-        done[run] = {r["iteration"]: r for r in (saved[1] if saved else [])}
-        tasks += [(run, settings[run], iteration) for _, iteration, _ in sorted(
-            chosen, key=lambda c: c[1]) if iteration not in done[run]]
-    bar = tqdm(total=len(tasks), unit="round", desc="validate", disable=not progress)
-    with task_results(_validate_round, tasks, workers) as driven:
-        for (run, _, iteration), result in zip(tasks, driven, strict=True):
-            done[run][iteration] = result
+        settings[run], saved = _settings(run, episodes, noisy_too, max_steps)
+        done[run] = {r["iteration"]: r for r in saved}
+        tasks += [(run, settings[run], iteration) for iteration in
+                  _rounds_to_validate(run, rounds) if iteration not in done[run]]
+    with tqdm(total=len(tasks), unit="round", desc="validate", disable=not progress) as bar, \
+            task_results(_validate_round, tasks, workers) as driven:
+        for i, result in driven:
+            run = tasks[i][0]
+            done[run][result["iteration"]] = result
             _write(run, settings[run], list(done[run].values()))  # kept if a later one fails
             bar.update()
-    bar.close()
     return {run: sorted(done[run].values(), key=lambda r: r["iteration"]) for run in runs}

@@ -4,13 +4,16 @@ import json
 import shutil
 
 import pytest
+import torch
+import yaml
 
 from qexplore.cli import main
 from qexplore.envs.worlds import VALIDATION_SEED_START
 from qexplore.trainers import validate as validate_module
-from qexplore.trainers.compare import Policy
+from qexplore.trainers.compare import Policy, compare
 from qexplore.trainers.config import load_config
 from qexplore.trainers.dqn import mean_score, train
+from qexplore.trainers.report import best_checkpoint
 from qexplore.trainers.validate import VALIDATION_FILE, read_validation, validate
 from tests.trainers.test_reproduce import TINY
 
@@ -52,7 +55,7 @@ def test_every_round_drives_the_same_networks_from_the_same_starts(run):
 
 def test_validation_continues_where_it_stopped_and_refuses_other_settings(run, monkeypatch):
     first = validate([run], episodes=2, rounds=1, max_steps=10, progress=False)[run]
-    assert len(first) == 1  # the shortlist: the best test round only
+    assert [r["iteration"] for r in first] == [best_checkpoint(run)[1]]  # the best test round
     driven = []
     real = validate_module._validate_round
 
@@ -67,12 +70,79 @@ def test_validation_continues_where_it_stopped_and_refuses_other_settings(run, m
     driven.clear()
     validate([run], episodes=2, max_steps=10, progress=False)
     assert driven == []
-    with pytest.raises(ValueError, match=rf"{VALIDATION_FILE} was driven with .*episodes=2.*"
-                       "move it away"):
+    with pytest.raises(ValueError, match=rf"{VALIDATION_FILE} was driven with --episodes 2 "
+                       "--no-noisy-too --max-steps 10, not --episodes 3 .*move it away"):
         validate([run], episodes=3, max_steps=10, progress=False)
     (run / VALIDATION_FILE).write_text('{"settings": {"episodes": 2}')
     with pytest.raises(ValueError, match="not a validation file qexplore wrote"):
         validate([run], episodes=2, max_steps=10, progress=False)
+
+
+def test_a_failed_round_keeps_the_rounds_before_it(run, monkeypatch):
+    real = validate_module._validate_round
+
+    def failing(run_dir, settings, iteration):
+        if iteration == 40:
+            raise ValueError("damaged checkpoint")
+        return real(run_dir, settings, iteration)
+
+    monkeypatch.setattr(validate_module, "_validate_round", failing)
+    with pytest.raises(ValueError, match="damaged checkpoint"):
+        validate([run], episodes=1, max_steps=8, progress=False)
+    assert [r["iteration"] for r in read_validation(run)[1]] == [20]
+    monkeypatch.undo()
+    assert [r["iteration"] for r in validate([run], episodes=1, max_steps=8,
+                                             progress=False)[run]] == [20, 40]
+
+
+def test_deleted_checkpoints_are_skipped_with_a_warning(run):
+    (run / "checkpoints" / "iter_000020.pt").unlink()
+    with pytest.warns(UserWarning, match=r"iterations \[20\] have no checkpoint"):
+        rounds = validate([run], episodes=1, max_steps=8, progress=False)[run]
+    assert [r["iteration"] for r in rounds] == [40]
+    with pytest.raises(ValueError, match="1 test rounds, fewer than the 2"), \
+            pytest.warns(UserWarning):
+        validate([run], episodes=1, rounds=2, max_steps=8, progress=False)
+
+
+def test_bad_runs_and_noise_on_noisy_runs_are_clear_errors(run, tmp_path):
+    with pytest.raises(ValueError, match="not a run folder"):
+        validate([tmp_path / "nothing"], progress=False)
+    (run / "summary.json").rename(run / "summary.moved")
+    with pytest.raises(ValueError, match="has not finished training"):
+        validate([run], progress=False)
+    (run / "summary.moved").rename(run / "summary.json")
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    config["env"]["noise"] = True
+    (run / "config.yaml").write_text(yaml.safe_dump(config))
+    with pytest.raises(ValueError, match=r"trained on noisy depth .*drop --noisy-too"):
+        validate([run], noisy_too=True, progress=False)
+
+
+def test_each_episode_meets_the_same_noise_whatever_the_episodes_before_it():
+    from qexplore.trainers.dqn import make_test_envs, run_episodes
+
+    config, _ = load_config("paper", ["env.noise=true", "eval.test_episodes=2"])
+    env = make_test_envs(config)["test"]
+    seen = []
+
+    def forward(td):  # records every observation and drives straight on
+        seen.append(td["features"].clone())
+        td["action"] = env.action_spec.encode(torch.tensor(0))
+        return td
+
+    second = {}
+    try:
+        for noise_seed in (7, None):
+            for cap in (2, 9):  # first episodes of other lengths before the second
+                seen.clear()
+                env.base_env.set_seed(0)  # the same start poses
+                episodes = run_episodes(forward, env, 2, cap, noise_seed=noise_seed)
+                second[noise_seed, cap] = seen[episodes[0].steps]  # the second's first view
+    finally:
+        env.close()
+    assert torch.equal(second[7, 2], second[7, 9])
+    assert not torch.equal(second[None, 2], second[None, 9])  # without it, the noise drifts
 
 
 def test_noisy_too_and_workers_drive_the_same_rounds(run, tmp_path):
@@ -93,11 +163,15 @@ def test_compare_validated_evaluates_the_best_validated_round(tmp_path):
     tests = [{"iteration": 20, "episodes": [{"score": 100.0}]},
              {"iteration": 40, "episodes": [{"score": 5.0}]}]
     (run / "tests.json").write_text(json.dumps(tests))
+    (run / "config.yaml").write_text("")  # a run folder to compare's eyes
+
     def names(choice):
         return [path.name for path in Policy("p", 0, run, choice).checkpoint_paths()]
 
     with pytest.raises(ValueError, match="no validated rounds.*qexplore validate"):
         names("validated")
+    with pytest.raises(ValueError, match="no validated rounds"):  # before any work
+        compare(tmp_path / "out", runs=[run], worlds=["straight"], checkpoint="validated")
     rounds = [{"iteration": 20, "episodes": [{"score": 50.0}, {"score": -40.0}]},
               {"iteration": 40, "episodes": [{"score": 300.0}, {"score": 200.0}]}]
     (run / VALIDATION_FILE).write_text(json.dumps({
@@ -106,6 +180,8 @@ def test_compare_validated_evaluates_the_best_validated_round(tmp_path):
     assert names("validated") == ["iter_000040.pt"]  # validation.json's
     assert names("validated:2") == ["iter_000040.pt", "iter_000020.pt"]
     assert mean_score(rounds[1]) == 250.0
+    with pytest.raises(ValueError, match=r"2 validated rounds, fewer than the 3 .*--rounds 3"):
+        names("validated:3")
     for wrong in ("validated:0", "valid"):
         with pytest.raises(ValueError, match="checkpoint must be one of"):
             Policy("p", 0, run, wrong)
@@ -124,3 +200,12 @@ def test_the_command_prints_each_round_and_marks_the_best(run, capsys):
     assert "was driven with" in capsys.readouterr().err
     assert main(["validate", str(run.parent / "missing"), "--quiet"]) == 2
     assert "is not a run folder" in capsys.readouterr().err
+
+
+def test_compare_refuses_validated_before_training_a_plan(tmp_path):
+    from tests.trainers.test_compare import _plan
+
+    plan = _plan(tmp_path / "plan.yaml")
+    with pytest.raises(ValueError, match="is not trained yet: train the plan first"):
+        compare(tmp_path / "cmp", plan=plan, checkpoint="validated", progress=False)
+    assert not (tmp_path / "cmp" / "runs").exists()
