@@ -344,6 +344,7 @@ def _in_this_process(function: Callable[..., T], tasks: list[tuple[Any, ...]]
 
 def _in_pool(pool: concurrent.futures.Executor, function: Callable[..., T],
              tasks: list[tuple[Any, ...]]) -> Iterator[tuple[int, T]]:
+    """The tasks in ``pool``, each result with its task's index as it is done."""
     futures = {pool.submit(function, *task): i for i, task in enumerate(tasks)}
     try:
         for future in concurrent.futures.as_completed(futures):
