@@ -87,7 +87,8 @@ def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path
         "+".join(path.name for path, _, _ in best_checkpoints(run, 2))]
 
 
-def test_the_best_checkpoint_is_the_best_test_rounds(tmp_path):
+def fake_run(tmp_path):
+    """A run folder with empty checkpoints at 20 and 40 whose test rounds rank 20 first."""
     run = tmp_path / "p_seed0"
     (run / "checkpoints").mkdir(parents=True)
     for iteration in (20, 40):
@@ -95,8 +96,16 @@ def test_the_best_checkpoint_is_the_best_test_rounds(tmp_path):
     rounds = [{"iteration": 20, "episodes": [{"score": 100.0}]},
               {"iteration": 40, "episodes": [{"score": 5.0}]}]
     (run / "tests.json").write_text(json.dumps(rounds))
+    (run / "config.yaml").write_text("")  # a run folder to compare's eyes
+
     def names(choice):
         return [path.name for path in Policy("p", 0, run, choice).checkpoint_paths()]
+
+    return run, names
+
+
+def test_the_best_checkpoint_is_the_best_test_rounds(tmp_path):
+    run, names = fake_run(tmp_path)
 
     assert names("final") == ["iter_000040.pt"]
     assert names("best") == ["iter_000020.pt"]

@@ -156,17 +156,9 @@ def test_noisy_too_and_workers_drive_the_same_rounds(run, tmp_path):
 
 
 def test_compare_validated_evaluates_the_best_validated_round(tmp_path):
-    run = tmp_path / "p_seed0"
-    (run / "checkpoints").mkdir(parents=True)
-    for iteration in (20, 40):
-        (run / "checkpoints" / f"iter_{iteration:06d}.pt").write_bytes(b"")
-    tests = [{"iteration": 20, "episodes": [{"score": 100.0}]},
-             {"iteration": 40, "episodes": [{"score": 5.0}]}]
-    (run / "tests.json").write_text(json.dumps(tests))
-    (run / "config.yaml").write_text("")  # a run folder to compare's eyes
+    from tests.trainers.test_compare import fake_run
 
-    def names(choice):
-        return [path.name for path in Policy("p", 0, run, choice).checkpoint_paths()]
+    run, names = fake_run(tmp_path)
 
     with pytest.raises(ValueError, match="no validated rounds.*qexplore validate"):
         names("validated")
