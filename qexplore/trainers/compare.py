@@ -532,22 +532,20 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     if noise not in NOISE_MODES:
         raise ValueError(f"noise must be one of {list(NOISE_MODES)}, got {noise!r}.")
     checkpoint_count(checkpoint)  # checked before any training, not when the first run is done
+    planned = [Policy(label_of(j.run_dir)[0], j.seed, j.run_dir, checkpoint) for j in jobs]
     if checkpoint.startswith("validated"):
-        from qexplore.trainers.validate import validated_rounds
-
-        for job in jobs:  # a run still to train has no validation.json: say so before training
-            if not (job.run_dir / "summary.json").is_file():
+        for policy in planned:  # a run still to train has no validation.json: say so first
+            if not (policy.run_dir / "summary.json").is_file():
                 raise ValueError(f"--checkpoint {checkpoint} evaluates validated rounds, and "
-                                 f"{job.run_dir} is not trained yet: train the plan first "
+                                 f"{policy.run_dir} is not trained yet: train the plan first "
                                  "(e.g. with --checkpoint best), run `qexplore validate` on its "
                                  "runs, then compare again.")
-            validated_rounds(job.run_dir)
+            policy.checkpoint_paths()  # as policies_from_runs checks run folders
     existing = policies_from_runs(runs, checkpoint)
     start = time.perf_counter()
     if jobs:
         train_jobs(jobs, workers, progress=progress)
-    policies = [*(Policy(label_of(j.run_dir)[0], j.seed, j.run_dir, checkpoint) for j in jobs),
-                *existing]
+    policies = [*planned, *existing]
     results = evaluate(policies, groups, noise, episodes, max_steps, workers=workers,
                        progress=progress, cache_dir=out / "episodes")
     return write_report(results, out, command, time.perf_counter() - start)
