@@ -304,7 +304,8 @@ class OptimSection:
         optimizer: ``"sgd"`` or ``"adam"``.
         lr: Learning rate.
         momentum: SGD momentum (ignored by Adam).
-        weight_decay: L2 weight decay.
+        weight_decay: L2 weight decay: ``weight_decay * w`` is added to each gradient
+            before the step (torch's coupled decay in SGD and Adam, not AdamW's).
         lr_step: Iterations after which the learning rate is multiplied by ``lr_gamma``.
         lr_gamma: Learning-rate factor of the step schedule.
     """

@@ -147,6 +147,26 @@ def test_prioritized_replay_uses_the_td_errors_and_weights_the_loss():
                           torch.full_like(weights, priorities.min().item()), rtol=1e-4)
 
 
+@pytest.mark.parametrize("optimizer", ["sgd", "adam"])
+def test_weight_decay_adds_decay_times_the_weights_to_the_gradient(optimizer):
+    overrides = [f"optim.optimizer={optimizer}", "optim.lr=0.01"]
+    # Small beside the decay's 0.5 w, so that it changes Adam's signs, not only its scale.
+    gradient = 0.01 * torch.randn(5, 3, generator=torch.Generator().manual_seed(0))
+
+    def stepped(weight_decay, extra_gradient=0.0):
+        config, _ = load_config("paper", [*overrides, f"optim.weight_decay={weight_decay}"])
+        weight = torch.nn.Parameter(torch.linspace(-1.0, 1.0, 15).reshape(5, 3))
+        optim, _ = make_optimizer(config, [weight])
+        for _ in range(3):  # Adam's moments see the decayed gradient over several steps
+            weight.grad = gradient + extra_gradient * weight.detach()
+            optim.step()
+        return weight.detach()
+
+    decayed = stepped(0.5)
+    assert torch.allclose(decayed, stepped(0.0, extra_gradient=0.5), atol=1e-6)  # L2, coupled
+    assert not torch.allclose(decayed, stepped(0.0), atol=1e-3)
+
+
 def test_prioritized_replay_without_the_extension_is_refused_before_work(monkeypatch):
     config, _ = load_config("paper", ["buffer.prioritized=true"])
 
