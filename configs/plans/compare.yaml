@@ -99,3 +99,9 @@ policies:
     extends: procedural_eps30_b64   # each test round also drives its 10 networks with Kinect
     overrides: [eval.noisy_too=true]   # noise, and the best round is best on both (the same
                                     # training, number for number: only the choice changes)
+  procedural_progress:              # procedural_eps30_b64_vnoise trained on the progress reward:
+    extends: procedural_eps30_b64_vnoise   # a step pays its displacement along the local corridor
+    overrides: [env.reward=progress]       # axis (speed x cos of the heading error), so driving on
+                                    # along a corridor pays more than weaving or turning where
+                                    # it opens out; scored, validated and compared on the paper's
+                                    # reward, as every policy is
