@@ -568,7 +568,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not isinstance(err, TrainingInterrupted):
             raise
         print(f"qexplore {args.command}: {err}", file=sys.stderr)
+        if args.command in ("reproduce", "compare"):
+            print(f"qexplore {args.command}: every running run saved a resume point; the same "
+                  "command again resumes them all.", file=sys.stderr)
         return 130  # the shell's status for a run stopped by SIGINT
+    except KeyboardInterrupt:  # stopped between runs or outside training: nothing to save
+        print(f"qexplore {args.command}: stopped.", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -254,6 +254,11 @@ class TrainingInterrupted(RuntimeError):
                          f"Continue with: qexplore train --resume {run_dir}")
         self.run_dir, self.iteration = run_dir, iteration
 
+    def __reduce__(self) -> tuple[type, tuple[Path, int]]:
+        # Rebuilt from its fields: a worker process (``qexplore reproduce``) passes it back
+        # pickled, and the default rebuild calls __init__ with the message alone.
+        return type(self), (self.run_dir, self.iteration)
+
 
 def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
           progress: bool = True, resume: bool = False, overwrite: bool = False

@@ -14,6 +14,8 @@ import json
 import multiprocessing
 import os
 import shutil
+import signal
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -22,6 +24,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from torchrl.checkpoint import StopOnSignal
 from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
@@ -113,15 +116,61 @@ def refuse_other_config(job: Job, fix: str) -> None:
                          f"one (compare its config.yaml with your preset and overrides); {fix}.")
 
 
+# A training worker's state, read by its orphan watch: a job is running; the parent is gone.
+_training, _orphaned = threading.Event(), threading.Event()
+
+
+def _stop_when_orphaned(parent: int, interval: float = 1.0) -> None:
+    """Worker thread: once ``parent`` is gone, stop the running job, then end this process.
+
+    A parent killed outright cannot stop its workers; this way the run saves a resume point
+    and stops instead of training on with nobody to collect it, and the worker exits instead
+    of waiting forever for a job that no one will send.
+    """
+    while os.getppid() == parent:
+        time.sleep(interval)
+    _orphaned.set()
+    if _training.is_set():
+        os.kill(os.getpid(), signal.SIGTERM)  # saves a resume point at the iteration's end
+    while _training.is_set():
+        time.sleep(interval)
+    os._exit(1)  # no result can reach a dead parent; skip the pool's shutdown handshake
+
+
+def _start_worker() -> None:
+    """Training workers' initializer: their own process group, and a watch on the parent.
+
+    Out of the terminal's process group, Ctrl-C reaches the parent alone, which stops each
+    worker once (a second signal would cut a worker's save short).
+    """
+    if hasattr(os, "setpgrp"):  # POSIX
+        os.setpgrp()
+    threading.Thread(target=_stop_when_orphaned, args=(os.getppid(),), daemon=True).start()
+
+
+def _stop_workers(futures: list[concurrent.futures.Future[Any]]) -> None:
+    """Ask every running training worker to save and stop; jobs not started never start."""
+    for future in futures:
+        future.cancel()
+    for child in multiprocessing.active_children():
+        os.kill(child.pid, signal.SIGTERM)  # type: ignore[arg-type]
+
+
 def _train_one(job: Job, threads: int) -> dict[str, Any]:
     """Worker process: train (or resume) one run and write its figures and results.md."""
     from qexplore.trainers.dqn import train
 
-    torch.set_num_threads(threads)
-    resume = resume_iteration(job.run_dir) > 0
-    summary = train(job.config, job.run_dir, job.preset, progress=False, resume=resume)
-    write_results(job.run_dir)
-    return summary
+    _training.set()
+    try:
+        if _orphaned.is_set():  # queued before the parent died: nobody waits for it
+            os._exit(1)
+        torch.set_num_threads(threads)
+        resume = resume_iteration(job.run_dir) > 0
+        summary = train(job.config, job.run_dir, job.preset, progress=False, resume=resume)
+        write_results(job.run_dir)
+        return summary
+    finally:
+        _training.clear()
 
 
 def _progress(run_dir: Path) -> tuple[int, dict[str, str]]:
@@ -160,19 +209,8 @@ def reproduce(jobs: list[Job], workers: int | None = None, overwrite: bool = Fal
     return write_table(jobs, out, wall_time, workers)
 
 
-def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool = False,
-               progress: bool = True) -> tuple[float, int]:
-    """Train jobs several at a time; finished runs are reused and stopped ones resumed.
-
-    Returns:
-        The wall time in seconds and the number of worker processes used.
-    """
-    from qexplore.trainers.dqn import check_startup
-
-    for job in jobs:  # before deleting anything: a refused run must not cost a finished one
-        check_startup(job.config)
-    for job in jobs:
-        job.run_dir.parent.mkdir(parents=True, exist_ok=True)
+def _jobs_to_train(jobs: Sequence[Job], overwrite: bool) -> list[Job]:
+    """The jobs not finished yet; folders with nothing to keep (or ``overwrite``) deleted."""
     todo = []
     for job in jobs:
         if overwrite and job.run_dir.exists():
@@ -183,6 +221,27 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
         if job.run_dir.exists() and resume_iteration(job.run_dir) == 0:
             shutil.rmtree(job.run_dir)  # stopped before its first resume point: nothing to keep
         todo.append(job)
+    return todo
+
+
+def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool = False,
+               progress: bool = True) -> tuple[float, int]:
+    """Train jobs several at a time; finished runs are reused and stopped ones resumed.
+
+    Ctrl-C or SIGTERM to this process stops every running run at the end of its iteration,
+    with a resume point saved, and starts no other (the first run's ``TrainingInterrupted``
+    is raised); a worker whose parent was killed outright saves and stops by itself.
+
+    Returns:
+        The wall time in seconds and the number of worker processes used.
+    """
+    from qexplore.trainers.dqn import check_startup
+
+    for job in jobs:  # before deleting anything: a refused run must not cost a finished one
+        check_startup(job.config)
+    for job in jobs:
+        job.run_dir.parent.mkdir(parents=True, exist_ok=True)
+    todo = _jobs_to_train(jobs, overwrite)
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
     threads = max(1, (os.cpu_count() or 1) // workers)
     start = time.perf_counter()
@@ -191,9 +250,15 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
             for i, job in enumerate(todo)}
     # spawn: PyBullet clients and torch threads must not be inherited by a fork.
     context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context,
+                                                initializer=_start_worker) as pool, \
+            StopOnSignal() as stop:
         futures = [pool.submit(_train_one, job, threads) for job in todo]
+        stopping = False
         while not all(f.done() for f in futures):
+            if stop.requested and not stopping:  # Ctrl-C or SIGTERM: each run saves and stops
+                _stop_workers(futures)
+                stopping = True
             for run_dir, bar in bars.items():
                 iteration, postfix = _progress(run_dir)
                 bar.update(iteration - bar.n)
@@ -202,7 +267,10 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
         for bar in bars.values():
             bar.close()
         for future in futures:
-            future.result()  # re-raises a worker's error here
+            if not future.cancelled():
+                future.result()  # re-raises a worker's error (TrainingInterrupted) here
+        if stopping:  # every run had finished when the signal came
+            raise KeyboardInterrupt("stopped by a signal after the last run finished")
     return time.perf_counter() - start, workers
 
 

@@ -1,10 +1,16 @@
 """``qexplore reproduce`` end to end on tiny settings: runs, figures, tables, reuse."""
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
 from qexplore.cli import main
+from qexplore.trainers.checkpoint import resume_iteration
 from qexplore.trainers.config import dump_config
 from qexplore.trainers.report import best_checkpoint
 from qexplore.trainers.reproduce import plan, train_jobs
@@ -126,3 +132,44 @@ def test_reproduce_refuses_a_run_of_another_config_and_keeps_it(tmp_path):
     with pytest.raises(ValueError, match="none.pt' does not exist"):
         train_jobs(broken, overwrite=True, progress=False)
     assert (job.run_dir / "summary.json").read_text() == "{}"
+
+
+_TRAIN_FOREVER = ["collector.iterations=1000000", "buffer.size=40", "buffer.batch_size=8",
+                  "eval.checkpoint_interval=1000000", "eval.resume_interval=1000000",
+                  "eval.test_interval=1000000", "eval.qvalue_states=8"]
+
+
+def _wait(condition, timeout, what):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.5)
+
+
+def _loss_rows(run):
+    path = run / "scalars" / "loss.csv"
+    return len(path.read_text().splitlines()) if path.is_file() else 0
+
+
+@pytest.mark.parametrize("signal_name", ["SIGTERM", "SIGKILL"])
+def test_a_signal_to_the_parent_saves_and_stops_every_run(tmp_path, signal_name):
+    """SIGTERM (or Ctrl-C) reaches the parent alone and is passed on; SIGKILL leaves the
+    workers orphaned, and they notice. Either way each run saves a resume point and stops."""
+    parent = subprocess.Popen([sys.executable, "-m", "qexplore.cli", "reproduce", "--quiet",
+                               "--workers", "2", "--out", str(tmp_path), *_TRAIN_FOREVER],
+                              stderr=subprocess.PIPE, text=True)
+    runs = [tmp_path / "straight_seed0", tmp_path / "circular_seed0"]
+    try:
+        _wait(lambda: all(_loss_rows(run) > 5 for run in runs), 240, "both runs to train")
+        os.kill(parent.pid, getattr(signal, signal_name))
+        _, stderr = parent.communicate(timeout=120)  # EOF once the workers, sharing it, exit
+        _wait(lambda: all(resume_iteration(run) > 0 for run in runs), 60, "resume points")
+    finally:
+        parent.kill()
+    if signal_name == "SIGTERM":
+        assert parent.returncode == 130, stderr
+        assert "the same command again resumes them all" in stderr
+    rows = [_loss_rows(run) for run in runs]
+    time.sleep(3)
+    assert [_loss_rows(run) for run in runs] == rows  # no worker trains on, orphaned

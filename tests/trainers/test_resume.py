@@ -3,6 +3,7 @@
 import dataclasses
 import json
 import os
+import pickle
 import random
 import signal
 import subprocess
@@ -211,6 +212,13 @@ def test_sigint_stops_cleanly_and_the_cli_resumes(tmp_path):
     assert resumed.returncode == 0, resumed.stderr
     assert json.loads((run / "summary.json").read_text())["iterations"] == 200
     assert (run / "results.md").is_file()
+
+
+def test_the_stop_survives_the_trip_back_from_a_worker_process(tmp_path):
+    # qexplore reproduce trains in worker processes, which hand their exception back pickled.
+    stop = pickle.loads(pickle.dumps(dqn.TrainingInterrupted(tmp_path / "run", 42)))
+    assert (stop.run_dir, stop.iteration) == (tmp_path / "run", 42)
+    assert f"--resume {tmp_path / 'run'}" in str(stop)
 
 
 def _folder_bytes(folder):
