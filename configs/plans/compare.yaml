@@ -105,3 +105,9 @@ policies:
                                     # along a corridor pays more than weaving or turning where
                                     # it opens out; scored, validated and compared on the paper's
                                     # reward, as every policy is
+  procedural_widths:                # procedural_eps30_b64_vnoise trained (and validated) on
+    extends: procedural_eps30_b64_vnoise   # corridors from 1.3 m wide instead of 1.5 m: held-out
+    overrides: ["env.procedural_widths=[1.3, 2.0]"]   # failures turn late into the wall ahead,
+                                    # and a narrower corridor leaves less room to turn late in,
+                                    # so training there asks for earlier turns; the held-out
+                                    # networks keep the default 1.5-2.0 m

@@ -269,8 +269,8 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
         for future in futures:
             if not future.cancelled():
                 future.result()  # re-raises a worker's error (TrainingInterrupted) here
-        if stopping:  # every run had finished when the signal came
-            raise KeyboardInterrupt("stopped by a signal after the last run finished")
+        if stopping:  # no run was mid-training: each had finished or had not started
+            raise KeyboardInterrupt("stopped by a signal between runs")
     return time.perf_counter() - start, workers
 
 
