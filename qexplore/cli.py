@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from qexplore import __version__
 from qexplore.envs import BUILTIN_WORLDS, CorridorConfig, CorridorSim, TerminationCause
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.worlds import resolve_world
@@ -377,10 +378,29 @@ def cmd_play(args: argparse.Namespace) -> int:
     return 0
 
 
+def version_line() -> str:
+    """``qexplore X (torch X, torchrl X, ...)``: what a bug report needs to name."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    def installed(name: str) -> str:
+        try:
+            return f"{name} {version(name)}"
+        except PackageNotFoundError:
+            return f"{name} not installed"
+
+    libraries = ", ".join(installed(name) for name in
+                          ("torch", "torchrl", "tensordict", "pybullet", "gymnasium"))
+    return f"qexplore {__version__} ({libraries}; Python {sys.version.split()[0]})"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
     parser = argparse.ArgumentParser(
-        prog="qexplore", description="Depth-based corridor exploration with deep Q-learning.")
+        prog="qexplore", description="Depth-based corridor exploration with deep Q-learning.",
+        formatter_class=argparse.RawDescriptionHelpFormatter)  # --version on one line
+    parser.add_argument("--version", action="version", version=version_line(),
+                        help="print the versions of qexplore and of the libraries it runs on "
+                             "(for bug reports) and exit")
     sub = parser.add_subparsers(dest="command", required=True)
 
     worlds = sub.add_parser("worlds", help="list worlds, or draw them with --draw")

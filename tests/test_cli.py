@@ -120,3 +120,17 @@ def test_every_count_option_needs_at_least_one(command, capsys):
     with pytest.raises(SystemExit):
         main([*command, "0"])
     assert "must be at least 1, got 0" in capsys.readouterr().err
+
+
+def test_version_names_qexplore_and_the_libraries_it_runs_on(capsys):
+    from importlib.metadata import version
+
+    import qexplore
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"qexplore {qexplore.__version__} (") and out.count("\n") == 1
+    for name in ("torch", "torchrl", "pybullet"):
+        assert f"{name} {version(name)}" in out
