@@ -11,9 +11,11 @@ TensorDict: ``depth`` (N, 1, h, w) float16 in metres, ``label`` (N,), ``pose`` (
 from __future__ import annotations
 
 import json
+import math
 import shutil
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -114,11 +116,50 @@ def load_dataset(path: str | Path) -> tuple[TensorDict, dict]:
     if not (path / "dataset.json").is_file():
         raise ValueError(f"{str(path)!r} is not a qexplore dataset folder (no dataset.json); make "
                          "one with `qexplore collect --out FOLDER`.")
+    metadata = _read_json(path / "dataset.json")
+    _check_sizes(path, _read_json(path / "meta.json"))
     data = TensorDict.load_memmap(path)
     missing = {"depth", "label", "episode"} - set(data.keys())
     if missing:
         raise ValueError(f"Dataset {path} lacks the keys {sorted(missing)}.")
-    return data, json.loads((path / "dataset.json").read_text())
+    return data, metadata
+
+
+_RECOLLECT = "Collect it again with `qexplore collect --out NEW_FOLDER`."
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"Dataset file {path} cannot be read ({err}); the dataset is "
+                         f"damaged. {_RECOLLECT}") from None
+
+
+def _check_sizes(path: Path, meta: Any) -> None:
+    """Refuse memmap files whose size is not what ``meta.json`` says.
+
+    Loading maps them writable, and numpy would silently grow a truncated file with zeros.
+    """
+    if not isinstance(meta, dict):
+        raise ValueError(f"Dataset file {path / 'meta.json'} is not a tensordict memmap index. "
+                         f"{_RECOLLECT}")
+    for key, entry in meta.items():
+        if not (isinstance(entry, dict) and "shape" in entry and "dtype" in entry):
+            continue  # the tensordict's own fields (batch size, format version)
+        file = path / f"{key}.memmap"
+        try:
+            dtype = getattr(torch, str(entry["dtype"]).removeprefix("torch."))
+            expected = math.prod(entry["shape"]) * dtype.itemsize
+        except (AttributeError, TypeError):
+            raise ValueError(f"Dataset file {path / 'meta.json'} describes {key!r} as "
+                             f"{entry['shape']} {entry['dtype']}. {_RECOLLECT}") from None
+        size = file.stat().st_size if file.is_file() else None
+        if size != expected:
+            found = "is missing" if size is None else f"holds {size} bytes"
+            raise ValueError(f"Dataset {path}: {file.name} {found} where meta.json says "
+                             f"{expected} ({entry['shape']} {entry['dtype']}); the file is "
+                             f"truncated or damaged. {_RECOLLECT}")
 
 
 def class_balance(labels: torch.Tensor) -> str:

@@ -7,6 +7,7 @@ other projects can reuse one by one. :func:`train` runs the loop and writes a ru
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import hashlib
@@ -16,6 +17,7 @@ import os
 import shutil
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -280,8 +282,8 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         progress: Show a progress bar.
         resume: Continue the run in ``run_dir`` from its newest resume point; the result is
             the same as if it had never stopped.
-        overwrite: Delete an existing ``run_dir`` first, once the start-up checks
-            (:func:`check_startup`) have passed: a run that cannot start keeps the old folder.
+        overwrite: Replace an existing ``run_dir``, deleted only once the new run has started:
+            a run that cannot start keeps the old folder (:func:`kept_if_start_fails`).
 
     Returns:
         The summary: final and best mean test scores, iterations, wall time.
@@ -291,56 +293,61 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         TrainingInterrupted: If a signal stopped the run.
     """
     run_dir = Path(run_dir)
-    start_iteration = _open_run_dir(config, run_dir, resume, overwrite)
-    device = torch.device(config.device)
-    torch.manual_seed(config.seed)
-    np.random.seed(config.seed)  # PrioritizedSampler draws from numpy's global generator
-    c = config.collector
-    env = (make_training_env(config.env, config.seed, c.num_envs, device=device,
-                             model=config.model)
-           if c.backend == "local" else None)  # Ray actors build their own
-    test_envs = make_test_envs(config)
-    test_env = test_envs["test"]
-    key = config.model.observation_key
-    if resume:
-        test_states = torch.load(run_dir / "qvalue_states.pt", weights_only=True)
-    else:
-        test_states = sample_test_states(test_env, config.eval.qvalue_states, config.seed, key)
-        with atomic_path(run_dir / "qvalue_states.pt") as partial:
-            torch.save(test_states, partial)
-    actor = make_actor(config, test_env).to(device)
-    tester = make_tester(config, run_dir, actor, test_envs)  # a worker starts from here
-    frames_per_iteration = c.frames_per_iteration * c.envs_per_iteration
-    exploration = EGreedyModule(test_env.action_spec.to(device),
-                                eps_init=config.exploration.eps_init,
-                                eps_end=config.exploration.eps_end,
-                                annealing_num_steps=(config.exploration.annealing_iterations
-                                                     * frames_per_iteration)).to(device)
-    loss, updater = make_loss(config, actor)
-    optimizer, scheduler = make_optimizer(config, loss.parameters())
-    buffer = make_replay_buffer(config, test_env.observation_spec[key].shape)
-    iterations = c.iterations
-    collector = make_collector(
-        config, env, EGreedyPolicy(actor, exploration),
-        frames=(iterations - start_iteration) * frames_per_iteration,
-        random_frames=max(0, c.init_random_frames - start_iteration * frames_per_iteration),
-        device=device)
-    state: dict[str, Any] = {"iteration": 0, "preset": preset, "tests": [], "wall_time_s": 0.0}
-    envs = {"train": env} if env is not None else {}
-    components = dict(actor=actor, loss=loss, optimizer=optimizer, scheduler=scheduler,
-                      replay_buffer=buffer, exploration=exploration, run_state=state,
-                      simulators=SimulatorState(collector if env is not None else None,
-                                                {**envs, **tester.simulators()}),
-                      **tester.checkpointed())
-    if updater is not None:
-        components["target_updater"] = updater
-    checkpointer = make_checkpointer(run_dir, config.eval.resume_interval, resume,
-                                     **components)
-    if resume:
-        restore(checkpointer)
-        # Rounds still testing at the resume point are tested again: their rows go too.
-        truncate_scalars(run_dir, start_iteration, tester.pending)
-        preset = state["preset"]
+    # Building the run can still fail on what the config asks (a CNN made for another
+    # downsampling, a start the world refuses): a start that fails leaves the folder as it was.
+    with kept_if_start_fails(run_dir, replace=overwrite and not resume):
+        start_iteration = _open_run_dir(config, run_dir, resume)
+        device = torch.device(config.device)
+        torch.manual_seed(config.seed)
+        np.random.seed(config.seed)  # PrioritizedSampler draws from numpy's global generator
+        c = config.collector
+        env = (make_training_env(config.env, config.seed, c.num_envs, device=device,
+                                 model=config.model)
+               if c.backend == "local" else None)  # Ray actors build their own
+        test_envs = make_test_envs(config)
+        test_env = test_envs["test"]
+        key = config.model.observation_key
+        if resume:
+            test_states = torch.load(run_dir / "qvalue_states.pt", weights_only=True)
+        else:
+            test_states = sample_test_states(test_env, config.eval.qvalue_states, config.seed,
+                                             key)
+            with atomic_path(run_dir / "qvalue_states.pt") as partial:
+                torch.save(test_states, partial)
+        actor = make_actor(config, test_env).to(device)
+        tester = make_tester(config, run_dir, actor, test_envs)  # a worker starts from here
+        frames_per_iteration = c.frames_per_iteration * c.envs_per_iteration
+        exploration = EGreedyModule(test_env.action_spec.to(device),
+                                    eps_init=config.exploration.eps_init,
+                                    eps_end=config.exploration.eps_end,
+                                    annealing_num_steps=(config.exploration.annealing_iterations
+                                                         * frames_per_iteration)).to(device)
+        loss, updater = make_loss(config, actor)
+        optimizer, scheduler = make_optimizer(config, loss.parameters())
+        buffer = make_replay_buffer(config, test_env.observation_spec[key].shape)
+        iterations = c.iterations
+        collector = make_collector(
+            config, env, EGreedyPolicy(actor, exploration),
+            frames=(iterations - start_iteration) * frames_per_iteration,
+            random_frames=max(0, c.init_random_frames - start_iteration * frames_per_iteration),
+            device=device)
+        state: dict[str, Any] = {"iteration": 0, "preset": preset, "tests": [],
+                                 "wall_time_s": 0.0}
+        envs = {"train": env} if env is not None else {}
+        components = dict(actor=actor, loss=loss, optimizer=optimizer, scheduler=scheduler,
+                          replay_buffer=buffer, exploration=exploration, run_state=state,
+                          simulators=SimulatorState(collector if env is not None else None,
+                                                    {**envs, **tester.simulators()}),
+                          **tester.checkpointed())
+        if updater is not None:
+            components["target_updater"] = updater
+        checkpointer = make_checkpointer(run_dir, config.eval.resume_interval, resume,
+                                         **components)
+        if resume:
+            restore(checkpointer)
+            # Rounds still testing at the resume point are tested again: their rows go too.
+            truncate_scalars(run_dir, start_iteration, tester.pending)
+            preset = state["preset"]
     logger = RunLogger(run_dir, config.logger)
     tests = state["tests"]
     tester.start()
@@ -408,11 +415,42 @@ def check_startup(config: TrainConfig) -> None:
         load_cnn(config.env.cnn_weights)  # missing or damaged: a ValueError naming the file
 
 
-def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool, overwrite: bool) -> int:
+@contextlib.contextmanager
+def kept_if_start_fails(run_dir: Path, replace: bool = False) -> Iterator[None]:
+    """Start a run in ``run_dir``; if the start raises, leave the folder as it was.
+
+    A new folder that fails to start is removed, so no half-made run is left to resume.
+    ``replace`` (``--overwrite``): the existing folder is set aside (renamed to
+    ``.<name>.replaced`` beside it) and deleted only once the new run has started; a start that
+    fails puts it back.
+
+    Raises:
+        ValueError: If a folder set aside by an earlier start that never finished is still
+            there (it may hold the only copy of a run).
+    """
+    existed = run_dir.exists()
+    aside = run_dir.with_name(f".{run_dir.name}.replaced")
+    if replace and existed:
+        if aside.exists():
+            raise ValueError(f"{aside} is a run folder set aside by an earlier --overwrite of "
+                             f"{run_dir} that did not finish starting; move it back to "
+                             f"{run_dir} or delete it, then start again.")
+        run_dir.rename(aside)
+    try:
+        yield
+    except BaseException:
+        if not existed or replace:
+            shutil.rmtree(run_dir, ignore_errors=True)
+        if replace and existed:
+            aside.rename(run_dir)
+        raise
+    if replace and existed:
+        shutil.rmtree(aside)
+
+
+def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
     """Check everything that can fail before any work; returns the iteration to start from."""
     check_startup(config)
-    if overwrite and not resume and run_dir.exists():
-        shutil.rmtree(run_dir)
     if resume and config.collector.backend == "ray":
         raise ValueError(f"{run_dir} was collected with collector.backend=ray, whose simulators "
                          "live in Ray actors and cannot be restored exactly; runs with "

@@ -156,8 +156,8 @@ def _stop_workers(futures: list[concurrent.futures.Future[Any]]) -> None:
         os.kill(child.pid, signal.SIGTERM)  # type: ignore[arg-type]
 
 
-def _train_one(job: Job, threads: int) -> dict[str, Any]:
-    """Worker process: train (or resume) one run and write its figures and results.md."""
+def _train_one(job: Job, threads: int, overwrite: bool) -> dict[str, Any]:
+    """Worker process: train (resume, or replace) one run and write its figures and results.md."""
     from qexplore.trainers.dqn import train
 
     _training.set()
@@ -165,8 +165,9 @@ def _train_one(job: Job, threads: int) -> dict[str, Any]:
         if _orphaned.is_set():  # queued before the parent died: nobody waits for it
             os._exit(1)
         torch.set_num_threads(threads)
-        resume = resume_iteration(job.run_dir) > 0
-        summary = train(job.config, job.run_dir, job.preset, progress=False, resume=resume)
+        resume = not overwrite and resume_iteration(job.run_dir) > 0
+        summary = train(job.config, job.run_dir, job.preset, progress=False, resume=resume,
+                        overwrite=overwrite)
         write_results(job.run_dir)
         return summary
     finally:
@@ -210,11 +211,15 @@ def reproduce(jobs: list[Job], workers: int | None = None, overwrite: bool = Fal
 
 
 def _jobs_to_train(jobs: Sequence[Job], overwrite: bool) -> list[Job]:
-    """The jobs not finished yet; folders with nothing to keep (or ``overwrite``) deleted."""
+    """The jobs to train: all with ``overwrite``, else those not finished yet.
+
+    Folders with nothing to keep are deleted; with ``overwrite``, each run replaces its folder
+    once it has started (:func:`~qexplore.trainers.dqn.kept_if_start_fails`).
+    """
+    if overwrite:
+        return list(jobs)
     todo = []
     for job in jobs:
-        if overwrite and job.run_dir.exists():
-            shutil.rmtree(job.run_dir)
         if (job.run_dir / "summary.json").is_file():
             discard_resume_points(job.run_dir)  # left by older versions: nothing to resume
             continue  # finished earlier: reused
@@ -253,7 +258,7 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
     with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context,
                                                 initializer=_start_worker) as pool, \
             StopOnSignal() as stop:
-        futures = [pool.submit(_train_one, job, threads) for job in todo]
+        futures = [pool.submit(_train_one, job, threads, overwrite) for job in todo]
         stopping = False
         while not all(f.done() for f in futures):
             if stop.requested and not stopping:  # Ctrl-C or SIGTERM: each run saves and stops

@@ -1,4 +1,5 @@
 import json
+import shutil
 
 import pytest
 import torch
@@ -57,6 +58,24 @@ def test_collect_never_overwrites(dataset):
 def test_not_a_dataset(tmp_path):
     with pytest.raises(ValueError, match="not a qexplore dataset"):
         load_dataset(tmp_path)
+
+
+def test_a_damaged_dataset_is_refused_and_left_as_it_is(dataset, tmp_path):
+    damaged = tmp_path / "damaged"
+    shutil.copytree(dataset, damaged)
+    with open(damaged / "depth.memmap", "r+b") as file:
+        file.truncate(100)
+    with pytest.raises(ValueError, match=r"depth.memmap holds 100 bytes where meta.json says "
+                                         r"11520000 .* truncated or damaged. Collect it again"):
+        load_dataset(damaged)
+    assert (damaged / "depth.memmap").stat().st_size == 100  # not grown back with zeros
+    (damaged / "label.memmap").unlink()
+    (damaged / "depth.memmap").write_bytes((dataset / "depth.memmap").read_bytes())
+    with pytest.raises(ValueError, match="label.memmap is missing"):
+        load_dataset(damaged)
+    (damaged / "dataset.json").write_text('{"classes": [')
+    with pytest.raises(ValueError, match=r"dataset.json cannot be read .* damaged"):
+        load_dataset(damaged)
 
 
 def test_split_keeps_episodes_whole(dataset):

@@ -6,7 +6,7 @@ import torch
 from qexplore.cli import main
 from qexplore.models import make_qvalue_actor
 from qexplore.trainers.config import load_config
-from qexplore.trainers.dqn import make_loss, train
+from qexplore.trainers.dqn import kept_if_start_fails, make_loss, train
 from qexplore.trainers.envs import make_env
 
 SHORT = ["collector.iterations=60", "buffer.size=50", "buffer.batch_size=8",
@@ -79,6 +79,39 @@ def test_train_command_refuses_to_overwrite(tmp_path, capsys):
     assert main([*args, f"env.cnn_weights={tmp_path / 'none.pt'}", "--overwrite"]) == 2
     assert "none.pt' does not exist" in capsys.readouterr().err
     assert (run / "summary.json").read_bytes() == finished
+    # One that fails only while the run is built (the shipped CNN was made with min
+    # downsampling) puts the old folder back, every file of it.
+    files = {p.relative_to(run): p.read_bytes() for p in run.rglob("*") if p.is_file()}
+    assert main([*args, "env.downsample_mode=mean", "--overwrite"]) == 2
+    assert "downsample_mode='min' but this pipeline uses 'mean'" in capsys.readouterr().err
+    assert {p.relative_to(run): p.read_bytes() for p in run.rglob("*") if p.is_file()} == files
+    assert sorted(p.name for p in tmp_path.iterdir()) == [run.name]  # nothing set aside left
+
+
+def test_a_run_that_fails_to_start_leaves_its_folder_as_it_was(tmp_path):
+    run = tmp_path / "run"
+    with pytest.raises(RuntimeError), kept_if_start_fails(run):  # a new folder: removed
+        (run / "checkpoints").mkdir(parents=True)
+        raise RuntimeError("the start failed")
+    assert not run.exists()
+    run.mkdir()
+    (run / "summary.json").write_text("old")
+    with pytest.raises(KeyboardInterrupt), kept_if_start_fails(run, replace=True):
+        assert not run.exists()  # set aside while the new run is built
+        run.mkdir()
+        (run / "config.yaml").write_text("new")
+        raise KeyboardInterrupt
+    assert [p.name for p in run.iterdir()] == ["summary.json"]  # put back, the new one gone
+    with kept_if_start_fails(run, replace=True):
+        run.mkdir()
+        (run / "config.yaml").write_text("new")
+    assert [p.name for p in run.iterdir()] == ["config.yaml"]  # started: the old one deleted
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+    (tmp_path / ".run.replaced").mkdir()  # left by a start that was killed: maybe the only copy
+    with pytest.raises(ValueError, match="set aside by an earlier --overwrite"):
+        with kept_if_start_fails(run, replace=True):
+            pass
+    assert (tmp_path / ".run.replaced").is_dir() and (run / "config.yaml").is_file()
 
 
 def test_train_command_rejects_bad_config_before_work(tmp_path, capsys):

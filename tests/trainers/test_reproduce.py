@@ -132,6 +132,13 @@ def test_reproduce_refuses_a_run_of_another_config_and_keeps_it(tmp_path):
     with pytest.raises(ValueError, match="none.pt' does not exist"):
         train_jobs(broken, overwrite=True, progress=False)
     assert (job.run_dir / "summary.json").read_text() == "{}"
+    # One that fails only in its worker, while the run is built: the worker puts it back.
+    broken = plan(tmp_path, worlds=["straight"], overwrite=True,
+                  overrides=[*TINY, "env.downsample_mode=mean"])
+    with pytest.raises(ValueError, match="this pipeline uses 'mean'"):
+        train_jobs(broken, overwrite=True, progress=False)
+    assert sorted(p.name for p in job.run_dir.iterdir()) == ["config.yaml", "summary.json"]
+    assert (job.run_dir / "summary.json").read_text() == "{}"
 
 
 _TRAIN_FOREVER = ["collector.iterations=1000000", "buffer.size=40", "buffer.batch_size=8",
