@@ -1,10 +1,17 @@
-"""Crash-safe file writes: write to a temporary name beside the target, then rename."""
+"""Safe file input and output.
+
+Crash-safe writes (a temporary name beside the target, then a rename), and the checks and reads
+that name a bad output path or a damaged file instead of raising deep inside a caller.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import json
+import os
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 
 @contextlib.contextmanager
@@ -16,9 +23,65 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(f"{path.stem}.partial{path.suffix}")
+    partial = _partial(path)
     try:
         yield partial
         partial.replace(path)
     finally:
         partial.unlink(missing_ok=True)
+
+
+def _partial(path: Path) -> Path:
+    return path.with_name(f"{path.stem}.partial{path.suffix}")
+
+
+def check_writable(path: str | Path) -> Path:
+    """Refuse, before any work, an output file that :func:`atomic_path` could not write.
+
+    Creates nothing: a folder that does not exist yet is judged by its nearest existing one.
+
+    Raises:
+        ValueError: If ``path`` is a folder, or cannot be written (a file where a folder is
+            needed, no permission), naming ``path`` itself rather than the temporary name.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path} is a folder; give the name of the file to write.")
+    existing = next(p for p in path.parents if p.exists() or p == Path(p.anchor or "."))
+    try:
+        if not existing.is_dir():
+            raise NotADirectoryError(20, "Not a directory", str(path))
+        if existing == path.parent:  # try the temporary file itself
+            _partial(path).touch()
+            _partial(path).unlink()
+        elif not os.access(existing, os.W_OK | os.X_OK):
+            raise PermissionError(13, "Permission denied", str(existing))
+    except OSError as err:
+        raise ValueError(f"Cannot write {path}: {describe(err, path)}; check the path and "
+                         "its permissions.") from None
+    return path
+
+
+def describe(err: OSError, path: str | Path | None = None) -> str:
+    """What went wrong with a path, in words: ``afile is a file, where a folder is needed``.
+
+    ``path`` names the file meant, when ``err`` is about its temporary name.
+    """
+    where = path or err.filename2 or err.filename  # a rename's target, not its temporary source
+    if isinstance(err, (FileExistsError, NotADirectoryError)):
+        blocker = next((p for p in (Path(where), *Path(where).parents) if p.is_file()), None)
+        if blocker is not None:
+            return f"{blocker} is a file, where a folder is needed"
+    return f"{err.strerror or err}: {where}"
+
+
+def read_json(path: str | Path, fix: str) -> Any:
+    """The JSON value in ``path``.
+
+    Raises:
+        ValueError: If the file cannot be read or parsed, naming it and ``fix``.
+    """
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path} cannot be read ({err}); {fix}") from None

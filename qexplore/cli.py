@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from qexplore import __version__
+from qexplore._atomic import check_writable, describe
 from qexplore.envs import BUILTIN_WORLDS, CorridorConfig, CorridorSim, TerminationCause
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.worlds import resolve_world
@@ -333,6 +334,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from qexplore.trainers.compare import compare
 
     command = "qexplore compare " + " ".join(sys.argv[2:] if args.argv is None else args.argv)
+    check_writable(Path(args.out) / "compare.md")  # before training and driving
     table = compare(args.out, args.runs, args.plan, args.worlds, args.noise, args.episodes,
                     args.max_steps, args.workers, progress=not args.quiet, command=command,
                     checkpoint=args.checkpoint, only=args.policies)
@@ -370,7 +372,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     from qexplore.plots import check_video_path, write_video
     from qexplore.trainers.report import ENDS, drive
 
-    check_video_path(args.out).parent.mkdir(parents=True, exist_ok=True)  # before driving
+    check_writable(check_video_path(args.out))  # before driving
     recorded = drive(args.run, args.max_steps, args.seed, world=args.world)
     out = write_video(recorded.frames, args.out, fps=recorded.fps)
     print(f"{recorded.steps} steps, score {recorded.score:.0f}, ends: {ENDS[recorded.cause]}"
@@ -579,8 +581,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if err.filename is None:  # not about a path (a socket, a worker): a bug to see whole
             raise
         # An output folder that cannot be made, no permission, a full disk: the user's to fix.
-        print(f"qexplore {args.command}: error: {err.strerror or err}: {err.filename}; check "
-              "the path and its permissions.", file=sys.stderr)
+        print(f"qexplore {args.command}: error: {describe(err)}; check the path and its "
+              "permissions.", file=sys.stderr)
         return 1
     except RuntimeError as err:
         from qexplore.trainers.dqn import TrainingInterrupted

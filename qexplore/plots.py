@@ -9,7 +9,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -87,8 +86,9 @@ def plot_run(run_dir: str | Path, world: str) -> list[Path]:
         ax.legend()
     written.append(_save(fig, run_dir / "fig6_scores.png", plt))
 
-    tests = json.loads((run_dir / "tests.json").read_text()) if \
-        (run_dir / "tests.json").is_file() else []
+    from qexplore.trainers.report import read_tests
+
+    tests = read_tests(run_dir)
     if tests:
         written.append(plot_trajectories(tests[-1], world, run_dir / "trajectories.png"))
     return written

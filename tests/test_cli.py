@@ -35,6 +35,21 @@ def test_an_output_path_that_cannot_be_made_is_an_error_not_a_traceback(tmp_path
     err = capsys.readouterr().err
     assert err.startswith("qexplore worlds: error: ") and str(blocker) in err
     assert "Traceback" not in err
+    assert f"{blocker} is a file, where a folder is needed" in err
+
+
+@pytest.mark.parametrize("command, out, message", [
+    (["play", "no_such_run"], "file/sub/clip.gif", "file is a file, where a folder is needed"),
+    (["play", "no_such_run"], "clip.gif", "clip.gif is a folder; give the name of the file"),
+    (["compare", "--runs", "nowhere"], "file/sub", "file is a file, where a folder is needed"),
+])
+def test_an_output_that_cannot_be_written_is_refused_before_any_work(tmp_path, capsys, command,
+                                                                     out, message):
+    (tmp_path / "file").write_text("")
+    (tmp_path / "clip.gif").mkdir()
+    assert main([*command, "--out", str(tmp_path / out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "partial" not in err  # before the run or the runs are read
 
 
 def test_pretrain_checks_its_arguments_before_collecting(tmp_path, capsys, monkeypatch):

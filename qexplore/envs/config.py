@@ -104,6 +104,10 @@ class CorridorConfig:
     start_jitter_along: float | None = None
 
     def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):  # inf and nan pass every range check below
+            value = getattr(self, field.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ValueError(f"{field.name} must be a finite number, got {value!r}.")
         self._check_sizes()
         self._check_robot_and_task()
 

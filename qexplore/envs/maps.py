@@ -26,6 +26,8 @@ WALL, FREE = "#", "."
 HEADERS = {"cell": 0.5, "wall_height": 1.0}
 #: Grids larger than this are refused: they would take minutes to build and render.
 MAX_CELLS = 250_000
+#: Largest ``@cell`` and ``@wall_height`` in metres (a corridor is 1-3 m wide).
+MAX_SIZE = 10.0
 
 
 @dataclass(frozen=True)
@@ -82,9 +84,10 @@ def _parse_header(line: str, number: int, headers: dict[str, float], seen: set[s
     except ValueError:
         raise _error(source, number, value_col,
                      f"'@{key}' needs a number in metres, got {value.strip()!r}.") from None
-    if not math.isfinite(size) or size <= 0:
+    if not 0 < size <= MAX_SIZE:  # also refuses nan; kilometre cells hang the simulator
         raise _error(source, number, value_col,
-                     f"'@{key}' must be a positive size in metres, got {value.strip()}.")
+                     f"'@{key}' must be a size in metres in (0, {MAX_SIZE:g}], got "
+                     f"{value.strip()}.")
     headers[key] = size
 
 
@@ -176,10 +179,12 @@ def load_map(path: str | Path) -> GridMap:
         ValueError: If the file is missing, not UTF-8 text, or not a valid map.
     """
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{str(path)!r} is a folder, not a map file.")
     if not path.is_file():
         raise ValueError(f"Map file {str(path)!r} does not exist.")
     try:
-        text = path.read_bytes().decode("utf-8")
+        text = path.read_bytes().decode("utf-8-sig")  # a byte-order mark, as editors may write
     except UnicodeDecodeError as err:
         line = path.read_bytes()[: err.start].count(b"\n") + 1
         raise ValueError(

@@ -448,7 +448,7 @@ def resolve_world(world: str | Path | World) -> World:
                          "`qexplore compare` as heldout:N), not one world; use "
                          "'procedural:<seed>' for one network, e.g. 'procedural:0'.")
     if seed is not None:
-        if not seed.isdigit():
+        if not (seed.isascii() and seed.isdigit()):  # isdigit alone takes '²'
             raise ValueError(f"Procedural worlds are named 'procedural:<seed>' with a "
                              f"non-negative integer seed, got {text!r}.")
         return procedural_world(int(seed))

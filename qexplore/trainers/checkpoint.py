@@ -194,6 +194,16 @@ def restore(checkpointer: RunCheckpointer) -> None:
                          f"To go on, {fallback}.") from None
 
 
+def _step(path: Path, number: int, row: str) -> int:
+    """The step of a whole ``step,value`` row of a scalar log."""
+    try:
+        return int(row.split(",")[0])
+    except ValueError:
+        raise ValueError(f"{path}, line {number}: {row.strip()!r} is not a 'step,value' row; "
+                         "the log was changed by hand or damaged. Fix or delete that line, "
+                         "then resume again.") from None
+
+
 def truncate_scalars(run_dir: Path, iteration: int, retested: Collection[int] = ()) -> None:
     """Drop CSV scalar rows logged after ``iteration`` (by a run that was then killed).
 
@@ -207,8 +217,8 @@ def truncate_scalars(run_dir: Path, iteration: int, retested: Collection[int] = 
         rows = path.read_text().splitlines(keepends=True)
         again = set(retested) if path.stem in TEST_SCALARS else set()
         # A row without its newline was cut by the kill; its step may be cut too.
-        kept = [row for row in rows if row.endswith("\n")
-                and (step := int(row.split(",")[0])) <= iteration and step not in again]
+        kept = [row for number, row in enumerate(rows, 1) if row.endswith("\n")
+                and (step := _step(path, number, row)) <= iteration and step not in again]
         if len(kept) != len(rows):
             with atomic_path(path) as partial:
                 partial.write_text("".join(kept))

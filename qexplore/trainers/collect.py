@@ -22,6 +22,7 @@ import torch
 from tensordict import TensorDict
 from tqdm import tqdm
 
+from qexplore._atomic import read_json
 from qexplore.envs import CorridorConfig, CorridorSim
 from qexplore.envs.expert import Expert
 from qexplore.models.cnn import CLASSES
@@ -116,8 +117,9 @@ def load_dataset(path: str | Path) -> tuple[TensorDict, dict]:
     if not (path / "dataset.json").is_file():
         raise ValueError(f"{str(path)!r} is not a qexplore dataset folder (no dataset.json); make "
                          "one with `qexplore collect --out FOLDER`.")
-    metadata = _read_json(path / "dataset.json")
-    _check_sizes(path, _read_json(path / "meta.json"))
+    damaged = f"the dataset is damaged. {_RECOLLECT}"
+    metadata = read_json(path / "dataset.json", damaged)
+    _check_sizes(path, read_json(path / "meta.json", damaged))
     data = TensorDict.load_memmap(path)
     missing = {"depth", "label", "episode"} - set(data.keys())
     if missing:
@@ -126,14 +128,6 @@ def load_dataset(path: str | Path) -> tuple[TensorDict, dict]:
 
 
 _RECOLLECT = "Collect it again with `qexplore collect --out NEW_FOLDER`."
-
-
-def _read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ValueError(f"Dataset file {path} cannot be read ({err}); the dataset is "
-                         f"damaged. {_RECOLLECT}") from None
 
 
 def _check_sizes(path: Path, meta: Any) -> None:

@@ -208,6 +208,10 @@ def _resolve_policy(label: str, policies: dict[str, Any], path: Path,
     if not isinstance(overrides, list):
         raise ValueError(f"Plan file {path}: policy {label!r}: overrides must be a list of "
                          f"key=value strings, got {overrides!r}.")
+    for key in ("preset", "world", "extends"):
+        if key in spec and not isinstance(spec[key], str):
+            raise ValueError(f"Plan file {path}: policy {label!r}: {key} must be one name "
+                             f"(a string), got {spec[key]!r}.")
     resolved = {"preset": "tuned", "world": "circular", "overrides": []}
     parent = spec.get("extends")
     if parent is not None:
@@ -222,6 +226,11 @@ def _resolve_policy(label: str, policies: dict[str, Any], path: Path,
     return {"preset": spec.get("preset", resolved["preset"]),
             "world": spec.get("world", resolved["world"]),
             "overrides": [*resolved["overrides"], *map(str, overrides)]}
+
+
+def _is_list_of(value: Any, kind: type) -> bool:
+    return isinstance(value, list) and all(isinstance(v, kind) and not isinstance(v, bool)
+                                           for v in value)
 
 
 def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()
@@ -242,12 +251,15 @@ def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()
         raise ValueError(f"Plan file {str(path)!r} does not exist.")
     try:
         plan = yaml.safe_load(path.read_text("utf-8")) or {}
-    except yaml.YAMLError as err:
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
         raise ValueError(f"Plan file {path} is not valid YAML: {err}") from None
-    unknown = sorted(set(plan) - {"seeds", "worlds", "policies"})
-    if unknown or not isinstance(plan.get("policies"), dict) or not plan.get("seeds"):
-        raise ValueError(f"Plan file {path}: needs 'seeds' (a list), 'worlds' and 'policies' "
-                         f"(label: {{{', '.join(POLICY_KEYS)}}}); unknown keys: {unknown}.")
+    unknown = sorted(set(plan) - {"seeds", "worlds", "policies"}) if isinstance(plan, dict) else []
+    if (not isinstance(plan, dict) or unknown or not isinstance(plan.get("policies"), dict)
+            or not _is_list_of(plan.get("seeds"), int) or not plan["seeds"]
+            or not _is_list_of(plan.get("worlds", []), str)):
+        raise ValueError(f"Plan file {path}: needs 'seeds' (a list of whole numbers), 'worlds' "
+                         f"(a list of worlds) and 'policies' (label: "
+                         f"{{{', '.join(POLICY_KEYS)}}}); unknown keys: {unknown}.")
     missing = sorted(set(only) - set(plan["policies"]))
     if missing:
         raise ValueError(f"Plan file {path} has no policies {missing}; it has "

@@ -11,6 +11,7 @@ starts, and errors name the key, the value and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 import types
 import typing
@@ -535,6 +536,8 @@ def _coerce_number(key: str, value: Any, annotation: type) -> int | float:
         number = float(value)  # YAML reads 1e-4 as a string; float() takes it
     except (TypeError, ValueError):
         raise ValueError(f"Config key {key} needs a number, got {value!r}.") from None
+    if not math.isfinite(number):
+        raise ValueError(f"Config key {key} needs a finite number, got {value!r}.")
     if annotation is float:
         return number
     if number != int(number):
@@ -601,18 +604,18 @@ def _read_preset(preset: str | Path) -> tuple[dict[str, Any], str]:
     if path.suffix in (".yaml", ".yml"):
         if not path.is_file():
             raise ValueError(f"Config file {str(path)!r} does not exist.")
-        text, name = path.read_text("utf-8"), path.stem
+        name = path.stem
     elif str(preset) in preset_names():
-        text, name = (PRESET_DIR / f"{preset}.yaml").read_text("utf-8"), str(preset)
+        path, name = PRESET_DIR / f"{preset}.yaml", str(preset)
     else:
         where = "" if PRESET_DIR.is_dir() else (f" (no preset folder at {PRESET_DIR}: install "
                                                 "from a checkout with `pip install -e .`)")
         raise ValueError(f"Unknown preset {str(preset)!r}; use one of {preset_names()} or a "
                          f".yaml file path{where}.")
     try:
-        values = yaml.safe_load(text) or {}
-    except yaml.YAMLError as err:
-        raise ValueError(f"Preset {name!r} is not valid YAML: {err}") from None
+        values = yaml.safe_load(path.read_text("utf-8")) or {}
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
+        raise ValueError(f"Preset {name!r} ({path}) is not valid YAML: {err}") from None
     if not isinstance(values, dict):
         raise ValueError(f"Preset {name!r} must be a YAML mapping of sections (env:, optim:, "
                          f"...), got a {type(values).__name__}.")
@@ -630,7 +633,12 @@ def _set_dotted(values: dict[str, Any], override: str) -> None:
         node = node.setdefault(part, {})
         if not isinstance(node, dict):
             raise ValueError(f"Override {override!r}: {part!r} is not a section.")
-    value = yaml.safe_load(raw) if raw.strip() else None
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError as err:
+        raise ValueError(f"Override {override!r}: the value is not valid YAML "
+                         f"({str(err).splitlines()[0]}); quote strings, write lists as "
+                         "[1, 2].") from None
     if isinstance(node.get(parts[-1]), dict) and isinstance(value, str) and parts == ["model"]:
         node["model"]["kind"] = value  # model=end_to_end keeps the preset's other model keys
         return

@@ -6,7 +6,6 @@ The paper's own results (Sec. IV.B, Fig. 6) are :data:`PAPER`; every table puts 
 from __future__ import annotations
 
 import gc
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -15,7 +14,7 @@ import numpy as np
 import torch
 from torchrl.envs import ExplorationType, set_exploration_type
 
-from qexplore._atomic import atomic_path
+from qexplore._atomic import atomic_path, read_json
 from qexplore.envs.core import TerminationCause
 from qexplore.envs.rewards import paper_score
 from qexplore.envs.topdown import TopDownRenderer
@@ -33,7 +32,17 @@ ENDS = {int(c): c.name.lower() if c else "step cap" for c in TerminationCause}
 def read_tests(run_dir: Path) -> list[dict[str, Any]]:
     """The test rounds of ``tests.json`` (empty if the run wrote none)."""
     path = run_dir / "tests.json"
-    return json.loads(path.read_text()) if path.is_file() else []
+    return read_json(path, DAMAGED_RUN_FILE) if path.is_file() else []
+
+
+#: What to do about a damaged ``tests.json`` or ``summary.json`` (written once, at a run's end).
+DAMAGED_RUN_FILE = ("it is written once, at the end of the run: restore it from a copy, or "
+                    "train the run again with --overwrite.")
+
+
+def read_summary(run_dir: Path) -> dict[str, Any]:
+    """The run's ``summary.json``."""
+    return read_json(run_dir / "summary.json", DAMAGED_RUN_FILE)
 
 
 def best_checkpoints(run_dir: str | Path, count: int = 1,
@@ -145,7 +154,7 @@ def write_results(run_dir: str | Path, video_steps: int = 300) -> tuple[Path, li
     gc.collect()
 
     run_dir = Path(run_dir)
-    summary = json.loads((run_dir / "summary.json").read_text())
+    summary = read_summary(run_dir)
     world = summary["world"]
     checkpoint, best_iteration, best_score = best_checkpoint(run_dir)
     lines = [f"# {run_dir.name}", "",

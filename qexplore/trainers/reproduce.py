@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import dataclasses
-import json
 import multiprocessing
 import os
 import shutil
@@ -31,7 +30,7 @@ from qexplore._atomic import atomic_path
 from qexplore.envs.worlds import resolve_world
 from qexplore.trainers.checkpoint import discard_resume_points, resume_iteration
 from qexplore.trainers.config import TrainConfig, load_config
-from qexplore.trainers.report import PAPER, read_tests, write_results
+from qexplore.trainers.report import PAPER, read_summary, read_tests, write_results
 
 PAPER_WORLDS = ("straight", "circular")
 
@@ -307,7 +306,7 @@ def write_table(jobs: list[Job], out: Path, wall_time: float, workers: int) -> P
              "|---|---|---|---:|---:|---:|---:|---:|"]
     for world in dict.fromkeys(job.world for job in jobs):
         runs = [job for job in jobs if job.world == world]
-        summaries = [json.loads((j.run_dir / "summary.json").read_text()) for j in runs]
+        summaries = [read_summary(j.run_dir) for j in runs]
         outcomes = [_final_round_outcomes(world, read_tests(j.run_dir)[-1]) for j in runs]
         episodes = sum(len(read_tests(j.run_dir)[-1]["episodes"]) for j in runs)
         stat, value, meaning = PAPER.get(world, ("", float("nan"), "not in the paper"))

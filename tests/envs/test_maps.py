@@ -54,8 +54,11 @@ BAD = [
     ("open boundary", "#####\n#>...\n#####\n", 2, 5, "open boundary"),
     ("start on border", "##>##\n#...#\n#####\n", 1, 3, "open boundary"),
     ("unknown header", "@colour red\n#####\n#>..#\n#####\n", 1, 1, "unknown header"),
-    ("non-positive cell", "@cell -1\n#####\n#>..#\n#####\n", 1, 7, "positive size"),
-    ("zero wall height", "@wall_height 0\n#####\n#>..#\n#####\n", 1, 14, "positive size"),
+    ("non-positive cell", "@cell -1\n#####\n#>..#\n#####\n", 1, 7, "in (0, 10], got -1"),
+    ("zero wall height", "@wall_height 0\n#####\n#>..#\n#####\n", 1, 14, "in (0, 10]"),
+    ("huge cell", "@cell 1e30\n#####\n#>..#\n#####\n", 1, 7, "in (0, 10], got 1e30"),
+    ("cell overflowing", "@cell 1e308\n#####\n#>..#\n#####\n", 1, 7, "in (0, 10]"),
+    ("nan cell", "@cell nan\n#####\n#>..#\n#####\n", 1, 7, "in (0, 10], got nan"),
     ("non-numeric header", "@cell wide\n#####\n#>..#\n#####\n", 1, 7, "needs a number"),
     ("header after grid", "#####\n#>..#\n@cell 1\n#####\n", 3, 1, "before the grid"),
     ("empty grid", "; only a comment\n\n", 2, 1, "empty grid"),
@@ -75,6 +78,15 @@ def test_violations_name_line_and_column(name, text, line, col, words):
 def test_load_map_missing_file(tmp_path):
     with pytest.raises(ValueError, match="does not exist"):
         load_map(tmp_path / "nope.map")
+    (tmp_path / "dir.map").mkdir()
+    with pytest.raises(ValueError, match="is a folder, not a map file"):
+        load_map(tmp_path / "dir.map")
+
+
+def test_a_byte_order_mark_is_read_past(tmp_path):
+    path = tmp_path / "bom.map"
+    path.write_bytes(b"\xef\xbb\xbf@cell 0.4\n#####\n#>..#\n#####\n")  # as Notepad saves it
+    assert load_map(path).cell == 0.4
 
 
 def test_load_map_binary_garbage(tmp_path):

@@ -21,7 +21,7 @@ def test_unknown_world_lists_valid_names():
         assert name in str(err.value)
 
 
-@pytest.mark.parametrize("bad", ["procedural:", "procedural:x", "procedural:-1"])
+@pytest.mark.parametrize("bad", ["procedural:", "procedural:x", "procedural:-1", "procedural:²"])
 def test_bad_procedural_names(bad):
     with pytest.raises(ValueError, match="non-negative integer seed"):
         resolve_world(bad)

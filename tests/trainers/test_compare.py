@@ -152,6 +152,17 @@ def test_bad_plans_and_runs_are_clear_errors(tmp_path, capsys):
     assert "is not a trained run folder" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("text", ["5\n", "seeds: 3\npolicies: {p: {}}\n",
+                                  "seeds: [0]\nworlds: straight\npolicies: {p: {}}\n",
+                                  "seeds: [zero]\npolicies: {p: {}}\n"])
+def test_a_plan_of_the_wrong_shape_says_what_a_plan_needs(tmp_path, text):
+    plan = tmp_path / "plan.yaml"
+    plan.write_text(text)
+    with pytest.raises(ValueError, match=r"needs 'seeds' \(a list of whole numbers\), 'worlds' "
+                                         r"\(a list of worlds\) and 'policies'"):
+        read_plan(plan, tmp_path / "out")
+
+
 def _policies_plan(path, policies):
     path.write_text(yaml.safe_dump({"seeds": [0], "worlds": ["straight"], "policies": policies}))
     return path
@@ -177,6 +188,8 @@ def test_extends_inherits_a_policy_and_its_own_overrides_win(tmp_path):
     ({"a": {"extends": "a"}}, r"cycle: a -> a"),
     ({"a": {"overrides": "optim.lr=1"}}, r"overrides must be a list"),
     ({"a": "tuned"}, r"policy 'a' must be a mapping"),
+    ({"a": {"extends": ["b"]}, "b": {}}, r"policy 'a': extends must be one name"),
+    ({"a": {"preset": 123}}, r"policy 'a': preset must be one name .* got 123"),
 ])
 def test_bad_extends_and_overrides_are_clear_errors(tmp_path, policies, message):
     with pytest.raises(ValueError, match=message):

@@ -65,6 +65,11 @@ BAD = [
      r"episodes to a run trained on clean depth"),
     (["seed=-1"], r"seed=-1: must be in \[0, 2\*\*32 - 1\]"),
     (["seed=4294967296"], r"seed=4294967296: must be in"),
+    (["optim.lr=inf"], r"optim.lr needs a finite number, got 'inf'"),  # trained on to nan
+    (["buffer.size=.inf"], r"buffer.size needs a finite number, got inf"),
+    (["collector.iterations=nan"], r"collector.iterations needs a finite number"),
+    (["env.start_jitter_xy=inf"], r"env.start_jitter_xy needs a finite number"),
+    (["optim.lr=[1"], r"Override 'optim.lr=\[1': the value is not valid YAML"),
 ]
 
 
@@ -89,6 +94,10 @@ def test_unknown_preset_lists_the_valid_ones(tmp_path):
         load_config(listed, ["optim.lr=1"])
     with pytest.raises(ValueError, match="does not exist"):
         load_config(tmp_path / "missing.yaml")
+    latin = tmp_path / "latin.yaml"
+    latin.write_bytes(b"env:\n  world: caf\xe9\n")
+    with pytest.raises(ValueError, match=r"'latin' \(.*latin.yaml\) is not valid YAML"):
+        load_config(latin)
 
 
 def test_model_shorthand_keeps_the_other_model_keys():

@@ -12,7 +12,7 @@ import pytest
 from qexplore.cli import main
 from qexplore.trainers.checkpoint import resume_iteration
 from qexplore.trainers.config import dump_config
-from qexplore.trainers.report import best_checkpoint
+from qexplore.trainers.report import best_checkpoint, read_summary, read_tests
 from qexplore.trainers.reproduce import plan, train_jobs
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
@@ -180,3 +180,13 @@ def test_a_signal_to_the_parent_saves_and_stops_every_run(tmp_path, signal_name)
     rows = [_loss_rows(run) for run in runs]
     time.sleep(3)
     assert [_loss_rows(run) for run in runs] == rows  # no worker trains on, orphaned
+
+
+def test_a_damaged_tests_or_summary_file_is_named_with_the_fix(tmp_path):
+    (tmp_path / "tests.json").write_text('[{"iteration": 1')  # cut short
+    with pytest.raises(ValueError, match=r"tests.json cannot be read .* train the run again "
+                                         r"with --overwrite"):
+        read_tests(tmp_path)
+    (tmp_path / "summary.json").write_bytes(b"\xff{}")
+    with pytest.raises(ValueError, match=r"summary.json cannot be read \('utf-8' codec"):
+        read_summary(tmp_path)

@@ -134,6 +134,10 @@ def test_truncate_scalars_drops_rows_after_the_resume_point_and_cut_rows(tmp_pat
     assert [(tmp_path / "scalars" / f"{name}.csv").read_text() for name in (
         "test_score", "test_score_clean", "test_score_noisy", "loss")] == ["1,5\n"] * 3 + [
         "1,5\n2,6\n"]
+    path.write_text("1,0.5\ngarbage\n3,0.3\n")  # edited by hand: refused, and left as it is
+    with pytest.raises(ValueError, match=r"loss.csv, line 2: 'garbage' is not a 'step,value' row"):
+        truncate_scalars(tmp_path, 2)
+    assert path.read_text() == "1,0.5\ngarbage\n3,0.3\n"
 
 
 def test_a_resume_point_that_cannot_be_deleted_is_a_warning_not_a_failure(tmp_path,
