@@ -111,3 +111,9 @@ policies:
                                     # and a narrower corridor leaves less room to turn late in,
                                     # so training there asks for earlier turns; the held-out
                                     # networks keep the default 1.5-2.0 m
+  procedural_small:                 # procedural_eps30_b64_vnoise with a quarter of the hidden
+    extends: procedural_eps30_b64_vnoise   # units (64, 64, 64 instead of 256, 128, 64): the first
+    overrides: ["model.hidden=[64, 64, 64]"]   # layer holds 1.2 M of the weights instead of 4.9 M
+                                    # for 9000 transitions, and the validation rounds that generalise
+                                    # come early in two seeds, before the larger layer has fitted
+                                    # the networks it saw
