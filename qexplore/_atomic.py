@@ -47,7 +47,7 @@ def check_writable(path: str | Path) -> Path:
     path = Path(path)
     if path.is_dir():
         raise ValueError(f"{path} is a folder; give the name of the file to write.")
-    existing = next(p for p in path.parents if p.exists() or p == Path(p.anchor or "."))
+    existing = next((p for p in path.parents if p.exists()), Path("."))
     try:
         if not existing.is_dir():
             raise NotADirectoryError(20, "Not a directory", str(path))

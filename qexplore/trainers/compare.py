@@ -256,7 +256,7 @@ def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()
     unknown = sorted(set(plan) - {"seeds", "worlds", "policies"}) if isinstance(plan, dict) else []
     if (not isinstance(plan, dict) or unknown or not isinstance(plan.get("policies"), dict)
             or not _is_list_of(plan.get("seeds"), int) or not plan["seeds"]
-            or not _is_list_of(plan.get("worlds", []), str)):
+            or not _is_list_of(plan.get("worlds") or [], str)):
         raise ValueError(f"Plan file {path}: needs 'seeds' (a list of whole numbers), 'worlds' "
                          f"(a list of worlds) and 'policies' (label: "
                          f"{{{', '.join(POLICY_KEYS)}}}); unknown keys: {unknown}.")
