@@ -265,15 +265,22 @@ def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
         for i, label in enumerate(labels):
             found = {row["group"]: row for row in rows
                      if row["policy"] == label and row["noisy"] == noisy}
-            mean = [100 * found[g]["survival"][0] if g in found else 0 for g in groups]
-            spread = [100 * found[g]["survival"][1] if g in found else 0 for g in groups]
+            mean = np.array([100 * found[g]["survival"][0] if g in found else 0
+                             for g in groups])
+            spread = np.array([100 * found[g]["survival"][1] if g in found else 0
+                               for g in groups])
+            # The spread over seeds, cut where survival ends (0 and 100 %).
+            errors = [np.minimum(spread, mean), np.minimum(spread, 100 - mean)]
             ax.bar(np.arange(len(groups)) + (i - (len(labels) - 1) / 2) * width, mean, width,
-                   yerr=spread, capsize=2, label=label)
-        ax.set_xticks(np.arange(len(groups)), groups, rotation=20)
+                   yerr=errors, capsize=2, label=label)
+        ax.set_xticks(np.arange(len(groups)), groups, rotation=25, ha="right")
         ax.set(title=f"{'noisy' if noisy else 'clean'} depth", ylim=(0, 105))
     axes[0][0].set_ylabel("survival to the step cap, %")
-    axes[0][-1].legend(fontsize=8, loc="upper right")
-    fig.tight_layout()
+    columns = min(3, len(labels))  # below the bars, which reach the top at 100 %
+    rows_of_labels = -(-len(labels) // columns)
+    fig.legend(*axes[0][0].get_legend_handles_labels(), fontsize=8, ncol=columns,
+               loc="lower center")
+    fig.tight_layout(rect=(0, 0.06 * rows_of_labels, 1, 1))
     return _save(fig, path, plt)
 
 
