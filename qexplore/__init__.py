@@ -4,6 +4,10 @@ Importing qexplore registers the Gymnasium ids ``qexplore/StraightCorridor-v0``,
 ``qexplore/CircularCorridor-v0`` and ``qexplore/Corridor-v0``.
 """
 
-from qexplore import envs  # noqa: F401  (registers the Gymnasium ids)
+from qexplore._quiet_pybullet import import_pybullet
+
+import_pybullet()  # before any module imports it
+
+from qexplore import envs  # noqa: E402, F401  (registers the Gymnasium ids)
 
 __version__ = "0.1.0"

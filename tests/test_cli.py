@@ -149,3 +149,14 @@ def test_version_names_qexplore_and_the_libraries_it_runs_on(capsys):
     assert out.startswith(f"qexplore {qexplore.__version__} (") and out.count("\n") == 1
     for name in ("torch", "torchrl", "pybullet"):
         assert f"{name} {version(name)}" in out
+
+
+def test_importing_qexplore_hides_pybullets_banner_and_keeps_stderr():
+    code = "import sys, qexplore; print('still here', file=sys.stderr)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=True)
+    assert "pybullet build time" not in done.stderr
+    assert "still here" in done.stderr
+    shown = subprocess.run([sys.executable, "-c", "import pybullet"], capture_output=True,
+                           text=True, timeout=120, check=True)
+    assert "pybullet build time" in shown.stderr  # the comparison can see the banner
