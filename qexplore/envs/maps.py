@@ -14,6 +14,7 @@ Every violation raises ``ValueError`` naming the line and column (both 1-based).
 
 from __future__ import annotations
 
+import codecs
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -183,12 +184,15 @@ def load_map(path: str | Path) -> GridMap:
         raise ValueError(f"{str(path)!r} is a folder, not a map file.")
     if not path.is_file():
         raise ValueError(f"Map file {str(path)!r} does not exist.")
+    data = path.read_bytes()
+    mark = len(codecs.BOM_UTF8) if data.startswith(codecs.BOM_UTF8) else 0  # as editors write
     try:
-        text = path.read_bytes().decode("utf-8-sig")  # a byte-order mark, as editors may write
+        text = data[mark:].decode("utf-8")
     except UnicodeDecodeError as err:
-        line = path.read_bytes()[: err.start].count(b"\n") + 1
+        where = mark + err.start
+        line = data[:where].count(b"\n") + 1
         raise ValueError(
-            f"{path}: line {line}: the file is not UTF-8 text (byte {err.start}); .map files "
+            f"{path}: line {line}: the file is not UTF-8 text (byte {where}); .map files "
             "are plain text."
         ) from None
     return parse_map(text, source=str(path))

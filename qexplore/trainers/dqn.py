@@ -15,8 +15,11 @@ import json
 import math
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -415,29 +418,53 @@ def check_startup(config: TrainConfig) -> None:
         load_cnn(config.env.cnn_weights)  # missing or damaged: a ValueError naming the file
 
 
-@contextlib.contextmanager
-def kept_if_start_fails(run_dir: Path, replace: bool = False) -> Iterator[None]:
-    """Start a run in ``run_dir``; if the start raises, leave the folder as it was.
+def set_aside_path(run_dir: Path) -> Path:
+    """Where ``--overwrite`` keeps a run folder while its replacement starts."""
+    run_dir = run_dir.absolute()  # '.' has no name of its own
+    return run_dir.with_name(f".{run_dir.name}.replaced")
 
-    A new folder that fails to start is removed, so no half-made run is left to resume.
-    ``replace`` (``--overwrite``): the existing folder is set aside (renamed to
-    ``.<name>.replaced`` beside it) and deleted only once the new run has started; a start that
-    fails puts it back.
+
+def refuse_set_aside(run_dir: Path) -> None:
+    """Refuse to start ``run_dir`` while the run an interrupted ``--overwrite`` set aside is there.
 
     Raises:
-        ValueError: If a folder set aside by an earlier start that never finished is still
-            there (it may hold the only copy of a run).
+        ValueError: Naming the set-aside folder, which may hold the only copy of a run.
     """
-    existed = run_dir.exists()
-    aside = run_dir.with_name(f".{run_dir.name}.replaced")
+    aside = set_aside_path(run_dir)
+    if aside.exists():
+        raise ValueError(f"{aside} holds the run that an --overwrite of {run_dir} set aside "
+                         "and was stopped before it could put back; move it back to "
+                         f"{run_dir} (in place of what is there) or delete it, then start again.")
+
+
+@contextlib.contextmanager
+def kept_if_start_fails(run_dir: Path, replace: bool = False) -> Iterator[None]:
+    """Start a run in ``run_dir``; if the start raises or is stopped, leave the folder as it was.
+
+    A new folder that fails to start is removed, so no half-made run is left to resume.
+    ``replace`` (``--overwrite``): the existing folder is set aside (:func:`set_aside_path`)
+    and deleted only once the new run has started; a start that fails puts it back. SIGTERM
+    during the start raises ``KeyboardInterrupt``, as Ctrl-C does, so that it puts it back too.
+
+    Raises:
+        ValueError: If a folder set aside earlier is still there (:func:`refuse_set_aside`), or
+            ``replace`` names a symbolic link, a file, or a folder holding the working folder.
+    """
+    refuse_set_aside(run_dir)
+    existed = run_dir.exists() or run_dir.is_symlink()
+    aside = set_aside_path(run_dir)
     if replace and existed:
-        if aside.exists():
-            raise ValueError(f"{aside} is a run folder set aside by an earlier --overwrite of "
-                             f"{run_dir} that did not finish starting; move it back to "
-                             f"{run_dir} or delete it, then start again.")
+        if run_dir.is_symlink() or not run_dir.is_dir():
+            what = "a symbolic link" if run_dir.is_symlink() else "not a folder"
+            raise ValueError(f"{run_dir} is {what}; --overwrite replaces run folders only: "
+                             "delete it or name the folder itself.")
+        if run_dir.resolve() in (Path.cwd().resolve(), *Path.cwd().resolve().parents):
+            raise ValueError(f"--overwrite cannot replace {run_dir}: the command runs inside it; "
+                             "run it from another folder.")
         run_dir.rename(aside)
     try:
-        yield
+        with _sigterm_raises():
+            yield
     except BaseException:
         if not existed or replace:
             shutil.rmtree(run_dir, ignore_errors=True)
@@ -445,7 +472,28 @@ def kept_if_start_fails(run_dir: Path, replace: bool = False) -> Iterator[None]:
             aside.rename(run_dir)
         raise
     if replace and existed:
-        shutil.rmtree(aside)
+        try:
+            shutil.rmtree(aside)
+        except OSError as err:  # the next start refuses until it is gone: nothing is lost
+            warnings.warn(f"Could not delete the replaced run {aside} ({err}); delete it by "
+                          "hand before the next start of this run.", RuntimeWarning, stacklevel=3)
+
+
+@contextlib.contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """SIGTERM raises ``KeyboardInterrupt`` in the block (signals reach the main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt(f"signal {signum} while the run was starting")
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:

@@ -239,10 +239,11 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
     Returns:
         The wall time in seconds and the number of worker processes used.
     """
-    from qexplore.trainers.dqn import check_startup
+    from qexplore.trainers.dqn import check_startup, refuse_set_aside
 
     for job in jobs:  # before deleting anything: a refused run must not cost a finished one
         check_startup(job.config)
+        refuse_set_aside(job.run_dir)
     for job in jobs:
         job.run_dir.parent.mkdir(parents=True, exist_ok=True)
     todo = _jobs_to_train(jobs, overwrite)

@@ -87,6 +87,9 @@ def test_a_byte_order_mark_is_read_past(tmp_path):
     path = tmp_path / "bom.map"
     path.write_bytes(b"\xef\xbb\xbf@cell 0.4\n#####\n#>..#\n#####\n")  # as Notepad saves it
     assert load_map(path).cell == 0.4
+    path.write_bytes(b"\xef\xbb\xbfab\n\xff")
+    with pytest.raises(ValueError, match=re.escape("line 2: the file is not UTF-8 text (byte 6)")):
+        load_map(path)  # counted in the file, mark included
 
 
 def test_load_map_binary_garbage(tmp_path):

@@ -106,6 +106,10 @@ def test_reward_settings_are_checked():
         CorridorConfig(turn_penalty=-1)
     with pytest.raises(ValueError, match="clearance_penalty must be >= 0"):
         CorridorConfig(clearance_penalty=-0.5)
+    with pytest.raises(ValueError, match="clearance_margin must be > 0 metres"):
+        CorridorConfig(clearance_margin=0.0)
+    with pytest.raises(ValueError, match="env.clearance_margin"):
+        EnvSection(clearance_margin=-1.0)
 
 
 @pytest.mark.parametrize("name", ["start_jitter_xy", "max_range", "turn_penalty",
@@ -115,10 +119,6 @@ def test_no_setting_takes_an_infinite_or_undefined_number(name, value):
     # inf passes the ">= 0" checks, and an infinite jitter overflowed numpy at the first reset
     with pytest.raises(ValueError, match=f"{name} must be a finite number, got {value}"):
         CorridorConfig(**{name: value})
-    with pytest.raises(ValueError, match="clearance_margin must be > 0 metres"):
-        CorridorConfig(clearance_margin=0.0)
-    with pytest.raises(ValueError, match="env.clearance_margin"):
-        EnvSection(clearance_margin=-1.0)
 
 
 def test_trainer_env_hands_the_reward_settings_to_the_simulator():

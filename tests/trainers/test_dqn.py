@@ -1,4 +1,7 @@
 import json
+import os
+import signal
+from pathlib import Path
 
 import pytest
 import torch
@@ -107,11 +110,36 @@ def test_a_run_that_fails_to_start_leaves_its_folder_as_it_was(tmp_path):
         (run / "config.yaml").write_text("new")
     assert [p.name for p in run.iterdir()] == ["config.yaml"]  # started: the old one deleted
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+    handler = signal.getsignal(signal.SIGTERM)
+    with pytest.raises(KeyboardInterrupt), kept_if_start_fails(run, replace=True):
+        run.mkdir()
+        os.kill(os.getpid(), signal.SIGTERM)  # reproduce stops its workers so
+    assert [p.name for p in run.iterdir()] == ["config.yaml"]  # put back
+    assert signal.getsignal(signal.SIGTERM) is handler  # and the handler with it
     (tmp_path / ".run.replaced").mkdir()  # left by a start that was killed: maybe the only copy
-    with pytest.raises(ValueError, match="set aside by an earlier --overwrite"):
-        with kept_if_start_fails(run, replace=True):
-            pass
+    for replace in (True, False):
+        with pytest.raises(ValueError, match=r"\.run\.replaced holds the run that an "
+                                             r"--overwrite of .* set aside"):
+            with kept_if_start_fails(run, replace=replace):
+                pass
     assert (tmp_path / ".run.replaced").is_dir() and (run / "config.yaml").is_file()
+
+
+def test_overwrite_refuses_what_it_cannot_set_aside_safely(tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    run.mkdir()
+    (tmp_path / "link").symlink_to(run)
+    with pytest.raises(ValueError, match="link is a symbolic link; --overwrite replaces run "
+                                         "folders only"):
+        with kept_if_start_fails(tmp_path / "link", replace=True):
+            pass
+    monkeypatch.chdir(run)
+    with pytest.raises(ValueError, match="the command runs inside it"):
+        with kept_if_start_fails(Path("."), replace=True):
+            pass
+    with kept_if_start_fails(Path(".")):  # a resume from inside the run folder
+        pass
+    assert run.is_dir() and (tmp_path / "link").is_symlink()
 
 
 def test_train_command_rejects_bad_config_before_work(tmp_path, capsys):
