@@ -117,3 +117,9 @@ policies:
                                     # for 9000 transitions, and the validation rounds that generalise
                                     # come early in two seeds, before the larger layer has fitted
                                     # the networks it saw
+  procedural_slow_target:           # procedural_eps30_b64_vnoise with the target network copied
+    extends: procedural_eps30_b64_vnoise   # every 1000 gradient steps instead of 500: the rounds
+    overrides: [loss.target_update_interval=1000]   # that generalise come while the Q-values are
+                                    # still small (mean 0.0-2.3 against the 6.7 of a step reward
+                                    # that never ends), and a slower target keeps them growing
+                                    # slowly and the bootstrapped targets steadier
