@@ -424,8 +424,11 @@ def set_aside_path(run_dir: Path) -> Path:
     return run_dir.with_name(f".{run_dir.name}.replaced")
 
 
-def refuse_set_aside(run_dir: Path) -> None:
+def refuse_set_aside(run_dir: Path) -> Path:
     """Refuse to start ``run_dir`` while the run an interrupted ``--overwrite`` set aside is there.
+
+    Returns:
+        Where an ``--overwrite`` of ``run_dir`` would set it aside (:func:`set_aside_path`).
 
     Raises:
         ValueError: Naming the set-aside folder, which may hold the only copy of a run.
@@ -435,6 +438,7 @@ def refuse_set_aside(run_dir: Path) -> None:
         raise ValueError(f"{aside} holds the run that an --overwrite of {run_dir} set aside "
                          "and was stopped before it could put back; move it back to "
                          f"{run_dir} (in place of what is there) or delete it, then start again.")
+    return aside
 
 
 @contextlib.contextmanager
@@ -450,9 +454,8 @@ def kept_if_start_fails(run_dir: Path, replace: bool = False) -> Iterator[None]:
         ValueError: If a folder set aside earlier is still there (:func:`refuse_set_aside`), or
             ``replace`` names a symbolic link, a file, or a folder holding the working folder.
     """
-    refuse_set_aside(run_dir)
+    aside = refuse_set_aside(run_dir)
     existed = run_dir.exists() or run_dir.is_symlink()
-    aside = set_aside_path(run_dir)
     if replace and existed:
         if run_dir.is_symlink() or not run_dir.is_dir():
             what = "a symbolic link" if run_dir.is_symlink() else "not a folder"
