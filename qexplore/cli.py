@@ -309,7 +309,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     checkpoint, env_section, env, actor = load_run(
         args.run, args.seed, args.max_steps, world=args.world, start_jitter_xy=args.jitter[0],
         start_jitter_yaw=args.jitter[1], start_jitter_along=args.jitter_along,
-        noise=args.noise)
+        noise=args.noise, mirror=args.mirror)
     try:
         episodes = run_episodes(actor, env, args.episodes, args.max_steps)
     finally:
@@ -317,8 +317,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     ends = {0: "step cap", 1: "depth", 2: "contact", 3: "stuck"}
     noise = (f"noisy depth in {env_section.noise_probability:.0%} of episodes"
              if env_section.noise else "clean depth")
-    print(f"{checkpoint} in {env_section.world} (seed {args.seed}, cap {args.max_steps} steps, "
-          f"{noise})")
+    mirrored = ", mirrored" if args.mirror else ""
+    print(f"{checkpoint}{mirrored} in {env_section.world} (seed {args.seed}, cap "
+          f"{args.max_steps} steps, {noise})")
     print("| episode | steps | score | end |\n|---:|---:|---:|---|")
     for i, e in enumerate(episodes):
         print(f"| {i} | {e.steps} | {e.score:.0f} | {ends[e.cause]} |")
@@ -337,7 +338,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     check_writable(Path(args.out) / "compare.md")  # before training and driving
     table = compare(args.out, args.runs, args.plan, args.worlds, args.noise, args.episodes,
                     args.max_steps, args.workers, progress=not args.quiet, command=command,
-                    checkpoint=args.checkpoint, only=args.policies)
+                    checkpoint=args.checkpoint, only=args.policies, mirror=args.mirror)
     print(table.read_text())
     print(f"{table}, {table.with_suffix('.png')}, {table.with_suffix('.json')}")
     return 0
@@ -509,6 +510,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--noise", action=argparse.BooleanOptionalAction, default=None,
                     help="DepthNoise in every episode (--no-noise: clean depth); default: as "
                     "the run trained")
+    ev.add_argument("--mirror", action="store_true",
+                    help="drive left-right symmetric: Q-values averaged with the mirrored "
+                    "view's, left and right swapped")
     ev.set_defaults(func=cmd_evaluate)
 
     cp = sub.add_parser("compare", help="evaluate policies on many worlds, clean and noisy "
@@ -533,6 +537,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "rounds' together, acting on their mean Q-values; validated ranks the "
                     "rounds of `qexplore validate` (procedural runs test and validate on "
                     "validation networks, never on the held-out ones)")
+    cp.add_argument("--mirror", default="off", choices=["off", "on", "both"],
+                    help="drive each policy as trained, left-right symmetric (its Q-values "
+                    "averaged with the mirrored view's, left and right swapped; labelled "
+                    "<label>+mirror), or both")
     cp.add_argument("--out", default="runs/compare", help="output folder")
     cp.add_argument("--quiet", action="store_true", help="no progress bars")
     cp.set_defaults(func=cmd_compare)

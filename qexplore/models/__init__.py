@@ -11,11 +11,13 @@ from qexplore.models.cnn import (
 from qexplore.models.exploration import EGreedyPolicy
 from qexplore.models.qnet import (
     DepthQNetwork,
+    MirrorAveragedQ,
     QEnsemble,
     QNetwork,
     ensemble_qvalue_actor,
     make_depth_qvalue_actor,
     make_qvalue_actor,
+    mirrored_qvalue_actor,
 )
 
 __all__ = [
@@ -23,6 +25,7 @@ __all__ = [
     "DepthCNN",
     "DepthQNetwork",
     "EGreedyPolicy",
+    "MirrorAveragedQ",
     "QEnsemble",
     "QNetwork",
     "SHIPPED_WEIGHTS",
@@ -31,5 +34,6 @@ __all__ = [
     "load_cnn",
     "make_depth_qvalue_actor",
     "make_qvalue_actor",
+    "mirrored_qvalue_actor",
     "save_cnn",
 ]

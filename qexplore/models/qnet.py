@@ -7,6 +7,8 @@ hidden layers, one Q-value per command; ``dueling=True`` splits it into TorchRL'
 head and trains them too (the paper's future work: the whole DQN on raw depth), from scratch
 or starting from the pre-trained CNN (fine-tuning). :class:`QEnsemble` averages the Q-values
 of several trained networks (a snapshot ensemble of one run's checkpoints).
+:class:`MirrorAveragedQ` makes a trained network left-right symmetric at test time: it
+averages its Q-values with those of the mirrored view, left and right swapped.
 """
 
 from __future__ import annotations
@@ -112,9 +114,14 @@ class DepthQNetwork(nn.Module):
 
     def forward(self, depth: torch.Tensor) -> torch.Tensor:
         """Q-values (..., num_actions) of depth images (..., in_channels, H, W) in metres."""
-        batch = depth.shape[:-3]
-        features = self.cnn.features(depth.reshape(-1, *depth.shape[-3:]))
-        return self.head(features).reshape(*batch, -1)
+        return _q_of_depth(self.cnn, self.head, depth)
+
+
+def _q_of_depth(cnn: DepthCNN, head: nn.Module, depth: torch.Tensor) -> torch.Tensor:
+    """``head``'s Q-values of ``cnn``'s features of depth (..., C, H, W), any leading dims."""
+    batch = depth.shape[:-3]
+    features = cnn.features(depth.reshape(-1, *depth.shape[-3:]))
+    return head(features).reshape(*batch, -1)
 
 
 def make_qvalue_actor(action_spec: TensorSpec, hidden: Sequence[int] = (256, 128, 64),
@@ -171,3 +178,71 @@ def ensemble_qvalue_actor(actors: Sequence[QValueActor], action_spec: TensorSpec
     # A QValueActor is [TensorDictModule(Q-network), QValueModule]: take each Q-network.
     return QValueActor(QEnsemble([actor.module[0].module for actor in actors]),
                        in_keys=list(keys.pop()), spec=action_spec)
+
+
+#: What each command becomes in the mirror image: turning left mirrors to turning right.
+MIRRORED = {"left": "right", "straight": "straight", "right": "left"}
+
+
+class MirrorAveragedQ(nn.Module):
+    """Q-values averaged with those of the mirrored view, left and right swapped.
+
+    A corridor mirrored left-right is a corridor too, and the robot (camera on its axis,
+    turning equally fast either way) is its own mirror image, so the best command in a view
+    is the mirror of the best command in the mirrored view. A trained network only
+    approximately knows that; this one holds it exactly:
+    ``Q(s) = (q(s) + swap(q(mirror(s)))) / 2``. It changes no weight and needs no training.
+
+    Args:
+        qnetwork: The trained Q-network, reading the policy's observation.
+        cnn: For a two-stage network (reading frozen CNN features), the CNN that made
+            them, which turns the mirrored depth into features; ``None`` when the network
+            reads the depth itself (end-to-end).
+
+    Examples:
+        >>> net = MirrorAveragedQ(QNetwork(), DepthCNN())
+        >>> net(torch.zeros(2, 64, 15, 20), torch.ones(2, 1, 120, 160)).shape
+        torch.Size([2, 3])
+    """
+
+    def __init__(self, qnetwork: nn.Module, cnn: DepthCNN | None = None) -> None:
+        super().__init__()
+        self.qnetwork, self.cnn = qnetwork, cnn
+        self.swap = [CLASSES.index(MIRRORED[name]) for name in CLASSES]
+
+    def forward(self, observation: torch.Tensor, depth: torch.Tensor | None = None
+                ) -> torch.Tensor:
+        """Q-values (..., num_actions) of an observation and its depth (..., 1, H, W).
+
+        ``depth`` is the image the observation was computed from; an end-to-end network's
+        observation is the depth, and ``depth`` may be left out.
+        """
+        if self.cnn is None:
+            mirrored = self.qnetwork((observation if depth is None else depth).flip(-1))
+        elif depth is None:
+            raise ValueError("A two-stage MirrorAveragedQ needs the depth behind the features "
+                             "(build the env with keep_depth=True).")
+        else:
+            mirrored = _q_of_depth(self.cnn, self.qnetwork, depth.flip(-1))
+        return (self.qnetwork(observation) + mirrored[..., self.swap]) / 2
+
+
+def mirrored_qvalue_actor(actor: QValueActor, action_spec: TensorSpec,
+                          cnn: DepthCNN | None = None, depth_key: str = "depth"
+                          ) -> QValueActor:
+    """A ``QValueActor`` greedy on :class:`MirrorAveragedQ` of ``actor``'s Q-network.
+
+    ``cnn`` is the frozen CNN of a two-stage actor (it also reads ``depth_key``); ``None``
+    for an actor that reads the depth itself.
+
+    Raises:
+        ValueError: If the commands are not mirror images of each other.
+    """
+    if action_spec.space.n != len(CLASSES):
+        raise ValueError(f"Mirroring swaps the commands {CLASSES}; this action spec has "
+                         f"{action_spec.space.n}.")
+    in_keys = list(actor.in_keys)
+    if cnn is not None:
+        in_keys.append(depth_key)
+    return QValueActor(MirrorAveragedQ(actor.module[0].module, cnn), in_keys=in_keys,
+                       spec=action_spec)

@@ -7,7 +7,9 @@ train them (``--plan``, see ``configs/plans/compare.yaml``); planned runs that a
 trained first, several at a time, and finished ones are reused. Each run is evaluated with
 its newest checkpoint, with ``checkpoint="best"`` (``--checkpoint best``) with that of its
 best test round, or with ``checkpoint="best:K"`` with its K best rounds' weights together, a
-snapshot ensemble that acts on their mean Q-values.
+snapshot ensemble that acts on their mean Q-values. ``mirror="on"`` (``--mirror on``) drives
+each policy left-right symmetric (:class:`~qexplore.models.MirrorAveragedQ`), ``"both"`` as
+it is and symmetric, labelled ``<label>+mirror``.
 
 Every episode is scored with the paper's reward and measured in what a user of an explorer
 cares about: steps before a collision (capped), whether it collided, the distance driven
@@ -28,7 +30,7 @@ import multiprocessing
 import re
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -46,6 +48,8 @@ from qexplore.trainers.reproduce import Job, refuse_other_config, train_jobs
 #: Side of the floor cells counted for coverage, in metres.
 COVERAGE_CELL = 0.5
 NOISE_MODES = ("clean", "noisy", "both")
+#: Policies driven as trained, left-right symmetric (``+mirror``), or both.
+MIRROR_MODES = ("off", "on", "both")
 T = TypeVar("T")
 
 
@@ -80,16 +84,23 @@ class Policy:
     rounds by their scores in ``validation.json`` (:mod:`qexplore.trainers.validate`). A run
     trained on procedural corridors tests (and validates) on validation networks, so choosing
     among its checkpoints never looks at the held-out networks it is compared on; a run
-    trained in one world tests in that world.
+    trained in one world tests in that world. ``mirror=True`` drives it left-right symmetric
+    (:func:`~qexplore.trainers.dqn.mirror_actor`), under the name ``<label>+mirror``.
     """
 
     label: str
     seed: int
     run_dir: Path
     checkpoint: str = "final"
+    mirror: bool = False
 
     def __post_init__(self) -> None:
         checkpoint_count(self.checkpoint)
+
+    @property
+    def name(self) -> str:
+        """The policy's name in tables and caches: its label, ``+mirror`` when mirrored."""
+        return f"{self.label}+mirror" if self.mirror else self.label
 
     def checkpoint_paths(self) -> tuple[Path, ...]:
         """The checkpoint files evaluated (together, when more than one)."""
@@ -285,7 +296,7 @@ def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()
 
 def _cache_file(cache_dir: Path, policy: Policy, world: str, noisy: bool) -> Path:
     slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", world)
-    return (cache_dir / f"{policy.label}_seed{policy.seed}" /
+    return (cache_dir / f"{policy.name}_seed{policy.seed}" /
             f"{slug}_{'noisy' if noisy else 'clean'}.json")
 
 
@@ -390,15 +401,18 @@ def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str
            episodes: int, max_steps: int, seed: int, jitter: tuple[float, float]
            ) -> list[EpisodeResult]:
     from qexplore.models import ensemble_qvalue_actor
-    from qexplore.trainers.dqn import load_actor, load_run, run_episodes
+    from qexplore.trainers.dqn import load_actor, load_run, mirror_actor, run_episodes
 
-    _, _, env, actor = load_run(checkpoints[0], seed, max_steps, world=world, noise=noisy,
-                                start_jitter_xy=jitter[0], start_jitter_yaw=jitter[1])
+    _, _, env, actor = load_run(checkpoints[0], seed, max_steps, keep_depth=policy.mirror,
+                                world=world, noise=noisy, start_jitter_xy=jitter[0],
+                                start_jitter_yaw=jitter[1])
     try:
+        config, _ = load_config(policy.run_dir / "config.yaml")
         if len(checkpoints) > 1:
-            config, _ = load_config(policy.run_dir / "config.yaml")
             members = [actor, *(load_actor(c, config, env) for c in checkpoints[1:])]
             actor = ensemble_qvalue_actor(members, env.action_spec)
+        if policy.mirror:  # the ensemble's mean Q-values, mirrored
+            actor = mirror_actor(actor, config, env)
         driven = run_episodes(actor, env, episodes, max_steps)
     finally:
         env.close()
@@ -407,7 +421,7 @@ def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str
         xy = e.path[:, :2]
         cells = {tuple(c) for c in np.floor(xy / COVERAGE_CELL).astype(int).tolist()}
         results.append(EpisodeResult(
-            policy.label, policy.seed, world, group, noisy, e.steps, e.cause != 0, e.score,
+            policy.name, policy.seed, world, group, noisy, e.steps, e.cause != 0, e.score,
             round(float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()), 3),
             len(cells) * COVERAGE_CELL ** 2, "+".join(c.name for c in checkpoints)))
     return results
@@ -523,12 +537,14 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
             worlds: Sequence[str] = (), noise: str = "both", episodes: int = 2,
             max_steps: int = 1000, workers: int = 1, progress: bool = True,
             command: str = "qexplore compare", checkpoint: str = "final",
-            only: Sequence[str] = ()) -> Path:
+            only: Sequence[str] = (), mirror: str = "off") -> Path:
     """Train what a plan is missing, evaluate every policy and write the report.
 
     Everything (plan, configs, worlds, run folders) is checked before any training.
     ``checkpoint`` picks each run's evaluated weights (:data:`CHECKPOINTS`, see
     :class:`Policy`). ``only`` keeps the named policies of the plan (all if empty).
+    ``mirror`` (:data:`MIRROR_MODES`) drives the policies as trained, left-right symmetric,
+    or both.
 
     Returns:
         The path of ``compare.md``.
@@ -543,6 +559,8 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     groups = world_groups(list(worlds) or plan_worlds)
     if noise not in NOISE_MODES:
         raise ValueError(f"noise must be one of {list(NOISE_MODES)}, got {noise!r}.")
+    if mirror not in MIRROR_MODES:
+        raise ValueError(f"mirror must be one of {list(MIRROR_MODES)}, got {mirror!r}.")
     checkpoint_count(checkpoint)  # checked before any training, not when the first run is done
     planned = [Policy(label_of(j.run_dir)[0], j.seed, j.run_dir, checkpoint) for j in jobs]
     if checkpoint.startswith("validated"):
@@ -558,6 +576,8 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     if jobs:
         train_jobs(jobs, workers, progress=progress)
     policies = [*planned, *existing]
+    mirrored = [replace(p, mirror=True) for p in policies]
+    policies = {"off": policies, "on": mirrored, "both": [*policies, *mirrored]}[mirror]
     results = evaluate(policies, groups, noise, episodes, max_steps, workers=workers,
                        progress=progress, cache_dir=out / "episodes")
     return write_report(results, out, command, time.perf_counter() - start)

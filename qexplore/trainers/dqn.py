@@ -38,7 +38,13 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore._versioned import load_versioned, save_versioned
 from qexplore.envs.rewards import paper_score
-from qexplore.models import EGreedyPolicy, load_cnn, make_depth_qvalue_actor, make_qvalue_actor
+from qexplore.models import (
+    EGreedyPolicy,
+    load_cnn,
+    make_depth_qvalue_actor,
+    make_qvalue_actor,
+    mirrored_qvalue_actor,
+)
 from qexplore.trainers.checkpoint import (
     SimulatorState,
     discard_resume_points,
@@ -54,7 +60,7 @@ from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 from qexplore.trainers.testers import BackgroundTests, InProcessTests, make_tester
-from qexplore.transforms import DepthNoise
+from qexplore.transforms import DepthNoise, FrozenCNNFeatures
 
 #: Q-network checkpoints (``checkpoints/iter_XXXXXX.pt``): format name and version.
 CHECKPOINT_FORMAT = "qexplore.qnetwork-checkpoint"
@@ -680,17 +686,40 @@ def _weights_digest(weights: dict[str, torch.Tensor]) -> str:
     return digest.hexdigest()
 
 
+def mirror_actor(actor: QValueActor, config: TrainConfig, env: TransformedEnv) -> QValueActor:
+    """``actor`` made left-right symmetric (:class:`~qexplore.models.MirrorAveragedQ`).
+
+    ``env`` must keep the depth (``make_env(..., keep_depth=True)``) for a two-stage actor,
+    whose mirrored view goes through the env's frozen CNN.
+
+    Raises:
+        ValueError: For a two-stage actor on stacked frames (the features of past frames
+            cannot be mirrored without their depth).
+    """
+    cnn = None
+    if config.model.kind == "two_stage":
+        if config.model.frame_stack > 1:
+            raise ValueError(f"Mirroring a two-stage policy on {config.model.frame_stack} "
+                             "stacked frames is not supported (the past frames' depth is not "
+                             "kept); evaluate it without mirroring.")
+        cnn = next(t.cnn for t in env.transform if isinstance(t, FrozenCNNFeatures))
+    return mirrored_qvalue_actor(actor, env.action_spec, cnn)
+
+
 def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
-             keep_depth: bool = False, **env_changes: Any
+             keep_depth: bool = False, mirror: bool = False, **env_changes: Any
              ) -> tuple[Path, EnvSection, TransformedEnv, QValueActor]:
     """Load a trained run: its checkpoint, an env built from its config, and the actor.
 
     ``env_changes`` replace fields of the run's env section; ``None`` values keep the run's.
     ``noise=True`` means noisy depth in every episode, whatever share of episodes the run
     trained with (``env.noise_probability``), unless ``noise_probability`` is given too.
+    ``mirror=True`` makes the actor left-right symmetric (:func:`mirror_actor`); the env then
+    keeps the depth.
 
     Raises:
-        ValueError: For a missing run, checkpoint or config, or damaged weights.
+        ValueError: For a missing run, checkpoint or config, damaged weights, or a policy
+            that cannot be mirrored.
     """
     checkpoint, run_dir = find_checkpoint(run_or_checkpoint)
     config, _ = load_config(run_dir / "config.yaml")
@@ -698,10 +727,12 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
     if changes.get("noise"):
         changes.setdefault("noise_probability", 1.0)
     env_section = dataclasses.replace(config.env, **changes)
-    env = make_env(env_section, seed, max_episode_steps=max_steps, keep_depth=keep_depth,
-                   model=config.model)
+    env = make_env(env_section, seed, max_episode_steps=max_steps,
+                   keep_depth=keep_depth or mirror, model=config.model)
     try:
         actor = load_actor(checkpoint, config, env)
+        if mirror:
+            actor = mirror_actor(actor, config, env)
     except ValueError:
         env.close()
         raise

@@ -6,7 +6,17 @@ from tensordict import TensorDict
 from torchrl.data import Categorical
 from torchrl.objectives import DQNLoss, ValueEstimators
 
-from qexplore.models import QEnsemble, QNetwork, ensemble_qvalue_actor, make_qvalue_actor
+from qexplore.models import (
+    CLASSES,
+    DepthCNN,
+    DepthQNetwork,
+    MirrorAveragedQ,
+    QEnsemble,
+    QNetwork,
+    ensemble_qvalue_actor,
+    make_qvalue_actor,
+    mirrored_qvalue_actor,
+)
 from qexplore.models.cnn import load_cnn
 
 SPEC = Categorical(3, shape=())
@@ -66,6 +76,61 @@ def test_ensemble_acts_on_the_members_mean_q_values():
     with pytest.raises(ValueError, match="at least one"):
         QEnsemble([])
 
+
+
+def _asymmetric_depth(seed=0):
+    """Depth with a near wall on the left: its mirror image has it on the right."""
+    depth = torch.rand(3, 1, 120, 160, generator=torch.Generator().manual_seed(seed)) * 3 + 1
+    depth[..., :40] = 0.5
+    return depth
+
+
+def test_mirror_averaged_q_is_the_mean_with_the_mirrored_view_commands_swapped():
+    torch.manual_seed(0)
+    cnn, head = load_cnn()[0], QNetwork()
+    depth = _asymmetric_depth()
+    swap = [CLASSES.index("right"), CLASSES.index("straight"), CLASSES.index("left")]
+    with torch.no_grad():
+        q, q_mirrored = head(cnn.features(depth)), head(cnn.features(depth.flip(-1)))
+        symmetric = MirrorAveragedQ(head, cnn)
+        out = symmetric(cnn.features(depth), depth)
+        out_of_mirror = symmetric(cnn.features(depth.flip(-1)), depth.flip(-1))
+    assert torch.allclose(out, (q + q_mirrored[..., swap]) / 2)
+    # The trained network alone is not symmetric; the mirrored one is, exactly.
+    assert not torch.allclose(q_mirrored[..., swap], q, atol=1e-3)
+    assert torch.allclose(out_of_mirror[..., swap], out, atol=1e-6)
+    with pytest.raises(ValueError, match="needs the depth behind the features"):
+        symmetric(cnn.features(depth))
+    # End to end: the network reads the depth, which is the observation.
+    net = DepthQNetwork().eval()
+    with torch.no_grad():
+        e2e = MirrorAveragedQ(net)(depth)
+        assert torch.allclose(e2e, (net(depth) + net(depth.flip(-1))[..., swap]) / 2)
+        assert torch.allclose(MirrorAveragedQ(net)(depth.flip(-1))[..., swap], e2e, atol=1e-6)
+
+
+def test_a_mirrored_actor_turns_the_other_way_in_the_mirrored_corridor():
+    class LeftWall(torch.nn.Module):  # turns away from a near wall, a little biased right
+        def forward(self, depth):
+            left, right = depth[..., :80].mean((-3, -2, -1)), depth[..., 80:].mean((-3, -2, -1))
+            return torch.stack([left - right, torch.zeros_like(left), right - left + 0.1], -1)
+
+    actor = make_qvalue_actor(SPEC, in_key="depth")
+    actor.module[0].module = LeftWall()
+    depth = _asymmetric_depth()
+    symmetric = mirrored_qvalue_actor(actor, SPEC)
+    assert symmetric.in_keys == ["depth"]
+    td, flipped = TensorDict({"depth": depth}, [3]), TensorDict({"depth": depth.flip(-1)}, [3])
+    right, left = CLASSES.index("right"), CLASSES.index("left")
+    assert symmetric(td)["action"].tolist() == [right] * 3
+    assert symmetric(flipped)["action"].tolist() == [left] * 3
+    # The bias is gone: on a symmetric view the two turns are worth the same.
+    values = symmetric(TensorDict({"depth": torch.ones(1, 1, 120, 160)}, [1]))["action_value"]
+    assert values[0, left] == values[0, right]
+    two_stage = mirrored_qvalue_actor(make_qvalue_actor(SPEC), SPEC, DepthCNN())
+    assert two_stage.in_keys == ["features", "depth"]
+    with pytest.raises(ValueError, match="swaps the commands"):
+        mirrored_qvalue_actor(actor, Categorical(4, shape=()))
 
 class _ConstantQ(torch.nn.Module):
     """Q(x, a) = x[0] * (a + 1) on 1-d features: Q' is known in closed form."""

@@ -85,6 +85,18 @@ def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path
     both = json.loads((tmp_path / "ensemble" / "compare.json").read_text())["episodes"]
     assert [e["checkpoint"] for e in both] == [
         "+".join(path.name for path, _, _ in best_checkpoints(run, 2))]
+    assert main(["compare", "--runs", str(run), "--mirror", "both", "--out",
+                 str(tmp_path / "mirror"), "--episodes", "1", "--max-steps", "15", "--quiet",
+                 "--noise", "clean", "--worlds", "straight"]) == 0
+    assert "| tiny+mirror | straight | clean |" in capsys.readouterr().out
+    mirror = json.loads((tmp_path / "mirror" / "compare.json").read_text())["episodes"]
+    assert [e["label"] for e in mirror] == ["tiny", "tiny+mirror"]
+    assert mirror[0] == next(e for e in episodes if e["seed"] == 0 and e["world"] == "straight"
+                             and not e["noisy"])  # as trained: the same episode as before
+    assert (tmp_path / "mirror" / "episodes" / "tiny+mirror_seed0" / "straight_clean.json"
+            ).is_file()
+    with pytest.raises(ValueError, match=r"mirror must be one of \['off', 'on', 'both'\]"):
+        compare(tmp_path / "mirror", runs=[run], worlds=["straight"], mirror="yes")
 
 
 def fake_run(tmp_path):

@@ -159,6 +159,8 @@ def test_evaluate_command(tmp_path, capsys):
     assert "of 2 episodes reached the step cap" in out
     assert main(["evaluate", str(run), "--episodes", "1", "--max-steps", "5",
                  "--jitter-along", "0"]) == 0
+    assert main(["evaluate", str(run), "--episodes", "1", "--max-steps", "5", "--mirror"]) == 0
+    assert "iter_000060.pt, mirrored in straight" in capsys.readouterr().out
     assert main(["evaluate", str(run), "--episodes", "1", "--jitter-along", "-1"]) == 2
     assert "start_jitter_along=-1.0: must be >= 0" in capsys.readouterr().err
     checkpoint = run / "checkpoints" / "iter_000020.pt"

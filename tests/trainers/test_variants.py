@@ -10,7 +10,7 @@ from torchrl.data import Categorical
 from qexplore.models import DepthQNetwork, QNetwork, load_cnn, make_qvalue_actor
 from qexplore.trainers import replay
 from qexplore.trainers.config import load_config
-from qexplore.trainers.dqn import make_actor, make_loss, make_optimizer, train
+from qexplore.trainers.dqn import make_actor, make_loss, make_optimizer, mirror_actor, train
 from qexplore.trainers.envs import make_env
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 
@@ -123,6 +123,32 @@ def test_frame_stacking_stacks_the_previous_feature_maps():
     finally:
         env.close()
 
+
+
+def test_a_mirrored_policy_averages_with_the_mirrored_depth_through_the_envs_cnn():
+    config, _ = load_config("paper", ["env.noise=true"])
+    env = make_env(config.env, seed=0, keep_depth=True, model=config.model)
+    try:
+        actor = make_actor(config, env)
+        mirrored = mirror_actor(actor, config, env)
+        td = env.reset()
+        q = actor(td.clone())["action_value"]
+        out = mirrored(td.clone())
+        cnn = next(t.cnn for t in env.transform if hasattr(t, "cnn"))
+        with torch.no_grad():
+            q_of_mirror = actor.module[0].module(cnn.features(td["depth"].flip(-1)[None]))[0]
+        # Left and right swapped (commands: left, straight, right).
+        assert torch.allclose(out["action_value"], (q + q_of_mirror.flip(-1)) / 2, atol=1e-6)
+        assert not torch.allclose(out["action_value"], q, atol=1e-4)  # it changes the values
+    finally:
+        env.close()
+    stacked, _ = load_config("paper", ["model.frame_stack=2"])
+    env = make_env(stacked.env, seed=0, keep_depth=True, model=stacked.model)
+    try:
+        with pytest.raises(ValueError, match="2 stacked frames is not supported"):
+            mirror_actor(make_actor(stacked, env), stacked, env)
+    finally:
+        env.close()
 
 def test_prioritized_replay_uses_the_td_errors_and_weights_the_loss():
     config, _ = load_config("paper", ["buffer.prioritized=true", "buffer.size=16",
