@@ -217,11 +217,11 @@ class MirrorAveragedQ(nn.Module):
                 ) -> torch.Tensor:
         """Q-values (..., num_actions) of an observation and its depth (..., 1, H, W).
 
-        ``depth`` is the image the observation was computed from; an end-to-end network's
-        observation is the depth, and ``depth`` may be left out.
+        ``depth`` is the image a two-stage network's features were computed from; an
+        end-to-end network's observation is the depth itself, mirrored as it is.
         """
         if self.cnn is None:
-            mirrored = self.qnetwork((observation if depth is None else depth).flip(-1))
+            mirrored = self.qnetwork(observation.flip(-1))
         elif depth is None:
             raise ValueError("A two-stage MirrorAveragedQ needs the depth behind the features "
                              "(build the env with keep_depth=True).")

@@ -407,12 +407,12 @@ def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str
                                 world=world, noise=noisy, start_jitter_xy=jitter[0],
                                 start_jitter_yaw=jitter[1])
     try:
-        config, _ = load_config(policy.run_dir / "config.yaml")
         if len(checkpoints) > 1:
+            config, _ = load_config(policy.run_dir / "config.yaml")
             members = [actor, *(load_actor(c, config, env) for c in checkpoints[1:])]
             actor = ensemble_qvalue_actor(members, env.action_spec)
         if policy.mirror:  # the ensemble's mean Q-values, mirrored
-            actor = mirror_actor(actor, config, env)
+            actor = mirror_actor(actor, env)
         driven = run_episodes(actor, env, episodes, max_steps)
     finally:
         env.close()

@@ -30,7 +30,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.checkpoint import RunCheckpointer, StopOnSignal
 from torchrl.data import TensorDictReplayBuffer
-from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
+from torchrl.envs import CatFrames, ExplorationType, TransformedEnv, set_exploration_type
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 from tqdm import tqdm
@@ -686,23 +686,22 @@ def _weights_digest(weights: dict[str, torch.Tensor]) -> str:
     return digest.hexdigest()
 
 
-def mirror_actor(actor: QValueActor, config: TrainConfig, env: TransformedEnv) -> QValueActor:
+def mirror_actor(actor: QValueActor, env: TransformedEnv) -> QValueActor:
     """``actor`` made left-right symmetric (:class:`~qexplore.models.MirrorAveragedQ`).
 
-    ``env`` must keep the depth (``make_env(..., keep_depth=True)``) for a two-stage actor,
-    whose mirrored view goes through the env's frozen CNN.
+    A two-stage actor's env (one with a frozen CNN) must keep the depth
+    (``make_env(..., keep_depth=True)``): its mirrored view goes through that CNN.
 
     Raises:
         ValueError: For a two-stage actor on stacked frames (the features of past frames
             cannot be mirrored without their depth).
     """
-    cnn = None
-    if config.model.kind == "two_stage":
-        if config.model.frame_stack > 1:
-            raise ValueError(f"Mirroring a two-stage policy on {config.model.frame_stack} "
-                             "stacked frames is not supported (the past frames' depth is not "
-                             "kept); evaluate it without mirroring.")
-        cnn = next(t.cnn for t in env.transform if isinstance(t, FrozenCNNFeatures))
+    cnn = next((t.cnn for t in env.transform if isinstance(t, FrozenCNNFeatures)), None)
+    stack = next((t.N for t in env.transform if isinstance(t, CatFrames)), 1)
+    if cnn is not None and stack > 1:
+        raise ValueError(f"Mirroring a two-stage policy on {stack} stacked frames is not "
+                         "supported (the past frames' depth is not kept); evaluate it without "
+                         "mirroring.")
     return mirrored_qvalue_actor(actor, env.action_spec, cnn)
 
 
@@ -732,7 +731,7 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
     try:
         actor = load_actor(checkpoint, config, env)
         if mirror:
-            actor = mirror_actor(actor, config, env)
+            actor = mirror_actor(actor, env)
     except ValueError:
         env.close()
         raise

@@ -130,7 +130,7 @@ def test_a_mirrored_policy_averages_with_the_mirrored_depth_through_the_envs_cnn
     env = make_env(config.env, seed=0, keep_depth=True, model=config.model)
     try:
         actor = make_actor(config, env)
-        mirrored = mirror_actor(actor, config, env)
+        mirrored = mirror_actor(actor, env)
         td = env.reset()
         q = actor(td.clone())["action_value"]
         out = mirrored(td.clone())
@@ -146,7 +146,7 @@ def test_a_mirrored_policy_averages_with_the_mirrored_depth_through_the_envs_cnn
     env = make_env(stacked.env, seed=0, keep_depth=True, model=stacked.model)
     try:
         with pytest.raises(ValueError, match="2 stacked frames is not supported"):
-            mirror_actor(make_actor(stacked, env), stacked, env)
+            mirror_actor(make_actor(stacked, env), env)
     finally:
         env.close()
 
