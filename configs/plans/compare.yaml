@@ -123,3 +123,11 @@ policies:
                                     # still small (mean 0.0-2.3 against the 6.7 of a step reward
                                     # that never ends), and a slower target keeps them growing
                                     # slowly and the bootstrapped targets steadier
+  procedural_sarsa:                 # procedural_eps30_b64_vnoise bootstrapping with epsilon-greedy
+    extends: procedural_eps30_b64_vnoise   # values (expected SARSA, epsilon 0.3, the behaviour's
+    overrides: [loss.target_epsilon=0.3]   # at the end): Q-learning's max values a command that
+                                    # keeps no margin from a wall as much as one that does, and
+                                    # held-out failures turn late into the wall ahead; a share
+                                    # of random commands in the target makes nearness to a wall
+                                    # cost (the cliff walk of Sutton and Barto), and the rounds
+                                    # that generalise come while epsilon is still high

@@ -347,6 +347,9 @@ class LossSection:
         tau: Soft target update rate.
         n_steps: Steps of the n-step return (TorchRL's ``MultiStepTransform`` in the replay
             buffer); 1 is Algorithm 1's one-step target.
+        target_epsilon: The policy the target bootstraps with: epsilon-greedy with this
+            epsilon (expected SARSA: (1 - e) Q'(s', a*) + e mean Q'(s', .)); ``0`` is
+            Algorithm 1's max (Q-learning), ``1`` values the uniformly random policy.
     """
 
     gamma: float = 0.85
@@ -356,9 +359,12 @@ class LossSection:
     target_update_interval: int = 1000
     tau: float = 0.005
     n_steps: int = 1
+    target_epsilon: float = 0.0
 
     def __post_init__(self) -> None:
         _check(self.n_steps >= 1, "loss.n_steps", self.n_steps, "must be >= 1")
+        _check(0 <= self.target_epsilon <= 1, "loss.target_epsilon", self.target_epsilon,
+               "must be in [0, 1]")
         _check(0 <= self.gamma < 1, "loss.gamma", self.gamma, "must be in [0, 1)")
         _check(self.loss_function in LOSS_FUNCTIONS, "loss.loss_function", self.loss_function,
                f"one of {list(LOSS_FUNCTIONS)}")

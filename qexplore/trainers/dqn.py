@@ -31,8 +31,10 @@ from tensordict import TensorDictBase
 from torchrl.checkpoint import RunCheckpointer, StopOnSignal
 from torchrl.data import TensorDictReplayBuffer
 from torchrl.envs import CatFrames, ExplorationType, TransformedEnv, set_exploration_type
+from torchrl.envs.utils import step_mdp
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
+from torchrl.objectives.value import TD0Estimator
 from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
@@ -120,6 +122,43 @@ class EuclideanDQNLoss(DQNLoss):
         return out
 
 
+class EpsilonGreedyTD0(TD0Estimator):
+    """TD(0) targets that bootstrap with an epsilon-greedy policy (expected SARSA).
+
+    The next state's value is ``(1 - epsilon) Q'(s', a*) + epsilon mean_a Q'(s', a)``: ``a*``
+    is the greedy command (the target network's, or the online network's under double DQN,
+    which ``DQNLoss`` passes as ``next_value``) and ``Q'`` the target network. Q-learning's max
+    assumes every later command is the best one, so next to a wall a command that keeps no
+    margin is worth as much as one that does; with a share of random commands bootstrapped
+    in, a state near a wall is worth less, as in Sutton and Barto's cliff walk, where SARSA
+    keeps off the edge that Q-learning walks along.
+
+    Args:
+        epsilon: Share of uniformly random commands, in (0, 1].
+        action_value_key: Where the value network writes all Q-values.
+        **kwargs: ``TD0Estimator``'s (``gamma``, ``value_network``, ...).
+    """
+
+    def __init__(self, *, epsilon: float, action_value_key: str = "action_value",
+                 **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.epsilon = float(epsilon)
+        self.action_value_key = action_value_key
+
+    def value_estimate(self, tensordict: TensorDictBase,
+                       target_params: TensorDictBase | None = None,
+                       next_value: torch.Tensor | None = None, **kwargs: Any) -> torch.Tensor:
+        """The TD(0) target with the epsilon-greedy next value (see the class)."""
+        step_td = step_mdp(tensordict, keep_other=False)
+        with (target_params.to_module(self.value_network, preserve_module_state=False)
+              if target_params is not None else contextlib.nullcontext()):
+            self.value_network(step_td)
+        q_next = step_td.get(self.action_value_key)
+        greedy = next_value if next_value is not None else q_next.max(-1, keepdim=True).values
+        mixed = (1 - self.epsilon) * greedy + self.epsilon * q_next.mean(-1, keepdim=True)
+        return super().value_estimate(tensordict, target_params, next_value=mixed, **kwargs)
+
+
 def make_loss(config: TrainConfig, actor: QValueActor
               ) -> tuple[DQNLoss, HardUpdate | SoftUpdate | None]:
     """``DQNLoss`` with the discount set through ``make_value_estimator``, and its updater."""
@@ -128,7 +167,16 @@ def make_loss(config: TrainConfig, actor: QValueActor
     loss = (EuclideanDQNLoss if euclidean else DQNLoss)(
         actor, loss_function="l2" if euclidean else c.loss_function,
         delay_value=c.target_update != "none", double_dqn=c.double_dqn)
-    loss.make_value_estimator(ValueEstimators.TD0, gamma=c.gamma)
+    if c.target_epsilon > 0:
+        keys = loss.tensor_keys
+        estimator = EpsilonGreedyTD0(epsilon=c.target_epsilon,
+                                     action_value_key=keys.action_value, gamma=c.gamma,
+                                     value_network=loss.value_network)
+        estimator.set_keys(value=keys.value, reward=keys.reward, done=keys.done,
+                           terminated=keys.terminated)
+        loss.make_value_estimator(estimator)
+    else:
+        loss.make_value_estimator(ValueEstimators.TD0, gamma=c.gamma)
     updater: HardUpdate | SoftUpdate | None = None
     if c.target_update == "hard":
         updater = HardUpdate(loss, value_network_update_interval=c.target_update_interval)

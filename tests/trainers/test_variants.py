@@ -59,6 +59,34 @@ def test_double_dqn_target_uses_the_online_argmax_and_the_target_values(double):
     assert not torch.equal(online.argmax(-1), target.argmax(-1))
 
 
+@pytest.mark.parametrize("double", [False, True])
+def test_target_epsilon_bootstraps_with_the_epsilon_greedy_mean_of_the_target_values(double):
+    overrides = ["loss.target_update=hard", f"loss.double_dqn={double}"]
+    config, _ = load_config("paper", [*overrides, "loss.target_epsilon=0.3"])
+    torch.manual_seed(0)
+    actor = make_qvalue_actor(SPEC, (8, 8, 8), in_features=4)
+    loss, _ = make_loss(config, actor)
+    loss.target_value_network_params.apply(lambda t: t.data.add_(torch.randn_like(t)))
+    batch = _batch()
+    loss(batch)
+    nxt = batch["next", "features"]
+    online = _q(actor, loss.value_network_params.data, nxt)
+    target = _q(actor, loss.target_value_network_params, nxt)
+    greedy_action = (online if double else target).argmax(-1, keepdim=True)
+    next_value = 0.7 * target.gather(-1, greedy_action) + 0.3 * target.mean(-1, keepdim=True)
+    alive = (~batch["next", "terminated"]).float()
+    expected = batch["next", "reward"] + 0.85 * alive * next_value
+    q = _q(actor, loss.value_network_params.data, batch["features"]).gather(
+        -1, batch["action"].unsqueeze(-1))
+    assert torch.allclose(batch["td_error"], (q - expected).pow(2), atol=1e-5)
+    # The same batch under Q-learning's max (the default, 0) gives other targets.
+    plain, _ = make_loss(load_config("paper", overrides)[0], actor)
+    plain.target_value_network_params.update_(loss.target_value_network_params)
+    max_batch = _batch()
+    plain(max_batch)
+    assert not torch.allclose(max_batch["td_error"], batch["td_error"], atol=1e-3)
+
+
 def test_dueling_head_is_value_plus_centred_advantage():
     torch.manual_seed(0)
     net = QNetwork(in_features=4, hidden=(8, 6, 5), dueling=True)
@@ -246,7 +274,8 @@ VARIANTS = ["collector.iterations=40", "buffer.size=30", "buffer.batch_size=8",
             "optim.optimizer=adam",
             "optim.lr=1e-3", "exploration.annealing_iterations=30", "model.dueling=true",
             "model.frame_stack=2", "loss.n_steps=3", "loss.target_update=soft",
-            "loss.double_dqn=true", "buffer.prioritized=true", "env.world=procedural",
+            "loss.double_dqn=true", "loss.target_epsilon=0.3", "buffer.prioritized=true",
+            "env.world=procedural",
             "env.reward=progress", "env.turn_penalty=0.05", "env.max_episode_steps=12",
             "env.noise=true", "env.noise_probability=0.5"]
 
