@@ -34,9 +34,13 @@ def _q(actor, params, features):
         return actor(TensorDict(features=features, batch_size=features.shape[:1]))["action_value"]
 
 
-@pytest.mark.parametrize("double", [False, True])
-def test_double_dqn_target_uses_the_online_argmax_and_the_target_values(double):
-    config, _ = load_config("paper", ["loss.target_update=hard", f"loss.double_dqn={double}"])
+def _targets_of(overrides):
+    """A loss on a hand-made batch, its target network moved off the online one.
+
+    Returns the loss's td errors, the online and target Q-values of the next features, and
+    the td errors that a given next value would give.
+    """
+    config, _ = load_config("paper", ["loss.target_update=hard", *overrides])
     torch.manual_seed(0)
     actor = make_qvalue_actor(SPEC, (8, 8, 8), in_features=4)
     loss, _ = make_loss(config, actor)
@@ -46,45 +50,39 @@ def test_double_dqn_target_uses_the_online_argmax_and_the_target_values(double):
     nxt = batch["next", "features"]
     online = _q(actor, loss.value_network_params.data, nxt)
     target = _q(actor, loss.target_value_network_params, nxt)
+    q = _q(actor, loss.value_network_params.data, batch["features"]).gather(
+        -1, batch["action"].unsqueeze(-1))
+    alive = (~batch["next", "terminated"]).float()
+
+    def td_error(next_value):
+        return (q - batch["next", "reward"] - 0.85 * alive * next_value).pow(2)
+
+    return batch["td_error"], online, target, td_error
+
+
+@pytest.mark.parametrize("double", [False, True])
+def test_double_dqn_target_uses_the_online_argmax_and_the_target_values(double):
+    td_error, online, target, expected = _targets_of([f"loss.double_dqn={double}"])
     if double:
         next_value = target.gather(-1, online.argmax(-1, keepdim=True))
     else:
         next_value = target.max(-1, keepdim=True).values
-    alive = (~batch["next", "terminated"]).float()
-    expected = batch["next", "reward"] + 0.85 * alive * next_value
-    q = _q(actor, loss.value_network_params.data, batch["features"]).gather(
-        -1, batch["action"].unsqueeze(-1))
-    assert torch.allclose(batch["td_error"], (q - expected).pow(2), atol=1e-5)
+    assert torch.allclose(td_error, expected(next_value), atol=1e-5)
     # The two rules pick different next actions here, so they give different targets.
     assert not torch.equal(online.argmax(-1), target.argmax(-1))
 
 
 @pytest.mark.parametrize("double", [False, True])
 def test_target_epsilon_bootstraps_with_the_epsilon_greedy_mean_of_the_target_values(double):
-    overrides = ["loss.target_update=hard", f"loss.double_dqn={double}"]
-    config, _ = load_config("paper", [*overrides, "loss.target_epsilon=0.3"])
-    torch.manual_seed(0)
-    actor = make_qvalue_actor(SPEC, (8, 8, 8), in_features=4)
-    loss, _ = make_loss(config, actor)
-    loss.target_value_network_params.apply(lambda t: t.data.add_(torch.randn_like(t)))
-    batch = _batch()
-    loss(batch)
-    nxt = batch["next", "features"]
-    online = _q(actor, loss.value_network_params.data, nxt)
-    target = _q(actor, loss.target_value_network_params, nxt)
-    greedy_action = (online if double else target).argmax(-1, keepdim=True)
-    next_value = 0.7 * target.gather(-1, greedy_action) + 0.3 * target.mean(-1, keepdim=True)
-    alive = (~batch["next", "terminated"]).float()
-    expected = batch["next", "reward"] + 0.85 * alive * next_value
-    q = _q(actor, loss.value_network_params.data, batch["features"]).gather(
-        -1, batch["action"].unsqueeze(-1))
-    assert torch.allclose(batch["td_error"], (q - expected).pow(2), atol=1e-5)
-    # The same batch under Q-learning's max (the default, 0) gives other targets.
-    plain, _ = make_loss(load_config("paper", overrides)[0], actor)
-    plain.target_value_network_params.update_(loss.target_value_network_params)
-    max_batch = _batch()
-    plain(max_batch)
-    assert not torch.allclose(max_batch["td_error"], batch["td_error"], atol=1e-3)
+    td_error, online, target, expected = _targets_of(
+        [f"loss.double_dqn={double}", "loss.target_epsilon=0.3"])
+    greedy = target.gather(-1, (online if double else target).argmax(-1, keepdim=True))
+    assert torch.allclose(td_error, expected(0.7 * greedy + 0.3 * target.mean(-1, keepdim=True)),
+                          atol=1e-5)
+    # Q-learning's max (the default, 0) gives the greedy targets on the same batch and weights.
+    assert not torch.allclose(td_error, expected(greedy), atol=1e-3)
+    assert torch.allclose(_targets_of([f"loss.double_dqn={double}"])[0], expected(greedy),
+                          atol=1e-5)
 
 
 def test_dueling_head_is_value_plus_centred_advantage():
