@@ -150,8 +150,10 @@ class EpsilonGreedyTD0(TD0Estimator):
                        next_value: torch.Tensor | None = None, **kwargs: Any) -> torch.Tensor:
         """The TD(0) target with the epsilon-greedy next value (see the class)."""
         step_td = step_mdp(tensordict, keep_other=False)
-        with (target_params.to_module(self.value_network, preserve_module_state=False)
-              if target_params is not None else contextlib.nullcontext()):
+        # A target is never differentiated (DQN's semi-gradient), whichever weights give it.
+        with torch.no_grad(), (
+                target_params.to_module(self.value_network, preserve_module_state=False)
+                if target_params is not None else contextlib.nullcontext()):
             self.value_network(step_td)
         q_next = step_td.get(self.action_value_key)
         greedy = next_value if next_value is not None else q_next.max(-1, keepdim=True).values
