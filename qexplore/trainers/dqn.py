@@ -125,39 +125,55 @@ class EuclideanDQNLoss(DQNLoss):
 class EpsilonGreedyTD0(TD0Estimator):
     """TD(0) targets that bootstrap with an epsilon-greedy policy (expected SARSA).
 
-    The next state's value is ``(1 - epsilon) Q'(s', a*) + epsilon mean_a Q'(s', a)``: ``a*``
-    is the greedy command (the target network's, or the online network's under double DQN,
-    which ``DQNLoss`` passes as ``next_value``) and ``Q'`` the target network. Q-learning's max
-    assumes every later command is the best one, so next to a wall a command that keeps no
-    margin is worth as much as one that does; with a share of random commands bootstrapped
-    in, a state near a wall is worth less, as in Sutton and Barto's cliff walk, where SARSA
-    keeps off the edge that Q-learning walks along.
+    The next state's value is ``(1 - epsilon) Q'(s', a*) + epsilon mean_a Q'(s', a)``: ``Q'``
+    is the target network and ``a*`` the greedy command, the target network's own or, with
+    ``online_params`` (double DQN), the online network's. Q-learning's max assumes every
+    later command is the best one, so next to a wall a command that keeps no margin is worth
+    as much as one that does; with a share of random commands bootstrapped in, a state near
+    a wall is worth less, as in Sutton and Barto's cliff walk, where SARSA keeps off the edge
+    that Q-learning walks along.
+
+    The estimator picks double DQN's command itself, so give it to a ``DQNLoss`` built with
+    ``double_dqn=False``: that loss's own double-DQN branch would run the target network on
+    the next states once more, for a ``next_value`` (used as ``Q'(s', a*)`` if given) that
+    holds only the chosen command's value.
 
     Args:
         epsilon: Share of uniformly random commands, in (0, 1].
         action_value_key: Where the value network writes all Q-values.
+        online_params: The online network's parameters (``DQNLoss.value_network_params``)
+            for double DQN's command; ``None``: the target network's argmax.
         **kwargs: ``TD0Estimator``'s (``gamma``, ``value_network``, ...).
     """
 
     def __init__(self, *, epsilon: float, action_value_key: str = "action_value",
-                 **kwargs: Any) -> None:
+                 online_params: TensorDictBase | None = None, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.epsilon = float(epsilon)
         self.action_value_key = action_value_key
+        self.online_params = online_params
+
+    def _next_q(self, tensordict: TensorDictBase, params: TensorDictBase | None
+                ) -> torch.Tensor:
+        """All Q-values of the next states under ``params`` (the module's own if ``None``)."""
+        step_td = step_mdp(tensordict, keep_other=False)
+        # A target is never differentiated (DQN's semi-gradient), whichever weights give it.
+        with torch.no_grad(), (
+                params.to_module(self.value_network, preserve_module_state=False)
+                if params is not None else contextlib.nullcontext()):
+            self.value_network(step_td)
+        return step_td.get(self.action_value_key)
 
     def value_estimate(self, tensordict: TensorDictBase,
                        target_params: TensorDictBase | None = None,
                        next_value: torch.Tensor | None = None, **kwargs: Any) -> torch.Tensor:
         """The TD(0) target with the epsilon-greedy next value (see the class)."""
-        step_td = step_mdp(tensordict, keep_other=False)
-        # A target is never differentiated (DQN's semi-gradient), whichever weights give it.
-        with torch.no_grad(), (
-                target_params.to_module(self.value_network, preserve_module_state=False)
-                if target_params is not None else contextlib.nullcontext()):
-            self.value_network(step_td)
-        q_next = step_td.get(self.action_value_key)
-        greedy = next_value if next_value is not None else q_next.max(-1, keepdim=True).values
-        mixed = (1 - self.epsilon) * greedy + self.epsilon * q_next.mean(-1, keepdim=True)
+        q_next = self._next_q(tensordict, target_params)
+        if next_value is None:
+            chooser = (q_next if self.online_params is None
+                       else self._next_q(tensordict, self.online_params.data))
+            next_value = q_next.gather(-1, chooser.argmax(-1, keepdim=True))
+        mixed = (1 - self.epsilon) * next_value + self.epsilon * q_next.mean(-1, keepdim=True)
         return super().value_estimate(tensordict, target_params, next_value=mixed, **kwargs)
 
 
@@ -166,14 +182,16 @@ def make_loss(config: TrainConfig, actor: QValueActor
     """``DQNLoss`` with the discount set through ``make_value_estimator``, and its updater."""
     c = config.loss
     euclidean = c.loss_function == "euclidean"
+    mixed = c.target_epsilon > 0  # EpsilonGreedyTD0 then picks double DQN's command itself
     loss = (EuclideanDQNLoss if euclidean else DQNLoss)(
         actor, loss_function="l2" if euclidean else c.loss_function,
-        delay_value=c.target_update != "none", double_dqn=c.double_dqn)
-    if c.target_epsilon > 0:
+        delay_value=c.target_update != "none", double_dqn=c.double_dqn and not mixed)
+    if mixed:
         keys = loss.tensor_keys
-        estimator = EpsilonGreedyTD0(epsilon=c.target_epsilon,
-                                     action_value_key=keys.action_value, gamma=c.gamma,
-                                     value_network=loss.value_network)
+        estimator = EpsilonGreedyTD0(
+            epsilon=c.target_epsilon, action_value_key=keys.action_value, gamma=c.gamma,
+            value_network=loss.value_network,
+            online_params=loss.value_network_params if c.double_dqn else None)
         estimator.set_keys(value=keys.value, reward=keys.reward, done=keys.done,
                            terminated=keys.terminated)
         loss.make_value_estimator(estimator)
