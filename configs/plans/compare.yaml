@@ -131,3 +131,11 @@ policies:
                                     # of random commands in the target makes nearness to a wall
                                     # cost (the cliff walk of Sutton and Barto), and the rounds
                                     # that generalise come while epsilon is still high
+  procedural_expert:                # procedural_eps30_b64_vnoise with DQfD's large-margin loss on
+    extends: procedural_eps30_b64_vnoise   # the scripted expert's command at every state the
+    overrides: [loss.expert_margin_weight=1.0]   # learner visits (DAgger's labels, weight 1 and
+                                    # margin 0.8 as in DQfD): the expert survives every held-out
+                                    # network, the CNN's imitation of it alone 30 % (its errors
+                                    # compound on states it never saw), and the TD loss alone
+                                    # leaves which command comes first open where the values
+                                    # are close; the policy still sees only depth

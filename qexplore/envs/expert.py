@@ -64,6 +64,7 @@ class Expert:
                  lookahead: float = 1.5, safe_clearance: float = 0.45,
                  heading_cost: float = 0.05) -> None:
         cfg = sim.config
+        self.world = sim.world  # the world the clearance field was built for
         self.field = ClearanceField(sim.world)
         self._offsets = np.radians(np.linspace(-fan_deg, fan_deg, headings))
         self._ranges = np.linspace(0.3, lookahead, 6)

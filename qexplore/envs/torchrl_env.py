@@ -12,6 +12,7 @@ from torchrl.envs import EnvBase
 
 from qexplore.envs.config import CorridorConfig, make_config
 from qexplore.envs.core import CorridorSim, StepResult
+from qexplore.envs.expert import Expert
 from qexplore.envs.worlds import ProceduralCorridors, World
 
 
@@ -26,6 +27,9 @@ class CorridorEnv(EnvBase):
     ``depth`` (1, H, W) float32 metric z-depth in metres, 0.0 where out of the 0.5-4.0 m
     range; ``pose`` (3,) x, y, yaw; ``min_depth`` (1,) minimum rendered depth before range
     limits; ``termination_cause`` (1,) int64: 0 none, 1 depth threshold, 2 contact, 3 stuck.
+    With ``expert_labels=True`` also ``expert_action``, an int64 scalar: the command the
+    scripted :class:`~qexplore.envs.expert.Expert` (which reads the exact walls) gives at
+    this pose, a training signal that a policy must not read as an input.
 
     ## Rewards
     +1 per step that keeps moving; -50 on the terminating step (Table I of the paper).
@@ -45,6 +49,7 @@ class CorridorEnv(EnvBase):
         device: Device of the output tensors.
         seed: Optional seed for the start-pose jitter generator.
         gui: Open the PyBullet GUI (needs a display).
+        expert_labels: Add the expert's command (``expert_action``) to every observation.
         **overrides: Fields of :class:`CorridorConfig` to override, e.g. ``width=160``.
 
     Examples:
@@ -60,7 +65,8 @@ class CorridorEnv(EnvBase):
 
     def __init__(self, world: str | Path | World | ProceduralCorridors = "straight", *,
                  config: CorridorConfig | None = None, device: torch.device | str = "cpu",
-                 seed: int | None = None, gui: bool = False, **overrides: Any) -> None:
+                 seed: int | None = None, gui: bool = False, expert_labels: bool = False,
+                 **overrides: Any) -> None:
         super().__init__(device=device, batch_size=torch.Size([]))
         self.config = make_config(config, overrides)
         self.sim = CorridorSim(world, self.config, gui=gui)
@@ -74,6 +80,11 @@ class CorridorEnv(EnvBase):
             termination_cause=Categorical(4, shape=(1,), dtype=torch.int64, device=dev),
             shape=(), device=dev,
         )
+        self._expert: Expert | None = None
+        self.expert_labels = expert_labels
+        if expert_labels:
+            self.observation_spec["expert_action"] = Categorical(3, shape=(), dtype=torch.int64,
+                                                                 device=dev)
         self.action_spec = Categorical(3, shape=(), dtype=torch.int64, device=dev)
         self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32, device=dev)
         flag = Categorical(2, shape=(1,), dtype=torch.bool, device=dev)
@@ -98,10 +109,18 @@ class CorridorEnv(EnvBase):
             "truncated": torch.tensor([result.truncated]),
             "done": torch.tensor([result.terminated or result.truncated]),
         }
+        if self.expert_labels:
+            values["expert_action"] = torch.tensor(self._expert_action(result.pose))
         if with_reward:
             values["reward"] = torch.tensor([result.reward], dtype=torch.float32)
         out = TensorDict(values, batch_size=(), device=None)
         return out if dev == torch.device("cpu") else out.to(dev)
+
+    def _expert_action(self, pose: Any) -> int:
+        # A procedural run loads a new network now and then: the expert reads the current one.
+        if self._expert is None or self._expert.world is not self.sim.world:
+            self._expert = Expert(self.sim)
+        return self._expert.act(pose)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
         return self._output(self.sim.reset(), with_reward=False)

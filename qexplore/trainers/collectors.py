@@ -20,6 +20,7 @@ from torchrl.collectors import Collector
 
 from qexplore.trainers.config import TrainConfig
 from qexplore.trainers.envs import CorridorPipeline, make_env
+from qexplore.trainers.margin import uses_expert
 
 
 def check_ray(config: TrainConfig) -> None:
@@ -64,7 +65,8 @@ def make_collector(config: TrainConfig, env: CorridorPipeline | None, policy: An
                          auto_register_policy_transforms=False, **devices)
     from torchrl.collectors.distributed import RayCollector
 
-    env_makers = [functools.partial(make_env, config.env, config.seed + i, model=config.model)
+    env_makers = [functools.partial(make_env, config.env, config.seed + i, model=config.model,
+                                    expert_labels=uses_expert(config))
                   for i in range(c.num_workers)]
     return RayCollector(
         env_makers, policy, frames_per_batch=per_batch, total_frames=frames,

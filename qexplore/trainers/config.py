@@ -350,6 +350,11 @@ class LossSection:
         target_epsilon: The policy the target bootstraps with: epsilon-greedy with this
             epsilon (expected SARSA: (1 - e) Q'(s', a*) + e mean Q'(s', .)); ``0`` is
             Algorithm 1's max (Q-learning), ``1`` values the uniformly random policy.
+        expert_margin_weight: Weight of a large-margin loss on the scripted expert's command
+            at each stored state (DQfD's supervised loss, :mod:`qexplore.trainers.margin`),
+            added to the TD loss; ``0`` (paper) is off. The expert reads the exact walls
+            during training only: the policy still sees only depth.
+        expert_margin: How far (in Q-value) every other command must lie below the expert's.
     """
 
     gamma: float = 0.85
@@ -360,9 +365,14 @@ class LossSection:
     tau: float = 0.005
     n_steps: int = 1
     target_epsilon: float = 0.0
+    expert_margin_weight: float = 0.0
+    expert_margin: float = 0.8
 
     def __post_init__(self) -> None:
         _check(self.n_steps >= 1, "loss.n_steps", self.n_steps, "must be >= 1")
+        _check(self.expert_margin_weight >= 0, "loss.expert_margin_weight",
+               self.expert_margin_weight, "must be >= 0 (0 turns the expert's margin off)")
+        _check(self.expert_margin > 0, "loss.expert_margin", self.expert_margin, "must be > 0")
         _check(0 <= self.target_epsilon <= 1, "loss.target_epsilon", self.target_epsilon,
                "must be in [0, 1]")
         _check(0 <= self.gamma < 1, "loss.gamma", self.gamma, "must be in [0, 1)")

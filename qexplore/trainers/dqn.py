@@ -60,6 +60,7 @@ from qexplore.trainers.collectors import check_ray, make_collector, shutdown_col
 from qexplore.trainers.config import EnvSection, TrainConfig, dump_config, load_config
 from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
+from qexplore.trainers.margin import ExpertMarginLoss, uses_expert
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 from qexplore.trainers.testers import BackgroundTests, InProcessTests, make_tester
 from qexplore.transforms import DepthNoise, FrozenCNNFeatures
@@ -379,7 +380,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         np.random.seed(config.seed)  # PrioritizedSampler draws from numpy's global generator
         c = config.collector
         env = (make_training_env(config.env, config.seed, c.num_envs, device=device,
-                                 model=config.model)
+                                 model=config.model, expert_labels=uses_expert(config))
                if c.backend == "local" else None)  # Ray actors build their own
         test_envs = make_test_envs(config)
         test_env = test_envs["test"]
@@ -400,6 +401,8 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                                     annealing_num_steps=(config.exploration.annealing_iterations
                                                          * frames_per_iteration)).to(device)
         loss, updater = make_loss(config, actor)
+        margin = (ExpertMarginLoss(actor, config.loss.expert_margin_weight,
+                                   config.loss.expert_margin) if uses_expert(config) else None)
         optimizer, scheduler = make_optimizer(config, loss.parameters())
         buffer = make_replay_buffer(config, test_env.observation_spec[key].shape)
         iterations = c.iterations
@@ -437,7 +440,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         with StopOnSignal() as stop:
             for iteration, data in enumerate(collector, start=start_iteration + 1):
                 loss_value = _iteration(config, data, buffer, exploration, loss, optimizer,
-                                        scheduler, updater, logger, iteration, device)
+                                        scheduler, updater, logger, iteration, device, margin)
                 if c.backend == "ray" and iteration % config.ray.weight_update_interval == 0:
                     collector.update_policy_weights_()
                 test_now = iteration % config.eval.test_interval == 0 or iteration == iterations
@@ -616,20 +619,27 @@ def _iteration(config: TrainConfig, data: TensorDictBase, buffer: TensorDictRepl
                exploration: EGreedyModule, loss: DQNLoss, optimizer: torch.optim.Optimizer,
                scheduler: torch.optim.lr_scheduler.StepLR,
                updater: HardUpdate | SoftUpdate | None, logger: RunLogger,
-               iteration: int, device: torch.device) -> float:
-    """Store the collected frames and take the gradient steps of one iteration (Algorithm 1)."""
+               iteration: int, device: torch.device, margin: ExpertMarginLoss | None = None
+               ) -> float:
+    """Store the collected frames and take the gradient steps of one iteration (Algorithm 1).
+
+    Returns the last gradient step's TD loss (logged as ``loss``, Fig. 4); with ``margin``,
+    the expert's margin term is logged beside it as ``expert_margin``.
+    """
     buffer.extend(data)  # SharedFrames flattens [envs, steps]
     exploration.step(data.numel())
-    loss_value = math.nan
+    loss_value = margin_value = math.nan
     if len(buffer) >= config.buffer.batch_size:
         for _ in range(config.collector.updates_per_iteration):
             batch = buffer.sample()
             if device.type != "cpu":  # a no-op move still rebuilds the tensordict every step
                 batch = batch.to(device)
-            loss_value = _update(loss, optimizer, batch, updater)
+            loss_value, margin_value = _update(loss, optimizer, batch, updater, margin)
             if config.buffer.prioritized:  # DQNLoss wrote each transition's td_error
                 buffer.update_tensordict_priority(batch)
         logger.log_scalar("loss", loss_value, step=iteration)
+        if margin is not None:
+            logger.log_scalar("expert_margin", margin_value, step=iteration)
         scheduler.step()  # the schedule counts iterations with gradient steps
     return loss_value
 
@@ -819,14 +829,17 @@ def resident_memory_mb() -> float:
 
 
 def _update(loss: DQNLoss, optimizer: torch.optim.Optimizer, batch: TensorDictBase,
-            updater: HardUpdate | SoftUpdate | None) -> float:
-    value = loss(batch)["loss"]
+            updater: HardUpdate | SoftUpdate | None, margin: ExpertMarginLoss | None = None
+            ) -> tuple[float, float]:
+    """One gradient step; returns the TD loss and the margin term (NaN without one)."""
+    td_loss = loss(batch)["loss"]
+    margin_loss = margin(batch) if margin is not None else None
     optimizer.zero_grad()
-    value.backward()
+    (td_loss if margin_loss is None else td_loss + margin_loss).backward()
     optimizer.step()
     if updater is not None:
         updater.step()
-    return float(value.detach())
+    return float(td_loss.detach()), math.nan if margin_loss is None else float(margin_loss.detach())
 
 
 def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, run_dir: Path,

@@ -197,8 +197,8 @@ class CorridorPipeline(TransformedEnv):
                 if not isinstance(buffer, torch.nn.parameter.UninitializedBuffer)]
 
 
-def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None, test_networks: int
-              ) -> CorridorEnv:
+def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None, test_networks: int,
+              expert_labels: bool = False) -> CorridorEnv:
     return CorridorEnv(env.world_source(test_networks), width=env.camera_width,
                        height=env.camera_height,
                        max_episode_steps=max_episode_steps or env.max_episode_steps,
@@ -207,7 +207,8 @@ def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None, test_ne
                        start_jitter_along=env.start_jitter_along, renderer=env.renderer,
                        reward=env.reward, turn_penalty=env.turn_penalty,
                        clearance_penalty=env.clearance_penalty,
-                       clearance_margin=env.clearance_margin, seed=seed)
+                       clearance_margin=env.clearance_margin, seed=seed,
+                       expert_labels=expert_labels)
 
 
 def _depth_steps(env: EnvSection, seed: int) -> list[Transform]:
@@ -232,19 +233,21 @@ def _observation_steps(env: EnvSection, model: ModelSection, keep_depth: bool,
     return steps
 
 
-def make_worker_env(env: EnvSection, seed: int) -> CorridorPipeline:
+def make_worker_env(env: EnvSection, seed: int, expert_labels: bool = False
+                    ) -> CorridorPipeline:
     """One parallel worker: corridor, downsampling and noise, no CNN (the main process runs it).
 
     Module-level so that ``ParallelEnv`` can send it to a spawned process with
     ``functools.partial``; the PyBullet client is built inside the worker.
     """
-    return CorridorPipeline(_corridor(env, seed, None, test_networks=0),
+    return CorridorPipeline(_corridor(env, seed, None, 0, expert_labels),
                             Compose(*_depth_steps(env, seed)))
 
 
 def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
              keep_depth: bool = False, device: torch.device | str = "cpu",
-             model: ModelSection | None = None, test_networks: int = 0) -> CorridorPipeline:
+             model: ModelSection | None = None, test_networks: int = 0,
+             expert_labels: bool = False) -> CorridorPipeline:
     """The corridor env with the perception pipeline; raw depth is dropped after the CNN.
 
     Args:
@@ -256,16 +259,20 @@ def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
         model: The model section: what the Q-network reads (default: the paper's).
         test_networks: For a run's test rounds: with ``env.world=procedural`` they cycle
             through this many validation networks (never trained on, never held out).
+        expert_labels: Add the scripted expert's command to each observation
+            (``expert_action``, for ``loss.expert_margin_weight``).
     """
     steps = _observation_steps(env, model or ModelSection(), keep_depth, device)
-    return CorridorPipeline(_corridor(env, seed, max_episode_steps, test_networks),
+    corridor = _corridor(env, seed, max_episode_steps, test_networks, expert_labels)
+    return CorridorPipeline(corridor,
                             Compose(*_depth_steps(env, seed), *steps))
 
 
 def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,
                       device: torch.device | str = "cpu",
                       in_workers: bool | None = None,
-                      model: ModelSection | None = None) -> CorridorPipeline:
+                      model: ModelSection | None = None,
+                      expert_labels: bool = False) -> CorridorPipeline:
     """``num_envs`` corridors stepped together, features computed once per step for all.
 
     Worker ``i`` is seeded with ``seed + i``, so a seed gives the same data for a given
@@ -279,6 +286,7 @@ def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,
         in_workers: Run the corridors in worker processes; by default only when
             ``num_envs > 1`` (one corridor runs in this process, as :func:`make_env`).
         model: The model section (default: the paper's).
+        expert_labels: Add the scripted expert's command to each observation.
 
     Raises:
         ValueError: If ``num_envs < 1``.
@@ -286,9 +294,10 @@ def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,
     if num_envs < 1:
         raise ValueError(f"num_envs must be >= 1, got {num_envs}.")
     if not (num_envs > 1 if in_workers is None else in_workers):
-        return make_env(env, seed, device=device, model=model)
+        return make_env(env, seed, device=device, model=model, expert_labels=expert_labels)
     workers = CorridorWorkers(
-        num_envs, [functools.partial(make_worker_env, env, seed + i) for i in range(num_envs)],
+        num_envs, [functools.partial(make_worker_env, env, seed + i, expert_labels)
+                   for i in range(num_envs)],
         metadata_from_workers=True)  # no extra PyBullet client in the parent
     steps = _observation_steps(env, model or ModelSection(), False, device)
     return CorridorPipeline(workers, Compose(*steps))
