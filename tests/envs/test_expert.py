@@ -1,4 +1,5 @@
 import pytest
+import torch
 
 from qexplore.envs import CorridorConfig, CorridorSim, TerminationCause
 from qexplore.envs.expert import ClearanceField, Expert
@@ -48,3 +49,32 @@ def test_clearance_field_is_exact_for_a_box():
     import numpy as np
     points = np.array([[2.0, 0.0], [2.0, 0.5], [2.0, 0.8]])
     assert field(points) == pytest.approx([0.75, 0.25, 0.0])
+
+
+def test_env_expert_labels_are_the_experts_command_in_the_current_network():
+    from torchrl.envs import check_env_specs
+
+    from qexplore.envs import CorridorEnv
+
+    env = CorridorEnv("procedural", expert_labels=True, seed=0, **TINY)
+    plain = CorridorEnv("straight", **TINY)
+    try:
+        check_env_specs(env)
+        assert "expert_action" in env.observation_spec.keys()
+        assert "expert_action" not in plain.observation_spec.keys()
+        def follow(td):  # the expert's own drive goes far into each network
+            return td.set("action", td["expert_action"])
+
+        worlds, labels = set(), []
+        for _ in range(3):  # a new network every episode: the labels must follow it
+            td = env.rollout(150, follow, break_when_any_done=True)
+            worlds.add(env.sim.world_seed)
+            expert = Expert(env.sim)
+            poses = torch.cat([td["pose"], td["next", "pose"][-1:]]).numpy()
+            given = torch.cat([td["expert_action"], td["next", "expert_action"][-1:]])
+            assert given.tolist() == [expert.act(pose) for pose in poses]
+            labels += given.tolist()
+        assert len(worlds) == 3 and set(labels) == {0, 1, 2}
+    finally:
+        env.close()
+        plain.close()

@@ -6,12 +6,14 @@ import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.data import Categorical
+from torchrl.modules import QValueActor
 
 from qexplore.models import DepthQNetwork, QNetwork, load_cnn, make_qvalue_actor
 from qexplore.trainers import replay
 from qexplore.trainers.config import load_config
 from qexplore.trainers.dqn import make_actor, make_loss, make_optimizer, mirror_actor, train
 from qexplore.trainers.envs import make_env
+from qexplore.trainers.margin import ExpertMarginLoss
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 
 SPEC = Categorical(3, shape=(), dtype=torch.int64)
@@ -272,7 +274,8 @@ VARIANTS = ["collector.iterations=40", "buffer.size=30", "buffer.batch_size=8",
             "optim.optimizer=adam",
             "optim.lr=1e-3", "exploration.annealing_iterations=30", "model.dueling=true",
             "model.frame_stack=2", "loss.n_steps=3", "loss.target_update=soft",
-            "loss.double_dqn=true", "loss.target_epsilon=0.3", "buffer.prioritized=true",
+            "loss.double_dqn=true", "loss.target_epsilon=0.3", "loss.expert_margin_weight=1.0",
+            "buffer.prioritized=true",
             "env.world=procedural",
             "env.reward=progress", "env.turn_penalty=0.05", "env.max_episode_steps=12",
             "env.noise=true", "env.noise_probability=0.5"]
@@ -386,3 +389,45 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
             f"{mean_score(last, True):.1f}) |") in results
     assert (f"the clean episodes alone score {mean_score(last, False):.1f} in the final round "
             f"and {max(mean_score(t, False) for t in both):.1f} at best") in results
+
+
+
+def _identity_actor():
+    """A Q-value actor whose Q-values are its input ``features``: hand-made Q-values."""
+    net = torch.nn.Linear(3, 3, bias=False)
+    net.weight.data.copy_(torch.eye(3))
+    return QValueActor(net, in_keys=["features"], spec=SPEC)
+
+
+def test_expert_margin_is_dqfds_large_margin_loss_on_the_experts_command():
+    q = torch.tensor([[1.0, 0.2, 0.1],    # expert 0 leads by 0.8 >= the margin: 0
+                      [1.0, 0.9, 0.0],    # expert 0: max(1.0, 0.9 + 0.5, 0.5) - 1.0 = 0.4
+                      [0.0, 2.0, 1.0]],   # expert 2: max(0.5, 2.0 + 0.5, 1.0) - 1.0 = 1.5
+                     requires_grad=True)
+    batch = TensorDict(features=q, expert_action=torch.tensor([0, 0, 2]), batch_size=[3])
+    value = ExpertMarginLoss(_identity_actor(), weight=2.0, margin=0.5)(batch)
+    assert math.isclose(float(value.detach()), 2.0 * (0.0 + 0.4 + 1.5) / 3, rel_tol=1e-6)
+    value.backward()
+    # The expert's command is pushed up and the best other command down, where the margin
+    # is not kept; a row that keeps it gives no gradient.
+    third = 2.0 / 3
+    assert torch.allclose(q.grad, torch.tensor([[0.0, 0.0, 0.0], [-third, third, 0.0],
+                                                [0.0, third, -third]]))
+
+
+def test_expert_margin_needs_expert_labels_and_changes_the_gradient_step(tmp_path):
+    with pytest.raises(KeyError, match="expert_labels=True"):
+        ExpertMarginLoss(_identity_actor(), 1.0, 0.5)(
+            TensorDict(features=torch.zeros(2, 3), batch_size=[2]))
+    runs = {}
+    for weight in (0.0, 1.0):
+        config, _ = load_config("tuned", [*VARIANTS[:10], "env.world=procedural",
+                                          f"loss.expert_margin_weight={weight}"])
+        train(config, tmp_path / str(weight), progress=False)
+        runs[weight] = torch.load(tmp_path / str(weight) / "checkpoints/iter_000040.pt",
+                                  weights_only=True)["actor"]
+    # The same data up to the first gradient step, then other weights; the margin is logged.
+    assert any(not torch.equal(runs[0.0][k], runs[1.0][k]) for k in runs[0.0])
+    margins = (tmp_path / "1.0/scalars/expert_margin.csv").read_text().split()
+    assert len(margins) > 20 and all(float(row.split(",")[1]) >= 0 for row in margins)
+    assert not (tmp_path / "0.0/scalars/expert_margin.csv").exists()
