@@ -139,3 +139,7 @@ policies:
                                     # compound on states it never saw), and the TD loss alone
                                     # leaves which command comes first open where the values
                                     # are close; the policy still sees only depth
+  procedural_expert10:              # procedural_expert with 10 times the weight: with weight 1 the
+    extends: procedural_expert      # margin term stayed at 0.5-0.9 (no command ranked by it)
+    overrides: [loss.expert_margin_weight=10.0]   # beside a TD loss of about 20 (the -50
+                                    # collisions' squared errors), so its gradient was lost
