@@ -35,6 +35,10 @@ def uses_expert(config: TrainConfig) -> bool:
 class ExpertMarginLoss(nn.Module):
     """``weight`` x the batch mean of DQfD's large-margin loss on ``expert_action``.
 
+    It runs the Q-network on the batch once more: ``DQNLoss`` keeps the Q-values of its own
+    pass inside its ``forward``. A gradient step (batch 64, dueling, double DQN, Adam, one
+    thread) took about 120 ms with the term against 87 ms without it.
+
     Args:
         actor: The Q-network actor being trained (its own weights are used: the online ones).
         weight: Factor of the loss (``loss.expert_margin_weight``).

@@ -268,12 +268,14 @@ def test_two_stage_model_has_no_convolutions_to_train():
     assert shapes[0] == (256, 64 * 15 * 20) and all(len(s) <= 2 for s in shapes)
 
 
-VARIANTS = ["collector.iterations=40", "buffer.size=30", "buffer.batch_size=8",
-            "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.test_interval=20",
-            "eval.test_episodes=2", "eval.test_max_steps=15", "eval.qvalue_states=8",
-            "optim.optimizer=adam",
-            "optim.lr=1e-3", "exploration.annealing_iterations=30", "model.dueling=true",
-            "model.frame_stack=2", "loss.n_steps=3", "loss.target_update=soft",
+# A 40-iteration run with a resume point, checkpoints and test rounds every 20 iterations.
+SHORT_RUN = ["collector.iterations=40", "buffer.size=30", "buffer.batch_size=8",
+             "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.test_interval=20",
+             "eval.test_episodes=2", "eval.test_max_steps=15", "eval.qvalue_states=8",
+             "optim.optimizer=adam"]
+VARIANTS = [*SHORT_RUN, "optim.lr=1e-3", "exploration.annealing_iterations=30",
+            "model.dueling=true", "model.frame_stack=2", "loss.n_steps=3",
+            "loss.target_update=soft",
             "loss.double_dqn=true", "loss.target_epsilon=0.3", "loss.expert_margin_weight=1.0",
             "buffer.prioritized=true",
             "env.world=procedural",
@@ -421,7 +423,7 @@ def test_expert_margin_needs_expert_labels_and_changes_the_gradient_step(tmp_pat
             TensorDict(features=torch.zeros(2, 3), batch_size=[2]))
     runs = {}
     for weight in (0.0, 1.0):
-        config, _ = load_config("tuned", [*VARIANTS[:10], "env.world=procedural",
+        config, _ = load_config("tuned", [*SHORT_RUN, "env.world=procedural",
                                           f"loss.expert_margin_weight={weight}"])
         train(config, tmp_path / str(weight), progress=False)
         runs[weight] = torch.load(tmp_path / str(weight) / "checkpoints/iter_000040.pt",
