@@ -143,3 +143,9 @@ policies:
     extends: procedural_expert      # margin term stayed at 0.5-0.9 (no command ranked by it)
     overrides: [loss.expert_margin_weight=10.0]   # beside a TD loss of about 20 (the -50
                                     # collisions' squared errors), so its gradient was lost
+  procedural_prev:                  # procedural_eps30_b64_vnoise reading its last command too
+    extends: procedural_eps30_b64_vnoise   # (one-hot beside the features): before most held-out
+    overrides: [model.previous_action=true]   # collisions the policies flipped between the two
+                                    # turns for 10 steps while the scripted expert turned one
+                                    # way all along; the last command lets a memoryless
+                                    # policy go on with the turn it began

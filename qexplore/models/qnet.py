@@ -23,6 +23,7 @@ from torchrl.modules import QValueActor
 from torchrl.modules.models import DuelingMlpDQNet
 
 from qexplore.models.cnn import CLASSES, DepthCNN, load_cnn
+from qexplore.transforms.previous_action import PREVIOUS_ACTION_KEY
 
 
 class QNetwork(nn.Module):
@@ -35,45 +36,64 @@ class QNetwork(nn.Module):
         dueling: Share the first two hidden layers, then a value stream and an advantage
             stream of ``hidden[2]`` units each (TorchRL's ``DuelingMlpDQNet``):
             Q = V + A - mean(A).
+        previous_action: Also read the command taken last (a class index), one-hot beside
+            the features in the first layer's input (``qexplore.transforms.PreviousAction``).
 
     Examples:
         >>> QNetwork()(torch.zeros(4, 64, 15, 20)).shape
         torch.Size([4, 3])
+        >>> QNetwork(previous_action=True)(torch.zeros(4, 64, 15, 20), torch.ones(4)).shape
+        torch.Size([4, 3])
     """
 
     def __init__(self, in_features: int = 64 * 15 * 20, hidden: Sequence[int] = (256, 128, 64),
-                 num_actions: int = len(CLASSES), dueling: bool = False) -> None:
+                 num_actions: int = len(CLASSES), dueling: bool = False,
+                 previous_action: bool = False) -> None:
         super().__init__()
         if len(hidden) != 3 or any(int(h) < 1 for h in hidden):
             raise ValueError(f"hidden must be three positive layer widths (Fig. 2), got "
                              f"{tuple(hidden)}.")
         self.in_features = int(in_features)
+        self.num_actions = int(num_actions)
+        self.previous_action = bool(previous_action)
+        inputs = self.in_features + (self.num_actions if self.previous_action else 0)
         widths = [int(h) for h in hidden]
         self.mlp: nn.Module
         if dueling:
             self.mlp = DuelingMlpDQNet(
                 num_actions,
-                mlp_kwargs_feature={"in_features": self.in_features, "num_cells": widths[:1],
+                mlp_kwargs_feature={"in_features": inputs, "num_cells": widths[:1],
                                     "out_features": widths[1], "activation_class": nn.ReLU,
                                     "activate_last_layer": True},
                 mlp_kwargs_output={"in_features": widths[1], "depth": 1,
                                    "num_cells": widths[2], "activation_class": nn.ReLU})
         else:
             layers: list[nn.Module] = []
-            previous = self.in_features
+            previous = inputs
             for width in widths:
                 layers += [nn.Linear(previous, width), nn.ReLU()]
                 previous = width
             layers.append(nn.Linear(previous, num_actions))
             self.mlp = nn.Sequential(*layers)
 
-    def forward(self, features: torch.Tensor) -> torch.Tensor:
-        """Q-values (..., num_actions) of feature maps or flattened features."""
+    def forward(self, features: torch.Tensor, previous_action: torch.Tensor | None = None
+                ) -> torch.Tensor:
+        """Q-values (..., num_actions) of feature maps or flattened features.
+
+        ``previous_action`` (..., class indices) is needed, and only read, with
+        ``previous_action=True``.
+        """
         if features.shape[-1] != self.in_features and features.ndim >= 3:
             features = features.flatten(-3)  # (..., C, H, W) maps
         if features.shape[-1] != self.in_features:
             raise ValueError(f"QNetwork expects {self.in_features} features per state, got "
                              f"shape {tuple(features.shape)}.")
+        if self.previous_action:
+            if previous_action is None:
+                raise ValueError("This QNetwork reads the previous command too "
+                                 "(model.previous_action=true): pass previous_action.")
+            one_hot = nn.functional.one_hot(previous_action.long(), self.num_actions)
+            features = torch.cat([features, one_hot.to(features.dtype)], -1)
         return self.mlp(features)
 
 
@@ -87,6 +107,7 @@ class DepthQNetwork(nn.Module):
         in_channels: Depth images stacked on the channel axis (frame stacking).
         pretrained: Start the convolutions from these CNN weights (a path, or ``True`` for
             the shipped ones); ``None`` trains them from scratch. Needs ``in_channels=1``.
+        previous_action: The head also reads the command taken last (see :class:`QNetwork`).
 
     Examples:
         >>> DepthQNetwork()(torch.zeros(2, 1, 120, 160)).shape
@@ -95,7 +116,8 @@ class DepthQNetwork(nn.Module):
 
     def __init__(self, hidden: Sequence[int] = (256, 128, 64), num_actions: int = len(CLASSES),
                  dueling: bool = False, in_channels: int = 1,
-                 pretrained: str | Path | bool | None = None) -> None:
+                 pretrained: str | Path | bool | None = None,
+                 previous_action: bool = False) -> None:
         super().__init__()
         if pretrained is not None and pretrained is not False:
             if in_channels != 1:
@@ -110,38 +132,51 @@ class DepthQNetwork(nn.Module):
         # target network only hold what is trained.
         del self.cnn.classifier
         channels, height, width = cnn.feature_shape
-        self.head = QNetwork(channels * height * width, hidden, num_actions, dueling)
+        self.head = QNetwork(channels * height * width, hidden, num_actions, dueling,
+                             previous_action)
 
-    def forward(self, depth: torch.Tensor) -> torch.Tensor:
+    def forward(self, depth: torch.Tensor, previous_action: torch.Tensor | None = None
+                ) -> torch.Tensor:
         """Q-values (..., num_actions) of depth images (..., in_channels, H, W) in metres."""
-        return _q_of_depth(self.cnn, self.head, depth)
+        return _q_of_depth(self.cnn, self.head, depth, previous_action)
 
 
-def _q_of_depth(cnn: DepthCNN, head: nn.Module, depth: torch.Tensor) -> torch.Tensor:
+def _q_of_depth(cnn: DepthCNN, head: nn.Module, depth: torch.Tensor,
+                previous_action: torch.Tensor | None = None) -> torch.Tensor:
     """``head``'s Q-values of ``cnn``'s features of depth (..., C, H, W), any leading dims."""
     batch = depth.shape[:-3]
     features = cnn.features(depth.reshape(-1, *depth.shape[-3:]))
-    return head(features).reshape(*batch, -1)
+    if previous_action is not None:
+        previous_action = previous_action.reshape(-1)
+    return head(features, previous_action).reshape(*batch, -1)
+
+
+def _in_keys(in_key: str, previous_action: bool) -> list[str]:
+    return [in_key, PREVIOUS_ACTION_KEY] if previous_action else [in_key]
 
 
 def make_qvalue_actor(action_spec: TensorSpec, hidden: Sequence[int] = (256, 128, 64),
                       in_features: int = 64 * 15 * 20, in_key: str = "features",
-                      dueling: bool = False) -> QValueActor:
+                      dueling: bool = False, previous_action: bool = False) -> QValueActor:
     """A TorchRL ``QValueActor`` (argmax head) around a :class:`QNetwork`.
 
-    It reads ``in_key`` and writes ``action_value``, ``chosen_action_value`` and ``action``.
+    It reads ``in_key`` (and ``previous_action`` with ``previous_action=True``) and writes
+    ``action_value``, ``chosen_action_value`` and ``action``.
     """
-    return QValueActor(QNetwork(in_features, hidden, action_spec.space.n, dueling),
-                       in_keys=[in_key], spec=action_spec)
+    return QValueActor(QNetwork(in_features, hidden, action_spec.space.n, dueling,
+                                previous_action),
+                       in_keys=_in_keys(in_key, previous_action), spec=action_spec)
 
 
 def make_depth_qvalue_actor(action_spec: TensorSpec, hidden: Sequence[int] = (256, 128, 64),
                             dueling: bool = False, in_channels: int = 1,
                             pretrained: str | Path | bool | None = None,
-                            in_key: str = "depth") -> QValueActor:
+                            in_key: str = "depth", previous_action: bool = False
+                            ) -> QValueActor:
     """A ``QValueActor`` around a :class:`DepthQNetwork` reading downsampled depth."""
     return QValueActor(DepthQNetwork(hidden, action_spec.space.n, dueling, in_channels,
-                                     pretrained), in_keys=[in_key], spec=action_spec)
+                                     pretrained, previous_action),
+                       in_keys=_in_keys(in_key, previous_action), spec=action_spec)
 
 
 class QEnsemble(nn.Module):
@@ -164,9 +199,9 @@ class QEnsemble(nn.Module):
             raise ValueError("QEnsemble needs at least one Q-network.")
         self.networks = nn.ModuleList(networks)
 
-    def forward(self, observation: torch.Tensor) -> torch.Tensor:
-        """Q-values (..., num_actions): the members' mean."""
-        return torch.stack([net(observation) for net in self.networks]).mean(0)
+    def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
+        """Q-values (..., num_actions): the members' mean (each reads the same inputs)."""
+        return torch.stack([net(*inputs) for net in self.networks]).mean(0)
 
 
 def ensemble_qvalue_actor(actors: Sequence[QValueActor], action_spec: TensorSpec
@@ -244,6 +279,10 @@ def mirrored_qvalue_actor(actor: QValueActor, action_spec: TensorSpec,
     if action_spec.space.n != len(CLASSES):
         raise ValueError(f"Mirroring swaps the commands {CLASSES}; this action spec has "
                          f"{action_spec.space.n}.")
+    if PREVIOUS_ACTION_KEY in actor.in_keys:
+        raise ValueError("Mirroring averages a view with its mirror image and does not swap "
+                         "the previous command; it is not built for model.previous_action=true "
+                         "policies. Drive them as trained (without --mirror).")
     in_keys = list(actor.in_keys)
     if cnn is not None:
         in_keys.append(depth_key)

@@ -176,12 +176,15 @@ class ModelSection:
         dueling: Dueling head (value and advantage streams, TorchRL's ``DuelingMlpDQNet``).
         frame_stack: Observations stacked on the channel axis (TorchRL's ``CatFrames``);
             the replay memory grows by the same factor.
+        previous_action: The Q-network also reads the command it took last (one-hot, from
+            ``qexplore.transforms.PreviousAction``), a one-step memory.
     """
 
     kind: str = "two_stage"
     hidden: tuple[int, ...] = (256, 128, 64)
     dueling: bool = False
     frame_stack: int = 1
+    previous_action: bool = False
 
     def __post_init__(self) -> None:
         _check(self.kind in MODEL_KINDS, "model.kind", self.kind, f"one of {list(MODEL_KINDS)}")

@@ -41,6 +41,7 @@ from qexplore._atomic import atomic_path
 from qexplore._versioned import load_versioned, save_versioned
 from qexplore.envs.rewards import paper_score
 from qexplore.models import (
+    CLASSES,
     EGreedyPolicy,
     load_cnn,
     make_depth_qvalue_actor,
@@ -63,7 +64,7 @@ from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.trainers.margin import ExpertMarginLoss, uses_expert
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 from qexplore.trainers.testers import BackgroundTests, InProcessTests, make_tester
-from qexplore.transforms import DepthNoise, FrozenCNNFeatures
+from qexplore.transforms import PREVIOUS_ACTION_KEY, DepthNoise, FrozenCNNFeatures
 
 #: Q-network checkpoints (``checkpoints/iter_XXXXXX.pt``): format name and version.
 CHECKPOINT_FORMAT = "qexplore.qnetwork-checkpoint"
@@ -84,10 +85,11 @@ def make_actor(config: TrainConfig, env: TransformedEnv, pretrained: bool = True
     shape = env.observation_spec[model.observation_key].shape
     if model.kind == "two_stage":
         return make_qvalue_actor(env.action_spec, model.hidden, in_features=math.prod(shape),
-                                 dueling=model.dueling)
+                                 dueling=model.dueling, previous_action=model.previous_action)
     weights = (config.env.cnn_weights or True) if model.kind == "fine_tune" and pretrained else None
     return make_depth_qvalue_actor(env.action_spec, model.hidden, model.dueling,
-                                   in_channels=shape[-3], pretrained=weights)
+                                   in_channels=shape[-3], pretrained=weights,
+                                   previous_action=model.previous_action)
 
 
 def make_optimizer(config: TrainConfig, parameters: Any
@@ -847,10 +849,15 @@ def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, r
     """Save the Q-network weights and log Q-values and memory.
 
     Logs the test set's mean Q-value per command (Fig. 5) and the process's resident memory
-    (``rss_mb``, flat once the replay buffer is full).
+    (``rss_mb``, flat once the replay buffer is full). A network that reads the previous
+    command (``model.previous_action``) is given straight, as after a reset.
     """
+    inputs = [test_states]
+    if PREVIOUS_ACTION_KEY in actor.in_keys:
+        inputs.append(torch.full(test_states.shape[:1], CLASSES.index("straight"),
+                                 device=test_states.device))
     with torch.no_grad():
-        q = actor.module[0].module(test_states).mean(0)  # the QNetwork inside the actor
+        q = actor.module[0].module(*inputs).mean(0)  # the QNetwork inside the actor
     for name, value in zip(("q_left", "q_straight", "q_right"), q.tolist(), strict=True):
         logger.log_scalar(name, value, step=iteration)
     logger.log_scalar("rss_mb", resident_memory_mb(), step=iteration)

@@ -32,8 +32,9 @@ from torchrl.envs import (
 )
 
 from qexplore.envs import CorridorEnv
+from qexplore.models.cnn import CLASSES
 from qexplore.trainers.config import EnvSection, ModelSection
-from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
+from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures, PreviousAction
 
 CNN_INPUT = (120, 160)
 #: Seconds between polls of the workers' done flags.
@@ -220,7 +221,7 @@ def _depth_steps(env: EnvSection, seed: int) -> list[Transform]:
 
 def _observation_steps(env: EnvSection, model: ModelSection, keep_depth: bool,
                        device: torch.device | str) -> list[Transform]:
-    """What runs after the depth steps: the frozen CNN (two-stage) and frame stacking."""
+    """After the depth steps: the frozen CNN (two-stage), frame stacking, the last command."""
     steps: list[Transform] = []
     if model.kind == "two_stage":
         cnn = FrozenCNNFeatures(env.cnn_weights)
@@ -230,6 +231,8 @@ def _observation_steps(env: EnvSection, model: ModelSection, keep_depth: bool,
         steps += [cnn] if keep_depth else [cnn, ExcludeTransform("depth")]
     if model.frame_stack > 1:
         steps.append(CatFrames(model.frame_stack, dim=-3, in_keys=[model.observation_key]))
+    if model.previous_action:
+        steps.append(PreviousAction(reset_action=CLASSES.index("straight")))
     return steps
 
 

@@ -21,6 +21,7 @@ from torchrl.envs.transforms import MultiStepTransform
 from qexplore.trainers.config import TrainConfig
 from qexplore.trainers.frames import FlattenSteps, KeepKeys, SharedFrames, ring_size
 from qexplore.trainers.margin import EXPERT_KEY
+from qexplore.transforms import PREVIOUS_ACTION_KEY
 
 
 class ResumableMultiStep(MultiStepTransform):
@@ -110,9 +111,12 @@ def make_replay_buffer(config: TrainConfig, frame_shape: Sequence[int]) -> Tenso
     steps: list[Transform] = [FlattenSteps()]
     if n_steps > 1:
         steps.append(ResumableMultiStep(n_steps, config.loss.gamma))
-    # The expert's command, where the env labels states (loss.expert_margin_weight).
-    steps += [frames, KeepKeys([key, "action", EXPERT_KEY, *(("next", name) for name in (
-        key, "reward", "done", "terminated", "truncated"))])]
+    # The expert's command, where the env labels states (loss.expert_margin_weight), and the
+    # command before, where the Q-network reads it (model.previous_action).
+    steps += [frames, KeepKeys([key, "action", EXPERT_KEY, PREVIOUS_ACTION_KEY,
+                                *(("next", name) for name in (
+                                    key, PREVIOUS_ACTION_KEY, "reward", "done", "terminated",
+                                    "truncated"))])]
     sampler = (PrioritizedSampler(config.buffer.size, config.buffer.alpha, config.buffer.beta)
                if config.buffer.prioritized else None)
     return TensorDictReplayBuffer(storage=LazyTensorStorage(config.buffer.size),

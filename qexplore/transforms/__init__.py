@@ -1,9 +1,14 @@
-"""TorchRL transforms for depth images, usable on their own in other projects."""
+"""TorchRL transforms, usable on their own in other projects.
+
+Depth downsampling, Kinect noise and frozen-CNN features for depth images, and the last
+command as an observation.
+"""
 
 from qexplore.transforms.depth_downsample import DepthDownsample
 from qexplore.transforms.depth_noise import DepthNoise, axial_sigma
 from qexplore.transforms.frozen_cnn import FrozenCNNFeatures
 from qexplore.transforms.gym_features import FeatureObservation
+from qexplore.transforms.previous_action import PREVIOUS_ACTION_KEY, PreviousAction
 
-__all__ = ["DepthDownsample", "DepthNoise", "FeatureObservation", "FrozenCNNFeatures",
-           "axial_sigma"]
+__all__ = ["PREVIOUS_ACTION_KEY", "DepthDownsample", "DepthNoise", "FeatureObservation",
+           "FrozenCNNFeatures", "PreviousAction", "axial_sigma"]

@@ -8,7 +8,13 @@ from tensordict import TensorDict
 from torchrl.data import Categorical
 from torchrl.modules import QValueActor
 
-from qexplore.models import DepthQNetwork, QNetwork, load_cnn, make_qvalue_actor
+from qexplore.models import (
+    DepthQNetwork,
+    QNetwork,
+    load_cnn,
+    make_qvalue_actor,
+    mirrored_qvalue_actor,
+)
 from qexplore.trainers import replay
 from qexplore.trainers.config import load_config
 from qexplore.trainers.dqn import make_actor, make_loss, make_optimizer, mirror_actor, train
@@ -274,7 +280,8 @@ SHORT_RUN = ["collector.iterations=40", "buffer.size=30", "buffer.batch_size=8",
              "eval.test_episodes=2", "eval.test_max_steps=15", "eval.qvalue_states=8",
              "optim.optimizer=adam"]
 VARIANTS = [*SHORT_RUN, "optim.lr=1e-3", "exploration.annealing_iterations=30",
-            "model.dueling=true", "model.frame_stack=2", "loss.n_steps=3",
+            "model.dueling=true", "model.frame_stack=2", "model.previous_action=true",
+            "loss.n_steps=3",
             "loss.target_update=soft",
             "loss.double_dqn=true", "loss.target_epsilon=0.3", "loss.expert_margin_weight=1.0",
             "buffer.prioritized=true",
@@ -415,6 +422,46 @@ def test_expert_margin_is_dqfds_large_margin_loss_on_the_experts_command():
     third = 2.0 / 3
     assert torch.allclose(q.grad, torch.tensor([[0.0, 0.0, 0.0], [-third, third, 0.0],
                                                 [0.0, third, -third]]))
+
+
+def test_previous_action_is_read_by_the_q_network_its_target_and_the_replay_memory():
+    config, _ = load_config("paper", ["model.previous_action=true"])
+    env = make_env(config.env, seed=0, model=config.model)
+    try:
+        actor = make_actor(config, env)
+        td = env.reset()
+        assert td["previous_action"] == 1
+        net = actor.module[0].module
+        assert net.mlp[0].in_features == 64 * 15 * 20 + 3  # one-hot beside the features
+        q = [actor(td.clone().set("previous_action", torch.tensor(a)))["action_value"]
+             for a in range(3)]
+        assert not torch.allclose(q[0], q[1]) and not torch.allclose(q[1], q[2])
+        with pytest.raises(ValueError, match="pass previous_action"):
+            net(td["features"])
+        with pytest.raises(ValueError, match="does not swap the previous command"):
+            mirrored_qvalue_actor(actor, env.action_spec)
+    finally:
+        env.close()
+    # The TD target reads the next state's previous command (the command taken).
+    torch.manual_seed(0)
+    small = make_qvalue_actor(SPEC, (8, 8, 8), in_features=4, previous_action=True)
+    loss, _ = make_loss(config, small)
+    batch = _batch()
+    batch["previous_action"] = torch.randint(3, (16,))
+    errors = []
+    for a in range(3):
+        batch["next", "previous_action"] = torch.full((16,), a)
+        loss(batch)
+        errors.append(batch["td_error"].clone())
+    alive = ~batch["next", "terminated"].view(-1)
+    assert not torch.allclose(errors[0][alive], errors[2][alive])
+    assert torch.equal(errors[0][~alive], errors[2][~alive])  # no bootstrap, no dependence
+    buffer = make_replay_buffer(config, (4,))
+    batch["next", "truncated"] = torch.zeros(16, 1, dtype=torch.bool)
+    buffer.extend(batch)
+    sample = buffer.sample()
+    assert torch.equal(sample["next", "previous_action"], torch.full((32,), 2))
+    assert set(sample["previous_action"].tolist()) <= {0, 1, 2}
 
 
 def test_expert_margin_needs_expert_labels_and_changes_the_gradient_step(tmp_path):
