@@ -442,6 +442,11 @@ def test_previous_action_is_read_by_the_q_network_its_target_and_the_replay_memo
             mirrored_qvalue_actor(actor, env.action_spec)
     finally:
         env.close()
+    end_to_end = DepthQNetwork(previous_action=True)
+    depth = torch.rand(2, 1, 120, 160) * 3
+    assert not torch.allclose(end_to_end(depth, torch.tensor([0, 0])),
+                              end_to_end(depth, torch.tensor([2, 2])))
+    assert end_to_end(depth[0], torch.tensor(1)).shape == (3,)  # unbatched too
     # The TD target reads the next state's previous command (the command taken).
     torch.manual_seed(0)
     small = make_qvalue_actor(SPEC, (8, 8, 8), in_features=4, previous_action=True)
