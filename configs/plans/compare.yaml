@@ -149,3 +149,10 @@ policies:
                                     # turns for 10 steps while the scripted expert turned one
                                     # way all along; the last command lets a memoryless
                                     # policy go on with the turn it began
+  procedural_flip:                  # procedural_prev with 0.5 off every step that turns the other
+    extends: procedural_prev        # way than the step before it: reading its last command,
+    overrides: [env.flip_penalty=0.5]   # procedural_prev flipped between the turns even more
+                                    # (the other turn in 72 % of turns after a turn, 59 % for
+                                    # procedural_expert10, which had no memory);
+                                    # the memory makes the penalty a function of the state,
+                                    # and a turn the other way is still free through straight

@@ -53,6 +53,8 @@ class CorridorConfig:
             (``step_reward`` times the fraction of a full step made along the corridor, see
             :mod:`qexplore.envs.rewards`).
         turn_penalty: Subtracted from the reward of every non-terminal turning step.
+        flip_penalty: Subtracted from the reward of every non-terminal step that turns the
+            other way than the step before it (left right after right, or right after left).
         clearance_penalty: Subtracted, in full at wall contact and linearly less up to
             ``clearance_margin``, from every non-terminal step that ends with the base
             closer than ``clearance_margin`` to a wall (0: the paper's reward).
@@ -94,6 +96,7 @@ class CorridorConfig:
     collision_reward: float = -50.0
     reward: str = "paper"
     turn_penalty: float = 0.0
+    flip_penalty: float = 0.0
     clearance_penalty: float = 0.0
     clearance_margin: float = 0.5
     stuck_window: int = 10
@@ -148,7 +151,7 @@ class CorridorConfig:
             )
         if self.reward not in REWARDS:
             raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}.")
-        for name in ("turn_penalty", "clearance_penalty"):
+        for name in ("turn_penalty", "flip_penalty", "clearance_penalty"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}.")
         if not self.clearance_margin > 0:

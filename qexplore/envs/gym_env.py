@@ -28,8 +28,8 @@ class CorridorGymEnv(gym.Env):
 
     ## Rewards
     +1 per moving step, -50 on the terminating step (Table I of the paper). The config's
-    ``reward="progress"``, ``turn_penalty`` and ``clearance_penalty`` shape the moving steps
-    (:mod:`qexplore.envs.rewards`).
+    ``reward="progress"``, ``turn_penalty``, ``flip_penalty`` and ``clearance_penalty`` shape
+    the moving steps (:mod:`qexplore.envs.rewards`).
 
     ## Episode End
     Terminated on minimum depth < 0.6 m, wall contact, or when stuck. The registered ids

@@ -8,7 +8,8 @@ so a robot that weaves or turns in place earns less than one that drives along t
 corridor. The local axis comes from the orientations of the nearby walls
 (:class:`WallAxes`), which works in every world (built-in, map files, procedural) without a
 hand-made centre line.
-``turn_penalty`` is subtracted from every non-terminal step that turns, and
+``turn_penalty`` is subtracted from every non-terminal step that turns, ``flip_penalty``
+from every non-terminal step that turns the other way than the step before it, and
 ``clearance_penalty`` from every non-terminal step that ends closer to a wall than
 ``clearance_margin`` (linearly, the full penalty at contact: :func:`clearance_shortfall`).
 The paper's reward pays the same for a step along the wall as for one down the middle, and

@@ -73,6 +73,8 @@ class EnvSection:
         reward: ``paper`` (+1 per step) or ``progress`` (motion along the corridor); test
             scores are always also computed with the paper's reward.
         turn_penalty: Subtracted from each non-terminal turning step's reward.
+        flip_penalty: Subtracted from each non-terminal step's reward that turns the other
+            way than the step before it.
         clearance_penalty: Subtracted from each non-terminal step's reward in full at wall
             contact, linearly less up to ``clearance_margin`` (0: off).
         clearance_margin: Gap in metres between base and wall from which on no clearance
@@ -97,6 +99,7 @@ class EnvSection:
     renderer: str = "tiny"
     reward: str = "paper"
     turn_penalty: float = 0.0
+    flip_penalty: float = 0.0
     clearance_penalty: float = 0.0
     clearance_margin: float = 0.5
     new_world_every: int = 1
@@ -111,6 +114,7 @@ class EnvSection:
             raise ValueError(f"Invalid config value env.world={self.world!r}: {err}") from None
         _check(self.reward in REWARDS, "env.reward", self.reward, f"one of {list(REWARDS)}")
         _check(self.turn_penalty >= 0, "env.turn_penalty", self.turn_penalty, "must be >= 0")
+        _check(self.flip_penalty >= 0, "env.flip_penalty", self.flip_penalty, "must be >= 0")
         _check(self.clearance_penalty >= 0, "env.clearance_penalty", self.clearance_penalty,
                "must be >= 0")
         _check(self.clearance_margin > 0, "env.clearance_margin", self.clearance_margin,

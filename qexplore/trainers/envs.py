@@ -207,6 +207,7 @@ def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None, test_ne
                        start_jitter_yaw=env.start_jitter_yaw,
                        start_jitter_along=env.start_jitter_along, renderer=env.renderer,
                        reward=env.reward, turn_penalty=env.turn_penalty,
+                       flip_penalty=env.flip_penalty,
                        clearance_penalty=env.clearance_penalty,
                        clearance_margin=env.clearance_margin, seed=seed,
                        expert_labels=expert_labels)

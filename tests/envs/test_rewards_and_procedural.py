@@ -48,6 +48,15 @@ def test_turn_penalty_is_taken_from_turning_steps_only():
     assert rewards == [1.0, 0.75, 0.75, 1.0]
 
 
+def test_flip_penalty_is_taken_from_turns_the_other_way_only():
+    # left, left, right (a flip), straight, right, left (a flip); the first step has no
+    # command before it
+    rewards = _rewards("paper", [0, 0, 2, 1, 2, 0], flip_penalty=0.5)
+    assert rewards == [1.0, 1.0, 0.5, 1.0, 1.0, 0.5]
+    both = _rewards("paper", [0, 2], turn_penalty=0.25, flip_penalty=0.5)
+    assert both == [0.75, 0.25]
+
+
 def test_collision_reward_is_unchanged_by_the_reward_variant():
     rewards = _rewards("progress", [1] * 40, turn_penalty=0.5)
     assert rewards[-1] == -50.0 or -50.0 in rewards
@@ -104,6 +113,8 @@ def test_reward_settings_are_checked():
         CorridorConfig(reward="speed")
     with pytest.raises(ValueError, match="turn_penalty must be >= 0"):
         CorridorConfig(turn_penalty=-1)
+    with pytest.raises(ValueError, match="flip_penalty must be >= 0"):
+        CorridorConfig(flip_penalty=-1)
     with pytest.raises(ValueError, match="clearance_penalty must be >= 0"):
         CorridorConfig(clearance_penalty=-0.5)
     with pytest.raises(ValueError, match="clearance_margin must be > 0 metres"):
@@ -122,13 +133,14 @@ def test_no_setting_takes_an_infinite_or_undefined_number(name, value):
 
 
 def test_trainer_env_hands_the_reward_settings_to_the_simulator():
-    section = EnvSection(reward="progress", turn_penalty=0.1, clearance_penalty=0.5,
-                         clearance_margin=0.6)
+    section = EnvSection(reward="progress", turn_penalty=0.1, flip_penalty=0.3,
+                         clearance_penalty=0.5, clearance_margin=0.6)
     env = make_env(section, seed=0)
     try:
         config = env.base_env.sim.config
-        assert (config.reward, config.turn_penalty, config.clearance_penalty,
-                config.clearance_margin) == ("progress", 0.1, 0.5, 0.6)
+        assert (config.reward, config.turn_penalty, config.flip_penalty,
+                config.clearance_penalty, config.clearance_margin) == ("progress", 0.1, 0.3,
+                                                                      0.5, 0.6)
     finally:
         env.close()
 

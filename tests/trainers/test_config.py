@@ -57,6 +57,7 @@ BAD = [
     (["buffer.beta=2"], r"buffer.beta=2.0: must be in \[0, 1\]"),
     (["env.reward=speed"], r"env.reward='speed': one of \['paper', 'progress'\]"),
     (["env.turn_penalty=-0.1"], r"env.turn_penalty=-0.1: must be >= 0"),
+    (["env.flip_penalty=-0.5"], r"env.flip_penalty=-0.5: must be >= 0"),
     (["eval.start_jitter_along=-0.1"], r"eval.start_jitter_along=-0.1: must be >= 0 or null"),
     (["env.start_jitter_yaw=-1"], r"env.start_jitter_yaw=-1.0: must be >= 0"),
     (["env.procedural_widths=[3.0, 3.5]"], r"procedural settings.*width_range"),

@@ -286,7 +286,8 @@ VARIANTS = [*SHORT_RUN, "optim.lr=1e-3", "exploration.annealing_iterations=30",
             "loss.double_dqn=true", "loss.target_epsilon=0.3", "loss.expert_margin_weight=1.0",
             "buffer.prioritized=true",
             "env.world=procedural",
-            "env.reward=progress", "env.turn_penalty=0.05", "env.max_episode_steps=12",
+            "env.reward=progress", "env.turn_penalty=0.05", "env.flip_penalty=0.2",
+            "env.max_episode_steps=12",
             "env.noise=true", "env.noise_probability=0.5"]
 
 
