@@ -55,6 +55,15 @@ def test_flip_penalty_is_taken_from_turns_the_other_way_only():
     assert rewards == [1.0, 1.0, 0.5, 1.0, 1.0, 0.5]
     both = _rewards("paper", [0, 2], turn_penalty=0.25, flip_penalty=0.5)
     assert both == [0.75, 0.25]
+    # a reset forgets the last command: a turn after it is the episode's first
+    sim = CorridorSim("straight", CorridorConfig(width=80, height=60, flip_penalty=0.5))
+    try:
+        sim.reset()
+        sim.step(2)
+        sim.reset()
+        assert sim.step(0).reward == 1.0
+    finally:
+        sim.close()
 
 
 def test_collision_reward_is_unchanged_by_the_reward_variant():
