@@ -285,9 +285,9 @@ class CorridorSim:
         if _TURN[action] != 0.0:
             reward -= cfg.turn_penalty
         # step() has appended this step's command, so the one before it is [-2].
-        previous = self._episode_actions[-2] if len(self._episode_actions) > 1 else 1
-        if _TURN[action] * _TURN[previous] < 0:
-            reward -= cfg.flip_penalty
+        if cfg.flip_penalty > 0 and len(self._episode_actions) > 1:
+            if _TURN[action] * _TURN[self._episode_actions[-2]] < 0:
+                reward -= cfg.flip_penalty
         if cfg.clearance_penalty > 0 and self.wall_axes is not None:
             gap = self.wall_axes.clearance(self._trail[-1]) - cfg.base_radius
             reward -= cfg.clearance_penalty * clearance_shortfall(gap, cfg.clearance_margin)

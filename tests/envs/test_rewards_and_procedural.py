@@ -24,10 +24,17 @@ SMALL = CorridorConfig(width=80, height=60)
 
 
 def _rewards(reward, actions, world="straight", **settings):
+    """The rewards of ``actions`` from a reset; ``None`` among them resets again."""
     sim = CorridorSim(world, CorridorConfig(width=80, height=60, reward=reward, **settings))
     try:
         sim.reset()
-        return [sim.step(a).reward for a in actions]
+        rewards = []
+        for action in actions:
+            if action is None:
+                sim.reset()
+            else:
+                rewards.append(sim.step(action).reward)
+        return rewards
     finally:
         sim.close()
 
@@ -56,14 +63,7 @@ def test_flip_penalty_is_taken_from_turns_the_other_way_only():
     both = _rewards("paper", [0, 2], turn_penalty=0.25, flip_penalty=0.5)
     assert both == [0.75, 0.25]
     # a reset forgets the last command: a turn after it is the episode's first
-    sim = CorridorSim("straight", CorridorConfig(width=80, height=60, flip_penalty=0.5))
-    try:
-        sim.reset()
-        sim.step(2)
-        sim.reset()
-        assert sim.step(0).reward == 1.0
-    finally:
-        sim.close()
+    assert _rewards("paper", [2, None, 0], flip_penalty=0.5)[-1] == 1.0
 
 
 def test_collision_reward_is_unchanged_by_the_reward_variant():
