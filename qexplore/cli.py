@@ -15,6 +15,7 @@ Commands:
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -223,8 +224,6 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
 def cmd_train(args: argparse.Namespace) -> int:
     """Train the Q-network from a preset plus overrides; one run folder per run."""
     from qexplore.trainers.config import load_config
-    from qexplore.trainers.dqn import train
-    from qexplore.trainers.reproduce import run_name
 
     if args.resume:
         return _resume(args)
@@ -233,7 +232,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         overrides.append(f"env.world={args.world}")
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
-    config, preset = load_config(args.preset, overrides)  # validated before any work
+    config, preset = load_config(args.preset, overrides)  # validated before torch loads
+    from qexplore.trainers.dqn import train
+    from qexplore.trainers.reproduce import run_name
+
     name = config.logger.name or f"{run_name(config.env.world)}_{preset}_seed{config.seed}"
     run_dir = Path(config.logger.run_dir) / name
     if run_dir.exists() and not args.overwrite:
@@ -247,7 +249,6 @@ def cmd_train(args: argparse.Namespace) -> int:
 def _resume(args: argparse.Namespace) -> int:
     """``qexplore train --resume RUN``: continue a stopped run with its saved config."""
     from qexplore.trainers.config import load_config
-    from qexplore.trainers.dqn import train
 
     if args.overrides or args.world or args.seed is not None or args.overwrite:
         raise ValueError("--resume continues a run with the config saved in its folder; it "
@@ -256,6 +257,8 @@ def _resume(args: argparse.Namespace) -> int:
     if not (run_dir / "config.yaml").is_file():
         raise ValueError(f"{run_dir} is not a qexplore run folder (no config.yaml).")
     config, _ = load_config(run_dir / "config.yaml")
+    from qexplore.trainers.dqn import train
+
     summary = train(config, run_dir, progress=not args.quiet, resume=True)
     return _finish(run_dir, summary)
 
@@ -270,6 +273,8 @@ def _finish(run_dir: Path, summary: dict[str, Any]) -> int:
     print(f"{run_dir}: final test score {summary['final_test_score']:.1f}{depths}, best "
           f"{summary['best_test_score']:.1f}, {summary['iterations']} iterations in "
           f"{summary['wall_time_s']:.0f} s")
+    print("writing figures, results.md and best.gif (the best weights driving up to 300 steps)"
+          "...", flush=True)
     results, figures = write_results(run_dir)
     print("figures: " + ", ".join(f.name for f in figures) if figures else
           "no figures: pip install 'qexplore[plots]'")
@@ -279,12 +284,16 @@ def _finish(run_dir: Path, summary: dict[str, Any]) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Stage 2 of the paper on straight and circular (optionally stage 1 first), one table."""
-    from qexplore.trainers.reproduce import plan, reproduce
+    from qexplore.trainers.config import load_config
 
     out = Path(args.out)
     overrides = list(args.overrides)
     if args.pretrain:
         overrides.append(f"env.cnn_weights={out / 'pretrain' / 'depth_cnn.pt'}")
+    for world in args.worlds:  # a wrong preset, key or world fails before torch loads
+        load_config(args.preset, [*overrides, f"env.world={world}"])
+    from qexplore.trainers.reproduce import plan, reproduce
+
     jobs = plan(out, args.preset, args.worlds, args.seeds, overrides,  # validated first
                 overwrite=args.overwrite)
     start = time.perf_counter()
@@ -304,6 +313,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Run greedy episodes of a checkpoint and print a table and a summary."""
+    from qexplore.trainers.run_folder import find_checkpoint
+
+    find_checkpoint(args.run)  # a wrong path fails before torch loads
     from qexplore.trainers.dqn import load_run, run_episodes
 
     checkpoint, env_section, env, actor = load_run(
@@ -311,7 +323,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         start_jitter_yaw=args.jitter[1], start_jitter_along=args.jitter_along,
         noise=args.noise, mirror=args.mirror)
     try:
-        episodes = run_episodes(actor, env, args.episodes, args.max_steps)
+        episodes = run_episodes(actor, env, args.episodes, args.max_steps,
+                                progress=not args.quiet)
     finally:
         env.close()
     ends = {0: "step cap", 1: "depth", 2: "contact", 3: "stuck"}
@@ -371,9 +384,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_play(args: argparse.Namespace) -> int:
     """Drive one greedy episode and write depth + top-down frames as a GIF or MP4."""
     from qexplore.plots import check_video_path, write_video
-    from qexplore.trainers.report import ENDS, drive
+    from qexplore.trainers.run_folder import find_checkpoint
 
     check_writable(check_video_path(args.out))  # before driving
+    find_checkpoint(args.run)  # a wrong path fails before torch loads
+    from qexplore.trainers.report import ENDS, drive
+
     recorded = drive(args.run, args.max_steps, args.seed, world=args.world)
     out = write_video(recorded.frames, args.out, fps=recorded.fps)
     print(f"{recorded.steps} steps, score {recorded.score:.0f}, ends: {ENDS[recorded.cause]}"
@@ -510,6 +526,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--noise", action=argparse.BooleanOptionalAction, default=None,
                     help="DepthNoise in every episode (--no-noise: clean depth); default: as "
                     "the run trained")
+    ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.add_argument("--mirror", action="store_true",
                     help="drive left-right symmetric: Q-values averaged with the mirrored "
                     "view's, left and right swapped")
@@ -578,6 +595,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``qexplore`` command; returns the exit status."""
+    # TorchRL logs each replay storage and resume point at INFO, through the progress bars;
+    # its own variable, set by the user, still wins (and reaches the worker processes).
+    os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")
     args = build_parser().parse_args(argv)
     args.argv = None if argv is None else list(argv)[1:]
     try:

@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 
 from qexplore._atomic import atomic_path
+from qexplore.envs.core import ACTIONS
 from qexplore.envs.topdown import TopDownRenderer
 from qexplore.envs.worlds import resolve_world
-from qexplore.models.cnn import CLASSES
 
 
 def _pyplot():  # type: ignore[no-untyped-def]
@@ -66,7 +66,7 @@ def plot_run(run_dir: str | Path, world: str) -> list[Path]:
     written.append(_save(fig, run_dir / "fig4_loss.png", plt))
 
     fig, ax = plt.subplots(figsize=(6, 3.6), constrained_layout=True)
-    for command in CLASSES:
+    for command in ACTIONS:
         s, q = read_scalar(run_dir, f"q_{command}")
         ax.plot(s, q, marker=".", label=command)
     ax.set(xlabel="iteration", ylabel="mean Q-value of the test set",
@@ -131,7 +131,7 @@ def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
 
     fig, axes = figure("Fig. 5: mean Q-value of the fixed test states (mean over seeds)")
     for ax, world in zip(axes, worlds, strict=True):
-        for command in CLASSES:
+        for command in ACTIONS:
             series = [read_scalar(run, f"q_{command}") for run in by_world[world]]
             length = min(len(s[1]) for s in series)
             ax.plot(series[0][0][:length], np.mean([s[1][:length] for s in series], axis=0),

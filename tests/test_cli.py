@@ -1,3 +1,4 @@
+import os
 import subprocess
 import sys
 
@@ -90,6 +91,42 @@ def test_help_and_the_gym_envs_start_without_loading_torch():
     from qexplore.envs.torchrl_env import CorridorEnv as defined
 
     assert CorridorEnv is defined
+
+
+@pytest.mark.parametrize("command, message", [
+    (["train", "optim.lrr=1"], "Unknown config key(s) ['optim.lrr']"),
+    (["train", "--world", "nowhere"], "Unknown world 'nowhere'"),
+    (["train", "--preset", "fast"], "Unknown preset 'fast'"),
+    (["train", "buffer.batch_size=6000"], "buffer.batch_size=6000: must be between 1 and"),
+    (["train", "--resume", "nowhere"], "nowhere is not a qexplore run folder"),
+    (["reproduce", "optim.lr=-1"], "optim.lr=-1.0: must be > 0"),
+    (["reproduce", "--worlds", "nowhere"], "Unknown world 'nowhere'"),
+    (["evaluate", "nowhere"], "'nowhere' does not exist"),
+    (["play", "nowhere"], "'nowhere' does not exist"),
+])
+def test_bad_configs_and_paths_are_refused_before_torch_loads(command, message):
+    # Loading torch takes seconds: a typo should fail at once (issue 4: in under a second).
+    code = ("import contextlib, io, sys, qexplore.cli\n"
+            "err = io.StringIO()\n"
+            "with contextlib.redirect_stderr(err):\n"
+            f"    status = qexplore.cli.main({command!r})\n"
+            "print(status, 'torch' in sys.modules)\n"
+            "print(err.getvalue())")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, timeout=120).stdout
+    assert done.split("\n")[0] == "2 False"
+    assert message in done
+
+
+@pytest.mark.parametrize("set_by_user", [None, "DEBUG"])
+def test_torchrl_logs_warnings_only_unless_the_user_asks(set_by_user, monkeypatch, capsys):
+    # At INFO, TorchRL prints each replay storage and resume point through the progress bars.
+    if set_by_user is None:
+        monkeypatch.delenv("RL_LOGGING_LEVEL", raising=False)
+    else:
+        monkeypatch.setenv("RL_LOGGING_LEVEL", set_by_user)
+    assert main(["worlds"]) == 0
+    assert os.environ["RL_LOGGING_LEVEL"] == (set_by_user or "WARNING")
 
 
 def test_rollout_summary(capsys):

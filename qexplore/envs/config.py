@@ -17,6 +17,9 @@ REWARDS = ("paper", "progress")
 
 #: Value given to depth pixels outside the sensor's valid range, as the Kinect driver does.
 INVALID_DEPTH = 0.0
+#: How ``qexplore.transforms.DepthDownsample`` pools depth pixels; here, with no torch import,
+#: so that a config is checked before torch loads.
+DOWNSAMPLE_MODES = ("mean", "min", "nearest")
 
 
 @dataclass(frozen=True)

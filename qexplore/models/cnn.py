@@ -17,8 +17,10 @@ from torch import nn
 
 from qexplore._versioned import load_versioned, save_versioned
 from qexplore.envs.config import INVALID_DEPTH
+from qexplore.envs.core import ACTIONS
 
-CLASSES = ("left", "straight", "right")
+#: The CNN's labels: the moving commands, in the simulator's order.
+CLASSES = ACTIONS
 FORMAT = "qexplore-depth-cnn"
 FORMAT_VERSION = 1
 #: Every CNN shipped with the package, by the name ``load_cnn`` and ``env.cnn_weights`` take:

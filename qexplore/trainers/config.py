@@ -22,9 +22,8 @@ from typing import Any
 import yaml
 
 from qexplore._atomic import atomic_path
-from qexplore.envs.config import RENDERERS, REWARDS
+from qexplore.envs.config import DOWNSAMPLE_MODES, RENDERERS, REWARDS
 from qexplore.envs.worlds import ProceduralCorridors, resolve_source
-from qexplore.transforms.depth_downsample import MODES
 
 BACKENDS = ("local", "ray")
 
@@ -132,8 +131,8 @@ class EnvSection:
                              f"env.procedural_*): {err}") from None
         _check(self.renderer in RENDERERS, "env.renderer", self.renderer,
                f"one of {list(RENDERERS)}")
-        _check(self.downsample_mode in MODES, "env.downsample_mode", self.downsample_mode,
-               f"one of {list(MODES)}")
+        _check(self.downsample_mode in DOWNSAMPLE_MODES, "env.downsample_mode",
+               self.downsample_mode, f"one of {list(DOWNSAMPLE_MODES)}")
         for name in ("camera_width", "camera_height", "max_episode_steps"):
             _check(getattr(self, name) >= 1, f"env.{name}", getattr(self, name), "must be >= 1")
         _check_jitters(self, "env")

@@ -63,6 +63,7 @@ from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.trainers.margin import ExpertMarginLoss, uses_expert
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
+from qexplore.trainers.run_folder import checkpoint_path, find_checkpoint
 from qexplore.trainers.testers import BackgroundTests, InProcessTests, make_tester
 from qexplore.transforms import PREVIOUS_ACTION_KEY, DepthNoise, FrozenCNNFeatures
 
@@ -231,7 +232,7 @@ class Episode:
 
 
 def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int,
-                 noise_seed: int | None = None) -> list[Episode]:
+                 noise_seed: int | None = None, progress: bool = False) -> list[Episode]:
     """Greedy episodes (no exploration) of at most ``max_steps`` steps.
 
     Only poses and rewards are kept: a 1000-step rollout with its feature maps would hold
@@ -245,11 +246,13 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
         noise_seed: Reseed the env's ``DepthNoise`` with ``noise_seed + k`` before episode
             ``k``, so that its noise does not depend on how long the episodes before it
             lasted (``qexplore validate``: every checkpoint meets the same noise).
+        progress: Show a progress bar of the episodes (on stderr).
     """
     noises = [t for t in env.transform if isinstance(t, DepthNoise)]
     results = []
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-        for k in range(episodes):
+        for k in tqdm(range(episodes), desc="episodes", unit="episode", disable=not progress,
+                      leave=False):
             if noise_seed is not None:
                 for noise in noises:  # before the reset: its noisy-or-clean draw too
                     noise.set_seed(noise_seed + k)
@@ -306,11 +309,6 @@ def make_test_envs(config: TrainConfig) -> dict[str, CorridorPipeline]:
         with torch.random.fork_rng(devices=[]):
             envs[NOISY_TEST_ENV] = make_test_env(config, noisy=True)
     return envs
-
-
-def checkpoint_path(run_dir: Path, iteration: int) -> Path:
-    """Where a run saves the Q-network weights of ``iteration``."""
-    return run_dir / "checkpoints" / f"iter_{iteration:06d}.pt"
 
 
 def sample_test_states(env: TransformedEnv, count: int, seed: int, key: str = "features"
@@ -456,7 +454,8 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                 state.update(iteration=iteration, wall_time_s=time.perf_counter() - start)
                 _save_resume_point(checkpointer, iteration, iterations, stop.requested)
                 bar.update()
-                bar.set_postfix(loss=f"{loss_value:.3g}", eps=f"{exploration.eps.item():.2f}",
+                bar.set_postfix(loss="-" if math.isnan(loss_value) else f"{loss_value:.3g}",
+                                eps=f"{exploration.eps.item():.2f}",
                                 test=f"{mean_score(tests[-1]):.0f}" if tests else "-")
                 if stop.requested and iteration < iterations:
                     raise TrainingInterrupted(run_dir, iteration)
@@ -717,24 +716,6 @@ def depth_scores(test: dict[str, Any]) -> dict[str, float]:
     if not any(episode.get("noisy") for episode in test["episodes"]):
         return {}
     return {"clean": mean_score(test, noisy=False), "noisy": mean_score(test, noisy=True)}
-
-
-def find_checkpoint(run_or_checkpoint: str | Path) -> tuple[Path, Path]:
-    """The checkpoint file and its run folder, for a run folder (latest checkpoint) or a file.
-
-    Raises:
-        ValueError: If the path is neither a run folder with checkpoints nor a checkpoint file.
-    """
-    path = Path(run_or_checkpoint)
-    if path.is_dir():
-        found = sorted((path / "checkpoints").glob("iter_*.pt"))
-        if not found:
-            raise ValueError(f"{path} has no checkpoints/iter_*.pt; is it a qexplore run folder?")
-        return found[-1], path
-    if path.is_file() and path.parent.name == "checkpoints":
-        return path, path.parent.parent
-    raise ValueError(f"{str(path)!r} is neither a run folder nor a checkpoint file "
-                     "(runs/<name>/checkpoints/iter_XXXXXX.pt).")
 
 
 def load_actor(checkpoint: Path, config: TrainConfig, env: TransformedEnv) -> QValueActor:

@@ -10,9 +10,8 @@ from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, TensorSpec, Unbounded
 from torchrl.envs.transforms import Transform
 
+from qexplore.envs.config import DOWNSAMPLE_MODES as MODES
 from qexplore.envs.config import INVALID_DEPTH
-
-MODES = ("mean", "min", "nearest")
 
 
 class DepthDownsample(Transform):

@@ -170,6 +170,13 @@ def test_evaluate_command(tmp_path, capsys):
     assert "Cannot read the Q-network checkpoint" in capsys.readouterr().err
     assert main(["evaluate", str(tmp_path)]) == 2
     latest = run / "checkpoints" / "iter_000060.pt"
+    copied = tmp_path / "copied.pt"  # an intact checkpoint, away from its run's config.yaml
+    copied.write_bytes(latest.read_bytes())
+    capsys.readouterr()
+    assert main(["evaluate", str(copied), "--episodes", "1"]) == 2
+    assert "is not inside a run folder" in capsys.readouterr().err
+    assert main(["play", str(tmp_path / "missing"), "--out", str(tmp_path / "x.gif")]) == 2
+    assert "missing' does not exist; give a run folder" in capsys.readouterr().err
     payload = torch.load(latest, weights_only=True)
     for damage, message in [({"version": 2}, "format version 2"), ({"format": "x"}, "not a qex"),
                             ({"sha256": "0"}, "is corrupt")]:
