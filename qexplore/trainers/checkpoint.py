@@ -156,12 +156,17 @@ def _file_checksums(point: Path) -> dict[str, list[int]]:
 
 
 def save(checkpointer: RunCheckpointer, iteration: int, force: bool = False) -> Path | None:
-    """Write a resume point when due (see ``RunCheckpointer.save``), with file checksums.
+    """Write a resume point at every multiple of the interval, or now with ``force``.
 
-    TorchRL's memory-mapped tensors load silently from a truncated or altered file, so each
-    resume point gets the size and CRC32 of its files, checked by :func:`restore`.
+    ``RunCheckpointer.save`` alone counts the interval from its last save in this process,
+    so after a resume (or a stop between multiples) the points would drift off the multiples
+    the docs promise. TorchRL's memory-mapped tensors load silently from a truncated or altered
+    file, so each resume point gets the size and CRC32 of its files, checked by
+    :func:`restore`.
     """
-    point = checkpointer.save(iteration, force=force)
+    if not (force or iteration % checkpointer.interval == 0):
+        return None
+    point = checkpointer.save(iteration, force=True)
     if point is not None:
         with atomic_path(point / CHECKSUMS) as partial:
             partial.write_text(json.dumps(_file_checksums(point)))

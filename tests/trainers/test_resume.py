@@ -98,6 +98,34 @@ def test_resume_points_follow_their_own_interval(config, uninterrupted, tmp_path
     assert _same_run(uninterrupted, run) == (True, True, True)
 
 
+def test_resume_points_stay_at_multiples_of_the_interval_after_a_stop_between_them(
+        config, uninterrupted, tmp_path, monkeypatch):
+    # A stop at iteration 33 writes a point there; the resumed run's next point is 40, the
+    # interval's next multiple, not 20 iterations after the stop.
+    real, calls = dqn._update, [0]
+
+    def update(*args):
+        calls[0] += 1
+        if calls[0] == 26:  # gradient steps start at iteration 8: this is iteration 33
+            signal.raise_signal(signal.SIGINT)
+        return real(*args)
+
+    run = tmp_path / "run"
+    monkeypatch.setattr(dqn, "_update", update)
+    with pytest.raises(dqn.TrainingInterrupted):
+        dqn.train(config, run, progress=False)
+    monkeypatch.undo()
+    assert resume_iteration(run) == 33
+    _crash_at_update(monkeypatch, call=12)  # iteration 45 of the resumed run
+    with pytest.raises(KeyboardInterrupt):
+        dqn.train(config, run, progress=False, resume=True)
+    monkeypatch.undo()
+    assert sorted(p.name for p in (run / "resume").glob("checkpoint-*")) == [
+        "checkpoint-000000000033", "checkpoint-000000000040"]
+    dqn.train(config, run, progress=False, resume=True)
+    assert _same_run(uninterrupted, run) == (True, True, True)
+
+
 def test_the_comparison_detects_a_resume_without_the_simulators(config, uninterrupted,
                                                                   tmp_path, monkeypatch):
     # Resuming with fresh simulators (episode, noise and jitter state lost) must be caught.
