@@ -457,5 +457,6 @@ def resolve_world(world: str | Path | World) -> World:
     raise ValueError(
         f"Unknown world {text!r}. Use one of {sorted(BUILTIN_WORLDS)}, a path to a .map "
         "file, 'procedural:<seed>' (e.g. 'procedural:0'), or for training on many corridors "
-        "'procedural' (a new network every episode; 'procedural:heldout' for the held-out ones)."
+        "'procedural' (a new network every episode; testing drives 'procedural:heldout', the "
+        "held-out networks that training never sees)."
     )

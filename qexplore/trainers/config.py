@@ -23,7 +23,12 @@ import yaml
 
 from qexplore._atomic import atomic_path
 from qexplore.envs.config import DOWNSAMPLE_MODES, RENDERERS, REWARDS
-from qexplore.envs.worlds import ProceduralCorridors, resolve_source
+from qexplore.envs.worlds import (
+    HELDOUT_SEED_START,
+    VALIDATION_SEED_START,
+    ProceduralCorridors,
+    resolve_source,
+)
 
 BACKENDS = ("local", "ray")
 
@@ -586,13 +591,16 @@ def _coerce(key: str, value: Any, annotation: Any) -> Any:
         return _coerce_number(key, value, annotation)
     if annotation is str and isinstance(value, str):
         return value
+    empty = " (an empty or null value)" if value is None else ""
     raise ValueError(f"Config key {key} needs a {getattr(annotation, '__name__', annotation)}, "
-                     f"got {value!r}.")
+                     f"got {value!r}{empty}.")
 
 
 def _build(cls: type, values: dict[str, Any], prefix: str) -> Any:
     if not isinstance(values, dict):
-        raise ValueError(f"Config section {prefix or 'root'} must be a mapping, got {values!r}.")
+        section = prefix.rstrip(".") or "root"
+        raise ValueError(f"Config section {section} must be a mapping of its keys (override "
+                         f"one with {section}.KEY=VALUE), got {values!r}.")
     hints = typing.get_type_hints(cls)
     fields = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - fields)
@@ -681,7 +689,29 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
     values, name = _read_preset(preset)
     for override in overrides:
         _set_dotted(values, override)
-    return _build(TrainConfig, values, ""), name
+    config = _build(TrainConfig, values, "")
+    _refuse_heldout_training(config.env.world)
+    return config, name
+
+
+def _refuse_heldout_training(world: str) -> None:
+    """Keep the held-out networks out of training, so that scores on them measure generalisation.
+
+    Evaluation drives them by replacing the world of a loaded run's env section, never
+    through here.
+    """
+    prefix, _, suffix = world.partition(":")
+    heldout = prefix == "procedural" and (
+        suffix == "heldout"
+        or (suffix.isdigit() and HELDOUT_SEED_START <= int(suffix) < VALIDATION_SEED_START))
+    if heldout:
+        raise ValueError(
+            f"Invalid config value env.world={world!r}: the held-out procedural networks "
+            f"('procedural:heldout', seeds {HELDOUT_SEED_START:,} to "
+            f"{VALIDATION_SEED_START - 1:,}) are for testing only; train on 'procedural' (a new "
+            f"training network every episode) or 'procedural:<seed>' with a seed below "
+            f"{HELDOUT_SEED_START:,}, and drive the held-out ones with qexplore compare "
+            "(worlds heldout:N) or qexplore evaluate --world.")
 
 
 def dump_config(config: TrainConfig, path: str | Path) -> Path:

@@ -71,6 +71,11 @@ BAD = [
     (["collector.iterations=nan"], r"collector.iterations needs a finite number"),
     (["env.start_jitter_xy=inf"], r"env.start_jitter_xy needs a finite number"),
     (["optim.lr=[1"], r"Override 'optim.lr=\[1': the value is not valid YAML"),
+    (["optim=1"], r"Config section optim must be a mapping of its keys \(override one with "
+     r"optim.KEY=VALUE\), got 1"),
+    (["env.world="], r"env.world needs a str, got None \(an empty or null value\)"),
+    (["env.world=procedural:heldout"], r"held-out procedural networks .* are for testing only"),
+    (["env.world=procedural:1000019"], r"env.world='procedural:1000019': the held-out"),
 ]
 
 
