@@ -156,3 +156,8 @@ policies:
                                     # procedural_expert10, which had no memory);
                                     # the memory makes the penalty a function of the state,
                                     # and a turn the other way is still free through straight
+  procedural_b128:                  # procedural_eps30_b64_vnoise with 128 transitions per
+    extends: procedural_eps30_b64_vnoise   # gradient step: batch 64 was the one change that
+    overrides: [buffer.batch_size=128]   # cut the noisy held-out loss (+12 points for
+                                    # procedural_batch64, 82 % clean with eps30), and the
+                                    # validation rounds still swing from round to round
