@@ -33,6 +33,7 @@ from qexplore.trainers.stage1 import CollectConfig, PretrainConfig
 
 if TYPE_CHECKING:  # imported where used: the expert is needed by one command only
     from qexplore.envs.expert import Expert
+    from qexplore.trainers.config import TrainConfig
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -233,6 +234,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     config, preset = load_config(args.preset, overrides)  # validated before torch loads
+    if args.print_config:
+        return _print_config(config)
     from qexplore.trainers.dqn import train
     from qexplore.trainers.reproduce import run_name
 
@@ -246,6 +249,14 @@ def cmd_train(args: argparse.Namespace) -> int:
     return _finish(run_dir, summary)
 
 
+def _print_config(config: TrainConfig) -> int:
+    """``qexplore train --print-config``: every key of the resolved config, as YAML."""
+    import yaml
+
+    print(yaml.safe_dump(config.to_dict(), sort_keys=False), end="")
+    return 0
+
+
 def _resume(args: argparse.Namespace) -> int:
     """``qexplore train --resume RUN``: continue a stopped run with its saved config."""
     from qexplore.trainers.config import load_config
@@ -257,6 +268,8 @@ def _resume(args: argparse.Namespace) -> int:
     if not (run_dir / "config.yaml").is_file():
         raise ValueError(f"{run_dir} is not a qexplore run folder (no config.yaml).")
     config, _ = load_config(run_dir / "config.yaml")
+    if args.print_config:
+        return _print_config(config)
     from qexplore.trainers.dqn import train
 
     summary = train(config, run_dir, progress=not args.quiet, resume=True)
@@ -482,7 +495,10 @@ def build_parser() -> argparse.ArgumentParser:
     pre.add_argument("--quiet", action="store_true", help="no progress bar")
     pre.set_defaults(func=cmd_pretrain)
 
-    tr = sub.add_parser("train", help="train the Q-network (Algorithm 1, Table II presets)")
+    tr = sub.add_parser("train", help="train the Q-network (Algorithm 1, Table II presets)",
+                        epilog="The run goes to runs/<world>_<preset>_seed<seed>/ "
+                        "(logger.run_dir=DIR, logger.name=NAME). --print-config shows every "
+                        "key with its value.")
     tr.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
                     help="dotted config overrides, e.g. optim.lr=1e-4 buffer.batch_size=64")
     tr.add_argument("--preset", default="paper", help="preset name in configs/ or a YAML path")
@@ -492,6 +508,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--resume", metavar="RUN", help="continue a stopped run folder exactly "
                     "where its last resume point left it (its saved config is used)")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.add_argument("--print-config", action="store_true",
+                    help="print the resolved config (preset + overrides) as YAML and exit")
     tr.set_defaults(func=cmd_train)
 
     rp = sub.add_parser("reproduce", help="the paper's stage 2 on straight and circular, "

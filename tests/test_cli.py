@@ -129,6 +129,19 @@ def test_torchrl_logs_warnings_only_unless_the_user_asks(set_by_user, monkeypatc
     assert os.environ["RL_LOGGING_LEVEL"] == (set_by_user or "WARNING")
 
 
+def test_train_prints_the_resolved_config_that_it_would_train_with(tmp_path, capsys):
+    from qexplore.trainers.config import load_config
+
+    assert main(["train", "--print-config", "--preset", "tuned", "--world", "straight",
+                 "optim.lr=3e-4", f"logger.run_dir={tmp_path}"]) == 0
+    printed = tmp_path / "printed.yaml"
+    printed.write_text(capsys.readouterr().out)
+    expected, _ = load_config("tuned", ["env.world=straight", "optim.lr=3e-4",
+                                        f"logger.run_dir={tmp_path}"])
+    assert load_config(printed)[0] == expected
+    assert list(tmp_path.iterdir()) == [printed]  # nothing trained
+
+
 def test_rollout_summary(capsys):
     assert main(["rollout", "--world", "straight", "--episodes", "2", "--size", "80x60",
                  "--quiet"]) == 0
