@@ -15,6 +15,7 @@ Commands:
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import sys
 import time
@@ -286,8 +287,9 @@ def _finish(run_dir: Path, summary: dict[str, Any]) -> int:
     print(f"{run_dir}: final test score {summary['final_test_score']:.1f}{depths}, best "
           f"{summary['best_test_score']:.1f}, {summary['iterations']} iterations in "
           f"{summary['wall_time_s']:.0f} s")
-    print("writing figures, results.md and best.gif (the best weights driving up to 300 steps)"
-          "...", flush=True)
+    plots = importlib.util.find_spec("matplotlib") is not None  # write_results needs it for them
+    print("writing results.md" + (", figures and best.gif (the best weights driving up to 300 "
+                                  "steps)" if plots else "") + "...", flush=True)
     results, figures = write_results(run_dir)
     print("figures: " + ", ".join(f.name for f in figures) if figures else
           "no figures: pip install 'qexplore[plots]'")

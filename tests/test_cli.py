@@ -121,10 +121,9 @@ def test_bad_configs_and_paths_are_refused_before_torch_loads(command, message):
 @pytest.mark.parametrize("set_by_user", [None, "DEBUG"])
 def test_torchrl_logs_warnings_only_unless_the_user_asks(set_by_user, monkeypatch, capsys):
     # At INFO, TorchRL prints each replay storage and resume point through the progress bars.
+    monkeypatch.setenv("RL_LOGGING_LEVEL", set_by_user or "")  # restored afterwards ...
     if set_by_user is None:
-        monkeypatch.delenv("RL_LOGGING_LEVEL", raising=False)
-    else:
-        monkeypatch.setenv("RL_LOGGING_LEVEL", set_by_user)
+        monkeypatch.delenv("RL_LOGGING_LEVEL")  # ... also to not set at all
     assert main(["worlds"]) == 0
     assert os.environ["RL_LOGGING_LEVEL"] == (set_by_user or "WARNING")
 

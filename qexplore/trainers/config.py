@@ -23,12 +23,7 @@ import yaml
 
 from qexplore._atomic import atomic_path
 from qexplore.envs.config import DOWNSAMPLE_MODES, RENDERERS, REWARDS
-from qexplore.envs.worlds import (
-    HELDOUT_SEED_START,
-    VALIDATION_SEED_START,
-    ProceduralCorridors,
-    resolve_source,
-)
+from qexplore.envs.worlds import HELDOUT_SEED_START, ProceduralCorridors, resolve_source
 
 BACKENDS = ("local", "ray")
 
@@ -540,6 +535,14 @@ class TrainConfig:
                "'cpu', 'cuda' or 'cuda:N'")
         _check(0 <= self.seed < 2**32, "seed", self.seed, "must be in [0, 2**32 - 1] (numpy's "
                "seed range)")
+        # Evaluation drives those networks by replacing a loaded run's env section, never here.
+        _check(not _is_test_network(self.env.world), "env.world", self.env.world,
+               f"the held-out ('procedural:heldout') and validation ('procedural:validation') "
+               f"networks, seeds from {HELDOUT_SEED_START:,} on, are for testing and for "
+               f"choosing checkpoints, so that scores on them measure generalisation; train on "
+               f"'procedural' (a new training network every episode) or 'procedural:<seed>' "
+               f"with a seed below {HELDOUT_SEED_START:,}, and drive the held-out ones with "
+               f"qexplore compare (worlds heldout:N) or qexplore evaluate --world")
         _check(not (self.eval.noisy_too and self.env.noise), "eval.noisy_too", True,
                "adds noisy test episodes to a run trained on clean depth, but with env.noise=true "
                "the test episodes are noisy already (in env.noise_probability of them); drop "
@@ -689,29 +692,15 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
     values, name = _read_preset(preset)
     for override in overrides:
         _set_dotted(values, override)
-    config = _build(TrainConfig, values, "")
-    _refuse_heldout_training(config.env.world)
-    return config, name
+    return _build(TrainConfig, values, ""), name
 
 
-def _refuse_heldout_training(world: str) -> None:
-    """Keep the held-out networks out of training, so that scores on them measure generalisation.
-
-    Evaluation drives them by replacing the world of a loaded run's env section, never
-    through here.
-    """
+def _is_test_network(world: str) -> bool:
+    """Whether ``world`` names held-out or validation networks, which training never sees."""
     prefix, _, suffix = world.partition(":")
-    heldout = prefix == "procedural" and (
-        suffix == "heldout"
-        or (suffix.isdigit() and HELDOUT_SEED_START <= int(suffix) < VALIDATION_SEED_START))
-    if heldout:
-        raise ValueError(
-            f"Invalid config value env.world={world!r}: the held-out procedural networks "
-            f"('procedural:heldout', seeds {HELDOUT_SEED_START:,} to "
-            f"{VALIDATION_SEED_START - 1:,}) are for testing only; train on 'procedural' (a new "
-            f"training network every episode) or 'procedural:<seed>' with a seed below "
-            f"{HELDOUT_SEED_START:,}, and drive the held-out ones with qexplore compare "
-            "(worlds heldout:N) or qexplore evaluate --world.")
+    return prefix == "procedural" and (
+        suffix in ("heldout", "validation")
+        or (suffix.isdigit() and int(suffix) >= HELDOUT_SEED_START))
 
 
 def dump_config(config: TrainConfig, path: str | Path) -> Path:

@@ -33,8 +33,9 @@ def find_checkpoint(run_or_checkpoint: str | Path) -> tuple[Path, Path]:
         if not found:
             raise ValueError(f"{path} has no checkpoints/iter_*.pt; is it a qexplore run folder?")
         return found[-1], path
-    if path.parent.name == "checkpoints" and (path.parent.parent / "config.yaml").is_file():
-        return path, path.parent.parent
+    folder = path.resolve().parent  # "iter_000300.pt" given from inside checkpoints/ too
+    if folder.name == "checkpoints" and (folder.parent / "config.yaml").is_file():
+        return path, path.parent.parent if path.parent.name == "checkpoints" else folder.parent
     raise ValueError(f"{str(path)!r} is not inside a run folder: a checkpoint is read with its "
                      f"run's config.yaml, so give {CHECKPOINT_HINT}; to move a policy, copy its "
                      "whole run folder.")

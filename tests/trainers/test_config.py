@@ -74,8 +74,10 @@ BAD = [
     (["optim=1"], r"Config section optim must be a mapping of its keys \(override one with "
      r"optim.KEY=VALUE\), got 1"),
     (["env.world="], r"env.world needs a str, got None \(an empty or null value\)"),
-    (["env.world=procedural:heldout"], r"held-out procedural networks .* are for testing only"),
+    (["env.world=procedural:heldout"], r"env.world='procedural:heldout': the held-out"),
+    (["env.world=procedural:validation"], r"'procedural:validation'. networks, seeds from"),
     (["env.world=procedural:1000019"], r"env.world='procedural:1000019': the held-out"),
+    (["env.world=procedural:2000003"], r"env.world='procedural:2000003': the held-out"),
 ]
 
 
