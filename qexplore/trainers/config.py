@@ -143,10 +143,13 @@ class EnvSection:
         Args:
             split: ``train``, ``heldout`` or ``validation``.
             networks: How many networks the ``heldout`` or ``validation`` split cycles through.
+                These splits take a new network every episode (``new_world_every`` is
+                training's), so a round of ``networks`` episodes drives each of them once.
         """
         low, high = self.procedural_widths
         columns, rows = self.procedural_nodes
-        return ProceduralCorridors(split, self.new_world_every, (low, high), (columns, rows),
+        every = self.new_world_every if split == "train" else 1
+        return ProceduralCorridors(split, every, (low, high), (columns, rows),
                                    self.procedural_extra_edges, heldout_count=networks)
 
     def world_source(self, test_networks: int = 0) -> str | ProceduralCorridors:

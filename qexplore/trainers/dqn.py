@@ -428,16 +428,18 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
             # Rounds still testing at the resume point are tested again: their rows go too.
             truncate_scalars(run_dir, start_iteration, tester.pending)
             preset = state["preset"]
-    logger = RunLogger(run_dir, config.logger)
     tests = state["tests"]
-    tester.start()
-    start = time.perf_counter() - state["wall_time_s"]
-    if c.backend == "ray":
-        collector.update_policy_weights_()  # the actors start from this process's weights
     bar = tqdm(total=iterations, initial=start_iteration, unit="it", disable=not progress,
                desc=f"train {config.env.world} ({preset})")
     try:
+        # From here a signal stops the run at the end of an iteration: one during the start
+        # (W&B's login, the test worker's start) must not kill it outright.
         with StopOnSignal() as stop:
+            logger = RunLogger(run_dir, config.logger)
+            tester.start()
+            start = time.perf_counter() - state["wall_time_s"]
+            if c.backend == "ray":
+                collector.update_policy_weights_()  # the actors start from these weights
             for iteration, data in enumerate(collector, start=start_iteration + 1):
                 loss_value = _iteration(config, data, buffer, exploration, loss, optimizer,
                                         scheduler, updater, logger, iteration, device, margin)

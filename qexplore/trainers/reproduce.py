@@ -136,6 +136,17 @@ def _stop_when_orphaned(parent: int, interval: float = 1.0) -> None:
     os._exit(1)  # no result can reach a dead parent; skip the pool's shutdown handshake
 
 
+def _on_sigterm_between_jobs(signum: int, frame: Any) -> None:
+    """A worker's SIGTERM outside ``train`` (which handles its own): stop a job starting, or
+    stay alive if idle.
+
+    The parent stops every worker alike; an idle one killed by it would break the pool, which
+    then kills the others with a second signal and cuts their resume points' saves short.
+    """
+    if _training.is_set():
+        raise KeyboardInterrupt(f"signal {signum} while the run was starting")
+
+
 def _start_worker() -> None:
     """Training workers' initializer: their own process group, and a watch on the parent.
 
@@ -144,6 +155,7 @@ def _start_worker() -> None:
     """
     if hasattr(os, "setpgrp"):  # POSIX
         os.setpgrp()
+    signal.signal(signal.SIGTERM, _on_sigterm_between_jobs)
     threading.Thread(target=_stop_when_orphaned, args=(os.getppid(),), daemon=True).start()
 
 

@@ -182,6 +182,35 @@ def test_a_signal_to_the_parent_saves_and_stops_every_run(tmp_path, signal_name)
     assert [_loss_rows(run) for run in runs] == rows  # no worker trains on, orphaned
 
 
+def test_a_signal_after_one_run_finished_still_saves_the_running_one(tmp_path):
+    """The parent signals every worker, idle ones too: an idle worker killed by it broke the
+    pool, which killed the busy worker's save with a second signal (BrokenProcessPool)."""
+    import yaml
+
+    plan_file = tmp_path / "plan.yaml"
+    plan_file.write_text(yaml.safe_dump({"seeds": [0], "worlds": ["straight"], "policies": {
+        "quick": {"preset": "paper", "world": "straight", "overrides": TINY},
+        "forever": {"preset": "paper", "world": "straight", "overrides": _TRAIN_FOREVER}}}))
+    parent = subprocess.Popen([sys.executable, "-m", "qexplore.cli", "compare", "--quiet",
+                               "--plan", str(plan_file), "--workers", "2",
+                               "--out", str(tmp_path / "cmp")],
+                              stderr=subprocess.PIPE, text=True)
+    quick, forever = (tmp_path / "cmp" / "runs" / f"{label}_seed0" for label in ("quick",
+                                                                                  "forever"))
+    try:
+        _wait(lambda: (quick / "summary.json").is_file() and _loss_rows(forever) > 5, 240,
+              "one run to finish while the other trains")
+        time.sleep(2)  # the finished run's worker is idle now
+        os.kill(parent.pid, signal.SIGTERM)
+        _, stderr = parent.communicate(timeout=120)
+    finally:
+        parent.kill()
+    assert parent.returncode == 130, stderr
+    assert "BrokenProcessPool" not in stderr
+    assert "the same command again resumes them all" in stderr
+    assert resume_iteration(forever) > 0
+
+
 def test_a_damaged_tests_or_summary_file_is_named_with_the_fix(tmp_path):
     (tmp_path / "tests.json").write_text('[{"iteration": 1')  # cut short
     with pytest.raises(ValueError, match=r"tests.json cannot be read .* train the run again "
