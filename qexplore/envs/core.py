@@ -209,8 +209,14 @@ class CorridorSim:
         return self.client
 
     def seed(self, seed: int | None) -> None:
-        """Reseed the instance's generator (used only for the start-pose jitter)."""
+        """Reseed the instance's generator and restart a procedural distribution's networks.
+
+        The generator draws the start-pose jitter and the training networks; the held-out and
+        validation networks go in order from the first again. A seeded reset then repeats,
+        however many episodes came before it.
+        """
         self.rng = np.random.default_rng(seed)
+        self.worlds_drawn = self.episodes = 0
 
     def start_pose(self) -> tuple[float, float, float]:
         """The world's start pose with the configured seeded jitter applied."""

@@ -82,8 +82,11 @@ class CorridorGymEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Start an episode; ``seed`` reseeds the env's generator (``self.np_random``)."""
+        """Start an episode; ``seed`` reseeds the env's generator (``self.np_random``) and
+        restarts a procedural distribution's networks (:meth:`CorridorSim.seed`)."""
         super().reset(seed=seed)
+        if seed is not None:
+            self.sim.seed(seed)
         self.sim.rng = self.np_random
         result = self.sim.reset()
         self._path = [result.pose]
@@ -102,8 +105,8 @@ class CorridorGymEnv(gym.Env):
         """Top-down RGB picture of the world, the path so far and the robot."""
         if self.render_mode != "rgb_array":
             return None
-        if self._topdown is None:
-            self._topdown = TopDownRenderer(self.world)
+        if self._topdown is None or self._topdown.world is not self.world:
+            self._topdown = TopDownRenderer(self.world)  # a procedural reset changes it
         pose = self._path[-1] if self._path else None
         path = np.stack(self._path) if self._path else None
         return self._topdown.draw(pose, path)

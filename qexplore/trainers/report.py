@@ -108,11 +108,12 @@ def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0,
     from qexplore.plots import depth_to_rgb
 
     _, _, env, actor = load_run(run_or_checkpoint, seed, max_steps, keep_depth=True, world=world)
-    renderer = TopDownRenderer(env.base_env.world, max_pixels=240)
     fps = 1 / env.base_env.config.control_period  # real time: one frame per command
     frames, path, cause = [], [], 0
     try:
         td = env.reset()
+        # Drawn after the reset: with a procedural world, the reset builds the episode's network.
+        renderer = TopDownRenderer(env.base_env.world, max_pixels=240)
         with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
             for _ in range(max_steps):
                 path.append(td["pose"].numpy())

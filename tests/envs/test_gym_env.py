@@ -57,6 +57,41 @@ def test_reset_with_seed_twice_gives_identical_observations():
     assert not np.array_equal(info_a["pose"], info_c["pose"])
 
 
+@pytest.mark.parametrize("split", ["heldout", "train"])
+def test_a_seeded_reset_repeats_the_procedural_network_after_other_episodes(split):
+    from qexplore.envs.worlds import ProceduralCorridors
+
+    env = gym.make("qexplore/Corridor-v0", world=ProceduralCorridors(split, new_world_every=2),
+                   **SMALL)
+    try:
+        names = []
+        for _ in range(2):
+            env.reset(seed=5)
+            names.append([env.unwrapped.world.name] + [
+                (env.reset(), env.unwrapped.world.name)[1] for _ in range(4)])
+    finally:
+        env.close()
+    assert names[0] == names[1] and len(set(names[0])) == 3  # a network every 2 episodes
+
+
+def test_rgb_array_render_draws_the_network_of_the_episode():
+    from qexplore.envs.topdown import TopDownRenderer
+
+    env = gym.make("qexplore/Corridor-v0", world="procedural:heldout", render_mode="rgb_array",
+                   **SMALL)
+    try:
+        env.reset(seed=0)
+        env.render()
+        env.reset()  # the next held-out network
+        env.step(1)
+        frame = env.render()
+        sim = env.unwrapped
+        expected = TopDownRenderer(sim.world).draw(sim._path[-1], np.stack(sim._path))
+    finally:
+        env.close()
+    assert np.array_equal(frame, expected)
+
+
 def test_gym_and_torchrl_adapters_give_identical_trajectories():
     actions = [1, 1, 0, 0, 1, 2, 2, 1, 1, 0] * 4
     kw = dict(start_jitter_xy=0.05, start_jitter_yaw=0.1, **SMALL)
