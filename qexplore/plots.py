@@ -10,14 +10,16 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from qexplore._atomic import atomic_path
 from qexplore.envs.core import ACTIONS
 from qexplore.envs.topdown import TopDownRenderer
-from qexplore.envs.worlds import resolve_world
+
+if TYPE_CHECKING:
+    from qexplore.trainers.config import EnvSection
 
 
 def _pyplot():  # type: ignore[no-untyped-def]
@@ -86,11 +88,13 @@ def plot_run(run_dir: str | Path, world: str) -> list[Path]:
         ax.legend()
     written.append(_save(fig, run_dir / "fig6_scores.png", plt))
 
+    from qexplore.trainers.config import load_config
     from qexplore.trainers.report import read_tests
 
     tests = read_tests(run_dir)
     if tests:
-        written.append(plot_trajectories(tests[-1], world, run_dir / "trajectories.png"))
+        env = load_config(run_dir / "config.yaml")[0].env
+        written.append(plot_trajectories(tests[-1], env, run_dir / "trajectories.png"))
     return written
 
 
@@ -155,16 +159,20 @@ def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
     return written
 
 
-def plot_trajectories(test: dict, world: str, path: Path) -> Path:
+def plot_trajectories(test: dict, env: EnvSection, path: Path) -> Path:
     """The paths of one test round on the top-down map; a red x where an episode collided.
 
-    Runs trained on procedural corridors test in several held-out networks: the first
-    episode's network is drawn with the episodes driven in it.
+    Args:
+        test: One round of ``tests.json``.
+        env: The run's env settings, which say what world each episode drove: runs trained
+            on procedural corridors test in several validation networks, and the first
+            episode's network is drawn with the episodes driven in it.
+        path: The PNG to write.
     """
     plt = _pyplot()
-    world = test["episodes"][0].get("world") or world
-    episodes = [e for e in test["episodes"] if e.get("world", world) == world]
-    renderer = TopDownRenderer(resolve_world(world), max_pixels=800)
+    world = test["episodes"][0].get("world", env.world)
+    episodes = [e for e in test["episodes"] if e.get("world", env.world) == world]
+    renderer = TopDownRenderer(env.episode_world(world), max_pixels=800)
     fig, ax = plt.subplots(figsize=(6, 6 * renderer.shape[0] / renderer.shape[1] + 0.6),
                            constrained_layout=True)
     ax.imshow(renderer.draw(show_start=True))

@@ -46,10 +46,11 @@ class CorridorGymEnv(gym.Env):
             ``None`` here because ``gymnasium.make`` adds the time limit.
     """
 
-    # "human" is advertised only where a display exists, so that tools which try every
-    # listed mode (Gymnasium's check_env) work on headless machines.
-    metadata = {"render_modes": ["rgb_array", *(["human"] if display_available() else [])],
-                "render_fps": 2}
+    # gym.make reads the class's modes: "human" is listed, so that it reaches __init__, which
+    # names a missing display, instead of gym.make wrapping rgb_array in pygame's window. An
+    # instance lists "human" only where a display exists, so that check_env, which makes the
+    # env in each mode its instance lists, works on headless machines.
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
 
     def __init__(self, world: str | Path | World | ProceduralCorridors = "straight",
                  render_mode: str | None = None,
@@ -62,7 +63,8 @@ class CorridorGymEnv(gym.Env):
         self.config = make_config(config, overrides)
         self.render_mode = render_mode
         self.sim = CorridorSim(world, self.config, gui=render_mode == "human")
-        self.metadata = {**self.metadata, "render_fps": round(1 / self.config.control_period)}
+        self.metadata = {"render_modes": ["rgb_array", *(["human"] if display_available() else [])],
+                         "render_fps": round(1 / self.config.control_period)}
         cfg = self.config
         self.observation_space = spaces.Box(0.0, cfg.max_range, (1, cfg.height, cfg.width),
                                             np.float32)
@@ -82,8 +84,11 @@ class CorridorGymEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Start an episode; ``seed`` reseeds the env's generator (``self.np_random``) and
-        restarts a procedural distribution's networks (:meth:`CorridorSim.seed`)."""
+        """Start an episode; ``seed`` also restarts a procedural distribution's networks.
+
+        ``seed`` reseeds the env's generator (``self.np_random``) and the simulator's network
+        sequence (:meth:`CorridorSim.seed`), so a seeded reset always gives the same episode.
+        """
         super().reset(seed=seed)
         if seed is not None:
             self.sim.seed(seed)

@@ -23,7 +23,13 @@ import yaml
 
 from qexplore._atomic import atomic_path
 from qexplore.envs.config import DOWNSAMPLE_MODES, RENDERERS, REWARDS
-from qexplore.envs.worlds import HELDOUT_SEED_START, ProceduralCorridors, resolve_source
+from qexplore.envs.worlds import (
+    HELDOUT_SEED_START,
+    ProceduralCorridors,
+    World,
+    resolve_source,
+    resolve_world,
+)
 
 BACKENDS = ("local", "ray")
 
@@ -111,6 +117,11 @@ class EnvSection:
             resolve_source(self.world)
         except ValueError as err:
             raise ValueError(f"Invalid config value env.world={self.world!r}: {err}") from None
+        map_file = Path(self.world)
+        if map_file.suffix == ".map" and not map_file.is_absolute():
+            # Saved absolute in config.yaml: the run then evaluates, plays and resumes from
+            # any folder, not only from the one it was started in.
+            object.__setattr__(self, "world", str(map_file.resolve()))
         _check(self.reward in REWARDS, "env.reward", self.reward, f"one of {list(REWARDS)}")
         _check(self.turn_penalty >= 0, "env.turn_penalty", self.turn_penalty, "must be >= 0")
         _check(self.flip_penalty >= 0, "env.flip_penalty", self.flip_penalty, "must be >= 0")
@@ -151,6 +162,16 @@ class EnvSection:
         every = self.new_world_every if split == "train" else 1
         return ProceduralCorridors(split, every, (low, high), (columns, rows),
                                    self.procedural_extra_edges, heldout_count=networks)
+
+    def episode_world(self, name: str) -> World:
+        """The world that an episode of a run with these settings drove, from its name.
+
+        A run on procedural corridors records each episode's network (``procedural:<seed>``),
+        built here with the run's own generator settings; any other run drives its world.
+        """
+        if self.world == "procedural":
+            return self.procedural().world(int(name.partition(":")[2]))
+        return resolve_world(self.world)
 
     def world_source(self, test_networks: int = 0) -> str | ProceduralCorridors:
         """What the simulator is given: the world, or a procedural distribution.

@@ -137,8 +137,7 @@ def _stop_when_orphaned(parent: int, interval: float = 1.0) -> None:
 
 
 def _on_sigterm_between_jobs(signum: int, frame: Any) -> None:
-    """A worker's SIGTERM outside ``train`` (which handles its own): stop a job starting, or
-    stay alive if idle.
+    """A worker's SIGTERM outside ``train`` (which has its own): stop a starting job, or ignore.
 
     The parent stops every worker alike; an idle one killed by it would break the pool, which
     then kills the others with a second signal and cuts their resume points' saves short.

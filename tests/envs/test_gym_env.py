@@ -133,6 +133,8 @@ def test_human_mode_without_display_is_a_clear_error(monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     with pytest.raises(RuntimeError, match="needs a display"):
         CorridorGymEnv("straight", render_mode="human", **SMALL)
+    with pytest.raises(RuntimeError, match="needs a display"):  # not gym's pygame wrapper
+        gym.make("qexplore/StraightCorridor-v0", render_mode="human", **SMALL)
 
 
 def test_bad_action_is_a_clear_error():

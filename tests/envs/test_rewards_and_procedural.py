@@ -205,6 +205,16 @@ def test_procedural_test_rounds_drive_the_same_validation_networks():
     assert every_2.world_source().new_world_every == 2
 
 
+def test_a_procedural_runs_episodes_are_drawn_in_its_own_networks():
+    # trajectories.png rebuilds an episode's network from its name with the run's settings.
+    narrow = EnvSection(world="procedural", procedural_widths=(1.3, 2.0))
+    name = f"procedural:{VALIDATION_SEED_START}"
+    own = ProceduralCorridors(width_range=(1.3, 2.0)).world(VALIDATION_SEED_START)
+    assert narrow.episode_world(name).walls == own.walls
+    assert narrow.episode_world(name).walls != resolve_source(name).walls  # default widths
+    assert EnvSection(world="circular").episode_world("circular").name == "circular"
+
+
 def test_a_snapshot_brings_back_the_procedural_network_and_the_moment():
     sim = CorridorSim("procedural", SMALL)
     other = CorridorSim("procedural", SMALL)

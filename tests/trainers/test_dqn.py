@@ -39,6 +39,29 @@ def test_short_run_writes_the_run_folder(tmp_path):
     assert load_config(run / "config.yaml")[0] == config
 
 
+def test_a_run_on_a_map_file_writes_its_report_and_evaluates_from_any_folder(
+        tmp_path, monkeypatch, capsys):
+    """Its episodes name the map by its stem, which is no world name: the report draws the
+    run's own world; and the map's path is saved absolute, so the run works from elsewhere."""
+    maps = tmp_path / "maps"
+    maps.mkdir()
+    (maps / "loop.map").write_text((Path(__file__).parents[1] / "data" / "square_loop.map")
+                                   .read_text())
+    monkeypatch.chdir(tmp_path)
+    assert main(["train", "--quiet", "--world", "maps/loop.map", "logger.run_dir=runs",
+                 "logger.name=loop", *SHORT]) == 0
+    run = tmp_path / "runs" / "loop"
+    pytest.importorskip("matplotlib")
+    assert (run / "trajectories.png").is_file() and (run / "results.md").is_file()
+    assert load_config(run / "config.yaml")[0].env.world == str(maps / "loop.map")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    capsys.readouterr()
+    assert main(["evaluate", str(run), "--episodes", "1", "--max-steps", "3", "--quiet"]) == 0
+    assert "loop" in capsys.readouterr().out
+
+
 def test_checkpoint_weights_load_into_a_fresh_actor(tmp_path):
     config, _ = load_config("paper", SHORT)
     train(config, tmp_path / "run", progress=False)
