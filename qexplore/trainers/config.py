@@ -2,8 +2,8 @@
 
 Sections: ``env``, ``model``, ``collector``, ``exploration``, ``buffer``, ``optim``, ``loss``,
 ``eval``, ``logger``, plus ``seed`` and ``device``. Presets are YAML files in the repository's
-``configs/`` folder, found by name from a source checkout or an editable install (any YAML
-path works everywhere); dotted overrides such as
+``configs/`` folder (which a wheel carries as ``qexplore/configs``), found by name; any YAML path
+works too; dotted overrides such as
 ``optim.lr=1e-4`` replace single values. Every key and value is checked before any work
 starts, and errors name the key, the value and what is allowed.
 """
@@ -647,8 +647,15 @@ def _build(cls: type, values: dict[str, Any], prefix: str) -> Any:
     return cls(**kwargs)
 
 
-#: The repository's preset folder (next to the package in a checkout or editable install).
-PRESET_DIR = Path(__file__).resolve().parents[2] / "configs"
+def _preset_dir() -> Path:
+    checkout = Path(__file__).resolve().parents[2] / "configs"
+    # A checkout (or an editable install) reads the repository's configs/; a wheel carries a
+    # copy of it as the package qexplore.configs (pyproject.toml).
+    return checkout if checkout.is_dir() else Path(__file__).resolve().parents[1] / "configs"
+
+
+#: The preset folder: the repository's ``configs/``, or its copy in an installed wheel.
+PRESET_DIR = _preset_dir()
 
 
 def preset_names() -> list[str]:
@@ -665,8 +672,7 @@ def _read_preset(preset: str | Path) -> tuple[dict[str, Any], str]:
     elif str(preset) in preset_names():
         path, name = PRESET_DIR / f"{preset}.yaml", str(preset)
     else:
-        where = "" if PRESET_DIR.is_dir() else (f" (no preset folder at {PRESET_DIR}: install "
-                                                "from a checkout with `pip install -e .`)")
+        where = "" if PRESET_DIR.is_dir() else f" (no preset folder at {PRESET_DIR})"
         raise ValueError(f"Unknown preset {str(preset)!r}; use one of {preset_names()} or a "
                          f".yaml file path{where}.")
     try:
