@@ -36,6 +36,7 @@ from torchrl.checkpoint import (
 from torchrl.collectors import Collector
 
 from qexplore._atomic import atomic_path
+from qexplore.trainers.config import config_changes
 from qexplore.trainers.envs import CorridorPipeline
 
 RESUME_DIR = "resume"
@@ -138,6 +139,41 @@ def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: 
     checkpoint = Checkpoint(rng=GlobalRNGState(), **components)
     return RunCheckpointer(checkpoint, directory=directory, interval=interval, keep_last=2,
                            optional=(), resume_path=directory if resume else None)
+
+
+#: What may change between a stop and a resume: how long the run trains, where, how it logs.
+RESUMABLE_KEYS = ("collector.iterations", "device", "logger.")
+
+
+def refuse_edited_config(checkpointer: RunCheckpointer, values: dict[str, Any]) -> None:
+    """Refuse to resume a run with another config than the one its resume point was saved with.
+
+    Args:
+        checkpointer: Made with ``resume=True`` and a ``config`` component
+            (:func:`~qexplore.trainers.config.config_values`), as :func:`train` makes it.
+        values: The config the run is resumed with, as :func:`config_values` gives it.
+
+    Raises:
+        ValueError: Naming each changed key, before anything is restored (points saved
+            before configs were saved with them are not checked).
+    """
+    path = checkpointer.resume_path
+    try:
+        saved = Checkpoint(config={}).load(path, components={"config"},
+                                           strict="ignore").values.get("config")
+    except Exception:  # a damaged point: restore() names the damage
+        return
+    changes = [c for c in config_changes(saved or values, values)
+               if not c.startswith(RESUMABLE_KEYS)]
+    if changes:
+        run_dir = Path(path).parents[1]
+        raise ValueError(
+            f"{run_dir} was trained with another config than the one it is resumed with "
+            f"({'; '.join(changes)}): was its config.yaml edited? A resumed run goes on exactly "
+            "as it was trained, so put those values back. To train with the new values, start "
+            f"a new run from them: qexplore train --preset {run_dir / 'config.yaml'} "
+            "logger.name=<a new name>. Only collector.iterations (to train longer), device and "
+            "logger.* may change between a stop and a resume.")
 
 
 CHECKSUMS = "qexplore_checksums.json"

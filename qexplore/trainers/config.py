@@ -11,6 +11,7 @@ starts, and errors name the key, the value and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import re
 import types
@@ -731,6 +732,27 @@ def _is_test_network(world: str) -> bool:
     return prefix == "procedural" and (
         suffix in ("heldout", "validation")
         or (suffix.isdigit() and int(suffix) >= HELDOUT_SEED_START))
+
+
+def config_values(config: TrainConfig) -> dict[str, Any]:
+    """Every key of ``config``, dotted (``optim.lr``), with JSON's types (a tuple as a list)."""
+    flat: dict[str, Any] = {}
+
+    def walk(prefix: str, value: Any) -> None:
+        if dataclasses.is_dataclass(value):
+            for f in dataclasses.fields(value):
+                walk(f"{prefix}{f.name}.", getattr(value, f.name))
+        else:
+            flat[prefix[:-1]] = value
+
+    walk("", config)
+    return json.loads(json.dumps(flat, default=str))
+
+
+def config_changes(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """``key: old -> new`` for each dotted key (:func:`config_values`) whose value differs."""
+    return [f"{key}: {old.get(key)!r} -> {new.get(key)!r}" for key in sorted(old.keys() | new)
+            if old.get(key) != new.get(key)]
 
 
 def dump_config(config: TrainConfig, path: str | Path) -> Path:

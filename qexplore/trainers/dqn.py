@@ -52,13 +52,20 @@ from qexplore.trainers.checkpoint import (
     SimulatorState,
     discard_resume_points,
     make_checkpointer,
+    refuse_edited_config,
     require_resume_point,
     restore,
     save,
     truncate_scalars,
 )
 from qexplore.trainers.collectors import check_ray, make_collector, shutdown_collector
-from qexplore.trainers.config import EnvSection, TrainConfig, dump_config, load_config
+from qexplore.trainers.config import (
+    EnvSection,
+    TrainConfig,
+    config_values,
+    dump_config,
+    load_config,
+)
 from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.trainers.margin import ExpertMarginLoss, uses_expert
@@ -422,8 +429,9 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         if updater is not None:
             components["target_updater"] = updater
         checkpointer = make_checkpointer(run_dir, config.eval.resume_interval, resume,
-                                         **components)
+                                         config=config_values(config), **components)
         if resume:
+            refuse_edited_config(checkpointer, config_values(config))
             restore(checkpointer)
             # Rounds still testing at the resume point are tested again: their rows go too.
             truncate_scalars(run_dir, start_iteration, tester.pending)

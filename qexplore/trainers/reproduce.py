@@ -29,7 +29,7 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore.envs.worlds import resolve_world
 from qexplore.trainers.checkpoint import discard_resume_points, resume_iteration
-from qexplore.trainers.config import TrainConfig, load_config
+from qexplore.trainers.config import TrainConfig, config_changes, config_values, load_config
 from qexplore.trainers.report import PAPER, read_summary, read_tests, write_results
 
 PAPER_WORLDS = ("straight", "circular")
@@ -110,9 +110,11 @@ def refuse_other_config(job: Job, fix: str) -> None:
     if not saved.is_file():
         return
     config, _ = load_config(saved)
-    if config != dataclasses.replace(job.config, logger=config.logger):
+    changes = config_changes(config_values(config),
+                             config_values(dataclasses.replace(job.config, logger=config.logger)))
+    if changes:
         raise ValueError(f"{job.run_dir} exists but was trained with another config than this "
-                         f"one (compare its config.yaml with your preset and overrides); {fix}.")
+                         f"one ({'; '.join(changes)}); {fix}.")
 
 
 # A training worker's state, read by its orphan watch: a job is running; the parent is gone.

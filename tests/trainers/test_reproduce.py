@@ -123,7 +123,8 @@ def test_reproduce_refuses_a_run_of_another_config_and_keeps_it(tmp_path):
     (job.run_dir / "summary.json").write_text("{}")  # a finished run
     assert plan(tmp_path, worlds=["straight"], overrides=TINY)  # the same config: reused
     other = [*TINY, "optim.lr=0.5"]
-    with pytest.raises(ValueError, match="trained with another config .* pass --overwrite"):
+    with pytest.raises(ValueError, match=r"another config than this one "
+                                         r"\(optim.lr: 1e-06 -> 0.5\); pass --overwrite"):
         plan(tmp_path, worlds=["straight"], overrides=other)
     assert plan(tmp_path, worlds=["straight"], overrides=other, overwrite=True)
     # --overwrite with a run that cannot start: refused before the finished run is deleted.

@@ -14,6 +14,7 @@ import warnings
 import pytest
 import torch
 
+from qexplore.cli import main
 from qexplore.trainers import checkpoint as checkpoint_module
 from qexplore.trainers import dqn
 from qexplore.trainers.checkpoint import resume_iteration, truncate_scalars
@@ -282,3 +283,26 @@ def test_unwritable_run_folder_is_a_clear_error(config, tmp_path):
     blocker.write_text("not a folder")
     with pytest.raises(ValueError, match="Cannot write the run folder"):
         dqn.train(config, blocker / "run", progress=False)
+
+
+def test_an_edited_config_is_refused_at_resume_naming_the_keys(config, uninterrupted, tmp_path,
+                                                                monkeypatch, capsys):
+    run = tmp_path / "run"
+    _crash_at_update(monkeypatch, call=45)
+    with pytest.raises(KeyboardInterrupt):
+        dqn.train(config, run, progress=False)
+    monkeypatch.undo()
+    saved = run / "config.yaml"
+    trained = saved.read_text()
+    before = _folder_bytes(run)
+    saved.write_text(trained.replace("lr: 0.001", "lr: 0.01").replace("world: straight",
+                                                                       "world: circular"))
+    assert main(["train", "--resume", str(run), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "env.world: 'straight' -> 'circular'; optim.lr: 0.001 -> 0.01" in err
+    assert "put those values back" in err and "cannot be loaded" not in err
+    assert {p: b for p, b in _folder_bytes(run).items() if p.name != "config.yaml"} == \
+        {p: b for p, b in before.items() if p.name != "config.yaml"}
+    # Training longer is the one change of what is trained that a resume takes.
+    saved.write_text(trained.replace("iterations: 60", "iterations: 70"))
+    assert dqn.train(load_config(saved)[0], run, progress=False, resume=True)["iterations"] == 70
