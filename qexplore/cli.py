@@ -103,7 +103,7 @@ def _rollout_episode(sim: CorridorSim, expert: Expert | None, rng: np.random.Gen
         if result.terminated or result.truncated:
             break
     return steps, total, (TerminationCause(result.cause).name.lower() if result.terminated
-                          else "time limit")
+                          else "step cap")
 
 
 def cmd_rollout(args: argparse.Namespace) -> int:
@@ -146,7 +146,7 @@ def cmd_rollout(args: argparse.Namespace) -> int:
         print(f"| {name} | {episode} | {steps} | {total:.0f} | {cause} |")
     lengths = np.array([r[2] for r in rows])
     returns = np.array([r[3] for r in rows])
-    survived = sum(r[4] == "time limit" for r in rows)
+    survived = sum(r[4] == "step cap" for r in rows)
     print(f"\nmean steps {lengths.mean():.1f} +- {lengths.std():.1f}, mean return "
           f"{returns.mean():.1f} +- {returns.std():.1f}; reached the step cap in {survived} of "
           f"{len(rows)} episodes; {lengths.sum()} steps in {elapsed:.1f} s "
@@ -520,7 +520,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="dotted config overrides applied to every run")
     rp.add_argument("--preset", default="paper", help="preset name in configs/ or a YAML path")
     rp.add_argument("--seeds", type=int, nargs="+", default=[0], help="training seeds")
-    rp.add_argument("--worlds", nargs="+", default=["straight", "circular"])
+    rp.add_argument("--worlds", nargs="+", default=["straight", "circular"], metavar="WORLD",
+                    help="worlds to train in, one run each (default: the paper's straight "
+                         "and circular); built-in names, .map files or procedural:<seed>")
     rp.add_argument("--out", default="runs/reproduce", help="output folder")
     rp.add_argument("--workers", type=_positive, help="runs at a time (default: one per CPU core)")
     rp.add_argument("--pretrain", action="store_true",
@@ -642,6 +644,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"qexplore {args.command}: every running run saved a resume point; the same "
                   "command again resumes them all.", file=sys.stderr)
         return 130  # the shell's status for a run stopped by SIGINT
+    except ImportError as err:
+        if "pip install" not in str(err):  # not one of qexplore's own hints: a bug to see whole
+            raise
+        print(f"qexplore {args.command}: error: {err}", file=sys.stderr)  # an optional package
+        return 2
     except KeyboardInterrupt:  # stopped between runs or outside training: nothing to save
         print(f"qexplore {args.command}: stopped.", file=sys.stderr)
         return 130

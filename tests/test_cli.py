@@ -153,7 +153,8 @@ def test_expert_rollout_over_several_worlds_counts_the_survivors(capsys):
                  "--episodes", "1", "--max-steps", "40", "--size", "80x60",
                  "--start-jitter", "0.1", "0.1", "--quiet"]) == 0
     out = capsys.readouterr().out
-    assert "| circular | 0 | 40 |" in out and "| procedural:1000000 | 0 | 40 |" in out
+    assert "| circular | 0 | 40 | 40 | step cap |" in out
+    assert "| procedural:1000000 | 0 | 40 |" in out
     assert "reached the step cap in 2 of 2 episodes" in out
 
 
@@ -209,3 +210,17 @@ def test_importing_qexplore_hides_pybullets_banner_and_keeps_stderr():
     shown = subprocess.run([sys.executable, "-c", "import pybullet"], capture_output=True,
                            text=True, timeout=120, check=True)
     assert "pybullet build time" in shown.stderr  # the comparison can see the banner
+
+
+def test_python_m_qexplore_runs_the_command():
+    done = subprocess.run([sys.executable, "-m", "qexplore", "--version"], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.startswith("qexplore ")
+
+
+def test_a_missing_optional_package_is_an_error_line_not_a_traceback(tmp_path, capsys,
+                                                                     monkeypatch):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import raises ImportError
+    assert main(["play", str(tmp_path), "--out", str(tmp_path / "x.mp4")]) == 2
+    err = capsys.readouterr().err
+    assert "error: MP4 videos need imageio-ffmpeg" in err and "Traceback" not in err

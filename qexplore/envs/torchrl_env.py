@@ -47,7 +47,7 @@ class CorridorEnv(EnvBase):
             ``"procedural:<seed>"`` or a :class:`~qexplore.envs.worlds.World`.
         config: A :class:`~qexplore.envs.config.CorridorConfig`; defaults if ``None``.
         device: Device of the output tensors.
-        seed: Optional seed for the start-pose jitter generator.
+        seed: Optional seed of the env's generator (start-pose jitter, procedural networks).
         gui: Open the PyBullet GUI (needs a display).
         expert_labels: Add the expert's command (``expert_action``) to every observation.
         **overrides: Fields of :class:`CorridorConfig` to override, e.g. ``width=160``.

@@ -338,7 +338,9 @@ class OptimSection:
         momentum: SGD momentum (ignored by Adam).
         weight_decay: L2 weight decay: ``weight_decay * w`` is added to each gradient
             before the step (torch's coupled decay in SGD and Adam, not AdamW's).
-        lr_step: Iterations after which the learning rate is multiplied by ``lr_gamma``.
+        lr_step: Iterations with a gradient step after which the learning rate is multiplied
+            by ``lr_gamma`` (the first comes once the memory holds a batch: the paper
+            preset's decay comes at iteration 10031, 31 iterations without a step first).
         lr_gamma: Learning-rate factor of the step schedule.
     """
 
@@ -374,7 +376,8 @@ class LossSection:
             ``"smooth_l1"``.
         double_dqn: Double-DQN targets (needs a target network).
         target_update: ``"none"`` (paper), ``"hard"`` or ``"soft"``.
-        target_update_interval: Iterations between hard target copies.
+        target_update_interval: Gradient steps between hard target copies
+            (``collector.updates_per_iteration`` of them in each iteration).
         tau: Soft target update rate.
         n_steps: Steps of the n-step return (TorchRL's ``MultiStepTransform`` in the replay
             buffer); 1 is Algorithm 1's one-step target.

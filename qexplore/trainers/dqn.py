@@ -437,8 +437,11 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
             truncate_scalars(run_dir, start_iteration, tester.pending)
             preset = state["preset"]
     tests = state["tests"]
+    # Into a log file (nohup, SLURM) rather than a terminal, the bar is redrawn every 30 s:
+    # each redraw is a new line there, and 15000 iterations would write megabytes.
     bar = tqdm(total=iterations, initial=start_iteration, unit="it", disable=not progress,
-               desc=f"train {config.env.world} ({preset})")
+               desc=f"train {config.env.world} ({preset})",
+               mininterval=0.1 if sys.stderr.isatty() else 30.0)
     try:
         # From here a signal stops the run at the end of an iteration: one during the start
         # (W&B's login, the test worker's start) must not kill it outright.
@@ -466,7 +469,8 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                 bar.update()
                 bar.set_postfix(loss="-" if math.isnan(loss_value) else f"{loss_value:.3g}",
                                 eps=f"{exploration.eps.item():.2f}",
-                                test=f"{mean_score(tests[-1]):.0f}" if tests else "-")
+                                test=f"{mean_score(tests[-1]):.0f}" if tests else "-",
+                                refresh=False)  # drawn with the count, at tqdm's pace
                 if stop.requested and iteration < iterations:
                     raise TrainingInterrupted(run_dir, iteration)
     finally:
@@ -484,7 +488,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                "wall_time_s": round(state["wall_time_s"], 1),
                **{f"final_test_score_{d}": s for d, s in depth_scores(tests[-1]).items()}}
     with atomic_path(run_dir / "summary.json") as partial:
-        partial.write_text(json.dumps(summary, indent=2))
+        partial.write_text(json.dumps(summary, indent=2) + "\n")
     discard_resume_points(run_dir)  # only now: until summary.json, a crash leaves one to resume
     return summary
 

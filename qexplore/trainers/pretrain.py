@@ -16,10 +16,11 @@ from tensordict import TensorDict
 from tqdm import tqdm
 
 from qexplore.models.cnn import CLASSES, DepthCNN
+from qexplore.models.qnet import MIRRORED
 from qexplore.trainers.stage1 import PretrainConfig
 
 #: Label permutation of a left-right mirrored image: left <-> right.
-MIRROR = torch.tensor([2, 1, 0])
+MIRROR = torch.tensor([CLASSES.index(MIRRORED[name]) for name in CLASSES])
 
 
 def split_by_episode(data: TensorDict, holdout: float, seed: int

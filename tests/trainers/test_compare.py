@@ -258,3 +258,18 @@ def test_the_shipped_plan_resolves_every_policy(tmp_path):
 
 def test_labels_come_from_the_folder_names(tmp_path):
     assert label_of(tmp_path / "double_dueling_seed2") == ("double_dueling", 2)
+
+
+def test_the_tables_are_written_without_matplotlib_with_a_note(tmp_path, monkeypatch):
+    from qexplore.trainers import compare as compare_module
+
+    def no_matplotlib(*args):
+        raise ImportError("Figures need matplotlib: pip install 'qexplore[plots]'")
+
+    monkeypatch.setattr(compare_module, "plot_survival", no_matplotlib)
+    results = [compare_module.EpisodeResult("p", 0, "straight", "straight", False, 30, True,
+                                            -20.0, 3.6, 2.0)]
+    table = compare_module.write_report(results, tmp_path, "qexplore compare", 1.0)
+    text = table.read_text()
+    assert "| p | straight | clean |" in text and "No chart: Figures need matplotlib" in text
+    assert (tmp_path / "compare.json").is_file() and not (tmp_path / "compare.png").exists()

@@ -251,3 +251,17 @@ def test_play_writes_a_gif_and_an_mp4(tmp_path, capsys, monkeypatch):
     reader = imageio_ffmpeg.read_frames(str(mp4))
     meta = next(reader)
     assert meta["size"][0] % 16 == 0 and sum(1 for _ in reader) >= 2
+
+
+def test_the_progress_bar_does_not_flood_a_log_file(tmp_path):
+    """Into a file, tqdm draws each refresh on a line of its own: not one per iteration."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "qexplore", "train",
+                           f"logger.run_dir={tmp_path}", "logger.name=run", *SHORT],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    bar = [line for line in done.stderr.replace("\r", "\n").splitlines()
+           if line.startswith("train straight")]
+    assert 1 <= len(bar) <= 4, bar  # 60 iterations: the start and the end
