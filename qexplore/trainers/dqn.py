@@ -374,7 +374,8 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         The summary: final and best mean test scores, iterations, wall time.
 
     Raises:
-        ValueError: If ``resume`` is set and the folder has no resume point or is finished.
+        ValueError: If ``resume`` is set and the folder has no resume point or is finished;
+            if neither ``resume`` nor ``overwrite`` is set and the folder holds anything.
         TrainingInterrupted: If a signal stopped the run.
     """
     run_dir = Path(run_dir)
@@ -605,6 +606,11 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
     if finished or start_iteration >= config.collector.iterations:
         raise ValueError(f"{run_dir} has finished its {config.collector.iterations} iterations "
                          "already; there is nothing to resume.")
+    if not resume and run_dir.is_dir() and any(run_dir.iterdir()):
+        # Its checkpoints and logs would mix with the new run's, and evaluate would find them.
+        raise ValueError(f"{run_dir} exists already and is not empty; resume it "
+                         "(resume=True, qexplore train --resume), replace it (overwrite=True, "
+                         "--overwrite), or train into another folder.")
     try:
         (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
         with atomic_path(run_dir / ".write_test") as probe:

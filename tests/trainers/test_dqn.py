@@ -37,6 +37,10 @@ def test_short_run_writes_the_run_folder(tmp_path):
     memory = [float(r.split(",")[1]) for r in (run / "scalars" / "rss_mb.csv").read_text().split()]
     assert len(memory) == 4 and all(100 < mb < 24000 for mb in memory)
     assert load_config(run / "config.yaml")[0] == config
+    before = sorted(p.relative_to(run) for p in run.rglob("*"))
+    with pytest.raises(ValueError, match="exists already and is not empty; resume it"):
+        train(config, run, "paper", progress=False)  # the Python API refuses it as the CLI does
+    assert sorted(p.relative_to(run) for p in run.rglob("*")) == before
 
 
 def test_a_run_on_a_map_file_writes_its_report_and_evaluates_from_any_folder(
