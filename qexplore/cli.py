@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from qexplore import __version__
-from qexplore._atomic import check_writable, describe
+from qexplore._atomic import atomic_path, check_writable, describe
 from qexplore.envs import BUILTIN_WORLDS, CorridorConfig, CorridorSim, TerminationCause
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.worlds import resolve_world
@@ -179,15 +179,18 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
 
     torch.manual_seed(args.seed)
     out = Path(args.out)
-    if out.exists() and not args.overwrite:
-        raise ValueError(f"{out} exists already; pass --overwrite to replace it.")
+    report_path = out.with_suffix(".json")
+    if report_path == out:
+        raise ValueError(f"--out {out} names the report: give the weights file (a .pt name); "
+                         "the report is written beside it with the suffix .json.")
+    for path in (out, report_path):
+        if path.exists() and not args.overwrite:
+            raise ValueError(f"{path} exists already; pass --overwrite to replace it.")
     # Every argument is checked before minutes of collecting and training.
     train_config = PretrainConfig(epochs=args.epochs, seed=args.seed)
     eval_configs = {world: CollectConfig(worlds=(world,), frames=args.eval_frames,
                                          random_burst_prob=0.0, seed=args.seed + 100)
                     for world in args.eval_worlds}
-    for world in args.eval_worlds:
-        resolve_world(world)
     out.parent.mkdir(parents=True, exist_ok=True)
     if args.data:
         data, dataset_meta = load_dataset(args.data)
@@ -216,8 +219,8 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
                                    f"{cnn.max_depth}",
             "report": report}
     save_cnn(cnn, out, meta)
-    report_path = out.with_suffix(".json")
-    report_path.write_text(json.dumps(meta, indent=2, default=str))
+    with atomic_path(report_path) as partial:
+        partial.write_text(json.dumps(meta, indent=2, default=str))
     print("\n".join(lines))
     print(f"\nweights -> {out} ({out.stat().st_size / 1e6:.2f} MB), report -> {report_path}")
     return 0

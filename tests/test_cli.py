@@ -62,6 +62,15 @@ def test_pretrain_checks_its_arguments_before_collecting(tmp_path, capsys, monke
     assert "Unknown world 'nowhere'" in capsys.readouterr().err
     assert main(["pretrain", "--out", out, "--frames", "1"]) == 2  # fewer frames than worlds
     assert "frames must be >=" in capsys.readouterr().err
+    assert main(["pretrain", "--out", str(tmp_path / "cnn.json")]) == 2  # its report's name
+    assert "names the report: give the weights file" in capsys.readouterr().err
+    (tmp_path / "cnn.json").write_text("{}")  # a report kept from an earlier training
+    assert main(["pretrain", "--out", out]) == 2
+    assert "cnn.json exists already; pass --overwrite" in capsys.readouterr().err
+    assert (tmp_path / "cnn.json").read_text() == "{}"
+    assert main(["collect", "--worlds", "straight", "nowhere", "--out",
+                 str(tmp_path / "data.pt")]) == 2
+    assert "worlds[1]: Unknown world 'nowhere'" in capsys.readouterr().err
 
 
 def test_help_shows_the_defaults(capsys):

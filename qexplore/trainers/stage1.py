@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from qexplore.envs.worlds import resolve_world
+
 
 @dataclass(frozen=True)
 class CollectConfig:
@@ -49,6 +51,11 @@ class CollectConfig:
         if not self.worlds or isinstance(self.worlds, str):
             raise ValueError(f"worlds must be a non-empty tuple of world names, got "
                              f"{self.worlds!r}.")
+        for i, world in enumerate(self.worlds):  # before minutes of driving the ones before
+            try:
+                resolve_world(world)
+            except ValueError as err:
+                raise ValueError(f"worlds[{i}]: {err}") from None
         if not 0 <= self.random_burst_prob <= 1:
             raise ValueError(f"random_burst_prob must be in [0, 1], got {self.random_burst_prob}.")
         if self.max_burst < 1:
