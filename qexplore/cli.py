@@ -269,8 +269,12 @@ def _resume(args: argparse.Namespace) -> int:
         raise ValueError("--resume continues a run with the config saved in its folder; it "
                          "takes no overrides, --world, --seed or --overwrite.")
     run_dir = Path(args.resume)
+    if not run_dir.is_dir():
+        raise ValueError(f"{str(run_dir)!r} does not exist or is not a folder; give the run "
+                         "folder to resume (runs/<name>).")
     if not (run_dir / "config.yaml").is_file():
-        raise ValueError(f"{run_dir} is not a qexplore run folder (no config.yaml).")
+        raise ValueError(f"{run_dir} is not a qexplore run folder (no config.yaml): name the "
+                         "run folder itself, or put back its config.yaml if it was removed.")
     config, _ = load_config(run_dir / "config.yaml")
     if args.print_config:
         return _print_config(config)

@@ -457,6 +457,7 @@ def resolve_world(world: str | Path | World) -> World:
     raise ValueError(
         f"Unknown world {text!r}. Use one of {sorted(BUILTIN_WORLDS)}, a path to a .map "
         "file, 'procedural:<seed>' (e.g. 'procedural:0'), or for training on many corridors "
-        "'procedural' (a new network every episode; testing drives 'procedural:heldout', the "
-        "held-out networks that training never sees)."
+        "'procedural' (a new network every episode; a run's test rounds drive validation "
+        "networks, and the held-out ones, never seen in training, are 'heldout:N' in "
+        "`qexplore compare` and 'procedural:heldout' in `qexplore evaluate`)."
     )
