@@ -11,7 +11,6 @@ starts, and errors name the key, the value and what is allowed.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import re
 import types
@@ -576,6 +575,11 @@ class TrainConfig:
                "the test episodes are noisy already (in env.noise_probability of them); drop "
                "one of the two")
 
+    @property
+    def test_seed(self) -> int:
+        """The seed of the run's test env: past the training envs', seeded ``seed + i``."""
+        return self.seed + self.collector.envs_per_iteration
+
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples as lists), as written to ``config.yaml``."""
         def plain(value: Any) -> Any:
@@ -742,14 +746,14 @@ def config_values(config: TrainConfig) -> dict[str, Any]:
     flat: dict[str, Any] = {}
 
     def walk(prefix: str, value: Any) -> None:
-        if dataclasses.is_dataclass(value):
-            for f in dataclasses.fields(value):
-                walk(f"{prefix}{f.name}.", getattr(value, f.name))
+        if isinstance(value, dict):
+            for key, item in value.items():
+                walk(f"{prefix}{key}.", item)
         else:
             flat[prefix[:-1]] = value
 
-    walk("", config)
-    return json.loads(json.dumps(flat, default=str))
+    walk("", config.to_dict())
+    return flat
 
 
 def config_changes(old: dict[str, Any], new: dict[str, Any]) -> list[str]:

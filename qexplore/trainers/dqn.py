@@ -283,7 +283,7 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
 
 
 def make_test_env(config: TrainConfig, noisy: bool = False) -> CorridorPipeline:
-    """The env of a run's test rounds, seeded ``seed + 1``.
+    """The env of a run's test rounds, seeded ``config.test_seed`` (``seed + 1`` with one env).
 
     It is the training env with the ``eval`` section's start jitter and step cap; ``noisy``
     adds ``DepthNoise`` to every episode (``eval.noisy_too``).
@@ -294,7 +294,7 @@ def make_test_env(config: TrainConfig, noisy: bool = False) -> CorridorPipeline:
                                   start_jitter_along=e.start_jitter_along)
     if noisy:
         section = dataclasses.replace(section, noise=True, noise_probability=1.0)
-    return make_env(section, config.seed + 1, max_episode_steps=e.test_max_steps,
+    return make_env(section, config.test_seed, max_episode_steps=e.test_max_steps,
                     model=config.model, test_networks=e.test_episodes)
 
 

@@ -118,7 +118,7 @@ def _validate_round(run_dir: Path, settings: ValidationSettings, iteration: int
     envs = make_test_envs(config)
     try:
         actor = load_actor(checkpoint_path(run_dir, iteration), config, envs["test"])
-        return run_test_round(actor, envs, config, iteration, noise_seed=config.seed + 1)
+        return run_test_round(actor, envs, config, iteration, noise_seed=config.test_seed)
     finally:
         for env in envs.values():
             env.close()

@@ -112,3 +112,13 @@ def test_model_shorthand_keeps_the_other_model_keys():
     config, _ = load_config("tuned", ["model=end_to_end", "model.dueling=true"])
     assert config.model.kind == "end_to_end" and config.model.dueling
     assert config.model.hidden == (256, 128, 64) and config.model.observation_key == "depth"
+
+
+def test_the_test_env_is_seeded_past_every_training_env():
+    # Training env i is seeded seed + i: a test env at seed + 1 drew the same start jitter and
+    # noise as training env 1 whenever there were two.
+    assert load_config("paper", ["seed=5"])[0].test_seed == 6  # one env: seed + 1, as always
+    for backend_keys, streams in ((["collector.num_envs=3"], 3),
+                                  (["collector.backend=ray", "collector.num_workers=2"], 2)):
+        config = load_config("paper", ["seed=5", *backend_keys])[0]
+        assert config.collector.envs_per_iteration == streams and config.test_seed == 5 + streams

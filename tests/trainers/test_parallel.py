@@ -116,5 +116,6 @@ def test_parallel_run_resumes_to_identical_parameters(parallel_runs, tmp_path):
 def test_resume_with_another_num_envs_is_a_clear_error(parallel_runs, tmp_path):
     run = shutil.copytree(parallel_runs[1] / "crashed", tmp_path / "run")
     one_worker = load_config("paper", RESUMABLE)[0]  # num_envs=1
-    with pytest.raises(ValueError, match="cannot be loaded"):
+    with pytest.raises(ValueError, match=r"\(collector.num_envs: 2 -> 1\): was its "
+                                         r"config.yaml edited\?"):
         dqn.train(one_worker, run, progress=False, resume=True)
