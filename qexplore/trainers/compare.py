@@ -42,7 +42,7 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore.envs.worlds import heldout_worlds, resolve_world
 from qexplore.plots import plot_survival
-from qexplore.trainers.config import load_config
+from qexplore.trainers.config import ModelSection, load_config
 from qexplore.trainers.reproduce import Job, refuse_other_config, train_jobs
 
 #: Side of the floor cells counted for coverage, in metres.
@@ -536,6 +536,22 @@ def write_report(results: Sequence[EpisodeResult], out: Path, command: str,
     return table
 
 
+def refuse_unmirrorable(label: str, model: ModelSection, mirror: str) -> None:
+    """Refuse ``--mirror`` for a policy whose Q-network cannot be driven mirrored.
+
+    Raises:
+        ValueError: For a policy reading its last command, or two-stage on stacked frames
+            (what :func:`~qexplore.trainers.dqn.mirror_actor` refuses once loaded).
+    """
+    why = ("it reads its last command (model.previous_action=true), which the mirror "
+           "does not swap" if model.previous_action else
+           f"it stacks {model.frame_stack} frames of CNN features, whose past depth is not "
+           "kept" if model.kind == "two_stage" and model.frame_stack > 1 else None)
+    if why:
+        raise ValueError(f"--mirror {mirror}: {label} cannot be driven mirrored ({why}); "
+                         "compare it without --mirror, or leave it out with --policies.")
+
+
 def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path | None = None,
             worlds: Sequence[str] = (), noise: str = "both", episodes: int = 2,
             max_steps: int = 1000, workers: int = 1, progress: bool = True,
@@ -575,6 +591,11 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
                                  "runs, then compare again.")
             policy.checkpoint_paths()  # as policies_from_runs checks run folders
     existing = policies_from_runs(runs, checkpoint)
+    if mirror != "off":  # before training the plan, not once its first run is driven
+        models = [j.config.model for j in jobs] + [
+            load_config(p.run_dir / "config.yaml")[0].model for p in existing]
+        for policy, model in zip([*planned, *existing], models, strict=True):
+            refuse_unmirrorable(policy.label, model, mirror)
     start = time.perf_counter()
     if jobs:
         train_jobs(jobs, workers, progress=progress)

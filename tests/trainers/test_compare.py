@@ -273,3 +273,19 @@ def test_the_tables_are_written_without_matplotlib_with_a_note(tmp_path, monkeyp
     text = table.read_text()
     assert "| p | straight | clean |" in text and "No chart: Figures need matplotlib" in text
     assert (tmp_path / "compare.json").is_file() and not (tmp_path / "compare.png").exists()
+
+
+@pytest.mark.parametrize("overrides, why", [
+    (["model.previous_action=true"], "reads its last command"),
+    (["model.frame_stack=2"], "stacks 2 frames of CNN features"),
+])
+def test_mirror_refuses_an_unmirrorable_plan_entry_before_training(tmp_path, monkeypatch,
+                                                                   overrides, why):
+    from qexplore.trainers import compare as compare_module
+
+    monkeypatch.setattr(compare_module, "train_jobs", lambda *a, **k: pytest.fail("trained"))
+    plan = _policies_plan(tmp_path / "plan.yaml", {
+        "memory": {"preset": "paper", "world": "straight", "overrides": overrides}})
+    with pytest.raises(ValueError, match=f"--mirror on: memory cannot be driven mirrored "
+                                         f"\\(it {why}"):
+        compare(tmp_path / "out", plan=plan, mirror="on")
