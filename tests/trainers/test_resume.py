@@ -57,6 +57,14 @@ def _crash_at_update(monkeypatch, call):
     monkeypatch.setattr(dqn, "_update", update)
 
 
+def _crash_at_iteration_52(config, run, monkeypatch):
+    """Train ``run`` until its 45th gradient step (iteration 52) raises, as a crash."""
+    _crash_at_update(monkeypatch, call=45)
+    with pytest.raises(KeyboardInterrupt):
+        dqn.train(config, run, progress=False)
+    monkeypatch.undo()
+
+
 def _same_run(a, b):
     weights_a = torch.load(a / "checkpoints" / "iter_000060.pt", weights_only=True)["actor"]
     weights_b = torch.load(b / "checkpoints" / "iter_000060.pt", weights_only=True)["actor"]
@@ -71,10 +79,7 @@ def _same_run(a, b):
 def test_crashed_run_resumes_to_identical_parameters(config, uninterrupted, tmp_path,
                                                      monkeypatch):
     run = tmp_path / "run"
-    _crash_at_update(monkeypatch, call=45)  # iteration 52: after the resume point at 40
-    with pytest.raises(KeyboardInterrupt):
-        dqn.train(config, run, progress=False)
-    monkeypatch.undo()
+    _crash_at_iteration_52(config, run, monkeypatch)  # after the resume point at 40
     assert resume_iteration(run) == 40
     summary = dqn.train(config, run, progress=False, resume=True)
     assert summary["iterations"] == 60
@@ -88,10 +93,7 @@ def test_resume_points_follow_their_own_interval(config, uninterrupted, tmp_path
     config = dataclasses.replace(config, eval=dataclasses.replace(config.eval,
                                                                   resume_interval=25))
     run = tmp_path / "run"
-    _crash_at_update(monkeypatch, call=45)
-    with pytest.raises(KeyboardInterrupt):
-        dqn.train(config, run, progress=False)
-    monkeypatch.undo()
+    _crash_at_iteration_52(config, run, monkeypatch)
     assert sorted(p.name for p in (run / "resume").glob("checkpoint-*")) == [
         "checkpoint-000000000025", "checkpoint-000000000050"]
     assert (run / "checkpoints" / "iter_000040.pt").is_file()
@@ -131,10 +133,7 @@ def test_the_comparison_detects_a_resume_without_the_simulators(config, uninterr
                                                                   tmp_path, monkeypatch):
     # Resuming with fresh simulators (episode, noise and jitter state lost) must be caught.
     run = tmp_path / "run"
-    _crash_at_update(monkeypatch, call=45)
-    with pytest.raises(KeyboardInterrupt):
-        dqn.train(config, run, progress=False)
-    monkeypatch.undo()
+    _crash_at_iteration_52(config, run, monkeypatch)
     monkeypatch.setattr(checkpoint_module.SimulatorState, "load_state_dict",
                         lambda self, state: None)
     dqn.train(config, run, progress=False, resume=True)
@@ -263,10 +262,7 @@ def _folder_bytes(folder):
 def test_damaged_resume_point_is_a_clear_error_and_changes_nothing(damage, config, tmp_path,
                                                                   monkeypatch):
     run = tmp_path / "run"
-    _crash_at_update(monkeypatch, call=45)
-    with pytest.raises(KeyboardInterrupt):
-        dqn.train(config, run, progress=False)
-    monkeypatch.undo()
+    _crash_at_iteration_52(config, run, monkeypatch)
     newest = run / "resume" / "checkpoint-000000000040"
     state = next(newest.rglob("*loss*/**/*.memmap"))
     data = state.read_bytes()
@@ -288,10 +284,7 @@ def test_unwritable_run_folder_is_a_clear_error(config, tmp_path):
 def test_an_edited_config_is_refused_at_resume_naming_the_keys(config, uninterrupted, tmp_path,
                                                                 monkeypatch, capsys):
     run = tmp_path / "run"
-    _crash_at_update(monkeypatch, call=45)
-    with pytest.raises(KeyboardInterrupt):
-        dqn.train(config, run, progress=False)
-    monkeypatch.undo()
+    _crash_at_iteration_52(config, run, monkeypatch)
     saved = run / "config.yaml"
     trained = saved.read_text()
     before = _folder_bytes(run)
