@@ -333,6 +333,36 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_episode_options(parser: argparse.ArgumentParser, max_steps: int,
+                         jitter: tuple[float, float] | None) -> None:
+    """The options of ``evaluate`` and ``play``: where, from where and how a run drives."""
+    parser.add_argument("--world", help="world to drive in (default: the training world)")
+    parser.add_argument("--max-steps", type=_positive, default=max_steps,
+                        help="step cap per episode")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the start jitter")
+    parser.add_argument("--jitter", type=float, nargs=2, default=jitter, metavar=("XY", "YAW"),
+                        help="start jitter in metres and radians"
+                             + ("" if jitter else "; default: the run's training env's"))
+    parser.add_argument("--jitter-along", type=float, metavar="M",
+                        help="start jitter along the start heading in metres, XY then being "
+                        "the jitter across it (0: the training tests' protocol, the paper's "
+                        "start position); default: XY on both world axes")
+    parser.add_argument("--noise", action=argparse.BooleanOptionalAction, default=None,
+                        help="DepthNoise in every episode (--no-noise: clean depth); default: "
+                        "as the run trained")
+    parser.add_argument("--mirror", action="store_true",
+                        help="drive left-right symmetric: Q-values averaged with the mirrored "
+                        "view's, left and right swapped")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _episode_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``load_run``'s keywords from :func:`_add_episode_options`' (None: as the run)."""
+    xy, yaw = args.jitter or (None, None)
+    return dict(world=args.world, start_jitter_xy=xy, start_jitter_yaw=yaw,
+                start_jitter_along=args.jitter_along, noise=args.noise, mirror=args.mirror)
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Run greedy episodes of a checkpoint and print a table and a summary."""
     from qexplore.trainers.run_folder import find_checkpoint
@@ -340,10 +370,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     find_checkpoint(args.run)  # a wrong path fails before torch loads
     from qexplore.trainers.dqn import load_run, run_episodes
 
-    checkpoint, env_section, env, actor = load_run(
-        args.run, args.seed, args.max_steps, world=args.world, start_jitter_xy=args.jitter[0],
-        start_jitter_yaw=args.jitter[1], start_jitter_along=args.jitter_along,
-        noise=args.noise, mirror=args.mirror)
+    checkpoint, env_section, env, actor = load_run(args.run, args.seed, args.max_steps,
+                                                   **_episode_options(args))
     try:
         episodes = run_episodes(actor, env, args.episodes, args.max_steps,
                                 progress=not args.quiet)
@@ -412,7 +440,8 @@ def cmd_play(args: argparse.Namespace) -> int:
     find_checkpoint(args.run)  # a wrong path fails before torch loads
     from qexplore.trainers.report import ENDS, drive
 
-    recorded = drive(args.run, args.max_steps, args.seed, world=args.world)
+    recorded = drive(args.run, args.max_steps, args.seed, progress=not args.quiet,
+                     **_episode_options(args))
     out = write_video(recorded.frames, args.out, fps=recorded.fps)
     print(f"{recorded.steps} steps, score {recorded.score:.0f}, ends: {ENDS[recorded.cause]}"
           f" -> {out}")
@@ -542,23 +571,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("evaluate", help="greedy test episodes of a run or checkpoint")
     ev.add_argument("run", metavar="RUN_OR_CHECKPOINT",
                     help="a run folder (its latest checkpoint) or a checkpoint file")
-    ev.add_argument("--world", help="world to test in (default: the training world)")
     ev.add_argument("--episodes", type=_positive, default=5, help="greedy episodes")
-    ev.add_argument("--max-steps", type=_positive, default=1000, help="step cap per episode")
-    ev.add_argument("--seed", type=int, default=0, help="seed of the start jitter")
-    ev.add_argument("--jitter", type=float, nargs=2, default=(0.1, 0.1), metavar=("XY", "YAW"),
-                    help="start jitter in metres and radians")
-    ev.add_argument("--jitter-along", type=float, metavar="M",
-                    help="start jitter along the start heading in metres, XY then being the "
-                    "jitter across it (0: the training tests' protocol, the paper's start "
-                    "position); default: XY on both world axes")
-    ev.add_argument("--noise", action=argparse.BooleanOptionalAction, default=None,
-                    help="DepthNoise in every episode (--no-noise: clean depth); default: as "
-                    "the run trained")
-    ev.add_argument("--quiet", action="store_true", help="no progress bar")
-    ev.add_argument("--mirror", action="store_true",
-                    help="drive left-right symmetric: Q-values averaged with the mirrored "
-                    "view's, left and right swapped")
+    _add_episode_options(ev, max_steps=1000, jitter=(0.1, 0.1))
     ev.set_defaults(func=cmd_evaluate)
 
     cp = sub.add_parser("compare", help="evaluate policies on many worlds, clean and noisy "
@@ -611,11 +625,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("play", help="GIF or MP4 of a run or checkpoint driving")
     pl.add_argument("run", metavar="RUN_OR_CHECKPOINT",
                     help="a run folder (its latest checkpoint) or a checkpoint file")
-    pl.add_argument("--world", help="world to drive in (default: the training world)")
     pl.add_argument("--out", default="play.gif", help="output .gif (Pillow) or .mp4 "
                     "(imageio-ffmpeg, the video extra)")
-    pl.add_argument("--max-steps", type=_positive, default=300, help="step cap of the episode")
-    pl.add_argument("--seed", type=int, default=0, help="seed of the start jitter")
+    _add_episode_options(pl, max_steps=300, jitter=None)
     pl.set_defaults(func=cmd_play)
     for command in sub.choices.values():
         command.formatter_class = _HelpFormatter

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import torch
 from torchrl.envs import ExplorationType, set_exploration_type
+from tqdm import tqdm
 
 from qexplore._atomic import atomic_path, read_json
 from qexplore.envs.core import TerminationCause
@@ -102,12 +103,17 @@ class Drive:
     cause: int
 
 
-def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0,
-          world: str | None = None) -> Drive:
-    """Drive one greedy episode, keeping depth view + top-down view frames side by side."""
+def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0, progress: bool = False,
+          **run_options: Any) -> Drive:
+    """Drive one greedy episode, keeping depth view + top-down view frames side by side.
+
+    ``run_options`` are :func:`~qexplore.trainers.dqn.load_run`'s (``world``, start jitter,
+    ``noise``, ``mirror``); ``progress`` shows a bar of the steps.
+    """
     from qexplore.plots import depth_to_rgb
 
-    _, _, env, actor = load_run(run_or_checkpoint, seed, max_steps, keep_depth=True, world=world)
+    _, _, env, actor = load_run(run_or_checkpoint, seed, max_steps, keep_depth=True,
+                                **run_options)
     fps = 1 / env.base_env.config.control_period  # real time: one frame per command
     frames, path, cause = [], [], 0
     try:
@@ -115,7 +121,8 @@ def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0,
         # Drawn after the reset: with a procedural world, the reset builds the episode's network.
         renderer = TopDownRenderer(env.base_env.world, max_pixels=240)
         with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-            for _ in range(max_steps):
+            for _ in tqdm(range(max_steps), desc="steps", unit="step", disable=not progress,
+                          leave=False):
                 path.append(td["pose"].numpy())
                 depth = depth_to_rgb(td["depth"][0].numpy())
                 scale = max(1, 240 // depth.shape[0])  # show small depth images enlarged

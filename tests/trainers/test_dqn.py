@@ -242,6 +242,11 @@ def test_play_writes_a_gif_and_an_mp4(tmp_path, capsys, monkeypatch):
 
     with Image.open(out) as gif:
         assert gif.n_frames >= 2 and gif.size[0] > 160  # depth beside the top-down view
+    capsys.readouterr()
+    # evaluate's options: noisy depth, mirrored, from the start position, no bar
+    assert main(["play", str(tmp_path / "run"), "--max-steps", "4", "--noise", "--mirror",
+                 "--jitter", "0", "0", "--quiet", "--out", str(tmp_path / "noisy.gif")]) == 0
+    assert f"-> {tmp_path / 'noisy.gif'}" in capsys.readouterr().out
     real_drive = report.drive
     monkeypatch.setattr(report, "drive", lambda *a, **k: pytest.fail("drove before the check"))
     assert main(["play", str(tmp_path / "run"), "--out", str(tmp_path / "x.avi")]) == 2
