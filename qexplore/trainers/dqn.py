@@ -746,10 +746,14 @@ def load_actor(checkpoint: Path, config: TrainConfig, env: TransformedEnv) -> QV
             format version or of another architecture.
     """
     actor = make_actor(config, env, pretrained=False)
+    # The run's other checkpoints are each whole: one of them can stand in for a damaged one.
+    fix = (f"Give another checkpoint of the run ({checkpoint.parent}/iter_*.pt), or train the "
+           "run again.")
     state = load_versioned(checkpoint, CHECKPOINT_FORMAT, CHECKPOINT_VERSION,
-                           "Q-network checkpoint")
+                           "Q-network checkpoint", fix)
     if state.get("sha256") != _weights_digest(state["actor"]):
-        raise ValueError(f"{checkpoint} is corrupt: its weights do not match their checksum.")
+        raise ValueError(f"{checkpoint} is corrupt: its weights do not match their checksum. "
+                         f"{fix}")
     try:
         actor.load_state_dict(state["actor"])
     except RuntimeError as err:

@@ -194,7 +194,9 @@ def test_evaluate_command(tmp_path, capsys):
     assert main(["evaluate", str(checkpoint), "--episodes", "1", "--max-steps", "5"]) == 0
     checkpoint.write_bytes(checkpoint.read_bytes()[:100])  # truncate it
     assert main(["evaluate", str(checkpoint), "--episodes", "1"]) == 2
-    assert "Cannot read the Q-network checkpoint" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "Cannot read the Q-network checkpoint" in err
+    assert "Give another checkpoint of the run" in err and "checkpoints/iter_*.pt" in err
     assert main(["evaluate", str(tmp_path)]) == 2
     latest = run / "checkpoints" / "iter_000060.pt"
     copied = tmp_path / "copied.pt"  # an intact checkpoint, away from its run's config.yaml
