@@ -347,9 +347,13 @@ class TrainingInterrupted(RuntimeError):
         return type(self), (self.run_dir, self.iteration)
 
 
+#: How far a training process that yields to its test worker lowers its own priority.
+YIELD_NICENESS = 5
+
+
 def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
-          progress: bool = True, resume: bool = False, overwrite: bool = False
-          ) -> dict[str, Any]:
+          progress: bool = True, resume: bool = False, overwrite: bool = False,
+          yield_to_tests: bool = False) -> dict[str, Any]:
     """Run Algorithm 1 and write the run folder.
 
     The folder gets ``config.yaml``, CSV scalars (``scalars/loss.csv`` every iteration,
@@ -369,6 +373,11 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
             the same as if it had never stopped.
         overwrite: Replace an existing ``run_dir``, deleted only once the new run has started:
             a run that cannot start keeps the old folder (:func:`kept_if_start_fails`).
+        yield_to_tests: With ``eval.background``, lower this process's priority (``os.nice``
+            by :data:`YIELD_NICENESS`) once its test worker has started, so that pending test
+            rounds run first instead of piling up until training ends, with a core idle then.
+            Only for a process that exists to train this run (``reproduce``'s and
+            ``compare``'s workers): an unprivileged process cannot raise its priority again.
 
     Returns:
         The summary: final and best mean test scores, iterations, wall time.
@@ -448,7 +457,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         # (W&B's login, the test worker's start) must not kill it outright.
         with StopOnSignal() as stop:
             logger = RunLogger(run_dir, config.logger)
-            tester.start()
+            _start_tests(tester, yield_to_tests)
             start = time.perf_counter() - state["wall_time_s"]
             if c.backend == "ray":
                 collector.update_policy_weights_()  # the actors start from these weights
@@ -492,6 +501,13 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         partial.write_text(json.dumps(summary, indent=2) + "\n")
     discard_resume_points(run_dir)  # only now: until summary.json, a crash leaves one to resume
     return summary
+
+
+def _start_tests(tester: InProcessTests | BackgroundTests, yield_to_tests: bool) -> None:
+    """Start the test rounds; with ``yield_to_tests``, give their worker the CPU first."""
+    tester.start()
+    if yield_to_tests and isinstance(tester, BackgroundTests) and hasattr(os, "nice"):
+        os.nice(YIELD_NICENESS)  # the worker, started before, keeps its own priority
 
 
 def check_startup(config: TrainConfig) -> None:

@@ -179,7 +179,7 @@ def _train_one(job: Job, threads: int, overwrite: bool) -> dict[str, Any]:
         torch.set_num_threads(threads)
         resume = not overwrite and resume_iteration(job.run_dir) > 0
         summary = train(job.config, job.run_dir, job.preset, progress=False, resume=resume,
-                        overwrite=overwrite)
+                        overwrite=overwrite, yield_to_tests=True)
         write_results(job.run_dir)
         return summary
     finally:

@@ -2,6 +2,7 @@
 failures that name their cause."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -103,3 +104,32 @@ def test_state_is_loaded_before_the_worker_starts(tmp_path):
             tester.load_state_dict(tester.state_dict())
     finally:
         tester.close()
+
+
+def test_a_training_process_can_yield_the_cpu_to_its_test_worker(tmp_path):
+    """reproduce's workers lower their own priority once their test worker runs, so rounds
+    are tested as they come instead of piling up until training ends (a core idle then)."""
+    import subprocess
+    import sys
+
+    code = f"""
+import os
+import qexplore.trainers.dqn as dqn
+from qexplore.trainers.config import load_config
+from tests.trainers.test_resume import RESUMABLE
+real, seen = dqn._start_tests, []
+def spy(tester, yield_to_tests):
+    real(tester, yield_to_tests)
+    seen.extend([os.getpriority(os.PRIO_PROCESS, tester._process.pid),
+                 os.getpriority(os.PRIO_PROCESS, 0)])
+dqn._start_tests = spy
+config = load_config("paper", [*RESUMABLE, "eval.background=true"])[0]
+dqn.train(config, {str(tmp_path / 'run')!r}, progress=False, yield_to_tests=True)
+print("priorities", *seen)
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300, cwd=Path(__file__).parents[2])
+    assert done.returncode == 0, done.stderr
+    (line,) = [line for line in done.stdout.splitlines() if line.startswith("priorities")]
+    worker, trainer = map(int, line.split()[1:])
+    assert trainer == worker + dqn.YIELD_NICENESS
