@@ -71,6 +71,9 @@ def test_pretrain_checks_its_arguments_before_collecting(tmp_path, capsys, monke
     assert main(["collect", "--worlds", "straight", "nowhere", "--out",
                  str(tmp_path / "data.pt")]) == 2
     assert "worlds[1]: Unknown world 'nowhere'" in capsys.readouterr().err
+    from qexplore.trainers.stage1 import CollectConfig
+
+    assert CollectConfig(worlds=("pretrain", "procedural")).worlds[1] == "procedural"  # README's
 
 
 def test_help_shows_the_defaults(capsys):

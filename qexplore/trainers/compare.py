@@ -526,13 +526,15 @@ def write_report(results: Sequence[EpisodeResult], out: Path, command: str,
             f"{_cell(row['survival'], 100)} | {_cell(row['steps'])} | {_cell(row['score'])} | "
             f"{_cell(row['distance_m'], digits=1)} | {_cell(row['coverage_m2'], digits=1)} | "
             f"{row['seeds']} x {row['episodes'] // max(1, row['seeds'])} |")
+    table = out / "compare.md"
+    with atomic_path(table) as partial:  # first: the tables are what hours of driving made
+        partial.write_text("\n".join(lines) + "\n")
     try:
         plot_survival(rows, out / "compare.png")
-    except ImportError as err:  # the tables are what hours of driving made: keep them
-        lines += ["", f"No chart: {err}"]
-    table = out / "compare.md"
-    with atomic_path(table) as partial:
-        partial.write_text("\n".join(lines) + "\n")
+    except ImportError as err:
+        (out / "compare.png").unlink(missing_ok=True)  # an earlier comparison's chart
+        with atomic_path(table) as partial:
+            partial.write_text("\n".join([*lines, "", f"No chart: {err}"]) + "\n")
     return table
 
 

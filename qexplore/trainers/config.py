@@ -656,10 +656,13 @@ def _build(cls: type, values: dict[str, Any], prefix: str) -> Any:
 
 
 def _preset_dir() -> Path:
-    checkout = Path(__file__).resolve().parents[2] / "configs"
+    root = Path(__file__).resolve().parents[2]
     # A checkout (or an editable install) reads the repository's configs/; a wheel carries a
-    # copy of it as the package qexplore.configs (pyproject.toml).
-    return checkout if checkout.is_dir() else Path(__file__).resolve().parents[1] / "configs"
+    # copy of it as the package qexplore.configs (pyproject.toml). In site-packages, parents[2]
+    # is site-packages itself, where another distribution's configs/ may sit.
+    if (root / "pyproject.toml").is_file() and (root / "configs" / "paper.yaml").is_file():
+        return root / "configs"
+    return Path(__file__).resolve().parents[1] / "configs"
 
 
 #: The preset folder: the repository's ``configs/``, or its copy in an installed wheel.

@@ -503,11 +503,22 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     return summary
 
 
+# Set once this process has lowered its priority: a second run in it must not lower it again.
+_yielded = threading.Event()
+
+
 def _start_tests(tester: InProcessTests | BackgroundTests, yield_to_tests: bool) -> None:
-    """Start the test rounds; with ``yield_to_tests``, give their worker the CPU first."""
+    """Start the test rounds; with ``yield_to_tests``, give their worker the CPU first.
+
+    Once per process: a later run's test worker starts at the lowered priority already and
+    gains nothing, so in a reused worker process (``reproduce`` with more runs than workers)
+    only the first run yields.
+    """
     tester.start()
-    if yield_to_tests and isinstance(tester, BackgroundTests) and hasattr(os, "nice"):
+    if (yield_to_tests and isinstance(tester, BackgroundTests) and hasattr(os, "nice")
+            and not _yielded.is_set()):
         os.nice(YIELD_NICENESS)  # the worker, started before, keeps its own priority
+        _yielded.set()
 
 
 def check_startup(config: TrainConfig) -> None:

@@ -117,8 +117,9 @@ def refuse_other_config(job: Job, fix: str) -> None:
                          f"one ({'; '.join(changes)}); {fix}.")
 
 
-# A training worker's state, read by its orphan watch: a job is running; the parent is gone.
-_training, _orphaned = threading.Event(), threading.Event()
+# A training worker's state, read by its orphan watch: a job is running; the parent is gone;
+# a signal stopped this worker, which then starts no job still queued to it.
+_training, _orphaned, _stopped = threading.Event(), threading.Event(), threading.Event()
 
 
 def _stop_when_orphaned(parent: int, interval: float = 1.0) -> None:
@@ -144,6 +145,7 @@ def _on_sigterm_between_jobs(signum: int, frame: Any) -> None:
     The parent stops every worker alike; an idle one killed by it would break the pool, which
     then kills the others with a second signal and cuts their resume points' saves short.
     """
+    _stopped.set()
     if _training.is_set():
         raise KeyboardInterrupt(f"signal {signum} while the run was starting")
 
@@ -170,18 +172,23 @@ def _stop_workers(futures: list[concurrent.futures.Future[Any]]) -> None:
 
 def _train_one(job: Job, threads: int, overwrite: bool) -> dict[str, Any]:
     """Worker process: train (resume, or replace) one run and write its figures and results.md."""
-    from qexplore.trainers.dqn import train
+    from qexplore.trainers.dqn import TrainingInterrupted, train
 
     _training.set()
     try:
         if _orphaned.is_set():  # queued before the parent died: nobody waits for it
             os._exit(1)
+        if _stopped.is_set():  # the pool hands out a job or two ahead: this one came too late
+            raise KeyboardInterrupt(f"{job.run_dir} was not started: a signal stopped the runs")
         torch.set_num_threads(threads)
         resume = not overwrite and resume_iteration(job.run_dir) > 0
         summary = train(job.config, job.run_dir, job.preset, progress=False, resume=resume,
                         overwrite=overwrite, yield_to_tests=True)
         write_results(job.run_dir)
         return summary
+    except TrainingInterrupted:
+        _stopped.set()  # train's own handler took the signal
+        raise
     finally:
         _training.clear()
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from qexplore.envs.worlds import resolve_world
+from qexplore.envs.worlds import resolve_source
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ class CollectConfig:
                              f"{self.worlds!r}.")
         for i, world in enumerate(self.worlds):  # before minutes of driving the ones before
             try:
-                resolve_world(world)
+                resolve_source(world)  # 'procedural' too: a new network every episode
             except ValueError as err:
                 raise ValueError(f"worlds[{i}]: {err}") from None
         if not 0 <= self.random_burst_prob <= 1:

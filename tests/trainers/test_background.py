@@ -133,3 +133,27 @@ print("priorities", *seen)
     (line,) = [line for line in done.stdout.splitlines() if line.startswith("priorities")]
     worker, trainer = map(int, line.split()[1:])
     assert trainer == worker + dqn.YIELD_NICENESS
+
+
+def test_a_process_yields_once_however_many_runs_it_trains():
+    import subprocess
+    import sys
+
+    code = """
+import os
+import qexplore.trainers.dqn as dqn
+from qexplore.trainers.testers import BackgroundTests
+class Started(BackgroundTests):
+    def __init__(self):
+        pass
+    def start(self):
+        pass
+before = os.nice(0)
+for _ in range(3):  # a pool worker reused for three runs
+    dqn._start_tests(Started(), yield_to_tests=True)
+print("lowered by", os.nice(0) - before)
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert f"lowered by {dqn.YIELD_NICENESS}" in done.stdout

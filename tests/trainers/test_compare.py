@@ -289,3 +289,17 @@ def test_mirror_refuses_an_unmirrorable_plan_entry_before_training(tmp_path, mon
     with pytest.raises(ValueError, match=f"--mirror on: memory cannot be driven mirrored "
                                          f"\\(it {why}"):
         compare(tmp_path / "out", plan=plan, mirror="on")
+
+
+def test_the_tables_are_written_before_the_chart(tmp_path, monkeypatch):
+    from qexplore.trainers import compare as compare_module
+
+    def disk_full(*args):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(compare_module, "plot_survival", disk_full)
+    results = [compare_module.EpisodeResult("p", 0, "straight", "straight", False, 30, True,
+                                            -20.0, 3.6, 2.0)]
+    with pytest.raises(OSError):
+        compare_module.write_report(results, tmp_path, "qexplore compare", 1.0)
+    assert "| p | straight | clean |" in (tmp_path / "compare.md").read_text()

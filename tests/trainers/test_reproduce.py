@@ -212,6 +212,24 @@ def test_a_signal_after_one_run_finished_still_saves_the_running_one(tmp_path):
     assert resume_iteration(forever) > 0
 
 
+def test_a_signal_also_stops_the_runs_queued_behind_the_running_ones(tmp_path):
+    """The pool hands each worker a job ahead: after a stop, no worker may start it."""
+    parent = subprocess.Popen([sys.executable, "-m", "qexplore.cli", "reproduce", "--quiet",
+                               "--workers", "2", "--seeds", "0", "1", "--out", str(tmp_path),
+                               *_TRAIN_FOREVER], stderr=subprocess.PIPE, text=True)
+    try:
+        _wait(lambda: sum(_loss_rows(run) > 5 for run in tmp_path.glob("*_seed*")) == 2, 240,
+              "two runs to train")
+        os.kill(parent.pid, signal.SIGTERM)
+        _, stderr = parent.communicate(timeout=120)  # a queued run trained forever before
+    finally:
+        parent.kill()
+    runs = sorted(tmp_path.glob("*_seed*"))
+    assert parent.returncode == 130, stderr
+    assert sum(resume_iteration(run) > 0 for run in runs) == 2  # the two that ran saved
+    assert sum(_loss_rows(run) > 0 for run in runs) == 2  # the two queued never started
+
+
 def test_a_damaged_tests_or_summary_file_is_named_with_the_fix(tmp_path):
     (tmp_path / "tests.json").write_text('[{"iteration": 1')  # cut short
     with pytest.raises(ValueError, match=r"tests.json cannot be read .* train the run again "
