@@ -163,8 +163,9 @@ def refuse_edited_config(checkpointer: RunCheckpointer, values: dict[str, Any]) 
                                            strict="ignore").values.get("config")
     except Exception:  # a damaged point: restore() names the damage
         return
-    changes = [c for c in config_changes(saved or values, values)
-               if not c.startswith(RESUMABLE_KEYS)]
+    if saved is None:  # written before resume points held their config
+        return
+    changes = [c for c in config_changes(saved, values) if not c.startswith(RESUMABLE_KEYS)]
     if changes:
         run_dir = Path(path).parents[1]
         raise ValueError(

@@ -438,10 +438,11 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                           **tester.checkpointed())
         if updater is not None:
             components["target_updater"] = updater
+        values = config_values(config)
         checkpointer = make_checkpointer(run_dir, config.eval.resume_interval, resume,
-                                         config=config_values(config), **components)
+                                         config=values, **components)
         if resume:
-            refuse_edited_config(checkpointer, config_values(config))
+            refuse_edited_config(checkpointer, values)
             restore(checkpointer)
             # Rounds still testing at the resume point are tested again: their rows go too.
             truncate_scalars(run_dir, start_iteration, tester.pending)
