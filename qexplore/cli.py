@@ -263,7 +263,7 @@ def _print_config(config: TrainConfig) -> int:
 
 def _resume(args: argparse.Namespace) -> int:
     """``qexplore train --resume RUN``: continue a stopped run with its saved config."""
-    from qexplore.trainers.config import load_config
+    from qexplore.trainers.config import load_run_config
 
     if args.overrides or args.world or args.seed is not None or args.overwrite:
         raise ValueError("--resume continues a run with the config saved in its folder; it "
@@ -272,10 +272,7 @@ def _resume(args: argparse.Namespace) -> int:
     if not run_dir.is_dir():
         raise ValueError(f"{str(run_dir)!r} does not exist or is not a folder; give the run "
                          "folder to resume (runs/<name>).")
-    if not (run_dir / "config.yaml").is_file():
-        raise ValueError(f"{run_dir} is not a qexplore run folder (no config.yaml): name the "
-                         "run folder itself, or put back its config.yaml if it was removed.")
-    config, _ = load_config(run_dir / "config.yaml")
+    config = load_run_config(run_dir)
     if args.print_config:
         return _print_config(config)
     from qexplore.trainers.dqn import train

@@ -88,12 +88,12 @@ def plot_run(run_dir: str | Path, world: str) -> list[Path]:
         ax.legend()
     written.append(_save(fig, run_dir / "fig6_scores.png", plt))
 
-    from qexplore.trainers.config import load_config
+    from qexplore.trainers.config import load_run_config
     from qexplore.trainers.report import read_tests
 
     tests = read_tests(run_dir)
     if tests:
-        env = load_config(run_dir / "config.yaml")[0].env
+        env = load_run_config(run_dir).env
         written.append(plot_trajectories(tests[-1], env, run_dir / "trajectories.png"))
     return written
 

@@ -36,7 +36,7 @@ from torchrl.checkpoint import (
 from torchrl.collectors import Collector
 
 from qexplore._atomic import atomic_path
-from qexplore.trainers.config import config_changes
+from qexplore.trainers.config import config_changes, moved_map_copy
 from qexplore.trainers.envs import CorridorPipeline
 
 RESUME_DIR = "resume"
@@ -165,9 +165,11 @@ def refuse_edited_config(checkpointer: RunCheckpointer, values: dict[str, Any]) 
         return
     if saved is None:  # written before resume points held their config
         return
+    run_dir = Path(path).parents[1]
+    if moved_map_copy(run_dir, saved.get("env.world"), values.get("env.world")):
+        saved = {**saved, "env.world": values["env.world"]}
     changes = [c for c in config_changes(saved, values) if not c.startswith(RESUMABLE_KEYS)]
     if changes:
-        run_dir = Path(path).parents[1]
         raise ValueError(
             f"{run_dir} was trained with another config than the one it is resumed with "
             f"({'; '.join(changes)}): was its config.yaml edited? A resumed run goes on exactly "

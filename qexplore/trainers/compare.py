@@ -42,7 +42,7 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore.envs.worlds import heldout_worlds, resolve_world
 from qexplore.plots import plot_survival
-from qexplore.trainers.config import ModelSection, load_config
+from qexplore.trainers.config import ModelSection, load_config, load_run_config
 from qexplore.trainers.reproduce import Job, refuse_other_config, train_jobs
 
 #: Side of the floor cells counted for coverage, in metres.
@@ -170,7 +170,7 @@ def label_of(run_dir: Path) -> tuple[str, int]:
     match = re.fullmatch(r"(.+?)_?seed(\d+)", run_dir.name)
     if match:
         return match.group(1), int(match.group(2))
-    return run_dir.name, load_config(run_dir / "config.yaml")[0].seed
+    return run_dir.name, load_run_config(run_dir).seed
 
 
 def policies_from_runs(run_dirs: Sequence[str | Path], checkpoint: str = "final"
@@ -408,7 +408,7 @@ def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str
                                 start_jitter_yaw=jitter[1])
     try:
         if len(checkpoints) > 1:
-            config, _ = load_config(policy.run_dir / "config.yaml")
+            config = load_run_config(policy.run_dir)
             members = [actor, *(load_actor(c, config, env) for c in checkpoints[1:])]
             actor = ensemble_qvalue_actor(members, env.action_spec)
         if policy.mirror:  # the ensemble's mean Q-values, mirrored
@@ -595,7 +595,7 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     existing = policies_from_runs(runs, checkpoint)
     if mirror != "off":  # before training the plan, not once its first run is driven
         models = [j.config.model for j in jobs] + [
-            load_config(p.run_dir / "config.yaml")[0].model for p in existing]
+            load_run_config(p.run_dir).model for p in existing]
         for policy, model in zip([*planned, *existing], models, strict=True):
             refuse_unmirrorable(policy.label, model, mirror)
     start = time.perf_counter()

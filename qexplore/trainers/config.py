@@ -736,6 +736,69 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
     return _build(TrainConfig, values, ""), name
 
 
+#: The file a run folder keeps its resolved config in.
+RUN_CONFIG = "config.yaml"
+
+
+def keep_map_copy(config: TrainConfig, run_dir: str | Path) -> TrainConfig:
+    """A new run's config with its map world copied into the run folder and read from there.
+
+    The run then trains, resumes, evaluates and plays on the map it started with, whatever
+    later happens to the original file, and its folder can move to another machine. Other
+    worlds are returned unchanged.
+    """
+    source = Path(config.env.world)
+    if source.suffix != ".map":
+        return config
+    copy = Path(run_dir).resolve() / source.name
+    if copy != source.resolve():
+        with atomic_path(copy) as partial:
+            partial.write_bytes(source.read_bytes())
+    return dataclasses.replace(config, env=dataclasses.replace(config.env, world=str(copy)))
+
+
+def own_map_copy(run_dir: str | Path, world: str) -> str:
+    """``world``, or the run folder's copy of it (:func:`keep_map_copy`) where it has one."""
+    copy = Path(run_dir) / Path(world).name
+    return str(copy.resolve()) if world.endswith(".map") and copy.is_file() else world
+
+
+def load_run_config(run_dir: str | Path) -> TrainConfig:
+    """The config a run folder was trained with, its map world read from the folder's copy.
+
+    ``config.yaml`` holds absolute paths, so a moved folder's saved map path may be gone or
+    name another folder's copy; the folder's own copy is the map the run trained on.
+
+    Raises:
+        ValueError: If the folder has no ``config.yaml``, or it is not a valid config.
+    """
+    path = Path(run_dir) / RUN_CONFIG
+    if not path.is_file():
+        raise ValueError(f"{run_dir} is not a qexplore run folder (no {RUN_CONFIG}): name the "
+                         f"run folder itself, or put back its {RUN_CONFIG} if it was removed.")
+    values, _ = _read_preset(path)
+    env = values.get("env")
+    if isinstance(env, dict) and isinstance(env.get("world"), str):
+        env["world"] = own_map_copy(run_dir, env["world"])
+    return _build(TrainConfig, values, "")
+
+
+def moved_map_copy(run_dir: str | Path, saved: Any, world: Any) -> bool:
+    """Whether ``world`` is the run folder's own copy of the map it saved as ``saved``.
+
+    The same map, read from where the folder lies now (:func:`load_run_config`).
+    """
+    return isinstance(saved, str) and isinstance(world, str) and saved != world and \
+        Path(saved).name == Path(world).name and own_map_copy(run_dir, world) == world
+
+
+def same_map(a: str, b: str) -> bool:
+    """Whether two ``env.world`` values are map files with the same bytes (a map, its copy)."""
+    paths = Path(a), Path(b)
+    return all(p.suffix == ".map" and p.is_file() for p in paths) and \
+        paths[0].read_bytes() == paths[1].read_bytes()
+
+
 def _is_test_network(world: str) -> bool:
     """Whether ``world`` names held-out or validation networks, which training never sees."""
     prefix, _, suffix = world.partition(":")

@@ -60,11 +60,15 @@ from qexplore.trainers.checkpoint import (
 )
 from qexplore.trainers.collectors import check_ray, make_collector, shutdown_collector
 from qexplore.trainers.config import (
+    RUN_CONFIG,
     EnvSection,
     TrainConfig,
     config_values,
     dump_config,
-    load_config,
+    keep_map_copy,
+    load_run_config,
+    own_map_copy,
+    same_map,
 )
 from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
@@ -361,8 +365,9 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     ``checkpoints/iter_XXXXXX.pt`` (Q-network weights) every ``eval.checkpoint_interval``
     iterations and at each test, ``resume/`` (the two newest resume points, written every
     ``eval.resume_interval`` iterations, see :mod:`qexplore.trainers.checkpoint`),
-    ``tests.json`` (every test episode) and ``summary.json``. SIGINT or SIGTERM stop the run
-    at the end of the current iteration, after saving a resume point.
+    ``tests.json`` (every test episode) and ``summary.json``; a run on a map file also keeps a
+    copy of it, which it trains and resumes on. SIGINT or SIGTERM stop the run at the end of
+    the current iteration, after saving a resume point.
 
     Args:
         config: The run's config.
@@ -391,7 +396,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     # Building the run can still fail on what the config asks (a CNN made for another
     # downsampling, a start the world refuses): a start that fails leaves the folder as it was.
     with kept_if_start_fails(run_dir, replace=overwrite and not resume):
-        start_iteration = _open_run_dir(config, run_dir, resume)
+        start_iteration, config = _open_run_dir(config, run_dir, resume)
         device = torch.device(config.device)
         torch.manual_seed(config.seed)
         np.random.seed(config.seed)  # PrioritizedSampler draws from numpy's global generator
@@ -620,8 +625,13 @@ def _sigterm_raises() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
-    """Check everything that can fail before any work; returns the iteration to start from."""
+def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> tuple[int, TrainConfig]:
+    """Check everything that can fail before any work.
+
+    Returns:
+        The iteration to start from, and the config to train with: a map world is read from
+        the run folder's own copy (:func:`~qexplore.trainers.config.keep_map_copy`).
+    """
     check_startup(config)
     if resume and config.collector.backend == "ray":
         raise ValueError(f"{run_dir} was collected with collector.backend=ray, whose simulators "
@@ -648,9 +658,14 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> int:
         raise ValueError(f"Cannot write the run folder {run_dir} ({err.strerror or err}); "
                          "choose another one with logger.run_dir=... or fix its "
                          "permissions.") from None
-    if not resume:
-        dump_config(config, run_dir / "config.yaml")
-    return start_iteration
+    if resume:
+        copy = own_map_copy(run_dir, config.env.world)
+        if copy != config.env.world and same_map(config.env.world, copy):  # a plan's own map
+            config = dataclasses.replace(config, env=dataclasses.replace(config.env, world=copy))
+        return start_iteration, config
+    config = keep_map_copy(config, run_dir)
+    dump_config(config, run_dir / RUN_CONFIG)
+    return start_iteration, config
 
 
 def _save_resume_point(checkpointer: RunCheckpointer, iteration: int, iterations: int,
@@ -834,7 +849,7 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
             that cannot be mirrored.
     """
     checkpoint, run_dir = find_checkpoint(run_or_checkpoint)
-    config, _ = load_config(run_dir / "config.yaml")
+    config = load_run_config(run_dir)
     changes = {key: value for key, value in env_changes.items() if value is not None}
     if changes.get("noise"):
         changes.setdefault("noise_probability", 1.0)

@@ -29,7 +29,15 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore.envs.worlds import resolve_world
 from qexplore.trainers.checkpoint import discard_resume_points, resume_iteration
-from qexplore.trainers.config import TrainConfig, config_changes, config_values, load_config
+from qexplore.trainers.config import (
+    RUN_CONFIG,
+    TrainConfig,
+    config_changes,
+    config_values,
+    load_config,
+    load_run_config,
+    same_map,
+)
 from qexplore.trainers.report import PAPER, read_summary, read_tests, write_results
 
 PAPER_WORLDS = ("straight", "circular")
@@ -104,14 +112,16 @@ def refuse_other_config(job: Job, fix: str) -> None:
 
     Raises:
         ValueError: If ``job.run_dir/config.yaml`` holds another config (the logger section,
-            where the run was written, aside).
+            where the run was written, aside; a map the same as the run folder's copy of it).
     """
-    saved = job.run_dir / "config.yaml"
-    if not saved.is_file():
+    if not (job.run_dir / RUN_CONFIG).is_file():
         return
-    config, _ = load_config(saved)
-    changes = config_changes(config_values(config),
-                             config_values(dataclasses.replace(job.config, logger=config.logger)))
+    config = load_run_config(job.run_dir)
+    planned = dataclasses.replace(job.config, logger=config.logger)
+    if same_map(config.env.world, planned.env.world):
+        planned = dataclasses.replace(planned, env=dataclasses.replace(
+            planned.env, world=config.env.world))
+    changes = config_changes(config_values(config), config_values(planned))
     if changes:
         raise ValueError(f"{job.run_dir} exists but was trained with another config than this "
                          f"one ({'; '.join(changes)}); {fix}.")

@@ -34,7 +34,7 @@ from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
 from qexplore.trainers.compare import task_results
-from qexplore.trainers.config import TrainConfig, load_config
+from qexplore.trainers.config import TrainConfig, load_run_config
 
 #: The file :func:`validate` writes in a run folder.
 VALIDATION_FILE = "validation.json"
@@ -114,7 +114,7 @@ def _validate_round(run_dir: Path, settings: ValidationSettings, iteration: int
     """Worker: one round's checkpoint on fresh test envs (the same episodes for every round)."""
     from qexplore.trainers.dqn import checkpoint_path, load_actor, make_test_envs, run_test_round
 
-    config = settings.config(load_config(run_dir / "config.yaml")[0])
+    config = settings.config(load_run_config(run_dir))
     envs = make_test_envs(config)
     try:
         actor = load_actor(checkpoint_path(run_dir, iteration), config, envs["test"])
@@ -137,12 +137,10 @@ def _settings(run_dir: Path, episodes: int, noisy_too: bool | None, max_steps: i
         ValueError: For a folder that is not a finished run, noise on a run trained on noisy
             depth, or a ``validation.json`` driven with other settings.
     """
-    if not (run_dir / "config.yaml").is_file():
-        raise ValueError(f"{run_dir} is not a run folder (no config.yaml).")
+    config = load_run_config(run_dir)
     if not (run_dir / "summary.json").is_file():
         raise ValueError(f"{run_dir} has not finished training (no summary.json); validate it "
                          "when it has.")
-    config = load_config(run_dir / "config.yaml")[0]
     if noisy_too and config.env.noise:
         raise ValueError(f"{run_dir} was trained on noisy depth (env.noise=true), so its "
                          "validation episodes are noisy already; drop --noisy-too.")

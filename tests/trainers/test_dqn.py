@@ -8,7 +8,7 @@ import torch
 
 from qexplore.cli import main
 from qexplore.models import make_qvalue_actor
-from qexplore.trainers.config import load_config
+from qexplore.trainers.config import load_config, load_run_config
 from qexplore.trainers.dqn import kept_if_start_fails, make_loss, train
 from qexplore.trainers.envs import make_env
 
@@ -43,10 +43,11 @@ def test_short_run_writes_the_run_folder(tmp_path):
     assert sorted(p.relative_to(run) for p in run.rglob("*")) == before
 
 
-def test_a_run_on_a_map_file_writes_its_report_and_evaluates_from_any_folder(
+def test_a_run_on_a_map_file_keeps_a_copy_and_evaluates_from_anywhere(
         tmp_path, monkeypatch, capsys):
     """Its episodes name the map by its stem, which is no world name: the report draws the
-    run's own world; and the map's path is saved absolute, so the run works from elsewhere."""
+    run's own world; and the run keeps a copy of its map, so that the folder moved to another
+    machine, without the original map, still evaluates."""
     maps = tmp_path / "maps"
     maps.mkdir()
     (maps / "loop.map").write_text((Path(__file__).parents[1] / "data" / "square_loop.map")
@@ -57,12 +58,15 @@ def test_a_run_on_a_map_file_writes_its_report_and_evaluates_from_any_folder(
     run = tmp_path / "runs" / "loop"
     pytest.importorskip("matplotlib")
     assert (run / "trajectories.png").is_file() and (run / "results.md").is_file()
-    assert load_config(run / "config.yaml")[0].env.world == str(maps / "loop.map")
-    elsewhere = tmp_path / "elsewhere"
-    elsewhere.mkdir()
-    monkeypatch.chdir(elsewhere)
+    assert (run / "loop.map").read_bytes() == (maps / "loop.map").read_bytes()
+    assert load_config(run / "config.yaml")[0].env.world == str(run / "loop.map")
+    (maps / "loop.map").write_text("# edited after training: not the run's map any more\n")
+    (tmp_path / "elsewhere").mkdir()
+    moved = run.rename(tmp_path / "elsewhere" / "loop")
+    monkeypatch.chdir(moved.parent)
+    assert load_run_config(moved).env.world == str(moved / "loop.map")
     capsys.readouterr()
-    assert main(["evaluate", str(run), "--episodes", "1", "--max-steps", "3", "--quiet"]) == 0
+    assert main(["evaluate", str(moved), "--episodes", "1", "--max-steps", "3", "--quiet"]) == 0
     assert "loop" in capsys.readouterr().out
 
 

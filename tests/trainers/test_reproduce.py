@@ -11,9 +11,9 @@ import pytest
 
 from qexplore.cli import main
 from qexplore.trainers.checkpoint import resume_iteration
-from qexplore.trainers.config import dump_config
+from qexplore.trainers.config import dump_config, keep_map_copy, load_config
 from qexplore.trainers.report import best_checkpoint, read_summary, read_tests
-from qexplore.trainers.reproduce import plan, train_jobs
+from qexplore.trainers.reproduce import Job, plan, refuse_other_config, train_jobs
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
         "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.test_interval=20",
@@ -238,3 +238,20 @@ def test_a_damaged_tests_or_summary_file_is_named_with_the_fix(tmp_path):
     (tmp_path / "summary.json").write_bytes(b"\xff{}")
     with pytest.raises(ValueError, match=r"summary.json cannot be read \('utf-8' codec"):
         read_summary(tmp_path)
+
+
+def test_a_planned_run_on_a_map_is_the_folder_that_keeps_a_copy_of_that_map(tmp_path,
+                                                                              map_path):
+    # Reusing or resuming a planned run compares its config with the folder's, whose map is
+    # the folder's own copy: the same bytes are the same world, other bytes another one.
+    source = tmp_path / "loop.map"
+    source.write_bytes(map_path.read_bytes())
+    config = load_config("paper", [f"env.world={source}", *TINY])[0]
+    job = Job(str(source), 0, config, tmp_path / "runs" / "loop_seed0")
+    job.run_dir.mkdir(parents=True)
+    dump_config(keep_map_copy(config, job.run_dir), job.run_dir / "config.yaml")
+    assert (job.run_dir / "loop.map").read_bytes() == source.read_bytes()
+    refuse_other_config(job, "fix")
+    source.write_text(map_path.read_text().replace("@cell 0.5", "@cell 0.6"))
+    with pytest.raises(ValueError, match=r"another config than this one \(env.world: "):
+        refuse_other_config(job, "fix")

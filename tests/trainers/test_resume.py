@@ -299,3 +299,35 @@ def test_an_edited_config_is_refused_at_resume_naming_the_keys(config, uninterru
     # Training longer is the one change of what is trained that a resume takes.
     saved.write_text(trained.replace("iterations: 60", "iterations: 70"))
     assert dqn.train(load_config(saved)[0], run, progress=False, resume=True)["iterations"] == 70
+
+
+def test_a_run_folder_on_a_map_resumes_moved_without_the_original_map(config, tmp_path,
+                                                                      monkeypatch, map_path):
+    # config.yaml names the map by its absolute path in the run folder, gone once the folder
+    # moves: the resume reads the folder's own copy and takes it for the map it trained on.
+    source = tmp_path / "maps" / "loop.map"
+    source.parent.mkdir()
+    source.write_bytes(map_path.read_bytes())
+    on_map = dataclasses.replace(config, env=dataclasses.replace(config.env, world=str(source)))
+    run, other = tmp_path / "run", tmp_path / "other"
+    _crash_at_iteration_52(on_map, run, monkeypatch)
+    _crash_at_iteration_52(on_map, other, monkeypatch)
+    source.unlink()
+    moved = run.rename(tmp_path / "moved")
+    assert main(["train", "--resume", str(moved), "--quiet"]) == 0
+    assert json.loads((moved / "summary.json").read_text())["iterations"] == 60
+    assert {e["world"] for t in json.loads((moved / "tests.json").read_text())
+            for e in t["episodes"]} == {"loop"}
+    # The name alone does not make a map the run's: another loop.map is refused, as any
+    # edited config is.
+    elsewhere = tmp_path / "elsewhere" / "loop.map"
+    elsewhere.parent.mkdir()
+    elsewhere.write_text(map_path.read_text().replace("@cell 0.5", "@cell 0.6"))
+    edited = dataclasses.replace(on_map, env=dataclasses.replace(on_map.env,
+                                                                 world=str(elsewhere)))
+    with pytest.raises(ValueError, match=r"env.world: .*/other/loop.map' -> .*/elsewhere/"):
+        dqn.train(edited, other, progress=False, resume=True)
+    # The same map under another path is the run's map (a plan names its own file, which
+    # qexplore compare resumes its stopped runs with).
+    elsewhere.write_bytes(map_path.read_bytes())
+    assert dqn.train(edited, other, progress=False, resume=True)["iterations"] == 60

@@ -106,7 +106,7 @@ def test_deleted_checkpoints_are_skipped_with_a_warning(run):
 
 
 def test_bad_runs_and_noise_on_noisy_runs_are_clear_errors(run, tmp_path):
-    with pytest.raises(ValueError, match="not a run folder"):
+    with pytest.raises(ValueError, match="not a qexplore run folder"):
         validate([tmp_path / "nothing"], progress=False)
     (run / "summary.json").rename(run / "summary.moved")
     with pytest.raises(ValueError, match="has not finished training"):
@@ -191,7 +191,7 @@ def test_the_command_prints_each_round_and_marks_the_best(run, capsys):
                  "--quiet"]) == 2  # other settings than the file's: a clear error
     assert "was driven with" in capsys.readouterr().err
     assert main(["validate", str(run.parent / "missing"), "--quiet"]) == 2
-    assert "is not a run folder" in capsys.readouterr().err
+    assert "is not a qexplore run folder (no config.yaml)" in capsys.readouterr().err
 
 
 def test_compare_refuses_validated_before_training_a_plan(tmp_path):
