@@ -15,6 +15,7 @@ Commands:
 from __future__ import annotations
 
 import argparse
+import collections
 import importlib.util
 import os
 import sys
@@ -27,7 +28,13 @@ import numpy as np
 
 from qexplore import __version__
 from qexplore._atomic import atomic_path, check_writable, describe
-from qexplore.envs import BUILTIN_WORLDS, CorridorConfig, CorridorSim, TerminationCause
+from qexplore.envs import (
+    ACTIONS,
+    BUILTIN_WORLDS,
+    CorridorConfig,
+    CorridorSim,
+    TerminationCause,
+)
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.worlds import resolve_world
 from qexplore.trainers.stage1 import CollectConfig, PretrainConfig
@@ -91,13 +98,14 @@ def cmd_worlds(args: argparse.Namespace) -> int:
     return 0
 
 
-def _rollout_episode(sim: CorridorSim, expert: Expert | None, rng: np.random.Generator
-                     ) -> tuple[int, float, str]:
-    """Steps, return and end of one episode of the expert (or random commands if ``None``)."""
+def _rollout_episode(sim: CorridorSim, policy: str, expert: Expert | None,
+                     rng: np.random.Generator) -> tuple[int, float, str]:
+    """Steps, return and end of one episode of a ``qexplore rollout`` policy."""
     result = sim.reset()
     steps, total = 0, 0.0
     while True:
-        action = expert.act(result.pose) if expert is not None else int(rng.integers(3))
+        action = (expert.act(result.pose) if expert is not None else
+                  ACTIONS.index("straight") if policy == "straight" else int(rng.integers(3)))
         result = sim.step(action)
         steps, total = steps + 1, total + result.reward
         if result.terminated or result.truncated:
@@ -107,11 +115,11 @@ def _rollout_episode(sim: CorridorSim, expert: Expert | None, rng: np.random.Gen
 
 
 def cmd_rollout(args: argparse.Namespace) -> int:
-    """Drive worlds with random commands or the scripted expert and summarise the episodes.
+    """Drive worlds with random or straight commands or the scripted expert; summarise them.
 
     The expert reads the exact wall geometry (:mod:`qexplore.envs.expert`): its survival on a
     world says whether the world can be driven at all with the three commands, a ceiling for
-    learned policies.
+    learned policies. Random and straight-only commands are floors a learned policy must beat.
     """
     from tqdm import tqdm
 
@@ -122,7 +130,8 @@ def cmd_rollout(args: argparse.Namespace) -> int:
     width, height = args.size
     jitter_xy, jitter_yaw = args.start_jitter
     config = CorridorConfig(width=width, height=height, max_episode_steps=args.max_steps,
-                            start_jitter_xy=jitter_xy, start_jitter_yaw=jitter_yaw)
+                            start_jitter_xy=jitter_xy, start_jitter_yaw=jitter_yaw,
+                            start_jitter_along=args.start_jitter_along)
     rng = np.random.default_rng(args.seed)
     rows = []
     start = time.perf_counter()
@@ -134,13 +143,16 @@ def cmd_rollout(args: argparse.Namespace) -> int:
             expert = Expert(sim) if args.policy == "expert" else None
             try:
                 for episode in range(args.episodes):
-                    rows.append((sim.world.name, episode, *_rollout_episode(sim, expert, rng)))
+                    rows.append((sim.world.name, episode,
+                                 *_rollout_episode(sim, args.policy, expert, rng)))
                     progress.update()
             finally:
                 sim.close()
     elapsed = time.perf_counter() - start
+    along = ("on the world axes" if args.start_jitter_along is None else
+             f"{args.start_jitter_along} m along the start heading")
     print(f"\n{args.policy} policy, seed {args.seed}, depth {width}x{height}, start jitter "
-          f"{jitter_xy} m / {jitter_yaw} rad, step cap {args.max_steps}")
+          f"{jitter_xy} m / {jitter_yaw} rad ({along}), step cap {args.max_steps}")
     print("| world | episode | steps | return | end |\n|---|---:|---:|---:|---|")
     for name, episode, steps, total, cause in rows:
         print(f"| {name} | {episode} | {steps} | {total:.0f} | {cause} |")
@@ -151,6 +163,8 @@ def cmd_rollout(args: argparse.Namespace) -> int:
           f"{returns.mean():.1f} +- {returns.std():.1f}; reached the step cap in {survived} of "
           f"{len(rows)} episodes; {lengths.sum()} steps in {elapsed:.1f} s "
           f"({lengths.sum() / elapsed:.0f} steps/s)")
+    counts = collections.Counter(float(r) for r in returns).most_common(5)
+    print("most common returns: " + ", ".join(f"{r:.0f} in {n}" for r, n in counts))
     return 0
 
 
@@ -483,12 +497,16 @@ def build_parser() -> argparse.ArgumentParser:
     rollout.add_argument("--world", nargs="+", default=["circular"],
                          help="worlds: built-in names, .map files, procedural:<seed>, "
                               "heldout:N (the first N held-out procedural networks)")
-    rollout.add_argument("--policy", choices=("random", "expert"), default="random",
-                         help="uniformly random commands, or the scripted expert that reads "
-                              "the exact walls (can the world be driven at all?)")
+    rollout.add_argument("--policy", choices=("random", "expert", "straight"), default="random",
+                         help="uniformly random commands, the scripted expert that reads the "
+                              "exact walls (can the world be driven at all?), or the straight "
+                              "command at every step")
     rollout.add_argument("--start-jitter", type=float, nargs=2, default=(0.0, 0.0),
                          metavar=("XY", "YAW"), help="start jitter in metres and radians "
                          "(qexplore compare drives from 0.1 0.1)")
+    rollout.add_argument("--start-jitter-along", type=float, default=None, metavar="A",
+                         help="jitter XY across the start heading and A along it, instead of "
+                              "XY on both world axes (the paper preset's test rounds: 0)")
     rollout.add_argument("--episodes", type=_positive, default=5, help="episodes per world")
     rollout.add_argument("--seed", type=int, default=0, help="seed of the starts and commands")
     rollout.add_argument("--size", type=_size, default=(160, 120), help="depth WxH")

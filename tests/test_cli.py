@@ -161,6 +161,19 @@ def test_rollout_summary(capsys):
     assert "| world | episode | steps | return | end |" in out and "mean steps" in out
 
 
+def test_straight_rollout_reaches_the_end_wall_and_jitters_along_the_heading_if_asked(capsys):
+    # The paper's straight corridor: 30 rewarded steps, then the end wall's -50.
+    assert main(["rollout", "--policy", "straight", "--world", "straight", "--episodes", "2",
+                 "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "| straight | 0 | 31 | -20 | depth |" in out and "| straight | 1 | 31 | -20 |" in out
+    assert "most common returns: -20 in 2" in out and "(on the world axes)" in out
+    assert main(["rollout", "--policy", "straight", "--world", "straight", "--episodes", "4",
+                 "--start-jitter", "0", "0", "--start-jitter-along", "0.3", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "(0.3 m along the start heading)" in out and "-20 in 4" not in out
+
+
 def test_expert_rollout_over_several_worlds_counts_the_survivors(capsys):
     assert main(["rollout", "--policy", "expert", "--world", "circular", "heldout:1",
                  "--episodes", "1", "--max-steps", "40", "--size", "80x60",
