@@ -155,6 +155,30 @@ def _settings(run_dir: Path, episodes: int, noisy_too: bool | None, max_steps: i
     return settings, saved[1] if saved else []
 
 
+def _starts(round_: dict[str, Any]) -> list[tuple[Any, ...]]:
+    """Each episode's world, depth and start pose: what every round of one file shares."""
+    return [(e.get("world"), e.get("noisy"), e["path"][:1]) for e in round_["episodes"]]
+
+
+def _refuse_other_episodes(run_dir: Path, rounds: dict[int, dict[str, Any]],
+                           new: dict[str, Any]) -> None:
+    """Refuse to add a round driven on other episodes than a ``validation.json``'s rounds.
+
+    Raises:
+        ValueError: If ``new`` met other worlds, depths or start poses than the saved rounds
+            (a file written by an earlier version, whose validation episodes were drawn
+            otherwise): ranked together, the rounds would compare luck, not weights.
+    """
+    saved = next(iter(rounds.values()), None)
+    if saved is not None and _starts(saved) != _starts(new):
+        raise ValueError(f"{run_dir / VALIDATION_FILE}: the round of iteration "
+                         f"{new['iteration']} drove other episodes (worlds, start poses) than "
+                         f"the rounds saved there, e.g. iteration {saved['iteration']}'s, so "
+                         "their scores would not compare; the file was written by an earlier "
+                         "qexplore, which drew its validation episodes otherwise. Move it "
+                         "away and validate anew.")
+
+
 def _rounds_to_validate(run_dir: Path, rounds: int | None) -> list[int]:
     """Iterations of the test rounds to validate, skipping (with a warning) deleted checkpoints.
 
@@ -198,7 +222,8 @@ def validate(run_dirs: Sequence[str | Path], episodes: int = 20, rounds: int | N
     Raises:
         ValueError: Before any driving, for a folder that is not a finished run, fewer test
             rounds than ``rounds``, or a ``validation.json`` driven with other settings; while
-            driving, for a damaged checkpoint (the rounds done before it are kept).
+            driving, for a damaged checkpoint or a round that met other episodes than the
+            file's rounds (the rounds done before it are kept).
     """
     if rounds is not None and rounds < 1:
         raise ValueError(f"rounds must be >= 1, got {rounds}.")
@@ -217,6 +242,7 @@ def validate(run_dirs: Sequence[str | Path], episodes: int = 20, rounds: int | N
             task_results(_validate_round, tasks, workers) as driven:
         for i, result in driven:
             run = tasks[i][0]
+            _refuse_other_episodes(run, done[run], result)
             done[run][result["iteration"]] = result
             _write(run, settings[run], list(done[run].values()))  # kept if a later one fails
             bar.update()

@@ -95,6 +95,20 @@ def test_a_failed_round_keeps_the_rounds_before_it(run, monkeypatch):
                                              progress=False)[run]] == [20, 40]
 
 
+def test_a_file_of_rounds_driven_on_other_episodes_is_not_added_to(run):
+    # As if an earlier version had drawn the validation episodes otherwise: the saved round
+    # started elsewhere. The next round driven is refused, and the file left as it was.
+    validate([run], episodes=2, rounds=1, max_steps=8, progress=False)
+    saved = json.loads((run / VALIDATION_FILE).read_text())
+    saved["rounds"][0]["episodes"][1]["path"][0][1] += 0.05
+    (run / VALIDATION_FILE).write_text(json.dumps(saved))
+    before = (run / VALIDATION_FILE).read_bytes()
+    with pytest.raises(ValueError, match=r"drove other episodes \(worlds, start poses\) than "
+                       "the rounds saved there.*Move it away and validate anew"):
+        validate([run], episodes=2, max_steps=8, progress=False)
+    assert (run / VALIDATION_FILE).read_bytes() == before
+
+
 def test_deleted_checkpoints_are_skipped_with_a_warning(run):
     (run / "checkpoints" / "iter_000020.pt").unlink()
     with pytest.warns(UserWarning, match=r"iterations \[20\] have no checkpoint"):
