@@ -723,6 +723,9 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
                 ) -> tuple[TrainConfig, str]:
     """Read a preset (a name or a YAML path), apply dotted overrides and validate everything.
 
+    A run folder's ``config.yaml`` reads a map world from the folder's own copy
+    (:func:`keep_map_copy`), wherever the folder lies now.
+
     Returns:
         The config and the preset's name.
 
@@ -731,6 +734,10 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
             section, a value of the wrong type, or an out-of-range or contradictory value.
     """
     values, name = _read_preset(preset)
+    env = values.get("env")
+    if Path(preset).name == RUN_CONFIG and isinstance(env, dict) and \
+            isinstance(env.get("world"), str):  # a run folder's: its own map, wherever it lies
+        env["world"] = own_map_copy(Path(preset).parent, env["world"])
     for override in overrides:
         _set_dotted(values, override)
     return _build(TrainConfig, values, ""), name
@@ -740,20 +747,26 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
 RUN_CONFIG = "config.yaml"
 
 
-def keep_map_copy(config: TrainConfig, run_dir: str | Path) -> TrainConfig:
+def keep_map_copy(config: TrainConfig, run_dir: str | Path, data: bytes | None = None
+                  ) -> TrainConfig:
     """A new run's config with its map world copied into the run folder and read from there.
 
     The run then trains, resumes, evaluates and plays on the map it started with, whatever
     later happens to the original file, and its folder can move to another machine. Other
     worlds are returned unchanged.
+
+    Args:
+        config: The run's config.
+        run_dir: The run folder.
+        data: The map's bytes, read before the folder was made (default: read them now), for
+            a map inside the folder that ``--overwrite`` set aside.
     """
     source = Path(config.env.world)
     if source.suffix != ".map":
         return config
     copy = Path(run_dir).resolve() / source.name
-    if copy != source.resolve():
-        with atomic_path(copy) as partial:
-            partial.write_bytes(source.read_bytes())
+    with atomic_path(copy) as partial:
+        partial.write_bytes(source.read_bytes() if data is None else data)
     return dataclasses.replace(config, env=dataclasses.replace(config.env, world=str(copy)))
 
 
@@ -776,11 +789,7 @@ def load_run_config(run_dir: str | Path) -> TrainConfig:
     if not path.is_file():
         raise ValueError(f"{run_dir} is not a qexplore run folder (no {RUN_CONFIG}): name the "
                          f"run folder itself, or put back its {RUN_CONFIG} if it was removed.")
-    values, _ = _read_preset(path)
-    env = values.get("env")
-    if isinstance(env, dict) and isinstance(env.get("world"), str):
-        env["world"] = own_map_copy(run_dir, env["world"])
-    return _build(TrainConfig, values, "")
+    return load_config(path)[0]
 
 
 def moved_map_copy(run_dir: str | Path, saved: Any, world: Any) -> bool:

@@ -67,7 +67,6 @@ from qexplore.trainers.config import (
     dump_config,
     keep_map_copy,
     load_run_config,
-    own_map_copy,
     same_map,
 )
 from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
@@ -393,10 +392,13 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         TrainingInterrupted: If a signal stopped the run.
     """
     run_dir = Path(run_dir)
+    # Read before --overwrite sets the folder aside: the map may be the copy inside it.
+    map_data = (Path(config.env.world).read_bytes()
+                if config.env.world.endswith(".map") and not resume else None)
     # Building the run can still fail on what the config asks (a CNN made for another
     # downsampling, a start the world refuses): a start that fails leaves the folder as it was.
     with kept_if_start_fails(run_dir, replace=overwrite and not resume):
-        start_iteration, config = _open_run_dir(config, run_dir, resume)
+        start_iteration, config = _open_run_dir(config, run_dir, resume, map_data)
         device = torch.device(config.device)
         torch.manual_seed(config.seed)
         np.random.seed(config.seed)  # PrioritizedSampler draws from numpy's global generator
@@ -625,12 +627,14 @@ def _sigterm_raises() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> tuple[int, TrainConfig]:
+def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool,
+                  map_data: bytes | None = None) -> tuple[int, TrainConfig]:
     """Check everything that can fail before any work.
 
     Returns:
         The iteration to start from, and the config to train with: a map world is read from
-        the run folder's own copy (:func:`~qexplore.trainers.config.keep_map_copy`).
+        the run folder's own copy (:func:`~qexplore.trainers.config.keep_map_copy`, given
+        ``map_data``, the map's bytes, for a new run).
     """
     check_startup(config)
     if resume and config.collector.backend == "ray":
@@ -659,11 +663,13 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool) -> tuple[int
                          "choose another one with logger.run_dir=... or fix its "
                          "permissions.") from None
     if resume:
-        copy = own_map_copy(run_dir, config.env.world)
-        if copy != config.env.world and same_map(config.env.world, copy):  # a plan's own map
-            config = dataclasses.replace(config, env=dataclasses.replace(config.env, world=copy))
+        if config.env.world.endswith(".map"):  # a plan's own file: the same bytes, the copy's
+            copy = load_run_config(run_dir).env.world
+            if copy != config.env.world and same_map(config.env.world, copy):
+                config = dataclasses.replace(config, env=dataclasses.replace(config.env,
+                                                                             world=copy))
         return start_iteration, config
-    config = keep_map_copy(config, run_dir)
+    config = keep_map_copy(config, run_dir, map_data)
     dump_config(config, run_dir / RUN_CONFIG)
     return start_iteration, config
 

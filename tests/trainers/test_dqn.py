@@ -68,6 +68,12 @@ def test_a_run_on_a_map_file_keeps_a_copy_and_evaluates_from_anywhere(
     capsys.readouterr()
     assert main(["evaluate", str(moved), "--episodes", "1", "--max-steps", "3", "--quiet"]) == 0
     assert "loop" in capsys.readouterr().out
+    # Its config.yaml is a preset too, also to train the run again in its own folder, whose
+    # copy of the map --overwrite sets aside with it.
+    copied = (moved / "loop.map").read_bytes()
+    assert main(["train", "--quiet", "--preset", str(moved / "config.yaml"), "--overwrite",
+                 f"logger.run_dir={moved.parent}", "logger.name=loop"]) == 0
+    assert (moved / "loop.map").read_bytes() == copied
 
 
 def test_checkpoint_weights_load_into_a_fresh_actor(tmp_path):

@@ -327,7 +327,9 @@ def test_a_run_folder_on_a_map_resumes_moved_without_the_original_map(config, tm
                                                                  world=str(elsewhere)))
     with pytest.raises(ValueError, match=r"env.world: .*/other/loop.map' -> .*/elsewhere/"):
         dqn.train(edited, other, progress=False, resume=True)
-    # The same map under another path is the run's map (a plan names its own file, which
-    # qexplore compare resumes its stopped runs with).
-    elsewhere.write_bytes(map_path.read_bytes())
-    assert dqn.train(edited, other, progress=False, resume=True)["iterations"] == 60
+    # The same map under another path and name is the run's map (a plan names its own file,
+    # which qexplore compare resumes its stopped runs with).
+    renamed = elsewhere.with_name("ring.map")
+    renamed.write_bytes(map_path.read_bytes())
+    planned = dataclasses.replace(on_map, env=dataclasses.replace(on_map.env, world=str(renamed)))
+    assert dqn.train(planned, other, progress=False, resume=True)["iterations"] == 60
