@@ -573,7 +573,8 @@ def refuse_set_aside(run_dir: Path) -> Path:
 def kept_if_start_fails(run_dir: Path, replace: bool = False) -> Iterator[None]:
     """Start a run in ``run_dir``; if the start raises or is stopped, leave the folder as it was.
 
-    A new folder that fails to start is removed, so no half-made run is left to resume.
+    A new folder that fails to start is removed, so no half-made run is left to resume; an
+    empty folder made beforehand (``mkdir``, a job scheduler) is emptied again.
     ``replace`` (``--overwrite``): the existing folder is set aside (:func:`set_aside_path`)
     and deleted only once the new run has started; a start that fails puts it back. SIGTERM
     during the start raises ``KeyboardInterrupt``, as Ctrl-C does, so that it puts it back too.
@@ -584,6 +585,7 @@ def kept_if_start_fails(run_dir: Path, replace: bool = False) -> Iterator[None]:
     """
     aside = refuse_set_aside(run_dir)
     existed = run_dir.exists() or run_dir.is_symlink()
+    was_empty = existed and not replace and run_dir.is_dir() and not any(run_dir.iterdir())
     if replace and existed:
         if run_dir.is_symlink() or not run_dir.is_dir():
             what = "a symbolic link" if run_dir.is_symlink() else "not a folder"
@@ -597,7 +599,13 @@ def kept_if_start_fails(run_dir: Path, replace: bool = False) -> Iterator[None]:
         with _sigterm_raises():
             yield
     except BaseException:
-        if not existed or replace:
+        if was_empty:
+            for child in run_dir.iterdir():
+                if child.is_dir() and not child.is_symlink():
+                    shutil.rmtree(child, ignore_errors=True)
+                else:
+                    child.unlink(missing_ok=True)
+        elif not existed or replace:
             shutil.rmtree(run_dir, ignore_errors=True)
         if replace and existed:
             aside.rename(run_dir)

@@ -134,7 +134,12 @@ def test_a_run_that_fails_to_start_leaves_its_folder_as_it_was(tmp_path):
         (run / "checkpoints").mkdir(parents=True)
         raise RuntimeError("the start failed")
     assert not run.exists()
-    run.mkdir()
+    run.mkdir()  # an empty folder made beforehand: emptied again, and kept
+    with pytest.raises(RuntimeError), kept_if_start_fails(run):
+        (run / "checkpoints").mkdir()
+        (run / "config.yaml").write_text("new")
+        raise RuntimeError("the start failed")
+    assert run.is_dir() and not any(run.iterdir())
     (run / "summary.json").write_text("old")
     with pytest.raises(KeyboardInterrupt), kept_if_start_fails(run, replace=True):
         assert not run.exists()  # set aside while the new run is built
