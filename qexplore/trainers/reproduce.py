@@ -9,6 +9,7 @@ interrupted reproduction loses at most the iterations since its last resume poin
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import dataclasses
 import multiprocessing
 import os
@@ -16,7 +17,7 @@ import shutil
 import signal
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -169,7 +170,28 @@ def _start_worker() -> None:
     if hasattr(os, "setpgrp"):  # POSIX
         os.setpgrp()
     signal.signal(signal.SIGTERM, _on_sigterm_between_jobs)
+    if hasattr(signal, "pthread_sigmask"):  # held since the spawn (_sigterm_held): take it now
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
     threading.Thread(target=_stop_when_orphaned, args=(os.getppid(),), daemon=True).start()
+
+
+@contextlib.contextmanager
+def _sigterm_held() -> Iterator[None]:
+    """Hold SIGTERM in this thread, and in the workers it spawns, until the block ends.
+
+    A spawned worker inherits the signal mask, so a SIGTERM that reaches it while it still
+    imports torch, before :func:`_start_worker` installs its handler, waits for the handler
+    instead of killing the worker (which breaks the pool); this process takes its own at the
+    end of the block.
+    """
+    if not hasattr(signal, "pthread_sigmask"):  # Windows: no masks
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _stop_workers(futures: list[concurrent.futures.Future[Any]]) -> None:
@@ -288,7 +310,8 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
     with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context,
                                                 initializer=_start_worker) as pool, \
             StopOnSignal() as stop:
-        futures = [pool.submit(_train_one, job, threads, overwrite) for job in todo]
+        with _sigterm_held():  # each submit spawns a worker, up to ``workers``
+            futures = [pool.submit(_train_one, job, threads, overwrite) for job in todo]
         stopping = False
         while not all(f.done() for f in futures):
             if stop.requested and not stopping:  # Ctrl-C or SIGTERM: each run saves and stops

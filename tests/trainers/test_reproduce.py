@@ -1,6 +1,8 @@
 """``qexplore reproduce`` end to end on tiny settings: runs, figures, tables, reuse."""
 
+import concurrent.futures
 import json
+import multiprocessing
 import os
 import signal
 import subprocess
@@ -10,6 +12,7 @@ import time
 import pytest
 
 from qexplore.cli import main
+from qexplore.trainers import reproduce as reproduce_module
 from qexplore.trainers.checkpoint import resume_iteration
 from qexplore.trainers.config import dump_config, keep_map_copy, load_config
 from qexplore.trainers.report import best_checkpoint, read_summary, read_tests
@@ -255,3 +258,16 @@ def test_a_planned_run_on_a_map_is_the_folder_that_keeps_a_copy_of_that_map(tmp_
     source.write_text(map_path.read_text().replace("@cell 0.5", "@cell 0.6"))
     with pytest.raises(ValueError, match=r"another config than this one \(env.world: "):
         refuse_other_config(job, "fix")
+
+
+def test_a_worker_signalled_while_it_starts_up_keeps_the_pool_alive():
+    # A spawned worker imports torch for seconds before its initializer installs a handler;
+    # a SIGTERM then (reproduce stops every worker alike) used to kill it and break the pool.
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=context,
+                                                initializer=reproduce_module._start_worker) as pool:
+        with reproduce_module._sigterm_held():
+            future = pool.submit(os.getpid)
+        (worker,) = multiprocessing.active_children()
+        os.kill(worker.pid, signal.SIGTERM)  # while it starts up
+        assert future.result(timeout=120) == worker.pid
