@@ -161,3 +161,7 @@ policies:
     overrides: [buffer.batch_size=128]   # cut the noisy held-out loss (+12 points for
                                     # procedural_batch64, 82 % clean with eps30), and the
                                     # validation rounds still swing from round to round
+  procedural_short_vn:              # procedural_eps30_b64_vnoise with training episodes cut at 200
+    extends: procedural_eps30_b64_vnoise   # steps (truncated, so they bootstrap): a policy that
+    overrides: [env.max_episode_steps=200]   # drives stays up to 1000 steps in one network, so
+                                    # late in training few networks fill the replay memory
