@@ -20,7 +20,7 @@ import importlib.util
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -39,8 +39,7 @@ from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.worlds import resolve_world
 from qexplore.trainers.stage1 import CollectConfig, PretrainConfig
 
-if TYPE_CHECKING:  # imported where used: the expert is needed by one command only
-    from qexplore.envs.expert import Expert
+if TYPE_CHECKING:
     from qexplore.trainers.config import TrainConfig
 
 
@@ -98,15 +97,26 @@ def cmd_worlds(args: argparse.Namespace) -> int:
     return 0
 
 
-def _rollout_episode(sim: CorridorSim, policy: str, expert: Expert | None,
-                     rng: np.random.Generator) -> tuple[int, float, str]:
+def _rollout_policy(policy: str, sim: CorridorSim, rng: np.random.Generator
+                    ) -> Callable[[np.ndarray], int]:
+    """A ``qexplore rollout`` policy: the command for a pose."""
+    if policy == "expert":
+        from qexplore.envs.expert import Expert  # here: the expert is needed by rollout only
+
+        return Expert(sim).act
+    if policy == "straight":
+        straight = ACTIONS.index("straight")
+        return lambda pose: straight
+    return lambda pose: int(rng.integers(3))
+
+
+def _rollout_episode(sim: CorridorSim, act: Callable[[np.ndarray], int]
+                     ) -> tuple[int, float, str]:
     """Steps, return and end of one episode of a ``qexplore rollout`` policy."""
     result = sim.reset()
     steps, total = 0, 0.0
     while True:
-        action = (expert.act(result.pose) if expert is not None else
-                  ACTIONS.index("straight") if policy == "straight" else int(rng.integers(3)))
-        result = sim.step(action)
+        result = sim.step(act(result.pose))
         steps, total = steps + 1, total + result.reward
         if result.terminated or result.truncated:
             break
@@ -123,7 +133,6 @@ def cmd_rollout(args: argparse.Namespace) -> int:
     """
     from tqdm import tqdm
 
-    from qexplore.envs.expert import Expert
     from qexplore.trainers.compare import world_groups
 
     worlds = [w for group in world_groups(args.world).values() for w in group]
@@ -140,11 +149,10 @@ def cmd_rollout(args: argparse.Namespace) -> int:
         for index, world in enumerate(worlds):  # one simulator at a time: one PyBullet client
             sim = CorridorSim(world, config)
             sim.seed(args.seed + index)
-            expert = Expert(sim) if args.policy == "expert" else None
+            act = _rollout_policy(args.policy, sim, rng)
             try:
                 for episode in range(args.episodes):
-                    rows.append((sim.world.name, episode,
-                                 *_rollout_episode(sim, args.policy, expert, rng)))
+                    rows.append((sim.world.name, episode, *_rollout_episode(sim, act)))
                     progress.update()
             finally:
                 sim.close()

@@ -792,6 +792,20 @@ def load_run_config(run_dir: str | Path) -> TrainConfig:
     return load_config(path)[0]
 
 
+def with_run_map(config: TrainConfig, run_dir: str | Path) -> TrainConfig:
+    """``config``, its map world replaced by the run folder's copy where they hold the same bytes.
+
+    A plan names its own map file; the run trained on its copy (:func:`keep_map_copy`), so
+    comparing the two configs compares the maps' contents, not their paths.
+    """
+    if not config.env.world.endswith(".map") or not (Path(run_dir) / RUN_CONFIG).is_file():
+        return config
+    copy = load_run_config(run_dir).env.world
+    if copy == config.env.world or not same_map(config.env.world, copy):
+        return config
+    return dataclasses.replace(config, env=dataclasses.replace(config.env, world=copy))
+
+
 def moved_map_copy(run_dir: str | Path, saved: Any, world: Any) -> bool:
     """Whether ``world`` is the run folder's own copy of the map it saved as ``saved``.
 

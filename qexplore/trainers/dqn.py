@@ -67,7 +67,7 @@ from qexplore.trainers.config import (
     dump_config,
     keep_map_copy,
     load_run_config,
-    same_map,
+    with_run_map,
 )
 from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
@@ -671,12 +671,7 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool,
                          "choose another one with logger.run_dir=... or fix its "
                          "permissions.") from None
     if resume:
-        if config.env.world.endswith(".map"):  # a plan's own file: the same bytes, the copy's
-            copy = load_run_config(run_dir).env.world
-            if copy != config.env.world and same_map(config.env.world, copy):
-                config = dataclasses.replace(config, env=dataclasses.replace(config.env,
-                                                                             world=copy))
-        return start_iteration, config
+        return start_iteration, with_run_map(config, run_dir)
     config = keep_map_copy(config, run_dir, map_data)
     dump_config(config, run_dir / RUN_CONFIG)
     return start_iteration, config

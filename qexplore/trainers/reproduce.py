@@ -37,7 +37,7 @@ from qexplore.trainers.config import (
     config_values,
     load_config,
     load_run_config,
-    same_map,
+    with_run_map,
 )
 from qexplore.trainers.report import PAPER, read_summary, read_tests, write_results
 
@@ -118,10 +118,7 @@ def refuse_other_config(job: Job, fix: str) -> None:
     if not (job.run_dir / RUN_CONFIG).is_file():
         return
     config = load_run_config(job.run_dir)
-    planned = dataclasses.replace(job.config, logger=config.logger)
-    if same_map(config.env.world, planned.env.world):
-        planned = dataclasses.replace(planned, env=dataclasses.replace(
-            planned.env, world=config.env.world))
+    planned = with_run_map(dataclasses.replace(job.config, logger=config.logger), job.run_dir)
     changes = config_changes(config_values(config), config_values(planned))
     if changes:
         raise ValueError(f"{job.run_dir} exists but was trained with another config than this "
