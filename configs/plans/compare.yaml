@@ -165,3 +165,9 @@ policies:
     extends: procedural_eps30_b64_vnoise   # steps (truncated, so they bootstrap): a policy that
     overrides: [env.max_episode_steps=200]   # drives stays up to 1000 steps in one network, so
                                     # late in training few networks fill the replay memory
+  procedural_lr25:                  # procedural_eps30_b64_vnoise with half the learning rate
+    extends: procedural_eps30_b64_vnoise   # (2.5e-5, then 5e-6 after the decay at 4500): its
+    overrides: [optim.lr=2.5e-5]    # validation rounds swing by hundreds of points from round
+                                    # to round, weights that wander around a good region, and
+                                    # halving the rate (with the target network and the larger
+                                    # memory) made procedural_hard the first to generalise
