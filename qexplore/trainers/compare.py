@@ -407,12 +407,12 @@ def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str
                                 world=world, noise=noisy, start_jitter_xy=jitter[0],
                                 start_jitter_yaw=jitter[1])
     try:
+        config = load_run_config(policy.run_dir)
         if len(checkpoints) > 1:
-            config = load_run_config(policy.run_dir)
             members = [actor, *(load_actor(c, config, env) for c in checkpoints[1:])]
             actor = ensemble_qvalue_actor(members, env.action_spec)
         if policy.mirror:  # the ensemble's mean Q-values, mirrored
-            actor = mirror_actor(actor, env)
+            actor = mirror_actor(actor, env, config.model)
         driven = run_episodes(actor, env, episodes, max_steps)
     finally:
         env.close()
@@ -542,13 +542,12 @@ def refuse_unmirrorable(label: str, model: ModelSection, mirror: str) -> None:
     """Refuse ``--mirror`` for a policy whose Q-network cannot be driven mirrored.
 
     Raises:
-        ValueError: For a policy reading its last command, or two-stage on stacked frames
-            (what :func:`~qexplore.trainers.dqn.mirror_actor` refuses once loaded).
+        ValueError: For a policy that :func:`~qexplore.trainers.dqn.mirror_refusal` refuses
+            (checked on its config, before any run is trained or loaded).
     """
-    why = ("it reads its last command (model.previous_action=true), which the mirror "
-           "does not swap" if model.previous_action else
-           f"it stacks {model.frame_stack} frames of CNN features, whose past depth is not "
-           "kept" if model.kind == "two_stage" and model.frame_stack > 1 else None)
+    from qexplore.trainers.dqn import mirror_refusal
+
+    why = mirror_refusal(model)
     if why:
         raise ValueError(f"--mirror {mirror}: {label} cannot be driven mirrored ({why}); "
                          "compare it without --mirror, or leave it out with --policies.")

@@ -11,6 +11,7 @@ starts, and errors name the key, the value and what is allowed.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import re
 import types
@@ -765,15 +766,40 @@ def keep_map_copy(config: TrainConfig, run_dir: str | Path, data: bytes | None =
     if source.suffix != ".map":
         return config
     copy = Path(run_dir).resolve() / source.name
+    data = source.read_bytes() if data is None else data
     with atomic_path(copy) as partial:
-        partial.write_bytes(source.read_bytes() if data is None else data)
+        partial.write_bytes(data)
+    with atomic_path(_digest_path(copy)) as partial:
+        partial.write_text(hashlib.sha256(data).hexdigest() + "\n")
     return dataclasses.replace(config, env=dataclasses.replace(config.env, world=str(copy)))
 
 
 def own_map_copy(run_dir: str | Path, world: str) -> str:
-    """``world``, or the run folder's copy of it (:func:`keep_map_copy`) where it has one."""
+    """``world``, or the run folder's copy of it (:func:`keep_map_copy`) where it has one.
+
+    Raises:
+        ValueError: If the copy is not the map the run started with (its SHA-256, written
+            beside it, differs): it was edited or damaged in the folder.
+    """
     copy = Path(run_dir) / Path(world).name
-    return str(copy.resolve()) if world.endswith(".map") and copy.is_file() else world
+    if not (world.endswith(".map") and copy.is_file()):
+        return world
+    digest = _digest_path(copy)
+    # Folders from before the digest was written have none; their copy is taken as it is.
+    if digest.is_file() and digest.read_text().strip() != \
+            hashlib.sha256(copy.read_bytes()).hexdigest():
+        raise ValueError(
+            f"{copy} is not the map this run trained on: it changed after the run started "
+            f"(its SHA-256 differs from {digest.name}). The run trains, resumes and is "
+            "evaluated on its own map, so put the original bytes back in that file; to "
+            f"train on the changed map, start a new run on it: qexplore train --world {copy} "
+            "logger.name=<a new name>.")
+    return str(copy.resolve())
+
+
+def _digest_path(copy: Path) -> Path:
+    """Where :func:`keep_map_copy` writes the SHA-256 of a run folder's map copy."""
+    return copy.with_name(copy.name + ".sha256")
 
 
 def load_run_config(run_dir: str | Path) -> TrainConfig:

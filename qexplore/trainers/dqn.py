@@ -30,7 +30,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.checkpoint import RunCheckpointer, StopOnSignal
 from torchrl.data import TensorDictReplayBuffer
-from torchrl.envs import CatFrames, ExplorationType, TransformedEnv, set_exploration_type
+from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
 from torchrl.envs.utils import step_mdp
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
@@ -62,6 +62,7 @@ from qexplore.trainers.collectors import check_ray, make_collector, shutdown_col
 from qexplore.trainers.config import (
     RUN_CONFIG,
     EnvSection,
+    ModelSection,
     TrainConfig,
     config_values,
     dump_config,
@@ -823,22 +824,35 @@ def _weights_digest(weights: dict[str, torch.Tensor]) -> str:
     return digest.hexdigest()
 
 
-def mirror_actor(actor: QValueActor, env: TransformedEnv) -> QValueActor:
-    """``actor`` made left-right symmetric (:class:`~qexplore.models.MirrorAveragedQ`).
+def mirror_refusal(model: ModelSection) -> str | None:
+    """Why a policy of ``model`` cannot be driven left-right symmetric, or ``None``.
+
+    The mirror flips one view and swaps left and right; it has no mirror image of the
+    command taken last, nor of past frames that a two-stage policy keeps as CNN features only.
+    """
+    if model.previous_action:
+        return ("it reads its last command (model.previous_action=true), which the mirror "
+                "does not swap")
+    if model.kind == "two_stage" and model.frame_stack > 1:
+        return (f"it stacks {model.frame_stack} frames of CNN features, whose past depth is "
+                "not kept")
+    return None
+
+
+def mirror_actor(actor: QValueActor, env: TransformedEnv, model: ModelSection) -> QValueActor:
+    """``actor``, a policy of ``model``, made left-right symmetric (``MirrorAveragedQ``).
 
     A two-stage actor's env (one with a frozen CNN) must keep the depth
     (``make_env(..., keep_depth=True)``): its mirrored view goes through that CNN.
 
     Raises:
-        ValueError: For a two-stage actor on stacked frames (the features of past frames
-            cannot be mirrored without their depth).
+        ValueError: For a policy that :func:`mirror_refusal` refuses.
     """
-    cnn = next((t.cnn for t in env.transform if isinstance(t, FrozenCNNFeatures)), None)
-    stack = next((t.N for t in env.transform if isinstance(t, CatFrames)), 1)
-    if cnn is not None and stack > 1:
-        raise ValueError(f"Mirroring a two-stage policy on {stack} stacked frames is not "
-                         "supported (the past frames' depth is not kept); evaluate it without "
+    why = mirror_refusal(model)
+    if why:
+        raise ValueError(f"This policy cannot be driven mirrored ({why}); evaluate it without "
                          "mirroring.")
+    cnn = next((t.cnn for t in env.transform if isinstance(t, FrozenCNNFeatures)), None)
     return mirrored_qvalue_actor(actor, env.action_spec, cnn)
 
 
@@ -868,7 +882,7 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
     try:
         actor = load_actor(checkpoint, config, env)
         if mirror:
-            actor = mirror_actor(actor, env)
+            actor = mirror_actor(actor, env, config.model)
     except ValueError:
         env.close()
         raise

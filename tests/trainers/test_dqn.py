@@ -68,9 +68,17 @@ def test_a_run_on_a_map_file_keeps_a_copy_and_evaluates_from_anywhere(
     capsys.readouterr()
     assert main(["evaluate", str(moved), "--episodes", "1", "--max-steps", "3", "--quiet"]) == 0
     assert "loop" in capsys.readouterr().out
+    # A copy edited in the folder is no longer the run's map: refused, and left as it is.
+    copied = (moved / "loop.map").read_bytes()
+    (moved / "loop.map").write_bytes(copied.replace(b".", b"#", 1))
+    with pytest.raises(ValueError, match=r"loop\.map is not the map this run trained on.*"
+                                         r"put the original bytes back"):
+        load_run_config(moved)
+    assert main(["evaluate", str(moved), "--episodes", "1", "--max-steps", "3", "--quiet"]) == 2
+    assert "is not the map this run trained on" in capsys.readouterr().err
+    (moved / "loop.map").write_bytes(copied)
     # Its config.yaml is a preset too, also to train the run again in its own folder, whose
     # copy of the map --overwrite sets aside with it.
-    copied = (moved / "loop.map").read_bytes()
     assert main(["train", "--quiet", "--preset", str(moved / "config.yaml"), "--overwrite",
                  f"logger.run_dir={moved.parent}", "logger.name=loop"]) == 0
     assert (moved / "loop.map").read_bytes() == copied

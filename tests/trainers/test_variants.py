@@ -164,7 +164,7 @@ def test_a_mirrored_policy_averages_with_the_mirrored_depth_through_the_envs_cnn
     env = make_env(config.env, seed=0, keep_depth=True, model=config.model)
     try:
         actor = make_actor(config, env)
-        mirrored = mirror_actor(actor, env)
+        mirrored = mirror_actor(actor, env, config.model)
         td = env.reset()
         q = actor(td.clone())["action_value"]
         out = mirrored(td.clone())
@@ -179,8 +179,8 @@ def test_a_mirrored_policy_averages_with_the_mirrored_depth_through_the_envs_cnn
     stacked, _ = load_config("paper", ["model.frame_stack=2"])
     env = make_env(stacked.env, seed=0, keep_depth=True, model=stacked.model)
     try:
-        with pytest.raises(ValueError, match="2 stacked frames is not supported"):
-            mirror_actor(make_actor(stacked, env), env)
+        with pytest.raises(ValueError, match="stacks 2 frames of CNN features"):
+            mirror_actor(make_actor(stacked, env), env, stacked.model)
     finally:
         env.close()
 
@@ -441,6 +441,8 @@ def test_previous_action_is_read_by_the_q_network_its_target_and_the_replay_memo
             net(td["features"])
         with pytest.raises(ValueError, match="does not swap the previous command"):
             mirrored_qvalue_actor(actor, env.action_spec)
+        with pytest.raises(ValueError, match="cannot be driven mirrored.*previous_action"):
+            mirror_actor(actor, env, config.model)  # refused on the config, as compare does
     finally:
         env.close()
     end_to_end = DepthQNetwork(previous_action=True)
