@@ -1,7 +1,8 @@
 """Top-down pictures of worlds, poses and paths, in pure numpy (no plotting library).
 
 Used by ``render_mode="rgb_array"``, ``qexplore worlds --draw`` and trajectory plots. The
-static map is rasterised once per world; each frame only stamps the robot and its path.
+static map is rasterised once per world; each frame stamps the robot and the path's new
+segments.
 """
 
 from __future__ import annotations
@@ -44,6 +45,10 @@ class TopDownRenderer:
         self.shape = (max(1, round((ymax - ymin) * self.scale)),
                       max(1, round((xmax - xmin) * self.scale)))
         self.background = self._draw_map()
+        # The background with the start and the last drawn path, which draw() goes on from.
+        self._trail_image: np.ndarray | None = None
+        self._trail_points = np.empty((0, 2))
+        self._trail_start = True
 
     def to_pixels(self, x: np.ndarray | float, y: np.ndarray | float) -> tuple:
         """World metres to (row, col) pixel coordinates (floats)."""
@@ -100,15 +105,32 @@ class TopDownRenderer:
     def draw(self, pose: Sequence[float] | np.ndarray | None = None,
              path: np.ndarray | None = None,
              show_start: bool = True) -> np.ndarray:
-        """Draw the map with an optional path (N, 2+) and robot pose; returns (H, W, 3) uint8."""
-        image = self.background.copy()
-        if show_start:
-            self._robot(image, self.world.start, START)
-        if path is not None and len(path) > 1:
-            self._line(image, np.asarray(path)[:, :2], max(1.0, 0.025 * self.scale), PATH)
+        """Draw the map with an optional path (N, 2+) and robot pose; returns (H, W, 3) uint8.
+
+        A path that goes on from the previous call's is drawn on from where that one ended,
+        so a video's frames cost the same however long its path grows.
+        """
+        points = np.empty((0, 2)) if path is None else np.asarray(path)[:, :2]
+        image = self._trail(points, show_start).copy()
         if pose is not None:
             self._robot(image, pose, ROBOT)
         return image
+
+    def _trail(self, points: np.ndarray, show_start: bool) -> np.ndarray:
+        """The map, the start if shown, and ``points`` drawn as a path (kept for the next call)."""
+        drawn = self._trail_points
+        if (self._trail_image is None or show_start != self._trail_start
+                or not np.array_equal(points[:len(drawn)], drawn)):
+            self._trail_image = self.background.copy()
+            if show_start:
+                self._robot(self._trail_image, self.world.start, START)
+            self._trail_start = show_start
+            drawn = points[:0]
+        if len(points) > 1:  # the new segments, from the last point already drawn
+            self._line(self._trail_image, points[max(len(drawn) - 1, 0):],
+                       max(1.0, 0.025 * self.scale), PATH)
+        self._trail_points = points.copy()
+        return self._trail_image
 
 
 def write_png(path: str | Path, image: np.ndarray) -> Path:

@@ -87,3 +87,21 @@ def test_topdown_png(tmp_path):
     assert (image == (40, 110, 220)).all(-1).any()
     path = write_png(tmp_path / "w.png", image)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_topdown_frames_of_a_growing_path_equal_frames_drawn_from_scratch():
+    """draw() goes on from the previous call's path; each frame is still the whole picture."""
+    world = resolve_world("circular")
+    kept = TopDownRenderer(world, max_pixels=120)
+    angles = np.linspace(0, 2.5, 40)
+    lap = np.stack([2.5 * np.cos(angles), 2.5 * np.sin(angles), angles + np.pi / 2], axis=1)
+    other = lap[::-1] * [1, -1, 1]  # a new episode: a path that does not go on from the last
+    # A path growing, another longer one, shorter ones, the start hidden, one point.
+    draws = [(lap, n, True) for n in (1, 2, 3, 10)] + [(other, n, True) for n in (25, 40)] + [
+        (other, 10, False), (lap, 40, False), (lap, 40, True), (lap, 1, True)]
+    for path, n, show_start in draws:
+        frame = kept.draw(path[n - 1], path[:n], show_start=show_start)
+        fresh = TopDownRenderer(world, max_pixels=120).draw(path[n - 1], path[:n],
+                                                             show_start=show_start)
+        assert np.array_equal(frame, fresh)
+    assert not np.array_equal(kept.draw(lap[-1], lap), kept.draw(lap[-1], lap[:2]))
