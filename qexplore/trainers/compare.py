@@ -42,7 +42,7 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore.envs.worlds import heldout_worlds, resolve_world
 from qexplore.plots import plot_survival
-from qexplore.trainers.config import ModelSection, load_config, load_run_config
+from qexplore.trainers.config import ModelSection, load_config, load_run_config, mirror_refusal
 from qexplore.trainers.reproduce import Job, refuse_other_config, train_jobs
 
 #: Side of the floor cells counted for coverage, in metres.
@@ -542,11 +542,9 @@ def refuse_unmirrorable(label: str, model: ModelSection, mirror: str) -> None:
     """Refuse ``--mirror`` for a policy whose Q-network cannot be driven mirrored.
 
     Raises:
-        ValueError: For a policy that :func:`~qexplore.trainers.dqn.mirror_refusal` refuses
-            (checked on its config, before any run is trained or loaded).
+        ValueError: For a policy that :func:`~qexplore.trainers.config.mirror_refusal`
+            refuses (checked on its config, before any run is trained or loaded).
     """
-    from qexplore.trainers.dqn import mirror_refusal
-
     why = mirror_refusal(model)
     if why:
         raise ValueError(f"--mirror {mirror}: {label} cannot be driven mirrored ({why}); "

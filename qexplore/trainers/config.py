@@ -744,6 +744,21 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
     return _build(TrainConfig, values, ""), name
 
 
+def mirror_refusal(model: ModelSection) -> str | None:
+    """Why a policy of ``model`` cannot be driven left-right symmetric, or ``None``.
+
+    The mirror flips one view and swaps left and right; it has no mirror image of the
+    command taken last, nor of past frames that a two-stage policy keeps as CNN features only.
+    """
+    if model.previous_action:
+        return ("it reads its last command (model.previous_action=true), which the mirror "
+                "does not swap")
+    if model.kind == "two_stage" and model.frame_stack > 1:
+        return (f"it stacks {model.frame_stack} frames of CNN features, whose past depth is "
+                "not kept")
+    return None
+
+
 #: The file a run folder keeps its resolved config in.
 RUN_CONFIG = "config.yaml"
 

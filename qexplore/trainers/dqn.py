@@ -68,6 +68,7 @@ from qexplore.trainers.config import (
     dump_config,
     keep_map_copy,
     load_run_config,
+    mirror_refusal,
     with_run_map,
 )
 from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
@@ -822,21 +823,6 @@ def _weights_digest(weights: dict[str, torch.Tensor]) -> str:
         digest.update(key.encode())
         digest.update(weights[key].detach().cpu().contiguous().numpy().tobytes())
     return digest.hexdigest()
-
-
-def mirror_refusal(model: ModelSection) -> str | None:
-    """Why a policy of ``model`` cannot be driven left-right symmetric, or ``None``.
-
-    The mirror flips one view and swaps left and right; it has no mirror image of the
-    command taken last, nor of past frames that a two-stage policy keeps as CNN features only.
-    """
-    if model.previous_action:
-        return ("it reads its last command (model.previous_action=true), which the mirror "
-                "does not swap")
-    if model.kind == "two_stage" and model.frame_stack > 1:
-        return (f"it stacks {model.frame_stack} frames of CNN features, whose past depth is "
-                "not kept")
-    return None
 
 
 def mirror_actor(actor: QValueActor, env: TransformedEnv, model: ModelSection) -> QValueActor:
