@@ -199,12 +199,16 @@ def make_config(config: CorridorConfig | None, overrides: dict[str, Any]) -> Cor
         The resulting validated config.
 
     Raises:
-        ValueError: If a key is not a field of :class:`CorridorConfig`, or a value is invalid.
+        TypeError: If a key is not a field of :class:`CorridorConfig`. The message says
+            "unexpected keyword argument 'name'" for each such key, as Python does: wrappers
+            such as TorchRL's ``GymEnv``, which pass ``frameskip=`` first, read that wording
+            as "drop this keyword and retry".
+        ValueError: If a value is invalid.
     """
     fields = {f.name for f in dataclasses.fields(CorridorConfig)}
-    unknown = sorted(set(overrides) - fields)
+    unknown = [name for name in overrides if name not in fields]
     if unknown:
-        raise ValueError(
-            f"Unknown corridor setting(s) {unknown}. Valid settings: {sorted(fields)}."
-        )
+        said = ", ".join(f"unexpected keyword argument {name!r}" for name in unknown)
+        raise TypeError(f"Unknown corridor setting(s): {said}. Valid settings: "
+                        f"{sorted(fields)}; check the spelling.")
     return dataclasses.replace(config or CorridorConfig(), **overrides)

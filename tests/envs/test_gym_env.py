@@ -43,6 +43,45 @@ def test_corridor_id_takes_world_keyword(map_path):
         env.close()
 
 
+def test_unknown_keyword_is_a_type_error_in_pythons_wording_with_the_valid_names():
+    with pytest.raises(TypeError, match=r"unexpected keyword argument 'frameskip'.*'width'"):
+        gym.make("qexplore/StraightCorridor-v0", frameskip=4, **SMALL)
+    with pytest.raises(TypeError, match=r"unexpected keyword argument 'widht'"):
+        CorridorGymEnv("straight", widht=80)
+
+
+def test_a_bad_value_to_gym_make_stays_a_value_error():
+    with pytest.raises(ValueError, match="collision_depth must be > 0"):
+        gym.make("qexplore/StraightCorridor-v0", collision_depth=-1.0, **SMALL)
+
+
+@pytest.mark.parametrize("env_id", sorted(GYM_IDS))
+def test_torchrl_gym_env_builds_each_id_checks_its_specs_and_rolls_out(env_id):
+    # TorchRL's GymEnv passes frameskip= first and drops it only on Python's wording of an
+    # unknown keyword, so this fails while unknown keywords raise anything else.
+    from torchrl.envs import GymEnv, check_env_specs
+
+    env = GymEnv(env_id, **SMALL)
+    try:
+        check_env_specs(env)
+        td = env.rollout(4)
+    finally:
+        env.close()
+    assert td["next", "observation"].shape == (4, 1, SMALL["height"], SMALL["width"])
+
+
+def test_torchrl_gym_wrapper_of_a_made_env_checks_its_specs_and_rolls_out():
+    from torchrl.envs import GymWrapper, check_env_specs
+
+    env = GymWrapper(gym.make("qexplore/CircularCorridor-v0", **SMALL))
+    try:
+        check_env_specs(env)
+        td = env.rollout(4)
+    finally:
+        env.close()
+    assert td["next", "reward"].shape == (4, 1)
+
+
 def test_reset_with_seed_twice_gives_identical_observations():
     env = gym.make("qexplore/CircularCorridor-v0", start_jitter_xy=0.1, start_jitter_yaw=0.3,
                    **SMALL)

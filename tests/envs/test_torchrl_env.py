@@ -114,9 +114,14 @@ def test_out_of_range_action_is_a_clear_error(action):
         env.close()
 
 
-def test_unknown_setting_is_rejected():
-    with pytest.raises(ValueError, match="Unknown corridor setting.*widht"):
+def test_unknown_setting_is_a_type_error_naming_it_and_the_valid_ones():
+    with pytest.raises(TypeError, match="unexpected keyword argument 'widht'.*'width'"):
         CorridorEnv("straight", widht=160)
+
+
+def test_a_bad_value_of_a_known_setting_stays_a_value_error():
+    with pytest.raises(ValueError, match="width must be a positive integer, got 0"):
+        CorridorEnv("straight", width=0)
 
 
 def test_close_is_idempotent_and_use_after_close_fails():
