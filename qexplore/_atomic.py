@@ -23,7 +23,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    partial = _partial(path)
+    partial = partial_path(path)
     try:
         yield partial
         partial.replace(path)
@@ -31,7 +31,8 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         partial.unlink(missing_ok=True)
 
 
-def _partial(path: Path) -> Path:
+def partial_path(path: Path) -> Path:
+    """The temporary name :func:`atomic_path` writes ``path`` under (``a.partial.txt``)."""
     return path.with_name(f"{path.stem}.partial{path.suffix}")
 
 
@@ -52,8 +53,8 @@ def check_writable(path: str | Path) -> Path:
         if not existing.is_dir():
             raise NotADirectoryError(20, "Not a directory", str(path))
         if existing == path.parent:  # try the temporary file itself
-            _partial(path).touch()
-            _partial(path).unlink()
+            partial_path(path).touch()
+            partial_path(path).unlink()
         elif not os.access(existing, os.W_OK | os.X_OK):
             raise PermissionError(13, "Permission denied", str(existing))
     except OSError as err:

@@ -14,7 +14,6 @@ import hashlib
 import json
 import math
 import os
-import shutil
 import signal
 import sys
 import threading
@@ -75,7 +74,13 @@ from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.trainers.margin import ExpertMarginLoss, uses_expert
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
-from qexplore.trainers.run_folder import checkpoint_path, find_checkpoint
+from qexplore.trainers.run_folder import (
+    RUN_MARKER,
+    check_replaceable,
+    checkpoint_path,
+    find_checkpoint,
+    remove_run_files,
+)
 from qexplore.trainers.testers import BackgroundTests, InProcessTests, make_tester
 from qexplore.transforms import PREVIOUS_ACTION_KEY, DepthNoise, FrozenCNNFeatures
 
@@ -352,6 +357,10 @@ class TrainingInterrupted(RuntimeError):
         return type(self), (self.run_dir, self.iteration)
 
 
+#: What :data:`~qexplore.trainers.run_folder.RUN_MARKER` says to someone who opens it.
+MARKER_TEXT = ("This folder is a qexplore run folder: `qexplore train --overwrite` may replace "
+               "the files qexplore wrote in it, and no command deletes any other file.\n")
+
 #: How far a training process that yields to its test worker lowers its own priority.
 YIELD_NICENESS = 5
 
@@ -575,49 +584,43 @@ def refuse_set_aside(run_dir: Path) -> Path:
 def kept_if_start_fails(run_dir: Path, replace: bool = False) -> Iterator[None]:
     """Start a run in ``run_dir``; if the start raises or is stopped, leave the folder as it was.
 
-    A new folder that fails to start is removed, so no half-made run is left to resume; an
-    empty folder made beforehand (``mkdir``, a job scheduler) is emptied again.
-    ``replace`` (``--overwrite``): the existing folder is set aside (:func:`set_aside_path`)
-    and deleted only once the new run has started; a start that fails puts it back. SIGTERM
-    during the start raises ``KeyboardInterrupt``, as Ctrl-C does, so that it puts it back too.
+    A start that fails deletes what it wrote and nothing else: a folder it made is removed, so
+    no half-made run is left to resume, and one that was there (made beforehand by ``mkdir``
+    or a job scheduler, or a run being resumed) keeps everything it held.
+    ``replace`` (``--overwrite``): the existing folder, which must be a run folder holding
+    only a run's files (:func:`~qexplore.trainers.run_folder.check_replaceable`), is set aside
+    (:func:`set_aside_path`) and deleted only once the new run has started; a start that
+    fails puts it back. SIGTERM during the start raises ``KeyboardInterrupt``, as Ctrl-C
+    does, so that it puts it back too. A start killed outright (SIGKILL) deletes nothing.
 
     Raises:
         ValueError: If a folder set aside earlier is still there (:func:`refuse_set_aside`), or
-            ``replace`` names a symbolic link, a file, or a folder holding the working folder.
+            ``replace`` names what is not a run folder of qexplore's own, or a folder holding
+            the working folder.
     """
     aside = refuse_set_aside(run_dir)
     existed = run_dir.exists() or run_dir.is_symlink()
-    was_empty = existed and not replace and run_dir.is_dir() and not any(run_dir.iterdir())
-    if replace and existed:
-        if run_dir.is_symlink() or not run_dir.is_dir():
-            what = "a symbolic link" if run_dir.is_symlink() else "not a folder"
-            raise ValueError(f"{run_dir} is {what}; --overwrite replaces run folders only: "
-                             "delete it or name the folder itself.")
+    replaced = replace and existed
+    if replaced:
+        check_replaceable(run_dir)
         if run_dir.resolve() in (Path.cwd().resolve(), *Path.cwd().resolve().parents):
             raise ValueError(f"--overwrite cannot replace {run_dir}: the command runs inside it; "
                              "run it from another folder.")
         run_dir.rename(aside)
+    before = {p.name for p in run_dir.iterdir()} if run_dir.is_dir() else set()
     try:
         with _sigterm_raises():
             yield
     except BaseException:
-        if was_empty:
-            for child in run_dir.iterdir():
-                if child.is_dir() and not child.is_symlink():
-                    shutil.rmtree(child, ignore_errors=True)
-                else:
-                    child.unlink(missing_ok=True)
-        elif not existed or replace:
-            shutil.rmtree(run_dir, ignore_errors=True)
-        if replace and existed:
+        remove_run_files(run_dir, keep=before, remove_folder=replaced or not existed)
+        if replaced:
             aside.rename(run_dir)
         raise
-    if replace and existed:
-        try:
-            shutil.rmtree(aside)
-        except OSError as err:  # the next start refuses until it is gone: nothing is lost
-            warnings.warn(f"Could not delete the replaced run {aside} ({err}); delete it by "
-                          "hand before the next start of this run.", RuntimeWarning, stacklevel=3)
+    if replaced:
+        remove_run_files(aside)
+        if aside.exists():  # the next start refuses until it is gone: nothing is lost
+            warnings.warn(f"Could not delete the replaced run {aside}; delete it by hand "
+                          "before the next start of this run.", RuntimeWarning, stacklevel=3)
 
 
 @contextlib.contextmanager
@@ -664,10 +667,10 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool,
                          "(resume=True, qexplore train --resume), replace it (overwrite=True, "
                          "--overwrite), or train into another folder.")
     try:
-        (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
-        with atomic_path(run_dir / ".write_test") as probe:
-            probe.write_text("")
-        (run_dir / ".write_test").unlink()
+        run_dir.mkdir(parents=True, exist_ok=True)
+        with atomic_path(run_dir / RUN_MARKER) as partial:  # first, so --overwrite knows it
+            partial.write_text(MARKER_TEXT)
+        (run_dir / "checkpoints").mkdir(exist_ok=True)
     except OSError as err:
         raise ValueError(f"Cannot write the run folder {run_dir} ({err.strerror or err}); "
                          "choose another one with logger.run_dir=... or fix its "

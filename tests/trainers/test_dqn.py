@@ -11,6 +11,7 @@ from qexplore.models import make_qvalue_actor
 from qexplore.trainers.config import load_config, load_run_config
 from qexplore.trainers.dqn import kept_if_start_fails, make_loss, train
 from qexplore.trainers.envs import make_env
+from qexplore.trainers.run_folder import RUN_MARKER
 
 SHORT = ["collector.iterations=60", "buffer.size=50", "buffer.batch_size=8",
          "eval.checkpoint_interval=20", "eval.test_interval=30", "eval.test_episodes=2",
@@ -149,22 +150,24 @@ def test_a_run_that_fails_to_start_leaves_its_folder_as_it_was(tmp_path):
         raise RuntimeError("the start failed")
     assert run.is_dir() and not any(run.iterdir())
     (run / "summary.json").write_text("old")
+    (run / RUN_MARKER).write_text("")
     with pytest.raises(KeyboardInterrupt), kept_if_start_fails(run, replace=True):
         assert not run.exists()  # set aside while the new run is built
         run.mkdir()
         (run / "config.yaml").write_text("new")
         raise KeyboardInterrupt
-    assert [p.name for p in run.iterdir()] == ["summary.json"]  # put back, the new one gone
+    assert sorted(p.name for p in run.iterdir()) == [RUN_MARKER, "summary.json"]  # put back
     with kept_if_start_fails(run, replace=True):
         run.mkdir()
         (run / "config.yaml").write_text("new")
-    assert [p.name for p in run.iterdir()] == ["config.yaml"]  # started: the old one deleted
+        (run / RUN_MARKER).write_text("")
+    assert sorted(p.name for p in run.iterdir()) == [RUN_MARKER, "config.yaml"]  # old deleted
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
     handler = signal.getsignal(signal.SIGTERM)
     with pytest.raises(KeyboardInterrupt), kept_if_start_fails(run, replace=True):
         run.mkdir()
         os.kill(os.getpid(), signal.SIGTERM)  # reproduce stops its workers so
-    assert [p.name for p in run.iterdir()] == ["config.yaml"]  # put back
+    assert sorted(p.name for p in run.iterdir()) == [RUN_MARKER, "config.yaml"]  # put back
     assert signal.getsignal(signal.SIGTERM) is handler  # and the handler with it
     (tmp_path / ".run.replaced").mkdir()  # left by a start that was killed: maybe the only copy
     for replace in (True, False):
@@ -178,6 +181,7 @@ def test_a_run_that_fails_to_start_leaves_its_folder_as_it_was(tmp_path):
 def test_overwrite_refuses_what_it_cannot_set_aside_safely(tmp_path, monkeypatch):
     run = tmp_path / "run"
     run.mkdir()
+    (run / RUN_MARKER).write_text("")
     (tmp_path / "link").symlink_to(run)
     with pytest.raises(ValueError, match="link is a symbolic link; --overwrite replaces run "
                                          "folders only"):
