@@ -31,6 +31,7 @@ from qexplore.envs.worlds import (
     resolve_source,
     resolve_world,
 )
+from qexplore.trainers.run_folder import check_run_name
 
 BACKENDS = ("local", "ray")
 
@@ -486,7 +487,8 @@ class LoggerSection:
     Attributes:
         backend: ``"csv"`` (always written), plus ``"tensorboard"`` or ``"wandb"``.
         run_dir: Parent folder of run folders.
-        name: Run folder name; ``None`` for ``<world>_<preset>_seed<seed>``.
+        name: Run folder name, one path component inside ``run_dir``; ``None`` for
+            ``<world>_<preset>_seed<seed>``.
         project: W&B project.
         wandb_mode: ``"offline"`` (files in the run folder; ``wandb sync`` uploads them) or
             ``"online"``.
@@ -503,6 +505,8 @@ class LoggerSection:
                f"one of {list(LOGGERS)}")
         _check(self.wandb_mode in WANDB_MODES, "logger.wandb_mode", self.wandb_mode,
                f"one of {list(WANDB_MODES)}")
+        if self.name is not None:
+            check_run_name(self.name)
 
 
 @dataclass(frozen=True)

@@ -122,3 +122,13 @@ def test_the_test_env_is_seeded_past_every_training_env():
                                   (["collector.backend=ray", "collector.num_workers=2"], 2)):
         config = load_config("paper", ["seed=5", *backend_keys])[0]
         assert config.collector.envs_per_iteration == streams and config.test_seed == 5 + streams
+
+
+@pytest.mark.parametrize("name", ["a/../..", "..", ".", "/tmp/x", "a\\b", "runs/x"])
+def test_a_run_name_is_one_folder_name(name):
+    # logger.name=a/../.. once slipped past the "folder exists" check and wrote a run into a
+    # non-empty folder two levels up.
+    with pytest.raises(ValueError, match=r"is not a folder name: a run name is one path "
+                                         r"component"):
+        load_config("tuned", [f"logger.name={name}"])
+    assert load_config("tuned", ["logger.name=my_run"])[0].logger.name == "my_run"
