@@ -24,6 +24,7 @@ import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
 from qexplore.envs.camera import KinectCamera
+from qexplore.envs.clearance import StartClearance
 from qexplore.envs.config import CorridorConfig
 from qexplore.envs.rewards import WallAxes, clearance_shortfall, progress_fraction
 from qexplore.envs.robot import Turtlebot
@@ -35,6 +36,8 @@ _TURN = (1.0, 0.0, -1.0)
 # PyBullet silently drops every child past the 16th of a compound shape (its
 # MAX_COMPOUND_COLLISION_SHAPES), so walls are built as bodies of at most 16 boxes.
 _BOXES_PER_BODY = 16
+#: Jittered starts drawn at most this many times per reset before the jitter is refused.
+START_DRAWS = 100
 
 
 @contextlib.contextmanager
@@ -116,7 +119,8 @@ class CorridorSim:
 
     def __init__(self, world: str | Path | World | ProceduralCorridors = "straight",
                  config: CorridorConfig | None = None, *, gui: bool = False) -> None:
-        source = resolve_source(world)
+        self.config = config or CorridorConfig()
+        source = resolve_source(world, self.config)
         self.procedural = source if isinstance(source, ProceduralCorridors) else None
         self.world_seed: int | None = None  # generator seed of the current procedural world
         self.worlds_drawn = 0
@@ -125,7 +129,6 @@ class CorridorSim:
             self.world_seed = source.draw_seed(0, np.random.default_rng(0))
             source = source.world(self.world_seed)
         self.world: World = source
-        self.config = config or CorridorConfig()
         if gui and not display_available():
             # pybullet.connect(GUI) with no X server kills the interpreter without an exception.
             raise RuntimeError("The PyBullet GUI needs a display (DISPLAY is not set). Use "
@@ -155,6 +158,7 @@ class CorridorSim:
         self.world = world
         shaped = self.config.reward == "progress" or self.config.clearance_penalty > 0
         self.wall_axes = WallAxes(world) if shaped else None
+        self._clearance: StartClearance | None = None  # built by start_pose() when needed
         self.floor = self._build_world()
         self.robot = Turtlebot(c, self.config)
         # Restoring this snapshot on reset makes every episode independent of the previous
@@ -219,21 +223,45 @@ class CorridorSim:
         self.worlds_drawn = self.episodes = 0
 
     def start_pose(self) -> tuple[float, float, float]:
-        """The world's start pose with the configured seeded jitter applied."""
-        x, y, yaw = self.world.start
+        """The world's start pose with the configured seeded jitter applied.
+
+        A jittered start at which the camera would already see a wall nearer than
+        ``collision_depth``, or the base would overlap a wall
+        (:class:`~qexplore.envs.clearance.StartClearance`), is drawn again from the same
+        generator, at most :data:`START_DRAWS` (100) times in all; the first clear draw is
+        used. A start that is clear at its first draw is therefore the one drawn without
+        the check, and the generator makes the same draws in the same order.
+
+        Raises:
+            ValueError: If all 100 draws are inside the threshold: the jitter is too wide
+                for this world's start.
+        """
+        start = self.world.start
         cfg = self.config
         xy = cfg.start_jitter_xy
         # Offsets along and across a frame: the start heading's, or (no start_jitter_along)
         # the world axes', the same draws as a uniform square of half-width xy.
         along, frame = ((xy, 0.0) if cfg.start_jitter_along is None
-                        else (cfg.start_jitter_along, yaw))
-        if along > 0 or xy > 0 or cfg.start_jitter_yaw > 0:
+                        else (cfg.start_jitter_along, start[2]))
+        if not (along > 0 or xy > 0 or cfg.start_jitter_yaw > 0):
+            return float(start[0]), float(start[1]), float(start[2])
+        if self._clearance is None:
+            self._clearance = StartClearance(self.world, cfg)
+        for _ in range(START_DRAWS):
             forward, left = self.rng.uniform((-along, -xy), (along, xy))
             dx = forward * math.cos(frame) - left * math.sin(frame)
             dy = forward * math.sin(frame) + left * math.cos(frame)
             dyaw = self.rng.uniform(-cfg.start_jitter_yaw, cfg.start_jitter_yaw)
-            x, y, yaw = x + dx, y + dy, yaw + dyaw
-        return float(x), float(y), float(yaw)
+            pose = float(start[0] + dx), float(start[1] + dy), float(start[2] + dyaw)
+            problem = self._clearance.problem(pose)
+            if problem is None:
+                return pose
+        raise ValueError(
+            f"None of {START_DRAWS} jittered starts in world {self.world.name!r} keeps the robot "
+            f"clear of the walls (the last one: {problem}). The start jitter "
+            f"(start_jitter_xy={xy:g} m, start_jitter_yaw={cfg.start_jitter_yaw:g} rad, "
+            f"start_jitter_along={cfg.start_jitter_along}) is too wide for the start "
+            f"{tuple(round(v, 3) for v in start)}; lower it.")
 
     def reset(self, pose: tuple[float, float, float] | None = None) -> StepResult:
         """Start an episode at ``pose`` (default: the jittered world start).

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from qexplore.envs.clearance import WallBoxes
 from qexplore.envs.config import REWARDS
 from qexplore.envs.worlds import World
 
@@ -45,30 +46,20 @@ class WallAxes:
     """
 
     def __init__(self, world: World, scale: float = 1.0) -> None:
-        walls = world.walls
         self.scale = scale
-        self.centres = np.array([[b.x, b.y] for b in walls])
-        yaw = np.array([b.yaw for b in walls])
-        self.cos, self.sin = np.cos(yaw), np.sin(yaw)
-        self.half = np.array([[b.length / 2, b.width / 2] for b in walls])
-        along_x = np.array([b.length >= b.width for b in walls])
+        self.boxes = WallBoxes(world)
+        along_x = np.array([b.length >= b.width for b in world.walls])
+        yaw = self.boxes.yaw
         doubled = 2 * np.where(along_x, yaw, yaw + np.pi / 2)
         self.orientations = np.stack([np.cos(doubled), np.sin(doubled)], axis=1)
 
-    def _distance2(self, xy: np.ndarray) -> np.ndarray:
-        """Squared distance from ``xy`` to each wall box (0 inside a box)."""
-        d = np.asarray(xy, dtype=float)[:2] - self.centres
-        local = np.stack([d[:, 0] * self.cos + d[:, 1] * self.sin,
-                          -d[:, 0] * self.sin + d[:, 1] * self.cos], axis=1)
-        return (np.maximum(np.abs(local) - self.half, 0.0) ** 2).sum(1)
-
     def clearance(self, xy: np.ndarray) -> float:
         """Distance in metres from ``xy`` to the nearest wall face."""
-        return float(np.sqrt(self._distance2(xy).min()))
+        return float(np.sqrt(self.boxes.distance2(xy).min()))
 
     def axis(self, xy: np.ndarray) -> np.ndarray:
         """Unit vector (2,) along the corridor at ``xy`` (sign arbitrary)."""
-        distance2 = self._distance2(xy)
+        distance2 = self.boxes.distance2(xy)
         weights = np.exp(-(distance2 - distance2.min()) / self.scale ** 2)  # min: no underflow
         x, y = weights @ self.orientations
         angle = 0.5 * np.arctan2(y, x)

@@ -15,6 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from qexplore._suggest import did_you_mean
+from qexplore.envs.clearance import check_start
+from qexplore.envs.config import CorridorConfig
 from qexplore.envs.maps import GridMap, load_map, parse_map
 
 WALL_THICKNESS = 0.1
@@ -405,8 +408,8 @@ BUILTIN_WORLDS: dict[str, Callable[[], World]] = {
 }
 
 
-def resolve_source(world: str | Path | World | ProceduralCorridors
-                   ) -> World | ProceduralCorridors:
+def resolve_source(world: str | Path | World | ProceduralCorridors,
+                   config: CorridorConfig | None = None) -> World | ProceduralCorridors:
     """Like :func:`resolve_world`, and also the procedural distributions.
 
     ``"procedural"`` is a new training network every episode, ``"procedural:heldout"`` and
@@ -420,20 +423,23 @@ def resolve_source(world: str | Path | World | ProceduralCorridors
         return ProceduralCorridors()
     if prefix == "procedural" and split in SPLIT_SEED_START:
         return ProceduralCorridors(split=split)
-    return resolve_world(world)
+    return resolve_world(world, config)
 
 
-def resolve_world(world: str | Path | World) -> World:
+def resolve_world(world: str | Path | World, config: CorridorConfig | None = None) -> World:
     """Turn a world argument into a :class:`World`.
 
     Args:
         world: A :class:`World`; a built-in name (``straight``, ``circular``, ``pretrain``,
             ``junctions``);
             a path to a ``.map`` file; or ``"procedural:<seed>"``.
+        config: The robot and camera a map file's start is checked against
+            (:func:`~qexplore.envs.clearance.check_start`); ``None`` for the defaults.
 
     Raises:
-        ValueError: If the name is unknown (the message lists the valid forms) or the map
-            file is invalid.
+        ValueError: If the name is unknown (the message lists the valid forms), the map
+            file is invalid, or its start is inside the collision threshold or touches a
+            wall (the message names the file, the start and its clearance).
     """
     if isinstance(world, World):
         return world
@@ -453,9 +459,16 @@ def resolve_world(world: str | Path | World) -> World:
                              f"non-negative integer seed, got {text!r}.")
         return procedural_world(int(seed))
     if text.endswith(".map") or Path(text).is_file():
-        return grid_world(load_map(text))
+        grid = load_map(text)
+        world = grid_world(grid)
+        row, col = grid.start
+        check_start(world, config or CorridorConfig(),
+                    f"{text}: the start marker (grid row {row + 1}, column {col + 1}, "
+                    f"at x={world.start[0]:g} m, y={world.start[1]:g} m)")
+        return world
     raise ValueError(
-        f"Unknown world {text!r}. Use one of {sorted(BUILTIN_WORLDS)}, a path to a .map "
+        f"Unknown world {text!r}{did_you_mean(text, [*BUILTIN_WORLDS, 'procedural'])}. Use "
+        f"one of {sorted(BUILTIN_WORLDS)}, a path to a .map "
         "file, 'procedural:<seed>' (e.g. 'procedural:0'), or for training on many corridors "
         "'procedural' (a new network every episode; a run's test rounds drive validation "
         "networks, and the held-out ones, never seen in training, are 'heldout:N' in "
