@@ -12,6 +12,7 @@ from torchrl.envs.transforms import Transform
 
 from qexplore.envs.config import DOWNSAMPLE_MODES as MODES
 from qexplore.envs.config import INVALID_DEPTH
+from qexplore.transforms.depth_units import check_dtype
 
 
 class DepthDownsample(Transform):
@@ -27,9 +28,15 @@ class DepthDownsample(Transform):
     A cell with no valid pixel gets ``invalid_value``. Pixels equal to ``invalid_value`` (the
     camera's out-of-range value, 0.0) are never read as obstacles.
 
+    Depth must be floating point (float32 or float16; metres in qexplore, though pooling
+    works in any unit). Integer depth, such as the ``uint16`` millimetres of depth cameras,
+    is refused with a clear error: convert it first with
+    :class:`~qexplore.transforms.DepthToMetres`.
+
     Args:
         size: Output (height, width); default (120, 160), the CNN's input.
-        mode: ``"mean"``, ``"min"`` or ``"nearest"``.
+        mode: ``"min"`` (the default: the shipped CNNs were trained on min-pooled depth),
+            ``"mean"`` or ``"nearest"``.
         in_keys: Keys to transform (default ``["depth"]``).
         out_keys: Output keys (default: the same as ``in_keys``).
         invalid_value: The value that marks invalid pixels.
@@ -44,7 +51,7 @@ class DepthDownsample(Transform):
                  [ 9., 11.]]])
     """
 
-    def __init__(self, size: Sequence[int] = (120, 160), mode: str = "mean",
+    def __init__(self, size: Sequence[int] = (120, 160), mode: str = "min",
                  in_keys: Sequence | None = None, out_keys: Sequence | None = None,
                  invalid_value: float = INVALID_DEPTH) -> None:
         if mode not in MODES:
@@ -61,6 +68,7 @@ class DepthDownsample(Transform):
         if depth.ndim < 3 or depth.shape[-3] != 1:
             raise ValueError(f"DepthDownsample expects (..., 1, H, W) depth, got shape "
                              f"{tuple(depth.shape)}.")
+        check_dtype(depth.dtype, "DepthDownsample")
         if tuple(depth.shape[-2:]) == self.size:
             return depth
         lead = depth.shape[:-3]
@@ -86,6 +94,7 @@ class DepthDownsample(Transform):
         return self._call(tensordict_reset)
 
     def _resized_spec(self, spec: TensorSpec) -> TensorSpec:
+        check_dtype(spec.dtype, "DepthDownsample")  # when the env is built, not at its first step
         shape = (*spec.shape[:-2], *self.size)
         if isinstance(spec, Bounded):
             low, high = spec.space.low.min(), spec.space.high.max()

@@ -12,6 +12,9 @@ Four effects, each with its own strength, applied in this order to valid pixels:
 4. **Pixel dropout**: any valid pixel is dropped with probability ``dropout``.
 
 Dropped pixels, and noisy values that leave the sensor range, read ``invalid_value``.
+The model's constants are in metres, so depth must be floating point in metres (as the
+simulator renders it); integer depth and depth beyond 100 m (millimetres, most likely) are
+refused with a clear error: convert sensor depth with :class:`~qexplore.transforms.DepthToMetres`.
 The transform owns a seeded ``torch.Generator``: the same seed gives the same noise.
 With ``episode_probability`` below 1 each episode is noisy or clean, drawn at its reset (a
 mix of sensor conditions in one training run, as domain randomisation does).
@@ -27,6 +30,7 @@ from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
 from qexplore.envs.config import INVALID_DEPTH
+from qexplore.transforms.depth_units import check_metres
 
 KINECT_BASELINE = 0.075
 KINECT_FOCAL_PX = 580.0
@@ -40,6 +44,9 @@ def axial_sigma(z: torch.Tensor) -> torch.Tensor:
 
 class DepthNoise(Transform):
     """Add Kinect v1 noise to depth images (see the module docstring for the model).
+
+    Reads and writes floating-point depth in metres, any shape, invalid pixels at
+    ``invalid_value``.
 
     Args:
         axial_scale: Multiplier of the axial noise sigma (0 = off, 1 = Kinect v1).
@@ -116,6 +123,7 @@ class DepthNoise(Transform):
 
     @torch.no_grad()
     def _apply_transform(self, depth: torch.Tensor) -> torch.Tensor:
+        check_metres(depth, "DepthNoise")  # millimetres would all leave max_range: all invalid
         if not self.active:
             return depth
         valid = depth != self.invalid_value

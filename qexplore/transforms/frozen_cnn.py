@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -9,9 +10,11 @@ from typing import Any
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Composite, Unbounded
-from torchrl.envs.transforms import Transform
+from torchrl.envs.transforms import Compose, Transform
 
 from qexplore.models.cnn import DepthCNN, load_cnn
+from qexplore.transforms.depth_downsample import DepthDownsample
+from qexplore.transforms.depth_units import check_dtype, check_metres
 
 
 class FrozenCNNFeatures(Transform):
@@ -19,6 +22,13 @@ class FrozenCNNFeatures(Transform):
 
     The CNN stays in eval mode with ``requires_grad=False`` even under ``env.train()``; one
     batched forward pass covers any leading batch dimensions; ``.to(device)`` moves it.
+
+    Depth must be floating point in metres with invalid pixels at 0.0, as the simulator
+    renders it: the CNN reads invalid pixels as 4 m and divides by 4 m. Integer depth and
+    depth beyond 100 m (millimetres, most likely) are refused; convert sensor depth with
+    :class:`~qexplore.transforms.DepthToMetres`. A :class:`DepthDownsample` before it in the
+    same env whose ``mode`` differs from the one the weights were trained on (their
+    ``downsample_mode`` metadata; ``"min"`` for the shipped ones) gives a ``UserWarning``.
 
     Args:
         weights: A weights file from ``qexplore pretrain``, a :class:`DepthCNN`, the name
@@ -89,9 +99,26 @@ class FrozenCNNFeatures(Transform):
         self.cnn.eval()
         return self
 
+    def _warn_on_downsample_mismatch(self) -> None:
+        """Warn if a DepthDownsample feeding this transform pools unlike the CNN's data."""
+        trained = self.meta.get("downsample_mode")
+        parent = self.parent
+        if trained is None or parent is None:
+            return
+        before = parent.transform
+        for t in before if isinstance(before, Compose) else [before]:
+            if (isinstance(t, DepthDownsample) and t.mode != trained
+                    and set(map(str, t.out_keys)) & set(map(str, self.in_keys))):
+                warnings.warn(
+                    f"DepthDownsample(mode={t.mode!r}) feeds CNN weights trained on depth "
+                    f"pooled with mode={trained!r}: the features will differ from those the "
+                    f"weights were trained and evaluated on. Use "
+                    f"DepthDownsample(mode={trained!r}).", UserWarning, stacklevel=3)
+
     @torch.no_grad()
     def _apply_transform(self, depth: torch.Tensor) -> torch.Tensor:
         self._check_size(depth.shape)
+        check_metres(depth, "FrozenCNNFeatures")
         size = self.cnn.input_size
         lead = depth.shape[:-3]
         weight = self.cnn.classifier.weight
@@ -118,10 +145,12 @@ class FrozenCNNFeatures(Transform):
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         """Declare the features spec; fails early if the depth spec has the wrong size."""
+        self._warn_on_downsample_mismatch()
         for in_key, out_key in zip(self.in_keys, self.out_keys, strict=True):
             if in_key in observation_spec.keys(True):
                 spec = observation_spec[in_key]
                 self._check_size(spec.shape)
+                check_dtype(spec.dtype, "FrozenCNNFeatures")
                 observation_spec[out_key] = Unbounded(
                     shape=(*spec.shape[:-3], *self.feature_shape), dtype=torch.float32,
                     device=spec.device)

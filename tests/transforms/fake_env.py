@@ -7,14 +7,20 @@ from torchrl.envs import EnvBase
 
 
 class FakeDepthEnv(EnvBase):
-    """Depth (1, H, W) in [0, 4] with ~10% invalid (0.0) pixels, plus an untouched key."""
+    """Depth (1, H, W) in [0, 4] with ~10% invalid (0.0) pixels, plus an untouched key.
 
-    def __init__(self, height=120, width=160, seed=0):
+    With ``millimetres`` an integer dtype, the depth is millimetres of that dtype, as depth
+    cameras give it (uint16).
+    """
+
+    def __init__(self, height=120, width=160, seed=0, millimetres=None):
         super().__init__(device="cpu", batch_size=torch.Size([]))
         self.depth_shape = (1, height, width)
+        self.millimetres = millimetres
+        depth = (Bounded(0, 4000, shape=self.depth_shape, dtype=millimetres) if millimetres
+                 else Bounded(0.0, 4.0, shape=self.depth_shape, dtype=torch.float32))
         self.observation_spec = Composite(
-            depth=Bounded(0.0, 4.0, shape=self.depth_shape, dtype=torch.float32),
-            other=Unbounded(shape=(2,), dtype=torch.float32))
+            depth=depth, other=Unbounded(shape=(2,), dtype=torch.float32))
         self.action_spec = Categorical(3, shape=())
         self.reward_spec = Unbounded(shape=(1,))
         self.set_seed(seed)
@@ -22,6 +28,8 @@ class FakeDepthEnv(EnvBase):
     def _obs(self):
         depth = torch.rand(self.depth_shape, generator=self.gen) * 3.5 + 0.5
         depth[torch.rand(self.depth_shape, generator=self.gen) < 0.1] = 0.0
+        if self.millimetres:
+            depth = (depth * 1000).round().to(self.millimetres)
         return {"depth": depth, "other": torch.tensor([1.0, 2.0])}
 
     def _reset(self, tensordict=None, **kwargs):

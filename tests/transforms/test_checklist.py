@@ -9,7 +9,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import Compose, ParallelEnv, SerialEnv, TransformedEnv, check_env_specs
 
 from qexplore.models import DepthCNN
-from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures
+from qexplore.transforms import DepthDownsample, DepthNoise, DepthToMetres, FrozenCNNFeatures
 
 from .fake_env import FakeDepthEnv
 
@@ -19,7 +19,12 @@ CASES = {
                    "depth", (1, 30, 40)),
     "noise": (lambda **kw: DepthNoise(seed=0, **kw), (60, 80), "depth", (1, 60, 80)),
     "cnn": (lambda **kw: FrozenCNNFeatures(_cnn(), **kw), (120, 160), "features", (64, 15, 20)),
+    "metres": (lambda **kw: DepthToMetres(0.001, **kw), (60, 80), "depth", (1, 60, 80)),
 }
+#: Cases whose env gives integer millimetres, as depth cameras do. Not uint16 here: torch has
+#: no index_put for it, so batched envs and replay buffers cannot hold it (the uint16 tests
+#: are in test_depth_units.py).
+MILLIMETRES = {"metres": torch.int32}
 
 
 @functools.lru_cache
@@ -29,18 +34,19 @@ def _cnn():
 
 
 def make_env(case):
-    factory, size, _, _ = CASES[case]
-    return TransformedEnv(FakeDepthEnv(*size), factory())
+    return TransformedEnv(base_env(case), CASES[case][0]())
 
 
 def base_env(case):
-    return FakeDepthEnv(*CASES[case][1])
+    return FakeDepthEnv(*CASES[case][1], millimetres=MILLIMETRES.get(case))
 
 
 def _td(case, batch=()):
     size = CASES[case][1]
     depth = torch.rand(*batch, 1, *size) * 3.5 + 0.5
     depth[..., :3, :3] = 0.0
+    if case in MILLIMETRES:
+        depth = (depth * 1000).round().to(MILLIMETRES[case])
     return TensorDict({"depth": depth, "other": torch.ones(*batch, 2)}, batch_size=batch)
 
 
