@@ -44,6 +44,32 @@ class CorridorGymEnv(gym.Env):
         config: A :class:`~qexplore.envs.config.CorridorConfig`.
         **overrides: Fields of :class:`CorridorConfig`; ``max_episode_steps`` defaults to
             ``None`` here because ``gymnasium.make`` adds the time limit.
+
+    Raises:
+        TypeError: If a keyword is not a field of :class:`CorridorConfig` (Python's
+            "unexpected keyword argument" wording, which TorchRL's ``GymEnv`` relies on).
+        ValueError: If a value is invalid, or a map file's start is inside the collision
+            threshold.
+
+    Examples:
+        >>> import gymnasium as gym
+        >>> import qexplore
+        >>> env = gym.make("qexplore/CircularCorridor-v0", width=160, height=120)
+        >>> depth, info = env.reset(seed=0)
+        >>> depth.shape
+        (1, 120, 160)
+        >>> env.close()
+
+        Stable-Baselines3 and other Gymnasium libraries train on the frozen CNN's features,
+        the observation of qexplore's own trainer, through
+        :class:`~qexplore.transforms.FeatureObservation` (docs/gymnasium.md):
+
+        >>> from qexplore.transforms import FeatureObservation
+        >>> env = FeatureObservation(gym.make("qexplore/CircularCorridor-v0", width=160,
+        ...                                   height=120))
+        >>> env.observation_space.shape
+        (19200,)
+        >>> env.close()
     """
 
     # gym.make reads the class's modes: "human" is listed, so that it reaches __init__, which
