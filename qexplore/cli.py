@@ -16,8 +16,11 @@ from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import importlib.util
 import os
+import re
+import shutil
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -72,6 +75,26 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+def _hidden_alias(parser: argparse.ArgumentParser, alias: str, dest: str, **kwargs: Any) -> None:
+    """Accept ``alias``, another command's or an older spelling of ``dest``'s option, unlisted.
+
+    Its default is left out so that the listed option's default stands.
+    """
+    parser.add_argument(alias, dest=dest, help=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                        **kwargs)
+
+
+def _refuse_existing(path: Path, overwrite: bool) -> None:
+    """The overwrite rule of every command that writes a file or a dataset folder.
+
+    Raises:
+        ValueError: If ``path`` exists and ``--overwrite`` was not given.
+    """
+    if (path.exists() or path.is_symlink()) and not overwrite:
+        raise ValueError(f"{path} exists already; pass --overwrite to replace it, or choose "
+                         "another --out.")
+
+
 def cmd_worlds(args: argparse.Namespace) -> int:
     """List worlds, or draw the named ones (all built-ins by default) as PNG files."""
     if args.draw is None:
@@ -84,12 +107,13 @@ def cmd_worlds(args: argparse.Namespace) -> int:
               "new network every episode) and 'heldout:N' (compare: the first N held-out "
               "networks).")
         return 0
-    out = Path(args.out)
-    for name in args.draw or list(BUILTIN_WORLDS):
-        world = resolve_world(name)
-        image = TopDownRenderer(world, max_pixels=args.pixels).draw()
-        safe = world.name.replace(":", "_").replace("/", "_")
-        path = write_png(out / f"{safe}.png", image)
+    worlds = [resolve_world(name) for name in args.draw or list(BUILTIN_WORLDS)]
+    paths = [Path(args.out) / (w.name.replace(":", "_").replace("/", "_") + ".png")
+             for w in worlds]
+    for path in paths:  # before any is drawn
+        _refuse_existing(path, args.overwrite)
+    for world, path in zip(worlds, paths, strict=True):
+        write_png(path, TopDownRenderer(world, max_pixels=args.pixels).draw())
         xmin, ymin, xmax, ymax = world.bounds()
         print(f"{world.name}: {xmax - xmin:.1f} m x {ymax - ymin:.1f} m, start "
               f"({world.start[0]:.2f}, {world.start[1]:.2f}, {np.degrees(world.start[2]):.0f} deg)"
@@ -133,14 +157,14 @@ def cmd_rollout(args: argparse.Namespace) -> int:
     """
     from tqdm import tqdm
 
-    from qexplore.trainers.compare import world_groups
+    from qexplore.trainers.worldlist import world_groups
 
-    worlds = [w for group in world_groups(args.world).values() for w in group]
+    worlds = [w for group in world_groups(args.worlds).values() for w in group]
     width, height = args.size
-    jitter_xy, jitter_yaw = args.start_jitter
+    jitter_xy, jitter_yaw = args.jitter
     config = CorridorConfig(width=width, height=height, max_episode_steps=args.max_steps,
                             start_jitter_xy=jitter_xy, start_jitter_yaw=jitter_yaw,
-                            start_jitter_along=args.start_jitter_along)
+                            start_jitter_along=args.jitter_along)
     rng = np.random.default_rng(args.seed)
     rows = []
     start = time.perf_counter()
@@ -157,8 +181,8 @@ def cmd_rollout(args: argparse.Namespace) -> int:
             finally:
                 sim.close()
     elapsed = time.perf_counter() - start
-    along = ("on the world axes" if args.start_jitter_along is None else
-             f"{args.start_jitter_along} m along the start heading")
+    along = ("on the world axes" if args.jitter_along is None else
+             f"{args.jitter_along} m along the start heading")
     print(f"\n{args.policy} policy, seed {args.seed}, depth {width}x{height}, start jitter "
           f"{jitter_xy} m / {jitter_yaw} rad ({along}), step cap {args.max_steps}")
     print("| world | episode | steps | return | end |\n|---|---:|---:|---:|---|")
@@ -178,13 +202,25 @@ def cmd_rollout(args: argparse.Namespace) -> int:
 
 def cmd_collect(args: argparse.Namespace) -> int:
     """Record an expert-labelled depth dataset to a folder."""
-    from qexplore.trainers.collect import class_balance, collect
-
     config = CollectConfig(worlds=tuple(args.worlds), frames=args.frames, seed=args.seed,
                            random_burst_prob=args.random_burst_prob)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)  # a bad --out fails before driving
-    data = collect(config, out=args.out, progress=not args.quiet)
-    print(f"{len(data)} frames from {', '.join(config.worlds)} -> {args.out}")
+    out = Path(args.out)
+    _refuse_existing(out, args.overwrite)
+    if out.exists() and not (out / "dataset.json").is_file():
+        raise ValueError(f"{out} is not a qexplore dataset folder (no dataset.json), so "
+                         "--overwrite does not replace it; choose another --out.")
+    out.parent.mkdir(parents=True, exist_ok=True)  # a bad --out fails before driving
+    from qexplore.trainers.collect import class_balance, collect  # torch: after the checks
+
+    # The old dataset stays until the new one is complete.
+    new = out.with_name(out.name + ".replacing") if out.exists() else out
+    if new != out:
+        shutil.rmtree(new, ignore_errors=True)  # a stopped replacement's leftover
+    data = collect(config, out=new, progress=not args.quiet)
+    if new != out:
+        shutil.rmtree(out)
+        new.rename(out)
+    print(f"{len(data)} frames from {', '.join(config.worlds)} -> {out}")
     print(f"class balance (expert labels): {class_balance(data['label'])}")
     return 0
 
@@ -193,31 +229,30 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
     """Train the CNN on a dataset (collected on the fly by default) and save the weights."""
     import json
 
-    import torch
-
-    from qexplore.models.cnn import save_cnn
-    from qexplore.trainers.collect import class_balance, collect, describe, load_dataset
-    from qexplore.trainers.pretrain import accuracy, confusion_matrix, format_confusion, pretrain
-
-    torch.manual_seed(args.seed)
     out = Path(args.out)
     report_path = out.with_suffix(".json")
     if report_path == out:
         raise ValueError(f"--out {out} names the report: give the weights file (a .pt name); "
                          "the report is written beside it with the suffix .json.")
     for path in (out, report_path):
-        if path.exists() and not args.overwrite:
-            raise ValueError(f"{path} exists already; pass --overwrite to replace it.")
-    # Every argument is checked before minutes of collecting and training.
+        _refuse_existing(path, args.overwrite)
+    # Every argument is checked before torch loads and minutes of collecting and training.
     train_config = PretrainConfig(epochs=args.epochs, seed=args.seed)
     eval_configs = {world: CollectConfig(worlds=(world,), frames=args.eval_frames,
                                          random_burst_prob=0.0, seed=args.seed + 100)
                     for world in args.eval_worlds}
+    collect_config = None if args.data else CollectConfig(frames=args.frames, seed=args.seed)
     out.parent.mkdir(parents=True, exist_ok=True)
-    if args.data:
+    import torch  # after the checks, which need none of these
+
+    from qexplore.models.cnn import save_cnn
+    from qexplore.trainers.collect import class_balance, collect, describe, load_dataset
+    from qexplore.trainers.pretrain import accuracy, confusion_matrix, format_confusion, pretrain
+
+    torch.manual_seed(args.seed)
+    if collect_config is None:
         data, dataset_meta = load_dataset(args.data)
     else:
-        collect_config = CollectConfig(frames=args.frames, seed=args.seed)
         data = collect(collect_config, progress=not args.quiet)
         dataset_meta = describe(collect_config, data)
     print(f"dataset: {len(data)} frames; {class_balance(data['label'])}")
@@ -260,19 +295,38 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     config, preset = load_config(args.preset, overrides)  # validated before torch loads
+    if args.out is not None:
+        config = _with_run_folder(config, Path(args.out), overrides)
     if args.print_config:
         return _print_config(config)
-    from qexplore.trainers.dqn import train
-    from qexplore.trainers.reproduce import run_name
-
-    name = config.logger.name or f"{run_name(config.env.world)}_{preset}_seed{config.seed}"
-    run_dir = Path(config.logger.run_dir) / name
+    # The default name is reproduce.run_name's, whose module loads torch: not before this check.
+    world = Path(config.env.world).stem.replace(":", "_")
+    run_dir = Path(config.logger.run_dir) / (config.logger.name or
+                                             f"{world}_{preset}_seed{config.seed}")
     if run_dir.exists() and not args.overwrite:
         raise ValueError(f"Run folder {run_dir} exists already; pass --overwrite to replace "
-                         "it or logger.name=... for a new one.")
+                         "it or --out DIR for a new one.")
+    from qexplore.trainers.dqn import train  # torch: after every check
     # train() deletes the old folder only once the new run's start-up checks pass.
     summary = train(config, run_dir, preset, progress=not args.quiet, overwrite=args.overwrite)
     return _finish(run_dir, summary)
+
+
+def _with_run_folder(config: TrainConfig, out: Path, overrides: Sequence[str]) -> TrainConfig:
+    """``config`` writing its run to ``out`` (``train --out``): ``logger.run_dir`` and ``.name``.
+
+    Raises:
+        ValueError: If ``out`` does not end in a folder name, or an override sets either key too.
+    """
+    if out.name in ("", ".", ".."):
+        raise ValueError(f"--out {out} must end in the run folder's name, e.g. runs/my_run.")
+    given = [o for o in overrides if o.partition("=")[0].strip() in ("logger.run_dir",
+                                                                     "logger.name")]
+    if given:
+        raise ValueError(f"--out {out} names the run folder, and so do {given}: give one or the "
+                         "other.")
+    logger = dataclasses.replace(config.logger, run_dir=str(out.parent), name=out.name)
+    return dataclasses.replace(config, logger=logger)
 
 
 def _print_config(config: TrainConfig) -> int:
@@ -287,9 +341,10 @@ def _resume(args: argparse.Namespace) -> int:
     """``qexplore train --resume RUN``: continue a stopped run with its saved config."""
     from qexplore.trainers.config import load_run_config
 
-    if args.overrides or args.world or args.seed is not None or args.overwrite:
+    if args.overrides or args.world or args.seed is not None or args.overwrite \
+            or args.out is not None:
         raise ValueError("--resume continues a run with the config saved in its folder; it "
-                         "takes no overrides, --world, --seed or --overwrite.")
+                         "takes no overrides, --world, --seed, --out or --overwrite.")
     run_dir = Path(args.resume)
     if not run_dir.is_dir():
         raise ValueError(f"{str(run_dir)!r} does not exist or is not a folder; give the run "
@@ -359,13 +414,7 @@ def _add_episode_options(parser: argparse.ArgumentParser, max_steps: int,
     parser.add_argument("--max-steps", type=_positive, default=max_steps,
                         help="step cap per episode")
     parser.add_argument("--seed", type=int, default=0, help="seed of the start jitter")
-    parser.add_argument("--jitter", type=float, nargs=2, default=jitter, metavar=("XY", "YAW"),
-                        help="start jitter in metres and radians"
-                             + ("" if jitter else "; default: the run's training env's"))
-    parser.add_argument("--jitter-along", type=float, metavar="M",
-                        help="start jitter along the start heading in metres, XY then being "
-                        "the jitter across it (0: the training tests' protocol, the paper's "
-                        "start position); default: XY on both world axes")
+    _add_jitter_options(parser, jitter, "the run's training env's")
     parser.add_argument("--noise", action=argparse.BooleanOptionalAction, default=None,
                         help="DepthNoise in every episode (--no-noise: clean depth); default: "
                         "as the run trained")
@@ -375,6 +424,18 @@ def _add_episode_options(parser: argparse.ArgumentParser, max_steps: int,
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _add_jitter_options(parser: argparse.ArgumentParser, jitter: tuple[float, float] | None,
+                        unset: str = "") -> None:
+    """``--jitter XY YAW`` and ``--jitter-along M``: the start jitter of every driving command."""
+    parser.add_argument("--jitter", type=float, nargs=2, default=jitter, metavar=("XY", "YAW"),
+                        help="start jitter: up to XY metres and YAW radians"
+                             + (f" (default: {unset})" if jitter is None else ""))
+    parser.add_argument("--jitter-along", type=float, metavar="M",
+                        help="start jitter along the start heading in metres, XY then being "
+                        "the jitter across it (0: the training tests' protocol, the paper's "
+                        "start position) (default: XY on both world axes)")
+
+
 def _episode_options(args: argparse.Namespace) -> dict[str, Any]:
     """``load_run``'s keywords from :func:`_add_episode_options`' (None: as the run)."""
     xy, yaw = args.jitter or (None, None)
@@ -382,12 +443,24 @@ def _episode_options(args: argparse.Namespace) -> dict[str, Any]:
                 start_jitter_along=args.jitter_along, noise=args.noise, mirror=args.mirror)
 
 
-def cmd_evaluate(args: argparse.Namespace) -> int:
-    """Run greedy episodes of a checkpoint and print a table and a summary."""
+def _check_episode_options(args: argparse.Namespace) -> None:
+    """Refuse a wrong run path, its broken config or a bad ``--world`` before torch loads.
+
+    :func:`qexplore.trainers.dqn.load_run` makes the same checks, after torch.
+    """
+    from qexplore.trainers.config import load_run_config
     from qexplore.trainers.run_folder import find_checkpoint
 
-    find_checkpoint(args.run)  # a wrong path fails before torch loads
-    from qexplore.trainers.dqn import load_run, run_episodes
+    config = load_run_config(find_checkpoint(args.run)[1])
+    changes = {k: v for k, v in _episode_options(args).items() if v is not None}
+    changes.pop("mirror", None)
+    dataclasses.replace(config.env, **changes)  # EnvSection checks the world and jitters
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """Run greedy episodes of a checkpoint and print a table and a summary."""
+    _check_episode_options(args)
+    from qexplore.trainers.dqn import load_run, run_episodes  # torch: after the checks
 
     checkpoint, env_section, env, actor = load_run(args.run, args.seed, args.max_steps,
                                                    **_episode_options(args))
@@ -414,10 +487,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Train what a plan is missing, evaluate every policy everywhere, print the table."""
-    from qexplore.trainers.compare import compare
+    from qexplore.trainers.worldlist import world_groups
 
     command = "qexplore compare " + " ".join(sys.argv[2:] if args.argv is None else args.argv)
     check_writable(Path(args.out) / "compare.md")  # before training and driving
+    if args.worlds:  # a wrong world fails before torch loads
+        world_groups(args.worlds)
+    from qexplore.trainers.compare import compare
     table = compare(args.out, args.runs, args.plan, args.worlds, args.noise, args.episodes,
                     args.max_steps, args.workers, progress=not args.quiet, command=command,
                     checkpoint=args.checkpoint, only=args.policies, mirror=args.mirror)
@@ -428,6 +504,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     """Drive finished runs' test-round checkpoints again and print each round's scores."""
+    from qexplore.trainers.config import load_run_config
+
+    for run in args.runs:  # a wrong folder or a broken config.yaml fails before torch loads
+        load_run_config(run)
     from qexplore.trainers.dqn import depth_scores, mean_score
     from qexplore.trainers.report import best_checkpoints, read_tests
     from qexplore.trainers.validate import VALIDATION_FILE, validate
@@ -455,13 +535,15 @@ def cmd_play(args: argparse.Namespace) -> int:
     from qexplore.plots import check_video_path, write_video
     from qexplore.trainers.run_folder import find_checkpoint
 
-    check_writable(check_video_path(args.out))  # before driving
-    find_checkpoint(args.run)  # a wrong path fails before torch loads
-    from qexplore.trainers.report import ENDS, drive
+    out = Path(args.out) if args.out else find_checkpoint(args.run)[1] / "play.gif"
+    check_writable(check_video_path(out))  # before driving
+    _refuse_existing(out, args.overwrite)
+    _check_episode_options(args)
+    from qexplore.trainers.report import ENDS, drive  # torch: after the checks
 
     recorded = drive(args.run, args.max_steps, args.seed, progress=not args.quiet,
                      **_episode_options(args))
-    out = write_video(recorded.frames, args.out, fps=recorded.fps)
+    out = write_video(recorded.frames, out, fps=recorded.fps)
     print(f"{recorded.steps} steps, score {recorded.score:.0f}, ends: {ENDS[recorded.cause]}"
           f" -> {out}")
     return 0
@@ -499,22 +581,21 @@ def build_parser() -> argparse.ArgumentParser:
     worlds.add_argument("--out", default="runs/worlds", help="folder for the PNG files")
     worlds.add_argument("--pixels", type=_positive, default=640,
                         help="longer image side in pixels")
+    worlds.add_argument("--overwrite", action="store_true", help="replace existing PNG files")
     worlds.set_defaults(func=cmd_worlds)
 
     rollout = sub.add_parser("rollout", help="random-policy or expert episodes with a summary")
-    rollout.add_argument("--world", nargs="+", default=["circular"],
+    rollout.add_argument("--worlds", nargs="+", default=["circular"], metavar="WORLD",
                          help="worlds: built-in names, .map files, procedural:<seed>, "
                               "heldout:N (the first N held-out procedural networks)")
+    _hidden_alias(rollout, "--world", "worlds", nargs="+")
     rollout.add_argument("--policy", choices=("random", "expert", "straight"), default="random",
                          help="uniformly random commands, the scripted expert that reads the "
                               "exact walls (can the world be driven at all?), or the straight "
                               "command at every step")
-    rollout.add_argument("--start-jitter", type=float, nargs=2, default=(0.0, 0.0),
-                         metavar=("XY", "YAW"), help="start jitter in metres and radians "
-                         "(qexplore compare drives from 0.1 0.1)")
-    rollout.add_argument("--start-jitter-along", type=float, default=None, metavar="A",
-                         help="jitter XY across the start heading and A along it, instead of "
-                              "XY on both world axes (the paper preset's test rounds: 0)")
+    _add_jitter_options(rollout, (0.0, 0.0))
+    _hidden_alias(rollout, "--start-jitter", "jitter", type=float, nargs=2)
+    _hidden_alias(rollout, "--start-jitter-along", "jitter_along", type=float)
     rollout.add_argument("--episodes", type=_positive, default=5, help="episodes per world")
     rollout.add_argument("--seed", type=int, default=0, help="seed of the starts and commands")
     rollout.add_argument("--size", type=_size, default=(160, 120), help="depth WxH")
@@ -532,7 +613,10 @@ def build_parser() -> argparse.ArgumentParser:
     collect.add_argument("--random-burst-prob", type=float,
                          default=CollectConfig.random_burst_prob,
                          help="per-step chance of a burst of random commands")
-    collect.add_argument("--out", required=True, help="new folder for the dataset")
+    collect.add_argument("--out", default="runs/pretrain/dataset",
+                         help="folder for the dataset (pretrain --data reads it)")
+    collect.add_argument("--overwrite", action="store_true",
+                         help="replace an existing dataset folder")
     collect.add_argument("--quiet", action="store_true", help="no progress bar")
     collect.set_defaults(func=cmd_collect)
 
@@ -552,19 +636,23 @@ def build_parser() -> argparse.ArgumentParser:
                      help="frames per evaluation world")
     pre.add_argument("--out", default="runs/pretrain/depth_cnn.pt",
                      help="weights file; a .json report goes beside it")
-    pre.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    pre.add_argument("--overwrite", action="store_true",
+                     help="replace an existing weights file and report")
     pre.add_argument("--quiet", action="store_true", help="no progress bar")
     pre.set_defaults(func=cmd_pretrain)
 
     tr = sub.add_parser("train", help="train the Q-network (Algorithm 1, Table II presets)",
                         epilog="The run goes to runs/<world>_<preset>_seed<seed>/ "
-                        "(logger.run_dir=DIR, logger.name=NAME). --print-config shows every "
-                        "key with its value.")
+                        "(--out DIR, or logger.run_dir=DIR logger.name=NAME). --print-config "
+                        "shows every key with its value.")
     tr.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
                     help="dotted config overrides, e.g. optim.lr=1e-4 buffer.batch_size=64")
     tr.add_argument("--preset", default="paper", help="preset name in configs/ or a YAML path")
     tr.add_argument("--world", help="shorthand for env.world=WORLD")
     tr.add_argument("--seed", type=int, help="shorthand for seed=SEED")
+    tr.add_argument("--out", metavar="DIR", help="the run folder, shorthand for "
+                    "logger.run_dir=PARENT logger.name=NAME (default: "
+                    "runs/<world>_<preset>_seed<seed>)")
     tr.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
     tr.add_argument("--resume", metavar="RUN", help="continue a stopped run folder exactly "
                     "where its last resume point left it (its saved config is used)")
@@ -648,8 +736,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("play", help="GIF or MP4 of a run or checkpoint driving")
     pl.add_argument("run", metavar="RUN_OR_CHECKPOINT",
                     help="a run folder (its latest checkpoint) or a checkpoint file")
-    pl.add_argument("--out", default="play.gif", help="output .gif (Pillow) or .mp4 "
-                    "(imageio-ffmpeg, the video extra)")
+    pl.add_argument("--out", help="output .gif (Pillow) or .mp4 (imageio-ffmpeg, the video "
+                    "extra) (default: play.gif in the run folder)")
+    pl.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     _add_episode_options(pl, max_steps=300, jitter=None)
     pl.set_defaults(func=cmd_play)
     for command in sub.choices.values():
@@ -657,12 +746,53 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: ``section.key=value``: a config override, never a world, a seed or a run.
+_OVERRIDE = re.compile(r"[A-Za-z_][\w.]*=")
+
+
+def _overrides_first(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
+    """``argv`` with the ``KEY=VALUE`` overrides moved to just after the command's name.
+
+    An option of ``nargs="+"`` (``--worlds``, ``--seeds``) takes every token up to the next
+    option, so ``--worlds straight collector.iterations=5`` would read the override as a world,
+    and argparse stops reading positional overrides at the first option. A token that is an
+    option's own value (``--preset a=b.yaml``) stays. Commands with other positional arguments
+    (a run folder) are left alone: a token there may be a path.
+    """
+    commands = next(a.choices for a in parser._actions
+                    if isinstance(a, argparse._SubParsersAction))
+    at = next((i for i, token in enumerate(argv) if token in commands), None)
+    if at is None:
+        return argv
+    actions = commands[argv[at]]._actions
+    if any(not a.option_strings and a.dest != "overrides" for a in actions):
+        return argv
+    arity = {option: a.nargs for a in actions for option in a.option_strings}
+    front: list[str] = []
+    rest: list[str] = []
+    values = 0  # tokens still owed to the option before them
+    for i, token in enumerate(argv[at + 1:], at + 1):
+        if token == "--":
+            rest += argv[i:]
+            break
+        if values:
+            values -= 1
+            rest.append(token)
+            continue
+        nargs = arity.get(token, 0)
+        values = 1 if nargs in (None, "?") else nargs if isinstance(nargs, int) else 0
+        (front if _OVERRIDE.match(token) else rest).append(token)
+    return [*argv[:at + 1], *front, *rest]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``qexplore`` command; returns the exit status."""
     # TorchRL logs each replay storage and resume point at INFO, through the progress bars;
     # its own variable, set by the user, still wins (and reaches the worker processes).
     os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(_overrides_first(parser, list(sys.argv[1:] if argv is None
+                                                         else argv)))
     args.argv = None if argv is None else list(argv)[1:]
     try:
         return int(args.func(args))

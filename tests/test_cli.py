@@ -250,3 +250,181 @@ def test_a_missing_optional_package_is_an_error_line_not_a_traceback(tmp_path, c
     assert main(["play", str(tmp_path), "--out", str(tmp_path / "x.mp4")]) == 2
     err = capsys.readouterr().err
     assert "error: MP4 videos need imageio-ffmpeg" in err and "Traceback" not in err
+
+
+def _fake_run(folder, config="valid"):
+    """A run folder's config.yaml (``None``: none) and an empty checkpoint: never loaded."""
+    from qexplore.trainers.config import dump_config, load_config
+
+    (folder / "checkpoints").mkdir(parents=True)
+    (folder / "checkpoints" / "iter_000001.pt").write_bytes(b"")
+    if config == "valid":
+        dump_config(load_config("paper", ["env.world=straight"])[0], folder / "config.yaml")
+    elif config is not None:
+        (folder / "config.yaml").write_text(config)
+    return str(folder)
+
+
+def test_every_refusal_of_bad_input_comes_before_torch_loads(tmp_path):
+    # Issue 42, item 9: these took 5-11 s, loading torch (and PyBullet's trainers) first.
+    run, bad, bare = (_fake_run(tmp_path / "run"), _fake_run(tmp_path / "bad", "env: [a"),
+                      _fake_run(tmp_path / "bare", None))
+    for name in ("old.gif", "old.pt"):
+        (tmp_path / name).write_bytes(b"")
+    (tmp_path / "data").mkdir()
+    cases = [
+        (["train", "--world", "straight", f"logger.run_dir={tmp_path}", "logger.name=run"],
+         "run exists already; pass --overwrite to replace it or --out DIR"),
+        (["train", "--world", "straight", "--out", run], "run exists already"),
+        (["train", "--resume", bad], "The run config"),
+        (["evaluate", run, "--world", "nosuchworld"], "Unknown world 'nosuchworld'"),
+        (["evaluate", bare], "is not a qexplore run folder (no config.yaml)"),
+        (["evaluate", bad], f"The run config {bad}/config.yaml is not valid YAML (put back"),
+        (["play", run, "--world", "nosuchworld"], "Unknown world 'nosuchworld'"),
+        (["play", run, "--out", str(tmp_path / "old.gif")], "old.gif exists already; pass "
+                                                            "--overwrite to replace it"),
+        (["rollout", "--worlds", "nosuchworld"], "Unknown world 'nosuchworld'"),
+        (["rollout", "--worlds", "heldout:0"], "heldout:N with N >= 1"),
+        (["compare", "--worlds", "nosuchworld", "--out", str(tmp_path / "c")], "Unknown world"),
+        (["collect", "--worlds", "nowhere", "--out", str(tmp_path / "d")], "Unknown world"),
+        (["collect", "--out", str(tmp_path / "data")], "data exists already; pass --overwrite"),
+        (["pretrain", "--out", str(tmp_path / "old.pt")], "old.pt exists already"),
+        (["validate", bare], "no config.yaml"),
+    ]
+    code = ("import contextlib, io, sys, qexplore.cli\n"
+            f"for command, _ in {cases!r}:\n"
+            "    err = io.StringIO()\n"
+            "    with contextlib.redirect_stderr(err):\n"
+            "        try:\n"
+            "            status = qexplore.cli.main(command)\n"
+            "        except SystemExit as stop:  # an option argparse does not know\n"
+            "            status = stop.code\n"
+            "    print(status, 'torch' in sys.modules, err.getvalue().replace('\\n', ' '))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, timeout=300).stdout.splitlines()
+    wrong = [(command[:2], line[:300]) for (command, message), line in
+             zip(cases, done, strict=True) if not line.startswith("2 False ")
+             or message not in line or "Preset 'config'" in line]
+    assert wrong == []
+    assert not (tmp_path / "c").exists() and not (tmp_path / "d").exists()
+
+
+@pytest.mark.parametrize("command, hint", [
+    (["rollout", "--worlds", "circ"], "Unknown world 'circ' (did you mean 'circular'?)"),
+    (["train", "--world", "circ"], "Unknown world 'circ' (did you mean 'circular'?)"),
+    (["train", "--preset", "tunned"], "Unknown preset 'tunned' (did you mean 'tuned'?)"),
+    (["train", "collector.iteratons=5"], "(did you mean 'collector.iterations'?)"),
+    (["train", "colector.iterations=5"], "(did you mean 'collector'?)"),
+])
+def test_a_mistyped_name_gets_a_suggestion(command, hint, capsys):
+    assert main(command) == 2
+    assert hint in capsys.readouterr().err
+
+
+def test_a_name_like_none_gets_no_suggestion(capsys):
+    assert main(["rollout", "--worlds", "nowhere"]) == 2
+    assert "did you mean" not in capsys.readouterr().err
+
+
+def _parsed(argv):
+    from qexplore.cli import _overrides_first, build_parser
+
+    parser = build_parser()
+    return parser.parse_args(_overrides_first(parser, argv))
+
+
+def test_an_override_after_a_list_option_is_an_override():
+    # Issue 42, item 11: --worlds took collector.iterations=5 as a world.
+    args = _parsed(["reproduce", "--worlds", "straight", "collector.iterations=5", "--seeds",
+                    "0", "1", "optim.lr=1e-4", "--quiet", "seed=3"])
+    assert args.worlds == ["straight"] and args.seeds == [0, 1]
+    assert args.overrides == ["collector.iterations=5", "optim.lr=1e-4", "seed=3"]
+    args = _parsed(["train", "a.b=1", "--quiet", "c=2", "--preset", "x=y.yaml"])
+    assert args.overrides == ["a.b=1", "c=2"] and args.preset == "x=y.yaml"  # an option's value
+    assert _parsed(["reproduce", "--worlds", "straight", "--", "k=v"]).overrides == ["k=v"]
+    assert _parsed(["evaluate", "a=b", "--world", "straight"]).run == "a=b"  # a path there
+
+
+def test_reproduce_reads_an_override_after_worlds_as_a_config_key(tmp_path, capsys):
+    assert main(["reproduce", "--worlds", "straight", "collector.iteratons=5",
+                 "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "Unknown config key(s) ['collector.iteratons']" in err and "Unknown world" not in err
+
+
+def test_compare_takes_no_override_in_its_world_list(capsys):
+    with pytest.raises(SystemExit):
+        main(["compare", "--worlds", "straight", "collector.iterations=5"])
+    assert "unrecognized arguments: collector.iterations=5" in capsys.readouterr().err
+
+
+def test_train_out_names_the_run_folder(tmp_path, capsys):
+    import yaml
+
+    assert main(["train", "--print-config", "--out", str(tmp_path / "mine")]) == 0
+    logger = yaml.safe_load(capsys.readouterr().out)["logger"]
+    assert (logger["run_dir"], logger["name"]) == (str(tmp_path), "mine")
+    assert main(["train", "--out", str(tmp_path / "mine"), "logger.name=other"]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert main(["train", "--resume", str(tmp_path), "--out", str(tmp_path / "x")]) == 2
+    assert "--seed, --out or --overwrite" in capsys.readouterr().err
+
+
+def test_old_flag_spellings_still_parse_and_stay_out_of_help(capsys):
+    old = _parsed(["rollout", "--world", "straight", "circular", "--start-jitter", "0.1", "0.2",
+                   "--start-jitter-along", "0"])
+    new = _parsed(["rollout", "--worlds", "straight", "circular", "--jitter", "0.1", "0.2",
+                   "--jitter-along", "0"])
+    assert old == new
+    with pytest.raises(SystemExit):
+        main(["rollout", "--help"])
+    assert "--start-jitter" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command, default", [
+    (["rollout"], "(default: (0.0, 0.0))"), (["evaluate", "run"], "(default: (0.1, 0.1))"),
+    (["play", "run"], "(default: the run's training env's)"),
+    (["play", "run"], "(default: play.gif in the run folder)"),
+    (["collect"], "(default: runs/pretrain/dataset)"),
+])
+def test_help_states_the_jitter_and_output_defaults(command, default, capsys):
+    with pytest.raises(SystemExit):
+        main([command[0], "--help"])
+    assert default in " ".join(capsys.readouterr().out.split())
+
+
+def test_play_writes_into_the_run_folder_and_never_replaces_a_file_unasked(tmp_path, capsys):
+    run = _fake_run(tmp_path / "run")
+    (tmp_path / "run" / "play.gif").write_bytes(b"kept")
+    assert main(["play", run]) == 2
+    assert f"{run}/play.gif exists already; pass --overwrite" in capsys.readouterr().err
+    assert (tmp_path / "run" / "play.gif").read_bytes() == b"kept"
+    assert main(["play", run, "--overwrite"]) == 2  # goes on to the (empty) checkpoint
+    assert "exists already" not in capsys.readouterr().err
+
+
+def test_worlds_draw_replaces_pngs_only_with_overwrite(tmp_path, capsys):
+    (tmp_path / "circular.png").write_bytes(b"kept")
+    command = ["worlds", "--draw", "straight", "circular", "--out", str(tmp_path),
+               "--pixels", "60"]
+    assert main(command) == 2
+    assert "circular.png exists already; pass --overwrite" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["circular.png"]  # none drawn
+    assert main([*command, "--overwrite"]) == 0
+    assert (tmp_path / "circular.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_collect_replaces_only_a_dataset_and_only_with_overwrite(tmp_path, capsys):
+    other = tmp_path / "notes"
+    other.mkdir()
+    assert main(["collect", "--out", str(other), "--overwrite"]) == 2
+    assert "not a qexplore dataset folder" in capsys.readouterr().err and other.is_dir()
+    out = str(tmp_path / "data")
+    command = ["collect", "--worlds", "straight", "--frames", "4", "--out", out, "--quiet"]
+    assert main(command) == 0
+    first = (tmp_path / "data" / "dataset.json").read_text()
+    assert main([*command, "--seed", "5"]) == 2
+    assert "exists already; pass --overwrite" in capsys.readouterr().err
+    assert main([*command, "--seed", "5", "--overwrite"]) == 0
+    assert (tmp_path / "data" / "dataset.json").read_text() != first
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data", "notes"]

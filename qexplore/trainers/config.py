@@ -23,6 +23,7 @@ from typing import Any
 import yaml
 
 from qexplore._atomic import atomic_path
+from qexplore._suggest import did_you_mean
 from qexplore.envs.config import DOWNSAMPLE_MODES, RENDERERS, REWARDS
 from qexplore.envs.worlds import (
     HELDOUT_SEED_START,
@@ -646,8 +647,9 @@ def _build(cls: type, values: dict[str, Any], prefix: str) -> Any:
     unknown = sorted(set(values) - fields)
     if unknown:
         where = f"section '{prefix.rstrip('.')}'" if prefix else "the config"
-        raise ValueError(f"Unknown config key(s) {[prefix + k for k in unknown]} in {where}; "
-                         f"valid keys: {sorted(prefix + f for f in fields)}.")
+        close = "".join(did_you_mean(k, fields, prefix) for k in unknown)
+        raise ValueError(f"Unknown config key(s) {[prefix + k for k in unknown]} in {where}"
+                         f"{close}; valid keys: {sorted(prefix + f for f in fields)}.")
     kwargs = {}
     for name, value in values.items():
         annotation = hints[name]
@@ -689,15 +691,20 @@ def _read_preset(preset: str | Path) -> tuple[dict[str, Any], str]:
         path, name = PRESET_DIR / f"{preset}.yaml", str(preset)
     else:
         where = "" if PRESET_DIR.is_dir() else f" (no preset folder at {PRESET_DIR})"
-        raise ValueError(f"Unknown preset {str(preset)!r}; use one of {preset_names()} or a "
-                         f".yaml file path{where}.")
+        close = did_you_mean(str(preset), preset_names())
+        raise ValueError(f"Unknown preset {str(preset)!r}{close}; use one of {preset_names()} "
+                         f"or a .yaml file path{where}.")
+    # A run folder's config.yaml is not a preset: its errors name the run's file and the fix.
+    run = path.name == RUN_CONFIG
+    what, where = (f"The run config {path}", "") if run else (f"Preset {name!r}", f" ({path})")
+    fix = " (put back the config.yaml that `qexplore train` wrote in the run folder)" * run
     try:
         values = yaml.safe_load(path.read_text("utf-8")) or {}
     except (yaml.YAMLError, UnicodeDecodeError) as err:
-        raise ValueError(f"Preset {name!r} ({path}) is not valid YAML: {err}") from None
+        raise ValueError(f"{what}{where} is not valid YAML{fix}: {err}") from None
     if not isinstance(values, dict):
-        raise ValueError(f"Preset {name!r} must be a YAML mapping of sections (env:, optim:, "
-                         f"...), got a {type(values).__name__}.")
+        raise ValueError(f"{what} must be a YAML mapping of sections (env:, optim:, "
+                         f"...){fix}, got a {type(values).__name__}.")
     return values, name
 
 
