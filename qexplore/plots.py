@@ -9,12 +9,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from qexplore._atomic import atomic_path
+from qexplore._progress import progress_bar
 from qexplore.envs.core import ACTIONS
 from qexplore.envs.topdown import TopDownRenderer
 
@@ -40,6 +42,11 @@ def read_scalar(run_dir: str | Path, name: str) -> tuple[np.ndarray, np.ndarray]
         return np.zeros(0), np.zeros(0)
     data = np.loadtxt(path, delimiter=",", ndmin=2)
     return data[:, 0], data[:, 1]
+
+
+def plural(count: int, noun: str) -> str:
+    """``count`` and ``noun``, with an s unless ``count`` is 1: ``1 step``, ``2 steps``."""
+    return f"{count} {noun}{'' if count == 1 else 's'}"
 
 
 def smooth(values: np.ndarray, window: int) -> np.ndarray:
@@ -101,17 +108,20 @@ def plot_run(run_dir: str | Path, world: str) -> list[Path]:
 def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
     """Figs. 4-6 of several runs, one column per world, seeds overlaid; returns the paths.
 
-    Written as ``paper_fig4_loss.png``, ``paper_fig5_qvalues.png`` and
-    ``paper_fig6_scores.png`` in ``out``; Fig. 6 marks the paper's own score.
+    Named after the runs' preset (their ``summary.json``): ``paper_fig4_loss.png``,
+    ``paper_fig5_qvalues.png`` and ``paper_fig6_scores.png`` in ``out`` for the paper's, and
+    ``tuned_fig4_loss.png`` etc. for ``tuned`` (a YAML preset gives its file's stem). Fig. 6
+    marks the paper's own score.
 
     Args:
         runs: Run folder -> its world.
         out: Folder for the figures.
     """
-    from qexplore.trainers.report import PAPER
+    from qexplore.trainers.report import PAPER, read_summary
 
     plt = _pyplot()
     out = Path(out)
+    prefix = "_".join(dict.fromkeys(Path(read_summary(run)["preset"]).stem for run in runs))
     worlds = list(dict.fromkeys(runs.values()))
     by_world = {w: [r for r, rw in runs.items() if rw == w] for w in worlds}
 
@@ -131,7 +141,7 @@ def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
             ax.plot(steps, smooth(loss, 100), linewidth=1, label=run.name)
         ax.set(xlabel="iteration", ylabel="loss", title=world, yscale="log")
         ax.legend(fontsize=7)
-    written.append(_save(fig, out / "paper_fig4_loss.png", plt))
+    written.append(_save(fig, out / f"{prefix}_fig4_loss.png", plt))
 
     fig, axes = figure("Fig. 5: mean Q-value of the fixed test states (mean over seeds)")
     for ax, world in zip(axes, worlds, strict=True):
@@ -142,7 +152,7 @@ def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
                     marker=".", label=command)
         ax.set(xlabel="iteration", ylabel="mean Q-value", title=world)
         ax.legend(fontsize=7)
-    written.append(_save(fig, out / "paper_fig5_qvalues.png", plt))
+    written.append(_save(fig, out / f"{prefix}_fig5_qvalues.png", plt))
 
     fig, axes = figure("Fig. 6: mean score of the greedy test episodes")
     for ax, world in zip(axes, worlds, strict=True):
@@ -155,7 +165,7 @@ def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
                        label=f"paper ({stat}): {value:g}")
         ax.set(xlabel="iteration", ylabel="mean test score", title=world)
         ax.legend(fontsize=7)
-    written.append(_save(fig, out / "paper_fig6_scores.png", plt))
+    written.append(_save(fig, out / f"{prefix}_fig6_scores.png", plt))
     return written
 
 
@@ -173,21 +183,22 @@ def plot_trajectories(test: dict, env: EnvSection, path: Path) -> Path:
     world = test["episodes"][0].get("world", env.world)
     episodes = [e for e in test["episodes"] if e.get("world", env.world) == world]
     renderer = TopDownRenderer(env.episode_world(world), max_pixels=800)
-    fig, ax = plt.subplots(figsize=(6, 6 * renderer.shape[0] / renderer.shape[1] + 0.6),
-                           constrained_layout=True)
+    legend_rows = -(-len(episodes) // 2)  # two columns, below the map
+    fig, ax = plt.subplots(figsize=(6, 6 * renderer.shape[0] / renderer.shape[1] + 0.4
+                                    + 0.16 * legend_rows), constrained_layout=True)
     ax.imshow(renderer.draw(show_start=True))
     for i, episode in enumerate(episodes):
         poses = np.asarray(episode["path"])
         rows, cols = renderer.to_pixels(poses[:, 0], poses[:, 1])
         noisy = " (noisy depth)" if episode.get("noisy") else ""  # eval.noisy_too
         ax.plot(cols, rows, linewidth=1.5, linestyle="--" if noisy else "-",
-                label=f"episode {i + 1}{noisy}: {episode['steps']} steps, "
+                label=f"episode {i + 1}{noisy}: {plural(episode['steps'], 'step')}, "
                       f"score {episode['score']:.0f}")
         if episode["cause"] != 0:
             ax.plot(cols[-1], rows[-1], "rx", markersize=10, markeredgewidth=2)
     ax.set_axis_off()
     ax.set_title(f"test episodes at iteration {test['iteration']}, {world} (x: collision)")
-    ax.legend(loc="lower center", fontsize=7, bbox_to_anchor=(0.5, -0.02), ncol=2)
+    fig.legend(loc="outside lower center", fontsize=7, ncol=2)  # below the map, not on it
     return _save(fig, path, plt)
 
 
@@ -221,28 +232,33 @@ def check_video_path(path: str | Path) -> Path:
     return path
 
 
-def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
+def write_video(frames: list[np.ndarray], path: str | Path, fps: float,
+                progress: bool = False) -> Path:
     """Write (H, W, 3) uint8 frames as an animated GIF or an H.264 MP4 (atomically).
 
-    GIFs need Pillow (``plots`` extra), MP4s imageio-ffmpeg (``video`` extra).
+    GIFs need Pillow (``plots`` extra), MP4s imageio-ffmpeg (``video`` extra). ``progress``
+    shows a bar of the frames written (a 300-frame GIF takes half a minute).
 
     Raises:
         ValueError, ImportError: As :func:`check_video_path`.
     """
     path = check_video_path(path)
+    shown = progress_bar(frames, desc=f"writing {path.name}", unit="frame",
+                         disable=not progress, leave=False)
     if path.suffix.lower() == ".mp4":
-        return _write_mp4(frames, path, fps)
+        return _write_mp4(shown, frames[0].shape[:2], path, fps)
     from PIL import Image
-    images = (Image.fromarray(f) for f in frames)  # one at a time: 300 frames are ~100 MB
+    images = (Image.fromarray(f) for f in shown)  # one at a time: 300 frames are ~100 MB
     with atomic_path(path) as partial:
         next(images).save(partial, save_all=True, append_images=images,
                           duration=round(1000 / fps), loop=0)
     return path
 
 
-def _write_mp4(frames: list[np.ndarray], path: Path, fps: float) -> Path:
+def _write_mp4(frames: Iterable[np.ndarray], size: tuple[int, ...], path: Path, fps: float
+               ) -> Path:
     import imageio_ffmpeg
-    height, width = frames[0].shape[:2]
+    height, width = size
     # H.264 players want sizes in multiples of 16: pad with black rather than resample.
     pad = ((0, -height % 16), (0, -width % 16), (0, 0))
     with atomic_path(path) as partial:

@@ -34,9 +34,9 @@ from torchrl.envs.utils import step_mdp
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 from torchrl.objectives.value import TD0Estimator
-from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
+from qexplore._progress import progress_bar
 from qexplore._versioned import load_versioned, save_versioned
 from qexplore.envs.rewards import paper_score
 from qexplore.models import (
@@ -263,13 +263,16 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
         noise_seed: Reseed the env's ``DepthNoise`` with ``noise_seed + k`` before episode
             ``k``, so that its noise does not depend on how long the episodes before it
             lasted (``qexplore validate``: every checkpoint meets the same noise).
-        progress: Show a progress bar of the episodes (on stderr).
+        progress: Show a progress bar of the steps (on stderr): a 1000-step episode takes
+            ten seconds or more.
     """
     noises = [t for t in env.transform if isinstance(t, DepthNoise)]
     results = []
-    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-        for k in tqdm(range(episodes), desc="episodes", unit="episode", disable=not progress,
-                      leave=False):
+    bar = progress_bar(total=episodes * max_steps, desc="episodes", unit="step",
+                       disable=not progress, leave=False)
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad(), bar:
+        for k in range(episodes):
+            bar.set_postfix(episode=f"{k + 1}/{episodes}", refresh=False)
             if noise_seed is not None:
                 for noise in noises:  # before the reset: its noisy-or-clean draw too
                     noise.set_seed(noise_seed + k)
@@ -282,9 +285,11 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
                 poses.append(out["pose"])
                 reward_sum += float(out["reward"])
                 cause = int(out["termination_cause"])
+                bar.update()
                 if out["done"].item():
                     break
                 td = out
+            bar.update(max_steps - steps)  # the steps an earlier end leaves out
             config = env.base_env.config
             score = paper_score(steps, cause != 0, config.step_reward, config.collision_reward)
             results.append(Episode(score, steps, cause, torch.stack(poses).numpy(), world,
@@ -466,11 +471,8 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
             truncate_scalars(run_dir, start_iteration, tester.pending)
             preset = state["preset"]
     tests = state["tests"]
-    # Into a log file (nohup, SLURM) rather than a terminal, the bar is redrawn every 30 s:
-    # each redraw is a new line there, and 15000 iterations would write megabytes.
-    bar = tqdm(total=iterations, initial=start_iteration, unit="it", disable=not progress,
-               desc=f"train {config.env.world} ({preset})",
-               mininterval=0.1 if sys.stderr.isatty() else 30.0)
+    bar = progress_bar(total=iterations, initial=start_iteration, unit="it",
+                       disable=not progress, desc=f"train {config.env.world} ({preset})")
     try:
         # From here a signal stops the run at the end of an iteration: one during the start
         # (W&B's login, the test worker's start) must not kill it outright.
@@ -490,14 +492,18 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                     # Tested weights are always saved: the best test picks the video's weights.
                     _checkpoint(actor, test_states.to(device), iteration, run_dir, logger)
                 if test_now:
-                    tester.submit(iteration)
+                    tester.submit(iteration, progress)  # in-process: a bar of its steps
                 # The last iteration waits for the last round: tests.json holds every round.
-                _record(tester.finished(wait=iteration == iterations), tests, tester, logger)
+                _record(tester.finished(wait=iteration == iterations, progress=progress),
+                        tests, tester, logger)
+                # Every iteration, before its resume point: reproduce's bars count these rows.
+                eps = exploration.eps.item()
+                logger.log_scalar("epsilon", eps, step=iteration)
                 state.update(iteration=iteration, wall_time_s=time.perf_counter() - start)
                 _save_resume_point(checkpointer, iteration, iterations, stop.requested)
                 bar.update()
                 bar.set_postfix(loss="-" if math.isnan(loss_value) else f"{loss_value:.3g}",
-                                eps=f"{exploration.eps.item():.2f}",
+                                eps=f"{eps:.2f}",
                                 test=f"{mean_score(tests[-1]):.0f}" if tests else "-",
                                 refresh=False)  # drawn with the count, at tqdm's pace
                 if stop.requested and iteration < iterations:
@@ -735,20 +741,20 @@ def _record(new_tests: list[dict[str, Any]], tests: list[dict[str, Any]],
 
 
 def run_test_round(actor: QValueActor, test_envs: dict[str, TransformedEnv],
-                   config: TrainConfig, iteration: int, noise_seed: int | None = None
-                   ) -> dict[str, Any]:
+                   config: TrainConfig, iteration: int, noise_seed: int | None = None,
+                   progress: bool = False) -> dict[str, Any]:
     """The greedy test episodes of one test (Fig. 6), as stored in ``tests.json``.
 
     Each env of :func:`make_test_envs` drives ``eval.test_episodes`` episodes, the clean ones
-    first; an episode's ``noisy`` says which env drove it. ``noise_seed``: see
-    :func:`run_episodes`.
+    first; an episode's ``noisy`` says which env drove it. ``noise_seed`` and ``progress``
+    (a bar of the steps): see :func:`run_episodes`.
     """
     if config.device != "cpu":  # the test env and its CNN run on the CPU, like evaluate
         actor = copy.deepcopy(actor).cpu()
     driven = []
     for name, env in test_envs.items():
         episodes = run_episodes(actor, env, config.eval.test_episodes, config.eval.test_max_steps,
-                                noise_seed)
+                                noise_seed, progress)
         driven += [(name == NOISY_TEST_ENV, e) for e in episodes]
     return {"iteration": iteration, "episodes": [
         {"score": e.score, "steps": e.steps, "cause": e.cause, "world": e.world,

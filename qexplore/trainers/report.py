@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 import torch
 from torchrl.envs import ExplorationType, set_exploration_type
-from tqdm import tqdm
 
 from qexplore._atomic import atomic_path, read_json
+from qexplore._progress import progress_bar
 from qexplore.envs.core import TerminationCause
 from qexplore.envs.rewards import paper_score
 from qexplore.envs.topdown import TopDownRenderer
@@ -121,8 +121,8 @@ def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0, progress
         # Drawn after the reset: with a procedural world, the reset builds the episode's network.
         renderer = TopDownRenderer(env.base_env.world, max_pixels=240)
         with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-            for _ in tqdm(range(max_steps), desc="steps", unit="step", disable=not progress,
-                          leave=False):
+            for _ in progress_bar(range(max_steps), desc=f"driving {Path(run_or_checkpoint).name}",
+                                  unit="step", disable=not progress, leave=False):
                 path.append(td["pose"].numpy())
                 depth = depth_to_rgb(td["depth"][0].numpy())
                 scale = max(1, 240 // depth.shape[0])  # show small depth images enlarged
@@ -143,7 +143,8 @@ def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0, progress
     return Drive(frames, fps, len(frames), score, cause)
 
 
-def write_results(run_dir: str | Path, video_steps: int = 300) -> tuple[Path, list[Path]]:
+def write_results(run_dir: str | Path, video_steps: int = 300, progress: bool = False
+                  ) -> tuple[Path, list[Path]]:
     """Write the figures, ``results.md`` and ``best.gif`` of a finished run.
 
     Figures and video need the ``plots`` extra; without it ``results.md`` says so.
@@ -151,11 +152,12 @@ def write_results(run_dir: str | Path, video_steps: int = 300) -> tuple[Path, li
     Args:
         run_dir: The run folder.
         video_steps: Step cap of the video of the best checkpoint.
+        progress: Show bars of the video's steps driven and frames written.
 
     Returns:
         The path of ``results.md`` and those of the figures drawn.
     """
-    from qexplore.plots import write_video
+    from qexplore.plots import plural, write_video
 
     # The finished training graph's reference cycles (TorchRL modules) still hold the replay
     # memory until a collection; free it before drawing and recording.
@@ -200,11 +202,11 @@ def write_results(run_dir: str | Path, video_steps: int = 300) -> tuple[Path, li
         figures, lines = [], lines + ["", f"No figures: {err}", ""]
     try:
         # A run trained on procedural corridors is filmed in a held-out network.
-        recorded = drive(checkpoint, video_steps,
+        recorded = drive(checkpoint, video_steps, progress=progress,
                          world="procedural:heldout" if world == "procedural" else None)
-        write_video(recorded.frames, run_dir / "best.gif", fps=recorded.fps)
+        write_video(recorded.frames, run_dir / "best.gif", fps=recorded.fps, progress=progress)
         lines += [f"Video of the best checkpoint ({checkpoint.name}): `best.gif`, "
-                  f"{recorded.steps} steps, score {recorded.score:.0f}, ends: "
+                  f"{plural(recorded.steps, 'step')}, score {recorded.score:.0f}, ends: "
                   f"{ENDS[recorded.cause]}.", "", "![best](best.gif)", ""]
     except ImportError as err:
         lines += [f"No video: {err}", ""]

@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 import torch
 from torchrl.checkpoint import StopOnSignal
-from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
+from qexplore._progress import progress_bar
 from qexplore.envs.worlds import resolve_world
 from qexplore.trainers.checkpoint import discard_resume_points, resume_iteration
 from qexplore.trainers.config import (
@@ -223,21 +223,30 @@ def _train_one(job: Job, threads: int, overwrite: bool) -> dict[str, Any]:
 
 
 def _progress(run_dir: Path) -> tuple[int, dict[str, str]]:
-    """The last logged iteration, loss and test score of a running run, from its CSV logs."""
+    """The last iteration, loss and test score of a running run, from its CSV logs.
+
+    The iteration is the last row of ``epsilon.csv``, which training writes every iteration
+    (``loss.csv`` starts only once the replay memory holds a batch); once ``summary.json`` is
+    written the postfix says that the figures and the video are being made.
+    """
     def last_row(name: str) -> list[str]:
         path = run_dir / "scalars" / f"{name}.csv"
         if not path.is_file():
             return []
-        with path.open("rb") as file:  # only the tail: loss.csv grows by a row per iteration
+        with path.open("rb") as file:  # only the tail: these grow by a row per iteration
             offset = max(0, path.stat().st_size - 200)
             file.seek(offset)
-            rows = file.read().decode().split("\n")[1 if offset else 0:]  # skip a cut row
+            # Whole rows only: the first may be cut by the offset, the last by the writer.
+            rows = file.read().decode().split("\n")[1 if offset else 0:-1]
         rows = [row for row in rows if row.count(",") == 1]
         return rows[-1].split(",") if rows else []
 
-    loss, test = last_row("loss"), last_row("test_score")
-    return (int(loss[0]) if loss else 0), {"loss": f"{float(loss[1]):.3g}" if loss else "-",
-                                           "test": f"{float(test[1]):.0f}" if test else "-"}
+    iteration, loss, test = last_row("epsilon"), last_row("loss"), last_row("test_score")
+    postfix = {"loss": f"{float(loss[1]):.3g}" if loss else "-",
+               "test": f"{float(test[1]):.0f}" if test else "-"}
+    if (run_dir / "summary.json").is_file() and not (run_dir / "results.md").is_file():
+        postfix["now"] = "figures and video"
+    return (int(iteration[0]) if iteration else 0), postfix
 
 
 def reproduce(jobs: list[Job], workers: int | None = None, overwrite: bool = False,
@@ -299,9 +308,18 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
     threads = max(1, (os.cpu_count() or 1) // workers)
     start = time.perf_counter()
-    bars = {job.run_dir: tqdm(total=job.config.collector.iterations, desc=job.run_dir.name,
-                              unit="it", position=i, disable=not progress)
+    # miniters=0: each poll's update redraws the clock (in a log file every 30 s only).
+    bars = {job.run_dir: progress_bar(total=job.config.collector.iterations, unit="it",
+                                      desc=job.run_dir.name, position=i, miniters=0,
+                                      disable=not progress)
             for i, job in enumerate(todo)}
+
+    def show_progress() -> None:
+        for run_dir, bar in bars.items():
+            iteration, postfix = _progress(run_dir)
+            bar.set_postfix(postfix, refresh=False)
+            bar.update(iteration - bar.n)
+
     # spawn: PyBullet clients and torch threads must not be inherited by a fork.
     context = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context,
@@ -314,11 +332,9 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
             if stop.requested and not stopping:  # Ctrl-C or SIGTERM: each run saves and stops
                 _stop_workers(futures)
                 stopping = True
-            for run_dir, bar in bars.items():
-                iteration, postfix = _progress(run_dir)
-                bar.update(iteration - bar.n)
-                bar.set_postfix(postfix)
+            show_progress()
             time.sleep(1.0)
+        show_progress()  # the runs' last iterations, since the last poll
         for bar in bars.values():
             bar.close()
         for future in futures:

@@ -21,12 +21,14 @@ import multiprocessing
 import queue
 import signal
 import traceback
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import torch
 from torchrl.modules import QValueActor
 
+from qexplore._progress import progress_bar
 from qexplore.trainers.checkpoint import SimulatorState
 from qexplore.trainers.config import TrainConfig
 from qexplore.trainers.envs import CorridorPipeline
@@ -88,13 +90,17 @@ class InProcessTests:
     def start(self) -> None:
         """Nothing to start."""
 
-    def submit(self, iteration: int) -> None:
-        """Drive the test round of ``iteration`` now, with the actor as it is."""
+    def submit(self, iteration: int, progress: bool = False) -> None:
+        """Drive the test round of ``iteration`` now, with the actor as it is.
+
+        ``progress`` shows a bar of its steps: the training bar stands still meanwhile.
+        """
         from qexplore.trainers.dqn import run_test_round  # dqn imports this module
 
-        self._done.append(run_test_round(self.actor, self.envs, self.config, iteration))
+        self._done.append(run_test_round(self.actor, self.envs, self.config, iteration,
+                                         progress=progress))
 
-    def finished(self, wait: bool = False) -> list[dict[str, Any]]:
+    def finished(self, wait: bool = False, progress: bool = False) -> list[dict[str, Any]]:
         """The rounds driven since the last call (``tests.json`` entries); none is waited for."""
         done, self._done = self._done, []
         return done
@@ -149,8 +155,11 @@ class BackgroundTests:
         for iteration in self.pending:
             self._jobs.put(iteration)
 
-    def submit(self, iteration: int) -> None:
+    def submit(self, iteration: int, progress: bool = False) -> None:
         """Test the weights saved at ``iteration`` once the rounds before it are done.
+
+        ``progress`` is :class:`InProcessTests`'s: training goes on meanwhile, and the worker
+        draws no bar of its own.
 
         Raises:
             RuntimeError: If the worker was not started.
@@ -160,35 +169,47 @@ class BackgroundTests:
         self.pending.append(iteration)
         self._jobs.put(iteration)
 
-    def finished(self, wait: bool = False) -> list[dict[str, Any]]:
+    def finished(self, wait: bool = False, progress: bool = False) -> list[dict[str, Any]]:
         """The rounds done since the last call (``tests.json`` entries).
 
         Args:
             wait: Wait for every submitted round, instead of taking only those done.
+            progress: While waiting, show a bar of the rounds received whose clock runs (each
+                poll may redraw it): the training bar stands still until the last round is in.
 
         Raises:
             RuntimeError: If a round failed in the worker (with its traceback), or the worker
                 died.
         """
-        done = []
-        while self.pending:
-            message = self._next(wait)
-            if message is None:
-                break
-            iteration, test, env_state, rss = message
-            if iteration is None:
-                (failed, error), worker_traceback = test, env_state
-                where = f"the test round of iteration {failed}" if failed is not None else \
-                    "building the test env"
-                raise RuntimeError(f"The test process failed in {where}: {error}\n\nThe test "
-                                   f"process's traceback:\n{worker_traceback}")
-            self.pending.remove(iteration)
-            self.env_state, self.worker_rss_mb = env_state, rss
-            done.append(test)
+        done: list[dict[str, Any]] = []
+        # miniters=0: a poll's update(0) redraws the clock, at the bar's mininterval.
+        bar = progress_bar(total=len(self.pending), desc="waiting for the test rounds",
+                           unit="round", disable=not (wait and progress), leave=False,
+                           miniters=0)
+        with bar:
+            while self.pending:
+                message = self._next(wait, lambda: bar.update(0))
+                if message is None:
+                    break
+                iteration, test, env_state, rss = message
+                if iteration is None:
+                    (failed, error), worker_traceback = test, env_state
+                    where = f"the test round of iteration {failed}" if failed is not None else \
+                        "building the test env"
+                    raise RuntimeError(f"The test process failed in {where}: {error}\n\nThe "
+                                       f"test process's traceback:\n{worker_traceback}")
+                self.pending.remove(iteration)
+                self.env_state, self.worker_rss_mb = env_state, rss
+                done.append(test)
+                bar.update()
         return done
 
-    def _next(self, wait: bool) -> tuple[Any, ...] | None:
-        """The worker's next message; ``None`` if there is none yet and ``wait`` is false."""
+    def _next(self, wait: bool, tick: Callable[[], object] = lambda: None
+              ) -> tuple[Any, ...] | None:
+        """The worker's next message; ``None`` if there is none yet and ``wait`` is false.
+
+        ``tick`` is called after each poll that found nothing while waiting.
+        """
         while True:
             try:
                 return self._results.get(timeout=POLL_S) if wait else self._results.get_nowait()
@@ -196,6 +217,7 @@ class BackgroundTests:
                 if self._process.is_alive():
                     if not wait:
                         return None
+                    tick()
                     continue
             try:  # a worker that failed sent its error just before it exited
                 return self._results.get(timeout=POLL_S)

@@ -5,10 +5,12 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 
 from qexplore.trainers import dqn
 from qexplore.trainers.config import load_config
-from qexplore.trainers.testers import BackgroundTests
+from qexplore.trainers.testers import BackgroundTests, InProcessTests
+from tests.bars import record_bars
 from tests.trainers.test_resume import RESUMABLE, _crash_at_update, _same_run
 
 # Resume points at test iterations: the round submitted just before a save is still testing.
@@ -157,3 +159,47 @@ print("lowered by", os.nice(0) - before)
                           timeout=120)
     assert done.returncode == 0, done.stderr
     assert f"lowered by {dqn.YIELD_NICENESS}" in done.stdout
+
+
+def test_an_in_process_round_shows_a_bar_of_its_steps(monkeypatch):
+    """The training bar stands still during an in-process round: a bar of its steps moves."""
+    config = load_config("paper", [*BACKGROUND, "eval.background=false"])[0]
+    envs = dqn.make_test_envs(config)
+    try:
+        tester = InProcessTests(dqn.make_actor(config, envs["test"]), envs, config)
+        bars = record_bars(monkeypatch, dqn)
+        tester.submit(30, progress=True)
+        (test,) = tester.finished()
+        tester.submit(60)
+    finally:
+        for env in envs.values():
+            env.close()
+    (bar, quiet) = bars
+    cap = config.eval.test_episodes * config.eval.test_max_steps
+    # Episodes that end early count their steps left out: the bar ends full.
+    assert (bar.shown, bar.unit, bar.n, bar.total) == (True, "step", cap, cap)
+    assert len(test["episodes"]) == config.eval.test_episodes and not quiet.shown
+
+
+def test_waiting_for_background_rounds_shows_a_bar_whose_clock_runs(tmp_path, monkeypatch):
+    from types import SimpleNamespace
+
+    from qexplore.trainers import testers
+
+    tester = _tester(tmp_path)
+    env = dqn.make_test_env(tester.config)
+    actor = dqn.make_actor(tester.config, env)
+    states = torch.zeros((2, *env.observation_spec[tester.config.model.observation_key].shape))
+    env.close()
+    dqn._checkpoint(actor, states, 30, tmp_path, SimpleNamespace(log_scalar=lambda *a, **k: 0))
+    bars = record_bars(monkeypatch, testers)
+    tester.start()
+    try:
+        tester.submit(30)
+        (test,) = tester.finished(wait=True, progress=True)
+    finally:
+        tester.close()
+    (bar,) = bars.named("waiting for the test rounds")
+    assert (bar.n, bar.total, test["iteration"]) == (1, 1, 30)
+    # The worker takes seconds to start: the polls meanwhile redraw the bar's clock.
+    assert bar.fp.getvalue().count("\r") >= 3

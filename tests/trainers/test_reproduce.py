@@ -17,6 +17,7 @@ from qexplore.trainers.checkpoint import resume_iteration
 from qexplore.trainers.config import dump_config, keep_map_copy, load_config
 from qexplore.trainers.report import best_checkpoint, read_summary, read_tests
 from qexplore.trainers.reproduce import Job, plan, refuse_other_config, train_jobs
+from tests.bars import record_bars
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
         "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.test_interval=20",
@@ -271,3 +272,56 @@ def test_a_worker_signalled_while_it_starts_up_keeps_the_pool_alive():
         (worker,) = multiprocessing.active_children()
         os.kill(worker.pid, signal.SIGTERM)  # while it starts up
         assert future.result(timeout=120) == worker.pid
+
+
+# Shorter than the replay memory's first batch (32): no loss row is ever logged.
+BEFORE_LEARNING = ["collector.iterations=20", "eval.checkpoint_interval=20",
+                   "eval.test_interval=20", "eval.test_episodes=1", "eval.test_max_steps=5",
+                   "eval.qvalue_states=8"]
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """A 20-iteration reproduction of straight, its bars recorded."""
+    job = plan(tmp_path_factory.mktemp("short"), worlds=["straight"],
+               overrides=BEFORE_LEARNING)[0]
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        bars = record_bars(monkeypatch, reproduce_module)
+        train_jobs([job], progress=True)
+    return job, bars
+
+
+def test_the_bars_of_a_run_shorter_than_a_batch_count_its_iterations(short_run):
+    job, bars = short_run
+    (bar,) = bars.named("straight_seed0")
+    assert (bar.n, bar.total) == (20, 20)  # read from loss.csv, they stood at 0 throughout
+    assert not (job.run_dir / "scalars" / "loss.csv").exists()
+    rows = (job.run_dir / "scalars" / "epsilon.csv").read_text().split()
+    assert [int(row.split(",")[0]) for row in rows] == list(range(1, 21))
+
+
+def test_progress_reads_the_iteration_of_a_run_still_collecting(tmp_path):
+    (tmp_path / "scalars").mkdir()
+    (tmp_path / "scalars" / "epsilon.csv").write_text(
+        "".join(f"{i},{1 - i / 1000}\n" for i in range(1, 8)))
+    assert reproduce_module._progress(tmp_path) == (7, {"loss": "-", "test": "-"})
+    (tmp_path / "scalars" / "loss.csv").write_text("7,0.25\n")
+    (tmp_path / "scalars" / "epsilon.csv").write_text(
+        "".join(f"{i},0.5\n" for i in range(1, 400)) + "400,0.")  # a row being written
+    (tmp_path / "summary.json").write_text("{}")
+    assert reproduce_module._progress(tmp_path) == (399, {"loss": "0.25", "test": "-",
+                                                          "now": "figures and video"})
+
+
+def test_results_show_bars_of_the_video_driven_and_written(short_run, monkeypatch):
+    from qexplore import plots
+    from qexplore.trainers import report
+
+    job, _ = short_run
+    bars = record_bars(monkeypatch, report, plots)
+    report.write_results(job.run_dir, video_steps=5, progress=True)
+    (driven,) = bars.named("driving iter_000020.pt")
+    (written,) = bars.named("writing best.gif")
+    assert driven.unit == "step" and driven.n > 0 and written.n == written.total > 0
+    report.write_results(job.run_dir, video_steps=5)
+    assert not any(bar.shown for bar in bars[2:])  # none by default (reproduce's workers)
