@@ -286,6 +286,7 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
 def cmd_train(args: argparse.Namespace) -> int:
     """Train the Q-network from a preset plus overrides; one run folder per run."""
     from qexplore.trainers.config import load_config
+    from qexplore.trainers.run_folder import check_replaceable, run_name
 
     if args.resume:
         return _resume(args)
@@ -299,17 +300,17 @@ def cmd_train(args: argparse.Namespace) -> int:
         config = _with_run_folder(config, Path(args.out), overrides)
     if args.print_config:
         return _print_config(config)
-    # The default name is reproduce.run_name's, whose module loads torch: not before this check.
-    world = Path(config.env.world).stem.replace(":", "_")
-    run_dir = Path(config.logger.run_dir) / (config.logger.name or
-                                             f"{world}_{preset}_seed{config.seed}")
+    run_dir = Path(config.logger.run_dir) / (
+        config.logger.name or f"{run_name(config.env.world)}_{preset}_seed{config.seed}")
     if run_dir.exists() and not args.overwrite:
         raise ValueError(f"Run folder {run_dir} exists already; pass --overwrite to replace "
                          "it or --out DIR for a new one.")
+    if args.overwrite and (run_dir.exists() or run_dir.is_symlink()):
+        check_replaceable(run_dir)
     from qexplore.trainers.dqn import train  # torch: after every check
     # train() deletes the old folder only once the new run's start-up checks pass.
     summary = train(config, run_dir, preset, progress=not args.quiet, overwrite=args.overwrite)
-    return _finish(run_dir, summary)
+    return _finish(run_dir, summary, progress=not args.quiet)
 
 
 def _with_run_folder(config: TrainConfig, out: Path, overrides: Sequence[str]) -> TrainConfig:
@@ -341,24 +342,26 @@ def _resume(args: argparse.Namespace) -> int:
     """``qexplore train --resume RUN``: continue a stopped run with its saved config."""
     from qexplore.trainers.config import load_run_config
 
-    if args.overrides or args.world or args.seed is not None or args.overwrite \
-            or args.out is not None:
-        raise ValueError("--resume continues a run with the config saved in its folder; it "
-                         "takes no overrides, --world, --seed, --out or --overwrite.")
+    longer = [o for o in args.overrides if o.startswith("collector.iterations=")]
+    if len(longer) != len(args.overrides) or args.world or args.seed is not None \
+            or args.overwrite or args.out is not None:
+        raise ValueError("--resume continues a run with the config saved in its folder; of "
+                         "the overrides it takes only collector.iterations=N (to train the run "
+                         "longer), and no --world, --seed, --out or --overwrite.")
     run_dir = Path(args.resume)
     if not run_dir.is_dir():
         raise ValueError(f"{str(run_dir)!r} does not exist or is not a folder; give the run "
                          "folder to resume (runs/<name>).")
-    config = load_run_config(run_dir)
+    config = load_run_config(run_dir, longer)
     if args.print_config:
         return _print_config(config)
     from qexplore.trainers.dqn import train
 
     summary = train(config, run_dir, progress=not args.quiet, resume=True)
-    return _finish(run_dir, summary)
+    return _finish(run_dir, summary, progress=not args.quiet)
 
 
-def _finish(run_dir: Path, summary: dict[str, Any]) -> int:
+def _finish(run_dir: Path, summary: dict[str, Any], progress: bool = False) -> int:
     """Print a finished run's summary; write its figures, ``results.md`` and video."""
     from qexplore.trainers.report import write_results
 
@@ -371,7 +374,7 @@ def _finish(run_dir: Path, summary: dict[str, Any]) -> int:
     plots = importlib.util.find_spec("matplotlib") is not None  # write_results needs it for them
     print("writing results.md" + (", figures and best.gif (the best weights driving up to 300 "
                                   "steps)" if plots else "") + "...", flush=True)
-    results, figures = write_results(run_dir)
+    results, figures = write_results(run_dir, progress=progress)
     print("figures: " + ", ".join(f.name for f in figures) if figures else
           "no figures: pip install 'qexplore[plots]'")
     print(f"results: {results}")
@@ -655,7 +658,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "runs/<world>_<preset>_seed<seed>)")
     tr.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
     tr.add_argument("--resume", metavar="RUN", help="continue a stopped run folder exactly "
-                    "where its last resume point left it (its saved config is used)")
+                    "where its last resume point left it (its saved config is used), or train "
+                    "a finished one longer with collector.iterations=N")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.add_argument("--print-config", action="store_true",
                     help="print the resolved config (preset + overrides) as YAML and exit")

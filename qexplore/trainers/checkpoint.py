@@ -11,8 +11,10 @@ the very same numbers as one that was never stopped.
 
 Resume points are written by TorchRL's :class:`~torchrl.checkpoint.RunCheckpointer` into
 ``<run>/resume/``: each is staged under a hidden name and renamed into place, the two newest
-are kept, so a kill at any moment leaves the previous one intact. A run that finishes deletes
-them once its ``summary.json`` is written (:func:`discard_resume_points`).
+are kept, so a kill at any moment leaves the previous one intact. A run that finishes keeps
+only its end state, written once its ``summary.json`` is (``eval.keep_resume_point``), from
+which ``train --resume RUN collector.iterations=N`` trains it longer
+(:func:`discard_resume_points`).
 """
 
 from __future__ import annotations
@@ -107,20 +109,29 @@ def require_resume_point(run_dir: Path) -> int:
     return iteration
 
 
-def discard_resume_points(run_dir: Path) -> None:
-    """Delete a finished run's resume points.
+def discard_resume_points(run_dir: Path, keep_newest: bool = False) -> None:
+    """Delete a finished run's resume points, or all but its newest (its end state).
 
-    A finished run has nothing to resume, and each point holds the whole replay buffer (0.2 GB
-    for the paper preset, 1.5 GB for 20000 frame-stacked transitions).
+    Each point holds the whole replay buffer (0.2 GB for the paper preset, 1.5 GB for 20000
+    frame-stacked transitions); a finished run needs one only to be trained longer
+    (``eval.keep_resume_point``).
     """
+    directory = run_dir / RESUME_DIR
+    points = sorted(directory.glob("checkpoint-*")) if directory.is_dir() else []
+    newest = resolve_checkpoint_path(directory) if keep_newest and points else None
     try:
-        shutil.rmtree(run_dir / RESUME_DIR)
+        if newest is None:
+            shutil.rmtree(directory)
+        else:
+            for point in points:
+                if point.resolve() != Path(newest).resolve():
+                    shutil.rmtree(point)
     except FileNotFoundError:
         pass
     except OSError as err:  # the run is finished all the same: say what is left, not fail
-        warnings.warn(f"Could not delete the finished run's resume points in "
-                      f"{run_dir / RESUME_DIR} ({err}); nothing needs them, delete them by hand "
-                      "to free the space.", stacklevel=2)
+        warnings.warn(f"Could not delete the finished run's resume points in {directory} "
+                      f"({err}); nothing needs them, delete them by hand to free the space.",
+                      stacklevel=2)
 
 
 def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: Any

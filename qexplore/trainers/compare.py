@@ -40,10 +40,10 @@ import yaml
 from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
-from qexplore.envs.worlds import heldout_worlds, resolve_world
 from qexplore.plots import plot_survival
 from qexplore.trainers.config import ModelSection, load_config, load_run_config, mirror_refusal
 from qexplore.trainers.reproduce import Job, refuse_other_config, train_jobs
+from qexplore.trainers.worldlist import world_groups
 
 #: Side of the floor cells counted for coverage, in metres.
 COVERAGE_CELL = 0.5
@@ -136,33 +136,6 @@ class EpisodeResult:
     distance_m: float
     coverage_m2: float
     checkpoint: str = ""
-
-
-def world_groups(tokens: Sequence[str]) -> dict[str, list[str]]:
-    """Evaluation worlds by table column, from command-line tokens.
-
-    ``straight``, ``circular`` and other built-ins are a column each; ``heldout:N`` is the
-    first N held-out procedural networks (never drawn in training), one column; ``.map``
-    files share the column ``maps``; ``procedural:<seed>`` worlds share ``procedural``.
-
-    Raises:
-        ValueError: For an unknown world or a bad ``heldout:N``.
-    """
-    groups: dict[str, list[str]] = {}
-    for token in tokens:
-        if token.startswith("heldout:"):
-            count = token.partition(":")[2]
-            if not count.isdigit() or int(count) < 1:
-                raise ValueError(f"{token!r}: use heldout:N with N >= 1 held-out networks.")
-            groups.setdefault(f"held-out x{count}", []).extend(heldout_worlds(int(count)))
-            continue
-        resolve_world(token)  # raises a clear error for an unknown world or a bad map
-        group = ("maps" if token.endswith(".map") else
-                 "procedural" if token.startswith("procedural:") else token)
-        groups.setdefault(group, []).append(token)
-    if not groups:
-        raise ValueError("A comparison needs at least one world.")
-    return groups
 
 
 def label_of(run_dir: Path) -> tuple[str, int]:

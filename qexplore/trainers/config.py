@@ -423,6 +423,9 @@ class LossSection:
         _check(0 < self.tau <= 1, "loss.tau", self.tau, "must be in (0, 1]")
 
 
+KEPT_WEIGHTS = ("tested", "all")
+
+
 @dataclass(frozen=True)
 class EvalSection:
     """The paper's evaluation (Sec. IV.B, Figs. 5 and 6).
@@ -455,6 +458,15 @@ class EvalSection:
             ``compare --checkpoint best`` selects on, is then the mean of both, so the weights
             chosen are those that drive well with the noise the comparison also tests. Only
             for runs trained on clean depth (``env.noise=false``).
+        keep_weights: Which Q-network weight files (19.8 MB each for the paper's networks)
+            ``checkpoints/`` keeps: ``"tested"`` (the default) those of the test rounds, which
+            ``evaluate``, ``play``, ``validate`` and ``compare --checkpoint
+            best/ensemble/validated`` drive (Fig. 5's Q-values are logged at every
+            ``checkpoint_interval`` all the same); ``"all"`` every ``checkpoint_interval``
+            too.
+        keep_resume_point: A finished run keeps one resume point, its end state, so that
+            ``qexplore train --resume RUN collector.iterations=N`` trains it longer (about
+            200 MB for the paper preset: the replay buffer); ``false`` deletes it.
     """
 
     checkpoint_interval: int = 300
@@ -468,8 +480,12 @@ class EvalSection:
     start_jitter_along: float | None = 0.0
     background: bool = False
     noisy_too: bool = False
+    keep_weights: str = "tested"
+    keep_resume_point: bool = True
 
     def __post_init__(self) -> None:
+        _check(self.keep_weights in KEPT_WEIGHTS, "eval.keep_weights", self.keep_weights,
+               f"one of {list(KEPT_WEIGHTS)}")
         for name in ("checkpoint_interval", "resume_interval", "test_interval", "test_episodes",
                      "test_max_steps", "qvalue_states"):
             _check(getattr(self, name) >= 1, f"eval.{name}", getattr(self, name),
@@ -828,11 +844,16 @@ def _digest_path(copy: Path) -> Path:
     return copy.with_name(copy.name + ".sha256")
 
 
-def load_run_config(run_dir: str | Path) -> TrainConfig:
+def load_run_config(run_dir: str | Path, overrides: list[str] | tuple[str, ...] = ()
+                    ) -> TrainConfig:
     """The config a run folder was trained with, its map world read from the folder's copy.
 
     ``config.yaml`` holds absolute paths, so a moved folder's saved map path may be gone or
     name another folder's copy; the folder's own copy is the map the run trained on.
+
+    Args:
+        run_dir: The run folder.
+        overrides: Dotted ``KEY=VALUE`` changes, as :func:`load_config` takes them.
 
     Raises:
         ValueError: If the folder has no ``config.yaml``, or it is not a valid config.
@@ -841,7 +862,7 @@ def load_run_config(run_dir: str | Path) -> TrainConfig:
     if not path.is_file():
         raise ValueError(f"{run_dir} is not a qexplore run folder (no {RUN_CONFIG}): name the "
                          f"run folder itself, or put back its {RUN_CONFIG} if it was removed.")
-    return load_config(path)[0]
+    return load_config(path, overrides)[0]
 
 
 def with_run_map(config: TrainConfig, run_dir: str | Path) -> TrainConfig:

@@ -54,6 +54,7 @@ from qexplore.trainers.checkpoint import (
     refuse_edited_config,
     require_resume_point,
     restore,
+    resume_iteration,
     save,
     truncate_scalars,
 )
@@ -375,11 +376,13 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
           yield_to_tests: bool = False) -> dict[str, Any]:
     """Run Algorithm 1 and write the run folder.
 
-    The folder gets ``config.yaml``, CSV scalars (``scalars/loss.csv`` every iteration,
+    The folder gets ``config.yaml``, CSV scalars (``scalars/loss.csv`` every iteration once
+    the replay memory holds a batch, ``scalars/epsilon.csv`` every iteration,
     ``scalars/q_left.csv`` etc. at each checkpoint, ``scalars/test_score.csv`` at each test),
-    ``checkpoints/iter_XXXXXX.pt`` (Q-network weights) every ``eval.checkpoint_interval``
-    iterations and at each test, ``resume/`` (the two newest resume points, written every
-    ``eval.resume_interval`` iterations, see :mod:`qexplore.trainers.checkpoint`),
+    ``checkpoints/iter_XXXXXX.pt`` (Q-network weights) at each test (and every
+    ``eval.checkpoint_interval`` iterations with ``eval.keep_weights=all``), ``resume/`` (the
+    two newest resume points, written every ``eval.resume_interval`` iterations, and the end
+    state once finished, see :mod:`qexplore.trainers.checkpoint`),
     ``tests.json`` (every test episode) and ``summary.json``; a run on a map file also keeps a
     copy of it, which it trains and resumes on. SIGINT or SIGTERM stop the run at the end of
     the current iteration, after saving a resume point.
@@ -490,7 +493,8 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                 test_now = iteration % config.eval.test_interval == 0 or iteration == iterations
                 if test_now or iteration % config.eval.checkpoint_interval == 0:
                     # Tested weights are always saved: the best test picks the video's weights.
-                    _checkpoint(actor, test_states.to(device), iteration, run_dir, logger)
+                    _checkpoint(actor, test_states.to(device), iteration, run_dir, logger,
+                                save_weights=test_now or config.eval.keep_weights == "all")
                 if test_now:
                     tester.submit(iteration, progress)  # in-process: a bar of its steps
                 # The last iteration waits for the last round: tests.json holds every round.
@@ -508,6 +512,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                                 refresh=False)  # drawn with the count, at tqdm's pace
                 if stop.requested and iteration < iterations:
                     raise TrainingInterrupted(run_dir, iteration)
+            summary = _finish(config, run_dir, preset, tests, state["wall_time_s"], checkpointer)
     finally:
         bar.close()
         shutdown_collector(collector, config)
@@ -515,16 +520,30 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         for opened in (env, *test_envs.values()):
             if opened is not None:
                 opened.close(raise_if_closed=False)  # the collector may have closed it
+    # Only now: until summary.json and the end state, a crash leaves an older point to resume.
+    discard_resume_points(run_dir, keep_newest=config.eval.keep_resume_point)
+    return summary
+
+
+def _finish(config: TrainConfig, run_dir: Path, preset: str, tests: list[dict[str, Any]],
+            wall_time_s: float, checkpointer: RunCheckpointer) -> dict[str, Any]:
+    """Write a finished run's ``tests.json``, ``summary.json`` and end state; return the summary.
+
+    The end state (``eval.keep_resume_point``) comes last: a run stopped before it resumes
+    from its previous point and writes the same files again.
+    """
     with atomic_path(run_dir / "tests.json") as partial:
         partial.write_text(json.dumps(tests))
     summary = {"preset": preset, "world": config.env.world, "seed": config.seed,
-               "iterations": iterations, "final_test_score": mean_score(tests[-1]),
+               "iterations": config.collector.iterations,
+               "final_test_score": mean_score(tests[-1]),
                "best_test_score": max(map(mean_score, tests)),
-               "wall_time_s": round(state["wall_time_s"], 1),
+               "wall_time_s": round(wall_time_s, 1),
                **{f"final_test_score_{d}": s for d, s in depth_scores(tests[-1]).items()}}
     with atomic_path(run_dir / "summary.json") as partial:
         partial.write_text(json.dumps(summary, indent=2) + "\n")
-    discard_resume_points(run_dir)  # only now: until summary.json, a crash leaves one to resume
+    if config.eval.keep_resume_point:
+        save(checkpointer, config.collector.iterations, force=True)
     return summary
 
 
@@ -661,12 +680,16 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool,
                          "live in Ray actors and cannot be restored exactly; runs with "
                          "collector.backend=local resume exactly. Start it again with "
                          "--overwrite.")
-    # A finished run has a summary.json (and, from older versions, a resume point at its end).
-    finished = resume and (run_dir / "summary.json").is_file()
-    start_iteration = require_resume_point(run_dir) if resume and not finished else 0
-    if finished or start_iteration >= config.collector.iterations:
-        raise ValueError(f"{run_dir} has finished its {config.collector.iterations} iterations "
-                         "already; there is nothing to resume.")
+    if resume and (run_dir / "summary.json").is_file() and not resume_iteration(run_dir):
+        raise ValueError(f"{run_dir} has finished and kept no resume point "
+                         "(eval.keep_resume_point=false), so it cannot be trained longer; "
+                         "train a new run with more collector.iterations instead.")
+    start_iteration = require_resume_point(run_dir) if resume else 0
+    if resume and start_iteration >= config.collector.iterations:
+        raise ValueError(f"{run_dir} has trained {start_iteration} iterations already, as many "
+                         f"as collector.iterations={config.collector.iterations} asks; to train "
+                         "it longer, give more: qexplore train --resume "
+                         f"{run_dir} collector.iterations={2 * start_iteration}")
     if not resume and run_dir.is_dir() and any(run_dir.iterdir()):
         # Its checkpoints and logs would mix with the new run's, and evaluate would find them.
         raise ValueError(f"{run_dir} exists already and is not empty; resume it "
@@ -682,7 +705,10 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool,
                          "choose another one with logger.run_dir=... or fix its "
                          "permissions.") from None
     if resume:
-        return start_iteration, with_run_map(config, run_dir)
+        config = with_run_map(config, run_dir)
+        if config.collector.iterations != load_run_config(run_dir).collector.iterations:
+            dump_config(config, run_dir / RUN_CONFIG)  # trained longer: a later resume goes on
+        return start_iteration, config
     config = keep_map_copy(config, run_dir, map_data)
     dump_config(config, run_dir / RUN_CONFIG)
     return start_iteration, config
@@ -692,8 +718,8 @@ def _save_resume_point(checkpointer: RunCheckpointer, iteration: int, iterations
                        stop_requested: bool) -> None:
     """Write a resume point when one is due or a stop was asked for.
 
-    None at the last iteration: a finished run has nothing to resume
-    (:func:`~qexplore.trainers.checkpoint.discard_resume_points`).
+    None at the last iteration: the end state is written after the run's outcome
+    (:func:`_finish`).
     """
     if iteration < iterations:
         save(checkpointer, iteration, force=stop_requested)
@@ -911,8 +937,8 @@ def _update(loss: DQNLoss, optimizer: torch.optim.Optimizer, batch: TensorDictBa
 
 
 def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, run_dir: Path,
-                logger: RunLogger) -> None:
-    """Save the Q-network weights and log Q-values and memory.
+                logger: RunLogger, save_weights: bool = True) -> None:
+    """Log Q-values and memory, and save the Q-network weights with ``save_weights``.
 
     Logs the test set's mean Q-value per command (Fig. 5) and the process's resident memory
     (``rss_mb``, flat once the replay buffer is full). A network that reads the previous
@@ -927,6 +953,8 @@ def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, r
     for name, value in zip(("q_left", "q_straight", "q_right"), q.tolist(), strict=True):
         logger.log_scalar(name, value, step=iteration)
     logger.log_scalar("rss_mb", resident_memory_mb(), step=iteration)
+    if not save_weights:
+        return
     weights = {key: value.cpu() for key, value in actor.state_dict().items()}
     save_versioned(checkpoint_path(run_dir, iteration), CHECKPOINT_FORMAT,
                    CHECKPOINT_VERSION, {"iteration": iteration, "actor": weights,

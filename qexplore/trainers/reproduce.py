@@ -13,7 +13,6 @@ import contextlib
 import dataclasses
 import multiprocessing
 import os
-import shutil
 import signal
 import threading
 import time
@@ -29,7 +28,7 @@ from torchrl.checkpoint import StopOnSignal
 from qexplore._atomic import atomic_path
 from qexplore._progress import progress_bar
 from qexplore.envs.worlds import resolve_world
-from qexplore.trainers.checkpoint import discard_resume_points, resume_iteration
+from qexplore.trainers.checkpoint import resume_iteration
 from qexplore.trainers.config import (
     RUN_CONFIG,
     TrainConfig,
@@ -40,6 +39,7 @@ from qexplore.trainers.config import (
     with_run_map,
 )
 from qexplore.trainers.report import PAPER, read_summary, read_tests, write_results
+from qexplore.trainers.run_folder import check_replaceable, remove_run_files, run_name
 
 PAPER_WORLDS = ("straight", "circular")
 
@@ -53,14 +53,6 @@ class Job:
     config: TrainConfig
     run_dir: Path
     preset: str = "paper"
-
-
-def run_name(world: str) -> str:
-    """A world as the start of a run folder's name.
-
-    ``configs/maps/loop.map`` gives ``loop``, ``procedural:3`` gives ``procedural_3``.
-    """
-    return Path(world).stem.replace(":", "_")
 
 
 def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_WORLDS,
@@ -270,18 +262,19 @@ def reproduce(jobs: list[Job], workers: int | None = None, overwrite: bool = Fal
 def _jobs_to_train(jobs: Sequence[Job], overwrite: bool) -> list[Job]:
     """The jobs to train: all with ``overwrite``, else those not finished yet.
 
-    Folders with nothing to keep are deleted; with ``overwrite``, each run replaces its folder
-    once it has started (:func:`~qexplore.trainers.dqn.kept_if_start_fails`).
+    A run stopped before its first resume point has nothing to keep: the files it wrote are
+    deleted (never any other, :func:`~qexplore.trainers.run_folder.remove_run_files`); with
+    ``overwrite``, each run replaces its folder once it has started
+    (:func:`~qexplore.trainers.dqn.kept_if_start_fails`).
     """
     if overwrite:
         return list(jobs)
     todo = []
     for job in jobs:
         if (job.run_dir / "summary.json").is_file():
-            discard_resume_points(job.run_dir)  # left by older versions: nothing to resume
             continue  # finished earlier: reused
         if job.run_dir.exists() and resume_iteration(job.run_dir) == 0:
-            shutil.rmtree(job.run_dir)  # stopped before its first resume point: nothing to keep
+            remove_run_files(job.run_dir)
         todo.append(job)
     return todo
 
@@ -302,6 +295,8 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
     for job in jobs:  # before deleting anything: a refused run must not cost a finished one
         check_startup(job.config)
         refuse_set_aside(job.run_dir)
+        if overwrite and (job.run_dir.exists() or job.run_dir.is_symlink()):
+            check_replaceable(job.run_dir)
     for job in jobs:
         job.run_dir.parent.mkdir(parents=True, exist_ok=True)
     todo = _jobs_to_train(jobs, overwrite)

@@ -68,6 +68,14 @@ RUN_FOLDERS: dict[str, tuple[str, ...] | None] = {
     "texts": None, "tensorboard": None, "wandb": None}
 
 
+def run_name(world: str) -> str:
+    """A world as the start of a run folder's name.
+
+    ``configs/maps/loop.map`` gives ``loop``, ``procedural:3`` gives ``procedural_3``.
+    """
+    return Path(world).stem.replace(":", "_")
+
+
 def check_run_name(name: str) -> str:
     """Refuse a run name that is not one folder name (``logger.name``).
 

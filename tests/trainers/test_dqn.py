@@ -26,8 +26,9 @@ def test_short_run_writes_the_run_folder(tmp_path):
     assert summary["iterations"] == 60
     losses = (run / "scalars" / "loss.csv").read_text().splitlines()
     assert len(losses) == 60 - 8 + 1  # one loss per iteration once the buffer holds a batch
-    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == [  # and at each test
-        "iter_000020.pt", "iter_000030.pt", "iter_000040.pt", "iter_000060.pt"]
+    # The weights of each test round (eval.keep_weights=tested): those the commands drive.
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == [
+        "iter_000030.pt", "iter_000060.pt"]
     tests = json.loads((run / "tests.json").read_text())
     assert [t["iteration"] for t in tests] == [30, 60] and len(tests[0]["episodes"]) == 2
     starts = [e["path"][0] for e in tests[0]["episodes"]]
@@ -217,7 +218,7 @@ def test_evaluate_command(tmp_path, capsys):
     assert "iter_000060.pt, mirrored in straight" in capsys.readouterr().out
     assert main(["evaluate", str(run), "--episodes", "1", "--jitter-along", "-1"]) == 2
     assert "start_jitter_along=-1.0: must be >= 0" in capsys.readouterr().err
-    checkpoint = run / "checkpoints" / "iter_000020.pt"
+    checkpoint = run / "checkpoints" / "iter_000030.pt"
     assert main(["evaluate", str(checkpoint), "--episodes", "1", "--max-steps", "5"]) == 0
     checkpoint.write_bytes(checkpoint.read_bytes()[:100])  # truncate it
     assert main(["evaluate", str(checkpoint), "--episodes", "1"]) == 2

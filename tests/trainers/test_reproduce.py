@@ -17,6 +17,7 @@ from qexplore.trainers.checkpoint import resume_iteration
 from qexplore.trainers.config import dump_config, keep_map_copy, load_config
 from qexplore.trainers.report import best_checkpoint, read_summary, read_tests
 from qexplore.trainers.reproduce import Job, plan, refuse_other_config, train_jobs
+from qexplore.trainers.run_folder import RUN_MARKER
 from tests.bars import record_bars
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
@@ -36,13 +37,12 @@ def test_reproduce_writes_both_worlds_and_reuses_finished_runs(tmp_path, capsys)
         assert "| paper (Fig. 6) |" in (run / "results.md").read_text()
     for figure in ("paper_fig4_loss.png", "paper_fig5_qvalues.png", "paper_fig6_scores.png"):
         assert (out / figure).stat().st_size > 0
-    assert not (out / "straight_seed0" / "resume").exists()  # finished: nothing to resume
+    # Finished: only the end state is kept, to train longer from.
+    assert [p.name for p in (out / "straight_seed0" / "resume").iterdir()] == [
+        "checkpoint-000000000040"]
     finished = (out / "straight_seed0" / "summary.json").stat().st_mtime_ns
-    left = out / "circular_seed0" / "resume" / "checkpoint-000000000040"  # an older version's
-    left.mkdir(parents=True)
     assert main(["reproduce", "--out", str(out), "--quiet", *TINY]) == 0  # reuses both runs
     assert (out / "straight_seed0" / "summary.json").stat().st_mtime_ns == finished
-    assert not left.parent.exists()  # a reused finished run loses the resume points left in it
 
 
 def test_best_checkpoint_is_the_latest_of_the_best_test_rounds(tmp_path):
@@ -125,6 +125,7 @@ def test_reproduce_refuses_a_run_of_another_config_and_keeps_it(tmp_path):
     job.run_dir.mkdir(parents=True)
     dump_config(job.config, job.run_dir / "config.yaml")
     (job.run_dir / "summary.json").write_text("{}")  # a finished run
+    (job.run_dir / RUN_MARKER).write_text("")
     assert plan(tmp_path, worlds=["straight"], overrides=TINY)  # the same config: reused
     other = [*TINY, "optim.lr=0.5"]
     with pytest.raises(ValueError, match=r"another config than this one "
@@ -142,7 +143,8 @@ def test_reproduce_refuses_a_run_of_another_config_and_keeps_it(tmp_path):
                   overrides=[*TINY, "env.downsample_mode=mean"])
     with pytest.raises(ValueError, match="this pipeline uses 'mean'"):
         train_jobs(broken, overwrite=True, progress=False)
-    assert sorted(p.name for p in job.run_dir.iterdir()) == ["config.yaml", "summary.json"]
+    assert sorted(p.name for p in job.run_dir.iterdir()) == [RUN_MARKER, "config.yaml",
+                                                               "summary.json"]
     assert (job.run_dir / "summary.json").read_text() == "{}"
 
 

@@ -29,7 +29,7 @@ RESUMABLE = ["collector.iterations=60", "buffer.size=40", "buffer.batch_size=8",
              "env.start_jitter_xy=0.05", "exploration.annealing_iterations=40",
              "optim.optimizer=adam", "optim.lr=1e-3", "loss.target_update=hard",
              "loss.target_update_interval=7", "loss.double_dqn=true",
-             "collector.init_random_frames=10"]
+             "collector.init_random_frames=10", "eval.keep_weights=all"]
 
 
 @pytest.fixture(scope="module")
@@ -144,9 +144,46 @@ def test_resume_refuses_folders_without_a_resume_point_or_finished(config, unint
                                                                    tmp_path):
     with pytest.raises(ValueError, match="no complete resume point"):
         dqn.train(config, tmp_path / "empty", progress=False, resume=True)
-    assert not (uninterrupted / "resume").exists()  # deleted when the run finished
-    with pytest.raises(ValueError, match="finished its 60 iterations"):
+    # A finished run keeps its end state only: one point, at its last iteration.
+    assert [p.name for p in (uninterrupted / "resume").glob("checkpoint-*")] == [
+        "checkpoint-000000000060"]
+    with pytest.raises(ValueError, match=r"has trained 60 iterations already, as many as "
+                                         r"collector.iterations=60 asks; to train it longer"):
         dqn.train(config, uninterrupted, progress=False, resume=True)
+    dropped = dataclasses.replace(config, eval=dataclasses.replace(config.eval,
+                                                                   keep_resume_point=False))
+    run = tmp_path / "dropped"
+    dqn.train(dropped, run, progress=False)
+    assert not (run / "resume").exists()
+    with pytest.raises(ValueError, match=r"has finished and kept no resume point "
+                                         r"\(eval.keep_resume_point=false\)"):
+        dqn.train(dropped, run, progress=False, resume=True)
+
+
+def test_a_finished_run_trains_longer_as_if_it_had_never_stopped(config, uninterrupted,
+                                                                 tmp_path, capsys):
+    # qexplore train --resume RUN collector.iterations=N: 30 iterations, then 30 more, give
+    # the numbers of one 60-iteration run.
+    short = dataclasses.replace(config, collector=dataclasses.replace(config.collector,
+                                                                      iterations=30))
+    run = tmp_path / "run"
+    assert dqn.train(short, run, progress=False)["iterations"] == 30
+    assert main(["train", "--resume", str(run), "--quiet", "seed=1"]) == 2
+    assert "takes only collector.iterations=N" in capsys.readouterr().err
+    assert main(["train", "--resume", str(run), "collector.iterations=60", "--quiet"]) == 0
+    assert json.loads((run / "summary.json").read_text())["iterations"] == 60
+    assert load_config(run / "config.yaml")[0].collector.iterations == 60
+    assert _same_run(uninterrupted, run) == (True, True, True)
+
+
+def test_only_tested_weights_are_kept_by_default(tmp_path):
+    config = load_config("paper", [o for o in RESUMABLE if not o.startswith("eval.keep")])[0]
+    dqn.train(config, tmp_path / "run", progress=False)
+    # Tests at 30 and 60; the weights of 20 and 40 went, their Fig. 5 Q-values stay.
+    assert sorted(p.name for p in (tmp_path / "run" / "checkpoints").iterdir()) == [
+        "iter_000030.pt", "iter_000060.pt"]
+    q = (tmp_path / "run" / "scalars" / "q_left.csv").read_text().split()
+    assert [int(row.split(",")[0]) for row in q] == [20, 30, 40, 60]
 
 
 def test_truncate_scalars_drops_rows_after_the_resume_point_and_cut_rows(tmp_path):
