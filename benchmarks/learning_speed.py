@@ -18,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
+from qexplore.runs.records import mean_score
 from qexplore.trainers.config import load_config
-from qexplore.trainers.dqn import mean_score, train
+from qexplore.trainers.dqn import train
 
 VARIANTS = {
     "DQN (tuned)": [],

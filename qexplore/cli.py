@@ -285,8 +285,8 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
 
 def cmd_train(args: argparse.Namespace) -> int:
     """Train the Q-network from a preset plus overrides; one run folder per run."""
+    from qexplore.runs.layout import check_replaceable, run_name
     from qexplore.trainers.config import load_config
-    from qexplore.trainers.run_folder import check_replaceable, run_name
 
     if args.resume:
         return _resume(args)
@@ -451,8 +451,8 @@ def _check_episode_options(args: argparse.Namespace) -> None:
 
     :func:`qexplore.trainers.dqn.load_run` makes the same checks, after torch.
     """
+    from qexplore.runs.layout import find_checkpoint
     from qexplore.trainers.config import load_run_config
-    from qexplore.trainers.run_folder import find_checkpoint
 
     config = load_run_config(find_checkpoint(args.run)[1])
     changes = {k: v for k, v in _episode_options(args).items() if v is not None}
@@ -511,9 +511,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
     for run in args.runs:  # a wrong folder or a broken config.yaml fails before torch loads
         load_run_config(run)
-    from qexplore.trainers.dqn import depth_scores, mean_score
-    from qexplore.trainers.report import best_checkpoints, read_tests
-    from qexplore.trainers.validate import VALIDATION_FILE, validate
+    from qexplore.runs.records import (
+        VALIDATION_FILE,
+        best_checkpoints,
+        depth_scores,
+        mean_score,
+        read_tests,
+    )
+    from qexplore.trainers.validate import validate
 
     validated = validate(args.runs, args.episodes, args.rounds, args.noisy_too, args.max_steps,
                          args.workers, progress=not args.quiet)
@@ -536,7 +541,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_play(args: argparse.Namespace) -> int:
     """Drive one greedy episode and write depth + top-down frames as a GIF or MP4."""
     from qexplore.plots import check_video_path, write_video
-    from qexplore.trainers.run_folder import find_checkpoint
+    from qexplore.runs.layout import find_checkpoint
 
     out = Path(args.out) if args.out else find_checkpoint(args.run)[1] / "play.gif"
     check_writable(check_video_path(out))  # before driving

@@ -19,6 +19,7 @@ from qexplore._atomic import atomic_path
 from qexplore._progress import progress_bar
 from qexplore.envs.core import ACTIONS
 from qexplore.envs.topdown import TopDownRenderer
+from qexplore.runs.records import read_scalar
 
 if TYPE_CHECKING:
     from qexplore.trainers.config import EnvSection
@@ -33,15 +34,6 @@ def _pyplot():  # type: ignore[no-untyped-def]
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def read_scalar(run_dir: str | Path, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """Steps and values of ``scalars/<name>.csv`` (empty arrays if it is missing)."""
-    path = Path(run_dir) / "scalars" / f"{name}.csv"
-    if not path.is_file() or not path.read_text().strip():
-        return np.zeros(0), np.zeros(0)
-    data = np.loadtxt(path, delimiter=",", ndmin=2)
-    return data[:, 0], data[:, 1]
 
 
 def plural(count: int, noun: str) -> str:
@@ -95,8 +87,8 @@ def plot_run(run_dir: str | Path, world: str) -> list[Path]:
         ax.legend()
     written.append(_save(fig, run_dir / "fig6_scores.png", plt))
 
+    from qexplore.runs.records import read_tests
     from qexplore.trainers.config import load_run_config
-    from qexplore.trainers.report import read_tests
 
     tests = read_tests(run_dir)
     if tests:
@@ -117,7 +109,8 @@ def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
         runs: Run folder -> its world.
         out: Folder for the figures.
     """
-    from qexplore.trainers.report import PAPER, read_summary
+    from qexplore.runs.records import read_summary
+    from qexplore.trainers.report import PAPER
 
     plt = _pyplot()
     out = Path(out)

@@ -38,7 +38,8 @@ from torchrl.checkpoint import (
 from torchrl.collectors import Collector
 
 from qexplore._atomic import atomic_path
-from qexplore.trainers.config import config_changes, moved_map_copy
+from qexplore.runs.maps import moved_map_copy
+from qexplore.trainers.config import config_changes
 from qexplore.trainers.envs import CorridorPipeline
 
 RESUME_DIR = "resume"

@@ -79,7 +79,7 @@ class Policy:
     """One trained run of a policy: its label, seed, run folder and which checkpoints.
 
     ``checkpoint="best"`` takes the weights of the run's best test round
-    (:func:`~qexplore.trainers.report.best_checkpoints`), ``"best:K"`` those of its K best
+    (:func:`~qexplore.runs.records.best_checkpoints`), ``"best:K"`` those of its K best
     rounds, driving on their mean Q-values; ``"validated"`` and ``"validated:K"`` rank the
     rounds by their scores in ``validation.json`` (:mod:`qexplore.trainers.validate`). A run
     trained on procedural corridors tests (and validates) on validation networks, so choosing
@@ -104,9 +104,8 @@ class Policy:
 
     def checkpoint_paths(self) -> tuple[Path, ...]:
         """The checkpoint files evaluated (together, when more than one)."""
-        from qexplore.trainers.dqn import find_checkpoint
-        from qexplore.trainers.report import best_checkpoints
-        from qexplore.trainers.validate import validated_rounds
+        from qexplore.runs.layout import find_checkpoint
+        from qexplore.runs.records import best_checkpoints, validated_rounds
 
         if self.checkpoint == "final":
             return (find_checkpoint(self.run_dir)[0],)

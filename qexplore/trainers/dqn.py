@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
-import hashlib
 import json
 import math
 import os
@@ -37,7 +36,6 @@ from torchrl.objectives.value import TD0Estimator
 
 from qexplore._atomic import atomic_path
 from qexplore._progress import progress_bar
-from qexplore._versioned import load_versioned, save_versioned
 from qexplore.envs.rewards import paper_score
 from qexplore.models import (
     CLASSES,
@@ -47,6 +45,18 @@ from qexplore.models import (
     make_qvalue_actor,
     mirrored_qvalue_actor,
 )
+from qexplore.runs.layout import (
+    MARKER_TEXT,
+    RUN_CONFIG,
+    RUN_MARKER,
+    check_replaceable,
+    checkpoint_path,
+    find_checkpoint,
+    remove_run_files,
+)
+from qexplore.runs.maps import keep_map_copy
+from qexplore.runs.records import depth_scores, mean_score
+from qexplore.runs.weights import load_weights, save_weights
 from qexplore.trainers.checkpoint import (
     SimulatorState,
     discard_resume_points,
@@ -60,13 +70,11 @@ from qexplore.trainers.checkpoint import (
 )
 from qexplore.trainers.collectors import check_ray, make_collector, shutdown_collector
 from qexplore.trainers.config import (
-    RUN_CONFIG,
     EnvSection,
     ModelSection,
     TrainConfig,
     config_values,
     dump_config,
-    keep_map_copy,
     load_run_config,
     mirror_refusal,
     with_run_map,
@@ -75,19 +83,8 @@ from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.trainers.margin import ExpertMarginLoss, uses_expert
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
-from qexplore.trainers.run_folder import (
-    RUN_MARKER,
-    check_replaceable,
-    checkpoint_path,
-    find_checkpoint,
-    remove_run_files,
-)
 from qexplore.trainers.testers import BackgroundTests, InProcessTests, make_tester
 from qexplore.transforms import PREVIOUS_ACTION_KEY, DepthNoise, FrozenCNNFeatures
-
-#: Q-network checkpoints (``checkpoints/iter_XXXXXX.pt``): format name and version.
-CHECKPOINT_FORMAT = "qexplore.qnetwork-checkpoint"
-CHECKPOINT_VERSION = 1
 
 
 def make_actor(config: TrainConfig, env: TransformedEnv, pretrained: bool = True
@@ -363,10 +360,6 @@ class TrainingInterrupted(RuntimeError):
         return type(self), (self.run_dir, self.iteration)
 
 
-#: What :data:`~qexplore.trainers.run_folder.RUN_MARKER` says to someone who opens it.
-MARKER_TEXT = ("This folder is a qexplore run folder: `qexplore train --overwrite` may replace "
-               "the files qexplore wrote in it, and no command deletes any other file.\n")
-
 #: How far a training process that yields to its test worker lowers its own priority.
 YIELD_NICENESS = 5
 
@@ -494,7 +487,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                 if test_now or iteration % config.eval.checkpoint_interval == 0:
                     # Tested weights are always saved: the best test picks the video's weights.
                     _checkpoint(actor, test_states.to(device), iteration, run_dir, logger,
-                                save_weights=test_now or config.eval.keep_weights == "all")
+                                keep_weights=test_now or config.eval.keep_weights == "all")
                 if test_now:
                     tester.submit(iteration, progress)  # in-process: a bar of its steps
                 # The last iteration waits for the last round: tests.json holds every round.
@@ -613,7 +606,7 @@ def kept_if_start_fails(run_dir: Path, replace: bool = False) -> Iterator[None]:
     no half-made run is left to resume, and one that was there (made beforehand by ``mkdir``
     or a job scheduler, or a run being resumed) keeps everything it held.
     ``replace`` (``--overwrite``): the existing folder, which must be a run folder holding
-    only a run's files (:func:`~qexplore.trainers.run_folder.check_replaceable`), is set aside
+    only a run's files (:func:`~qexplore.runs.layout.check_replaceable`), is set aside
     (:func:`set_aside_path`) and deleted only once the new run has started; a start that
     fails puts it back. SIGTERM during the start raises ``KeyboardInterrupt``, as Ctrl-C
     does, so that it puts it back too. A start killed outright (SIGKILL) deletes nothing.
@@ -671,7 +664,7 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool,
 
     Returns:
         The iteration to start from, and the config to train with: a map world is read from
-        the run folder's own copy (:func:`~qexplore.trainers.config.keep_map_copy`, given
+        the run folder's own copy (:func:`~qexplore.runs.maps.keep_map_copy`, given
         ``map_data``, the map's bytes, for a new run).
     """
     check_startup(config)
@@ -709,7 +702,8 @@ def _open_run_dir(config: TrainConfig, run_dir: Path, resume: bool,
         if config.collector.iterations != load_run_config(run_dir).collector.iterations:
             dump_config(config, run_dir / RUN_CONFIG)  # trained longer: a later resume goes on
         return start_iteration, config
-    config = keep_map_copy(config, run_dir, map_data)
+    world = keep_map_copy(config.env.world, run_dir, map_data)
+    config = dataclasses.replace(config, env=dataclasses.replace(config.env, world=world))
     dump_config(config, run_dir / RUN_CONFIG)
     return start_iteration, config
 
@@ -804,29 +798,6 @@ def check_device(device: str) -> None:
                          "use device=cpu, or install a CUDA build of torch on a GPU machine.")
 
 
-def mean_score(test: dict[str, Any], noisy: bool | None = None) -> float:
-    """The mean score of one test round of ``tests.json`` (the value plotted in Fig. 6).
-
-    Args:
-        test: The round.
-        noisy: ``None`` for all its episodes (with ``eval.noisy_too``, clean and noisy: the
-            score that picks a run's best round); ``True`` or ``False`` for those with or
-            without ``eval.noisy_too``'s noise (runs from before it have clean ones only).
-    """
-    return float(np.mean([episode["score"] for episode in test["episodes"]
-                          if noisy is None or episode.get("noisy", False) == noisy]))
-
-
-def depth_scores(test: dict[str, Any]) -> dict[str, float]:
-    """The ``clean`` and ``noisy`` mean scores of a round tested on both depths.
-
-    Empty for a round tested on one depth (runs without ``eval.noisy_too``).
-    """
-    if not any(episode.get("noisy") for episode in test["episodes"]):
-        return {}
-    return {"clean": mean_score(test, noisy=False), "noisy": mean_score(test, noisy=True)}
-
-
 def load_actor(checkpoint: Path, config: TrainConfig, env: TransformedEnv) -> QValueActor:
     """A Q-network actor with the weights of ``checkpoint``, for observations of ``env``.
 
@@ -835,29 +806,13 @@ def load_actor(checkpoint: Path, config: TrainConfig, env: TransformedEnv) -> QV
             format version or of another architecture.
     """
     actor = make_actor(config, env, pretrained=False)
-    # The run's other checkpoints are each whole: one of them can stand in for a damaged one.
-    fix = (f"Give another checkpoint of the run ({checkpoint.parent}/iter_*.pt), or train the "
-           "run again.")
-    state = load_versioned(checkpoint, CHECKPOINT_FORMAT, CHECKPOINT_VERSION,
-                           "Q-network checkpoint", fix)
-    if state.get("sha256") != _weights_digest(state["actor"]):
-        raise ValueError(f"{checkpoint} is corrupt: its weights do not match their checksum. "
-                         f"{fix}")
+    weights = load_weights(checkpoint)
     try:
-        actor.load_state_dict(state["actor"])
+        actor.load_state_dict(weights)
     except RuntimeError as err:
         raise ValueError(f"The weights in {checkpoint} are of another architecture than "
                          f"the run's model section {config.model}: {err}") from None
     return actor
-
-
-def _weights_digest(weights: dict[str, torch.Tensor]) -> str:
-    """SHA-256 of a state dict (torch.load reads flipped bytes without complaint)."""
-    digest = hashlib.sha256()
-    for key in sorted(weights):
-        digest.update(key.encode())
-        digest.update(weights[key].detach().cpu().contiguous().numpy().tobytes())
-    return digest.hexdigest()
 
 
 def mirror_actor(actor: QValueActor, env: TransformedEnv, model: ModelSection) -> QValueActor:
@@ -937,8 +892,8 @@ def _update(loss: DQNLoss, optimizer: torch.optim.Optimizer, batch: TensorDictBa
 
 
 def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, run_dir: Path,
-                logger: RunLogger, save_weights: bool = True) -> None:
-    """Log Q-values and memory, and save the Q-network weights with ``save_weights``.
+                logger: RunLogger, keep_weights: bool = True) -> None:
+    """Log Q-values and memory, and save the Q-network weights with ``keep_weights``.
 
     Logs the test set's mean Q-value per command (Fig. 5) and the process's resident memory
     (``rss_mb``, flat once the replay buffer is full). A network that reads the previous
@@ -953,9 +908,7 @@ def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, r
     for name, value in zip(("q_left", "q_straight", "q_right"), q.tolist(), strict=True):
         logger.log_scalar(name, value, step=iteration)
     logger.log_scalar("rss_mb", resident_memory_mb(), step=iteration)
-    if not save_weights:
+    if not keep_weights:
         return
     weights = {key: value.cpu() for key, value in actor.state_dict().items()}
-    save_versioned(checkpoint_path(run_dir, iteration), CHECKPOINT_FORMAT,
-                   CHECKPOINT_VERSION, {"iteration": iteration, "actor": weights,
-                                        "sha256": _weights_digest(weights), "q_mean": q.tolist()})
+    save_weights(checkpoint_path(run_dir, iteration), iteration, weights, q.tolist())

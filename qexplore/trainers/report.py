@@ -14,12 +14,19 @@ import numpy as np
 import torch
 from torchrl.envs import ExplorationType, set_exploration_type
 
-from qexplore._atomic import atomic_path, read_json
+from qexplore._atomic import atomic_path
 from qexplore._progress import progress_bar
 from qexplore.envs.core import TerminationCause
 from qexplore.envs.rewards import paper_score
 from qexplore.envs.topdown import TopDownRenderer
-from qexplore.trainers.dqn import checkpoint_path, depth_scores, load_run, mean_score
+from qexplore.runs.records import (
+    best_checkpoint,
+    depth_scores,
+    mean_score,
+    read_summary,
+    read_tests,
+)
+from qexplore.trainers.dqn import load_run
 
 #: The paper's test scores (Fig. 6): which statistic, its value, and what it means.
 PAPER = {
@@ -28,68 +35,6 @@ PAPER = {
 }
 
 ENDS = {int(c): c.name.lower() if c else "step cap" for c in TerminationCause}
-
-
-def read_tests(run_dir: Path) -> list[dict[str, Any]]:
-    """The test rounds of ``tests.json`` (empty if the run wrote none)."""
-    path = run_dir / "tests.json"
-    return read_json(path, DAMAGED_RUN_FILE) if path.is_file() else []
-
-
-#: What to do about a damaged ``tests.json`` or ``summary.json`` (written once, at a run's end).
-DAMAGED_RUN_FILE = ("it is written once, at the end of the run: restore it from a copy, or "
-                    "train the run again with --overwrite.")
-
-
-def read_summary(run_dir: Path) -> dict[str, Any]:
-    """The run's ``summary.json``."""
-    return read_json(run_dir / "summary.json", DAMAGED_RUN_FILE)
-
-
-def best_checkpoints(run_dir: str | Path, count: int = 1,
-                     rounds: list[dict[str, Any]] | None = None
-                     ) -> list[tuple[Path, int, float]]:
-    """The checkpoints of the ``count`` best test rounds, best first, with iteration and score.
-
-    Of equal scores the later round ranks first.
-
-    Args:
-        run_dir: The run folder.
-        count: How many rounds.
-        rounds: The rounds to rank, as in ``tests.json`` (default: the run's ``tests.json``).
-
-    Raises:
-        ValueError: If the run has fewer test rounds than ``count`` or a chosen round's
-            checkpoint is missing.
-    """
-    run_dir = Path(run_dir)
-    tests = read_tests(run_dir) if rounds is None else rounds
-    if not tests:
-        raise ValueError(f"{run_dir} has no tests.json (the run has not finished).")
-    if len(tests) < count:
-        raise ValueError(f"{run_dir} has {len(tests)} test rounds, fewer than the {count} "
-                         "asked for; choose fewer.")
-    scores = [mean_score(t) for t in tests]
-    ranked = sorted(range(len(tests)), key=lambda i: (scores[i], i), reverse=True)[:count]
-    chosen = []
-    for i in ranked:
-        iteration = tests[i]["iteration"]
-        path = checkpoint_path(run_dir, iteration)
-        if not path.is_file():
-            raise ValueError(f"The round at iteration {iteration} of {run_dir} has no "
-                             f"checkpoint {path} (deleted?); choose fewer rounds, or "
-                             "--checkpoint final.")
-        chosen.append((path, iteration, scores[i]))
-    return chosen
-
-
-def best_checkpoint(run_dir: str | Path) -> tuple[Path, int, float]:
-    """The checkpoint of the best test round (the latest of equal ones), its iteration and score.
-
-    Raises:
-        ValueError: If the run has no test rounds or their checkpoint is missing.
-    """
-    return best_checkpoints(run_dir)[0]
 
 
 @dataclass

@@ -28,9 +28,10 @@ from torchrl.checkpoint import StopOnSignal
 from qexplore._atomic import atomic_path
 from qexplore._progress import progress_bar
 from qexplore.envs.worlds import resolve_world
+from qexplore.runs.layout import RUN_CONFIG, check_replaceable, remove_run_files, run_name
+from qexplore.runs.records import read_summary, read_tests
 from qexplore.trainers.checkpoint import resume_iteration
 from qexplore.trainers.config import (
-    RUN_CONFIG,
     TrainConfig,
     config_changes,
     config_values,
@@ -38,8 +39,7 @@ from qexplore.trainers.config import (
     load_run_config,
     with_run_map,
 )
-from qexplore.trainers.report import PAPER, read_summary, read_tests, write_results
-from qexplore.trainers.run_folder import check_replaceable, remove_run_files, run_name
+from qexplore.trainers.report import PAPER, write_results
 
 PAPER_WORLDS = ("straight", "circular")
 
@@ -263,7 +263,7 @@ def _jobs_to_train(jobs: Sequence[Job], overwrite: bool) -> list[Job]:
     """The jobs to train: all with ``overwrite``, else those not finished yet.
 
     A run stopped before its first resume point has nothing to keep: the files it wrote are
-    deleted (never any other, :func:`~qexplore.trainers.run_folder.remove_run_files`); with
+    deleted (never any other, :func:`~qexplore.runs.layout.remove_run_files`); with
     ``overwrite``, each run replaces its folder once it has started
     (:func:`~qexplore.trainers.dqn.kept_if_start_fails`).
     """

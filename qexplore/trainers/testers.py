@@ -42,8 +42,8 @@ def _serve(config: TrainConfig, run_dir: Path, env_state: dict[str, list[dict[st
     """Worker process: run each submitted round, send back its episodes and the envs' state."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the trainer, which stops us
     torch.set_num_threads(threads)
-    from qexplore.trainers.dqn import (  # here: the worker imports what it needs once
-        checkpoint_path,
+    from qexplore.runs.layout import checkpoint_path
+    from qexplore.trainers.dqn import (
         load_actor,
         make_test_envs,
         resident_memory_mb,

@@ -26,80 +26,15 @@ import dataclasses
 import json
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
+from qexplore.runs.records import VALIDATION_FILE, ValidationSettings, read_validation
 from qexplore.trainers.compare import task_results
 from qexplore.trainers.config import TrainConfig, load_run_config
-
-#: The file :func:`validate` writes in a run folder.
-VALIDATION_FILE = "validation.json"
-
-
-@dataclass(frozen=True)
-class ValidationSettings:
-    """What every round of a ``validation.json`` was driven with.
-
-    Attributes:
-        episodes: Episodes per round and depth (with ``env.world=procedural``, one validation
-            network each: the first ``episodes`` of the validation split).
-        noisy_too: Each round also drives its episodes with ``DepthNoise``.
-        max_steps: Step cap of an episode.
-    """
-
-    episodes: int
-    noisy_too: bool
-    max_steps: int
-
-    def __post_init__(self) -> None:
-        if self.episodes < 1 or self.max_steps < 1:
-            raise ValueError(f"episodes and max_steps must be >= 1, got {self.episodes} and "
-                             f"{self.max_steps}.")
-
-    def config(self, config: TrainConfig) -> TrainConfig:
-        """The run's config with these settings as its ``eval`` section's test rounds."""
-        section = dataclasses.replace(config.eval, test_episodes=self.episodes,
-                                      noisy_too=self.noisy_too, test_max_steps=self.max_steps)
-        return dataclasses.replace(config, eval=section)
-
-
-def read_validation(run_dir: str | Path) -> tuple[ValidationSettings, list[dict[str, Any]]] | None:
-    """A run's ``validation.json``: its settings and rounds (``None`` if it has none).
-
-    Raises:
-        ValueError: If the file cannot be read as one.
-    """
-    path = Path(run_dir) / VALIDATION_FILE
-    if not path.is_file():
-        return None
-    try:
-        saved = json.loads(path.read_text())
-        settings = ValidationSettings(**saved["settings"])
-        rounds = list(saved["rounds"])
-        if not all(isinstance(r["iteration"], int) and isinstance(r["episodes"], list)
-                   for r in rounds):
-            raise ValueError("a round without its iteration or episodes")
-    except (ValueError, KeyError, TypeError) as err:
-        raise ValueError(f"{path} is not a validation file qexplore wrote ({err}); move it "
-                         "away and run qexplore validate again.") from None
-    return settings, rounds
-
-
-def validated_rounds(run_dir: str | Path) -> list[dict[str, Any]]:
-    """The rounds of a run's ``validation.json``, to rank (``compare --checkpoint validated``).
-
-    Raises:
-        ValueError: If the run has no ``validation.json`` or it is damaged.
-    """
-    saved = read_validation(run_dir)
-    if saved is None or not saved[1]:
-        raise ValueError(f"{run_dir} has no validated rounds ({VALIDATION_FILE}); run "
-                         f"`qexplore validate {run_dir}` first, or use --checkpoint best.")
-    return saved[1]
 
 
 def _write(run_dir: Path, settings: ValidationSettings, rounds: list[dict[str, Any]]) -> None:
@@ -109,12 +44,20 @@ def _write(run_dir: Path, settings: ValidationSettings, rounds: list[dict[str, A
                                        "rounds": rounds}))
 
 
+def _with_settings(config: TrainConfig, settings: ValidationSettings) -> TrainConfig:
+    """The run's config with ``settings`` as its ``eval`` section's test rounds."""
+    section = dataclasses.replace(config.eval, test_episodes=settings.episodes,
+                                  noisy_too=settings.noisy_too, test_max_steps=settings.max_steps)
+    return dataclasses.replace(config, eval=section)
+
+
 def _validate_round(run_dir: Path, settings: ValidationSettings, iteration: int
                     ) -> dict[str, Any]:
     """Worker: one round's checkpoint on fresh test envs (the same episodes for every round)."""
-    from qexplore.trainers.dqn import checkpoint_path, load_actor, make_test_envs, run_test_round
+    from qexplore.runs.layout import checkpoint_path
+    from qexplore.trainers.dqn import load_actor, make_test_envs, run_test_round
 
-    config = settings.config(load_run_config(run_dir))
+    config = _with_settings(load_run_config(run_dir), settings)
     envs = make_test_envs(config)
     try:
         actor = load_actor(checkpoint_path(run_dir, iteration), config, envs["test"])
@@ -185,8 +128,8 @@ def _rounds_to_validate(run_dir: Path, rounds: int | None) -> list[int]:
     Raises:
         ValueError: If the run has no test rounds with checkpoints, or fewer than ``rounds``.
     """
-    from qexplore.trainers.dqn import checkpoint_path
-    from qexplore.trainers.report import best_checkpoints, read_tests
+    from qexplore.runs.layout import checkpoint_path
+    from qexplore.runs.records import best_checkpoints, read_tests
 
     tests = read_tests(run_dir)
     kept = [t for t in tests if checkpoint_path(run_dir, t["iteration"]).is_file()]

@@ -7,6 +7,7 @@ import pytest
 import yaml
 
 from qexplore.cli import main
+from qexplore.runs.records import best_checkpoint, best_checkpoints
 from qexplore.trainers.compare import (
     Policy,
     compare,
@@ -16,7 +17,6 @@ from qexplore.trainers.compare import (
     read_plan,
     world_groups,
 )
-from qexplore.trainers.report import best_checkpoint, best_checkpoints
 from tests.trainers.test_reproduce import TINY
 
 

@@ -1,6 +1,7 @@
 """``qexplore reproduce`` end to end on tiny settings: runs, figures, tables, reuse."""
 
 import concurrent.futures
+import dataclasses
 import json
 import multiprocessing
 import os
@@ -12,12 +13,13 @@ import time
 import pytest
 
 from qexplore.cli import main
+from qexplore.runs.layout import RUN_MARKER
+from qexplore.runs.maps import keep_map_copy
+from qexplore.runs.records import best_checkpoint, read_summary, read_tests
 from qexplore.trainers import reproduce as reproduce_module
 from qexplore.trainers.checkpoint import resume_iteration
-from qexplore.trainers.config import dump_config, keep_map_copy, load_config
-from qexplore.trainers.report import best_checkpoint, read_summary, read_tests
+from qexplore.trainers.config import dump_config, load_config
 from qexplore.trainers.reproduce import Job, plan, refuse_other_config, train_jobs
-from qexplore.trainers.run_folder import RUN_MARKER
 from tests.bars import record_bars
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
@@ -255,7 +257,9 @@ def test_a_planned_run_on_a_map_is_the_folder_that_keeps_a_copy_of_that_map(tmp_
     config = load_config("paper", [f"env.world={source}", *TINY])[0]
     job = Job(str(source), 0, config, tmp_path / "runs" / "loop_seed0")
     job.run_dir.mkdir(parents=True)
-    dump_config(keep_map_copy(config, job.run_dir), job.run_dir / "config.yaml")
+    copy = keep_map_copy(config.env.world, job.run_dir)
+    kept = dataclasses.replace(config, env=dataclasses.replace(config.env, world=copy))
+    dump_config(kept, job.run_dir / "config.yaml")
     assert (job.run_dir / "loop.map").read_bytes() == source.read_bytes()
     refuse_other_config(job, "fix")
     source.write_text(map_path.read_text().replace("@cell 0.5", "@cell 0.6"))

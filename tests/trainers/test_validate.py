@@ -9,12 +9,12 @@ import yaml
 
 from qexplore.cli import main
 from qexplore.envs.worlds import VALIDATION_SEED_START
+from qexplore.runs.records import VALIDATION_FILE, best_checkpoint, mean_score, read_validation
 from qexplore.trainers import validate as validate_module
 from qexplore.trainers.compare import Policy, compare
 from qexplore.trainers.config import load_config
-from qexplore.trainers.dqn import mean_score, train
-from qexplore.trainers.report import best_checkpoint
-from qexplore.trainers.validate import VALIDATION_FILE, read_validation, validate
+from qexplore.trainers.dqn import train
+from qexplore.trainers.validate import validate
 from tests.trainers.test_reproduce import TINY
 
 

@@ -346,7 +346,8 @@ def test_noise_in_a_share_of_episodes_resumes_and_compares_as_every_episode(tmp_
 def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, monkeypatch):
     import json
 
-    from qexplore.trainers.dqn import make_test_envs, mean_score
+    from qexplore.runs.records import mean_score
+    from qexplore.trainers.dqn import make_test_envs
     from qexplore.trainers.report import write_results
     from tests.trainers.test_resume import RESUMABLE
 

@@ -1,6 +1,6 @@
 import pytest
 
-from qexplore.trainers.run_folder import checkpoint_path, find_checkpoint
+from qexplore.runs.layout import checkpoint_path, find_checkpoint
 
 
 @pytest.fixture

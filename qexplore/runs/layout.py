@@ -1,6 +1,6 @@
-"""What a run folder holds and where, with no torch import.
+"""What a run folder holds and where: file names, the run marker, checkpoint paths.
 
-The command line finds a run's checkpoint and checks a folder it would replace before it loads
+No torch import: the command line finds a run's checkpoint and checks a folder it would replace before it loads
 torch, so that a wrong path fails at once. A run folder is marked by :data:`RUN_MARKER`; the
 names a run writes are :data:`RUN_FILES` and :data:`RUN_FOLDERS`, and everything else in it is
 the user's: :func:`check_replaceable` refuses to replace such a folder and
@@ -55,9 +55,16 @@ def find_checkpoint(run_or_checkpoint: str | Path) -> tuple[Path, Path]:
 #: Marks a folder as a qexplore run folder; the first file a new run writes.
 RUN_MARKER = ".qexplore-run"
 
+#: The file a run folder keeps its resolved config in.
+RUN_CONFIG = "config.yaml"
+
+#: What :data:`RUN_MARKER` says to someone who opens it.
+MARKER_TEXT = ("This folder is a qexplore run folder: `qexplore train --overwrite` may replace "
+               "the files qexplore wrote in it, and no command deletes any other file.\n")
+
 #: What a run and the commands that read it write at the top of a run folder. Anything else
 #: there is the user's, and no command replaces or deletes it.
-RUN_FILES = frozenset({RUN_MARKER, "config.yaml", "qvalue_states.pt", "tests.json",
+RUN_FILES = frozenset({RUN_MARKER, RUN_CONFIG, "qvalue_states.pt", "tests.json",
                        "summary.json", "results.md", "validation.json", "best.gif", "best.mp4",
                        "fig4_loss.png", "fig5_qvalues.png", "fig6_scores.png",
                        "trajectories.png"})
