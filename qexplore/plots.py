@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -19,10 +19,9 @@ from qexplore._atomic import atomic_path
 from qexplore._progress import progress_bar
 from qexplore.envs.core import ACTIONS
 from qexplore.envs.topdown import TopDownRenderer
-from qexplore.runs.records import read_scalar
-
-if TYPE_CHECKING:
-    from qexplore.trainers.config import EnvSection
+from qexplore.experiments.paper import PAPER
+from qexplore.runs.records import read_scalar, read_summary, read_tests
+from qexplore.trainers.config import EnvSection, load_run_config
 
 
 def _pyplot():  # type: ignore[no-untyped-def]
@@ -87,9 +86,6 @@ def plot_run(run_dir: str | Path, world: str) -> list[Path]:
         ax.legend()
     written.append(_save(fig, run_dir / "fig6_scores.png", plt))
 
-    from qexplore.runs.records import read_tests
-    from qexplore.trainers.config import load_run_config
-
     tests = read_tests(run_dir)
     if tests:
         env = load_run_config(run_dir).env
@@ -109,9 +105,6 @@ def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
         runs: Run folder -> its world.
         out: Folder for the figures.
     """
-    from qexplore.runs.records import read_summary
-    from qexplore.trainers.report import PAPER
-
     plt = _pyplot()
     out = Path(out)
     prefix = "_".join(dict.fromkeys(Path(read_summary(run)["preset"]).stem for run in runs))

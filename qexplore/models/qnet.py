@@ -23,7 +23,10 @@ from torchrl.modules import QValueActor
 from torchrl.modules.models import DuelingMlpDQNet
 
 from qexplore.models.cnn import CLASSES, DepthCNN, load_cnn
-from qexplore.transforms.previous_action import PREVIOUS_ACTION_KEY
+
+#: The observation entry that holds the command of the step before (int64, a class index),
+#: which a network built with ``previous_action=True`` reads beside its view.
+PREVIOUS_ACTION_KEY = "previous_action"
 
 
 class QNetwork(nn.Module):

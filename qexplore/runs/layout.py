@@ -1,10 +1,10 @@
 """What a run folder holds and where: file names, the run marker, checkpoint paths.
 
-No torch import: the command line finds a run's checkpoint and checks a folder it would replace before it loads
-torch, so that a wrong path fails at once. A run folder is marked by :data:`RUN_MARKER`; the
-names a run writes are :data:`RUN_FILES` and :data:`RUN_FOLDERS`, and everything else in it is
-the user's: :func:`check_replaceable` refuses to replace such a folder and
-:func:`remove_run_files` never deletes it.
+No torch import: the command line finds a run's checkpoint and checks a folder it would
+replace before it loads torch, so that a wrong path fails at once. A run folder is marked by
+:data:`RUN_MARKER`; the names a run writes are :data:`RUN_FILES` and :data:`RUN_FOLDERS`, and
+everything else in it is the user's: :func:`check_replaceable` refuses to replace such a
+folder and :func:`remove_run_files` never deletes it.
 """
 
 from __future__ import annotations

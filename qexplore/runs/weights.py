@@ -13,7 +13,6 @@ import torch
 
 from qexplore._versioned import load_versioned, save_versioned
 
-
 #: Q-network checkpoints (``checkpoints/iter_XXXXXX.pt``): format name and version.
 CHECKPOINT_FORMAT = "qexplore.qnetwork-checkpoint"
 CHECKPOINT_VERSION = 1

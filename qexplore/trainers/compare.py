@@ -23,26 +23,29 @@ so running a comparison again, or with a policy added, drives only what changed.
 
 from __future__ import annotations
 
-import concurrent.futures
-import contextlib
 import json
-import multiprocessing
 import re
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
-import torch
 import yaml
 from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
+from qexplore._pool import task_results
+from qexplore.models import ensemble_qvalue_actor
 from qexplore.plots import plot_survival
+from qexplore.runs.layout import find_checkpoint
+from qexplore.runs.records import best_checkpoints, validated_rounds
+from qexplore.trainers.components import load_actor
 from qexplore.trainers.config import ModelSection, load_config, load_run_config, mirror_refusal
+from qexplore.trainers.dqn import load_run, mirror_actor
 from qexplore.trainers.reproduce import Job, refuse_other_config, train_jobs
+from qexplore.trainers.testing import run_episodes
 from qexplore.trainers.worldlist import world_groups
 
 #: Side of the floor cells counted for coverage, in metres.
@@ -50,7 +53,6 @@ COVERAGE_CELL = 0.5
 NOISE_MODES = ("clean", "noisy", "both")
 #: Policies driven as trained, left-right symmetric (``+mirror``), or both.
 MIRROR_MODES = ("off", "on", "both")
-T = TypeVar("T")
 
 
 #: Which checkpoints of a run are evaluated: its newest, that of its best test round, or those
@@ -104,9 +106,6 @@ class Policy:
 
     def checkpoint_paths(self) -> tuple[Path, ...]:
         """The checkpoint files evaluated (together, when more than one)."""
-        from qexplore.runs.layout import find_checkpoint
-        from qexplore.runs.records import best_checkpoints, validated_rounds
-
         if self.checkpoint == "final":
             return (find_checkpoint(self.run_dir)[0],)
         count = checkpoint_count(self.checkpoint)
@@ -320,61 +319,9 @@ def _evaluate_one(policy: Policy, checkpoints: tuple[Path, ...], world: str, gro
     return results
 
 
-def _one_torch_thread() -> None:
-    """Evaluation workers' initializer: every episode is driven with one torch thread."""
-    torch.set_num_threads(1)
-
-
-def _in_this_process(function: Callable[..., T], tasks: list[tuple[Any, ...]]
-                     ) -> Iterator[tuple[int, T]]:
-    """Run ``tasks`` here, with one torch thread as in the workers (the same episodes)."""
-    threads = torch.get_num_threads()
-    _one_torch_thread()
-    try:
-        for i, task in enumerate(tasks):
-            yield i, function(*task)
-    finally:
-        torch.set_num_threads(threads)
-
-
-def _in_pool(pool: concurrent.futures.Executor, function: Callable[..., T],
-             tasks: list[tuple[Any, ...]]) -> Iterator[tuple[int, T]]:
-    """The tasks in ``pool``, each result with its task's index as it is done."""
-    futures = {pool.submit(function, *task): i for i, task in enumerate(tasks)}
-    try:
-        for future in concurrent.futures.as_completed(futures):
-            yield futures[future], future.result()
-    finally:  # a failed task (or Ctrl-C) drops the tasks that have not started
-        for future in futures:
-            future.cancel()
-
-
-@contextlib.contextmanager
-def task_results(function: Callable[..., T], tasks: list[tuple[Any, ...]], workers: int
-                 ) -> Iterator[Iterator[tuple[int, T]]]:
-    """``(i, function(*tasks[i]))`` for each task, as each is done.
-
-    In this process for one worker or one task (no process start-up, in task order), else in
-    a pool of ``workers`` fresh processes (in the order they finish); both with one torch
-    thread, so the results are the same. ``function`` must be importable by name (the pool
-    spawns its processes). A task that raises raises here, after the results of those done
-    before it.
-    """
-    if workers <= 1 or len(tasks) <= 1:
-        yield _in_this_process(function, tasks)
-        return
-    context = multiprocessing.get_context("spawn")  # PyBullet clients are not forked
-    with concurrent.futures.ProcessPoolExecutor(
-            min(workers, len(tasks)), mp_context=context, initializer=_one_torch_thread) as pool:
-        yield _in_pool(pool, function, tasks)
-
-
 def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str, noisy: bool,
            episodes: int, max_steps: int, seed: int, jitter: tuple[float, float]
            ) -> list[EpisodeResult]:
-    from qexplore.models import ensemble_qvalue_actor
-    from qexplore.trainers.dqn import load_actor, load_run, mirror_actor, run_episodes
-
     _, _, env, actor = load_run(checkpoints[0], seed, max_steps, keep_depth=policy.mirror,
                                 world=world, noise=noisy, start_jitter_xy=jitter[0],
                                 start_jitter_yaw=jitter[1])

@@ -8,18 +8,15 @@ other projects can reuse one by one. :func:`train` runs the loop and writes a ru
 from __future__ import annotations
 
 import contextlib
-import copy
 import dataclasses
 import json
 import math
 import os
 import signal
-import sys
 import threading
 import time
 import warnings
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -28,21 +25,16 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.checkpoint import RunCheckpointer, StopOnSignal
 from torchrl.data import TensorDictReplayBuffer
-from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
-from torchrl.envs.utils import step_mdp
+from torchrl.envs import TransformedEnv
 from torchrl.modules import EGreedyModule, QValueActor
-from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
-from torchrl.objectives.value import TD0Estimator
+from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
 from qexplore._atomic import atomic_path
 from qexplore._progress import progress_bar
-from qexplore.envs.rewards import paper_score
 from qexplore.models import (
     CLASSES,
     EGreedyPolicy,
     load_cnn,
-    make_depth_qvalue_actor,
-    make_qvalue_actor,
     mirrored_qvalue_actor,
 )
 from qexplore.runs.layout import (
@@ -56,7 +48,7 @@ from qexplore.runs.layout import (
 )
 from qexplore.runs.maps import keep_map_copy
 from qexplore.runs.records import depth_scores, mean_score
-from qexplore.runs.weights import load_weights, save_weights
+from qexplore.runs.weights import save_weights
 from qexplore.trainers.checkpoint import (
     SimulatorState,
     discard_resume_points,
@@ -69,6 +61,13 @@ from qexplore.trainers.checkpoint import (
     truncate_scalars,
 )
 from qexplore.trainers.collectors import check_ray, make_collector, shutdown_collector
+from qexplore.trainers.components import (
+    load_actor,
+    make_actor,
+    make_exploration,
+    make_loss,
+    make_optimizer,
+)
 from qexplore.trainers.config import (
     EnvSection,
     ModelSection,
@@ -79,271 +78,13 @@ from qexplore.trainers.config import (
     mirror_refusal,
     with_run_map,
 )
-from qexplore.trainers.envs import CorridorPipeline, make_env, make_training_env
+from qexplore.trainers.envs import make_env, make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.trainers.margin import ExpertMarginLoss, uses_expert
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 from qexplore.trainers.testers import BackgroundTests, InProcessTests, make_tester
-from qexplore.transforms import PREVIOUS_ACTION_KEY, DepthNoise, FrozenCNNFeatures
-
-
-def make_actor(config: TrainConfig, env: TransformedEnv, pretrained: bool = True
-               ) -> QValueActor:
-    """The Q-network actor of ``model`` for the observations of ``env``.
-
-    Args:
-        config: The run's config (``model``, and ``env.cnn_weights`` for fine-tuning).
-        env: An env built for the same model (its spec gives the observation's shape).
-        pretrained: Start a ``fine_tune`` model from the pre-trained CNN (not needed when a
-            checkpoint's weights are loaded next).
-    """
-    model = config.model
-    shape = env.observation_spec[model.observation_key].shape
-    if model.kind == "two_stage":
-        return make_qvalue_actor(env.action_spec, model.hidden, in_features=math.prod(shape),
-                                 dueling=model.dueling, previous_action=model.previous_action)
-    weights = (config.env.cnn_weights or True) if model.kind == "fine_tune" and pretrained else None
-    return make_depth_qvalue_actor(env.action_spec, model.hidden, model.dueling,
-                                   in_channels=shape[-3], pretrained=weights,
-                                   previous_action=model.previous_action)
-
-
-def make_optimizer(config: TrainConfig, parameters: Any
-                   ) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.StepLR]:
-    """The optimizer of ``optim`` and its step schedule (stepped once per iteration)."""
-    o = config.optim
-    if o.optimizer == "sgd":
-        optimizer: torch.optim.Optimizer = torch.optim.SGD(
-            parameters, lr=o.lr, momentum=o.momentum, weight_decay=o.weight_decay)
-    else:
-        # The fused kernel updates each weight in one pass instead of a loop of tensor ops:
-        # the tuned gradient step 37.6 -> 15.1 ms with the 19200 x 256 first layer
-        # (benchmarks/train_throughput.py --preset tuned). SGD's loop measured within 5 % of
-        # its fused kernel and stays, which keeps the paper preset's numbers.
-        optimizer = torch.optim.Adam(parameters, lr=o.lr, weight_decay=o.weight_decay,
-                                     fused=True)
-    return optimizer, torch.optim.lr_scheduler.StepLR(optimizer, o.lr_step, o.lr_gamma)
-
-
-class EuclideanDQNLoss(DQNLoss):
-    """``DQNLoss`` with Caffe's Euclidean loss: half the squared TD error, batch-averaged.
-
-    Caffe's ``EuclideanLoss``, which the paper trained with, is 1/(2N) sum (Q - y)^2, whose
-    gradient is the paper's (Q - y) grad Q; TorchRL's ``"l2"`` is the squared error itself,
-    twice that gradient, so under SGD twice Table II's learning rate. The logged loss is
-    Caffe's value too (Fig. 4). Priorities and everything else are ``DQNLoss``'s.
-    """
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """``DQNLoss``'s output with ``loss`` halved."""
-        out = super().forward(tensordict)
-        out.set("loss", out.get("loss") / 2)
-        return out
-
-
-class EpsilonGreedyTD0(TD0Estimator):
-    """TD(0) targets that bootstrap with an epsilon-greedy policy (expected SARSA).
-
-    The next state's value is ``(1 - epsilon) Q'(s', a*) + epsilon mean_a Q'(s', a)``: ``Q'``
-    is the target network and ``a*`` the greedy command, the target network's own or, with
-    ``online_params`` (double DQN), the online network's. Q-learning's max assumes every
-    later command is the best one, so next to a wall a command that keeps no margin is worth
-    as much as one that does; with a share of random commands bootstrapped in, a state near
-    a wall is worth less, as in Sutton and Barto's cliff walk, where SARSA keeps off the edge
-    that Q-learning walks along.
-
-    The estimator picks double DQN's command itself, so give it to a ``DQNLoss`` built with
-    ``double_dqn=False``: that loss's own double-DQN branch would run the target network on
-    the next states once more, for a ``next_value`` (used as ``Q'(s', a*)`` if given) that
-    holds only the chosen command's value.
-
-    Args:
-        epsilon: Share of uniformly random commands, in (0, 1].
-        action_value_key: Where the value network writes all Q-values.
-        online_params: The online network's parameters (``DQNLoss.value_network_params``)
-            for double DQN's command; ``None``: the target network's argmax.
-        **kwargs: ``TD0Estimator``'s (``gamma``, ``value_network``, ...).
-    """
-
-    def __init__(self, *, epsilon: float, action_value_key: str = "action_value",
-                 online_params: TensorDictBase | None = None, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self.epsilon = float(epsilon)
-        self.action_value_key = action_value_key
-        self.online_params = online_params
-
-    def _next_q(self, tensordict: TensorDictBase, params: TensorDictBase | None
-                ) -> torch.Tensor:
-        """All Q-values of the next states under ``params`` (the module's own if ``None``)."""
-        step_td = step_mdp(tensordict, keep_other=False)
-        # A target is never differentiated (DQN's semi-gradient), whichever weights give it.
-        with torch.no_grad(), (
-                params.to_module(self.value_network, preserve_module_state=False)
-                if params is not None else contextlib.nullcontext()):
-            self.value_network(step_td)
-        return step_td.get(self.action_value_key)
-
-    def value_estimate(self, tensordict: TensorDictBase,
-                       target_params: TensorDictBase | None = None,
-                       next_value: torch.Tensor | None = None, **kwargs: Any) -> torch.Tensor:
-        """The TD(0) target with the epsilon-greedy next value (see the class)."""
-        q_next = self._next_q(tensordict, target_params)
-        if next_value is None:
-            chooser = (q_next if self.online_params is None
-                       else self._next_q(tensordict, self.online_params.data))
-            next_value = q_next.gather(-1, chooser.argmax(-1, keepdim=True))
-        mixed = (1 - self.epsilon) * next_value + self.epsilon * q_next.mean(-1, keepdim=True)
-        return super().value_estimate(tensordict, target_params, next_value=mixed, **kwargs)
-
-
-def make_loss(config: TrainConfig, actor: QValueActor
-              ) -> tuple[DQNLoss, HardUpdate | SoftUpdate | None]:
-    """``DQNLoss`` with the discount set through ``make_value_estimator``, and its updater."""
-    c = config.loss
-    euclidean = c.loss_function == "euclidean"
-    mixed = c.target_epsilon > 0  # EpsilonGreedyTD0 then picks double DQN's command itself
-    loss = (EuclideanDQNLoss if euclidean else DQNLoss)(
-        actor, loss_function="l2" if euclidean else c.loss_function,
-        delay_value=c.target_update != "none", double_dqn=c.double_dqn and not mixed)
-    if mixed:
-        keys = loss.tensor_keys
-        estimator = EpsilonGreedyTD0(
-            epsilon=c.target_epsilon, action_value_key=keys.action_value, gamma=c.gamma,
-            value_network=loss.value_network,
-            online_params=loss.value_network_params if c.double_dqn else None)
-        estimator.set_keys(value=keys.value, reward=keys.reward, done=keys.done,
-                           terminated=keys.terminated)
-        loss.make_value_estimator(estimator)
-    else:
-        loss.make_value_estimator(ValueEstimators.TD0, gamma=c.gamma)
-    updater: HardUpdate | SoftUpdate | None = None
-    if c.target_update == "hard":
-        updater = HardUpdate(loss, value_network_update_interval=c.target_update_interval)
-    elif c.target_update == "soft":
-        updater = SoftUpdate(loss, tau=c.tau)
-    return loss, updater
-
-
-@dataclass
-class Episode:
-    """One greedy test episode.
-
-    Attributes:
-        score: Return under the paper's reward (+1 per step, -50 on collision): the test
-            score of Fig. 6, whatever reward the policy was trained with.
-        steps: Steps taken.
-        cause: Termination cause (0 = none: the step cap was reached).
-        path: Poses (steps + 1, 3) from the start.
-        world: Name of the world driven (procedural training tests on several).
-        reward_sum: Return under the env's own reward (equal to ``score`` for the paper's).
-    """
-
-    score: float
-    steps: int
-    cause: int
-    path: np.ndarray
-    world: str = ""
-    reward_sum: float = 0.0
-
-
-def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int,
-                 noise_seed: int | None = None, progress: bool = False) -> list[Episode]:
-    """Greedy episodes (no exploration) of at most ``max_steps`` steps.
-
-    Only poses and rewards are kept: a 1000-step rollout with its feature maps would hold
-    about 150 MB.
-
-    Args:
-        actor: The policy.
-        env: The env, driven on from its state.
-        episodes: How many.
-        max_steps: Step cap of each.
-        noise_seed: Reseed the env's ``DepthNoise`` with ``noise_seed + k`` before episode
-            ``k``, so that its noise does not depend on how long the episodes before it
-            lasted (``qexplore validate``: every checkpoint meets the same noise).
-        progress: Show a progress bar of the steps (on stderr): a 1000-step episode takes
-            ten seconds or more.
-    """
-    noises = [t for t in env.transform if isinstance(t, DepthNoise)]
-    results = []
-    bar = progress_bar(total=episodes * max_steps, desc="episodes", unit="step",
-                       disable=not progress, leave=False)
-    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad(), bar:
-        for k in range(episodes):
-            bar.set_postfix(episode=f"{k + 1}/{episodes}", refresh=False)
-            if noise_seed is not None:
-                for noise in noises:  # before the reset: its noisy-or-clean draw too
-                    noise.set_seed(noise_seed + k)
-            td = env.reset()
-            world = env.base_env.world.name
-            poses, reward_sum, cause, steps = [td["pose"]], 0.0, 0, 0
-            while steps < max_steps:
-                out = env.step(actor(td))["next"]
-                steps += 1
-                poses.append(out["pose"])
-                reward_sum += float(out["reward"])
-                cause = int(out["termination_cause"])
-                bar.update()
-                if out["done"].item():
-                    break
-                td = out
-            bar.update(max_steps - steps)  # the steps an earlier end leaves out
-            config = env.base_env.config
-            score = paper_score(steps, cause != 0, config.step_reward, config.collision_reward)
-            results.append(Episode(score, steps, cause, torch.stack(poses).numpy(), world,
-                                   reward_sum))
-    return results
-
-
-def make_test_env(config: TrainConfig, noisy: bool = False) -> CorridorPipeline:
-    """The env of a run's test rounds, seeded ``config.test_seed`` (``seed + 1`` with one env).
-
-    It is the training env with the ``eval`` section's start jitter and step cap; ``noisy``
-    adds ``DepthNoise`` to every episode (``eval.noisy_too``).
-    """
-    e = config.eval
-    section = dataclasses.replace(config.env, start_jitter_xy=e.start_jitter_xy,
-                                  start_jitter_yaw=e.start_jitter_yaw,
-                                  start_jitter_along=e.start_jitter_along)
-    if noisy:
-        section = dataclasses.replace(section, noise=True, noise_probability=1.0)
-    return make_env(section, config.test_seed, max_episode_steps=e.test_max_steps,
-                    model=config.model, test_networks=e.test_episodes)
-
-
-#: The name of the noisy test env of ``eval.noisy_too`` (resume points save envs by name).
-NOISY_TEST_ENV = "test_noisy"
-
-
-def make_test_envs(config: TrainConfig) -> dict[str, CorridorPipeline]:
-    """The envs of a run's test rounds by name.
-
-    ``test``, and :data:`NOISY_TEST_ENV` with ``eval.noisy_too``: the names under which resume
-    points save their simulators.
-    """
-    envs = {"test": make_test_env(config)}
-    if config.eval.noisy_too:
-        # Building an env draws from torch's global generator (the CNN's layers are
-        # initialised before its weights are loaded): fork it, so that the Q-network and
-        # exploration draw what they would without eval.noisy_too and only the tests change.
-        with torch.random.fork_rng(devices=[]):
-            envs[NOISY_TEST_ENV] = make_test_env(config, noisy=True)
-    return envs
-
-
-def sample_test_states(env: TransformedEnv, count: int, seed: int, key: str = "features"
-                       ) -> torch.Tensor:
-    """A fixed set of observations from a seeded random drive (the Fig. 5 test set)."""
-    generator = torch.Generator().manual_seed(seed)
-    states: list[torch.Tensor] = []
-    td = env.reset()
-    while len(states) < count:
-        states.append(td[key])
-        action = torch.randint(3, (), generator=generator)
-        td = env.step(td.set("action", action))["next"]
-        if td["done"].item():
-            td = env.reset()
-    return torch.stack(states)
+from qexplore.trainers.testing import make_test_envs, resident_memory_mb, sample_test_states
+from qexplore.transforms import PREVIOUS_ACTION_KEY, FrozenCNNFeatures
 
 
 class TrainingInterrupted(RuntimeError):
@@ -431,11 +172,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         actor = make_actor(config, test_env).to(device)
         tester = make_tester(config, run_dir, actor, test_envs)  # a worker starts from here
         frames_per_iteration = c.frames_per_iteration * c.envs_per_iteration
-        exploration = EGreedyModule(test_env.action_spec.to(device),
-                                    eps_init=config.exploration.eps_init,
-                                    eps_end=config.exploration.eps_end,
-                                    annealing_num_steps=(config.exploration.annealing_iterations
-                                                         * frames_per_iteration)).to(device)
+        exploration = make_exploration(config, test_env.action_spec, device)
         loss, updater = make_loss(config, actor)
         margin = (ExpertMarginLoss(actor, config.loss.expert_margin_weight,
                                    config.loss.expert_margin) if uses_expert(config) else None)
@@ -760,28 +497,6 @@ def _record(new_tests: list[dict[str, Any]], tests: list[dict[str, Any]],
             logger.log_scalar("rss_mb_tests", tester.worker_rss_mb, step=test["iteration"])
 
 
-def run_test_round(actor: QValueActor, test_envs: dict[str, TransformedEnv],
-                   config: TrainConfig, iteration: int, noise_seed: int | None = None,
-                   progress: bool = False) -> dict[str, Any]:
-    """The greedy test episodes of one test (Fig. 6), as stored in ``tests.json``.
-
-    Each env of :func:`make_test_envs` drives ``eval.test_episodes`` episodes, the clean ones
-    first; an episode's ``noisy`` says which env drove it. ``noise_seed`` and ``progress``
-    (a bar of the steps): see :func:`run_episodes`.
-    """
-    if config.device != "cpu":  # the test env and its CNN run on the CPU, like evaluate
-        actor = copy.deepcopy(actor).cpu()
-    driven = []
-    for name, env in test_envs.items():
-        episodes = run_episodes(actor, env, config.eval.test_episodes, config.eval.test_max_steps,
-                                noise_seed, progress)
-        driven += [(name == NOISY_TEST_ENV, e) for e in episodes]
-    return {"iteration": iteration, "episodes": [
-        {"score": e.score, "steps": e.steps, "cause": e.cause, "world": e.world,
-         "reward_sum": round(e.reward_sum, 3), "noisy": noisy, "path": e.path.round(3).tolist()}
-        for noisy, e in driven]}
-
-
 def check_device(device: str) -> None:
     """Refuse a CUDA device that torch cannot see, before any work.
 
@@ -796,23 +511,6 @@ def check_device(device: str) -> None:
         raise ValueError(f"device={device} but torch sees {count} CUDA device(s) "
                          f"(torch {torch.__version__}, CUDA build: {torch.version.cuda}); "
                          "use device=cpu, or install a CUDA build of torch on a GPU machine.")
-
-
-def load_actor(checkpoint: Path, config: TrainConfig, env: TransformedEnv) -> QValueActor:
-    """A Q-network actor with the weights of ``checkpoint``, for observations of ``env``.
-
-    Raises:
-        ValueError: If the file is truncated, corrupt, not a qexplore checkpoint, of another
-            format version or of another architecture.
-    """
-    actor = make_actor(config, env, pretrained=False)
-    weights = load_weights(checkpoint)
-    try:
-        actor.load_state_dict(weights)
-    except RuntimeError as err:
-        raise ValueError(f"The weights in {checkpoint} are of another architecture than "
-                         f"the run's model section {config.model}: {err}") from None
-    return actor
 
 
 def mirror_actor(actor: QValueActor, env: TransformedEnv, model: ModelSection) -> QValueActor:
@@ -863,18 +561,6 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
         env.close()
         raise
     return checkpoint, env_section, env, actor
-
-
-def resident_memory_mb() -> float:
-    """The process's resident memory now (Linux ``/proc``), else its peak (``getrusage``)."""
-    try:
-        pages = int(Path("/proc/self/statm").read_text().split()[1])
-        return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
-    except (OSError, ValueError, IndexError):
-        import resource
-
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kB on Linux, B on macOS
-        return peak / (2**20 if sys.platform == "darwin" else 2**10)
 
 
 def _update(loss: DQNLoss, optimizer: torch.optim.Optimizer, batch: TensorDictBase,

@@ -13,16 +13,13 @@ values leave it open.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 from torchrl.modules import QValueActor
 
-if TYPE_CHECKING:
-    from qexplore.trainers.config import TrainConfig
+from qexplore.trainers.config import TrainConfig
 
 EXPERT_KEY = "expert_action"
 

@@ -1,6 +1,7 @@
 """What a finished run leaves for people to read: ``results.md`` and a video of its best weights.
 
-The paper's own results (Sec. IV.B, Fig. 6) are :data:`PAPER`; every table puts ours beside them.
+The paper's own results (Sec. IV.B, Fig. 6) are :data:`~qexplore.experiments.paper.PAPER`;
+every table puts ours beside them.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from qexplore._progress import progress_bar
 from qexplore.envs.core import TerminationCause
 from qexplore.envs.rewards import paper_score
 from qexplore.envs.topdown import TopDownRenderer
+from qexplore.experiments.paper import PAPER
+from qexplore.plots import depth_to_rgb, plot_run, plural, write_video
 from qexplore.runs.records import (
     best_checkpoint,
     depth_scores,
@@ -27,12 +30,6 @@ from qexplore.runs.records import (
     read_tests,
 )
 from qexplore.trainers.dqn import load_run
-
-#: The paper's test scores (Fig. 6): which statistic, its value, and what it means.
-PAPER = {
-    "straight": ("final", -20.0, "30 steps, then the end wall"),
-    "circular": ("best", 80.0, "130 steps (about one lap), then a collision"),
-}
 
 ENDS = {int(c): c.name.lower() if c else "step cap" for c in TerminationCause}
 
@@ -55,8 +52,6 @@ def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0, progress
     ``run_options`` are :func:`~qexplore.trainers.dqn.load_run`'s (``world``, start jitter,
     ``noise``, ``mirror``); ``progress`` shows a bar of the steps.
     """
-    from qexplore.plots import depth_to_rgb
-
     _, _, env, actor = load_run(run_or_checkpoint, seed, max_steps, keep_depth=True,
                                 **run_options)
     fps = 1 / env.base_env.config.control_period  # real time: one frame per command
@@ -102,8 +97,6 @@ def write_results(run_dir: str | Path, video_steps: int = 300, progress: bool = 
     Returns:
         The path of ``results.md`` and those of the figures drawn.
     """
-    from qexplore.plots import plural, write_video
-
     # The finished training graph's reference cycles (TorchRL modules) still hold the replay
     # memory until a collection; free it before drawing and recording.
     gc.collect()
@@ -139,8 +132,6 @@ def write_results(run_dir: str | Path, video_steps: int = 300, progress: bool = 
                      f"{', '.join(str(e['steps']) for e in episodes)} | "
                      f"{', '.join(ENDS[e['cause']] for e in episodes)} |")
     try:
-        from qexplore.plots import plot_run
-
         figures = plot_run(run_dir, world)
         lines += ["", " ".join(f"![{f.stem}]({f.name})" for f in figures), ""]
     except ImportError as err:

@@ -28,6 +28,8 @@ from torchrl.checkpoint import StopOnSignal
 from qexplore._atomic import atomic_path
 from qexplore._progress import progress_bar
 from qexplore.envs.worlds import resolve_world
+from qexplore.experiments.paper import PAPER, PAPER_WORLDS
+from qexplore.plots import plot_comparison
 from qexplore.runs.layout import RUN_CONFIG, check_replaceable, remove_run_files, run_name
 from qexplore.runs.records import read_summary, read_tests
 from qexplore.trainers.checkpoint import resume_iteration
@@ -39,9 +41,8 @@ from qexplore.trainers.config import (
     load_run_config,
     with_run_map,
 )
-from qexplore.trainers.report import PAPER, write_results
-
-PAPER_WORLDS = ("straight", "circular")
+from qexplore.trainers.dqn import TrainingInterrupted, check_startup, refuse_set_aside, train
+from qexplore.trainers.report import write_results
 
 
 @dataclass(frozen=True)
@@ -193,8 +194,6 @@ def _stop_workers(futures: list[concurrent.futures.Future[Any]]) -> None:
 
 def _train_one(job: Job, threads: int, overwrite: bool) -> dict[str, Any]:
     """Worker process: train (resume, or replace) one run and write its figures and results.md."""
-    from qexplore.trainers.dqn import TrainingInterrupted, train
-
     _training.set()
     try:
         if _orphaned.is_set():  # queued before the parent died: nobody waits for it
@@ -290,8 +289,6 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
     Returns:
         The wall time in seconds and the number of worker processes used.
     """
-    from qexplore.trainers.dqn import check_startup, refuse_set_aside
-
     for job in jobs:  # before deleting anything: a refused run must not cost a finished one
         check_startup(job.config)
         refuse_set_aside(job.run_dir)
@@ -383,8 +380,6 @@ def write_table(jobs: list[Job], out: Path, wall_time: float, workers: int) -> P
     lines += ["", "Runs: " + ", ".join(f"[{j.run_dir.name}]({j.run_dir.name}/results.md)"
                                        for j in jobs), ""]
     try:
-        from qexplore.plots import plot_comparison
-
         figures = plot_comparison({job.run_dir: job.world for job in jobs}, out)
         lines += [f"![{f.stem}]({f.name})" for f in figures] + [""]
     except ImportError as err:

@@ -29,9 +29,12 @@ import torch
 from torchrl.modules import QValueActor
 
 from qexplore._progress import progress_bar
+from qexplore.runs.layout import checkpoint_path
 from qexplore.trainers.checkpoint import SimulatorState
+from qexplore.trainers.components import load_actor
 from qexplore.trainers.config import TrainConfig
 from qexplore.trainers.envs import CorridorPipeline
+from qexplore.trainers.testing import make_test_envs, resident_memory_mb, run_test_round
 
 #: Seconds between checks that the worker is alive while waiting for a round.
 POLL_S = 1.0
@@ -42,14 +45,6 @@ def _serve(config: TrainConfig, run_dir: Path, env_state: dict[str, list[dict[st
     """Worker process: run each submitted round, send back its episodes and the envs' state."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the trainer, which stops us
     torch.set_num_threads(threads)
-    from qexplore.runs.layout import checkpoint_path
-    from qexplore.trainers.dqn import (
-        load_actor,
-        make_test_envs,
-        resident_memory_mb,
-        run_test_round,
-    )
-
     envs: dict[str, CorridorPipeline] = {}
     iteration = None
     try:
@@ -95,8 +90,6 @@ class InProcessTests:
 
         ``progress`` shows a bar of its steps: the training bar stands still meanwhile.
         """
-        from qexplore.trainers.dqn import run_test_round  # dqn imports this module
-
         self._done.append(run_test_round(self.actor, self.envs, self.config, iteration,
                                          progress=progress))
 

@@ -32,9 +32,18 @@ from typing import Any
 from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
-from qexplore.runs.records import VALIDATION_FILE, ValidationSettings, read_validation
-from qexplore.trainers.compare import task_results
+from qexplore._pool import task_results
+from qexplore.runs.layout import checkpoint_path
+from qexplore.runs.records import (
+    VALIDATION_FILE,
+    ValidationSettings,
+    best_checkpoints,
+    read_tests,
+    read_validation,
+)
+from qexplore.trainers.components import load_actor
 from qexplore.trainers.config import TrainConfig, load_run_config
+from qexplore.trainers.testing import make_test_envs, run_test_round
 
 
 def _write(run_dir: Path, settings: ValidationSettings, rounds: list[dict[str, Any]]) -> None:
@@ -54,9 +63,6 @@ def _with_settings(config: TrainConfig, settings: ValidationSettings) -> TrainCo
 def _validate_round(run_dir: Path, settings: ValidationSettings, iteration: int
                     ) -> dict[str, Any]:
     """Worker: one round's checkpoint on fresh test envs (the same episodes for every round)."""
-    from qexplore.runs.layout import checkpoint_path
-    from qexplore.trainers.dqn import load_actor, make_test_envs, run_test_round
-
     config = _with_settings(load_run_config(run_dir), settings)
     envs = make_test_envs(config)
     try:
@@ -128,9 +134,6 @@ def _rounds_to_validate(run_dir: Path, rounds: int | None) -> list[int]:
     Raises:
         ValueError: If the run has no test rounds with checkpoints, or fewer than ``rounds``.
     """
-    from qexplore.runs.layout import checkpoint_path
-    from qexplore.runs.records import best_checkpoints, read_tests
-
     tests = read_tests(run_dir)
     kept = [t for t in tests if checkpoint_path(run_dir, t["iteration"]).is_file()]
     if len(kept) < len(tests):

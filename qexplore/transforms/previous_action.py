@@ -14,9 +14,9 @@ from tensordict import TensorDictBase
 from torchrl.data import Categorical, Composite, OneHot, TensorSpec
 from torchrl.envs.transforms import Transform
 
-#: The observation entry that holds the command of the step before (int64, a class index).
-PREVIOUS_ACTION_KEY = "previous_action"
+from qexplore.models.qnet import PREVIOUS_ACTION_KEY
 
+__all__ = ["PREVIOUS_ACTION_KEY", "PreviousAction"]
 
 class PreviousAction(Transform):
     """Write the action of each step into the next observation (``previous_action``).

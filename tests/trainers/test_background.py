@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from qexplore.trainers import dqn
+from qexplore.trainers import components, dqn, testing
 from qexplore.trainers.config import load_config
 from qexplore.trainers.testers import BackgroundTests, InProcessTests
 from tests.bars import record_bars
@@ -60,7 +60,7 @@ def test_resume_retests_the_rounds_pending_at_the_resume_point(in_process, tmp_p
 
 def _tester(tmp_path):
     config = load_config("paper", BACKGROUND)[0]
-    env = dqn.make_test_env(config)
+    env = testing.make_test_env(config)
     state = {"test": env.sim_state()}
     env.close()
     (tmp_path / "checkpoints").mkdir()
@@ -164,10 +164,10 @@ print("lowered by", os.nice(0) - before)
 def test_an_in_process_round_shows_a_bar_of_its_steps(monkeypatch):
     """The training bar stands still during an in-process round: a bar of its steps moves."""
     config = load_config("paper", [*BACKGROUND, "eval.background=false"])[0]
-    envs = dqn.make_test_envs(config)
+    envs = testing.make_test_envs(config)
     try:
-        tester = InProcessTests(dqn.make_actor(config, envs["test"]), envs, config)
-        bars = record_bars(monkeypatch, dqn)
+        tester = InProcessTests(components.make_actor(config, envs["test"]), envs, config)
+        bars = record_bars(monkeypatch, testing)
         tester.submit(30, progress=True)
         (test,) = tester.finished()
         tester.submit(60)
@@ -187,8 +187,8 @@ def test_waiting_for_background_rounds_shows_a_bar_whose_clock_runs(tmp_path, mo
     from qexplore.trainers import testers
 
     tester = _tester(tmp_path)
-    env = dqn.make_test_env(tester.config)
-    actor = dqn.make_actor(tester.config, env)
+    env = testing.make_test_env(tester.config)
+    actor = components.make_actor(tester.config, env)
     states = torch.zeros((2, *env.observation_spec[tester.config.model.observation_key].shape))
     env.close()
     dqn._checkpoint(actor, states, 30, tmp_path, SimpleNamespace(log_scalar=lambda *a, **k: 0))

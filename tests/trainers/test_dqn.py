@@ -9,8 +9,9 @@ import torch
 from qexplore.cli import main
 from qexplore.models import make_qvalue_actor
 from qexplore.runs.layout import RUN_MARKER
+from qexplore.trainers.components import make_loss
 from qexplore.trainers.config import load_config, load_run_config
-from qexplore.trainers.dqn import kept_if_start_fails, make_loss, train
+from qexplore.trainers.dqn import kept_if_start_fails, train
 from qexplore.trainers.envs import make_env
 
 SHORT = ["collector.iterations=60", "buffer.size=50", "buffer.batch_size=8",

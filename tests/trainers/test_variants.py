@@ -16,8 +16,9 @@ from qexplore.models import (
     mirrored_qvalue_actor,
 )
 from qexplore.trainers import replay
+from qexplore.trainers.components import make_actor, make_loss, make_optimizer
 from qexplore.trainers.config import load_config
-from qexplore.trainers.dqn import make_actor, make_loss, make_optimizer, mirror_actor, train
+from qexplore.trainers.dqn import mirror_actor, train
 from qexplore.trainers.envs import make_env
 from qexplore.trainers.margin import ExpertMarginLoss
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
@@ -347,8 +348,8 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
     import json
 
     from qexplore.runs.records import mean_score
-    from qexplore.trainers.dqn import make_test_envs
     from qexplore.trainers.report import write_results
+    from qexplore.trainers.testing import make_test_envs
     from tests.trainers.test_resume import RESUMABLE
 
     clean_training = [o for o in RESUMABLE if o != "env.noise=true"]

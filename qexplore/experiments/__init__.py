@@ -1,0 +1,1 @@
+"""What is done with trained runs: reproduce, compare, validate, report, figures, videos."""
