@@ -363,7 +363,7 @@ def _resume(args: argparse.Namespace) -> int:
 
 def _finish(run_dir: Path, summary: dict[str, Any], progress: bool = False) -> int:
     """Print a finished run's summary; write its figures, ``results.md`` and video."""
-    from qexplore.trainers.report import write_results
+    from qexplore.experiments.report import write_results
 
     depths = (f" (clean {summary['final_test_score_clean']:.1f}, noisy "
               f"{summary['final_test_score_noisy']:.1f})"
@@ -391,7 +391,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         overrides.append(f"env.cnn_weights={out / 'pretrain' / 'depth_cnn.pt'}")
     for world in args.worlds:  # a wrong preset, key or world fails before torch loads
         load_config(args.preset, [*overrides, f"env.world={world}"])
-    from qexplore.trainers.reproduce import plan, reproduce
+    from qexplore.experiments.reproduce import plan, reproduce
 
     jobs = plan(out, args.preset, args.worlds, args.seeds, overrides,  # validated first
                 overwrite=args.overwrite)
@@ -449,7 +449,7 @@ def _episode_options(args: argparse.Namespace) -> dict[str, Any]:
 def _check_episode_options(args: argparse.Namespace) -> None:
     """Refuse a wrong run path, its broken config or a bad ``--world`` before torch loads.
 
-    :func:`qexplore.trainers.dqn.load_run` makes the same checks, after torch.
+    :func:`qexplore.experiments.loading.load_run` makes the same checks, after torch.
     """
     from qexplore.runs.layout import find_checkpoint
     from qexplore.trainers.config import load_run_config
@@ -463,7 +463,7 @@ def _check_episode_options(args: argparse.Namespace) -> None:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Run greedy episodes of a checkpoint and print a table and a summary."""
     _check_episode_options(args)
-    from qexplore.trainers.dqn import load_run  # torch: after the checks
+    from qexplore.experiments.loading import load_run  # torch: after the checks
     from qexplore.trainers.testing import run_episodes
 
     checkpoint, env_section, env, actor = load_run(args.run, args.seed, args.max_steps,
@@ -497,7 +497,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     check_writable(Path(args.out) / "compare.md")  # before training and driving
     if args.worlds:  # a wrong world fails before torch loads
         world_groups(args.worlds)
-    from qexplore.trainers.compare import compare
+    from qexplore.experiments.compare import compare
     table = compare(args.out, args.runs, args.plan, args.worlds, args.noise, args.episodes,
                     args.max_steps, args.workers, progress=not args.quiet, command=command,
                     checkpoint=args.checkpoint, only=args.policies, mirror=args.mirror)
@@ -512,6 +512,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
     for run in args.runs:  # a wrong folder or a broken config.yaml fails before torch loads
         load_run_config(run)
+    from qexplore.experiments.validate import validate
     from qexplore.runs.records import (
         VALIDATION_FILE,
         best_checkpoints,
@@ -519,7 +520,6 @@ def cmd_validate(args: argparse.Namespace) -> int:
         mean_score,
         read_tests,
     )
-    from qexplore.trainers.validate import validate
 
     validated = validate(args.runs, args.episodes, args.rounds, args.noisy_too, args.max_steps,
                          args.workers, progress=not args.quiet)
@@ -541,14 +541,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_play(args: argparse.Namespace) -> int:
     """Drive one greedy episode and write depth + top-down frames as a GIF or MP4."""
-    from qexplore.plots import check_video_path, write_video
+    from qexplore.experiments.video import check_video_path, write_video
     from qexplore.runs.layout import find_checkpoint
 
     out = Path(args.out) if args.out else find_checkpoint(args.run)[1] / "play.gif"
     check_writable(check_video_path(out))  # before driving
     _refuse_existing(out, args.overwrite)
     _check_episode_options(args)
-    from qexplore.trainers.report import ENDS, drive  # torch: after the checks
+    from qexplore.experiments.report import ENDS, drive  # torch: after the checks
 
     recorded = drive(args.run, args.max_steps, args.seed, progress=not args.quiet,
                      **_episode_options(args))

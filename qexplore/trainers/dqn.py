@@ -25,7 +25,6 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.checkpoint import RunCheckpointer, StopOnSignal
 from torchrl.data import TensorDictReplayBuffer
-from torchrl.envs import TransformedEnv
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
@@ -35,7 +34,6 @@ from qexplore.models import (
     CLASSES,
     EGreedyPolicy,
     load_cnn,
-    mirrored_qvalue_actor,
 )
 from qexplore.runs.layout import (
     MARKER_TEXT,
@@ -43,7 +41,6 @@ from qexplore.runs.layout import (
     RUN_MARKER,
     check_replaceable,
     checkpoint_path,
-    find_checkpoint,
     remove_run_files,
 )
 from qexplore.runs.maps import keep_map_copy
@@ -62,29 +59,25 @@ from qexplore.trainers.checkpoint import (
 )
 from qexplore.trainers.collectors import check_ray, make_collector, shutdown_collector
 from qexplore.trainers.components import (
-    load_actor,
     make_actor,
     make_exploration,
     make_loss,
     make_optimizer,
 )
 from qexplore.trainers.config import (
-    EnvSection,
-    ModelSection,
     TrainConfig,
     config_values,
     dump_config,
     load_run_config,
-    mirror_refusal,
     with_run_map,
 )
-from qexplore.trainers.envs import make_env, make_training_env
+from qexplore.trainers.envs import make_training_env
 from qexplore.trainers.loggers import RunLogger, check_backend
 from qexplore.trainers.margin import ExpertMarginLoss, uses_expert
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 from qexplore.trainers.testers import BackgroundTests, InProcessTests, make_tester
 from qexplore.trainers.testing import make_test_envs, resident_memory_mb, sample_test_states
-from qexplore.transforms import PREVIOUS_ACTION_KEY, FrozenCNNFeatures
+from qexplore.transforms import PREVIOUS_ACTION_KEY
 
 
 class TrainingInterrupted(RuntimeError):
@@ -511,56 +504,6 @@ def check_device(device: str) -> None:
         raise ValueError(f"device={device} but torch sees {count} CUDA device(s) "
                          f"(torch {torch.__version__}, CUDA build: {torch.version.cuda}); "
                          "use device=cpu, or install a CUDA build of torch on a GPU machine.")
-
-
-def mirror_actor(actor: QValueActor, env: TransformedEnv, model: ModelSection) -> QValueActor:
-    """``actor``, a policy of ``model``, made left-right symmetric (``MirrorAveragedQ``).
-
-    A two-stage actor's env (one with a frozen CNN) must keep the depth
-    (``make_env(..., keep_depth=True)``): its mirrored view goes through that CNN.
-
-    Raises:
-        ValueError: For a policy that :func:`mirror_refusal` refuses.
-    """
-    why = mirror_refusal(model)
-    if why:
-        raise ValueError(f"This policy cannot be driven mirrored ({why}); evaluate it without "
-                         "mirroring.")
-    cnn = next((t.cnn for t in env.transform if isinstance(t, FrozenCNNFeatures)), None)
-    return mirrored_qvalue_actor(actor, env.action_spec, cnn)
-
-
-def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
-             keep_depth: bool = False, mirror: bool = False, **env_changes: Any
-             ) -> tuple[Path, EnvSection, TransformedEnv, QValueActor]:
-    """Load a trained run: its checkpoint, an env built from its config, and the actor.
-
-    ``env_changes`` replace fields of the run's env section; ``None`` values keep the run's.
-    ``noise=True`` means noisy depth in every episode, whatever share of episodes the run
-    trained with (``env.noise_probability``), unless ``noise_probability`` is given too.
-    ``mirror=True`` makes the actor left-right symmetric (:func:`mirror_actor`); the env then
-    keeps the depth.
-
-    Raises:
-        ValueError: For a missing run, checkpoint or config, damaged weights, or a policy
-            that cannot be mirrored.
-    """
-    checkpoint, run_dir = find_checkpoint(run_or_checkpoint)
-    config = load_run_config(run_dir)
-    changes = {key: value for key, value in env_changes.items() if value is not None}
-    if changes.get("noise"):
-        changes.setdefault("noise_probability", 1.0)
-    env_section = dataclasses.replace(config.env, **changes)
-    env = make_env(env_section, seed, max_episode_steps=max_steps,
-                   keep_depth=keep_depth or mirror, model=config.model)
-    try:
-        actor = load_actor(checkpoint, config, env)
-        if mirror:
-            actor = mirror_actor(actor, env, config.model)
-    except ValueError:
-        env.close()
-        raise
-    return checkpoint, env_section, env, actor
 
 
 def _update(loss: DQNLoss, optimizer: torch.optim.Optimizer, batch: TensorDictBase,

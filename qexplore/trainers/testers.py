@@ -68,7 +68,7 @@ class InProcessTests:
 
     Args:
         actor: The Q-network actor being trained.
-        envs: The test envs (:func:`qexplore.trainers.dqn.make_test_envs`).
+        envs: The test envs (:func:`qexplore.trainers.testing.make_test_envs`).
         config: The run's config.
     """
 
@@ -264,7 +264,7 @@ def make_tester(config: TrainConfig, run_dir: Path, actor: QValueActor,
                 envs: dict[str, CorridorPipeline]) -> InProcessTests | BackgroundTests:
     """The test rounds of a run as ``eval.background`` asks.
 
-    ``envs`` are the trainer's test envs (:func:`qexplore.trainers.dqn.make_test_envs`); a
+    ``envs`` are the trainer's test envs (:func:`qexplore.trainers.testing.make_test_envs`); a
     worker starts from where they stand now, with this process's number of threads.
     """
     if config.eval.background:

@@ -263,7 +263,7 @@ def test_evaluate_command(tmp_path, capsys):
 
 
 def test_play_writes_a_gif_and_an_mp4(tmp_path, capsys, monkeypatch):
-    from qexplore.trainers import report
+    from qexplore.experiments import report
 
     assert main(["train", "--quiet", f"logger.run_dir={tmp_path}", "logger.name=run", *SHORT]) == 0
     out = tmp_path / "play.gif"

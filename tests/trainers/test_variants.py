@@ -8,6 +8,7 @@ from tensordict import TensorDict
 from torchrl.data import Categorical
 from torchrl.modules import QValueActor
 
+from qexplore.experiments.loading import mirror_actor
 from qexplore.models import (
     DepthQNetwork,
     QNetwork,
@@ -18,7 +19,7 @@ from qexplore.models import (
 from qexplore.trainers import replay
 from qexplore.trainers.components import make_actor, make_loss, make_optimizer
 from qexplore.trainers.config import load_config
-from qexplore.trainers.dqn import mirror_actor, train
+from qexplore.trainers.dqn import train
 from qexplore.trainers.envs import make_env
 from qexplore.trainers.margin import ExpertMarginLoss
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
@@ -313,7 +314,7 @@ def test_all_variants_together_resume_exactly(tmp_path, monkeypatch):
 
 
 def test_noise_in_a_share_of_episodes_resumes_and_compares_as_every_episode(tmp_path):
-    from qexplore.trainers.dqn import load_run
+    from qexplore.experiments.loading import load_run
     from qexplore.transforms import DepthNoise
 
     overrides = ["env.noise=true", "env.noise_probability=0.5", "collector.iterations=2",
@@ -347,8 +348,8 @@ def test_noise_in_a_share_of_episodes_resumes_and_compares_as_every_episode(tmp_
 def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, monkeypatch):
     import json
 
+    from qexplore.experiments.report import write_results
     from qexplore.runs.records import mean_score
-    from qexplore.trainers.report import write_results
     from qexplore.trainers.testing import make_test_envs
     from tests.trainers.test_resume import RESUMABLE
 
@@ -385,7 +386,7 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
     assert [row.split(",")[0] for row in rows] == ["30", "60"]
     assert not (runs[False] / "scalars/test_score_noisy.csv").exists()
     # Fig. 6 draws the clean and the noisy episodes' scores beside their mean.
-    from qexplore import plots
+    from qexplore.experiments import figures as plots
 
     figures = []
     monkeypatch.setattr(plots, "_save", lambda fig, path, plt: figures.append(fig) or path)
@@ -394,7 +395,9 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
     fig6 = [f for f in figures if f.axes[0].get_title().startswith("Fig. 6")]
     assert [[line.get_label() for line in f.axes[0].get_lines()] for f in fig6] == [
         ["all test episodes"], ["all test episodes", "clean depth", "noisy depth"]]
-    monkeypatch.setattr(plots, "write_video", lambda *args, **kwargs: None)
+    from qexplore.experiments import report
+
+    monkeypatch.setattr(report, "write_video", lambda *args, **kwargs: None)
     results = write_results(runs[True], video_steps=5)[0].read_text()
     last = both[-1]
     assert (f"| 60 | {mean_score(last):.1f} (clean {mean_score(last, False):.1f}, noisy "

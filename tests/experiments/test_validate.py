@@ -9,13 +9,13 @@ import yaml
 
 from qexplore.cli import main
 from qexplore.envs.worlds import VALIDATION_SEED_START
+from qexplore.experiments import validate as validate_module
+from qexplore.experiments.compare import Policy, compare
+from qexplore.experiments.validate import validate
 from qexplore.runs.records import VALIDATION_FILE, best_checkpoint, mean_score, read_validation
-from qexplore.trainers import validate as validate_module
-from qexplore.trainers.compare import Policy, compare
 from qexplore.trainers.config import load_config
 from qexplore.trainers.dqn import train
-from qexplore.trainers.validate import validate
-from tests.trainers.test_reproduce import TINY
+from tests.experiments.test_reproduce import TINY
 
 
 @pytest.fixture(scope="module")
@@ -170,7 +170,7 @@ def test_noisy_too_and_workers_drive_the_same_rounds(run, tmp_path):
 
 
 def test_compare_validated_evaluates_the_best_validated_round(tmp_path):
-    from tests.trainers.test_compare import fake_run
+    from tests.experiments.test_compare import fake_run
 
     run, names = fake_run(tmp_path)
 
@@ -209,7 +209,7 @@ def test_the_command_prints_each_round_and_marks_the_best(run, capsys):
 
 
 def test_compare_refuses_validated_before_training_a_plan(tmp_path):
-    from tests.trainers.test_compare import _plan
+    from tests.experiments.test_compare import _plan
 
     plan = _plan(tmp_path / "plan.yaml")
     with pytest.raises(ValueError, match="is not trained yet: train the plan first"):

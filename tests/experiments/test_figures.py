@@ -3,8 +3,10 @@ import json
 import numpy as np
 import pytest
 
-from qexplore import plots
-from qexplore.plots import plot_comparison, plot_trajectories, plural, smooth, write_video
+from qexplore.experiments import figures as plots
+from qexplore.experiments import video
+from qexplore.experiments.figures import plot_comparison, plot_trajectories, plural, smooth
+from qexplore.experiments.video import write_video
 from qexplore.trainers.config import load_config
 from tests.bars import record_bars
 
@@ -62,7 +64,7 @@ def test_the_trajectories_legend_sits_below_the_map_and_counts_steps(tmp_path, m
 def test_writing_a_video_shows_a_bar_of_its_frames(tmp_path, monkeypatch, name):
     if name.endswith(".mp4"):
         pytest.importorskip("imageio_ffmpeg", reason="pip install imageio-ffmpeg for MP4 videos")
-    bars = record_bars(monkeypatch, plots)
+    bars = record_bars(monkeypatch, video)
     frames = [np.full((20, 30, 3), i * 40, np.uint8) for i in range(5)]
     assert write_video(frames, tmp_path / name, fps=10, progress=True).stat().st_size > 0
     (bar,) = bars.named(f"writing {name}")

@@ -13,13 +13,14 @@ import time
 import pytest
 
 from qexplore.cli import main
+from qexplore.experiments import jobs as jobs_module
+from qexplore.experiments.jobs import Job, refuse_other_config, train_jobs
+from qexplore.experiments.reproduce import plan
 from qexplore.runs.layout import RUN_MARKER
 from qexplore.runs.maps import keep_map_copy
 from qexplore.runs.records import best_checkpoint, read_summary, read_tests
-from qexplore.trainers import reproduce as reproduce_module
 from qexplore.trainers.checkpoint import resume_iteration
 from qexplore.trainers.config import dump_config, load_config
-from qexplore.trainers.reproduce import Job, plan, refuse_other_config, train_jobs
 from tests.bars import record_bars
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
@@ -272,8 +273,8 @@ def test_a_worker_signalled_while_it_starts_up_keeps_the_pool_alive():
     # a SIGTERM then (reproduce stops every worker alike) used to kill it and break the pool.
     context = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(1, mp_context=context,
-                                                initializer=reproduce_module._start_worker) as pool:
-        with reproduce_module._sigterm_held():
+                                                initializer=jobs_module._start_worker) as pool:
+        with jobs_module._sigterm_held():
             future = pool.submit(os.getpid)
         (worker,) = multiprocessing.active_children()
         os.kill(worker.pid, signal.SIGTERM)  # while it starts up
@@ -292,7 +293,7 @@ def short_run(tmp_path_factory):
     job = plan(tmp_path_factory.mktemp("short"), worlds=["straight"],
                overrides=BEFORE_LEARNING)[0]
     with pytest.MonkeyPatch.context() as monkeypatch:
-        bars = record_bars(monkeypatch, reproduce_module)
+        bars = record_bars(monkeypatch, jobs_module)
         train_jobs([job], progress=True)
     return job, bars
 
@@ -310,21 +311,20 @@ def test_progress_reads_the_iteration_of_a_run_still_collecting(tmp_path):
     (tmp_path / "scalars").mkdir()
     (tmp_path / "scalars" / "epsilon.csv").write_text(
         "".join(f"{i},{1 - i / 1000}\n" for i in range(1, 8)))
-    assert reproduce_module._progress(tmp_path) == (7, {"loss": "-", "test": "-"})
+    assert jobs_module._progress(tmp_path) == (7, {"loss": "-", "test": "-"})
     (tmp_path / "scalars" / "loss.csv").write_text("7,0.25\n")
     (tmp_path / "scalars" / "epsilon.csv").write_text(
         "".join(f"{i},0.5\n" for i in range(1, 400)) + "400,0.")  # a row being written
     (tmp_path / "summary.json").write_text("{}")
-    assert reproduce_module._progress(tmp_path) == (399, {"loss": "0.25", "test": "-",
+    assert jobs_module._progress(tmp_path) == (399, {"loss": "0.25", "test": "-",
                                                           "now": "figures and video"})
 
 
 def test_results_show_bars_of_the_video_driven_and_written(short_run, monkeypatch):
-    from qexplore import plots
-    from qexplore.trainers import report
+    from qexplore.experiments import report, video
 
     job, _ = short_run
-    bars = record_bars(monkeypatch, report, plots)
+    bars = record_bars(monkeypatch, report, video)
     report.write_results(job.run_dir, video_steps=5, progress=True)
     (driven,) = bars.named("driving iter_000020.pt")
     (written,) = bars.named("writing best.gif")

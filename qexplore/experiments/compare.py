@@ -32,19 +32,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
-from qexplore.models import ensemble_qvalue_actor
-from qexplore.plots import plot_survival
+from qexplore.experiments.figures import plot_survival
+from qexplore.experiments.jobs import train_jobs
+from qexplore.experiments.loading import load_policy
+from qexplore.experiments.plans import read_plan
 from qexplore.runs.layout import find_checkpoint
 from qexplore.runs.records import best_checkpoints, validated_rounds
-from qexplore.trainers.components import load_actor
-from qexplore.trainers.config import ModelSection, load_config, load_run_config, mirror_refusal
-from qexplore.trainers.dqn import load_run, mirror_actor
-from qexplore.trainers.reproduce import Job, refuse_other_config, train_jobs
+from qexplore.trainers.config import ModelSection, load_run_config, mirror_refusal
 from qexplore.trainers.testing import run_episodes
 from qexplore.trainers.worldlist import world_groups
 
@@ -83,11 +81,11 @@ class Policy:
     ``checkpoint="best"`` takes the weights of the run's best test round
     (:func:`~qexplore.runs.records.best_checkpoints`), ``"best:K"`` those of its K best
     rounds, driving on their mean Q-values; ``"validated"`` and ``"validated:K"`` rank the
-    rounds by their scores in ``validation.json`` (:mod:`qexplore.trainers.validate`). A run
+    rounds by their scores in ``validation.json`` (:mod:`qexplore.experiments.validate`). A run
     trained on procedural corridors tests (and validates) on validation networks, so choosing
     among its checkpoints never looks at the held-out networks it is compared on; a run
     trained in one world tests in that world. ``mirror=True`` drives it left-right symmetric
-    (:func:`~qexplore.trainers.dqn.mirror_actor`), under the name ``<label>+mirror``.
+    (:func:`~qexplore.experiments.loading.mirror_actor`), under the name ``<label>+mirror``.
     """
 
     label: str
@@ -163,108 +161,6 @@ def policies_from_runs(run_dirs: Sequence[str | Path], checkpoint: str = "final"
     return policies
 
 
-#: The keys of one policy in a plan file.
-POLICY_KEYS = ("preset", "world", "overrides", "extends")
-
-
-def _resolve_policy(label: str, policies: dict[str, Any], path: Path,
-                    seen: tuple[str, ...] = ()) -> dict[str, Any]:
-    """A plan policy's preset, world and overrides, with those of the policy it extends.
-
-    ``extends: other`` starts from ``other``'s resolved entry; the policy's own preset and
-    world replace the inherited ones and its overrides come after the inherited ones (the
-    later of two overrides of one key wins).
-
-    Raises:
-        ValueError: For unknown keys, an unknown parent or a cycle of ``extends``.
-    """
-    spec = policies[label] or {}
-    if not isinstance(spec, dict):
-        raise ValueError(f"Plan file {path}: policy {label!r} must be a mapping of "
-                         f"{', '.join(POLICY_KEYS)}, got {spec!r}.")
-    extra = sorted(set(spec) - set(POLICY_KEYS))
-    if extra:
-        raise ValueError(f"Plan file {path}: policy {label!r} has unknown keys {extra}; "
-                         f"use {', '.join(POLICY_KEYS)}.")
-    overrides = spec.get("overrides") or []
-    if not isinstance(overrides, list):
-        raise ValueError(f"Plan file {path}: policy {label!r}: overrides must be a list of "
-                         f"key=value strings, got {overrides!r}.")
-    for key in ("preset", "world", "extends"):
-        if key in spec and not isinstance(spec[key], str):
-            raise ValueError(f"Plan file {path}: policy {label!r}: {key} must be one name "
-                             f"(a string), got {spec[key]!r}.")
-    resolved = {"preset": "tuned", "world": "circular", "overrides": []}
-    parent = spec.get("extends")
-    if parent is not None:
-        if parent not in policies:
-            raise ValueError(f"Plan file {path}: policy {label!r} extends {parent!r}, which "
-                             f"is not a policy of the plan ({sorted(policies)}).")
-        if parent in (*seen, label):
-            chain = " -> ".join((*seen, label, parent))
-            raise ValueError(f"Plan file {path}: policies extend each other in a cycle: "
-                             f"{chain}.")
-        resolved = _resolve_policy(parent, policies, path, (*seen, label))
-    return {"preset": spec.get("preset", resolved["preset"]),
-            "world": spec.get("world", resolved["world"]),
-            "overrides": [*resolved["overrides"], *map(str, overrides)]}
-
-
-def _is_list_of(value: Any, kind: type) -> bool:
-    return isinstance(value, list) and all(isinstance(v, kind) and not isinstance(v, bool)
-                                           for v in value)
-
-
-def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()
-              ) -> tuple[list[Job], list[str]]:
-    """The training jobs and the evaluation worlds of a plan file, all checked up front.
-
-    A plan is YAML with ``seeds`` (list), ``worlds`` (evaluation tokens, see
-    :func:`world_groups`) and ``policies``: label -> ``{preset, world, overrides, extends}``
-    (``extends: label`` inherits that policy's entry, see :func:`_resolve_policy`). Runs go
-    to ``<out>/runs/<label>_seed<seed>``. ``only`` keeps the named policies (all if empty).
-
-    Raises:
-        ValueError: For a missing or malformed plan, naming the key, or an ``only`` label
-            the plan does not have.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"Plan file {str(path)!r} does not exist.")
-    try:
-        plan = yaml.safe_load(path.read_text("utf-8")) or {}
-    except (yaml.YAMLError, UnicodeDecodeError) as err:
-        raise ValueError(f"Plan file {path} is not valid YAML: {err}") from None
-    unknown = sorted(set(plan) - {"seeds", "worlds", "policies"}) if isinstance(plan, dict) else []
-    if (not isinstance(plan, dict) or unknown or not isinstance(plan.get("policies"), dict)
-            or not _is_list_of(plan.get("seeds"), int) or not plan["seeds"]
-            or not _is_list_of(plan.get("worlds") or [], str)):
-        raise ValueError(f"Plan file {path}: needs 'seeds' (a list of whole numbers), 'worlds' "
-                         f"(a list of worlds) and 'policies' (label: "
-                         f"{{{', '.join(POLICY_KEYS)}}}); unknown keys: {unknown}.")
-    missing = sorted(set(only) - set(plan["policies"]))
-    if missing:
-        raise ValueError(f"Plan file {path} has no policies {missing}; it has "
-                         f"{sorted(plan['policies'])}.")
-    jobs = []
-    for label in plan["policies"]:
-        spec = _resolve_policy(label, plan["policies"], path)  # every entry checked
-        if only and label not in only:
-            continue
-        for seed in plan["seeds"]:
-            name = f"{label}_seed{seed}"
-            overrides = [*spec["overrides"], f"env.world={spec['world']}", f"seed={seed}",
-                         f"logger.run_dir={out / 'runs'}", f"logger.name={name}"]
-            try:
-                config, preset = load_config(spec["preset"], overrides)
-            except ValueError as err:
-                raise ValueError(f"Plan file {path}, policy {label!r}: {err}") from None
-            job = Job(config.env.world, int(seed), config, out / "runs" / name, preset)
-            refuse_other_config(job, "delete it or choose another --out")
-            jobs.append(job)
-    return jobs, list(plan.get("worlds") or [])
-
-
 def _cache_file(cache_dir: Path, policy: Policy, world: str, noisy: bool) -> Path:
     slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", world)
     return (cache_dir / f"{policy.name}_seed{policy.seed}" /
@@ -322,16 +218,10 @@ def _evaluate_one(policy: Policy, checkpoints: tuple[Path, ...], world: str, gro
 def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str, noisy: bool,
            episodes: int, max_steps: int, seed: int, jitter: tuple[float, float]
            ) -> list[EpisodeResult]:
-    _, _, env, actor = load_run(checkpoints[0], seed, max_steps, keep_depth=policy.mirror,
-                                world=world, noise=noisy, start_jitter_xy=jitter[0],
-                                start_jitter_yaw=jitter[1])
+    env, actor = load_policy(policy.run_dir, checkpoints, seed, max_steps, policy.mirror,
+                             world=world, noise=noisy, start_jitter_xy=jitter[0],
+                             start_jitter_yaw=jitter[1])
     try:
-        config = load_run_config(policy.run_dir)
-        if len(checkpoints) > 1:
-            members = [actor, *(load_actor(c, config, env) for c in checkpoints[1:])]
-            actor = ensemble_qvalue_actor(members, env.action_spec)
-        if policy.mirror:  # the ensemble's mean Q-values, mirrored
-            actor = mirror_actor(actor, env, config.model)
         driven = run_episodes(actor, env, episodes, max_steps)
     finally:
         env.close()

@@ -20,8 +20,10 @@ from qexplore._progress import progress_bar
 from qexplore.envs.core import TerminationCause
 from qexplore.envs.rewards import paper_score
 from qexplore.envs.topdown import TopDownRenderer
+from qexplore.experiments.figures import plot_run, plural
+from qexplore.experiments.loading import load_run
 from qexplore.experiments.paper import PAPER
-from qexplore.plots import depth_to_rgb, plot_run, plural, write_video
+from qexplore.experiments.video import depth_to_rgb, write_video
 from qexplore.runs.records import (
     best_checkpoint,
     depth_scores,
@@ -29,7 +31,6 @@ from qexplore.runs.records import (
     read_summary,
     read_tests,
 )
-from qexplore.trainers.dqn import load_run
 
 ENDS = {int(c): c.name.lower() if c else "step cap" for c in TerminationCause}
 
@@ -49,7 +50,7 @@ def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0, progress
           **run_options: Any) -> Drive:
     """Drive one greedy episode, keeping depth view + top-down view frames side by side.
 
-    ``run_options`` are :func:`~qexplore.trainers.dqn.load_run`'s (``world``, start jitter,
+    ``run_options`` are :func:`~qexplore.experiments.loading.load_run`'s (``world``, start jitter,
     ``noise``, ``mirror``); ``progress`` shows a bar of the steps.
     """
     _, _, env, actor = load_run(run_or_checkpoint, seed, max_steps, keep_depth=True,

@@ -7,17 +7,17 @@ import pytest
 import yaml
 
 from qexplore.cli import main
-from qexplore.runs.records import best_checkpoint, best_checkpoints
-from qexplore.trainers.compare import (
+from qexplore.experiments.compare import (
     Policy,
     compare,
     evaluate,
     label_of,
     policies_from_runs,
-    read_plan,
     world_groups,
 )
-from tests.trainers.test_reproduce import TINY
+from qexplore.experiments.plans import read_plan
+from qexplore.runs.records import best_checkpoint, best_checkpoints
+from tests.experiments.test_reproduce import TINY
 
 
 def _plan(path, overrides=(), seeds=(0, 1)):
@@ -261,7 +261,7 @@ def test_labels_come_from_the_folder_names(tmp_path):
 
 
 def test_the_tables_are_written_without_matplotlib_with_a_note(tmp_path, monkeypatch):
-    from qexplore.trainers import compare as compare_module
+    from qexplore.experiments import compare as compare_module
 
     def no_matplotlib(*args):
         raise ImportError("Figures need matplotlib: pip install 'qexplore[plots]'")
@@ -281,7 +281,7 @@ def test_the_tables_are_written_without_matplotlib_with_a_note(tmp_path, monkeyp
 ])
 def test_mirror_refuses_an_unmirrorable_plan_entry_before_training(tmp_path, monkeypatch,
                                                                    overrides, why):
-    from qexplore.trainers import compare as compare_module
+    from qexplore.experiments import compare as compare_module
 
     monkeypatch.setattr(compare_module, "train_jobs", lambda *a, **k: pytest.fail("trained"))
     plan = _policies_plan(tmp_path / "plan.yaml", {
@@ -292,7 +292,7 @@ def test_mirror_refuses_an_unmirrorable_plan_entry_before_training(tmp_path, mon
 
 
 def test_the_tables_are_written_before_the_chart(tmp_path, monkeypatch):
-    from qexplore.trainers import compare as compare_module
+    from qexplore.experiments import compare as compare_module
 
     def disk_full(*args):
         raise OSError(28, "No space left on device")

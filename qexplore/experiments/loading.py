@@ -1,0 +1,93 @@
+"""A trained run loaded for driving: its env, its actor, mirrored or as a snapshot ensemble."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from torchrl.envs import TransformedEnv
+from torchrl.modules import QValueActor
+
+from qexplore.models import ensemble_qvalue_actor, mirrored_qvalue_actor
+from qexplore.runs.layout import find_checkpoint
+from qexplore.trainers.components import load_actor
+from qexplore.trainers.config import EnvSection, ModelSection, load_run_config, mirror_refusal
+from qexplore.trainers.envs import make_env
+from qexplore.transforms import FrozenCNNFeatures
+
+
+def mirror_actor(actor: QValueActor, env: TransformedEnv, model: ModelSection) -> QValueActor:
+    """``actor``, a policy of ``model``, made left-right symmetric (``MirrorAveragedQ``).
+
+    A two-stage actor's env (one with a frozen CNN) must keep the depth
+    (``make_env(..., keep_depth=True)``): its mirrored view goes through that CNN.
+
+    Raises:
+        ValueError: For a policy that :func:`mirror_refusal` refuses.
+    """
+    why = mirror_refusal(model)
+    if why:
+        raise ValueError(f"This policy cannot be driven mirrored ({why}); evaluate it without "
+                         "mirroring.")
+    cnn = next((t.cnn for t in env.transform if isinstance(t, FrozenCNNFeatures)), None)
+    return mirrored_qvalue_actor(actor, env.action_spec, cnn)
+
+
+def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
+             keep_depth: bool = False, mirror: bool = False, **env_changes: Any
+             ) -> tuple[Path, EnvSection, TransformedEnv, QValueActor]:
+    """Load a trained run: its checkpoint, an env built from its config, and the actor.
+
+    ``env_changes`` replace fields of the run's env section; ``None`` values keep the run's.
+    ``noise=True`` means noisy depth in every episode, whatever share of episodes the run
+    trained with (``env.noise_probability``), unless ``noise_probability`` is given too.
+    ``mirror=True`` makes the actor left-right symmetric (:func:`mirror_actor`); the env then
+    keeps the depth.
+
+    Raises:
+        ValueError: For a missing run, checkpoint or config, damaged weights, or a policy
+            that cannot be mirrored.
+    """
+    checkpoint, run_dir = find_checkpoint(run_or_checkpoint)
+    config = load_run_config(run_dir)
+    changes = {key: value for key, value in env_changes.items() if value is not None}
+    if changes.get("noise"):
+        changes.setdefault("noise_probability", 1.0)
+    env_section = dataclasses.replace(config.env, **changes)
+    env = make_env(env_section, seed, max_episode_steps=max_steps,
+                   keep_depth=keep_depth or mirror, model=config.model)
+    try:
+        actor = load_actor(checkpoint, config, env)
+        if mirror:
+            actor = mirror_actor(actor, env, config.model)
+    except Exception:
+        env.close()
+        raise
+    return checkpoint, env_section, env, actor
+
+
+def load_policy(run_dir: Path, checkpoints: tuple[Path, ...], seed: int, max_steps: int,
+                mirror: bool = False, **env_changes: Any) -> tuple[TransformedEnv, QValueActor]:
+    """A run's policy of one checkpoint or several, for driving in an env built from its config.
+
+    Several checkpoints act together on their mean Q-values (a snapshot ensemble);
+    ``mirror=True`` then makes that mean left-right symmetric. ``env_changes``: see
+    :func:`load_run`.
+
+    Raises:
+        ValueError: As :func:`load_run`.
+    """
+    _, _, env, actor = load_run(checkpoints[0], seed, max_steps, keep_depth=mirror,
+                                **env_changes)
+    try:
+        config = load_run_config(run_dir)
+        if len(checkpoints) > 1:
+            members = [actor, *(load_actor(c, config, env) for c in checkpoints[1:])]
+            actor = ensemble_qvalue_actor(members, env.action_spec)
+        if mirror:  # the ensemble's mean Q-values, mirrored
+            actor = mirror_actor(actor, env, config.model)
+    except Exception:
+        env.close()
+        raise
+    return env, actor

@@ -1,0 +1,117 @@
+"""Comparison plans: YAML files that say which policies to train, on which seeds and worlds.
+
+See ``configs/plans/compare.yaml``; ``qexplore compare --plan`` reads one with
+:func:`read_plan`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from qexplore.experiments.jobs import Job, refuse_other_config
+from qexplore.trainers.config import load_config
+
+#: The keys of one policy in a plan file.
+POLICY_KEYS = ("preset", "world", "overrides", "extends")
+
+
+def _resolve_policy(label: str, policies: dict[str, Any], path: Path,
+                    seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A plan policy's preset, world and overrides, with those of the policy it extends.
+
+    ``extends: other`` starts from ``other``'s resolved entry; the policy's own preset and
+    world replace the inherited ones and its overrides come after the inherited ones (the
+    later of two overrides of one key wins).
+
+    Raises:
+        ValueError: For unknown keys, an unknown parent or a cycle of ``extends``.
+    """
+    spec = policies[label] or {}
+    if not isinstance(spec, dict):
+        raise ValueError(f"Plan file {path}: policy {label!r} must be a mapping of "
+                         f"{', '.join(POLICY_KEYS)}, got {spec!r}.")
+    extra = sorted(set(spec) - set(POLICY_KEYS))
+    if extra:
+        raise ValueError(f"Plan file {path}: policy {label!r} has unknown keys {extra}; "
+                         f"use {', '.join(POLICY_KEYS)}.")
+    overrides = spec.get("overrides") or []
+    if not isinstance(overrides, list):
+        raise ValueError(f"Plan file {path}: policy {label!r}: overrides must be a list of "
+                         f"key=value strings, got {overrides!r}.")
+    for key in ("preset", "world", "extends"):
+        if key in spec and not isinstance(spec[key], str):
+            raise ValueError(f"Plan file {path}: policy {label!r}: {key} must be one name "
+                             f"(a string), got {spec[key]!r}.")
+    resolved = {"preset": "tuned", "world": "circular", "overrides": []}
+    parent = spec.get("extends")
+    if parent is not None:
+        if parent not in policies:
+            raise ValueError(f"Plan file {path}: policy {label!r} extends {parent!r}, which "
+                             f"is not a policy of the plan ({sorted(policies)}).")
+        if parent in (*seen, label):
+            chain = " -> ".join((*seen, label, parent))
+            raise ValueError(f"Plan file {path}: policies extend each other in a cycle: "
+                             f"{chain}.")
+        resolved = _resolve_policy(parent, policies, path, (*seen, label))
+    return {"preset": spec.get("preset", resolved["preset"]),
+            "world": spec.get("world", resolved["world"]),
+            "overrides": [*resolved["overrides"], *map(str, overrides)]}
+
+
+def _is_list_of(value: Any, kind: type) -> bool:
+    return isinstance(value, list) and all(isinstance(v, kind) and not isinstance(v, bool)
+                                           for v in value)
+
+
+def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()
+              ) -> tuple[list[Job], list[str]]:
+    """The training jobs and the evaluation worlds of a plan file, all checked up front.
+
+    A plan is YAML with ``seeds`` (list), ``worlds`` (evaluation tokens, see
+    :func:`world_groups`) and ``policies``: label -> ``{preset, world, overrides, extends}``
+    (``extends: label`` inherits that policy's entry, see :func:`_resolve_policy`). Runs go
+    to ``<out>/runs/<label>_seed<seed>``. ``only`` keeps the named policies (all if empty).
+
+    Raises:
+        ValueError: For a missing or malformed plan, naming the key, or an ``only`` label
+            the plan does not have.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"Plan file {str(path)!r} does not exist.")
+    try:
+        plan = yaml.safe_load(path.read_text("utf-8")) or {}
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
+        raise ValueError(f"Plan file {path} is not valid YAML: {err}") from None
+    unknown = sorted(set(plan) - {"seeds", "worlds", "policies"}) if isinstance(plan, dict) else []
+    if (not isinstance(plan, dict) or unknown or not isinstance(plan.get("policies"), dict)
+            or not _is_list_of(plan.get("seeds"), int) or not plan["seeds"]
+            or not _is_list_of(plan.get("worlds") or [], str)):
+        raise ValueError(f"Plan file {path}: needs 'seeds' (a list of whole numbers), 'worlds' "
+                         f"(a list of worlds) and 'policies' (label: "
+                         f"{{{', '.join(POLICY_KEYS)}}}); unknown keys: {unknown}.")
+    missing = sorted(set(only) - set(plan["policies"]))
+    if missing:
+        raise ValueError(f"Plan file {path} has no policies {missing}; it has "
+                         f"{sorted(plan['policies'])}.")
+    jobs = []
+    for label in plan["policies"]:
+        spec = _resolve_policy(label, plan["policies"], path)  # every entry checked
+        if only and label not in only:
+            continue
+        for seed in plan["seeds"]:
+            name = f"{label}_seed{seed}"
+            overrides = [*spec["overrides"], f"env.world={spec['world']}", f"seed={seed}",
+                         f"logger.run_dir={out / 'runs'}", f"logger.name={name}"]
+            try:
+                config, preset = load_config(spec["preset"], overrides)
+            except ValueError as err:
+                raise ValueError(f"Plan file {path}, policy {label!r}: {err}") from None
+            job = Job(config.env.world, int(seed), config, out / "runs" / name, preset)
+            refuse_other_config(job, "delete it or choose another --out")
+            jobs.append(job)
+    return jobs, list(plan.get("worlds") or [])
