@@ -54,9 +54,10 @@ def test_an_output_that_cannot_be_written_is_refused_before_any_work(tmp_path, c
 
 
 def test_pretrain_checks_its_arguments_before_collecting(tmp_path, capsys, monkeypatch):
-    from qexplore.trainers import collect
+    from qexplore.trainers import collect, pretrain
 
-    monkeypatch.setattr(collect, "collect", lambda *a, **k: pytest.fail("collected first"))
+    for module in (collect, pretrain):
+        monkeypatch.setattr(module, "collect", lambda *a, **k: pytest.fail("collected first"))
     out = str(tmp_path / "cnn.pt")
     assert main(["pretrain", "--out", out, "--eval-worlds", "nowhere"]) == 2
     assert "Unknown world 'nowhere'" in capsys.readouterr().err
@@ -327,7 +328,7 @@ def test_a_name_like_none_gets_no_suggestion(capsys):
 
 
 def _parsed(argv):
-    from qexplore.cli import _overrides_first, build_parser
+    from qexplore.cli.parser import _overrides_first, build_parser
 
     parser = build_parser()
     return parser.parse_args(_overrides_first(parser, argv))

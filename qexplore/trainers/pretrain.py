@@ -7,17 +7,23 @@ whose left/right labels are swapped, and evaluated with accuracy and a confusion
 
 from __future__ import annotations
 
+import json
 import time
+from collections.abc import Callable
 from dataclasses import asdict
+from pathlib import Path
+from typing import Any
 
 import torch
 import torch.nn.functional as F
 from tensordict import TensorDict
 from tqdm import tqdm
 
-from qexplore.models.cnn import CLASSES, DepthCNN
+from qexplore._atomic import atomic_path
+from qexplore.models.cnn import CLASSES, DepthCNN, save_cnn
 from qexplore.models.qnet import MIRRORED
-from qexplore.trainers.stage1 import PretrainConfig
+from qexplore.trainers.collect import class_balance, collect, describe, load_dataset
+from qexplore.trainers.stage1 import PretrainConfig, PretrainPlan
 
 #: Label permutation of a left-right mirrored image: left <-> right.
 MIRROR = torch.tensor([CLASSES.index(MIRRORED[name]) for name in CLASSES])
@@ -107,3 +113,55 @@ def pretrain(data: TensorDict, config: PretrainConfig, progress: bool = True
         "pretrain": asdict(config),
     }
     return cnn, report
+
+
+def run_pretrain(plan: PretrainPlan, out: Path, progress: bool = True,
+                 say: Callable[[str], None] = lambda line: None) -> dict[str, Any]:
+    """Stage 1 end to end: collect (or read) the dataset, train the CNN, score it, save both.
+
+    Writes the weights to ``out`` and the report (the dataset, the seed, the accuracies and
+    confusion matrices) beside it with the suffix ``.json``.
+
+    Args:
+        plan: What to do (:func:`~qexplore.trainers.stage1.pretrain_plan`).
+        out: The weights file.
+        progress: Show progress bars.
+        say: Called with each line of the summary (``print`` on the command line).
+
+    Returns:
+        The report written.
+    """
+    torch.manual_seed(plan.train.seed)
+    if plan.collect is None:
+        assert plan.data is not None  # pretrain_plan gives one or the other
+        data, dataset_meta = load_dataset(plan.data)
+    else:
+        data = collect(plan.collect, progress=progress)
+        dataset_meta = describe(plan.collect, data)
+    say(f"dataset: {len(data)} frames; {class_balance(data['label'])}")
+    cnn, report = pretrain(data, plan.train, progress=progress)
+    lines = [f"held-out pretrain episodes ({report['heldout_frames']} frames): accuracy "
+             f"{100 * report['heldout_accuracy']:.1f}%",
+             format_confusion(torch.tensor(report["heldout_confusion"]))]
+    report["unseen_worlds"] = {}
+    for world, eval_config in plan.evaluate.items():
+        frames = collect(eval_config, progress=False)
+        matrix = confusion_matrix(cnn, frames["depth"], frames["label"])
+        report["unseen_worlds"][world] = {"accuracy": accuracy(matrix),
+                                          "confusion": matrix.tolist()}
+        lines += [f"\nexpert-driven frames of {world} (never seen, {len(frames)} frames): "
+                  f"accuracy {100 * accuracy(matrix):.1f}%", format_confusion(matrix)]
+    collected = dataset_meta["collect"]
+    meta = {"dataset": dataset_meta, "dataset_frames": len(data), "seed": plan.train.seed,
+            "downsample_mode": collected["downsample_mode"],
+            "camera": [collected["camera_width"], collected["camera_height"]],
+            "depth_normalisation": f"invalid pixels read as {cnn.max_depth} m, then depth / "
+                                   f"{cnn.max_depth}",
+            "report": report}
+    save_cnn(cnn, out, meta)
+    report_path = out.with_suffix(".json")
+    with atomic_path(report_path) as partial:
+        partial.write_text(json.dumps(meta, indent=2, default=str))
+    say("\n".join(lines))
+    say(f"\nweights -> {out} ({out.stat().st_size / 1e6:.2f} MB), report -> {report_path}")
+    return meta

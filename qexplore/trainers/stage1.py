@@ -91,3 +91,41 @@ class PretrainConfig:
             raise ValueError(f"holdout must be in (0, 1), got {self.holdout}.")
         if self.lr <= 0:
             raise ValueError(f"lr must be > 0, got {self.lr}.")
+
+
+#: Worlds a pre-trained CNN never saw, whose expert frames score it, and frames per world.
+EVAL_WORLDS = ("straight", "circular")
+EVAL_FRAMES = 1000
+
+
+@dataclass(frozen=True)
+class PretrainPlan:
+    """Everything ``qexplore pretrain`` does, checked before torch loads.
+
+    Attributes:
+        train: The pre-training settings.
+        collect: How to collect the dataset; ``None``: read it from ``data``.
+        data: A dataset folder from ``qexplore collect`` (with ``collect=None``).
+        evaluate: Per unseen world, how its expert-driven frames are collected.
+    """
+
+    train: PretrainConfig
+    collect: CollectConfig | None
+    data: str | None
+    evaluate: dict[str, CollectConfig]
+
+
+def pretrain_plan(seed: int = PretrainConfig.seed, epochs: int = PretrainConfig.epochs,
+                  frames: int = CollectConfig.frames, data: str | None = None,
+                  eval_worlds: tuple[str, ...] | list[str] = EVAL_WORLDS,
+                  eval_frames: int = EVAL_FRAMES) -> PretrainPlan:
+    """The plan of a pre-training: collect ``frames`` (or read ``data``), train, score.
+
+    Raises:
+        ValueError: For any setting the configs refuse (an unknown world, too few frames).
+    """
+    train = PretrainConfig(epochs=epochs, seed=seed)
+    evaluate = {world: CollectConfig(worlds=(world,), frames=eval_frames, random_burst_prob=0.0,
+                                     seed=seed + 100) for world in eval_worlds}
+    collect = None if data else CollectConfig(frames=frames, seed=seed)
+    return PretrainPlan(train, collect, data or None, evaluate)

@@ -92,18 +92,18 @@ def test_reproduce_resumes_a_stopped_run(tmp_path, monkeypatch):
 def test_reproduce_pretrain_trains_on_its_own_cnn(tmp_path, monkeypatch):
     import shutil
 
-    from qexplore import cli
     from qexplore.models import default_weights_path
+    from qexplore.trainers import pretrain
     from qexplore.trainers.config import load_config
 
     calls = []
 
-    def fake_pretrain(args):  # stage 1 itself is tested in test_collect_pretrain.py
-        calls.append(args.out)
-        shutil.copy(default_weights_path(), args.out)
-        return 0
+    def fake_pretrain(plan, out, **kwargs):  # stage 1 itself is tested in test_collect_pretrain.py
+        calls.append(str(out))
+        shutil.copy(default_weights_path(), out)
+        return {}
 
-    monkeypatch.setattr(cli, "cmd_pretrain", fake_pretrain)
+    monkeypatch.setattr(pretrain, "run_pretrain", fake_pretrain)
     out = tmp_path / "repro"
     assert main(["reproduce", "--pretrain", "--out", str(out), "--worlds", "straight",
                  "--quiet", *TINY]) == 0
