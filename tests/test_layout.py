@@ -20,7 +20,7 @@ FLOORS = (("_atomic", "_versioned", "_quiet_pybullet", "_pool", "_suggest", "_pr
           ("cli", "__main__"))
 
 #: Modules still over :data:`MAX_LINES`, each to be split; every one must still be over it.
-TOO_LONG = frozenset({"qexplore.trainers.config"})
+TOO_LONG: frozenset[str] = frozenset()
 
 MAX_LINES = 600
 

@@ -395,6 +395,14 @@ class ProceduralCorridors:
                                 extra_edge_prob=self.extra_edge_prob)
 
 
+def is_test_network(world: str) -> bool:
+    """Whether ``world`` names held-out or validation networks, which training never sees."""
+    prefix, _, suffix = world.partition(":")
+    return prefix == "procedural" and (
+        suffix in ("heldout", "validation")
+        or (suffix.isdigit() and int(suffix) >= HELDOUT_SEED_START))
+
+
 def heldout_worlds(count: int = 20) -> list[str]:
     """Names of the first ``count`` held-out procedural networks (never drawn in training)."""
     return [f"procedural:{HELDOUT_SEED_START + k}" for k in range(count)]
