@@ -54,9 +54,9 @@ def test_an_output_that_cannot_be_written_is_refused_before_any_work(tmp_path, c
 
 
 def test_pretrain_checks_its_arguments_before_collecting(tmp_path, capsys, monkeypatch):
-    from qexplore.trainers import collect, pretrain
+    from qexplore.trainers import dataset, pretrain
 
-    for module in (collect, pretrain):
+    for module in (dataset, pretrain):
         monkeypatch.setattr(module, "collect", lambda *a, **k: pytest.fail("collected first"))
     out = str(tmp_path / "cnn.pt")
     assert main(["pretrain", "--out", out, "--eval-worlds", "nowhere"]) == 2

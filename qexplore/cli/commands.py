@@ -120,7 +120,7 @@ def cmd_collect(args: argparse.Namespace) -> int:
         raise ValueError(f"{out} is not a qexplore dataset folder (no dataset.json), so "
                          "--overwrite does not replace it; choose another --out.")
     out.parent.mkdir(parents=True, exist_ok=True)  # a bad --out fails before driving
-    from qexplore.trainers.collect import class_balance, collect  # torch: after the checks
+    from qexplore.trainers.dataset import class_balance, collect  # torch: after the checks
 
     # The old dataset stays until the new one is complete.
     new = out.with_name(out.name + ".replacing") if out.exists() else out

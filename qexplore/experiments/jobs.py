@@ -27,7 +27,6 @@ from torchrl.checkpoint import StopOnSignal
 from qexplore._progress import progress_bar
 from qexplore.experiments.report import write_results
 from qexplore.runs.layout import RUN_CONFIG, check_replaceable, remove_run_files
-from qexplore.trainers.checkpoint import resume_iteration
 from qexplore.trainers.config import (
     TrainConfig,
     config_changes,
@@ -35,7 +34,9 @@ from qexplore.trainers.config import (
     load_run_config,
     with_run_map,
 )
-from qexplore.trainers.dqn import TrainingInterrupted, check_startup, refuse_set_aside, train
+from qexplore.trainers.dqn import TrainingInterrupted, train
+from qexplore.trainers.resume import resume_iteration
+from qexplore.trainers.startup import check_startup, refuse_set_aside
 
 # A training worker's state, read by its orphan watch: a job is running; the parent is gone;
 # a signal stopped this worker, which then starts no job still queued to it.
@@ -197,7 +198,7 @@ def _jobs_to_train(jobs: Sequence[Job], overwrite: bool) -> list[Job]:
     A run stopped before its first resume point has nothing to keep: the files it wrote are
     deleted (never any other, :func:`~qexplore.runs.layout.remove_run_files`); with
     ``overwrite``, each run replaces its folder once it has started
-    (:func:`~qexplore.trainers.dqn.kept_if_start_fails`).
+    (:func:`~qexplore.trainers.startup.kept_if_start_fails`).
     """
     if overwrite:
         return list(jobs)

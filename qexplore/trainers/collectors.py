@@ -20,7 +20,7 @@ from torchrl.collectors import Collector
 
 from qexplore.trainers.config import TrainConfig
 from qexplore.trainers.envs import CorridorPipeline, make_env
-from qexplore.trainers.margin import uses_expert
+from qexplore.trainers.losses import uses_expert
 
 
 def check_ray(config: TrainConfig) -> None:

@@ -9,7 +9,7 @@ stacked depth of all workers: one batched forward pass instead of N, and one cop
 weights.
 
 Both are :class:`CorridorPipeline` envs, which can save and restore where their simulators
-are (for exact resume, :mod:`qexplore.trainers.checkpoint`), across processes too.
+are (for exact resume, :mod:`qexplore.trainers.resume`), across processes too.
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore.models.cnn import CLASSES, DepthCNN, save_cnn
 from qexplore.models.qnet import MIRRORED
-from qexplore.trainers.collect import class_balance, collect, describe, load_dataset
+from qexplore.trainers.dataset import class_balance, collect, describe, load_dataset
 from qexplore.trainers.stage1 import PretrainConfig, PretrainPlan
 
 #: Label permutation of a left-right mirrored image: left <-> right.

@@ -20,7 +20,7 @@ from torchrl.envs.transforms import MultiStepTransform
 
 from qexplore.trainers.config import TrainConfig
 from qexplore.trainers.frames import FlattenSteps, KeepKeys, SharedFrames, ring_size
-from qexplore.trainers.margin import EXPERT_KEY
+from qexplore.trainers.losses import EXPERT_KEY
 from qexplore.transforms import PREVIOUS_ACTION_KEY
 
 

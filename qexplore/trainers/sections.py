@@ -372,7 +372,7 @@ class LossSection:
             epsilon (expected SARSA: (1 - e) Q'(s', a*) + e mean Q'(s', .)); ``0`` is
             Algorithm 1's max (Q-learning), ``1`` values the uniformly random policy.
         expert_margin_weight: Weight of a large-margin loss on the scripted expert's command
-            at each stored state (DQfD's supervised loss, :mod:`qexplore.trainers.margin`),
+            at each stored state (DQfD's supervised loss, :mod:`qexplore.trainers.losses`),
             added to the TD loss; ``0`` (paper) is off. The expert reads the exact walls
             during training only: the policy still sees only depth.
         expert_margin: How far (in Q-value) every other command must lie below the expert's.

@@ -1,6 +1,6 @@
 """The settings of stage 1: collecting labelled depth frames and pre-training the CNN.
 
-Kept apart from :mod:`~qexplore.trainers.collect` and :mod:`~qexplore.trainers.pretrain`,
+Kept apart from :mod:`~qexplore.trainers.dataset` and :mod:`~qexplore.trainers.pretrain`,
 which import torch, so that the command line can show these defaults in ``--help`` without
 loading it; both modules re-export their config.
 """

@@ -30,10 +30,10 @@ from torchrl.modules import QValueActor
 
 from qexplore._progress import progress_bar
 from qexplore.runs.layout import checkpoint_path
-from qexplore.trainers.checkpoint import SimulatorState
 from qexplore.trainers.components import load_actor
 from qexplore.trainers.config import TrainConfig
 from qexplore.trainers.envs import CorridorPipeline
+from qexplore.trainers.resume import SimulatorState
 from qexplore.trainers.testing import make_test_envs, resident_memory_mb, run_test_round
 
 #: Seconds between checks that the worker is alive while waiting for a round.

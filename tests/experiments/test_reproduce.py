@@ -19,8 +19,8 @@ from qexplore.experiments.reproduce import plan
 from qexplore.runs.layout import RUN_MARKER
 from qexplore.runs.maps import keep_map_copy
 from qexplore.runs.records import best_checkpoint, read_summary, read_tests
-from qexplore.trainers.checkpoint import resume_iteration
 from qexplore.trainers.config import dump_config, load_config
+from qexplore.trainers.resume import resume_iteration
 from tests.bars import record_bars
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
@@ -98,7 +98,7 @@ def test_reproduce_pretrain_trains_on_its_own_cnn(tmp_path, monkeypatch):
 
     calls = []
 
-    def fake_pretrain(plan, out, **kwargs):  # stage 1 itself is tested in test_collect_pretrain.py
+    def fake_pretrain(plan, out, **kwargs):  # stage 1 itself is tested in test_dataset_pretrain.py
         calls.append(str(out))
         shutil.copy(default_weights_path(), out)
         return {}

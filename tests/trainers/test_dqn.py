@@ -11,8 +11,9 @@ from qexplore.models import make_qvalue_actor
 from qexplore.runs.layout import RUN_MARKER
 from qexplore.trainers.components import make_loss
 from qexplore.trainers.config import load_config, load_run_config
-from qexplore.trainers.dqn import kept_if_start_fails, train
+from qexplore.trainers.dqn import train
 from qexplore.trainers.envs import make_env
+from qexplore.trainers.startup import kept_if_start_fails
 
 SHORT = ["collector.iterations=60", "buffer.size=50", "buffer.batch_size=8",
          "eval.checkpoint_interval=20", "eval.test_interval=30", "eval.test_episodes=2",

@@ -15,10 +15,10 @@ import pytest
 import torch
 
 from qexplore.cli import main
-from qexplore.trainers import checkpoint as checkpoint_module
 from qexplore.trainers import dqn
-from qexplore.trainers.checkpoint import resume_iteration, truncate_scalars
+from qexplore.trainers import resume as resume_module
 from qexplore.trainers.config import load_config
+from qexplore.trainers.resume import resume_iteration, truncate_scalars
 
 # Every piece with state: depth noise and jittered starts (simulator and noise generators),
 # random warm-up frames, annealed exploration, Adam moments, a hard-updated double-DQN target.
@@ -134,7 +134,7 @@ def test_the_comparison_detects_a_resume_without_the_simulators(config, uninterr
     # Resuming with fresh simulators (episode, noise and jitter state lost) must be caught.
     run = tmp_path / "run"
     _crash_at_iteration_52(config, run, monkeypatch)
-    monkeypatch.setattr(checkpoint_module.SimulatorState, "load_state_dict",
+    monkeypatch.setattr(resume_module.SimulatorState, "load_state_dict",
                         lambda self, state: None)
     dqn.train(config, run, progress=False, resume=True)
     assert _same_run(uninterrupted, run)[0] is False
@@ -212,15 +212,15 @@ def test_a_resume_point_that_cannot_be_deleted_is_a_warning_not_a_failure(tmp_pa
     def refuse(path):
         raise PermissionError(13, "Permission denied", str(path))
 
-    monkeypatch.setattr(checkpoint_module.shutil, "rmtree", refuse)
+    monkeypatch.setattr(resume_module.shutil, "rmtree", refuse)
     with pytest.warns(UserWarning, match="Could not delete the finished run's resume points"):
-        checkpoint_module.discard_resume_points(tmp_path)
+        resume_module.discard_resume_points(tmp_path)
     monkeypatch.undo()
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        checkpoint_module.discard_resume_points(tmp_path)
+        resume_module.discard_resume_points(tmp_path)
         assert not (tmp_path / "resume").exists()
-        checkpoint_module.discard_resume_points(tmp_path)  # none left: nothing to say
+        resume_module.discard_resume_points(tmp_path)  # none left: nothing to say
 
 
 def _train_command(runs, *extra):

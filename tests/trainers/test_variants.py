@@ -21,7 +21,7 @@ from qexplore.trainers.components import make_actor, make_loss, make_optimizer
 from qexplore.trainers.config import load_config
 from qexplore.trainers.dqn import train
 from qexplore.trainers.envs import make_env
-from qexplore.trainers.margin import ExpertMarginLoss
+from qexplore.trainers.losses import ExpertMarginLoss
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 
 SPEC = Categorical(3, shape=(), dtype=torch.int64)

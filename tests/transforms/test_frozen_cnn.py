@@ -135,7 +135,7 @@ def test_bad_weight_files(tmp_path):
 @pytest.mark.parametrize("world", ["straight", "circular"])
 def test_shipped_cnn_matches_the_expert_in_worlds_it_never_saw(world, capsys):
     """Re-measures (not reads) the shipped CNN's accuracy on expert-driven frames."""
-    from qexplore.trainers.collect import CollectConfig, collect
+    from qexplore.trainers.dataset import CollectConfig, collect
     from qexplore.trainers.pretrain import accuracy, confusion_matrix
 
     cnn, meta = load_cnn()

@@ -7,7 +7,7 @@ import torch
 from qexplore.envs import CorridorConfig, CorridorSim
 from qexplore.envs.expert import Expert
 from qexplore.models import load_cnn
-from qexplore.trainers.collect import CollectConfig, collect, load_dataset
+from qexplore.trainers.dataset import CollectConfig, collect, load_dataset
 from qexplore.trainers.pretrain import PretrainConfig, pretrain, split_by_episode
 
 
