@@ -20,10 +20,7 @@ import numpy as np
 import yaml
 
 from qexplore._atomic import check_writable
-from qexplore.envs import (
-    BUILTIN_WORLDS,
-    CorridorConfig,
-)
+from qexplore.envs import BUILTIN_WORLDS, CorridorConfig
 from qexplore.envs.rollout import rollout, rollout_statistics
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.worlds import resolve_world

@@ -21,9 +21,7 @@ from qexplore.experiments.jobs import Job, refuse_other_config, train_jobs
 from qexplore.experiments.paper import PAPER, PAPER_WORLDS
 from qexplore.runs.layout import run_name
 from qexplore.runs.records import read_summary, read_tests
-from qexplore.trainers.config import (
-    load_config,
-)
+from qexplore.trainers.config import load_config
 
 
 def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_WORLDS,
@@ -53,7 +51,7 @@ def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_W
             if any(job.run_dir.name == name for job in jobs):
                 raise ValueError(f"The worlds {list(worlds)} and seeds {list(seeds)} name the "
                                  f"run {name} twice; give each world and seed once.")
-            # Test rounds in a worker: circular's 1000-step rounds no longer stall its training
+            # Test rounds in a worker: circular's 1000-step rounds do not stall its training
             # while straight, which tests in seconds, leaves CPU time free. The same results;
             # eval.background=false undoes it.
             config, _ = load_config(preset, ["eval.background=true", *overrides,

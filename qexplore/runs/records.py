@@ -88,7 +88,7 @@ def mean_score(test: dict[str, Any], noisy: bool | None = None) -> float:
         test: The round.
         noisy: ``None`` for all its episodes (with ``eval.noisy_too``, clean and noisy: the
             score that picks a run's best round); ``True`` or ``False`` for those with or
-            without ``eval.noisy_too``'s noise (runs from before it have clean ones only).
+            without ``eval.noisy_too``'s noise (an episode without ``noisy`` is clean).
     """
     return float(np.mean([episode["score"] for episode in test["episodes"]
                           if noisy is None or episode.get("noisy", False) == noisy]))

@@ -1,1 +1,1 @@
-"""Training: dataset collection and CNN pre-training (stage 1), Q-learning (stage 2)."""
+"""Training only: the labelled dataset and CNN pre-training (stage 1), Q-learning (stage 2)."""

@@ -1,8 +1,10 @@
-"""Stage 2: the Q-learning training graph of Algorithm 1, built from TorchRL pieces.
+"""Stage 2: :func:`train`, Algorithm 1's loop, writing a run folder.
 
 ``TransformedEnv(CorridorEnv, Compose(DepthDownsample, [DepthNoise], FrozenCNNFeatures))``
--> ``Collector`` -> ``TensorDictReplayBuffer`` -> ``DQNLoss`` -> optimizer, with factories that
-other projects can reuse one by one. :func:`train` runs the loop and writes a run folder.
+-> ``Collector`` -> ``TensorDictReplayBuffer`` -> ``DQNLoss`` -> optimizer: :func:`train`
+assembles them from the factories of :mod:`qexplore.trainers.components` (and the env,
+collector and buffer modules) in that order, as TorchRL's ``dqn_atari.py`` does, then runs
+the loop.
 """
 
 from __future__ import annotations
@@ -25,26 +27,13 @@ from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
 from qexplore._atomic import atomic_path
 from qexplore._progress import progress_bar
-from qexplore.models import (
-    CLASSES,
-    EGreedyPolicy,
-)
-from qexplore.runs.layout import (
-    checkpoint_path,
-)
+from qexplore.models import CLASSES, EGreedyPolicy
+from qexplore.runs.layout import checkpoint_path
 from qexplore.runs.records import depth_scores, mean_score
 from qexplore.runs.weights import save_weights
 from qexplore.trainers.collectors import make_collector, shutdown_collector
-from qexplore.trainers.components import (
-    make_actor,
-    make_exploration,
-    make_loss,
-    make_optimizer,
-)
-from qexplore.trainers.config import (
-    TrainConfig,
-    config_values,
-)
+from qexplore.trainers.components import make_actor, make_exploration, make_loss, make_optimizer
+from qexplore.trainers.config import TrainConfig, config_values
 from qexplore.trainers.envs import make_training_env
 from qexplore.trainers.loggers import RunLogger
 from qexplore.trainers.losses import ExpertMarginLoss, uses_expert

@@ -254,10 +254,7 @@ class BackgroundTests:
         """
         if self._process is not None:
             raise RuntimeError("Load the state of BackgroundTests before starting it.")
-        env_state = state["env"]
-        if isinstance(env_state, list):  # a resume point from before eval.noisy_too: one env
-            env_state = {"test": env_state}
-        self.env_state, self.pending = env_state, list(state["pending"])
+        self.env_state, self.pending = state["env"], list(state["pending"])
 
 
 def make_tester(config: TrainConfig, run_dir: Path, actor: QValueActor,
