@@ -21,3 +21,7 @@ def test_the_wheel_carries_the_presets_plans_maps_and_cnn_weights(tmp_path):
                for p in (ROOT / "qexplore" / "models" / "weights").glob("*.pt")}
     assert weights and weights <= names
     assert "qexplore/envs/maps/junctions.map" in names
+    # Every module of every package: a package missing from [tool.setuptools] packages is
+    # left out of the wheel, and its imports fail only once installed.
+    modules = {p.relative_to(ROOT).as_posix() for p in (ROOT / "qexplore").rglob("*.py")}
+    assert modules <= names, f"not in the wheel: {sorted(modules - names)}"

@@ -21,6 +21,7 @@ import yaml
 
 from qexplore._atomic import check_writable
 from qexplore.envs import BUILTIN_WORLDS, CorridorConfig
+from qexplore.envs.core import END_LABELS
 from qexplore.envs.rollout import rollout, rollout_statistics
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.worlds import resolve_world
@@ -300,7 +301,6 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                                 progress=not args.quiet)
     finally:
         env.close()
-    ends = {0: "step cap", 1: "depth", 2: "contact", 3: "stuck"}
     noise = (f"noisy depth in {env_section.noise_probability:.0%} of episodes"
              if env_section.noise else "clean depth")
     mirrored = ", mirrored" if args.mirror else ""
@@ -308,7 +308,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
           f"{args.max_steps} steps, {noise})")
     print("| episode | steps | score | end |\n|---:|---:|---:|---|")
     for i, e in enumerate(episodes):
-        print(f"| {i} | {e.steps} | {e.score:.0f} | {ends[e.cause]} |")
+        print(f"| {i} | {e.steps} | {e.score:.0f} | {END_LABELS[e.cause]} |")
     scores = np.array([e.score for e in episodes])
     survived = sum(e.cause == 0 for e in episodes)
     print(f"\nmean score {scores.mean():.1f} +- {scores.std():.1f}; {survived} of "
@@ -361,12 +361,12 @@ def cmd_play(args: argparse.Namespace) -> int:
     check_writable(check_video_path(out))  # before driving
     _refuse_existing(out, args.overwrite)
     _check_episode_options(args)
-    from qexplore.experiments.report import ENDS, drive  # torch: after the checks
+    from qexplore.experiments.report import drive  # torch: after the checks
 
     recorded = drive(args.run, args.max_steps, args.seed, progress=not args.quiet,
                      **_episode_options(args))
     out = write_video(recorded.frames, out, fps=recorded.fps)
-    print(f"{recorded.steps} steps, score {recorded.score:.0f}, ends: {ENDS[recorded.cause]}"
+    print(f"{recorded.steps} steps, score {recorded.score:.0f}, ends: {END_LABELS[recorded.cause]}"
           f" -> {out}")
     return 0
 

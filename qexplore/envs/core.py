@@ -74,6 +74,10 @@ class TerminationCause(IntEnum):
     STUCK = 3
 
 
+#: How tables name each end of an episode: its cause in lower case, ``step cap`` for none.
+END_LABELS = {int(c): c.name.lower() if c else "step cap" for c in TerminationCause}
+
+
 @dataclass
 class StepResult:
     """What the core returns after a reset or a step (numpy, no framework types).

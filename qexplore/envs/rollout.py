@@ -15,7 +15,7 @@ import numpy as np
 from tqdm import tqdm
 
 from qexplore.envs.config import CorridorConfig
-from qexplore.envs.core import ACTIONS, CorridorSim, TerminationCause
+from qexplore.envs.core import ACTIONS, END_LABELS, CorridorSim
 from qexplore.envs.expert import Expert
 
 #: The policies :func:`rollout` drives.
@@ -68,8 +68,7 @@ def rollout_episode(sim: CorridorSim, act: Callable[[np.ndarray], int]
         steps, total = steps + 1, total + result.reward
         if result.terminated or result.truncated:
             break
-    return steps, total, (TerminationCause(result.cause).name.lower() if result.terminated
-                          else "step cap")
+    return steps, total, END_LABELS[int(result.cause) if result.terminated else 0]
 
 
 def rollout(worlds: Sequence[str], policy: str, config: CorridorConfig, seed: int,

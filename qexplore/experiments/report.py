@@ -17,7 +17,7 @@ from torchrl.envs import ExplorationType, set_exploration_type
 
 from qexplore._atomic import atomic_path
 from qexplore._progress import progress_bar
-from qexplore.envs.core import TerminationCause
+from qexplore.envs.core import END_LABELS
 from qexplore.envs.rewards import paper_score
 from qexplore.envs.topdown import TopDownRenderer
 from qexplore.experiments.figures import plot_run, plural
@@ -31,8 +31,6 @@ from qexplore.runs.records import (
     read_summary,
     read_tests,
 )
-
-ENDS = {int(c): c.name.lower() if c else "step cap" for c in TerminationCause}
 
 
 @dataclass
@@ -131,7 +129,7 @@ def write_results(run_dir: str | Path, video_steps: int = 300, progress: bool = 
             score += f" (clean {depths['clean']:.1f}, noisy {depths['noisy']:.1f})"
         lines.append(f"| {test['iteration']} | {score} | "
                      f"{', '.join(str(e['steps']) for e in episodes)} | "
-                     f"{', '.join(ENDS[e['cause']] for e in episodes)} |")
+                     f"{', '.join(END_LABELS[e['cause']] for e in episodes)} |")
     try:
         figures = plot_run(run_dir, world)
         lines += ["", " ".join(f"![{f.stem}]({f.name})" for f in figures), ""]
@@ -144,7 +142,7 @@ def write_results(run_dir: str | Path, video_steps: int = 300, progress: bool = 
         write_video(recorded.frames, run_dir / "best.gif", fps=recorded.fps, progress=progress)
         lines += [f"Video of the best checkpoint ({checkpoint.name}): `best.gif`, "
                   f"{plural(recorded.steps, 'step')}, score {recorded.score:.0f}, ends: "
-                  f"{ENDS[recorded.cause]}.", "", "![best](best.gif)", ""]
+                  f"{END_LABELS[recorded.cause]}.", "", "![best](best.gif)", ""]
     except ImportError as err:
         lines += [f"No video: {err}", ""]
     with atomic_path(run_dir / "results.md") as partial:
