@@ -66,6 +66,15 @@ def refusals(root: Path) -> list[tuple[str, list[str]]]:
         ("collect: the output exists", ["collect", "--out", str(root / "dataset")]),
         ("pretrain: the output exists", ["pretrain", "--out", str(root / "existing.pt")]),
         ("validate: no config.yaml", ["validate", str(root / "noconfig")]),
+        ("train --overwrite: not a run folder", ["train", "--world", "straight", "--overwrite",
+                                                 f"logger.run_dir={root}",
+                                                 "logger.name=dataset"]),
+        ("compare --runs: not a run", ["compare", "--runs", str(root / "noconfig"),
+                                       "--worlds", "circular", "--out", str(root / "cmp")]),
+        ("compare --plan: no such file", ["compare", "--plan", str(root / "none.yaml"),
+                                          "--out", str(root / "cmp")]),
+        ("pretrain --data: not a dataset", ["pretrain", "--data", str(root / "noconfig"),
+                                            "--out", str(root / "new.pt")]),
     ]
 
 

@@ -273,6 +273,12 @@ def test_every_refusal_of_bad_input_comes_before_torch_loads(tmp_path):
     for name in ("old.gif", "old.pt"):
         (tmp_path / name).write_bytes(b"")
     (tmp_path / "data").mkdir()
+    from qexplore.trainers.config import dump_config, load_config
+
+    remembers = _fake_run(tmp_path / "remembers", None)  # reads its last command: no mirror
+    dump_config(load_config("paper", ["env.world=straight", "model.previous_action=true"])[0],
+                tmp_path / "remembers" / "config.yaml")
+    (tmp_path / "plan.yaml").write_text("seeds: [0]\npolicies: {a: {preset: tunned}}\n")
     cases = [
         (["train", "--world", "straight", f"logger.run_dir={tmp_path}", "logger.name=run"],
          "run exists already; pass --overwrite to replace it or --out DIR"),
@@ -291,6 +297,17 @@ def test_every_refusal_of_bad_input_comes_before_torch_loads(tmp_path):
         (["collect", "--out", str(tmp_path / "data")], "data exists already; pass --overwrite"),
         (["pretrain", "--out", str(tmp_path / "old.pt")], "old.pt exists already"),
         (["validate", bare], "no config.yaml"),
+        (["evaluate", remembers, "--mirror"], "cannot be driven mirrored (it reads its last"),
+        (["compare", "--runs", bare, "--worlds", "circular", "--out", str(tmp_path / "c")],
+         "is not a trained run folder"),
+        (["compare", "--runs", remembers, "--worlds", "circular", "--mirror", "on", "--out",
+          str(tmp_path / "c")], "cannot be driven mirrored"),
+        (["compare", "--plan", str(tmp_path / "none.yaml"), "--out", str(tmp_path / "c")],
+         "none.yaml' does not exist"),
+        (["compare", "--plan", str(tmp_path / "plan.yaml"), "--out", str(tmp_path / "c")],
+         "Unknown preset 'tunned' (did you mean 'tuned'?)"),
+        (["pretrain", "--data", str(tmp_path / "data"), "--out", str(tmp_path / "new.pt")],
+         "is not a qexplore dataset folder (no dataset.json)"),
     ]
     code = ("import contextlib, io, sys, qexplore.cli\n"
             f"for command, _ in {cases!r}:\n"

@@ -132,6 +132,7 @@ def test_overwrite_replaces_a_run_folder_of_its_own_files_only(stopped_run, tmp_
     runs, _ = _folder("beside", stopped_run, tmp_path)
     assert foreign_entries(runs / "run") == []
     check_replaceable(runs / "run")
+    (runs / "run" / "play.gif").write_bytes(b"")  # qexplore play's default output
     (runs / "run" / "wandb").mkdir()  # a logger's folder: the run's own
     (runs / "run" / "wandb" / "run-1.log").write_text("")
     check_replaceable(runs / "run")

@@ -25,8 +25,9 @@ from qexplore.envs.core import END_LABELS
 from qexplore.envs.rollout import rollout, rollout_statistics
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.worlds import resolve_world
+from qexplore.experiments.plans import check_mirrorable_policies, read_plan
 from qexplore.experiments.video import check_video_path, write_video
-from qexplore.runs.layout import check_replaceable, find_checkpoint, run_name
+from qexplore.runs.layout import check_replaceable, check_trained_run, find_checkpoint, run_name
 from qexplore.runs.records import (
     VALIDATION_FILE,
     best_checkpoints,
@@ -34,7 +35,7 @@ from qexplore.runs.records import (
     mean_score,
     read_tests,
 )
-from qexplore.trainers.config import TrainConfig, load_config, load_run_config
+from qexplore.trainers.config import TrainConfig, check_mirrorable, load_config, load_run_config
 from qexplore.trainers.stage1 import CollectConfig, pretrain_plan
 from qexplore.trainers.worldlist import world_groups
 
@@ -284,7 +285,8 @@ def _check_episode_options(args: argparse.Namespace) -> None:
     """
     config = load_run_config(find_checkpoint(args.run)[1])
     changes = {k: v for k, v in _episode_options(args).items() if v is not None}
-    changes.pop("mirror", None)
+    if changes.pop("mirror", False):
+        check_mirrorable(config.model)
     dataclasses.replace(config.env, **changes)  # EnvSection checks the world and jitters
 
 
@@ -322,6 +324,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     check_writable(Path(args.out) / "compare.md")  # before training and driving
     if args.worlds:  # a wrong world fails before torch loads
         world_groups(args.worlds)
+    # The plan, the run folders and --mirror too; compare() checks them again for its callers.
+    jobs = read_plan(args.plan, Path(args.out), args.policies)[0] if args.plan else []
+    runs = [check_trained_run(Path(run)) for run in args.runs]
+    check_mirrorable_policies(jobs, runs, args.mirror)
     from qexplore.experiments.compare import compare  # torch: after the checks
     table = compare(args.out, args.runs, args.plan, args.worlds, args.noise, args.episodes,
                     args.max_steps, args.workers, progress=not args.quiet, command=command,

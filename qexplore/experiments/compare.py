@@ -39,10 +39,9 @@ from qexplore._pool import task_results
 from qexplore.experiments.figures import plot_survival
 from qexplore.experiments.jobs import train_jobs
 from qexplore.experiments.loading import load_policy
-from qexplore.experiments.plans import read_plan
-from qexplore.runs.layout import find_checkpoint
+from qexplore.experiments.plans import check_mirrorable_policies, label_of, read_plan
+from qexplore.runs.layout import check_trained_run, find_checkpoint
 from qexplore.runs.records import best_checkpoints, validated_rounds
-from qexplore.trainers.config import ModelSection, load_run_config, mirror_refusal
 from qexplore.trainers.testing import run_episodes
 from qexplore.trainers.worldlist import world_groups
 
@@ -134,14 +133,6 @@ class EpisodeResult:
     checkpoint: str = ""
 
 
-def label_of(run_dir: Path) -> tuple[str, int]:
-    """A run folder's policy label and seed: ``tuned_seed2`` -> (``tuned``, 2)."""
-    match = re.fullmatch(r"(.+?)_?seed(\d+)", run_dir.name)
-    if match:
-        return match.group(1), int(match.group(2))
-    return run_dir.name, load_run_config(run_dir).seed
-
-
 def policies_from_runs(run_dirs: Sequence[str | Path], checkpoint: str = "final"
                        ) -> list[Policy]:
     """Policies of existing run folders, labelled by their names without ``_seedN``.
@@ -152,9 +143,7 @@ def policies_from_runs(run_dirs: Sequence[str | Path], checkpoint: str = "final"
     """
     policies = []
     for run in map(Path, run_dirs):
-        if not (run / "config.yaml").is_file() or not any((run / "checkpoints").glob("*.pt")):
-            raise ValueError(f"{run} is not a trained run folder (config.yaml and "
-                             "checkpoints/iter_*.pt needed).")
+        check_trained_run(run)
         label, seed = label_of(run)
         policies.append(Policy(label, seed, run, checkpoint))
         policies[-1].checkpoint_paths()  # too few test rounds for "best": fail before any work
@@ -347,19 +336,6 @@ def write_report(results: Sequence[EpisodeResult], out: Path, command: str,
     return table
 
 
-def refuse_unmirrorable(label: str, model: ModelSection, mirror: str) -> None:
-    """Refuse ``--mirror`` for a policy whose Q-network cannot be driven mirrored.
-
-    Raises:
-        ValueError: For a policy that :func:`~qexplore.trainers.config.mirror_refusal`
-            refuses (checked on its config, before any run is trained or loaded).
-    """
-    why = mirror_refusal(model)
-    if why:
-        raise ValueError(f"--mirror {mirror}: {label} cannot be driven mirrored ({why}); "
-                         "compare it without --mirror, or leave it out with --policies.")
-
-
 def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path | None = None,
             worlds: Sequence[str] = (), noise: str = "both", episodes: int = 2,
             max_steps: int = 1000, workers: int = 1, progress: bool = True,
@@ -399,11 +375,8 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
                                  "runs, then compare again.")
             policy.checkpoint_paths()  # as policies_from_runs checks run folders
     existing = policies_from_runs(runs, checkpoint)
-    if mirror != "off":  # before training the plan, not once its first run is driven
-        models = [j.config.model for j in jobs] + [
-            load_run_config(p.run_dir).model for p in existing]
-        for policy, model in zip([*planned, *existing], models, strict=True):
-            refuse_unmirrorable(policy.label, model, mirror)
+    # Before training the plan, not once its first run is driven.
+    check_mirrorable_policies(jobs, [p.run_dir for p in existing], mirror)
     start = time.perf_counter()
     if jobs:
         train_jobs(jobs, workers, progress=progress)

@@ -10,14 +10,12 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
-import dataclasses
 import multiprocessing
 import os
 import signal
 import threading
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -25,15 +23,9 @@ import torch
 from torchrl.checkpoint import StopOnSignal
 
 from qexplore._progress import progress_bar
+from qexplore.experiments.plans import Job
 from qexplore.experiments.report import write_results
-from qexplore.runs.layout import RUN_CONFIG, check_replaceable, remove_run_files
-from qexplore.trainers.config import (
-    TrainConfig,
-    config_changes,
-    config_values,
-    load_run_config,
-    with_run_map,
-)
+from qexplore.runs.layout import check_replaceable, remove_run_files
 from qexplore.trainers.dqn import TrainingInterrupted, train
 from qexplore.trainers.resume import resume_iteration
 from qexplore.trainers.startup import check_startup, refuse_set_aside
@@ -41,38 +33,6 @@ from qexplore.trainers.startup import check_startup, refuse_set_aside
 # A training worker's state, read by its orphan watch: a job is running; the parent is gone;
 # a signal stopped this worker, which then starts no job still queued to it.
 _training, _orphaned, _stopped = threading.Event(), threading.Event(), threading.Event()
-
-
-@dataclass(frozen=True)
-class Job:
-    """One training run of a reproduction (or of a comparison)."""
-
-    world: str
-    seed: int
-    config: TrainConfig
-    run_dir: Path
-    preset: str = "paper"
-
-
-def refuse_other_config(job: Job, fix: str) -> None:
-    """Refuse to reuse or resume a run folder trained with another config than the job's.
-
-    Args:
-        job: The planned run.
-        fix: What the user can do instead, ending the error message.
-
-    Raises:
-        ValueError: If ``job.run_dir/config.yaml`` holds another config (the logger section,
-            where the run was written, aside; a map the same as the run folder's copy of it).
-    """
-    if not (job.run_dir / RUN_CONFIG).is_file():
-        return
-    config = load_run_config(job.run_dir)
-    planned = with_run_map(dataclasses.replace(job.config, logger=config.logger), job.run_dir)
-    changes = config_changes(config_values(config), config_values(planned))
-    if changes:
-        raise ValueError(f"{job.run_dir} exists but was trained with another config than this "
-                         f"one ({'; '.join(changes)}); {fix}.")
 
 
 def _stop_when_orphaned(parent: int, interval: float = 1.0) -> None:

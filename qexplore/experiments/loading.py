@@ -12,7 +12,7 @@ from torchrl.modules import QValueActor
 from qexplore.models import ensemble_qvalue_actor, mirrored_qvalue_actor
 from qexplore.runs.layout import find_checkpoint
 from qexplore.trainers.components import load_actor
-from qexplore.trainers.config import EnvSection, ModelSection, load_run_config, mirror_refusal
+from qexplore.trainers.config import EnvSection, ModelSection, check_mirrorable, load_run_config
 from qexplore.trainers.envs import make_env
 from qexplore.transforms import FrozenCNNFeatures
 
@@ -24,12 +24,9 @@ def mirror_actor(actor: QValueActor, env: TransformedEnv, model: ModelSection) -
     (``make_env(..., keep_depth=True)``): its mirrored view goes through that CNN.
 
     Raises:
-        ValueError: For a policy that :func:`mirror_refusal` refuses.
+        ValueError: For a policy that :func:`~qexplore.trainers.config.mirror_refusal` refuses.
     """
-    why = mirror_refusal(model)
-    if why:
-        raise ValueError(f"This policy cannot be driven mirrored ({why}); evaluate it without "
-                         "mirroring.")
+    check_mirrorable(model)
     cnn = next((t.cnn for t in env.transform if isinstance(t, FrozenCNNFeatures)), None)
     return mirrored_qvalue_actor(actor, env.action_spec, cnn)
 

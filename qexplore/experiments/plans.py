@@ -1,19 +1,66 @@
-"""Comparison plans: YAML files that say which policies to train, on which seeds and worlds.
+"""Plans of training runs, read and checked without torch.
 
-See ``configs/plans/compare.yaml``; ``qexplore compare --plan`` reads one with
-:func:`read_plan`.
+A :class:`Job` is one planned run; ``qexplore reproduce`` plans its jobs from a preset, and a
+comparison plan (YAML, see ``configs/plans/compare.yaml``) says which policies to train, on
+which seeds and worlds (:func:`read_plan`). Nothing here imports torch, so the command line
+refuses a bad plan at once.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import re
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from qexplore.experiments.jobs import Job, refuse_other_config
-from qexplore.trainers.config import load_config
+from qexplore.runs.layout import RUN_CONFIG
+from qexplore.trainers.config import (
+    ModelSection,
+    TrainConfig,
+    config_changes,
+    config_values,
+    load_config,
+    load_run_config,
+    mirror_refusal,
+    with_run_map,
+)
+
+
+@dataclass(frozen=True)
+class Job:
+    """One training run of a reproduction (or of a comparison)."""
+
+    world: str
+    seed: int
+    config: TrainConfig
+    run_dir: Path
+    preset: str = "paper"
+
+
+def refuse_other_config(job: Job, fix: str) -> None:
+    """Refuse to reuse or resume a run folder trained with another config than the job's.
+
+    Args:
+        job: The planned run.
+        fix: What the user can do instead, ending the error message.
+
+    Raises:
+        ValueError: If ``job.run_dir/config.yaml`` holds another config (the logger section,
+            where the run was written, aside; a map the same as the run folder's copy of it).
+    """
+    if not (job.run_dir / RUN_CONFIG).is_file():
+        return
+    config = load_run_config(job.run_dir)
+    planned = with_run_map(dataclasses.replace(job.config, logger=config.logger), job.run_dir)
+    changes = config_changes(config_values(config), config_values(planned))
+    if changes:
+        raise ValueError(f"{job.run_dir} exists but was trained with another config than this "
+                         f"one ({'; '.join(changes)}); {fix}.")
+
 
 #: The keys of one policy in a plan file.
 POLICY_KEYS = ("preset", "world", "overrides", "extends")
@@ -115,3 +162,39 @@ def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()
             refuse_other_config(job, "delete it or choose another --out")
             jobs.append(job)
     return jobs, list(plan.get("worlds") or [])
+
+
+def label_of(run_dir: Path) -> tuple[str, int]:
+    """A run folder's policy label and seed: ``tuned_seed2`` -> (``tuned``, 2)."""
+    match = re.fullmatch(r"(.+?)_?seed(\d+)", run_dir.name)
+    if match:
+        return match.group(1), int(match.group(2))
+    return run_dir.name, load_run_config(run_dir).seed
+
+
+def refuse_unmirrorable(label: str, model: ModelSection, mirror: str) -> None:
+    """Refuse ``--mirror`` for a policy whose Q-network cannot be driven mirrored.
+
+    Raises:
+        ValueError: For a policy that :func:`~qexplore.trainers.config.mirror_refusal`
+            refuses (checked on its config, before any run is trained or loaded).
+    """
+    why = mirror_refusal(model)
+    if why:
+        raise ValueError(f"--mirror {mirror}: {label} cannot be driven mirrored ({why}); "
+                         "compare it without --mirror, or leave it out with --policies.")
+
+
+def check_mirrorable_policies(jobs: Sequence[Job], run_dirs: Sequence[Path], mirror: str
+                              ) -> None:
+    """Refuse ``--mirror`` for any planned or existing policy that cannot be driven mirrored.
+
+    Raises:
+        ValueError: From :func:`refuse_unmirrorable`, for the first such policy.
+    """
+    if mirror == "off":
+        return
+    for job in jobs:
+        refuse_unmirrorable(label_of(job.run_dir)[0], job.config.model, mirror)
+    for run in run_dirs:
+        refuse_unmirrorable(label_of(run)[0], load_run_config(run).model, mirror)

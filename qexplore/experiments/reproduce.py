@@ -17,8 +17,9 @@ import numpy as np
 from qexplore._atomic import atomic_path
 from qexplore.envs.worlds import resolve_world
 from qexplore.experiments.figures import plot_comparison
-from qexplore.experiments.jobs import Job, refuse_other_config, train_jobs
+from qexplore.experiments.jobs import train_jobs
 from qexplore.experiments.paper import PAPER, PAPER_WORLDS
+from qexplore.experiments.plans import Job, refuse_other_config
 from qexplore.runs.layout import run_name
 from qexplore.runs.records import read_summary, read_tests
 from qexplore.trainers.config import load_config

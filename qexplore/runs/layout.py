@@ -66,6 +66,7 @@ MARKER_TEXT = ("This folder is a qexplore run folder: `qexplore train --overwrit
 #: there is the user's, and no command replaces or deletes it.
 RUN_FILES = frozenset({RUN_MARKER, RUN_CONFIG, "qvalue_states.pt", "tests.json",
                        "summary.json", "results.md", "validation.json", "best.gif", "best.mp4",
+                       "play.gif",
                        "fig4_loss.png", "fig5_qvalues.png", "fig6_scores.png",
                        "trajectories.png"})
 #: Folders a run writes, with the names inside each that are its own (``None``: the folder
@@ -73,6 +74,18 @@ RUN_FILES = frozenset({RUN_MARKER, RUN_CONFIG, "qvalue_states.pt", "tests.json",
 RUN_FOLDERS: dict[str, tuple[str, ...] | None] = {
     "checkpoints": ("iter_*.pt",), "scalars": ("*.csv",), "resume": None, "videos": None,
     "texts": None, "tensorboard": None, "wandb": None}
+
+
+def check_trained_run(run_dir: Path) -> Path:
+    """Refuse a folder that is not a trained run (``compare --runs``).
+
+    Raises:
+        ValueError: If it lacks ``config.yaml`` or any ``checkpoints/iter_*.pt``.
+    """
+    if not (run_dir / "config.yaml").is_file() or not any((run_dir / "checkpoints").glob("*.pt")):
+        raise ValueError(f"{run_dir} is not a trained run folder (config.yaml and "
+                         "checkpoints/iter_*.pt needed).")
+    return run_dir
 
 
 def run_name(world: str) -> str:

@@ -250,6 +250,18 @@ def mirror_refusal(model: ModelSection) -> str | None:
     return None
 
 
+def check_mirrorable(model: ModelSection) -> None:
+    """Refuse to drive a policy of ``model`` mirrored (:func:`mirror_refusal`).
+
+    Raises:
+        ValueError: Saying why, and to evaluate it without mirroring.
+    """
+    why = mirror_refusal(model)
+    if why:
+        raise ValueError(f"This policy cannot be driven mirrored ({why}); evaluate it without "
+                         "mirroring.")
+
+
 def load_run_config(run_dir: str | Path, overrides: list[str] | tuple[str, ...] = ()
                     ) -> TrainConfig:
     """The config a run folder was trained with, its map world read from the folder's copy.

@@ -26,7 +26,7 @@ from qexplore._atomic import read_json
 from qexplore.envs import CorridorConfig, CorridorSim
 from qexplore.envs.expert import Expert
 from qexplore.models.cnn import CLASSES
-from qexplore.trainers.stage1 import CollectConfig
+from qexplore.trainers.stage1 import CollectConfig, check_dataset_folder
 from qexplore.transforms import DepthDownsample
 
 
@@ -113,10 +113,7 @@ def load_dataset(path: str | Path) -> tuple[TensorDict, dict]:
     Raises:
         ValueError: If the folder is missing or is not a qexplore dataset.
     """
-    path = Path(path)
-    if not (path / "dataset.json").is_file():
-        raise ValueError(f"{str(path)!r} is not a qexplore dataset folder (no dataset.json); make "
-                         "one with `qexplore collect --out FOLDER`.")
+    path = check_dataset_folder(path)
     damaged = f"the dataset is damaged. {_RECOLLECT}"
     metadata = read_json(path / "dataset.json", damaged)
     _check_sizes(path, read_json(path / "meta.json", damaged))

@@ -8,8 +8,25 @@ loading it; both modules re-export their config.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from qexplore.envs.worlds import resolve_source
+
+#: The file that marks a folder as a dataset of ``qexplore collect``.
+DATASET_FILE = "dataset.json"
+
+
+def check_dataset_folder(path: str | Path) -> Path:
+    """Refuse a folder that is not a dataset of ``qexplore collect`` (``pretrain --data``).
+
+    Raises:
+        ValueError: If it has no :data:`DATASET_FILE`.
+    """
+    path = Path(path)
+    if not (path / DATASET_FILE).is_file():
+        raise ValueError(f"{str(path)!r} is not a qexplore dataset folder (no {DATASET_FILE}); "
+                         "make one with `qexplore collect --out FOLDER`.")
+    return path
 
 
 @dataclass(frozen=True)
@@ -128,4 +145,6 @@ def pretrain_plan(seed: int = PretrainConfig.seed, epochs: int = PretrainConfig.
     evaluate = {world: CollectConfig(worlds=(world,), frames=eval_frames, random_burst_prob=0.0,
                                      seed=seed + 100) for world in eval_worlds}
     collect = None if data else CollectConfig(frames=frames, seed=seed)
+    if data:
+        check_dataset_folder(data)
     return PretrainPlan(train, collect, data or None, evaluate)

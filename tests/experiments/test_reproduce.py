@@ -14,7 +14,8 @@ import pytest
 
 from qexplore.cli import main
 from qexplore.experiments import jobs as jobs_module
-from qexplore.experiments.jobs import Job, refuse_other_config, train_jobs
+from qexplore.experiments.jobs import train_jobs
+from qexplore.experiments.plans import Job, refuse_other_config
 from qexplore.experiments.reproduce import plan
 from qexplore.runs.layout import RUN_MARKER
 from qexplore.runs.maps import keep_map_copy
