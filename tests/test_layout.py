@@ -1,8 +1,8 @@
 """The package's layout: no import circles, no import from a higher floor, no long module.
 
 The import graph is read from the source with ``ast``, imports inside functions included, so
-an import deferred into a function to hide a circle is a circle here too. Imports under
-``if TYPE_CHECKING:`` never run and name types only; they are left out.
+an import deferred into a function to hide a circle is a circle here too, and so is one under
+``if TYPE_CHECKING:``.
 """
 
 import ast
@@ -39,12 +39,7 @@ def _imported(path: Path, name: str, modules: dict[str, Path]) -> set[str]:
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found = set()
     tree = ast.parse(path.read_text())
-    typing_only = {id(n) for block in ast.walk(tree) if isinstance(block, ast.If)
-                   and isinstance(block.test, ast.Name) and block.test.id == "TYPE_CHECKING"
-                   for statement in block.body for n in ast.walk(statement)}
     for node in ast.walk(tree):
-        if id(node) in typing_only:
-            continue
         if isinstance(node, ast.Import):
             targets = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -130,7 +125,7 @@ def test_imports_inside_functions_are_counted(tmp_path):
     assert _imported(module, "qexplore.envs.m", modules) == {"qexplore.trainers.dqn"}
     module.write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
                       "    from qexplore.trainers import dqn\n")
-    assert _imported(module, "qexplore.envs.m", modules) == set()
+    assert _imported(module, "qexplore.envs.m", modules) == {"qexplore.trainers.dqn"}
 
 
 @pytest.mark.parametrize("name", sorted(_modules()))

@@ -10,14 +10,28 @@ draws a jittered start again instead of driving it (:meth:`CorridorSim.start_pos
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
 from qexplore.envs.config import CorridorConfig
 
-if TYPE_CHECKING:  # worlds.py imports this module to check the starts of map files
-    from qexplore.envs.worlds import World
+
+class World(Protocol):
+    """What the clearance reads of a :class:`qexplore.envs.worlds.World`.
+
+    ``worlds.py`` imports this module to check the starts of map files, so the type is named
+    by its shape here, not imported.
+    """
+
+    @property
+    def walls(self) -> Sequence[Any]:
+        """The wall boxes (:class:`qexplore.envs.worlds.Box`)."""
+
+    @property
+    def start(self) -> tuple[float, float, float]:
+        """The start pose (x, y, yaw)."""
 
 
 class WallBoxes:
