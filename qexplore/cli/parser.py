@@ -53,7 +53,7 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 
 
 def _hidden_alias(parser: argparse.ArgumentParser, alias: str, dest: str, **kwargs: Any) -> None:
-    """Accept ``alias``, another command's or an older spelling of ``dest``'s option, unlisted.
+    """Accept ``alias``, another spelling of ``dest``'s option, without listing it.
 
     Its default is left out so that the listed option's default stands.
     """

@@ -273,6 +273,25 @@ def _corridor_graph(nx: int, ny: int, rng: np.random.Generator, extra_edge_prob:
     return edges
 
 
+def check_generator_settings(nodes: tuple[int, int], width_range: tuple[float, float],
+                             extra_edge_prob: float, spacing: float = 4.0) -> None:
+    """Refuse settings of :func:`procedural_grid` that cannot make a corridor network.
+
+    Raises:
+        ValueError: If a lattice side is below 2 nodes, the widths leave no wall between
+            neighbouring corridors, or ``extra_edge_prob`` is not a probability.
+    """
+    nx, ny = nodes
+    lo, hi = width_range
+    if nx < 2 or ny < 2:
+        raise ValueError(f"nodes must be at least (2, 2), got {nodes}.")
+    if not 0 < lo <= hi or hi >= spacing - 1.0:
+        raise ValueError(f"width_range {width_range} must satisfy 0 < min <= max < spacing - 1 "
+                         f"(spacing {spacing}) so that walls remain between corridors.")
+    if not 0 <= extra_edge_prob <= 1:
+        raise ValueError(f"extra_edge_prob must be in [0, 1], got {extra_edge_prob}.")
+
+
 def procedural_grid(seed: int, *, nodes: tuple[int, int] = (3, 3), spacing: float = 4.0,
                     width_range: tuple[float, float] = (1.5, 2.0), cell: float = 0.25,
                     extra_edge_prob: float = 0.25, wall_height: float = 1.0) -> GridMap:
@@ -295,15 +314,9 @@ def procedural_grid(seed: int, *, nodes: tuple[int, int] = (3, 3), spacing: floa
     Raises:
         ValueError: If a parameter is out of range.
     """
+    check_generator_settings(nodes, width_range, extra_edge_prob, spacing)
     nx, ny = nodes
     lo, hi = width_range
-    if nx < 2 or ny < 2:
-        raise ValueError(f"nodes must be at least (2, 2), got {nodes}.")
-    if not 0 < lo <= hi or hi >= spacing - 1.0:
-        raise ValueError(f"width_range {width_range} must satisfy 0 < min <= max < spacing - 1 "
-                         f"(spacing {spacing}) so that walls remain between corridors.")
-    if not 0 <= extra_edge_prob <= 1:
-        raise ValueError(f"extra_edge_prob must be in [0, 1], got {extra_edge_prob}.")
     rng = np.random.default_rng(seed)
     node_ids = [(i, j) for j in range(ny) for i in range(nx)]
     edges = _corridor_graph(nx, ny, rng, extra_edge_prob)
@@ -376,7 +389,7 @@ class ProceduralCorridors:
         if self.new_world_every < 1 or self.heldout_count < 1:
             raise ValueError("new_world_every and heldout_count must be >= 1, got "
                              f"{self.new_world_every} and {self.heldout_count}.")
-        self.world(HELDOUT_SEED_START)  # checks the generator's own parameters
+        check_generator_settings(self.nodes, self.width_range, self.extra_edge_prob)
 
     @property
     def name(self) -> str:

@@ -44,15 +44,19 @@ def own_map_copy(run_dir: str | Path, world: str) -> str:
 
     Raises:
         ValueError: If the copy is not the map the run started with (its SHA-256, written
-            beside it, differs): it was edited or damaged in the folder.
+            beside it, differs or is missing): it was edited or damaged in the folder.
     """
     copy = Path(run_dir) / Path(world).name
     if not (world.endswith(".map") and copy.is_file()):
         return world
     digest = _digest_path(copy)
-    # Folders from before the digest was written have none; their copy is taken as it is.
-    if digest.is_file() and digest.read_text().strip() != \
-            hashlib.sha256(copy.read_bytes()).hexdigest():
+    if not digest.is_file():
+        raise ValueError(
+            f"{copy} has no {digest.name} beside it, so it cannot be told from an edited copy "
+            "of the map this run trained on. Put that file back (the run folder's copy is "
+            f"written with it), or start a new run on the map: qexplore train --world {copy} "
+            "logger.name=<a new name>.")
+    if digest.read_text().strip() != hashlib.sha256(copy.read_bytes()).hexdigest():
         raise ValueError(
             f"{copy} is not the map this run trained on: it changed after the run started "
             f"(its SHA-256 differs from {digest.name}). The run trains, resumes and is "

@@ -26,6 +26,7 @@ from qexplore._atomic import read_json
 from qexplore.envs import CorridorConfig, CorridorSim
 from qexplore.envs.expert import Expert
 from qexplore.models.cnn import CLASSES
+from qexplore.trainers.sections import corridor_settings
 from qexplore.trainers.stage1 import CollectConfig, check_dataset_folder
 from qexplore.transforms import DepthDownsample
 
@@ -48,10 +49,7 @@ def collect(config: CollectConfig, out: str | Path | None = None, progress: bool
     if out is not None and out.exists():
         raise ValueError(f"Dataset folder {str(out)!r} exists already; choose another --out or "
                          "delete it.")
-    sim_config = CorridorConfig(width=config.camera_width, height=config.camera_height,
-                                start_jitter_xy=config.start_jitter_xy,
-                                start_jitter_yaw=config.start_jitter_yaw,
-                                max_episode_steps=config.max_episode_steps)
+    sim_config = CorridorConfig(**corridor_settings(config))
     rng = np.random.default_rng(config.seed + 1)
     downsample = DepthDownsample(config.size, mode=config.downsample_mode)
     n = config.frames

@@ -182,9 +182,8 @@ class CorridorPipeline(TransformedEnv):
             return
         self.base_env.sim.restore(states[0]["sim"])
         noises = self._noise_transforms()
-        # Resume points older than env.noise_probability hold no flags: every episode was noisy.
-        actives = states[0].get("noise_active", [True] * len(noises))
-        for noise, saved, active in zip(noises, states[0]["noise"], actives, strict=True):
+        for noise, saved, active in zip(noises, states[0]["noise"], states[0]["noise_active"],
+                                        strict=True):
             noise.generator.set_state(saved)
             noise.active = active
 
@@ -199,24 +198,20 @@ class CorridorPipeline(TransformedEnv):
 
 
 def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None, test_networks: int,
-              expert_labels: bool = False) -> CorridorEnv:
-    return CorridorEnv(env.world_source(test_networks), width=env.camera_width,
-                       height=env.camera_height,
-                       max_episode_steps=max_episode_steps or env.max_episode_steps,
-                       start_jitter_xy=env.start_jitter_xy,
-                       start_jitter_yaw=env.start_jitter_yaw,
-                       start_jitter_along=env.start_jitter_along, renderer=env.renderer,
-                       reward=env.reward, turn_penalty=env.turn_penalty,
-                       flip_penalty=env.flip_penalty,
-                       clearance_penalty=env.clearance_penalty,
-                       clearance_margin=env.clearance_margin, seed=seed,
-                       expert_labels=expert_labels)
+              expert_labels: bool = False, **settings: Any) -> CorridorEnv:
+    """The section's simulator; ``settings`` replace some of its :class:`CorridorConfig`."""
+    if max_episode_steps is not None:
+        settings["max_episode_steps"] = max_episode_steps
+    return CorridorEnv(env.world_source(test_networks), config=env.simulator, seed=seed,
+                       expert_labels=expert_labels, **settings)
 
 
-def _depth_steps(env: EnvSection, seed: int) -> list[Transform]:
+def _depth_steps(env: EnvSection, seed: int, noisy: bool = False) -> list[Transform]:
+    """Downsampling, then ``DepthNoise`` with ``env.noise`` (in every episode with ``noisy``)."""
     steps: list[Transform] = [DepthDownsample(CNN_INPUT, mode=env.downsample_mode)]
-    if env.noise:
-        steps.append(DepthNoise(seed=seed, episode_probability=env.noise_probability))
+    if env.noise or noisy:
+        steps.append(DepthNoise(seed=seed,
+                                episode_probability=1.0 if noisy else env.noise_probability))
     return steps
 
 
@@ -251,7 +246,8 @@ def make_worker_env(env: EnvSection, seed: int, expert_labels: bool = False
 def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
              keep_depth: bool = False, device: torch.device | str = "cpu",
              model: ModelSection | None = None, test_networks: int = 0,
-             expert_labels: bool = False) -> CorridorPipeline:
+             expert_labels: bool = False, noisy: bool = False, **settings: Any
+             ) -> CorridorPipeline:
     """The corridor env with the perception pipeline; raw depth is dropped after the CNN.
 
     Args:
@@ -265,11 +261,14 @@ def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
             through this many validation networks (never trained on, never held out).
         expert_labels: Add the scripted expert's command to each observation
             (``expert_action``, for ``loss.expert_margin_weight``).
+        noisy: Noisy depth in every episode, whatever ``env.noise`` says.
+        **settings: :class:`~qexplore.envs.CorridorConfig` fields that replace the section's
+            (a test round's start jitter).
     """
     steps = _observation_steps(env, model or ModelSection(), keep_depth, device)
-    corridor = _corridor(env, seed, max_episode_steps, test_networks, expert_labels)
-    return CorridorPipeline(corridor,
-                            Compose(*_depth_steps(env, seed), *steps))
+    corridor = _corridor(env, seed, max_episode_steps, test_networks, expert_labels,
+                         **settings)
+    return CorridorPipeline(corridor, Compose(*_depth_steps(env, seed, noisy), *steps))
 
 
 def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,

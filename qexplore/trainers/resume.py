@@ -166,16 +166,15 @@ def refuse_edited_config(checkpointer: RunCheckpointer, values: dict[str, Any]) 
         values: The config the run is resumed with, as :func:`config_values` gives it.
 
     Raises:
-        ValueError: Naming each changed key, before anything is restored (points saved
-            before configs were saved with them are not checked).
+        ValueError: Naming each changed key, before anything is restored.
     """
     path = checkpointer.resume_path
     try:
         saved = Checkpoint(config={}).load(path, components={"config"},
                                            strict="ignore").values.get("config")
-    except Exception:  # a damaged point: restore() names the damage
-        return
-    if saved is None:  # written before resume points held their config
+    except Exception:
+        saved = None
+    if saved is None:  # a damaged point: restore() names the damage
         return
     run_dir = Path(path).parents[1]
     if moved_map_copy(run_dir, saved.get("env.world"), values.get("env.world")):

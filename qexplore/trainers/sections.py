@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from qexplore.envs.config import DOWNSAMPLE_MODES, RENDERERS, REWARDS
+from qexplore.envs.config import DOWNSAMPLE_MODES, RENDERERS, REWARDS, CorridorConfig
 from qexplore.envs.worlds import (
     HELDOUT_SEED_START,
     ProceduralCorridors,
@@ -20,6 +21,24 @@ from qexplore.envs.worlds import (
 from qexplore.runs.layout import check_run_name
 
 BACKENDS = ("local", "ray")
+
+
+#: Fields of a config section that :class:`CorridorConfig` names otherwise: the section's
+#: image size is ``camera_width`` x ``camera_height`` pixels (``CorridorConfig.camera_height``
+#: is the camera's height above the floor, in metres).
+CORRIDOR_NAMES = {"camera_width": "width", "camera_height": "height"}
+
+
+def corridor_settings(section: Any) -> dict[str, Any]:
+    """The :class:`CorridorConfig` fields that a config section sets, by their names there.
+
+    Every field of ``section`` (a dataclass) that is, after :data:`CORRIDOR_NAMES`, a field of
+    :class:`CorridorConfig`: the section's other fields are not the simulator's.
+    """
+    simulator = {f.name for f in dataclasses.fields(CorridorConfig)}
+    settings = {CORRIDOR_NAMES.get(f.name, f.name): getattr(section, f.name)
+                for f in dataclasses.fields(section)}
+    return {name: value for name, value in settings.items() if name in simulator}
 
 
 def _check(condition: bool, key: str, value: Any, allowed: str) -> None:
@@ -101,10 +120,6 @@ class EnvSection:
     procedural_extra_edges: float = 0.25
 
     def __post_init__(self) -> None:
-        try:
-            resolve_source(self.world)
-        except ValueError as err:
-            raise ValueError(f"Invalid config value env.world={self.world!r}: {err}") from None
         map_file = Path(self.world)
         if map_file.suffix == ".map" and not map_file.is_absolute():
             # Saved absolute in config.yaml: the run then evaluates, plays and resumes from
@@ -123,11 +138,6 @@ class EnvSection:
                list(self.procedural_widths), "a [min, max] pair of widths in metres")
         _check(len(self.procedural_nodes) == 2, "env.procedural_nodes",
                list(self.procedural_nodes), "a [columns, rows] pair")
-        try:
-            self.procedural()
-        except ValueError as err:
-            raise ValueError(f"Invalid procedural settings (env.new_world_every, "
-                             f"env.procedural_*): {err}") from None
         _check(self.renderer in RENDERERS, "env.renderer", self.renderer,
                f"one of {list(RENDERERS)}")
         _check(self.downsample_mode in DOWNSAMPLE_MODES, "env.downsample_mode",
@@ -135,6 +145,34 @@ class EnvSection:
         for name in ("camera_width", "camera_height", "max_episode_steps"):
             _check(getattr(self, name) >= 1, f"env.{name}", getattr(self, name), "must be >= 1")
         _check_jitters(self, "env")
+        try:
+            self.procedural()  # checks the generator's settings, draws nothing
+        except ValueError as err:
+            raise ValueError(f"Invalid procedural settings (env.new_world_every, "
+                             f"env.procedural_*): {err}") from None
+        self._source  # noqa: B018 (reads the world now, once: a bad one fails here)
+
+    @functools.cached_property
+    def simulator(self) -> CorridorConfig:
+        """The robot, camera, reward and episode settings the simulator gets from these."""
+        try:
+            return CorridorConfig(**corridor_settings(self))
+        except ValueError as err:
+            raise ValueError(f"Invalid env settings: {err}") from None
+
+    @functools.cached_property
+    def _source(self) -> World | ProceduralCorridors:
+        """The world, read once.
+
+        Simulators are given this (pickled with the section into worker processes), not the
+        string to read again.
+        """
+        if self.world == "procedural":
+            return self.procedural()
+        try:
+            return resolve_source(self.world, self.simulator)
+        except ValueError as err:
+            raise ValueError(f"Invalid config value env.world={self.world!r}: {err}") from None
 
     def procedural(self, split: str = "train", networks: int = 20) -> ProceduralCorridors:
         """The procedural distribution these settings describe.
@@ -159,9 +197,9 @@ class EnvSection:
         """
         if self.world == "procedural":
             return self.procedural().world(int(name.partition(":")[2]))
-        return resolve_world(self.world)
+        return self._source if isinstance(self._source, World) else resolve_world(self.world)
 
-    def world_source(self, test_networks: int = 0) -> str | ProceduralCorridors:
+    def world_source(self, test_networks: int = 0) -> World | ProceduralCorridors:
         """What the simulator is given: the world, or a procedural distribution.
 
         Args:
@@ -169,10 +207,9 @@ class EnvSection:
                 ``world=procedural`` cycle through this many validation networks (as many
                 as episodes per round: every round drives the same ones).
         """
-        if self.world == "procedural":
-            return (self.procedural("validation", test_networks) if test_networks
-                    else self.procedural())
-        return self.world
+        if self.world == "procedural" and test_networks:
+            return self.procedural("validation", test_networks)
+        return self._source
 
 
 MODEL_KINDS = ("two_stage", "end_to_end", "fine_tune")

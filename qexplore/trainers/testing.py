@@ -8,7 +8,6 @@ worker, and ``qexplore validate`` and ``compare`` drive episodes with :func:`run
 from __future__ import annotations
 
 import copy
-import dataclasses
 import os
 import sys
 from dataclasses import dataclass
@@ -105,13 +104,10 @@ def make_test_env(config: TrainConfig, noisy: bool = False) -> CorridorPipeline:
     adds ``DepthNoise`` to every episode (``eval.noisy_too``).
     """
     e = config.eval
-    section = dataclasses.replace(config.env, start_jitter_xy=e.start_jitter_xy,
-                                  start_jitter_yaw=e.start_jitter_yaw,
-                                  start_jitter_along=e.start_jitter_along)
-    if noisy:
-        section = dataclasses.replace(section, noise=True, noise_probability=1.0)
-    return make_env(section, config.test_seed, max_episode_steps=e.test_max_steps,
-                    model=config.model, test_networks=e.test_episodes)
+    return make_env(config.env, config.test_seed, max_episode_steps=e.test_max_steps,
+                    model=config.model, test_networks=e.test_episodes, noisy=noisy,
+                    start_jitter_xy=e.start_jitter_xy, start_jitter_yaw=e.start_jitter_yaw,
+                    start_jitter_along=e.start_jitter_along)
 
 
 #: The name of the noisy test env of ``eval.noisy_too`` (resume points save envs by name).

@@ -132,3 +132,69 @@ def test_a_run_name_is_one_folder_name(name):
                                          r"component"):
         load_config("tuned", [f"logger.name={name}"])
     assert load_config("tuned", ["logger.name=my_run"])[0].logger.name == "my_run"
+
+
+def test_env_settings_reach_the_simulator_by_their_names_there():
+    """Every env field is the simulator's (renamed where CorridorConfig names it otherwise)
+    or the perception pipeline's; a new field must be one or the other."""
+    import dataclasses
+
+    from qexplore.envs import CorridorConfig
+    from qexplore.trainers.sections import CORRIDOR_NAMES, EnvSection, corridor_settings
+
+    pipeline = {"world", "downsample_mode", "noise", "noise_probability", "cnn_weights",
+                "new_world_every", "procedural_widths", "procedural_nodes",
+                "procedural_extra_edges"}
+    simulator = {f.name for f in dataclasses.fields(CorridorConfig)}
+    for field in dataclasses.fields(EnvSection):
+        name = CORRIDOR_NAMES.get(field.name, field.name)
+        assert (name in simulator) != (field.name in pipeline), field.name
+    section = EnvSection(camera_width=80, camera_height=60, max_episode_steps=77,
+                         start_jitter_xy=0.2, start_jitter_yaw=0.1, start_jitter_along=0.0,
+                         reward="progress", turn_penalty=0.5, flip_penalty=0.25,
+                         clearance_penalty=2.0, clearance_margin=0.3)
+    given = section.simulator
+    assert (given.width, given.height) == (80, 60)
+    assert given.camera_height == CorridorConfig().camera_height  # metres, not pixels
+    for field in ("max_episode_steps", "start_jitter_xy", "start_jitter_yaw",
+                  "start_jitter_along", "reward", "turn_penalty", "flip_penalty",
+                  "clearance_penalty", "clearance_margin", "renderer"):
+        assert getattr(given, field) == getattr(section, field), field
+    assert corridor_settings(section) == {
+        CORRIDOR_NAMES.get(f.name, f.name): getattr(section, f.name)
+        for f in dataclasses.fields(EnvSection) if f.name not in pipeline}
+
+
+def test_procedural_settings_are_checked_without_generating_a_network(monkeypatch):
+    import qexplore.envs.worlds as worlds
+    from qexplore.trainers.sections import EnvSection
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a network was generated to check the settings")
+
+    monkeypatch.setattr(worlds, "procedural_grid", refuse)
+    section = EnvSection(world="procedural", procedural_widths=(1.6, 1.9),
+                         procedural_nodes=(4, 3))
+    assert section.world_source().width_range == (1.6, 1.9)
+    with pytest.raises(ValueError, match="env.procedural_.*width_range"):
+        EnvSection(world="procedural", procedural_widths=(1.0, 3.5))
+
+
+def test_a_map_world_is_read_once_on_its_way_to_the_simulators(monkeypatch, tmp_path):
+    """The config reads the map; the training and test envs are given what it read."""
+    import qexplore.envs.worlds as worlds
+    from qexplore.trainers.envs import make_training_env
+    from qexplore.trainers.testing import make_test_envs
+
+    config, _ = load_config("tuned", ["env.world=tests/data/square_loop.map",
+                                      "eval.noisy_too=true"])
+    reads = []
+    monkeypatch.setattr(worlds, "load_map", lambda *a, **k: reads.append(a))
+    envs = [make_training_env(config.env, config.seed, model=config.model),
+            *make_test_envs(config).values()]
+    try:
+        assert reads == []
+        assert [env.base_env.sim.world.name for env in envs] == ["square_loop"] * 3
+    finally:
+        for env in envs:
+            env.close()

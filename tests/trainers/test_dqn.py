@@ -81,6 +81,13 @@ def test_a_run_on_a_map_file_keeps_a_copy_and_evaluates_from_anywhere(
     assert main(["evaluate", str(moved), "--episodes", "1", "--max-steps", "3", "--quiet"]) == 2
     assert "is not the map this run trained on" in capsys.readouterr().err
     (moved / "loop.map").write_bytes(copied)
+    # Nor is a copy whose digest is gone: nothing tells it from an edited one.
+    digest = moved / "loop.map.sha256"
+    kept = digest.read_bytes()
+    digest.unlink()
+    with pytest.raises(ValueError, match=r"loop\.map has no loop\.map\.sha256 beside it"):
+        load_run_config(moved)
+    digest.write_bytes(kept)
     # Its config.yaml is a preset too, also to train the run again in its own folder, whose
     # copy of the map --overwrite sets aside with it.
     assert main(["train", "--quiet", "--preset", str(moved / "config.yaml"), "--overwrite",

@@ -4,10 +4,9 @@ import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.envs import Compose
 
 from qexplore.trainers.config import load_config
-from qexplore.trainers.frames import FlattenSteps, KeepKeys, SharedFrames, ring_size
+from qexplore.trainers.frames import FlattenSteps, SharedFrames, ring_size
 from qexplore.trainers.replay import ResumableMultiStep, make_replay_buffer
 
 
@@ -170,18 +169,3 @@ def test_the_run_buffer_stores_only_what_the_loss_reads(n_steps):
                       ("next", "done"), ("next", "terminated"), ("next", "truncated")}
     sample = buffer.sample()
     assert sample["features"].shape == sample["next", "features"].shape == (8, 2, 3)
-
-
-def test_a_buffer_state_saved_with_every_entry_still_loads():
-    # Resume points written before KeepKeys hold all 19 collector entries per transition.
-    config, _ = load_config("paper", ["buffer.size=20", "buffer.batch_size=8"])
-    old, new = make_replay_buffer(config, (2, 3)), make_replay_buffer(config, (2, 3))
-    old._transform = Compose(*(t for t in old._transform if not isinstance(t, KeepKeys)))
-    batches = _stream_batches(1, 1, batches=30, episode_ends=0.15, max_steps=1000)
-    for batch in batches[:20]:
-        old.extend(batch.clone().set("pose", torch.zeros(1, 1, 3)))
-    assert "pose" in old.storage[:].keys()
-    new.load_state_dict(old.state_dict())
-    for batch in batches[20:]:
-        new.extend(batch)
-    assert new.sample()["features"].shape == (8, 2, 3)
