@@ -231,8 +231,8 @@ class MirrorAveragedQ(nn.Module):
     approximately knows that; this one holds it exactly:
     ``Q(s) = (q(s) + swap(q(mirror(s)))) / 2``. It changes no weight and needs no training.
     Measured on qexplore's procedural policies it costs most of their held-out survival
-    (docs/beyond.md): a policy with no memory breaks the tie between two turns at a wall
-    ahead with a bias of its own, and an exactly symmetric one has none.
+    (docs/beyond.md#what-we-learned): a policy with no memory breaks the tie between two
+    turns at a wall ahead with a bias of its own, and an exactly symmetric one has none.
 
     Args:
         qnetwork: The trained Q-network, reading the policy's observation.

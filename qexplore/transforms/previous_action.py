@@ -3,8 +3,8 @@
 A policy that reads only its current view has to choose between two turns at a wall ahead
 anew at every step; where both look alike it can flip between them until the wall is too
 near (qexplore's procedural policies did so before most of their held-out collisions,
-docs/beyond.md). With the last command in its observation it can go on with the turn it
-began. The robot knows what it was told to do, so this adds no sensor.
+docs/beyond.md#what-we-learned). With the last command in its observation it can go on
+with the turn it began. The robot knows what it was told to do, so this adds no sensor.
 """
 
 from __future__ import annotations
