@@ -1,8 +1,8 @@
 """Corridor worlds, the PyBullet simulation core and its TorchRL and Gymnasium adapters.
 
-The TorchRL adapter, :class:`CorridorEnv`, is imported on first use: the simulator, the
-Gymnasium env and the command line's ``--help`` then start without loading torch and TorchRL
-(several seconds, with tensordict).
+The TorchRL adapter, [`CorridorEnv`][qexplore.envs.CorridorEnv], is imported on first use: the
+simulator, the Gymnasium env and the command line's ``--help`` then start without loading torch and
+TorchRL (several seconds, with tensordict).
 """
 
 from typing import TYPE_CHECKING, Any

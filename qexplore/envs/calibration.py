@@ -2,7 +2,7 @@
 
 The paper's robot reaches the end of the straight corridor after 30 rewarded steps (test score
 30 - 50 = -20, Fig. 6) and needs about 130 steps for one lap of the circular corridor.
-:func:`measure` drives the default robot straight down ``straight`` and follows the centre
+`measure()` drives the default robot straight down ``straight`` and follows the centre
 line of ``circular`` with a privileged controller, and reports both counts
 (``python benchmarks/calibration.py`` prints them).
 """

@@ -3,8 +3,9 @@
 A start from which the camera already sees a wall nearer than ``collision_depth``, or whose
 base overlaps a wall, ends the episode at its first step with the collision reward, so
 training, evaluation and the expert would measure the start instead of the policy. Map files
-with such a start are refused when they are loaded (:func:`check_start`), and the simulator
-draws a jittered start again instead of driving it (:meth:`CorridorSim.start_pose`).
+with such a start are refused when they are loaded (`check_start()`), and the simulator
+draws a jittered start again instead of driving it
+([`CorridorSim.start_pose()`][qexplore.envs.CorridorSim.start_pose]).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from qexplore.envs.config import CorridorConfig
 
 
 class World(Protocol):
-    """What the clearance reads of a :class:`qexplore.envs.worlds.World`.
+    """What the clearance reads of a [`World`][qexplore.envs.World].
 
     ``worlds.py`` imports this module to check the starts of map files, so the type is named
     by its shape here, not imported.
@@ -27,7 +28,7 @@ class World(Protocol):
 
     @property
     def walls(self) -> Sequence[Any]:
-        """The wall boxes (:class:`qexplore.envs.worlds.Box`)."""
+        """The wall boxes ([`Box`][qexplore.envs.Box])."""
 
     @property
     def start(self) -> tuple[float, float, float]:

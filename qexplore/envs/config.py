@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 RENDERERS = ("tiny", "egl", "auto")
-#: Reward functions (:mod:`qexplore.envs.rewards`).
+#: Reward functions (`qexplore.envs.rewards`).
 REWARDS = ("paper", "progress")
 
 #: Value given to depth pixels outside the sensor's valid range, as the Kinect driver does.
@@ -29,6 +29,8 @@ class CorridorConfig:
     Defaults are a Turtlebot 2 (Kobuki base) with a Kinect v1, calibrated so that the straight
     corridor's end is reached in about 30 steps and one lap of the circular corridor takes
     about 130 steps, as in the paper (Sec. IV.B).
+
+    Every field is checked when the config is built.
 
     Attributes:
         width: Depth image width in pixels (Kinect v1 native: 640).
@@ -54,7 +56,7 @@ class CorridorConfig:
         collision_reward: Reward of a terminating step (depth threshold, contact or stuck).
         reward: ``"paper"`` (``step_reward`` for every moving step) or ``"progress"``
             (``step_reward`` times the fraction of a full step made along the corridor, see
-            :mod:`qexplore.envs.rewards`).
+            `qexplore.envs.rewards`).
         turn_penalty: Subtracted from the reward of every non-terminal turning step.
         flip_penalty: Subtracted from the reward of every non-terminal step that turns the
             other way than the step before it (left right after right, or right after left).
@@ -76,6 +78,18 @@ class CorridorConfig:
             in the start pose's frame with ``start_jitter_xy`` across it; ``0`` keeps the
             start's distance along the corridor (the paper tests from "the start position").
             ``None`` (the default) jitters the world axes instead.
+
+    Raises:
+        ValueError: If a value is out of range (the message names the field, the value and
+            the allowed range).
+
+    Examples:
+        >>> from qexplore.envs import CorridorConfig
+        >>> config = CorridorConfig(width=160, height=120)
+        >>> config.substeps
+        48
+        >>> CorridorConfig.from_dict(config.to_dict()) == config
+        True
     """
 
     width: int = 640
@@ -175,7 +189,7 @@ class CorridorConfig:
 
     @property
     def substeps(self) -> int:
-        """Physics steps per control period."""
+        """Physics steps per control period (``control_period / physics_timestep``, rounded)."""
         return max(1, round(self.control_period / self.physics_timestep))
 
     def to_dict(self) -> dict[str, Any]:
@@ -184,7 +198,18 @@ class CorridorConfig:
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> CorridorConfig:
-        """Build a config from a dict, rejecting unknown keys with the list of valid ones."""
+        """Build a config from a dict, as ``to_dict()`` writes it.
+
+        Args:
+            values: Field names and values; missing fields keep their defaults.
+
+        Returns:
+            The validated config.
+
+        Raises:
+            TypeError: If a key is not a field (the message lists the valid ones).
+            ValueError: If a value is out of range.
+        """
         return make_config(None, values)
 
 
@@ -199,10 +224,10 @@ def make_config(config: CorridorConfig | None, overrides: dict[str, Any]) -> Cor
         The resulting validated config.
 
     Raises:
-        TypeError: If a key is not a field of :class:`CorridorConfig`. The message says
-            "unexpected keyword argument 'name'" for each such key, as Python does: wrappers
-            such as TorchRL's ``GymEnv``, which pass ``frameskip=`` first, read that wording
-            as "drop this keyword and retry".
+        TypeError: If a key is not a field of [`CorridorConfig`][qexplore.envs.CorridorConfig]. The
+            message says "unexpected keyword argument 'name'" for each such key, as Python does:
+            wrappers such as TorchRL's ``GymEnv``, which pass ``frameskip=`` first, read that
+            wording as "drop this keyword and retry".
         ValueError: If a value is invalid.
     """
     fields = {f.name for f in dataclasses.fields(CorridorConfig)}

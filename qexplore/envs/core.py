@@ -1,8 +1,8 @@
 """The one simulation core behind both env adapters: world, robot, camera, reward.
 
-:class:`CorridorSim` owns a PyBullet client (DIRECT unless a GUI is asked for), builds the
-world and the robot into it, and implements Table I / Algorithm 1 of the paper: +1 per
-moving step; -50 and termination when the minimum depth falls below 0.6 m, on wall contact,
+[`CorridorSim`][qexplore.envs.CorridorSim] owns a PyBullet client (DIRECT unless a GUI is asked
+for), builds the world and the robot into it, and implements Table I / Algorithm 1 of the paper: +1
+per moving step; -50 and termination when the minimum depth falls below 0.6 m, on wall contact,
 or when the robot is stuck. The TorchRL and Gymnasium adapters only convert its outputs.
 """
 
@@ -30,7 +30,8 @@ from qexplore.envs.rewards import WallAxes, clearance_shortfall, progress_fracti
 from qexplore.envs.robot import Turtlebot
 from qexplore.envs.worlds import ProceduralCorridors, World, resolve_source
 
-#: Commands: index -> sign of the angular velocity (ROS convention, positive = left).
+#: The commands' names by action index: 0 turns left, 1 drives straight, 2 turns right (every
+#: command also drives forward).
 ACTIONS = ("left", "straight", "right")
 _TURN = (1.0, 0.0, -1.0)
 # PyBullet silently drops every child past the 16th of a compound shape (its
@@ -66,7 +67,14 @@ def _stdout_silenced() -> Iterator[None]:
 
 
 class TerminationCause(IntEnum):
-    """Why an episode ended (``termination_cause`` key)."""
+    """Why an episode ended: the ``termination_cause`` entry of an observation.
+
+    Attributes:
+        NONE: The episode goes on (or was truncated by the step limit).
+        DEPTH: The minimum depth fell below ``collision_depth`` (the paper's test).
+        CONTACT: The robot touched a wall.
+        STUCK: The robot moved less than ``stuck_distance`` over ``stuck_window`` steps.
+    """
 
     NONE = 0
     DEPTH = 1
@@ -86,7 +94,7 @@ class StepResult:
         depth: Sensor depth (1, H, W) float32 in metres, ``INVALID_DEPTH`` out of range.
         pose: (x, y, yaw) float32 in the world frame.
         min_depth: Minimum rendered depth before range limits (the reward's input).
-        cause: A :class:`TerminationCause` value.
+        cause: A [`TerminationCause`][qexplore.envs.TerminationCause] value.
         reward: The step's reward (0 after a reset).
         terminated: True when ``cause`` is not NONE.
         truncated: True when the step limit was reached without termination.
@@ -111,14 +119,32 @@ class CorridorSim:
 
     Args:
         world: A built-in world name, a ``.map`` path, ``"procedural:<seed>"`` or a World;
-            or ``"procedural"`` / a :class:`ProceduralCorridors` for a new procedural
-            network every ``new_world_every`` episodes (drawn with the instance's generator).
+            or ``"procedural"`` / a [`ProceduralCorridors`][qexplore.envs.ProceduralCorridors] for a
+            new procedural network every ``new_world_every`` episodes (drawn with the instance's
+            generator).
         config: Robot, camera and reward settings.
         gui: Open the PyBullet GUI instead of a headless DIRECT client.
+
+    Attributes:
+        config: The settings it was built with.
+        world: The world being simulated (with a procedural distribution, the current network).
+        rng: The generator of every random draw (start jitter, training networks); see
+            [`seed()`][qexplore.envs.CorridorSim.seed].
+        steps: Steps taken in the current episode.
 
     Raises:
         ValueError: If the world is unknown or invalid.
         RuntimeError: If ``gui=True`` and there is no display.
+
+    Examples:
+        >>> from qexplore.envs import CorridorSim
+        >>> sim = CorridorSim("straight")
+        >>> result = sim.reset()
+        >>> result.depth.shape
+        (1, 480, 640)
+        >>> sim.step(1).reward
+        1.0
+        >>> sim.close()
     """
 
     def __init__(self, world: str | Path | World | ProceduralCorridors = "straight",
@@ -222,6 +248,9 @@ class CorridorSim:
         The generator draws the start-pose jitter and the training networks; the held-out and
         validation networks go in order from the first again. A seeded reset then repeats,
         however many episodes came before it.
+
+        Args:
+            seed: The generator's seed; ``None`` for a fresh, non-deterministic one.
         """
         self.rng = np.random.default_rng(seed)
         self.worlds_drawn = self.episodes = 0
@@ -231,10 +260,13 @@ class CorridorSim:
 
         A jittered start at which the camera would already see a wall nearer than
         ``collision_depth``, or the base would overlap a wall
-        (:class:`~qexplore.envs.clearance.StartClearance`), is drawn again from the same
-        generator, at most :data:`START_DRAWS` (100) times in all; the first clear draw is
+        (`StartClearance`), is drawn again from the same
+        generator, at most `START_DRAWS` (100) times in all; the first clear draw is
         used. A start that is clear at its first draw is therefore the one drawn without
         the check, and the generator makes the same draws in the same order.
+
+        Returns:
+            The start pose (x, y, yaw) in metres and radians.
 
         Raises:
             ValueError: If all 100 draws are inside the threshold: the jitter is too wide
@@ -272,6 +304,18 @@ class CorridorSim:
 
         With a procedural distribution, every ``new_world_every``-th reset without a ``pose``
         first builds the next network.
+
+        Args:
+            pose: Start pose (x, y, yaw) in metres and radians; ``None`` for the world's start
+                with the configured jitter ([`start_pose()`][qexplore.envs.CorridorSim.start_pose]).
+
+        Returns:
+            The first observation (reward 0, never terminated).
+
+        Raises:
+            ValueError: If no jittered start is clear of the walls (see
+                [`start_pose()`][qexplore.envs.CorridorSim.start_pose]).
+            RuntimeError: If the simulator is closed.
         """
         client = self._require_open()
         if pose is None and self.procedural is not None:
@@ -293,8 +337,13 @@ class CorridorSim:
         Args:
             action: 0 = turn left, 1 = straight, 2 = turn right.
 
+        Returns:
+            The observation, reward and end flags after the step.
+
         Raises:
             ValueError: If ``action`` is not 0, 1 or 2.
+            RuntimeError: If the simulator is closed, or no episode was started with
+                [`reset()`][qexplore.envs.CorridorSim.reset].
         """
         client = self._require_open()
         if action not in (0, 1, 2):
@@ -332,18 +381,25 @@ class CorridorSim:
         return reward
 
     def snapshot(self) -> dict[str, Any]:
-        """Everything :meth:`restore` needs to bring a sim of the same world back to this moment.
+        """Everything `restore()` needs to bring a sim of the same world back to this moment.
 
         PyBullet cannot serialise its solver state, so the snapshot holds the episode's start
-        pose and commands instead, and :meth:`restore` replays them: the simulation is
-        deterministic, so the replayed state is bitwise the same. Plain Python values only.
+        pose and commands instead, and [`restore()`][qexplore.envs.CorridorSim.restore] replays
+        them: the simulation is deterministic, so the replayed state is bitwise the same.
+
+        Returns:
+            Plain Python values (the start pose, the commands, the generator's state and the
+            procedural network drawn), which pickle and JSON take.
         """
         return {"episode_start": self._episode_start, "actions": list(self._episode_actions),
                 "rng": self.rng.bit_generator.state, "world_seed": self.world_seed,
                 "worlds_drawn": self.worlds_drawn, "episodes": self.episodes}
 
     def restore(self, snapshot: dict[str, Any]) -> StepResult | None:
-        """Return to the moment of a :meth:`snapshot` (the same world and config).
+        """Return to the moment of a snapshot (the same world and config).
+
+        Args:
+            snapshot: What [`snapshot()`][qexplore.envs.CorridorSim.snapshot] returned.
 
         Returns:
             The observation of that moment, or ``None`` if the snapshot precedes any reset.

@@ -49,7 +49,7 @@ class ClearanceField:
 
 
 class Expert:
-    """Privileged scripted controller for a :class:`CorridorSim` (see the module docstring).
+    """Privileged scripted controller for a `CorridorSim` (see the module docstring).
 
     Args:
         sim: The simulator (its world and config are read).

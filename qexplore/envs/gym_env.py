@@ -29,7 +29,7 @@ class CorridorGymEnv(gym.Env):
     ## Rewards
     +1 per moving step, -50 on the terminating step (Table I of the paper). The config's
     ``reward="progress"``, ``turn_penalty``, ``flip_penalty`` and ``clearance_penalty`` shape
-    the moving steps (:mod:`qexplore.envs.rewards`).
+    the moving steps (`qexplore.envs.rewards`).
 
     ## Episode End
     Terminated on minimum depth < 0.6 m, wall contact, or when stuck. The registered ids
@@ -41,15 +41,17 @@ class CorridorGymEnv(gym.Env):
     Args:
         world: A built-in name, a ``.map`` path, ``"procedural:<seed>"`` or a World.
         render_mode: ``None``, ``"rgb_array"`` (top-down picture) or ``"human"`` (GUI).
-        config: A :class:`~qexplore.envs.config.CorridorConfig`.
-        **overrides: Fields of :class:`CorridorConfig`; ``max_episode_steps`` defaults to
-            ``None`` here because ``gymnasium.make`` adds the time limit.
+        config: A [`CorridorConfig`][qexplore.envs.CorridorConfig].
+        **overrides: Fields of [`CorridorConfig`][qexplore.envs.CorridorConfig];
+            ``max_episode_steps`` defaults to ``None`` here because ``gymnasium.make`` adds the time
+            limit.
 
     Raises:
-        TypeError: If a keyword is not a field of :class:`CorridorConfig` (Python's
-            "unexpected keyword argument" wording, which TorchRL's ``GymEnv`` relies on).
+        TypeError: If a keyword is not a field of [`CorridorConfig`][qexplore.envs.CorridorConfig]
+            (Python's "unexpected keyword argument" wording, which TorchRL's ``GymEnv`` relies on).
         ValueError: If a value is invalid, or a map file's start is inside the collision
             threshold.
+        RuntimeError: If ``render_mode="human"`` and there is no display.
 
     Examples:
         >>> import gymnasium as gym
@@ -62,7 +64,7 @@ class CorridorGymEnv(gym.Env):
 
         Stable-Baselines3 and other Gymnasium libraries train on the frozen CNN's features,
         the observation of qexplore's own trainer, through
-        :class:`~qexplore.transforms.FeatureObservation` (docs/gymnasium.md):
+        [`FeatureObservation`][qexplore.transforms.FeatureObservation] (docs/simulator.md):
 
         >>> from qexplore.transforms import FeatureObservation
         >>> env = FeatureObservation(gym.make("qexplore/CircularCorridor-v0", width=160,
@@ -113,7 +115,16 @@ class CorridorGymEnv(gym.Env):
         """Start an episode; ``seed`` also restarts a procedural distribution's networks.
 
         ``seed`` reseeds the env's generator (``self.np_random``) and the simulator's network
-        sequence (:meth:`CorridorSim.seed`), so a seeded reset always gives the same episode.
+        sequence ([`CorridorSim.seed()`][qexplore.envs.CorridorSim.seed]), so a seeded reset always
+        gives the same episode.
+
+        Args:
+            seed: Seed of the episode's draws; ``None`` goes on with the current generator.
+            options: Not used (Gymnasium's interface).
+
+        Returns:
+            The depth image and the info dict (``pose``, ``min_depth``,
+            ``termination_cause``).
         """
         super().reset(seed=seed)
         if seed is not None:
@@ -124,7 +135,17 @@ class CorridorGymEnv(gym.Env):
         return result.depth, self._info(result)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Apply one command; returns (depth, reward, terminated, truncated, info)."""
+        """Hold one command for a control period.
+
+        Args:
+            action: 0 = turn left, 1 = straight, 2 = turn right.
+
+        Returns:
+            ``(depth, reward, terminated, truncated, info)``, as Gymnasium defines them.
+
+        Raises:
+            ValueError: If ``action`` is not in the action space.
+        """
         if not self.action_space.contains(action):
             raise ValueError(f"action must be 0 (left), 1 (straight) or 2 (right), got {action!r}.")
         result = self.sim.step(int(action))
@@ -133,7 +154,12 @@ class CorridorGymEnv(gym.Env):
                 self._info(result))
 
     def render(self) -> np.ndarray | None:
-        """Top-down RGB picture of the world, the path so far and the robot."""
+        """Top-down RGB picture of the world, the path so far and the robot.
+
+        Returns:
+            An (H, W, 3) uint8 image with ``render_mode="rgb_array"``, else ``None`` (the
+            ``"human"`` mode draws in the PyBullet window).
+        """
         if self.render_mode != "rgb_array":
             return None
         if self._topdown is None or self._topdown.world is not self.world:

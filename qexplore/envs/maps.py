@@ -1,4 +1,4 @@
-"""The ``.map`` text format of corridor worlds (reference: docs/map_format.md), parsed into a grid.
+"""The ``.map`` text format of worlds (docs/simulator.md#the-map-format), parsed into a grid.
 
 Example::
 
@@ -52,7 +52,7 @@ class GridMap:
     name: str = "map"
 
     def to_text(self) -> str:
-        """Write the map back in the ``.map`` format (round-trips through :func:`parse_map`)."""
+        """Write the map back in the ``.map`` format (round-trips through `parse_map()`)."""
         marker = {v: k for k, v in START_MARKERS.items()}[self.start_yaw]
         rows = []
         for r, row in enumerate(self.walls):
@@ -139,7 +139,7 @@ def parse_map(text: str, source: str = "<map>") -> GridMap:
         source: A name used in error messages (usually the path).
 
     Returns:
-        The parsed :class:`GridMap`.
+        The parsed [`GridMap`][qexplore.envs.GridMap].
 
     Raises:
         ValueError: On any violation of the format, naming the line and column.
@@ -175,6 +175,9 @@ def load_map(path: str | Path) -> GridMap:
 
     Args:
         path: Path of a UTF-8 text file in the ``.map`` format.
+
+    Returns:
+        The parsed [`GridMap`][qexplore.envs.GridMap], named after the path.
 
     Raises:
         ValueError: If the file is missing, not UTF-8 text, or not a valid map.

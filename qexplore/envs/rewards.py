@@ -6,18 +6,18 @@ corridor instead: the step's displacement projected on the local corridor axis, 
 fraction of a full step at the robot's speed (speed times the cosine of the heading error),
 so a robot that weaves or turns in place earns less than one that drives along the
 corridor. The local axis comes from the orientations of the nearby walls
-(:class:`WallAxes`), which works in every world (built-in, map files, procedural) without a
+(`WallAxes`), which works in every world (built-in, map files, procedural) without a
 hand-made centre line.
 ``turn_penalty`` is subtracted from every non-terminal step that turns, ``flip_penalty``
 from every non-terminal step that turns the other way than the step before it, and
 ``clearance_penalty`` from every non-terminal step that ends closer to a wall than
-``clearance_margin`` (linearly, the full penalty at contact: :func:`clearance_shortfall`).
+``clearance_margin`` (linearly, the full penalty at contact: `clearance_shortfall()`).
 The paper's reward pays the same for a step along the wall as for one down the middle, and
 its discount (0.85) sees a collision only a few steps ahead, so nothing in it asks for a
 margin from the walls; the clearance term does, from the exact wall geometry (the policy
 still sees depth only).
 
-Scores are always also reported with the paper's reward (:func:`paper_score`), so runs with
+Scores are always also reported with the paper's reward (`paper_score()`), so runs with
 different training rewards stay comparable.
 """
 

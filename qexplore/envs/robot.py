@@ -1,8 +1,9 @@
 """A Turtlebot 2 of our own: Kobuki base, two velocity-controlled wheels, casters, a Kinect.
 
-PyBullet ships no Turtlebot 2, so the URDF is generated from :class:`CorridorConfig` and
-loaded into the env's own client. The robot moves only through PyBullet's dynamics: each
-command sets wheel target velocities; the pose is never reset during a step.
+PyBullet ships no Turtlebot 2, so the URDF is generated from
+[`CorridorConfig`][qexplore.envs.CorridorConfig] and loaded into the env's own client. The robot
+moves only through PyBullet's dynamics: each command sets wheel target velocities; the pose is never
+reset during a step.
 """
 
 from __future__ import annotations

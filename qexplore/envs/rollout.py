@@ -18,13 +18,13 @@ from qexplore.envs.config import CorridorConfig
 from qexplore.envs.core import ACTIONS, END_LABELS, CorridorSim
 from qexplore.envs.expert import Expert
 
-#: The policies :func:`rollout` drives.
+#: The policies `rollout()` drives.
 POLICIES = ("random", "straight", "expert")
 
 
 @dataclass(frozen=True)
 class RolloutEpisode:
-    """One episode of :func:`rollout`: its world, number, steps, return and how it ended."""
+    """One episode of `rollout()`: its world, number, steps, return and how it ended."""
 
     world: str
     episode: int
@@ -35,7 +35,7 @@ class RolloutEpisode:
 
 @dataclass(frozen=True)
 class RolloutStatistics:
-    """What :func:`rollout_statistics` says of a rollout's episodes."""
+    """What `rollout_statistics()` says of a rollout's episodes."""
 
     mean_steps: float
     sd_steps: float
@@ -49,7 +49,7 @@ class RolloutStatistics:
 
 def rollout_policy(policy: str, sim: CorridorSim, rng: np.random.Generator
                    ) -> Callable[[np.ndarray], int]:
-    """A policy of :data:`POLICIES`: the command for a pose."""
+    """A policy of `POLICIES`: the command for a pose."""
     if policy == "expert":
         return Expert(sim).act
     if policy == "straight":
@@ -73,7 +73,7 @@ def rollout_episode(sim: CorridorSim, act: Callable[[np.ndarray], int]
 
 def rollout(worlds: Sequence[str], policy: str, config: CorridorConfig, seed: int,
             episodes: int, progress: bool = False) -> list[RolloutEpisode]:
-    """``episodes`` episodes of ``policy`` (one of :data:`POLICIES`) in each world.
+    """``episodes`` episodes of ``policy`` (one of `POLICIES`) in each world.
 
     The simulator of world k is seeded ``seed + k``; the random commands are drawn from one
     generator seeded ``seed``.

@@ -28,7 +28,7 @@ class CorridorEnv(EnvBase):
     range; ``pose`` (3,) x, y, yaw; ``min_depth`` (1,) minimum rendered depth before range
     limits; ``termination_cause`` (1,) int64: 0 none, 1 depth threshold, 2 contact, 3 stuck.
     With ``expert_labels=True`` also ``expert_action``, an int64 scalar: the command the
-    scripted :class:`~qexplore.envs.expert.Expert` (which reads the exact walls) gives at
+    scripted `Expert` (which reads the exact walls) gives at
     this pose, a training signal that a policy must not read as an input.
 
     ## Rewards
@@ -44,13 +44,19 @@ class CorridorEnv(EnvBase):
 
     Args:
         world: ``"straight"``, ``"circular"``, ``"pretrain"``, a ``.map`` path,
-            ``"procedural:<seed>"`` or a :class:`~qexplore.envs.worlds.World`.
-        config: A :class:`~qexplore.envs.config.CorridorConfig`; defaults if ``None``.
+            ``"procedural:<seed>"`` or a [`World`][qexplore.envs.World].
+        config: A [`CorridorConfig`][qexplore.envs.CorridorConfig]; defaults if ``None``.
         device: Device of the output tensors.
         seed: Optional seed of the env's generator (start-pose jitter, procedural networks).
         gui: Open the PyBullet GUI (needs a display).
         expert_labels: Add the expert's command (``expert_action``) to every observation.
-        **overrides: Fields of :class:`CorridorConfig` to override, e.g. ``width=160``.
+        **overrides: Fields of [`CorridorConfig`][qexplore.envs.CorridorConfig] to override, e.g.
+            ``width=160``.
+
+    Raises:
+        TypeError: If a keyword is not a field of [`CorridorConfig`][qexplore.envs.CorridorConfig].
+        ValueError: If a value or the world is invalid.
+        RuntimeError: If ``gui=True`` and there is no display.
 
     Examples:
         >>> from qexplore.envs import CorridorEnv

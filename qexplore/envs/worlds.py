@@ -1,8 +1,8 @@
 """Corridor worlds: wall boxes plus a start pose, built-in or from maps and a generator.
 
-A :class:`World` is plain geometry, independent of PyBullet, so it can be drawn, listed and
-tested without a simulator. :func:`resolve_world` turns the strings users pass
-(``"circular"``, ``"path/to/file.map"``, ``"procedural:7"``) into one.
+A [`World`][qexplore.envs.World] is plain geometry, independent of PyBullet, so it can be drawn,
+listed and tested without a simulator. [`resolve_world()`][qexplore.envs.resolve_world] turns the
+strings users pass (``"circular"``, ``"path/to/file.map"``, ``"procedural:7"``) into one.
 """
 
 from __future__ import annotations
@@ -71,7 +71,14 @@ class World:
     centreline: tuple[str, float, float, float] | None = field(default=None)
 
     def bounds(self, margin: float = 0.0) -> tuple[float, float, float, float]:
-        """(xmin, ymin, xmax, ymax) of all walls and the start, grown by ``margin``."""
+        """The bounding box of all walls and the start.
+
+        Args:
+            margin: Metres added on every side.
+
+        Returns:
+            (xmin, ymin, xmax, ymax) in metres.
+        """
         pts = np.concatenate([b.corners() for b in self.walls] + [[self.start[:2]]])
         (xmin, ymin), (xmax, ymax) = pts.min(0), pts.max(0)
         return xmin - margin, ymin - margin, xmax + margin, ymax + margin
@@ -275,7 +282,7 @@ def _corridor_graph(nx: int, ny: int, rng: np.random.Generator, extra_edge_prob:
 
 def check_generator_settings(nodes: tuple[int, int], width_range: tuple[float, float],
                              extra_edge_prob: float, spacing: float = 4.0) -> None:
-    """Refuse settings of :func:`procedural_grid` that cannot make a corridor network.
+    """Refuse settings of `procedural_grid()` that cannot make a corridor network.
 
     Raises:
         ValueError: If a lattice side is below 2 nodes, the widths leave no wall between
@@ -311,6 +318,10 @@ def procedural_grid(seed: int, *, nodes: tuple[int, int] = (3, 3), spacing: floa
         extra_edge_prob: Probability of each extra lattice edge.
         wall_height: Wall height in metres.
 
+    Returns:
+        The network as a map named ``procedural:<seed>``; the same seed and settings give the
+        same map.
+
     Raises:
         ValueError: If a parameter is out of range.
     """
@@ -339,7 +350,30 @@ def procedural_grid(seed: int, *, nodes: tuple[int, int] = (3, 3), spacing: floa
 
 
 def procedural_world(seed: int, **kwargs: object) -> World:
-    """A seeded procedural corridor network (see :func:`procedural_grid` for options)."""
+    """A seeded procedural corridor network, the world named ``procedural:<seed>``.
+
+    Args:
+        seed: Generator seed. Seeds from
+            [`HELDOUT_SEED_START`][qexplore.envs.HELDOUT_SEED_START] on are the held-out and
+            validation networks, which training never draws.
+        **kwargs: Generator settings of
+            [`procedural_grid()`][qexplore.envs.worlds.procedural_grid] (``nodes``,
+            ``width_range``, ``extra_edge_prob``, ...).
+
+    Returns:
+        The network's walls and start.
+
+    Raises:
+        ValueError: If a generator setting is out of range.
+
+    Examples:
+        >>> from qexplore.envs import procedural_world
+        >>> world = procedural_world(7)
+        >>> world.name
+        'procedural:7'
+        >>> procedural_world(7) == world
+        True
+    """
     grid = procedural_grid(seed, **kwargs)  # type: ignore[arg-type]
     world = grid_world(grid)
     return World(grid.name, world.walls, world.start,
@@ -359,12 +393,13 @@ class ProceduralCorridors:
     """A distribution of procedural corridor networks, for training on many corridors.
 
     A simulator given one draws a new network every ``new_world_every`` episodes. The
-    ``train`` split draws generator seeds below :data:`HELDOUT_SEED_START` with the
-    simulator's own generator; the ``heldout`` split goes through the seeds
-    ``HELDOUT_SEED_START + k`` for ``k`` in ``range(heldout_count)`` in order, so that tests
-    never see a training corridor and are the same for every run. The ``validation`` split
-    does the same from :data:`VALIDATION_SEED_START`: the networks a run's own test rounds
-    drive, so that choosing its best checkpoint never looks at the held-out ones.
+    ``train`` split draws generator seeds below
+    [`HELDOUT_SEED_START`][qexplore.envs.HELDOUT_SEED_START] with the simulator's own generator; the
+    ``heldout`` split goes through the seeds ``HELDOUT_SEED_START + k`` for ``k`` in
+    ``range(heldout_count)`` in order, so that tests never see a training corridor and are the same
+    for every run. The ``validation`` split does the same from
+    [`VALIDATION_SEED_START`][qexplore.envs.VALIDATION_SEED_START]: the networks a run's own test
+    rounds drive, so that choosing its best checkpoint never looks at the held-out ones.
 
     Attributes:
         split: ``"train"``, ``"heldout"`` or ``"validation"``.
@@ -397,13 +432,29 @@ class ProceduralCorridors:
         return "procedural" if self.split == "train" else f"procedural:{self.split}"
 
     def draw_seed(self, worlds_drawn: int, rng: np.random.Generator) -> int:
-        """The generator seed of the ``worlds_drawn``-th network of a simulator."""
+        """The generator seed of the ``worlds_drawn``-th network of a simulator.
+
+        Args:
+            worlds_drawn: Networks the simulator drew before this one.
+            rng: The simulator's generator (the ``train`` split draws from it).
+
+        Returns:
+            A seed below [`HELDOUT_SEED_START`][qexplore.envs.HELDOUT_SEED_START] for ``train``,
+            else the next seed of the split's cycle.
+        """
         if self.split != "train":
             return SPLIT_SEED_START[self.split] + worlds_drawn % self.heldout_count
         return int(rng.integers(HELDOUT_SEED_START))
 
     def world(self, seed: int) -> World:
-        """The network of one generator seed."""
+        """The network of one generator seed, with these generator settings.
+
+        Args:
+            seed: Generator seed.
+
+        Returns:
+            The network's walls and start.
+        """
         return procedural_world(seed, nodes=self.nodes, width_range=self.width_range,
                                 extra_edge_prob=self.extra_edge_prob)
 
@@ -417,10 +468,27 @@ def is_test_network(world: str) -> bool:
 
 
 def heldout_worlds(count: int = 20) -> list[str]:
-    """Names of the first ``count`` held-out procedural networks (never drawn in training)."""
+    """Names of the first ``count`` held-out procedural networks (never drawn in training).
+
+    Args:
+        count: How many networks.
+
+    Returns:
+        ``procedural:<seed>`` names, seeds from
+        [`HELDOUT_SEED_START`][qexplore.envs.HELDOUT_SEED_START] on.
+
+    Examples:
+        >>> from qexplore.envs import heldout_worlds
+        >>> heldout_worlds(2)
+        ['procedural:1000000', 'procedural:1000001']
+    """
     return [f"procedural:{HELDOUT_SEED_START + k}" for k in range(count)]
 
 
+#: The built-in worlds by name, each a function that builds it: ``straight`` (the paper's
+#: Fig. 3a), ``circular`` (Fig. 3b), ``pretrain`` (the CNN's pre-training loop with a crossing
+#: corridor) and ``junctions`` (a grid network with T-junctions, a crossing and 90 degree
+#: turns).
 BUILTIN_WORLDS: dict[str, Callable[[], World]] = {
     "straight": straight_world,
     "circular": circular_world,
@@ -431,11 +499,11 @@ BUILTIN_WORLDS: dict[str, Callable[[], World]] = {
 
 def resolve_source(world: str | Path | World | ProceduralCorridors,
                    config: CorridorConfig | None = None) -> World | ProceduralCorridors:
-    """Like :func:`resolve_world`, and also the procedural distributions.
+    """Like [`resolve_world()`][qexplore.envs.resolve_world], and also the procedural distributions.
 
     ``"procedural"`` is a new training network every episode, ``"procedural:heldout"`` and
     ``"procedural:validation"`` the held-out or validation networks in turn, as
-    :class:`ProceduralCorridors` with the default generator settings.
+    [`ProceduralCorridors`][qexplore.envs.ProceduralCorridors] with the default generator settings.
     """
     if isinstance(world, ProceduralCorridors):
         return world
@@ -448,16 +516,20 @@ def resolve_source(world: str | Path | World | ProceduralCorridors,
 
 
 def resolve_world(world: str | Path | World, config: CorridorConfig | None = None) -> World:
-    """Turn a world argument into a :class:`World`.
+    """Turn a world argument into a [`World`][qexplore.envs.World].
 
     Args:
-        world: A :class:`World`; a built-in name (``straight``, ``circular``, ``pretrain``,
-            ``junctions``);
+        world: A [`World`][qexplore.envs.World]; a built-in name (``straight``, ``circular``,
+            ``pretrain``, ``junctions``);
             a path to a ``.map`` file; or ``"procedural:<seed>"``.
         config: The robot and camera a map file's start is checked against
-            (:func:`~qexplore.envs.clearance.check_start`); ``None`` for the defaults.
+            (`check_start()`); ``None`` for the defaults.
+
+    Returns:
+        The world.
 
     Raises:
+        TypeError: If ``world`` is neither a string, a path nor a World.
         ValueError: If the name is unknown (the message lists the valid forms), the map
             file is invalid, or its start is inside the collision threshold or touches a
             wall (the message names the file, the start and its clearance).

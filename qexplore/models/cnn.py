@@ -26,7 +26,7 @@ FORMAT_VERSION = 1
 #: Every CNN shipped with the package, by the name ``load_cnn`` and ``env.cnn_weights`` take:
 #: ``pretrain`` (the default, made by ``qexplore pretrain`` with the default config: the
 #: pre-training loop and the junctions grid) and ``procedural`` (the same plus procedural
-#: training corridors; see the README).
+#: training corridors; docs/perception.md).
 SHIPPED_WEIGHTS = {"pretrain": "depth_cnn.pt", "procedural": "depth_cnn_procedural.pt"}
 
 
@@ -40,6 +40,10 @@ class DepthCNN(nn.Module):
         max_depth: Depth is divided by this before the first convolution.
         num_classes: Number of moving commands.
         in_channels: Depth images stacked on the channel axis (1 for the paper's CNN).
+
+    Raises:
+        ValueError: If ``input_size`` is not divisible by 8, or ``channels`` and ``kernels``
+            are not three entries each with odd kernels.
 
     Examples:
         >>> cnn = DepthCNN()
@@ -77,17 +81,30 @@ class DepthCNN(nn.Module):
         self.classifier = nn.Linear(int(torch.tensor(self.feature_shape).prod()), num_classes)
 
     def features(self, depth: torch.Tensor) -> torch.Tensor:
-        """The last ReLU's feature maps (N, C, H/8, W/8) of depth (N, 1, H, W) in metres.
+        """The last ReLU's feature maps, the Q-network's input in the paper.
 
         Invalid pixels (``INVALID_DEPTH``, mostly sky beyond the walls or past 4 m) are read as
         far (``max_depth``), not as the nearest possible obstacle; then depth is scaled to
         [0, 1].
+
+        Args:
+            depth: Depth (N, in_channels, H, W) in metres.
+
+        Returns:
+            Feature maps (N, C, H/8, W/8): (N, 64, 15, 20) for the default CNN.
         """
         far = torch.where(depth == INVALID_DEPTH, torch.full_like(depth, self.max_depth), depth)
         return self.conv(far / self.max_depth).contiguous()
 
     def forward(self, depth: torch.Tensor) -> torch.Tensor:
-        """Class logits (N, num_classes); softmax gives the command distribution."""
+        """Class logits of depth images.
+
+        Args:
+            depth: Depth (N, in_channels, H, W) in metres.
+
+        Returns:
+            Logits (N, num_classes); their softmax is the command distribution.
+        """
         return self.classifier(self.features(depth).flatten(1))
 
     def architecture(self) -> dict[str, Any]:
@@ -98,27 +115,55 @@ class DepthCNN(nn.Module):
 
 
 def save_cnn(cnn: DepthCNN, path: str | Path, meta: dict[str, Any]) -> Path:
-    """Save weights, architecture and metadata to ``path`` atomically (temp file + rename)."""
+    """Save weights, architecture and metadata to ``path`` atomically (temp file + rename).
+
+    Args:
+        cnn: The network.
+        path: The file to write (``.pt``).
+        meta: JSON-like metadata, e.g. ``{"downsample_mode": "min"}``, which
+            [`load_cnn()`][qexplore.models.load_cnn] returns and
+            [`FrozenCNNFeatures`][qexplore.transforms.FrozenCNNFeatures] checks.
+
+    Returns:
+        The path written.
+    """
     return save_versioned(path, FORMAT, FORMAT_VERSION, {
         "architecture": cnn.architecture(), "classes": list(CLASSES), "meta": meta,
         "state_dict": {k: v.detach().cpu() for k, v in cnn.state_dict().items()}})
 
 
 def default_weights_path(name: str = "pretrain") -> Path:
-    """Path of CNN weights shipped inside the package (a :data:`SHIPPED_WEIGHTS` name)."""
+    """Path of CNN weights shipped inside the package.
+
+    Args:
+        name: A [`SHIPPED_WEIGHTS`][qexplore.models.SHIPPED_WEIGHTS] name.
+
+    Returns:
+        The weights file's path inside the installed package.
+
+    Raises:
+        KeyError: If ``name`` is not a shipped name.
+    """
     return Path(str(resources.files("qexplore.models").joinpath("weights",
                                                                 SHIPPED_WEIGHTS[name])))
 
 
 def load_cnn(path: str | Path | None = None) -> tuple[DepthCNN, dict[str, Any]]:
-    """Load a CNN saved by :func:`save_cnn`.
+    """Load a CNN saved by [`save_cnn()`][qexplore.models.save_cnn].
 
     Args:
-        path: A weights file, the name of shipped weights (:data:`SHIPPED_WEIGHTS`) or
-            ``None`` for the shipped default (``pretrain``).
+        path: A weights file, the name of shipped weights
+            ([`SHIPPED_WEIGHTS`][qexplore.models.SHIPPED_WEIGHTS]) or ``None`` for the shipped
+            default (``pretrain``).
 
     Returns:
         The network (in eval mode) and its metadata.
+
+    Examples:
+        >>> from qexplore.models import load_cnn
+        >>> cnn, meta = load_cnn("pretrain")
+        >>> cnn.input_size, meta["downsample_mode"]
+        ((120, 160), 'min')
 
     Raises:
         ValueError: If the file is missing, not a qexplore CNN file, truncated or corrupt, of

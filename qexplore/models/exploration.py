@@ -3,8 +3,8 @@
 ``TensorDictSequential(actor, EGreedyModule(...))`` computes the greedy command on every step
 and then throws it away on the steps the coin sends exploring: early in training (epsilon near
 1) that is nearly every step, and for the paper's head each forward reads the 19 MB first
-layer. :class:`EGreedyPolicy` is the same policy, step for step and draw for draw, that skips
-the Q-network on those steps (as Stable-Baselines3's DQN does).
+layer. [`EGreedyPolicy`][qexplore.models.EGreedyPolicy] is the same policy, step for step and draw
+for draw, that skips the Q-network on those steps (as Stable-Baselines3's DQN does).
 """
 
 from __future__ import annotations
@@ -32,6 +32,18 @@ class EGreedyPolicy(TensorDictModuleBase):
     Args:
         actor: The Q-network actor (writes ``"action"``).
         exploration: TorchRL's epsilon-greedy module for the actor's action spec.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.data import Categorical
+        >>> from torchrl.modules import EGreedyModule
+        >>> from qexplore.models import EGreedyPolicy, make_qvalue_actor
+        >>> spec = Categorical(3)
+        >>> policy = EGreedyPolicy(make_qvalue_actor(spec, in_features=10),
+        ...                        EGreedyModule(spec, eps_init=1.0))
+        >>> policy(TensorDict({"features": torch.zeros(10)}, []))["action"].shape
+        torch.Size([])
     """
 
     def __init__(self, actor: QValueActor, exploration: EGreedyModule) -> None:
@@ -44,7 +56,14 @@ class EGreedyPolicy(TensorDictModuleBase):
         self._command_spec = spec[exploration.action_key] if isinstance(spec, Composite) else spec
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Write the exploring command of each env into ``tensordict``."""
+        """Write the exploring command of each env into ``tensordict``.
+
+        Args:
+            tensordict: The observation, with the actor's ``in_keys``.
+
+        Returns:
+            ``tensordict`` with ``"action"`` set.
+        """
         key = self.exploration.action_key
         if self._all_explore(tensordict):
             # A placeholder command, which the module's draw replaces.

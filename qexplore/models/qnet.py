@@ -1,14 +1,15 @@
 """Q-networks: Fig. 2 of the paper on frozen CNN features, and an end-to-end one on depth.
 
-:class:`QNetwork` is the paper's head: flattened 64 x 15 x 20 features, three fully connected
-hidden layers, one Q-value per command; ``dueling=True`` splits it into TorchRL's
+[`QNetwork`][qexplore.models.QNetwork] is the paper's head: flattened 64 x 15 x 20 features, three
+fully connected hidden layers, one Q-value per command; ``dueling=True`` splits it into TorchRL's
 ``DuelingMlpDQNet`` (value and advantage streams after the second hidden layer).
-:class:`DepthQNetwork` puts the depth CNN's three convolution blocks in front of the same
-head and trains them too (the paper's future work: the whole DQN on raw depth), from scratch
-or starting from the pre-trained CNN (fine-tuning). :class:`QEnsemble` averages the Q-values
-of several trained networks (a snapshot ensemble of one run's checkpoints).
-:class:`MirrorAveragedQ` makes a trained network left-right symmetric at test time: it
-averages its Q-values with those of the mirrored view, left and right swapped.
+[`DepthQNetwork`][qexplore.models.DepthQNetwork] puts the depth CNN's three convolution blocks in
+front of the same head and trains them too (the paper's future work: the whole DQN on raw depth),
+from scratch or starting from the pre-trained CNN (fine-tuning).
+[`QEnsemble`][qexplore.models.QEnsemble] averages the Q-values of several trained networks (a
+snapshot ensemble of one run's checkpoints). [`MirrorAveragedQ`][qexplore.models.MirrorAveragedQ]
+makes a trained network left-right symmetric at test time: it averages its Q-values with those of
+the mirrored view, left and right swapped.
 """
 
 from __future__ import annotations
@@ -40,7 +41,11 @@ class QNetwork(nn.Module):
             stream of ``hidden[2]`` units each (TorchRL's ``DuelingMlpDQNet``):
             Q = V + A - mean(A).
         previous_action: Also read the command taken last (a class index), one-hot beside
-            the features in the first layer's input (``qexplore.transforms.PreviousAction``).
+            the features in the first layer's input
+            ([`PreviousAction`][qexplore.transforms.PreviousAction]).
+
+    Raises:
+        ValueError: If ``hidden`` is not three positive widths.
 
     Examples:
         >>> QNetwork()(torch.zeros(4, 64, 15, 20)).shape
@@ -81,10 +86,19 @@ class QNetwork(nn.Module):
 
     def forward(self, features: torch.Tensor, previous_action: torch.Tensor | None = None
                 ) -> torch.Tensor:
-        """Q-values (..., num_actions) of feature maps or flattened features.
+        """Q-values of feature maps or flattened features.
 
-        ``previous_action`` (..., class indices) is needed, and only read, with
-        ``previous_action=True``.
+        Args:
+            features: Feature maps (..., C, H, W) or flattened features (..., in_features).
+            previous_action: The command taken last (..., class indices); needed, and only
+                read, with ``previous_action=True``.
+
+        Returns:
+            Q-values (..., num_actions).
+
+        Raises:
+            ValueError: If the features have another size, or ``previous_action`` is
+                missing where it is read.
         """
         if features.shape[-1] != self.in_features and features.ndim >= 3:
             features = features.flatten(-3)  # (..., C, H, W) maps
@@ -101,16 +115,21 @@ class QNetwork(nn.Module):
 
 
 class DepthQNetwork(nn.Module):
-    """End-to-end Q-network: the depth CNN's convolutions, then the :class:`QNetwork` head.
+    """End-to-end Q-network: the depth CNN's convolutions, then the `QNetwork` head.
 
     Args:
         hidden: Widths of the head's three hidden layers.
         num_actions: Number of moving commands.
-        dueling: Dueling head (see :class:`QNetwork`).
+        dueling: Dueling head (see [`QNetwork`][qexplore.models.QNetwork]).
         in_channels: Depth images stacked on the channel axis (frame stacking).
         pretrained: Start the convolutions from these CNN weights (a path, or ``True`` for
             the shipped ones); ``None`` trains them from scratch. Needs ``in_channels=1``.
-        previous_action: The head also reads the command taken last (see :class:`QNetwork`).
+        previous_action: The head also reads the command taken last (see
+            [`QNetwork`][qexplore.models.QNetwork]).
+
+    Raises:
+        ValueError: If ``pretrained`` is set with ``in_channels`` other than 1, or the weights
+            cannot be loaded.
 
     Examples:
         >>> DepthQNetwork()(torch.zeros(2, 1, 120, 160)).shape
@@ -140,7 +159,16 @@ class DepthQNetwork(nn.Module):
 
     def forward(self, depth: torch.Tensor, previous_action: torch.Tensor | None = None
                 ) -> torch.Tensor:
-        """Q-values (..., num_actions) of depth images (..., in_channels, H, W) in metres."""
+        """Q-values of depth images.
+
+        Args:
+            depth: Depth (..., in_channels, H, W) in metres, any leading dimensions.
+            previous_action: The command taken last (see
+                [`QNetwork.forward()`][qexplore.models.QNetwork.forward]).
+
+        Returns:
+            Q-values (..., num_actions).
+        """
         return _q_of_depth(self.cnn, self.head, depth, previous_action)
 
 
@@ -161,10 +189,32 @@ def _in_keys(in_key: str, previous_action: bool) -> list[str]:
 def make_qvalue_actor(action_spec: TensorSpec, hidden: Sequence[int] = (256, 128, 64),
                       in_features: int = 64 * 15 * 20, in_key: str = "features",
                       dueling: bool = False, previous_action: bool = False) -> QValueActor:
-    """A TorchRL ``QValueActor`` (argmax head) around a :class:`QNetwork`.
+    """A TorchRL ``QValueActor`` (argmax head) around a [`QNetwork`][qexplore.models.QNetwork].
 
     It reads ``in_key`` (and ``previous_action`` with ``previous_action=True``) and writes
     ``action_value``, ``chosen_action_value`` and ``action``.
+
+    Args:
+        action_spec: The env's action spec (``Categorical`` or ``OneHot``); its size is the
+            number of Q-values.
+        hidden: Widths of the three hidden layers.
+        in_features: Size of the flattened features read.
+        in_key: The observation entry read.
+        dueling: Dueling head (see [`QNetwork`][qexplore.models.QNetwork]).
+        previous_action: Also read ``previous_action``.
+
+    Returns:
+        The greedy actor.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.data import Categorical
+        >>> from qexplore.models import make_qvalue_actor
+        >>> actor = make_qvalue_actor(Categorical(3))
+        >>> td = actor(TensorDict({"features": torch.zeros(64, 15, 20)}, []))
+        >>> td["action_value"].shape
+        torch.Size([3])
     """
     return QValueActor(QNetwork(in_features, hidden, action_spec.space.n, dueling,
                                 previous_action),
@@ -176,7 +226,21 @@ def make_depth_qvalue_actor(action_spec: TensorSpec, hidden: Sequence[int] = (25
                             pretrained: str | Path | bool | None = None,
                             in_key: str = "depth", previous_action: bool = False
                             ) -> QValueActor:
-    """A ``QValueActor`` around a :class:`DepthQNetwork` reading downsampled depth."""
+    """A TorchRL ``QValueActor`` around a `DepthQNetwork` reading downsampled depth.
+
+    Args:
+        action_spec: The env's action spec; its size is the number of Q-values.
+        hidden: Widths of the head's three hidden layers.
+        dueling: Dueling head.
+        in_channels: Depth images stacked on the channel axis.
+        pretrained: Start the convolutions from these CNN weights (see
+            [`DepthQNetwork`][qexplore.models.DepthQNetwork]).
+        in_key: The observation entry read, depth (..., in_channels, 120, 160).
+        previous_action: Also read ``previous_action``.
+
+    Returns:
+        The greedy actor.
+    """
     return QValueActor(DepthQNetwork(hidden, action_spec.space.n, dueling, in_channels,
                                      pretrained, previous_action),
                        in_keys=_in_keys(in_key, previous_action), spec=action_spec)
@@ -203,13 +267,31 @@ class QEnsemble(nn.Module):
         self.networks = nn.ModuleList(networks)
 
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
-        """Q-values (..., num_actions): the members' mean (each reads the same inputs)."""
+        """The members' mean Q-values (..., num_actions).
+
+        Args:
+            *inputs: What each member reads.
+
+        Returns:
+            The mean of the members' Q-values.
+        """
         return torch.stack([net(*inputs) for net in self.networks]).mean(0)
 
 
 def ensemble_qvalue_actor(actors: Sequence[QValueActor], action_spec: TensorSpec
                           ) -> QValueActor:
-    """A ``QValueActor`` acting greedily on the mean Q-values of ``actors`` (same in_keys)."""
+    """A ``QValueActor`` acting greedily on the mean Q-values of several actors.
+
+    Args:
+        actors: Actors built alike (e.g. checkpoints of one run), reading the same keys.
+        action_spec: The env's action spec.
+
+    Returns:
+        An actor around a [`QEnsemble`][qexplore.models.QEnsemble] of their Q-networks.
+
+    Raises:
+        ValueError: If the actors read different keys.
+    """
     keys = {tuple(actor.in_keys) for actor in actors}
     if len(keys) != 1:
         raise ValueError(f"An ensemble's actors must read the same keys, got {sorted(keys)}.")
@@ -255,8 +337,16 @@ class MirrorAveragedQ(nn.Module):
                 ) -> torch.Tensor:
         """Q-values (..., num_actions) of an observation and its depth (..., 1, H, W).
 
-        ``depth`` is the image a two-stage network's features were computed from; an
-        end-to-end network's observation is the depth itself, mirrored as it is.
+        Args:
+            observation: What the Q-network reads (features or depth).
+            depth: The depth (..., 1, H, W) a two-stage network's features were computed from;
+                not read for an end-to-end network, whose observation is the depth itself.
+
+        Returns:
+            The averaged Q-values (..., num_actions).
+
+        Raises:
+            ValueError: If a two-stage network is given no ``depth``.
         """
         if self.cnn is None:
             mirrored = self.qnetwork(observation.flip(-1))
@@ -271,13 +361,21 @@ class MirrorAveragedQ(nn.Module):
 def mirrored_qvalue_actor(actor: QValueActor, action_spec: TensorSpec,
                           cnn: DepthCNN | None = None, depth_key: str = "depth"
                           ) -> QValueActor:
-    """A ``QValueActor`` greedy on :class:`MirrorAveragedQ` of ``actor``'s Q-network.
+    """A ``QValueActor`` greedy on `MirrorAveragedQ` of ``actor``'s Q-network.
 
-    ``cnn`` is the frozen CNN of a two-stage actor (it also reads ``depth_key``); ``None``
-    for an actor that reads the depth itself.
+    Args:
+        actor: A trained actor (not one that reads ``previous_action``).
+        action_spec: The env's action spec (left, straight, right).
+        cnn: The frozen CNN of a two-stage actor (the new actor also reads ``depth_key``);
+            ``None`` for an actor that reads the depth itself.
+        depth_key: The depth entry a two-stage actor's mirror reads.
+
+    Returns:
+        The mirror-averaged greedy actor.
 
     Raises:
-        ValueError: If the commands are not mirror images of each other.
+        ValueError: If the commands are not the three mirror-image commands, or the actor
+            reads the previous command.
     """
     if action_spec.space.n != len(CLASSES):
         raise ValueError(f"Mirroring swaps the commands {CLASSES}; this action spec has "

@@ -1,10 +1,10 @@
-"""Stage 2: :func:`train`, Algorithm 1's loop, writing a run folder.
+"""Stage 2: [`train()`][qexplore.trainers.dqn.train], Algorithm 1's loop, writing a run folder.
 
 ``TransformedEnv(CorridorEnv, Compose(DepthDownsample, [DepthNoise], FrozenCNNFeatures))``
--> ``Collector`` -> ``TensorDictReplayBuffer`` -> ``DQNLoss`` -> optimizer: :func:`train`
-assembles them from the factories of :mod:`qexplore.trainers.components` (and the env,
-collector and buffer modules) in that order, as TorchRL's ``dqn_atari.py`` does, then runs
-the loop.
+-> ``Collector`` -> ``TensorDictReplayBuffer`` -> ``DQNLoss`` -> optimizer:
+[`train()`][qexplore.trainers.dqn.train] assembles them from the factories of
+`qexplore.trainers.components` (and the env, collector and buffer modules) in that order, as
+TorchRL's ``dqn_atari.py`` does, then runs the loop.
 """
 
 from __future__ import annotations
@@ -54,7 +54,18 @@ from qexplore.transforms import PREVIOUS_ACTION_KEY
 
 
 class TrainingInterrupted(RuntimeError):
-    """Raised when a signal stopped training; the run was saved and can be resumed."""
+    """Raised when a signal stopped training; the run was saved and can be resumed.
+
+    The message names the command that resumes the run (``qexplore train --resume RUN``).
+
+    Args:
+        run_dir: The run folder.
+        iteration: The last iteration done, saved in the resume point.
+
+    Attributes:
+        run_dir: The run folder.
+        iteration: The last iteration done, saved in the resume point.
+    """
 
     def __init__(self, run_dir: Path, iteration: int) -> None:
         super().__init__(f"Training stopped at iteration {iteration}; a resume point was saved. "
@@ -82,7 +93,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     ``checkpoints/iter_XXXXXX.pt`` (Q-network weights) at each test (and every
     ``eval.checkpoint_interval`` iterations with ``eval.keep_weights=all``), ``resume/`` (the
     two newest resume points, written every ``eval.resume_interval`` iterations, and the end
-    state once finished, see :mod:`qexplore.trainers.resume`),
+    state once finished, see `qexplore.trainers.resume`),
     ``tests.json`` (every test episode) and ``summary.json``; a run on a map file also keeps a
     copy of it, which it trains and resumes on. SIGINT or SIGTERM stop the run at the end of
     the current iteration, after saving a resume point.
@@ -96,9 +107,9 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
             the same as if it had never stopped.
         overwrite: Replace an existing ``run_dir``, deleted only once the new run has started:
             a run that cannot start keeps the old folder
-            (:func:`~qexplore.trainers.startup.kept_if_start_fails`).
+            (`kept_if_start_fails()`).
         yield_to_tests: With ``eval.background``, lower this process's priority (``os.nice``
-            by :data:`YIELD_NICENESS`) once its test worker has started, so that pending test
+            by `YIELD_NICENESS`) once its test worker has started, so that pending test
             rounds run first instead of piling up until training ends, with a core idle then.
             Only for a process that exists to train this run (``reproduce``'s and
             ``compare``'s workers): an unprivileged process cannot raise its priority again.
@@ -267,7 +278,7 @@ def _save_resume_point(checkpointer: RunCheckpointer, iteration: int, iterations
     """Write a resume point when one is due or a stop was asked for.
 
     None at the last iteration: the end state is written after the run's outcome
-    (:func:`_finish`).
+    (`_finish()`).
     """
     if iteration < iterations:
         save(checkpointer, iteration, force=stop_requested)

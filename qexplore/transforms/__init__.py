@@ -2,8 +2,8 @@
 
 Depth downsampling, Kinect noise and frozen-CNN features for depth images, and the last
 command as an observation. They read floating-point depth in metres with invalid pixels at 0.0,
-as the simulator renders it; :class:`DepthToMetres` converts the ``uint16`` millimetres of
-depth cameras.
+as the simulator renders it; [`DepthToMetres`][qexplore.transforms.DepthToMetres] converts the
+``uint16`` millimetres of depth cameras.
 """
 
 from qexplore.transforms.depth_downsample import DepthDownsample

@@ -31,7 +31,7 @@ class DepthDownsample(Transform):
     Depth must be floating point (float32 or float16; metres in qexplore, though pooling
     works in any unit). Integer depth, such as the ``uint16`` millimetres of depth cameras,
     is refused with a clear error: convert it first with
-    :class:`~qexplore.transforms.DepthToMetres`.
+    [`DepthToMetres`][qexplore.transforms.DepthToMetres].
 
     Args:
         size: Output (height, width); default (120, 160), the CNN's input.
@@ -40,6 +40,10 @@ class DepthDownsample(Transform):
         in_keys: Keys to transform (default ``["depth"]``).
         out_keys: Output keys (default: the same as ``in_keys``).
         invalid_value: The value that marks invalid pixels.
+
+    Raises:
+        ValueError: If ``mode`` or ``size`` is invalid; when the env is built or at run time, if
+            the depth is not (..., 1, H, W) floating point.
 
     Examples:
         >>> import torch

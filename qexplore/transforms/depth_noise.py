@@ -1,23 +1,6 @@
 """A Kinect v1 depth noise model as a TorchRL transform (the paper's future work).
 
-Four effects, each with its own strength, applied in this order to valid pixels:
-
-1. **Disparity quantisation**: the Kinect measures disparity in 1/8 pixel steps, so depth comes
-   in steps that grow with z^2: ``z_q = b f / (round(8 b f / z) / 8)`` with baseline
-   ``b = 0.075 m`` and focal length ``f = 580 px`` (640 x 480 sensor).
-2. **Axial noise**: Gaussian with ``sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2`` metres
-   (Nguyen, Izadi & Lovell 2012), scaled by ``axial_scale``.
-3. **Edge noise**: pixels on depth discontinuities (a jump larger than ``edge_threshold`` to a
-   neighbour) are dropped with probability ``edge_dropout`` (the Kinect's shadowed borders).
-4. **Pixel dropout**: any valid pixel is dropped with probability ``dropout``.
-
-Dropped pixels, and noisy values that leave the sensor range, read ``invalid_value``.
-The model's constants are in metres, so depth must be floating point in metres (as the
-simulator renders it); integer depth and depth beyond 100 m (millimetres, most likely) are
-refused with a clear error: convert sensor depth with :class:`~qexplore.transforms.DepthToMetres`.
-The transform owns a seeded ``torch.Generator``: the same seed gives the same noise.
-With ``episode_probability`` below 1 each episode is noisy or clean, drawn at its reset (a
-mix of sensor conditions in one training run, as domain randomisation does).
+The model is described in [`DepthNoise`][qexplore.transforms.DepthNoise].
 """
 
 from __future__ import annotations
@@ -38,15 +21,41 @@ SUBPIXEL_STEPS = 8.0
 
 
 def axial_sigma(z: torch.Tensor) -> torch.Tensor:
-    """Kinect v1 axial noise standard deviation (metres) at depth ``z`` (Nguyen et al.)."""
+    """Kinect v1 axial noise standard deviation at depth ``z`` (Nguyen, Izadi & Lovell 2012).
+
+    Args:
+        z: Depth in metres.
+
+    Returns:
+        ``0.0012 + 0.0019 (z - 0.4)^2`` metres, elementwise.
+    """
     return 0.0012 + 0.0019 * (z - 0.4) ** 2
 
 
 class DepthNoise(Transform):
-    """Add Kinect v1 noise to depth images (see the module docstring for the model).
+    """Add Kinect v1 noise to depth images.
 
-    Reads and writes floating-point depth in metres, any shape, invalid pixels at
-    ``invalid_value``.
+    Four effects, each with its own strength, applied in this order to valid pixels:
+
+    1. **Disparity quantisation**: the Kinect measures disparity in 1/8 pixel steps, so depth comes
+       in steps that grow with z^2: ``z_q = b f / (round(8 b f / z) / 8)`` with baseline
+       ``b = 0.075 m`` and focal length ``f = 580 px`` (640 x 480 sensor).
+    2. **Axial noise**: Gaussian with ``sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2`` metres
+       (Nguyen, Izadi & Lovell 2012), scaled by ``axial_scale``.
+    3. **Edge noise**: pixels on depth discontinuities (a jump larger than ``edge_threshold`` to a
+       neighbour) are dropped with probability ``edge_dropout`` (the Kinect's shadowed borders).
+    4. **Pixel dropout**: any valid pixel is dropped with probability ``dropout``.
+
+    Dropped pixels, and noisy values that leave the sensor range, read ``invalid_value``.
+    The model's constants are in metres, so depth must be floating point in metres (as the
+    simulator renders it); integer depth and depth beyond 100 m (millimetres, most likely) are
+    refused with a clear error: convert sensor depth with
+    [`DepthToMetres`][qexplore.transforms.DepthToMetres]. The transform owns a seeded
+    ``torch.Generator``: the same seed gives the same noise. With ``episode_probability`` below 1
+    each episode is noisy or clean, drawn at its reset (a mix of sensor conditions in one training
+    run, as domain randomisation does).
+
+    Reads and writes depth of any shape.
 
     Args:
         axial_scale: Multiplier of the axial noise sigma (0 = off, 1 = Kinect v1).
@@ -63,6 +72,11 @@ class DepthNoise(Transform):
         in_keys: Keys to transform (default ``["depth"]``).
         out_keys: Output keys (default: the same as ``in_keys``).
         invalid_value: The value marking invalid pixels.
+
+    Raises:
+        ValueError: If a probability is outside [0, 1], ``axial_scale`` is negative or
+            ``edge_threshold`` is not positive; at run time, if the depth is not floating point
+            in metres.
 
     Examples:
         >>> import torch
@@ -102,7 +116,11 @@ class DepthNoise(Transform):
         self.set_seed(seed)
 
     def set_seed(self, seed: int | None) -> None:
-        """Reseed the noise generator (``None``: a non-deterministic seed)."""
+        """Reseed the noise generator.
+
+        Args:
+            seed: The new seed; ``None`` for a non-deterministic one.
+        """
         if seed is None:
             self.generator.seed()
         else:

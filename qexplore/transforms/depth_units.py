@@ -3,9 +3,9 @@
 ``DepthDownsample``, ``DepthNoise`` and ``FrozenCNNFeatures`` read floating-point depth in
 metres, with invalid pixels at ``INVALID_DEPTH`` (0.0), as the simulator renders it. Real depth
 cameras and their drivers (Kinect, RealSense, ROS ``16UC1`` images) give ``uint16``
-millimetres with 0 for no reading: :class:`DepthToMetres` converts that, and the transforms
-refuse integer depth, and the noise model and the CNN depth beyond :data:`MAX_METRIC_DEPTH`,
-with a message naming the conversion.
+millimetres with 0 for no reading: [`DepthToMetres`][qexplore.transforms.DepthToMetres] converts
+that, and the transforms refuse integer depth, and the noise model and the CNN depth beyond
+`MAX_METRIC_DEPTH`, with a message naming the conversion.
 """
 
 from __future__ import annotations

@@ -26,14 +26,15 @@ class FrozenCNNFeatures(Transform):
     Depth must be floating point in metres with invalid pixels at 0.0, as the simulator
     renders it: the CNN reads invalid pixels as 4 m and divides by 4 m. Integer depth and
     depth beyond 100 m (millimetres, most likely) are refused; convert sensor depth with
-    :class:`~qexplore.transforms.DepthToMetres`. A :class:`DepthDownsample` before it in the
-    same env whose ``mode`` differs from the one the weights were trained on (their
-    ``downsample_mode`` metadata; ``"min"`` for the shipped ones) gives a ``UserWarning``.
+    [`DepthToMetres`][qexplore.transforms.DepthToMetres]. A
+    [`DepthDownsample`][qexplore.transforms.DepthDownsample] before it in the same env whose
+    ``mode`` differs from the one the weights were trained on (their ``downsample_mode`` metadata;
+    ``"min"`` for the shipped ones) gives a ``UserWarning``.
 
     Args:
-        weights: A weights file from ``qexplore pretrain``, a :class:`DepthCNN`, the name
-            of weights shipped with qexplore (``"pretrain"``, ``"procedural"``) or ``None``
-            for ``"pretrain"``.
+        weights: A weights file from ``qexplore pretrain``, a
+            [`DepthCNN`][qexplore.models.DepthCNN], the name of weights shipped with qexplore
+            (``"pretrain"``, ``"procedural"``) or ``None`` for ``"pretrain"``.
         in_keys: Depth key(s) read (default ``["depth"]``), shape (..., 1, 120, 160).
         out_keys: Feature key(s) written (default ``["features"]``).
         flatten: Write (..., 19200) vectors instead of (..., 64, 15, 20) maps.
@@ -79,10 +80,16 @@ class FrozenCNNFeatures(Transform):
                 f"CNN's input), got {tuple(shape)}. Put DepthDownsample(size={size}) before it.")
 
     def check_metadata(self, **expected: object) -> None:
-        """Raise ``ValueError`` if the weights' metadata differs from ``expected``.
+        """Check the weights' metadata, e.g. how the depth they were trained on was pooled.
 
-        Example: ``check_metadata(downsample_mode="min")`` before using weights trained on
-        min-pooled depth with a pipeline that min-pools.
+        ``check_metadata(downsample_mode="min")`` makes sure weights trained on min-pooled
+        depth are used in a pipeline that min-pools.
+
+        Args:
+            **expected: Metadata keys and the values they must hold.
+
+        Raises:
+            ValueError: If a key is missing from the weights' metadata or holds another value.
         """
         for key, value in expected.items():
             if key not in self.meta:

@@ -28,6 +28,21 @@ class FeatureObservation(gym.ObservationWrapper):
         env: A qexplore Gymnasium env (depth observation ``(1, H, W)``).
         weights: CNN weights file; ``None`` for the weights shipped with qexplore.
         downsample_mode: ``DepthDownsample`` mode (must match the CNN's training data).
+
+    Raises:
+        ValueError: If the weights cannot be loaded or were trained on depth pooled otherwise
+            than ``downsample_mode``.
+
+    Examples:
+        >>> import gymnasium as gym
+        >>> import qexplore
+        >>> from qexplore.transforms import FeatureObservation
+        >>> env = FeatureObservation(gym.make("qexplore/StraightCorridor-v0", width=160,
+        ...                                   height=120))
+        >>> features, info = env.reset(seed=0)
+        >>> features.shape, features.dtype
+        ((19200,), dtype('float32'))
+        >>> env.close()
     """
 
     def __init__(self, env: gym.Env, weights: str | Path | None = None,
@@ -40,6 +55,13 @@ class FeatureObservation(gym.ObservationWrapper):
         self.observation_space = spaces.Box(0.0, np.inf, (size,), np.float32)
 
     def observation(self, observation: Any) -> np.ndarray:
-        """Features of one depth image, as float32 numpy."""
+        """The features of one depth image.
+
+        Args:
+            observation: Depth (1, H, W) in metres, as the corridor env observes it.
+
+        Returns:
+            The flattened features (64 * 15 * 20 for the default CNN), float32.
+        """
         td = TensorDict({"depth": torch.as_tensor(observation)}, [])
         return self.cnn(self.downsample(td))["features"].numpy()
