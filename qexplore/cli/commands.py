@@ -24,6 +24,7 @@ from qexplore.envs import BUILTIN_WORLDS, CorridorConfig
 from qexplore.envs.core import END_LABELS
 from qexplore.envs.rollout import rollout, rollout_statistics
 from qexplore.envs.topdown import TopDownRenderer, write_png
+from qexplore.envs.world_groups import world_groups
 from qexplore.envs.worlds import resolve_world
 from qexplore.experiments.plans import check_mirrorable_policies, read_plan
 from qexplore.experiments.video import check_video_path, write_video
@@ -37,7 +38,6 @@ from qexplore.runs.records import (
 )
 from qexplore.trainers.config import TrainConfig, check_mirrorable, load_config, load_run_config
 from qexplore.trainers.stage1 import CollectConfig, pretrain_plan
-from qexplore.trainers.worldlist import world_groups
 
 
 def _refuse_existing(path: Path, overwrite: bool) -> None:
@@ -58,10 +58,10 @@ def cmd_worlds(args: argparse.Namespace) -> int:
         for name in BUILTIN_WORLDS:
             world = resolve_world(name)
             print(f"{name:<16} {len(world.walls):>5}  {world.description}")
-        print("\nAlso: any .map file path (format: docs/map_format.md), 'procedural:<seed>' "
-              "(one generated network); for training and `qexplore compare`, 'procedural' (a "
-              "new network every episode) and 'heldout:N' (compare: the first N held-out "
-              "networks).")
+        print("\nAlso: any .map file path (format: docs/simulator.md#the-map-format), "
+              "'procedural:<seed>' (one generated network); for training and `qexplore "
+              "compare`, 'procedural' (a new network every episode) and 'heldout:N' (compare: "
+              "the first N held-out networks).")
         return 0
     worlds = [resolve_world(name) for name in args.draw or list(BUILTIN_WORLDS)]
     paths = [Path(args.out) / (w.name.replace(":", "_").replace("/", "_") + ".png")

@@ -36,6 +36,7 @@ from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
+from qexplore.envs.world_groups import world_groups
 from qexplore.experiments.figures import plot_survival
 from qexplore.experiments.jobs import train_jobs
 from qexplore.experiments.loading import load_policy
@@ -43,7 +44,6 @@ from qexplore.experiments.plans import check_mirrorable_policies, label_of, read
 from qexplore.runs.layout import check_trained_run, find_checkpoint
 from qexplore.runs.records import best_checkpoints, validated_rounds
 from qexplore.trainers.testing import run_episodes
-from qexplore.trainers.worldlist import world_groups
 
 #: Side of the floor cells counted for coverage, in metres.
 COVERAGE_CELL = 0.5

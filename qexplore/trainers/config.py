@@ -2,9 +2,10 @@
 
 Presets are YAML files in the repository's ``configs/`` folder (which a wheel carries as
 ``qexplore/configs``), found by name; any YAML path works too; dotted overrides such as
-``optim.lr=1e-4`` replace single values. The sections of the tree are
-:mod:`qexplore.trainers.sections`', re-exported here. Every key and value is checked before any
-work starts, and errors name the key, the value and what is allowed.
+``optim.lr=1e-4`` replace single values. The sections of the tree
+(`qexplore.trainers.sections`, the ``env`` section in
+`qexplore.trainers.env_section`) are re-exported here. Every key and value is checked
+before any work starts, and errors name the key, the value and what is allowed.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from qexplore._atomic import atomic_path
 from qexplore._suggest import did_you_mean
 from qexplore.runs.layout import RUN_CONFIG
 from qexplore.runs.maps import own_map_copy, same_map
+from qexplore.trainers.env_section import EnvSection
 from qexplore.trainers.sections import (
     BACKENDS,
     KEPT_WEIGHTS,
@@ -33,7 +35,6 @@ from qexplore.trainers.sections import (
     WANDB_MODES,
     BufferSection,
     CollectorSection,
-    EnvSection,
     EvalSection,
     ExplorationSection,
     LoggerSection,
@@ -215,8 +216,15 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
                 ) -> tuple[TrainConfig, str]:
     """Read a preset (a name or a YAML path), apply dotted overrides and validate everything.
 
-    A run folder's ``config.yaml`` reads a map world from the folder's own copy
-    (:func:`keep_map_copy`), wherever the folder lies now.
+    A run folder's ``config.yaml`` reads a map world from the folder's own copy, wherever the
+    folder lies now.
+
+    Args:
+        preset: A preset name (one of [`preset_names()`][qexplore.trainers.config.preset_names])
+            or the path of a YAML file.
+        overrides: Dotted ``section.key=value`` changes; values are YAML
+            (``optim.lr=1e-4``, ``model.hidden=[512,256,64]``, ``logger.name=null``);
+            ``model=end_to_end`` is short for ``model.kind=end_to_end``.
 
     Returns:
         The config and the preset's name.
@@ -224,6 +232,12 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
     Raises:
         ValueError: Naming the key and the allowed values, for an unknown preset, key or
             section, a value of the wrong type, or an out-of-range or contradictory value.
+
+    Examples:
+        >>> from qexplore.trainers.config import load_config
+        >>> config, name = load_config("paper", ["optim.lr=1e-4", "env.world=circular"])
+        >>> name, config.optim.lr, config.env.world, config.buffer.size
+        ('paper', 0.0001, 'circular', 5000)
     """
     values, name = _read_preset(preset)
     env = values.get("env")
@@ -251,7 +265,7 @@ def mirror_refusal(model: ModelSection) -> str | None:
 
 
 def check_mirrorable(model: ModelSection) -> None:
-    """Refuse to drive a policy of ``model`` mirrored (:func:`mirror_refusal`).
+    """Refuse to drive a policy of ``model`` mirrored (`mirror_refusal()`).
 
     Raises:
         ValueError: Saying why, and to evaluate it without mirroring.
@@ -271,7 +285,11 @@ def load_run_config(run_dir: str | Path, overrides: list[str] | tuple[str, ...] 
 
     Args:
         run_dir: The run folder.
-        overrides: Dotted ``KEY=VALUE`` changes, as :func:`load_config` takes them.
+        overrides: Dotted ``KEY=VALUE`` changes, as
+            [`load_config()`][qexplore.trainers.config.load_config] takes them.
+
+    Returns:
+        The validated config.
 
     Raises:
         ValueError: If the folder has no ``config.yaml``, or it is not a valid config.
@@ -286,7 +304,7 @@ def load_run_config(run_dir: str | Path, overrides: list[str] | tuple[str, ...] 
 def with_run_map(config: TrainConfig, run_dir: str | Path) -> TrainConfig:
     """``config``, its map world replaced by the run folder's copy where they hold the same bytes.
 
-    A plan names its own map file; the run trained on its copy (:func:`keep_map_copy`), so
+    A plan names its own map file; the run trained on its copy (`own_map_copy()`), so
     comparing the two configs compares the maps' contents, not their paths.
     """
     if not config.env.world.endswith(".map") or not (Path(run_dir) / RUN_CONFIG).is_file():
@@ -313,7 +331,7 @@ def config_values(config: TrainConfig) -> dict[str, Any]:
 
 
 def config_changes(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
-    """``key: old -> new`` for each dotted key (:func:`config_values`) whose value differs."""
+    """``key: old -> new`` for each dotted key (`config_values()`) whose value differs."""
     return [f"{key}: {old.get(key)!r} -> {new.get(key)!r}" for key in sorted(old.keys() | new)
             if old.get(key) != new.get(key)]
 

@@ -26,7 +26,7 @@ from qexplore._atomic import read_json
 from qexplore.envs import CorridorConfig, CorridorSim
 from qexplore.envs.expert import Expert
 from qexplore.models.cnn import CLASSES
-from qexplore.trainers.sections import corridor_settings
+from qexplore.trainers.env_section import corridor_settings
 from qexplore.trainers.stage1 import CollectConfig, check_dataset_folder
 from qexplore.transforms import DepthDownsample
 

@@ -1,215 +1,18 @@
-"""The typed config tree of a run (:class:`TrainConfig`): each section checks its values."""
+"""The typed config tree of a run (`TrainConfig`): each section checks its values."""
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
-from qexplore.envs.config import DOWNSAMPLE_MODES, RENDERERS, REWARDS, CorridorConfig
-from qexplore.envs.worlds import (
-    HELDOUT_SEED_START,
-    ProceduralCorridors,
-    World,
-    is_test_network,
-    resolve_source,
-    resolve_world,
-)
+from qexplore.envs.worlds import HELDOUT_SEED_START, is_test_network
 from qexplore.runs.layout import check_run_name
+from qexplore.trainers.checks import expect, expect_jitters
+from qexplore.trainers.env_section import EnvSection
 
 BACKENDS = ("local", "ray")
-
-
-#: Fields of a config section that :class:`CorridorConfig` names otherwise: the section's
-#: image size is ``camera_width`` x ``camera_height`` pixels (``CorridorConfig.camera_height``
-#: is the camera's height above the floor, in metres).
-CORRIDOR_NAMES = {"camera_width": "width", "camera_height": "height"}
-
-
-def corridor_settings(section: Any) -> dict[str, Any]:
-    """The :class:`CorridorConfig` fields that a config section sets, by their names there.
-
-    Every field of ``section`` (a dataclass) that is, after :data:`CORRIDOR_NAMES`, a field of
-    :class:`CorridorConfig`: the section's other fields are not the simulator's.
-    """
-    simulator = {f.name for f in dataclasses.fields(CorridorConfig)}
-    settings = {CORRIDOR_NAMES.get(f.name, f.name): getattr(section, f.name)
-                for f in dataclasses.fields(section)}
-    return {name: value for name, value in settings.items() if name in simulator}
-
-
-def _check(condition: bool, key: str, value: Any, allowed: str) -> None:
-    if not condition:
-        raise ValueError(f"Invalid config value {key}={value!r}: {allowed}.")
-
-
-def _check_jitters(section: Any, prefix: str) -> None:
-    """Start jitters are half-widths, so >= 0; ``start_jitter_along`` may also be null."""
-    for name in ("start_jitter_xy", "start_jitter_yaw"):
-        _check(getattr(section, name) >= 0, f"{prefix}.{name}", getattr(section, name),
-               "must be >= 0")
-    along = section.start_jitter_along
-    _check(along is None or along >= 0, f"{prefix}.start_jitter_along", along,
-           "must be >= 0 or null")
-
-
-@dataclass(frozen=True)
-class EnvSection:
-    """The corridor and its perception pipeline.
-
-    Attributes:
-        world: Built-in world, ``.map`` path or ``procedural:<seed>``; ``procedural`` trains
-            on a new procedural network every ``new_world_every`` episodes (the run's test
-            rounds then drive validation networks; the held-out ones are left for
-            ``qexplore compare``, and neither split is drawn in training).
-        camera_width: Rendered depth width (160 renders the CNN's input size directly).
-        camera_height: Rendered depth height.
-        downsample_mode: ``DepthDownsample`` mode (must match the CNN's training data).
-        noise: Add ``DepthNoise`` (off in the paper preset).
-        noise_probability: With ``noise``, the probability that an episode (training or
-            test round) is noisy, drawn at each reset; 1 makes every episode noisy.
-        max_episode_steps: Truncation of training episodes.
-        start_jitter_xy: Start position jitter in metres (both world axes, or across the
-            start heading when ``start_jitter_along`` is set).
-        start_jitter_yaw: Start heading jitter in radians.
-        start_jitter_along: Start position jitter along the start heading in metres;
-            ``None`` jitters the world axes by ``start_jitter_xy`` instead.
-        cnn_weights: CNN weights file, or the name of weights shipped in the package
-            (``pretrain``, ``procedural``: ``qexplore.models.SHIPPED_WEIGHTS``); ``None``
-            for ``pretrain``.
-        renderer: ``tiny`` (CPU, everywhere), ``egl`` (GPU, error if it does not load) or
-            ``auto`` (EGL when it loads, else tiny). Images differ slightly between them.
-        reward: ``paper`` (+1 per step) or ``progress`` (motion along the corridor); test
-            scores are always also computed with the paper's reward.
-        turn_penalty: Subtracted from each non-terminal turning step's reward.
-        flip_penalty: Subtracted from each non-terminal step's reward that turns the other
-            way than the step before it.
-        clearance_penalty: Subtracted from each non-terminal step's reward in full at wall
-            contact, linearly less up to ``clearance_margin`` (0: off).
-        clearance_margin: Gap in metres between base and wall from which on no clearance
-            penalty is due.
-        new_world_every: ``world=procedural``: episodes per drawn network.
-        procedural_widths: ``world=procedural``: (min, max) corridor width in metres.
-        procedural_nodes: ``world=procedural``: lattice (columns, rows) of the networks.
-        procedural_extra_edges: ``world=procedural``: probability of each extra corridor.
-    """
-
-    world: str = "straight"
-    camera_width: int = 160
-    camera_height: int = 120
-    downsample_mode: str = "min"
-    noise: bool = False
-    noise_probability: float = 1.0
-    max_episode_steps: int = 1000
-    start_jitter_xy: float = 0.0
-    start_jitter_yaw: float = 0.0
-    start_jitter_along: float | None = None
-    cnn_weights: str | None = None
-    renderer: str = "tiny"
-    reward: str = "paper"
-    turn_penalty: float = 0.0
-    flip_penalty: float = 0.0
-    clearance_penalty: float = 0.0
-    clearance_margin: float = 0.5
-    new_world_every: int = 1
-    procedural_widths: tuple[float, ...] = (1.5, 2.0)
-    procedural_nodes: tuple[int, ...] = (3, 3)
-    procedural_extra_edges: float = 0.25
-
-    def __post_init__(self) -> None:
-        map_file = Path(self.world)
-        if map_file.suffix == ".map" and not map_file.is_absolute():
-            # Saved absolute in config.yaml: the run then evaluates, plays and resumes from
-            # any folder, not only from the one it was started in.
-            object.__setattr__(self, "world", str(map_file.resolve()))
-        _check(self.reward in REWARDS, "env.reward", self.reward, f"one of {list(REWARDS)}")
-        _check(self.turn_penalty >= 0, "env.turn_penalty", self.turn_penalty, "must be >= 0")
-        _check(self.flip_penalty >= 0, "env.flip_penalty", self.flip_penalty, "must be >= 0")
-        _check(self.clearance_penalty >= 0, "env.clearance_penalty", self.clearance_penalty,
-               "must be >= 0")
-        _check(self.clearance_margin > 0, "env.clearance_margin", self.clearance_margin,
-               "must be > 0 metres")
-        _check(0 < self.noise_probability <= 1, "env.noise_probability",
-               self.noise_probability, "must be in (0, 1]; env.noise=false turns noise off")
-        _check(len(self.procedural_widths) == 2, "env.procedural_widths",
-               list(self.procedural_widths), "a [min, max] pair of widths in metres")
-        _check(len(self.procedural_nodes) == 2, "env.procedural_nodes",
-               list(self.procedural_nodes), "a [columns, rows] pair")
-        _check(self.renderer in RENDERERS, "env.renderer", self.renderer,
-               f"one of {list(RENDERERS)}")
-        _check(self.downsample_mode in DOWNSAMPLE_MODES, "env.downsample_mode",
-               self.downsample_mode, f"one of {list(DOWNSAMPLE_MODES)}")
-        for name in ("camera_width", "camera_height", "max_episode_steps"):
-            _check(getattr(self, name) >= 1, f"env.{name}", getattr(self, name), "must be >= 1")
-        _check_jitters(self, "env")
-        try:
-            self.procedural()  # checks the generator's settings, draws nothing
-        except ValueError as err:
-            raise ValueError(f"Invalid procedural settings (env.new_world_every, "
-                             f"env.procedural_*): {err}") from None
-        self._source  # noqa: B018 (reads the world now, once: a bad one fails here)
-
-    @functools.cached_property
-    def simulator(self) -> CorridorConfig:
-        """The robot, camera, reward and episode settings the simulator gets from these."""
-        try:
-            return CorridorConfig(**corridor_settings(self))
-        except ValueError as err:
-            raise ValueError(f"Invalid env settings: {err}") from None
-
-    @functools.cached_property
-    def _source(self) -> World | ProceduralCorridors:
-        """The world, read once.
-
-        Simulators are given this (pickled with the section into worker processes), not the
-        string to read again.
-        """
-        if self.world == "procedural":
-            return self.procedural()
-        try:
-            return resolve_source(self.world, self.simulator)
-        except ValueError as err:
-            raise ValueError(f"Invalid config value env.world={self.world!r}: {err}") from None
-
-    def procedural(self, split: str = "train", networks: int = 20) -> ProceduralCorridors:
-        """The procedural distribution these settings describe.
-
-        Args:
-            split: ``train``, ``heldout`` or ``validation``.
-            networks: How many networks the ``heldout`` or ``validation`` split cycles through.
-                These splits take a new network every episode (``new_world_every`` is
-                training's), so a round of ``networks`` episodes drives each of them once.
-        """
-        low, high = self.procedural_widths
-        columns, rows = self.procedural_nodes
-        every = self.new_world_every if split == "train" else 1
-        return ProceduralCorridors(split, every, (low, high), (columns, rows),
-                                   self.procedural_extra_edges, heldout_count=networks)
-
-    def episode_world(self, name: str) -> World:
-        """The world that an episode of a run with these settings drove, from its name.
-
-        A run on procedural corridors records each episode's network (``procedural:<seed>``),
-        built here with the run's own generator settings; any other run drives its world.
-        """
-        if self.world == "procedural":
-            return self.procedural().world(int(name.partition(":")[2]))
-        return self._source if isinstance(self._source, World) else resolve_world(self.world)
-
-    def world_source(self, test_networks: int = 0) -> World | ProceduralCorridors:
-        """What the simulator is given: the world, or a procedural distribution.
-
-        Args:
-            test_networks: 0 for training; else a run's test rounds, which with
-                ``world=procedural`` cycle through this many validation networks (as many
-                as episodes per round: every round drives the same ones).
-        """
-        if self.world == "procedural" and test_networks:
-            return self.procedural("validation", test_networks)
-        return self._source
 
 
 MODEL_KINDS = ("two_stage", "end_to_end", "fine_tune")
@@ -239,11 +42,11 @@ class ModelSection:
     previous_action: bool = False
 
     def __post_init__(self) -> None:
-        _check(self.kind in MODEL_KINDS, "model.kind", self.kind, f"one of {list(MODEL_KINDS)}")
-        _check(len(self.hidden) == 3 and all(h >= 1 for h in self.hidden), "model.hidden",
+        expect(self.kind in MODEL_KINDS, "model.kind", self.kind, f"one of {list(MODEL_KINDS)}")
+        expect(len(self.hidden) == 3 and all(h >= 1 for h in self.hidden), "model.hidden",
                list(self.hidden), "three positive layer widths")
-        _check(self.frame_stack >= 1, "model.frame_stack", self.frame_stack, "must be >= 1")
-        _check(self.kind != "fine_tune" or self.frame_stack == 1, "model.frame_stack",
+        expect(self.frame_stack >= 1, "model.frame_stack", self.frame_stack, "must be >= 1")
+        expect(self.kind != "fine_tune" or self.frame_stack == 1, "model.frame_stack",
                self.frame_stack, "must be 1 with model.kind=fine_tune (the pre-trained CNN "
                "reads one depth image)")
 
@@ -282,13 +85,13 @@ class CollectorSection:
     def __post_init__(self) -> None:
         for name in ("iterations", "frames_per_iteration", "updates_per_iteration", "num_envs",
                      "num_workers"):
-            _check(getattr(self, name) >= 1, f"collector.{name}", getattr(self, name),
+            expect(getattr(self, name) >= 1, f"collector.{name}", getattr(self, name),
                    "must be >= 1")
-        _check(self.init_random_frames >= 0, "collector.init_random_frames",
+        expect(self.init_random_frames >= 0, "collector.init_random_frames",
                self.init_random_frames, "must be >= 0")
-        _check(self.backend in BACKENDS, "collector.backend", self.backend,
+        expect(self.backend in BACKENDS, "collector.backend", self.backend,
                f"one of {list(BACKENDS)}")
-        _check(self.backend == "local" or self.num_envs == 1, "collector.num_envs",
+        expect(self.backend == "local" or self.num_envs == 1, "collector.num_envs",
                self.num_envs, "must be 1 with collector.backend=ray (set collector.num_workers)")
 
     @property
@@ -313,11 +116,11 @@ class ExplorationSection:
 
     def __post_init__(self) -> None:
         for name in ("eps_init", "eps_end"):
-            _check(0 <= getattr(self, name) <= 1, f"exploration.{name}", getattr(self, name),
+            expect(0 <= getattr(self, name) <= 1, f"exploration.{name}", getattr(self, name),
                    "a probability in [0, 1]")
-        _check(self.eps_end <= self.eps_init, "exploration.eps_end", self.eps_end,
+        expect(self.eps_end <= self.eps_init, "exploration.eps_end", self.eps_end,
                f"must not exceed exploration.eps_init ({self.eps_init})")
-        _check(self.annealing_iterations >= 1, "exploration.annealing_iterations",
+        expect(self.annealing_iterations >= 1, "exploration.annealing_iterations",
                self.annealing_iterations, "must be >= 1")
 
 
@@ -342,11 +145,11 @@ class BufferSection:
     beta: float = 0.4
 
     def __post_init__(self) -> None:
-        _check(self.size >= 1, "buffer.size", self.size, "must be >= 1")
-        _check(1 <= self.batch_size <= self.size, "buffer.batch_size", self.batch_size,
+        expect(self.size >= 1, "buffer.size", self.size, "must be >= 1")
+        expect(1 <= self.batch_size <= self.size, "buffer.batch_size", self.batch_size,
                f"must be between 1 and buffer.size ({self.size})")
-        _check(self.alpha > 0, "buffer.alpha", self.alpha, "must be > 0")
-        _check(0 <= self.beta <= 1, "buffer.beta", self.beta, "must be in [0, 1]")
+        expect(self.alpha > 0, "buffer.alpha", self.alpha, "must be > 0")
+        expect(0 <= self.beta <= 1, "buffer.beta", self.beta, "must be in [0, 1]")
 
 
 OPTIMIZERS = ("sgd", "adam")
@@ -376,13 +179,13 @@ class OptimSection:
     lr_gamma: float = 0.1
 
     def __post_init__(self) -> None:
-        _check(self.optimizer in OPTIMIZERS, "optim.optimizer", self.optimizer,
+        expect(self.optimizer in OPTIMIZERS, "optim.optimizer", self.optimizer,
                f"one of {list(OPTIMIZERS)}")
-        _check(self.lr > 0, "optim.lr", self.lr, "must be > 0")
-        _check(0 <= self.momentum < 1, "optim.momentum", self.momentum, "must be in [0, 1)")
-        _check(self.weight_decay >= 0, "optim.weight_decay", self.weight_decay, "must be >= 0")
-        _check(self.lr_step >= 1, "optim.lr_step", self.lr_step, "must be >= 1")
-        _check(0 < self.lr_gamma <= 1, "optim.lr_gamma", self.lr_gamma, "must be in (0, 1]")
+        expect(self.lr > 0, "optim.lr", self.lr, "must be > 0")
+        expect(0 <= self.momentum < 1, "optim.momentum", self.momentum, "must be in [0, 1)")
+        expect(self.weight_decay >= 0, "optim.weight_decay", self.weight_decay, "must be >= 0")
+        expect(self.lr_step >= 1, "optim.lr_step", self.lr_step, "must be >= 1")
+        expect(0 < self.lr_gamma <= 1, "optim.lr_gamma", self.lr_gamma, "must be in (0, 1]")
 
 
 LOSS_FUNCTIONS = ("euclidean", "l2", "l1", "smooth_l1")
@@ -409,7 +212,7 @@ class LossSection:
             epsilon (expected SARSA: (1 - e) Q'(s', a*) + e mean Q'(s', .)); ``0`` is
             Algorithm 1's max (Q-learning), ``1`` values the uniformly random policy.
         expert_margin_weight: Weight of a large-margin loss on the scripted expert's command
-            at each stored state (DQfD's supervised loss, :mod:`qexplore.trainers.losses`),
+            at each stored state (DQfD's supervised loss, `qexplore.trainers.losses`),
             added to the TD loss; ``0`` (paper) is off. The expert reads the exact walls
             during training only: the policy still sees only depth.
         expert_margin: How far (in Q-value) every other command must lie below the expert's.
@@ -427,22 +230,22 @@ class LossSection:
     expert_margin: float = 0.8
 
     def __post_init__(self) -> None:
-        _check(self.n_steps >= 1, "loss.n_steps", self.n_steps, "must be >= 1")
-        _check(self.expert_margin_weight >= 0, "loss.expert_margin_weight",
+        expect(self.n_steps >= 1, "loss.n_steps", self.n_steps, "must be >= 1")
+        expect(self.expert_margin_weight >= 0, "loss.expert_margin_weight",
                self.expert_margin_weight, "must be >= 0 (0 turns the expert's margin off)")
-        _check(self.expert_margin > 0, "loss.expert_margin", self.expert_margin, "must be > 0")
-        _check(0 <= self.target_epsilon <= 1, "loss.target_epsilon", self.target_epsilon,
+        expect(self.expert_margin > 0, "loss.expert_margin", self.expert_margin, "must be > 0")
+        expect(0 <= self.target_epsilon <= 1, "loss.target_epsilon", self.target_epsilon,
                "must be in [0, 1]")
-        _check(0 <= self.gamma < 1, "loss.gamma", self.gamma, "must be in [0, 1)")
-        _check(self.loss_function in LOSS_FUNCTIONS, "loss.loss_function", self.loss_function,
+        expect(0 <= self.gamma < 1, "loss.gamma", self.gamma, "must be in [0, 1)")
+        expect(self.loss_function in LOSS_FUNCTIONS, "loss.loss_function", self.loss_function,
                f"one of {list(LOSS_FUNCTIONS)}")
-        _check(self.target_update in TARGET_UPDATES, "loss.target_update", self.target_update,
+        expect(self.target_update in TARGET_UPDATES, "loss.target_update", self.target_update,
                f"one of {list(TARGET_UPDATES)}")
-        _check(not self.double_dqn or self.target_update != "none", "loss.double_dqn",
+        expect(not self.double_dqn or self.target_update != "none", "loss.double_dqn",
                self.double_dqn, "needs loss.target_update 'hard' or 'soft' (a target network)")
-        _check(self.target_update_interval >= 1, "loss.target_update_interval",
+        expect(self.target_update_interval >= 1, "loss.target_update_interval",
                self.target_update_interval, "must be >= 1")
-        _check(0 < self.tau <= 1, "loss.tau", self.tau, "must be in (0, 1]")
+        expect(0 < self.tau <= 1, "loss.tau", self.tau, "must be in (0, 1]")
 
 
 KEPT_WEIGHTS = ("tested", "all")
@@ -471,7 +274,7 @@ class EvalSection:
             position": on a dead end, the score then measures the policy, not where the
             jitter put the start. ``None`` jitters both world axes by ``start_jitter_xy``.
         background: Drive the test rounds in a worker process while training goes on
-            (:mod:`qexplore.trainers.testers`): the same episodes, number for number, and
+            (`qexplore.trainers.testers`): the same episodes, number for number, and
             a core that would idle does the testing. The worker holds its own torch, test env
             and Q-network (about 0.5 GB); ``qexplore reproduce`` turns it on.
         noisy_too: Drive each test round's episodes twice, on clean depth and with
@@ -506,13 +309,13 @@ class EvalSection:
     keep_resume_point: bool = True
 
     def __post_init__(self) -> None:
-        _check(self.keep_weights in KEPT_WEIGHTS, "eval.keep_weights", self.keep_weights,
+        expect(self.keep_weights in KEPT_WEIGHTS, "eval.keep_weights", self.keep_weights,
                f"one of {list(KEPT_WEIGHTS)}")
         for name in ("checkpoint_interval", "resume_interval", "test_interval", "test_episodes",
                      "test_max_steps", "qvalue_states"):
-            _check(getattr(self, name) >= 1, f"eval.{name}", getattr(self, name),
+            expect(getattr(self, name) >= 1, f"eval.{name}", getattr(self, name),
                    "must be >= 1")
-        _check_jitters(self, "eval")
+        expect_jitters(self, "eval")
 
 
 LOGGERS = ("csv", "tensorboard", "wandb")
@@ -540,9 +343,9 @@ class LoggerSection:
     wandb_mode: str = "offline"
 
     def __post_init__(self) -> None:
-        _check(self.backend in LOGGERS, "logger.backend", self.backend,
+        expect(self.backend in LOGGERS, "logger.backend", self.backend,
                f"one of {list(LOGGERS)}")
-        _check(self.wandb_mode in WANDB_MODES, "logger.wandb_mode", self.wandb_mode,
+        expect(self.wandb_mode in WANDB_MODES, "logger.wandb_mode", self.wandb_mode,
                f"one of {list(WANDB_MODES)}")
         if self.name is not None:
             check_run_name(self.name)
@@ -567,14 +370,14 @@ class RaySection:
     weight_update_interval: int = 10
 
     def __post_init__(self) -> None:
-        _check(self.address in ("local", "auto") or self.address.startswith("ray://")
+        expect(self.address in ("local", "auto") or self.address.startswith("ray://")
                or ":" in self.address, "ray.address", self.address,
                "'local', 'auto', 'ray://host:port' or 'host:port'")
-        _check(self.cpus_per_worker > 0, "ray.cpus_per_worker", self.cpus_per_worker,
+        expect(self.cpus_per_worker > 0, "ray.cpus_per_worker", self.cpus_per_worker,
                "must be > 0")
-        _check(self.weight_update_interval >= 1, "ray.weight_update_interval",
+        expect(self.weight_update_interval >= 1, "ray.weight_update_interval",
                self.weight_update_interval, "must be >= 1")
-        _check(self.memory_per_worker_mb >= 100, "ray.memory_per_worker_mb",
+        expect(self.memory_per_worker_mb >= 100, "ray.memory_per_worker_mb",
                self.memory_per_worker_mb, "must be >= 100")
 
 
@@ -582,10 +385,43 @@ class RaySection:
 class TrainConfig:
     """A whole Q-learning run. Defaults are the paper's Table II.
 
+    Each section checks its own values when it is built, and this class the values that
+    depend on several sections. [`load_config()`][qexplore.trainers.config.load_config] builds
+    one from a preset and overrides; ``config.yaml`` in a run folder is
+    [`to_dict()`][qexplore.trainers.config.TrainConfig.to_dict] written as YAML.
+
     Attributes:
         seed: Seed of the networks, exploration, sampling and the envs.
         device: Where the Q-network, the frozen CNN and the loss run: ``"cpu"``, ``"cuda"``
             or ``"cuda:N"``. The simulators and the replay buffer stay on the CPU.
+        env: The corridor and its perception pipeline
+            ([`EnvSection`][qexplore.trainers.config.EnvSection]).
+        model: The Q-network ([`ModelSection`][qexplore.trainers.config.ModelSection]).
+        collector: Data collection
+            ([`CollectorSection`][qexplore.trainers.config.CollectorSection]).
+        exploration: Epsilon-greedy exploration
+            ([`ExplorationSection`][qexplore.trainers.config.ExplorationSection]).
+        buffer: Experience replay ([`BufferSection`][qexplore.trainers.config.BufferSection]).
+        optim: Optimizer and schedule ([`OptimSection`][qexplore.trainers.config.OptimSection]).
+        loss: The DQN loss ([`LossSection`][qexplore.trainers.config.LossSection]).
+        eval: Checkpoints and test rounds ([`EvalSection`][qexplore.trainers.config.EvalSection]).
+        logger: Run folders and loggers ([`LoggerSection`][qexplore.trainers.config.LoggerSection]).
+        ray: The Ray cluster of ``collector.backend=ray``
+            ([`RaySection`][qexplore.trainers.config.RaySection]).
+
+    Raises:
+        ValueError: ``Invalid config value key=value: what is allowed.``, for a value out of
+            range or values that contradict each other (e.g. training on held-out networks).
+
+    Examples:
+        >>> from qexplore.trainers.config import TrainConfig, OptimSection
+        >>> config = TrainConfig(seed=1, optim=OptimSection(lr=1e-4))
+        >>> config.to_dict()["optim"]["lr"], config.loss.gamma
+        (0.0001, 0.85)
+        >>> TrainConfig(device="gpu")
+        Traceback (most recent call last):
+        ...
+        ValueError: Invalid config value device='gpu': 'cpu', 'cuda' or 'cuda:N'.
     """
 
     seed: int = 0
@@ -602,19 +438,19 @@ class TrainConfig:
     ray: RaySection = field(default_factory=RaySection)
 
     def __post_init__(self) -> None:
-        _check(re.fullmatch(r"cpu|cuda(:\d+)?", self.device) is not None, "device", self.device,
+        expect(re.fullmatch(r"cpu|cuda(:\d+)?", self.device) is not None, "device", self.device,
                "'cpu', 'cuda' or 'cuda:N'")
-        _check(0 <= self.seed < 2**32, "seed", self.seed, "must be in [0, 2**32 - 1] (numpy's "
+        expect(0 <= self.seed < 2**32, "seed", self.seed, "must be in [0, 2**32 - 1] (numpy's "
                "seed range)")
         # Evaluation drives those networks by replacing a loaded run's env section, never here.
-        _check(not is_test_network(self.env.world), "env.world", self.env.world,
+        expect(not is_test_network(self.env.world), "env.world", self.env.world,
                f"the held-out ('procedural:heldout') and validation ('procedural:validation') "
                f"networks, seeds from {HELDOUT_SEED_START:,} on, are for testing and for "
                f"choosing checkpoints, so that scores on them measure generalisation; train on "
                f"'procedural' (a new training network every episode) or 'procedural:<seed>' "
                f"with a seed below {HELDOUT_SEED_START:,}, and drive the held-out ones with "
                f"qexplore compare (worlds heldout:N) or qexplore evaluate --world")
-        _check(not (self.eval.noisy_too and self.env.noise), "eval.noisy_too", True,
+        expect(not (self.eval.noisy_too and self.env.noise), "eval.noisy_too", True,
                "adds noisy test episodes to a run trained on clean depth, but with env.noise=true "
                "the test episodes are noisy already (in env.noise_probability of them); drop "
                "one of the two")

@@ -7,13 +7,13 @@ import pytest
 import yaml
 
 from qexplore.cli import main
+from qexplore.envs.world_groups import world_groups
 from qexplore.experiments.compare import (
     Policy,
     compare,
     evaluate,
     label_of,
     policies_from_runs,
-    world_groups,
 )
 from qexplore.experiments.plans import read_plan
 from qexplore.runs.records import best_checkpoint, best_checkpoints

@@ -140,7 +140,7 @@ def test_env_settings_reach_the_simulator_by_their_names_there():
     import dataclasses
 
     from qexplore.envs import CorridorConfig
-    from qexplore.trainers.sections import CORRIDOR_NAMES, EnvSection, corridor_settings
+    from qexplore.trainers.env_section import CORRIDOR_NAMES, EnvSection, corridor_settings
 
     pipeline = {"world", "downsample_mode", "noise", "noise_probability", "cnn_weights",
                 "new_world_every", "procedural_widths", "procedural_nodes",
@@ -167,7 +167,7 @@ def test_env_settings_reach_the_simulator_by_their_names_there():
 
 def test_procedural_settings_are_checked_without_generating_a_network(monkeypatch):
     import qexplore.envs.worlds as worlds
-    from qexplore.trainers.sections import EnvSection
+    from qexplore.trainers.env_section import EnvSection
 
     def refuse(*args, **kwargs):
         raise AssertionError("a network was generated to check the settings")
