@@ -71,6 +71,7 @@ nav:
       - The simulator: simulator.md
       - Perception: perception.md
       - Training: training.md
+      - Policy zoo: zoo.md
       - Reproducing the paper: reproducing.md
       - Beyond the paper: beyond.md
       - Scaling: scaling.md

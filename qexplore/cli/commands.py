@@ -38,6 +38,7 @@ from qexplore.runs.records import (
 )
 from qexplore.trainers.config import TrainConfig, check_mirrorable, load_config, load_run_config
 from qexplore.trainers.stage1 import CollectConfig, pretrain_plan
+from qexplore.zoo import catalog
 
 
 def _refuse_existing(path: Path, overwrite: bool) -> None:
@@ -283,7 +284,7 @@ def _check_episode_options(args: argparse.Namespace) -> None:
 
     :func:`qexplore.experiments.loading.load_run` makes the same checks, after torch.
     """
-    config = load_run_config(find_checkpoint(args.run)[1])
+    config = catalog.resolve(args.run)[1]  # a run folder, a checkpoint or zoo:NAME
     changes = {k: v for k, v in _episode_options(args).items() if v is not None}
     if changes.pop("mirror", False):
         check_mirrorable(config.model)
@@ -363,7 +364,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_play(args: argparse.Namespace) -> int:
     """Drive one greedy episode and write depth + top-down frames as a GIF or MP4."""
-    out = Path(args.out) if args.out else find_checkpoint(args.run)[1] / "play.gif"
+    if args.out:
+        out = Path(args.out)
+    elif catalog.is_zoo_name(args.run):  # the zoo is the package's: write where the user is
+        out = Path(f"{catalog.find(args.run).name}.gif")
+    else:
+        out = find_checkpoint(args.run)[1] / "play.gif"
     check_writable(check_video_path(out))  # before driving
     _refuse_existing(out, args.overwrite)
     _check_episode_options(args)
@@ -376,3 +382,52 @@ def cmd_play(args: argparse.Namespace) -> int:
           f" -> {out}")
     return 0
 
+
+
+def cmd_zoo(args: argparse.Namespace) -> int:
+    """List the zoo's policies, print one's model card, or build the zoo from its plan."""
+    if args.action == "list":
+        if args.target is not None:
+            raise ValueError(f"`qexplore zoo` lists every policy and takes no name (got "
+                             f"{args.target!r}); `qexplore zoo show {args.target}` prints one.")
+        names = catalog.names()
+        for name in names:
+            print(catalog.find(name).summary())
+        if not names:
+            print(f"No policies in {catalog.zoo_dir()}.")
+        print("\nqexplore zoo show NAME prints a model card; zoo:NAME drives one, e.g. "
+              "qexplore evaluate zoo:NAME.")
+        return 0
+    if args.target is None:
+        raise ValueError(f"`qexplore zoo {args.action}` needs a "
+                         + ("policy name: qexplore zoo show NAME (`qexplore zoo` lists them)."
+                            if args.action == "show" else "zoo plan: qexplore zoo build "
+                            "configs/zoo.yaml."))
+    if args.action == "show":
+        print(catalog.find(args.target).card.read_text("utf-8"), end="")
+        return 0
+    from qexplore.zoo.build import build, read_zoo_plan
+
+    read_zoo_plan(args.target)  # every entry checked before torch loads
+    cards = build(args.target, args.only, args.workers, progress=not args.quiet, say=print)
+    print("\n".join(map(str, cards)))
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """Write a policy as one ONNX graph from raw depth to the command."""
+    out = Path(args.onnx)
+    if out.suffix != ".onnx":
+        raise ValueError(f"--onnx {out} must name an .onnx file, e.g. policy.onnx.")
+    if (out.exists() or out.is_symlink()) and not args.overwrite:
+        raise ValueError(f"{out} exists already; pass --overwrite to replace it, or choose "
+                         "another --onnx file.")
+    check_writable(out)
+    catalog.resolve(args.run)  # a wrong run or zoo name fails before torch loads
+    from qexplore.zoo.export import export_onnx  # torch: after the checks
+
+    width, height = args.frame
+    export_onnx(args.run, out, (height, width))
+    print(f"{args.run} -> {out} (input depth 1x1x{height}x{width} float32 metres; outputs "
+          "command (0 left, 1 straight, 2 right) and q_values)")
+    return 0

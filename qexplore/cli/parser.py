@@ -12,6 +12,7 @@ from qexplore.cli.commands import (
     cmd_collect,
     cmd_compare,
     cmd_evaluate,
+    cmd_export,
     cmd_play,
     cmd_pretrain,
     cmd_reproduce,
@@ -19,6 +20,7 @@ from qexplore.cli.commands import (
     cmd_train,
     cmd_validate,
     cmd_worlds,
+    cmd_zoo,
 )
 from qexplore.trainers.stage1 import EVAL_FRAMES, EVAL_WORLDS, CollectConfig, PretrainConfig
 
@@ -223,7 +225,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="greedy test episodes of a run or checkpoint")
     ev.add_argument("run", metavar="RUN_OR_CHECKPOINT",
-                    help="a run folder (its latest checkpoint) or a checkpoint file")
+                    help="a run folder (its latest checkpoint), a checkpoint file or zoo:NAME "
+                    "(a shipped policy, `qexplore zoo` lists them)")
     ev.add_argument("--episodes", type=_positive, default=5, help="greedy episodes")
     _add_episode_options(ev, max_steps=1000, jitter=(0.1, 0.1))
     ev.set_defaults(func=cmd_evaluate)
@@ -277,12 +280,40 @@ def build_parser() -> argparse.ArgumentParser:
 
     pl = sub.add_parser("play", help="GIF or MP4 of a run or checkpoint driving")
     pl.add_argument("run", metavar="RUN_OR_CHECKPOINT",
-                    help="a run folder (its latest checkpoint) or a checkpoint file")
+                    help="a run folder (its latest checkpoint), a checkpoint file or zoo:NAME")
     pl.add_argument("--out", help="output .gif (Pillow) or .mp4 (imageio-ffmpeg, the video "
-                    "extra) (default: play.gif in the run folder)")
+                    "extra; for zoo:NAME, NAME.gif in this folder) "
+                    "(default: play.gif in the run folder)")
     pl.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     _add_episode_options(pl, max_steps=300, jitter=None)
     pl.set_defaults(func=cmd_play)
+
+    zo = sub.add_parser("zoo", help="the shipped trained policies: list them, print a model "
+                        "card (show NAME), or train, score and pack them all (build PLAN)",
+                        epilog="Drive one as zoo:NAME wherever a run folder is taken: "
+                        "qexplore evaluate zoo:NAME, qexplore play zoo:NAME, qexplore export "
+                        "zoo:NAME. $QEXPLORE_ZOO points the zoo at another folder.")
+    zo.add_argument("action", nargs="?", default="list", choices=("list", "show", "build"),
+                    help="list the policies, show one's model card, or build the zoo")
+    zo.add_argument("target", nargs="?", metavar="NAME_OR_PLAN",
+                    help="show: the policy; build: the zoo plan (configs/zoo.yaml)")
+    zo.add_argument("--only", nargs="*", default=[], metavar="NAME",
+                    help="build: only these policies of the plan (default: all)")
+    zo.add_argument("--workers", type=_positive, default=1,
+                    help="build: runs trained and episodes driven at a time")
+    zo.add_argument("--quiet", action="store_true", help="no progress bars")
+    zo.set_defaults(func=cmd_zoo)
+
+    ex = sub.add_parser("export", help="write a policy as one ONNX graph from raw depth to "
+                        "the command, for a robot (needs the export extra)")
+    ex.add_argument("run", metavar="RUN_OR_CHECKPOINT",
+                    help="a run folder (its latest checkpoint), a checkpoint file or zoo:NAME")
+    ex.add_argument("--onnx", required=True, metavar="FILE", help="the .onnx file to write")
+    ex.add_argument("--frame", type=_size, default=(640, 480), metavar="WxH",
+                    help="the camera frame the graph reads (its full frame: the graph pools "
+                    "it to the CNN's 160x120 itself)")
+    ex.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    ex.set_defaults(func=cmd_export)
     for command in sub.choices.values():
         command.formatter_class = _HelpFormatter
     return parser

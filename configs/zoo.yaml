@@ -1,0 +1,48 @@
+# The policies shipped in qexplore/zoo/policies. `qexplore zoo build configs/zoo.yaml` trains
+# each (finished runs in out/runs are reused, stopped ones resumed), scores the chosen
+# checkpoint with `qexplore compare` on the worlds below, clean and noisy depth, and packs it
+# with its model card (the card names both commands).
+out: runs/zoo
+worlds:                             # every policy is scored here (compare's world tokens)
+  - heldout:20                      # the first 20 held-out procedural networks
+  - straight
+  - circular
+  - qexplore/envs/maps/junctions.map
+  - configs/maps/long_loop.map
+  - configs/maps/wide_grid.map
+episodes: 5                         # per world and depth
+max_steps: 1000
+noise: both
+policies:
+  procedural:                       # the one to try on a map of one's own
+    plan: configs/plans/compare.yaml
+    entry: procedural_eps30_b64_vnoise
+    seed: 0
+    checkpoint: best                # best test round, on clean and noisy validation networks
+    summary: "trained on procedural corridor networks, clean and noisy depth: try it on your map"
+    limits:
+      - "Chosen on validation networks (1.5-2.0 m corridors, right-angled junctions); narrower corridors and curves it has not seen."
+  circular:
+    preset: tuned
+    world: circular
+    seed: 0
+    checkpoint: best
+    summary: "the tuned preset on circular: drives its loop to the 1000-step cap"
+    limits:
+      - "Trained in one world (circular): elsewhere it has not learned to turn the other way."
+  paper-circular:
+    preset: paper
+    world: circular
+    seed: 0
+    checkpoint: best
+    summary: "Table II exactly, on circular (the paper's reproduction)"
+    limits:
+      - "The paper's settings, trained in one world: for checking the reproduction, not for driving elsewhere."
+  paper-straight:
+    preset: paper
+    world: straight
+    seed: 0
+    checkpoint: best
+    summary: "Table II exactly, on straight (the paper's reproduction)"
+    limits:
+      - "The paper's settings, trained in one straight corridor: it has never had to turn."
