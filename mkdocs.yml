@@ -28,10 +28,14 @@ theme:
         icon: material/weather-sunny
         name: Light mode
 
+extra_css:
+  - stylesheets/extra.css
+
 markdown_extensions:
   - admonition
   - attr_list
   - footnotes
+  - md_in_html
   - tables
   - toc:
       permalink: true
