@@ -75,6 +75,9 @@ def refusals(root: Path) -> list[tuple[str, list[str]]]:
                                           "--out", str(root / "cmp")]),
         ("pretrain --data: not a dataset", ["pretrain", "--data", str(root / "noconfig"),
                                             "--out", str(root / "new.pt")]),
+        ("evaluate zoo:nosuchpolicy", ["evaluate", "zoo:nosuchpolicy"]),
+        ("export zoo:nosuchpolicy", ["export", "zoo:nosuchpolicy", "--onnx",
+                                     str(root / "policy.onnx")]),
     ]
 
 
