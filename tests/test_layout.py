@@ -14,12 +14,10 @@ import qexplore
 
 PACKAGE = Path(qexplore.__file__).parent
 
-#: Floors, bottom up: a module imports only from its own floor or those below it. The zoo
-#: shares the experiments' floor: loading a run reads ``zoo:NAME`` policies, and building the
-#: zoo trains and compares runs (no module circle either way).
+#: Floors, bottom up: a module imports only from its own floor or those below it.
 FLOORS = (("_atomic", "_versioned", "_quiet_pybullet", "_pool", "_suggest", "_progress"),
-          ("envs",), ("models",), ("transforms",), ("runs",), ("trainers",), ("experiments", "zoo"),
-          ("cli", "__main__"))
+          ("envs",), ("models",), ("transforms",), ("runs",), ("trainers",), ("zoo",),
+          ("experiments",), ("cli", "__main__"))
 
 #: Modules still over :data:`MAX_LINES`, each to be split; every one must still be over it.
 TOO_LONG: frozenset[str] = frozenset()

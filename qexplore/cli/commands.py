@@ -406,7 +406,7 @@ def cmd_zoo(args: argparse.Namespace) -> int:
     if args.action == "show":
         print(catalog.find(args.target).card.read_text("utf-8"), end="")
         return 0
-    from qexplore.zoo.build import build, read_zoo_plan
+    from qexplore.experiments.zoo_build import build, read_zoo_plan
 
     read_zoo_plan(args.target)  # every entry checked before torch loads
     cards = build(args.target, args.only, args.workers, progress=not args.quiet, say=print)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -14,14 +13,13 @@ from qexplore.trainers.components import load_actor
 from qexplore.trainers.config import (
     EnvSection,
     ModelSection,
-    TrainConfig,
     check_mirrorable,
     load_run_config,
 )
-from qexplore.trainers.envs import CorridorPipeline, make_env
+from qexplore.trainers.envs import make_driving_env
 from qexplore.transforms import FrozenCNNFeatures
 from qexplore.zoo.catalog import resolve
-from qexplore.zoo.weights import load_zoo_actor
+from qexplore.zoo.weights import load_source_actor
 
 
 def mirror_actor(actor: QValueActor, env: TransformedEnv, model: ModelSection) -> QValueActor:
@@ -38,29 +36,14 @@ def mirror_actor(actor: QValueActor, env: TransformedEnv, model: ModelSection) -
     return mirrored_qvalue_actor(actor, env.action_spec, cnn)
 
 
-def run_env(config: TrainConfig, seed: int, max_steps: int, keep_depth: bool = False,
-            **env_changes: Any) -> tuple[EnvSection, CorridorPipeline]:
-    """The env a trained policy of ``config`` drives in, and the env section it was built from.
-
-    ``env_changes`` replace fields of the run's env section; ``None`` values keep the run's.
-    ``noise=True`` means noisy depth in every episode, whatever share of episodes the run
-    trained with (``env.noise_probability``), unless ``noise_probability`` is given too.
-    """
-    changes = {key: value for key, value in env_changes.items() if value is not None}
-    if changes.get("noise"):
-        changes.setdefault("noise_probability", 1.0)
-    env_section = dataclasses.replace(config.env, **changes)
-    return env_section, make_env(env_section, seed, max_episode_steps=max_steps,
-                                 keep_depth=keep_depth, model=config.model)
-
-
 def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
              keep_depth: bool = False, mirror: bool = False, **env_changes: Any
              ) -> tuple[Path, EnvSection, TransformedEnv, QValueActor]:
     """Load a trained run: its checkpoint, an env built from its config, and the actor.
 
     ``run_or_checkpoint`` is a run folder, one of its checkpoints or a zoo policy
-    (``zoo:NAME``, :mod:`qexplore.zoo`). ``env_changes``: see :func:`run_env`.
+    (``zoo:NAME``, :mod:`qexplore.zoo`). ``env_changes``: see
+    [`make_driving_env()`][qexplore.trainers.envs.make_driving_env].
     ``mirror=True`` makes the actor left-right symmetric (:func:`mirror_actor`); the env then
     keeps the depth.
 
@@ -69,10 +52,10 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
             a policy that cannot be mirrored.
     """
     checkpoint, config, policy = resolve(run_or_checkpoint)
-    env_section, env = run_env(config, seed, max_steps, keep_depth or mirror, **env_changes)
+    env_section, env = make_driving_env(config, seed, max_steps, keep_depth or mirror,
+                                          **env_changes)
     try:
-        actor = (load_zoo_actor(policy, config, env) if policy is not None
-                 else load_actor(checkpoint, config, env))
+        actor = load_source_actor(checkpoint, config, policy, env)
         if mirror:
             actor = mirror_actor(actor, env, config.model)
     except Exception:
@@ -87,7 +70,7 @@ def load_policy(run_dir: Path, checkpoints: tuple[Path, ...], seed: int, max_ste
 
     Several checkpoints act together on their mean Q-values (a snapshot ensemble);
     ``mirror=True`` then makes that mean left-right symmetric. ``env_changes``: see
-    :func:`run_env`.
+    [`make_driving_env()`][qexplore.trainers.envs.make_driving_env].
 
     Raises:
         ValueError: As :func:`load_run`.

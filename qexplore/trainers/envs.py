@@ -14,6 +14,7 @@ are (for exact resume, :mod:`qexplore.trainers.resume`), across processes too.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import multiprocessing
 import os
@@ -33,7 +34,7 @@ from torchrl.envs import (
 
 from qexplore.envs import CorridorEnv
 from qexplore.models.cnn import CLASSES
-from qexplore.trainers.config import EnvSection, ModelSection
+from qexplore.trainers.config import EnvSection, ModelSection, TrainConfig
 from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures, PreviousAction
 
 CNN_INPUT = (120, 160)
@@ -304,3 +305,21 @@ def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,
         metadata_from_workers=True)  # no extra PyBullet client in the parent
     steps = _observation_steps(env, model or ModelSection(), False, device)
     return CorridorPipeline(workers, Compose(*steps))
+
+
+def make_driving_env(config: TrainConfig, seed: int, max_steps: int, keep_depth: bool = False,
+                     **env_changes: Any) -> tuple[EnvSection, CorridorPipeline]:
+    """The env a trained policy of ``config`` drives in, and the env section it was built from.
+
+    ``evaluate``, ``play``, ``compare`` and the zoo drive policies in it.
+
+    ``env_changes`` replace fields of the run's env section; ``None`` values keep the run's.
+    ``noise=True`` means noisy depth in every episode, whatever share of episodes the run
+    trained with (``env.noise_probability``), unless ``noise_probability`` is given too.
+    """
+    changes = {key: value for key, value in env_changes.items() if value is not None}
+    if changes.get("noise"):
+        changes.setdefault("noise_probability", 1.0)
+    env_section = dataclasses.replace(config.env, **changes)
+    return env_section, make_env(env_section, seed, max_episode_steps=max_steps,
+                                 keep_depth=keep_depth, model=config.model)

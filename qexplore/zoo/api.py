@@ -19,13 +19,12 @@ import torch
 from torch import nn
 from torchrl.modules import QValueActor
 
-from qexplore.experiments.loading import load_run, run_env
 from qexplore.trainers.config import TrainConfig
-from qexplore.trainers.envs import CNN_INPUT, CorridorPipeline
+from qexplore.trainers.envs import CNN_INPUT, CorridorPipeline, make_driving_env
 from qexplore.transforms import DepthDownsample, FrozenCNNFeatures
 from qexplore.transforms.depth_units import MAX_METRIC_DEPTH
 from qexplore.zoo.catalog import PREFIX, find, is_zoo_name, resolve
-from qexplore.zoo.weights import load_zoo_actor
+from qexplore.zoo.weights import load_source_actor, load_zoo_actor
 
 
 def load(name: str, folder: str | Path | None = None) -> tuple[QValueActor, TrainConfig]:
@@ -44,7 +43,7 @@ def load(name: str, folder: str | Path | None = None) -> tuple[QValueActor, Trai
     """
     policy = find(name, folder)
     config = policy.config()
-    _, env = run_env(config, seed=0, max_steps=1)  # the observation spec the actor reads
+    _, env = make_driving_env(config, seed=0, max_steps=1)  # the observations the actor reads
     try:
         return load_zoo_actor(policy, config, env), config
     finally:
@@ -70,7 +69,7 @@ def make_env(name: str, world: str | None = None, seed: int = 0, max_steps: int 
         ValueError: For an unknown name or a bad world or setting.
     """
     config = find(name, folder).config()
-    return run_env(config, seed, max_steps, keep_depth, world=world, **env_changes)[1]
+    return make_driving_env(config, seed, max_steps, keep_depth, world=world, **env_changes)[1]
 
 
 class DepthPolicy(nn.Module):
@@ -129,9 +128,10 @@ def depth_policy(source: str | Path, folder: str | Path | None = None
     if is_zoo_name(source):
         actor, config = load(str(source), folder)
         return DepthPolicy(actor, config), config
-    _, config, _ = resolve(source)
-    _, _, env, actor = load_run(source, seed=0, max_steps=1)
+    checkpoint, config, policy = resolve(source)
+    _, env = make_driving_env(config, seed=0, max_steps=1)
     try:  # the pipeline's own CNN
+        actor = load_source_actor(checkpoint, config, policy, env)
         cnn = next((t for t in env.transform if isinstance(t, FrozenCNNFeatures)), None)
         return DepthPolicy(actor, config, cnn), config
     finally:

@@ -14,7 +14,7 @@ from torchrl.envs import TransformedEnv
 from torchrl.modules import QValueActor
 
 from qexplore._atomic import atomic_path
-from qexplore.trainers.components import make_actor
+from qexplore.trainers.components import load_actor, make_actor
 from qexplore.trainers.config import TrainConfig
 from qexplore.zoo.catalog import ZooPolicy
 
@@ -56,6 +56,21 @@ def load_policy_weights(path: Path) -> dict[str, torch.Tensor]:
                          "qexplore, or pack the policy again.") from None
     return {key: value.float() if value.is_floating_point() else value
             for key, value in weights.items()}
+
+
+def load_source_actor(checkpoint: Path, config: TrainConfig, policy: ZooPolicy | None,
+                      env: TransformedEnv) -> QValueActor:
+    """The actor of a zoo policy, or else of a run's checkpoint, for observations of ``env``.
+
+    ``checkpoint``, ``config`` and ``policy`` are what
+    [`resolve()`][qexplore.zoo.catalog.resolve] found.
+
+    Raises:
+        ValueError: For damaged weights or weights of another architecture.
+    """
+    if policy is not None:
+        return load_zoo_actor(policy, config, env)
+    return load_actor(checkpoint, config, env)
 
 
 def load_zoo_actor(policy: ZooPolicy, config: TrainConfig, env: TransformedEnv) -> QValueActor:

@@ -223,7 +223,7 @@ def test_every_shipped_policy_has_a_card_naming_its_weights_sha256():
 
 def test_the_zoo_plan_names_each_shipped_policy_and_how_to_train_it():
     from qexplore.experiments.plans import read_plan
-    from qexplore.zoo.build import read_zoo_plan
+    from qexplore.experiments.zoo_build import read_zoo_plan
 
     settings, entries = read_zoo_plan("configs/zoo.yaml")
     by_name = {e.name: e for e in entries}
@@ -239,7 +239,7 @@ def test_the_zoo_plan_names_each_shipped_policy_and_how_to_train_it():
 
 
 def test_a_bad_zoo_plan_entry_is_refused(tmp_path):
-    from qexplore.zoo.build import read_zoo_plan
+    from qexplore.experiments.zoo_build import read_zoo_plan
 
     plan = tmp_path / "zoo.yaml"
     plan.write_text("policies:\n  x:\n    preset: tunned\n")
@@ -257,7 +257,7 @@ def test_zoo_build_trains_scores_and_packs_a_plan(tmp_path):
                     f"noise: clean\npolicies:\n  small:\n    preset: paper\n    world: straight\n"
                     f"    overrides: [{overrides}]\n    seed: 0\n    checkpoint: final\n")
     folder = tmp_path / "policies"
-    from qexplore.zoo.build import build
+    from qexplore.experiments.zoo_build import build
 
     cards = build(plan, folder=folder, progress=False)
     assert cards == [folder / "small.md"]
