@@ -19,7 +19,11 @@ import tempfile
 import time
 from pathlib import Path
 
+import qexplore
 from qexplore.trainers.config import dump_config, load_config
+
+#: The installed package's folder, named ``<qexplore>`` in the table (the zoo's path).
+PACKAGE = str(Path(qexplore.__file__).parent)
 
 
 def make_fixtures(root: Path) -> None:
@@ -110,7 +114,8 @@ def main() -> None:
         print("|---|---:|---:|---:|---|---|")
         for label, argv in refusals(root):
             status, wall, torch, message = timed(argv, args.repeat)
-            message = message.replace(tmp, "<tmp>").replace("|", "/")
+            message = message.replace(tmp, "<tmp>").replace(PACKAGE, "<qexplore>")
+            message = message.replace("|", "/")
             print(f"| {label} | {status} | {wall:.2f} | {wall / base:.1f} | "
                   f"{'yes' if torch else 'no'} | {message[:90]} |", flush=True)
 
