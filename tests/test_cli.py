@@ -106,6 +106,19 @@ def test_help_and_the_gym_envs_start_without_loading_torch():
     assert CorridorEnv is defined
 
 
+def main_in_a_fresh_process(command: list[str], cwd=None) -> str:
+    """``qexplore.cli.main(command)`` in a new interpreter: its status, whether torch was
+    imported (``"2 False"`` for a refusal before torch), then what it wrote to stderr."""
+    code = ("import contextlib, io, sys, qexplore.cli\n"
+            "err = io.StringIO()\n"
+            "with contextlib.redirect_stderr(err):\n"
+            f"    status = qexplore.cli.main({command!r})\n"
+            "print(status, 'torch' in sys.modules)\n"
+            "print(err.getvalue())")
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, timeout=120, cwd=cwd).stdout
+
+
 @pytest.mark.parametrize("command, message", [
     (["train", "optim.lrr=1"], "Unknown config key(s) ['optim.lrr']"),
     (["train", "--world", "nowhere"], "Unknown world 'nowhere'"),
@@ -120,14 +133,7 @@ def test_help_and_the_gym_envs_start_without_loading_torch():
 ])
 def test_bad_configs_and_paths_are_refused_before_torch_loads(command, message):
     # Loading torch takes seconds: a typo should fail at once (issue 4: in under a second).
-    code = ("import contextlib, io, sys, qexplore.cli\n"
-            "err = io.StringIO()\n"
-            "with contextlib.redirect_stderr(err):\n"
-            f"    status = qexplore.cli.main({command!r})\n"
-            "print(status, 'torch' in sys.modules)\n"
-            "print(err.getvalue())")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True, timeout=120).stdout
+    done = main_in_a_fresh_process(command)
     assert done.split("\n")[0] == "2 False"
     assert message in done
 

@@ -317,6 +317,11 @@ def with_run_map(config: TrainConfig, run_dir: str | Path) -> TrainConfig:
 
 def config_values(config: TrainConfig) -> dict[str, Any]:
     """Every key of ``config``, dotted (``optim.lr``), with JSON's types (a tuple as a list)."""
+    return dotted(config.to_dict())
+
+
+def dotted(values: dict[str, Any]) -> dict[str, Any]:
+    """A nested config dict (``{"optim": {"lr": ...}}``) by dotted key (``optim.lr``)."""
     flat: dict[str, Any] = {}
 
     def walk(prefix: str, value: Any) -> None:
@@ -326,7 +331,7 @@ def config_values(config: TrainConfig) -> dict[str, Any]:
         else:
             flat[prefix[:-1]] = value
 
-    walk("", config.to_dict())
+    walk("", values)
     return flat
 
 

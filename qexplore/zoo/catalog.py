@@ -20,7 +20,7 @@ from typing import Any
 
 from qexplore._suggest import did_you_mean
 from qexplore.runs.layout import find_checkpoint
-from qexplore.trainers.config import TrainConfig, load_config, load_run_config
+from qexplore.trainers.config import TrainConfig, dotted, load_config, load_run_config
 
 #: How a command line names a zoo policy instead of a run folder: ``zoo:procedural``.
 PREFIX = "zoo:"
@@ -147,17 +147,8 @@ def meta_config(meta: dict[str, Any]) -> TrainConfig:
     Every key is set as an override on the ``paper`` preset, so the values are checked as
     ``qexplore train`` checks them; a key that a later qexplore adds takes the preset's value.
     """
-    flat: dict[str, Any] = {}
-
-    def walk(prefix: str, value: Any) -> None:
-        if isinstance(value, dict):
-            for key, item in value.items():
-                walk(f"{prefix}{key}.", item)
-        else:
-            flat[prefix[:-1]] = value
-
-    walk("", meta["config"])
-    return load_config("paper", [f"{key}={json.dumps(value)}" for key, value in flat.items()])[0]
+    overrides = [f"{key}={json.dumps(value)}" for key, value in dotted(meta["config"]).items()]
+    return load_config("paper", overrides)[0]
 
 
 

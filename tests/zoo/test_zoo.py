@@ -2,8 +2,6 @@
 line, the ONNX graph, and the policies shipped in the package."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -18,6 +16,7 @@ from qexplore.trainers.dqn import train
 from qexplore.trainers.testing import run_episodes
 from qexplore.zoo.catalog import SHIPPED, ZOO_ENV, ZooPolicy, file_digest, names
 from qexplore.zoo.pack import pack
+from tests.test_cli import main_in_a_fresh_process
 
 SHORT = ["collector.iterations=60", "buffer.size=50", "buffer.batch_size=8",
          "eval.checkpoint_interval=20", "eval.test_interval=30", "eval.test_episodes=2",
@@ -158,14 +157,7 @@ def test_evaluate_play_zoo_and_zoo_show_take_zoo_names(in_zoo, tmp_path, capsys)
                                      ["export", "zoo:tinny", "--onnx", "p.onnx"],
                                      ["zoo", "show", "tinny"]])
 def test_an_unknown_zoo_name_is_refused_before_torch_loads(in_zoo, command, tmp_path):
-    code = ("import contextlib, io, sys, qexplore.cli\n"
-            "err = io.StringIO()\n"
-            "with contextlib.redirect_stderr(err):\n"
-            f"    status = qexplore.cli.main({command!r})\n"
-            "print(status, 'torch' in sys.modules)\n"
-            "print(err.getvalue())")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True, timeout=120, cwd=tmp_path).stdout
+    done = main_in_a_fresh_process(command, cwd=tmp_path)
     assert done.split("\n")[0] == "2 False"
     assert "Unknown zoo policy 'tinny' (did you mean 'tiny'?)" in done
     assert "holds: tiny" in done
