@@ -1,7 +1,8 @@
 # The policies shipped in qexplore/zoo/policies. `qexplore zoo build configs/zoo.yaml` trains
 # each (finished runs in out/runs are reused, stopped ones resumed), scores the chosen
 # checkpoint with `qexplore compare` on the worlds below, clean and noisy depth, and packs it
-# with its model card (the card names both commands).
+# with its model card (the card names both commands). Three float16 policies fill the wheel's
+# 30 MB budget for the zoo (9.9 MB each); `qexplore reproduce` trains the paper's straight run.
 out: runs/zoo
 worlds:                             # every policy is scored here (compare's world tokens)
   - heldout:20                      # the first 20 held-out procedural networks
@@ -38,11 +39,3 @@ policies:
     summary: "Table II exactly, on circular (the paper's reproduction)"
     limits:
       - "The paper's settings, trained in one world: for checking the reproduction, not for driving elsewhere."
-  paper-straight:
-    preset: paper
-    world: straight
-    seed: 0
-    checkpoint: best
-    summary: "Table II exactly, on straight (the paper's reproduction)"
-    limits:
-      - "The paper's settings, trained in one straight corridor: it has never had to turn."

@@ -234,9 +234,11 @@ def build_parser() -> argparse.ArgumentParser:
     cp = sub.add_parser("compare", help="evaluate policies on many worlds, clean and noisy "
                         "depth, and write a table and a bar chart (training planned ones first)")
     cp.add_argument("--runs", nargs="*", default=[], metavar="RUN",
-                    help="trained run folders; <label>_seed<N> folders share a label")
+                    help="trained run folders (<label>_seed<N> folders share a label) and "
+                    "zoo:NAME policies (their packed checkpoint)")
     cp.add_argument("--plan", help="YAML plan of policies to train (e.g. "
-                    "configs/plans/compare.yaml); finished runs are reused")
+                    "configs/plans/compare.yaml; an entry {zoo: NAME} names a zoo policy); "
+                    "finished runs are reused")
     cp.add_argument("--policies", nargs="*", default=[], metavar="LABEL",
                     help="only these policies of the plan (default: all)")
     cp.add_argument("--worlds", nargs="*", default=[], metavar="WORLD",

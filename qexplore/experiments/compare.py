@@ -2,9 +2,11 @@
 
 A comparison is a set of policies, each a label with one trained run per seed, evaluated on
 a set of worlds with clean and with noisy depth (``DepthNoise`` at its default strength).
-Policies come from run folders that exist (``--runs``) or from a plan file that says how to
-train them (``--plan``, see ``configs/plans/compare.yaml``); planned runs that are missing are
-trained first, several at a time, and finished ones are reused. Each run is evaluated with
+Policies come from run folders that exist (``--runs``), from the zoo (``zoo:NAME``, driven
+with the checkpoint it was packed with), or from a plan file that says how to train them
+(``--plan``, see ``configs/plans/compare.yaml``; its entries may name zoo policies too);
+planned runs that are missing are trained first, several at a time, and finished ones are
+reused. Each run is evaluated with
 its newest checkpoint, with ``checkpoint="best"`` (``--checkpoint best``) with that of its
 best test round, or with ``checkpoint="best:K"`` with its K best rounds' weights together, a
 snapshot ensemble that acts on their mean Q-values. ``mirror="on"`` (``--mirror on``) drives
@@ -40,10 +42,17 @@ from qexplore.envs.world_groups import world_groups
 from qexplore.experiments.figures import plot_survival
 from qexplore.experiments.jobs import train_jobs
 from qexplore.experiments.loading import load_policy
-from qexplore.experiments.plans import check_mirrorable_policies, label_of, read_plan
-from qexplore.runs.layout import check_trained_run, find_checkpoint
+from qexplore.experiments.plans import (
+    check_mirrorable_policies,
+    check_source,
+    label_of,
+    read_plan,
+    source_label,
+)
+from qexplore.runs.layout import find_checkpoint
 from qexplore.runs.records import best_checkpoints, validated_rounds
 from qexplore.trainers.testing import run_episodes
+from qexplore.zoo.catalog import find, is_zoo_name
 
 #: Side of the floor cells counted for coverage, in metres.
 COVERAGE_CELL = 0.5
@@ -75,7 +84,10 @@ def checkpoint_count(choice: str) -> int:
 
 @dataclass(frozen=True)
 class Policy:
-    """One trained run of a policy: its label, seed, run folder and which checkpoints.
+    """One trained run of a policy: its label, seed, source and which checkpoints.
+
+    ``source`` is a run folder or a zoo policy (``zoo:NAME``); a zoo policy is one
+    checkpoint, the one it was packed with, whatever ``checkpoint`` says.
 
     ``checkpoint="best"`` takes the weights of the run's best test round
     (:func:`~qexplore.runs.records.best_checkpoints`), ``"best:K"`` those of its K best
@@ -89,7 +101,7 @@ class Policy:
 
     label: str
     seed: int
-    run_dir: Path
+    source: str | Path
     checkpoint: str = "final"
     mirror: bool = False
 
@@ -102,18 +114,21 @@ class Policy:
         return f"{self.label}+mirror" if self.mirror else self.label
 
     def checkpoint_paths(self) -> tuple[Path, ...]:
-        """The checkpoint files evaluated (together, when more than one)."""
+        """The checkpoint (or zoo weights) files evaluated, together when more than one."""
+        if is_zoo_name(self.source):
+            return (find(str(self.source)).weights,)
+        run_dir = Path(self.source)
         if self.checkpoint == "final":
-            return (find_checkpoint(self.run_dir)[0],)
+            return (find_checkpoint(run_dir)[0],)
         count = checkpoint_count(self.checkpoint)
         rounds = None
         if self.checkpoint.startswith("validated"):
-            rounds = validated_rounds(self.run_dir)
+            rounds = validated_rounds(run_dir)
             if len(rounds) < count:
-                raise ValueError(f"{self.run_dir} has {len(rounds)} validated rounds, fewer than "
+                raise ValueError(f"{run_dir} has {len(rounds)} validated rounds, fewer than "
                                  f"the {count} asked for; validate more (qexplore validate "
-                                 f"{self.run_dir} --rounds {count}) or choose fewer.")
-        return tuple(path for path, _, _ in best_checkpoints(self.run_dir, count, rounds))
+                                 f"{run_dir} --rounds {count}) or choose fewer.")
+        return tuple(path for path, _, _ in best_checkpoints(run_dir, count, rounds))
 
 
 @dataclass(frozen=True)
@@ -133,27 +148,31 @@ class EpisodeResult:
     checkpoint: str = ""
 
 
-def policies_from_runs(run_dirs: Sequence[str | Path], checkpoint: str = "final"
+def policies_from_runs(sources: Sequence[str | Path], checkpoint: str = "final"
                        ) -> list[Policy]:
-    """Policies of existing run folders, labelled by their names without ``_seedN``.
+    """Policies of run folders (labelled by their names without ``_seedN``) and ``zoo:NAME``.
 
     Raises:
         ValueError: If a folder has no checkpoint or config, or (``checkpoint="best"``) no
-            finished test rounds.
+            finished test rounds; for an unknown zoo name.
     """
     policies = []
-    for run in map(Path, run_dirs):
-        check_trained_run(run)
-        label, seed = label_of(run)
-        policies.append(Policy(label, seed, run, checkpoint))
+    for source in sources:
+        source = check_source(source)
+        label, seed = source_label(source)
+        policies.append(Policy(label, seed, source, checkpoint))
         policies[-1].checkpoint_paths()  # too few test rounds for "best": fail before any work
     return policies
 
 
+def _slug(text: str) -> str:
+    """``text`` as a file name, each run of characters but letters, digits and ``_.+-`` a ``_``."""
+    return re.sub(r"[^A-Za-z0-9_.+-]+", "_", text)
+
+
 def _cache_file(cache_dir: Path, policy: Policy, world: str, noisy: bool) -> Path:
-    slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", world)
-    return (cache_dir / f"{policy.name}_seed{policy.seed}" /
-            f"{slug}_{'noisy' if noisy else 'clean'}.json")
+    return (cache_dir / _slug(f"{policy.name}_seed{policy.seed}") /
+            f"{_slug(world)}_{'noisy' if noisy else 'clean'}.json")
 
 
 def _cache_key(checkpoints: tuple[Path, ...], world: str, noisy: bool, episodes: int,
@@ -207,7 +226,7 @@ def _evaluate_one(policy: Policy, checkpoints: tuple[Path, ...], world: str, gro
 def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str, noisy: bool,
            episodes: int, max_steps: int, seed: int, jitter: tuple[float, float]
            ) -> list[EpisodeResult]:
-    env, actor = load_policy(policy.run_dir, checkpoints, seed, max_steps, policy.mirror,
+    env, actor = load_policy(checkpoints, seed, max_steps, policy.mirror,
                              world=world, noise=noisy, start_jitter_xy=jitter[0],
                              start_jitter_yaw=jitter[1])
     try:
@@ -358,7 +377,7 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     out = Path(out)
     if only and plan is None:
         raise ValueError("--policies picks policies of a plan; give the plan with --plan.")
-    jobs, plan_worlds = read_plan(plan, out, only) if plan is not None else ([], [])
+    jobs, plan_worlds, plan_zoo = read_plan(plan, out, only) if plan is not None else ([], [], {})
     groups = world_groups(list(worlds) or plan_worlds)
     if noise not in NOISE_MODES:
         raise ValueError(f"noise must be one of {list(NOISE_MODES)}, got {noise!r}.")
@@ -368,15 +387,17 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     planned = [Policy(label_of(j.run_dir)[0], j.seed, j.run_dir, checkpoint) for j in jobs]
     if checkpoint.startswith("validated"):
         for policy in planned:  # a run still to train has no validation.json: say so first
-            if not (policy.run_dir / "summary.json").is_file():
+            if not (Path(policy.source) / "summary.json").is_file():
                 raise ValueError(f"--checkpoint {checkpoint} evaluates validated rounds, and "
-                                 f"{policy.run_dir} is not trained yet: train the plan first "
+                                 f"{policy.source} is not trained yet: train the plan first "
                                  "(e.g. with --checkpoint best), run `qexplore validate` on its "
                                  "runs, then compare again.")
             policy.checkpoint_paths()  # as policies_from_runs checks run folders
-    existing = policies_from_runs(runs, checkpoint)
+    zoo = [Policy(label, source_label(source)[1], source, checkpoint)
+           for label, source in plan_zoo.items()]
+    existing = [*zoo, *policies_from_runs(runs, checkpoint)]
     # Before training the plan, not once its first run is driven.
-    check_mirrorable_policies(jobs, [p.run_dir for p in existing], mirror)
+    check_mirrorable_policies(jobs, [p.source for p in existing], mirror)
     start = time.perf_counter()
     if jobs:
         train_jobs(jobs, workers, progress=progress)

@@ -14,7 +14,6 @@ from qexplore.trainers.config import (
     EnvSection,
     ModelSection,
     check_mirrorable,
-    load_run_config,
 )
 from qexplore.trainers.envs import make_driving_env
 from qexplore.transforms import FrozenCNNFeatures
@@ -64,21 +63,22 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
     return checkpoint, env_section, env, actor
 
 
-def load_policy(run_dir: Path, checkpoints: tuple[Path, ...], seed: int, max_steps: int,
+def load_policy(checkpoints: tuple[Path, ...], seed: int, max_steps: int,
                 mirror: bool = False, **env_changes: Any) -> tuple[TransformedEnv, QValueActor]:
-    """A run's policy of one checkpoint or several, for driving in an env built from its config.
+    """A policy of one checkpoint (or zoo weights file) or several, and an env for driving it.
 
-    Several checkpoints act together on their mean Q-values (a snapshot ensemble);
-    ``mirror=True`` then makes that mean left-right symmetric. ``env_changes``: see
+    Several checkpoints of one run act together on their mean Q-values (a snapshot
+    ensemble); ``mirror=True`` then makes that mean left-right symmetric. The env is built
+    from the first checkpoint's config; ``env_changes``: see
     [`make_driving_env()`][qexplore.trainers.envs.make_driving_env].
 
     Raises:
         ValueError: As :func:`load_run`.
     """
+    _, config, _ = resolve(checkpoints[0])
     _, _, env, actor = load_run(checkpoints[0], seed, max_steps, keep_depth=mirror,
                                 **env_changes)
     try:
-        config = load_run_config(run_dir)
         if len(checkpoints) > 1:
             members = [actor, *(load_actor(c, config, env) for c in checkpoints[1:])]
             actor = ensemble_qvalue_actor(members, env.action_spec)

@@ -2,8 +2,8 @@
 
 A :class:`Job` is one planned run; ``qexplore reproduce`` plans its jobs from a preset, and a
 comparison plan (YAML, see ``configs/plans/compare.yaml``) says which policies to train, on
-which seeds and worlds (:func:`read_plan`). Nothing here imports torch, so the command line
-refuses a bad plan at once.
+which seeds and worlds, and which zoo policies to compare beside them (:func:`read_plan`).
+Nothing here imports torch, so the command line refuses a bad plan at once.
 """
 
 from __future__ import annotations
@@ -13,11 +13,11 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import yaml
 
-from qexplore.runs.layout import RUN_CONFIG
+from qexplore.runs.layout import RUN_CONFIG, check_trained_run
 from qexplore.trainers.config import (
     ModelSection,
     TrainConfig,
@@ -28,6 +28,7 @@ from qexplore.trainers.config import (
     mirror_refusal,
     with_run_map,
 )
+from qexplore.zoo.catalog import PREFIX, find, is_zoo_name
 
 
 @dataclass(frozen=True)
@@ -62,8 +63,33 @@ def refuse_other_config(job: Job, fix: str) -> None:
                          f"one ({'; '.join(changes)}); {fix}.")
 
 
-#: The keys of one policy in a plan file.
-POLICY_KEYS = ("preset", "world", "overrides", "extends")
+#: The keys of one policy in a plan file: one to train, or ``zoo`` alone naming a zoo policy.
+POLICY_KEYS = ("preset", "world", "overrides", "extends", "zoo")
+
+
+class Plan(NamedTuple):
+    """A comparison plan: runs to train, worlds, and zoo policies to drive as they are."""
+
+    jobs: list[Job]
+    worlds: list[str]
+    zoo: dict[str, str]
+    """Label -> ``zoo:NAME``, for the plan's entries that name a zoo policy."""
+
+
+def _zoo_entry(label: str, spec: dict[str, Any], path: Path) -> str:
+    """``zoo:NAME`` of a plan entry ``{zoo: NAME}``, the name checked against the zoo.
+
+    Raises:
+        ValueError: For other keys beside ``zoo``, or a name the zoo does not hold.
+    """
+    name = spec["zoo"]
+    if set(spec) != {"zoo"} or not isinstance(name, str):
+        raise ValueError(f"Plan file {path}: policy {label!r} names a zoo policy, which is "
+                         f"driven as it was packed: give only zoo: NAME, got {spec!r}.")
+    try:
+        return PREFIX + find(name).name
+    except ValueError as err:
+        raise ValueError(f"Plan file {path}, policy {label!r}: {err}") from None
 
 
 def _resolve_policy(label: str, policies: dict[str, Any], path: Path,
@@ -89,6 +115,9 @@ def _resolve_policy(label: str, policies: dict[str, Any], path: Path,
     if not isinstance(overrides, list):
         raise ValueError(f"Plan file {path}: policy {label!r}: overrides must be a list of "
                          f"key=value strings, got {overrides!r}.")
+    if "zoo" in spec:
+        raise ValueError(f"Plan file {path}: policy {label!r} names a zoo policy (zoo: "
+                         f"{spec['zoo']}), which is not trained again: give only zoo: NAME.")
     for key in ("preset", "world", "extends"):
         if key in spec and not isinstance(spec[key], str):
             raise ValueError(f"Plan file {path}: policy {label!r}: {key} must be one name "
@@ -99,6 +128,9 @@ def _resolve_policy(label: str, policies: dict[str, Any], path: Path,
         if parent not in policies:
             raise ValueError(f"Plan file {path}: policy {label!r} extends {parent!r}, which "
                              f"is not a policy of the plan ({sorted(policies)}).")
+        if "zoo" in (policies[parent] or {}):
+            raise ValueError(f"Plan file {path}: policy {label!r} extends {parent!r}, a zoo "
+                             "policy, which has no training entry to extend.")
         if parent in (*seen, label):
             chain = " -> ".join((*seen, label, parent))
             raise ValueError(f"Plan file {path}: policies extend each other in a cycle: "
@@ -114,13 +146,13 @@ def _is_list_of(value: Any, kind: type) -> bool:
                                            for v in value)
 
 
-def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()
-              ) -> tuple[list[Job], list[str]]:
-    """The training jobs and the evaluation worlds of a plan file, all checked up front.
+def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()) -> Plan:
+    """The training jobs, evaluation worlds and zoo policies of a plan file, all checked.
 
     A plan is YAML with ``seeds`` (list), ``worlds`` (evaluation tokens, see
     :func:`world_groups`) and ``policies``: label -> ``{preset, world, overrides, extends}``
-    (``extends: label`` inherits that policy's entry, see :func:`_resolve_policy`). Runs go
+    (``extends: label`` inherits that policy's entry, see :func:`_resolve_policy`), or label
+    -> ``{zoo: NAME}`` for a packed policy compared as it is (not trained, one seed). Runs go
     to ``<out>/runs/<label>_seed<seed>``. ``only`` keeps the named policies (all if empty).
 
     Raises:
@@ -145,8 +177,12 @@ def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()
     if missing:
         raise ValueError(f"Plan file {path} has no policies {missing}; it has "
                          f"{sorted(plan['policies'])}.")
-    jobs = []
-    for label in plan["policies"]:
+    jobs, zoo = [], {}
+    for label, entry in plan["policies"].items():
+        if isinstance(entry, dict) and "zoo" in entry:
+            if not only or label in only:
+                zoo[label] = _zoo_entry(label, entry, path)
+            continue
         spec = _resolve_policy(label, plan["policies"], path)  # every entry checked
         if only and label not in only:
             continue
@@ -161,7 +197,27 @@ def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()
             job = Job(config.env.world, int(seed), config, out / "runs" / name, preset)
             refuse_other_config(job, "delete it or choose another --out")
             jobs.append(job)
-    return jobs, list(plan.get("worlds") or [])
+    return Plan(jobs, list(plan.get("worlds") or []), zoo)
+
+
+def check_source(source: str | Path) -> str | Path:
+    """Refuse a policy source that is neither a trained run folder nor a zoo policy.
+
+    Raises:
+        ValueError: For an unknown zoo name, or a folder without config and checkpoints.
+    """
+    if is_zoo_name(source):
+        find(str(source))
+        return str(source)
+    return check_trained_run(Path(source))
+
+
+def source_label(source: str | Path) -> tuple[str, int]:
+    """The label and seed of a run folder (:func:`label_of`) or of ``zoo:NAME`` (its own)."""
+    if is_zoo_name(source):
+        policy = find(str(source))
+        return PREFIX + policy.name, policy.config().seed
+    return label_of(Path(source))
 
 
 def label_of(run_dir: Path) -> tuple[str, int]:
@@ -185,9 +241,11 @@ def refuse_unmirrorable(label: str, model: ModelSection, mirror: str) -> None:
                          "compare it without --mirror, or leave it out with --policies.")
 
 
-def check_mirrorable_policies(jobs: Sequence[Job], run_dirs: Sequence[Path], mirror: str
+def check_mirrorable_policies(jobs: Sequence[Job], sources: Sequence[str | Path], mirror: str
                               ) -> None:
     """Refuse ``--mirror`` for any planned or existing policy that cannot be driven mirrored.
+
+    ``sources`` are run folders and ``zoo:NAME`` policies.
 
     Raises:
         ValueError: From :func:`refuse_unmirrorable`, for the first such policy.
@@ -196,5 +254,6 @@ def check_mirrorable_policies(jobs: Sequence[Job], run_dirs: Sequence[Path], mir
         return
     for job in jobs:
         refuse_unmirrorable(label_of(job.run_dir)[0], job.config.model, mirror)
-    for run in run_dirs:
-        refuse_unmirrorable(label_of(run)[0], load_run_config(run).model, mirror)
+    for source in sources:
+        config = find(str(source)).config() if is_zoo_name(source) else load_run_config(source)
+        refuse_unmirrorable(source_label(source)[0], config.model, mirror)

@@ -28,6 +28,8 @@ PREFIX = "zoo:"
 ZOO_ENV = "QEXPLORE_ZOO"
 #: The policies shipped in the package.
 SHIPPED = Path(__file__).resolve().parent / "policies"
+#: The suffix of a zoo policy's weights file, ``NAME.safetensors``.
+WEIGHTS_SUFFIX = ".safetensors"
 #: The format of ``NAME.json`` and its version.
 META_FORMAT = "qexplore.zoo-policy"
 META_VERSION = 1
@@ -48,7 +50,7 @@ def is_zoo_name(source: object) -> bool:
 def names(folder: str | Path | None = None) -> list[str]:
     """The policies of the zoo folder, sorted (those with both weights and metadata)."""
     root = zoo_dir(folder)
-    return sorted(p.stem for p in root.glob("*.json") if p.with_suffix(".safetensors").is_file())
+    return sorted(p.stem for p in root.glob("*.json") if p.with_suffix(WEIGHTS_SUFFIX).is_file())
 
 
 def file_digest(path: Path) -> str:
@@ -70,7 +72,7 @@ class ZooPolicy:
     @property
     def weights(self) -> Path:
         """``NAME.safetensors``: the Q-network's weights."""
-        return self.folder / f"{self.name}.safetensors"
+        return self.folder / f"{self.name}{WEIGHTS_SUFFIX}"
 
     @property
     def meta_path(self) -> Path:
@@ -151,10 +153,13 @@ def meta_config(meta: dict[str, Any]) -> TrainConfig:
     return load_config("paper", overrides)[0]
 
 
-
 def resolve(source: str | Path, folder: str | Path | None = None
             ) -> tuple[Path, TrainConfig, ZooPolicy | None]:
-    """The weights file and config of a run folder, a checkpoint or ``zoo:NAME``.
+    """The weights file and config of a run folder, a checkpoint or a zoo policy.
+
+    A zoo policy is named ``zoo:NAME`` (in ``folder``, see :func:`zoo_dir`) or by the path
+    of its ``NAME.safetensors``, which worker processes are given so that they read the same
+    files whatever their environment says.
 
     Returns:
         The checkpoint (or zoo weights) file, the config its policy was trained with, and
@@ -165,6 +170,9 @@ def resolve(source: str | Path, folder: str | Path | None = None
     """
     if is_zoo_name(source):
         policy = find(str(source), folder)
+        return policy.weights, policy.config(), policy
+    if Path(source).suffix == WEIGHTS_SUFFIX:
+        policy = ZooPolicy(Path(source).stem, Path(source).parent)
         return policy.weights, policy.config(), policy
     checkpoint, run_dir = find_checkpoint(source)
     return checkpoint, load_run_config(run_dir), None

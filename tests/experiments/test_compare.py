@@ -219,7 +219,7 @@ def test_policies_picks_plan_entries_and_rejects_unknown_labels(tmp_path, capsys
 
 
 def test_the_shipped_plan_resolves_every_policy(tmp_path):
-    jobs, worlds = read_plan("configs/plans/compare.yaml", tmp_path)
+    jobs, worlds, _ = read_plan("configs/plans/compare.yaml", tmp_path)
     configs = {j.run_dir.name: j.config for j in jobs}
     noise, decay = configs["procedural_noise_seed0"], configs["procedural_decay_seed0"]
     assert noise.env.noise and not decay.env.noise

@@ -2,6 +2,7 @@
 line, the ONNX graph, and the policies shipped in the package."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -153,8 +154,42 @@ def test_evaluate_play_zoo_and_zoo_show_take_zoo_names(in_zoo, tmp_path, capsys)
     assert capsys.readouterr().out == in_zoo[1].card.read_text()
 
 
+def test_compare_drives_a_zoo_policy_beside_its_run_on_the_same_episodes(in_zoo, tmp_path,
+                                                                         capsys):
+    run, _ = in_zoo
+    plan = tmp_path / "plan.yaml"
+    plan.write_text("seeds: [0]\nworlds: [straight]\npolicies:\n  packed: {zoo: tiny}\n")
+    assert main(["compare", "--plan", str(plan), "--runs", str(run), "zoo:tiny", "--episodes",
+                 "2", "--max-steps", "30", "--noise", "clean", "--checkpoint", "best",
+                 "--out", str(tmp_path / "cmp"), "--quiet"]) == 0
+    assert "| zoo:tiny |" in capsys.readouterr().out
+    episodes = json.loads((tmp_path / "cmp" / "compare.json").read_text())["episodes"]
+    by_label = {}
+    for e in episodes:
+        by_label.setdefault(e["label"], []).append((e["world"], e["steps"], e["collided"]))
+    assert sorted(by_label) == ["packed", "run", "zoo:tiny"]
+    # The packed policy is the run's best checkpoint in float16: the same episodes.
+    assert by_label["packed"] == by_label["zoo:tiny"] == by_label["run"]
+    assert {e["checkpoint"] for e in episodes if e["label"] != "run"} == {"tiny.safetensors"}
+
+
+@pytest.mark.parametrize("policies, message", [
+    ("{p: {zoo: tinny}}", r"policy 'p': Unknown zoo policy 'tinny' \(did you mean 'tiny'"),
+    ("{p: {zoo: tiny, world: circular}}", r"policy 'p' names a zoo policy, .* give only zoo"),
+    ("{p: {zoo: tiny}, q: {extends: p}}", r"policy 'q' extends 'p', a zoo policy"),
+])
+def test_a_bad_zoo_entry_of_a_compare_plan_is_refused_before_torch_loads(in_zoo, tmp_path,
+                                                                        policies, message):
+    plan = tmp_path / "plan.yaml"
+    plan.write_text(f"seeds: [0]\nworlds: [straight]\npolicies: {policies}\n")
+    done = main_in_a_fresh_process(["compare", "--plan", str(plan)], cwd=tmp_path)
+    assert done.split("\n")[0] == "2 False"
+    assert re.search(message, done), done
+
+
 @pytest.mark.parametrize("command", [["evaluate", "zoo:tinny"], ["play", "zoo:tinny"],
                                      ["export", "zoo:tinny", "--onnx", "p.onnx"],
+                                     ["compare", "--runs", "zoo:tinny"],
                                      ["zoo", "show", "tinny"]])
 def test_an_unknown_zoo_name_is_refused_before_torch_loads(in_zoo, command, tmp_path):
     done = main_in_a_fresh_process(command, cwd=tmp_path)
