@@ -254,14 +254,15 @@ def test_the_zoo_plan_names_each_shipped_policy_and_how_to_train_it():
 
     settings, entries = read_zoo_plan("configs/zoo.yaml")
     by_name = {e.name: e for e in entries}
-    assert sorted(by_name) == ["circular", "paper-circular", "paper-straight", "procedural"]
+    assert sorted(by_name) == ["circular", "paper-circular", "procedural"]
     planned = next(j for j in read_plan("configs/plans/compare.yaml", settings["out"],
                                         ["procedural_eps30_b64_vnoise"])[0] if j.seed == 0)
     assert by_name["procedural"].job.config == planned.config
     assert by_name["procedural"].checkpoint == "best"
     circular = by_name["circular"].job
     assert (circular.preset, circular.world, circular.seed) == ("tuned", "circular", 0)
-    assert {by_name[n].job.preset for n in ("paper-circular", "paper-straight")} == {"paper"}
+    paper = by_name["paper-circular"].job
+    assert (paper.preset, paper.world, paper.seed) == ("paper", "circular", 0)
     assert all("heldout:20" in e.worlds for e in entries)
 
 
