@@ -11,7 +11,7 @@ worlds:                             # every policy is scored here (compare's wor
   - qexplore/envs/maps/junctions.map
   - configs/maps/long_loop.map
   - configs/maps/wide_grid.map
-episodes: 5                         # per world and depth
+episodes: 3                         # per world and depth: 60 on the held-out networks
 max_steps: 1000
 noise: both
 policies:

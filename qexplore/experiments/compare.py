@@ -17,7 +17,9 @@ Every episode is scored with the paper's reward and measured in what a user of a
 cares about: steps before a collision (capped), whether it collided, the distance driven
 and the floor area covered (distinct 0.5 m cells visited). Per policy, these are averaged
 over the worlds of each group (a built-in world, the held-out procedural networks, the map
-files) and then given as mean and spread over the training seeds. The output folder gets
+files) and then given as mean and spread over the training seeds; survival also with its
+95 % interval, a stratified bootstrap over seeds and episodes
+(:mod:`~qexplore.experiments.intervals`). The output folder gets
 ``compare.md`` (the table), ``compare.json`` (every episode) and ``compare.png`` (survival
 rate per group, clean beside noisy); ``episodes/`` caches each policy's episodes per world,
 so running a comparison again, or with a policy added, drives only what changed.
@@ -40,6 +42,7 @@ from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
 from qexplore.envs.world_groups import world_groups
 from qexplore.experiments.figures import plot_survival
+from qexplore.experiments.intervals import rate_interval
 from qexplore.experiments.jobs import train_jobs
 from qexplore.experiments.loading import load_policy
 from qexplore.experiments.plans import (
@@ -281,7 +284,14 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
 
 
 def summarise(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
-    """Per policy, group and noise: each metric's mean and spread over the seeds."""
+    """Per policy, group and noise: each metric's mean and spread over the seeds.
+
+    ``survival_ci`` is survival's 95 % interval (:func:`~qexplore.experiments.intervals.
+    rate_interval`) over the seeds x episodes matrix, each seed's episodes in task order.
+
+    Raises:
+        ValueError: If the seeds of one policy drove different numbers of episodes there.
+    """
     rows = []
     # In order of first appearance: policies as given, world groups as given, clean first.
     labels = list(dict.fromkeys(r.label for r in results))
@@ -300,6 +310,11 @@ def summarise(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
         for name, values in per_seed.items():
             row[name] = (float(np.mean(values)), float(np.std(values)))
         row["survival"] = (1 - row["collided"][0], row["collided"][1])
+        survived = [[0.0 if r.collided else 1.0 for r in chosen if r.seed == s] for s in seeds]
+        if len({len(episodes) for episodes in survived}) != 1:
+            raise ValueError(f"{label} drove {[len(e) for e in survived]} episodes in {group} "
+                             f"with seeds {seeds}: compare them on the same episodes.")
+        row["survival_ci"] = rate_interval(np.array(survived))
         rows.append(row)
     return rows
 
@@ -308,14 +323,20 @@ def _cell(value: tuple[float, float], scale: float = 1.0, digits: int = 0) -> st
     return f"{value[0] * scale:.{digits}f} ± {value[1] * scale:.{digits}f}"
 
 
+def survival_cell(row: dict[str, Any]) -> str:
+    """A row's survival in %, with its 95 % interval: ``78 (66-88)``."""
+    low, high = row["survival_ci"]
+    return f"{100 * row['survival'][0]:.0f} ({100 * low:.0f}-{100 * high:.0f})"
+
+
 def _survival_table(rows: list[dict[str, Any]]) -> list[str]:
     """Survival % per policy (rows) and world group (columns), clean / noisy in each cell."""
     groups = list(dict.fromkeys(row["group"] for row in rows))
-    found = {(row["policy"], row["group"], row["noisy"]): row["survival"] for row in rows}
-    lines = ["Survival to the step cap, % (clean / noisy depth):", "",
+    found = {(row["policy"], row["group"], row["noisy"]): row for row in rows}
+    lines = ["Survival to the step cap, % with its 95 % interval (clean / noisy depth):", "",
              "| policy | " + " | ".join(groups) + " |", "|---|" + "---:|" * len(groups)]
     for label in dict.fromkeys(row["policy"] for row in rows):
-        cells = [" / ".join(f"{100 * found[(label, g, n)][0]:.0f}" for n in (False, True)
+        cells = [" / ".join(survival_cell(found[(label, g, n)]) for n in (False, True)
                             if (label, g, n) in found) for g in groups]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return lines
@@ -332,15 +353,16 @@ def write_report(results: Sequence[EpisodeResult], out: Path, command: str,
                                        "summary": rows}, indent=1, default=str))
     lines = [f"Command: `{command}` ({wall_time_s / 60:.1f} min). Mean ± spread over training "
              "seeds; each seed's value is the mean over the group's worlds and episodes. "
-             "Survival: episodes that reached the step cap without a collision. Score: the "
-             "paper's reward.", "", *_survival_table(rows), "",
-             "| policy | worlds | depth | survival % | steps before collision | score | "
-             "distance m | coverage m² | seeds x episodes |",
+             "Survival: episodes that reached the step cap without a collision, with its 95 % "
+             "interval (stratified bootstrap over seeds and episodes). Score: the paper's "
+             "reward.", "", *_survival_table(rows), "",
+             "| policy | worlds | depth | survival % (95 % interval) | steps before collision | "
+             "score | distance m | coverage m² | seeds x episodes |",
              "|---|---|---|---:|---:|---:|---:|---:|---:|"]
     for row in rows:
         lines.append(
             f"| {row['policy']} | {row['group']} | {'noisy' if row['noisy'] else 'clean'} | "
-            f"{_cell(row['survival'], 100)} | {_cell(row['steps'])} | {_cell(row['score'])} | "
+            f"{survival_cell(row)} | {_cell(row['steps'])} | {_cell(row['score'])} | "
             f"{_cell(row['distance_m'], digits=1)} | {_cell(row['coverage_m2'], digits=1)} | "
             f"{row['seeds']} x {row['episodes'] // max(1, row['seeds'])} |")
     table = out / "compare.md"

@@ -187,7 +187,7 @@ def plot_trajectories(test: dict, env: EnvSection, path: Path) -> Path:
 
 
 def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
-    """Survival rate per policy and world group, clean and noisy depth side by side.
+    """Survival rate per policy and world group with 95 % intervals, clean beside noisy.
 
     ``rows`` are :func:`qexplore.experiments.compare.summarise` rows.
     """
@@ -205,15 +205,14 @@ def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
                      if row["policy"] == label and row["noisy"] == noisy}
             mean = np.array([100 * found[g]["survival"][0] if g in found else 0
                              for g in groups])
-            spread = np.array([100 * found[g]["survival"][1] if g in found else 0
-                               for g in groups])
-            # The spread over seeds, cut where survival ends (0 and 100 %).
-            errors = [np.minimum(spread, mean), np.minimum(spread, 100 - mean)]
+            interval = np.array([found[g]["survival_ci"] if g in found else (0, 0)
+                                 for g in groups]) * 100
+            errors = [mean - interval[:, 0], interval[:, 1] - mean]  # the 95 % interval
             ax.bar(np.arange(len(groups)) + (i - (len(labels) - 1) / 2) * width, mean, width,
                    yerr=errors, capsize=2, label=label)
         ax.set_xticks(np.arange(len(groups)), groups, rotation=25, ha="right")
         ax.set(title=f"{'noisy' if noisy else 'clean'} depth", ylim=(0, 105))
-    axes[0][0].set_ylabel("survival to the step cap, %")
+    axes[0][0].set_ylabel("survival to the step cap, % (95 % interval)")
     columns = min(3, len(labels))  # below the bars, which reach the top at 100 %
     rows_of_labels = -(-len(labels) // columns)
     fig.legend(*axes[0][0].get_legend_handles_labels(), fontsize=8, ncol=columns,

@@ -29,13 +29,21 @@ def _value(value: Any) -> float:
 
 
 def scores_table(rows: Sequence[dict[str, Any]]) -> list[str]:
-    """The scores as a Markdown table: survival, steps, score and episodes per group and depth."""
-    lines = ["| worlds | depth | survival % | steps before collision | score | episodes |",
-             "|---|---|---:|---:|---:|---:|"]
+    """The scores as a Markdown table, a row per group and depth.
+
+    Survival has its 95 % interval where the row holds one (``survival_ci``), then steps,
+    score and episodes.
+    """
+    lines = ["| worlds | depth | survival % | 95 % interval | steps before collision | score | "
+             "episodes |", "|---|---|---:|---:|---:|---:|---:|"]
     for row in rows:
         depth = "noisy" if row["noisy"] else "clean"
+        interval = "-"
+        if row.get("survival_ci"):
+            low, high = row["survival_ci"]
+            interval = f"{100 * low:.0f}-{100 * high:.0f}"
         lines.append(f"| {row['group']} | {depth} | {100 * _value(row['survival']):.0f} | "
-                     f"{_value(row['steps']):.0f} | {_value(row['score']):.0f} | "
+                     f"{interval} | {_value(row['steps']):.0f} | {_value(row['score']):.0f} | "
                      f"{row['episodes']} |")
     return lines
 

@@ -71,7 +71,7 @@ def test_the_packed_files_hold_float16_weights_config_and_a_card_naming_their_sh
     assert meta["config"]["collector"]["iterations"] == 60
     card = policy.card.read_text()
     assert file_digest(policy.weights) in card
-    assert "| straight | clean | 50 | 20 | 3 | 2 |" in card  # the scores passed in
+    assert "| straight | clean | 50 | - | 20 | 3 | 2 |" in card  # the scores passed in
     assert "qexplore train --preset paper --world straight --seed 0" in card
     assert "collector.iterations=60" in card and "Known limits" in card
     trained = load_config("paper", SHORT)[0]

@@ -1,0 +1,37 @@
+"""The 95 % intervals of compare's survival rates (stratified bootstrap, rliable)."""
+
+import numpy as np
+import pytest
+
+from qexplore.experiments.intervals import rate_interval
+
+
+def test_the_interval_of_60_episodes_at_78_percent_is_about_ten_points_each_way():
+    outcomes = np.array([[1.0] * 47 + [0.0] * 13])  # one seed, 47 of 60 episodes
+    low, high = rate_interval(outcomes)
+    assert low < 47 / 60 < high
+    assert 0.15 < high - low < 0.25
+    assert rate_interval(outcomes) == (low, high)  # seeded: the same table twice
+
+
+def test_more_episodes_narrow_the_interval_and_it_follows_the_rate():
+    few = np.array([[1.0] * 6 + [0.0] * 4])
+    many = np.tile([1.0] * 6 + [0.0] * 4, (1, 10))
+    low_few, high_few = rate_interval(few)
+    low_many, high_many = rate_interval(many)
+    assert high_many - low_many < 0.5 * (high_few - low_few)
+    assert low_many < 0.6 < high_many
+    worse = many.copy()
+    worse[0, :50] = 0.0  # 30 % survive
+    assert rate_interval(worse)[1] < low_many
+
+
+def test_a_rate_every_episode_agrees_on_has_no_width():
+    assert rate_interval(np.ones((3, 10))) == (1.0, 1.0)
+    assert rate_interval(np.zeros((1, 4))) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("outcomes", [np.ones(5), np.ones((0, 3)), np.ones((2, 2, 2))])
+def test_anything_but_a_seeds_by_episodes_matrix_is_refused(outcomes):
+    with pytest.raises(ValueError, match="outcomes must be seeds x episodes"):
+        rate_interval(outcomes)
