@@ -26,7 +26,8 @@ from qexplore.envs.rollout import rollout, rollout_statistics
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.world_groups import world_groups
 from qexplore.envs.worlds import resolve_world
-from qexplore.experiments.plans import check_mirrorable_policies, check_source, read_plan
+from qexplore.experiments.plans import check_mirrorable_policies, read_plan
+from qexplore.experiments.sources import check_source
 from qexplore.experiments.video import check_video_path, write_video
 from qexplore.runs.layout import check_replaceable, find_checkpoint, run_name
 from qexplore.runs.records import (
@@ -326,14 +327,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.worlds:  # a wrong world fails before torch loads
         world_groups(args.worlds)
     # The plan, the run folders and --mirror too; compare() checks them again for its callers.
-    jobs, _, zoo = read_plan(args.plan, Path(args.out), args.policies) if args.plan else \
+    jobs, _, fixed = read_plan(args.plan, Path(args.out), args.policies) if args.plan else \
         ([], [], {})
     runs = [check_source(run) for run in args.runs]  # run folders and zoo:NAME
-    check_mirrorable_policies(jobs, [*runs, *zoo.values()], args.mirror)
+    check_mirrorable_policies(jobs, [*runs, *fixed.values()], args.mirror)
     from qexplore.experiments.compare import compare  # torch: after the checks
     table = compare(args.out, args.runs, args.plan, args.worlds, args.noise, args.episodes,
                     args.max_steps, args.workers, progress=not args.quiet, command=command,
-                    checkpoint=args.checkpoint, only=args.policies, mirror=args.mirror)
+                    checkpoint=args.checkpoint, only=args.policies, mirror=args.mirror,
+                    baselines=args.baselines)
     print(table.read_text())
     print(f"{table}, {table.with_suffix('.png')}, {table.with_suffix('.json')}")
     return 0

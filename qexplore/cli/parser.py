@@ -22,6 +22,7 @@ from qexplore.cli.commands import (
     cmd_worlds,
     cmd_zoo,
 )
+from qexplore.experiments.sources import BASELINES
 from qexplore.trainers.stage1 import EVAL_FRAMES, EVAL_WORLDS, CollectConfig, PretrainConfig
 
 
@@ -259,6 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="drive each policy as trained, left-right symmetric (its Q-values "
                     "averaged with the mirrored view's, left and right swapped; labelled "
                     "<label>+mirror), or both")
+    cp.add_argument("--baselines", nargs="*", default=[], metavar="NAME",
+                    choices=list(BASELINES),
+                    help="untrained policies driven beside them on the same episodes: "
+                    + "; ".join(f"{name}: {what}" for name, what in BASELINES.items()))
     cp.add_argument("--out", default="runs/compare", help="output folder")
     cp.add_argument("--quiet", action="store_true", help="no progress bars")
     cp.set_defaults(func=cmd_compare)

@@ -3,8 +3,10 @@
 A comparison is a set of policies, each a label with one trained run per seed, evaluated on
 a set of worlds with clean and with noisy depth (``DepthNoise`` at its default strength).
 Policies come from run folders that exist (``--runs``), from the zoo (``zoo:NAME``, driven
-with the checkpoint it was packed with), or from a plan file that says how to train them
-(``--plan``, see ``configs/plans/compare.yaml``; its entries may name zoo policies too);
+with the checkpoint it was packed with), from the baselines (``--baselines``,
+:mod:`~qexplore.experiments.baselines`), or from a plan file that says how to train them
+(``--plan``, see ``configs/plans/compare.yaml``; its entries may name zoo policies and
+baselines too);
 planned runs that are missing are trained first, several at a time, and finished ones are
 reused. Each run is evaluated with
 its newest checkpoint, with ``checkpoint="best"`` (``--checkpoint best``) with that of its
@@ -41,15 +43,17 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
 from qexplore.envs.world_groups import world_groups
+from qexplore.experiments.baselines import baseline_env
 from qexplore.experiments.figures import plot_survival
 from qexplore.experiments.intervals import rate_interval
 from qexplore.experiments.jobs import train_jobs
 from qexplore.experiments.loading import load_policy
-from qexplore.experiments.plans import (
-    check_mirrorable_policies,
+from qexplore.experiments.plans import check_mirrorable_policies, read_plan
+from qexplore.experiments.sources import (
+    BASELINE_PREFIX,
     check_source,
+    is_baseline,
     label_of,
-    read_plan,
     source_label,
 )
 from qexplore.runs.layout import find_checkpoint
@@ -89,8 +93,9 @@ def checkpoint_count(choice: str) -> int:
 class Policy:
     """One trained run of a policy: its label, seed, source and which checkpoints.
 
-    ``source`` is a run folder or a zoo policy (``zoo:NAME``); a zoo policy is one
-    checkpoint, the one it was packed with, whatever ``checkpoint`` says.
+    ``source`` is a run folder, a zoo policy (``zoo:NAME``) or a baseline
+    (``baseline:NAME``); a zoo policy is one checkpoint, the one it was packed with, and a
+    baseline has none, whatever ``checkpoint`` says.
 
     ``checkpoint="best"`` takes the weights of the run's best test round
     (:func:`~qexplore.runs.records.best_checkpoints`), ``"best:K"`` those of its K best
@@ -118,6 +123,8 @@ class Policy:
 
     def checkpoint_paths(self) -> tuple[Path, ...]:
         """The checkpoint (or zoo weights) files evaluated, together when more than one."""
+        if is_baseline(self.source):
+            return ()
         if is_zoo_name(self.source):
             return (find(str(self.source)).weights,)
         run_dir = Path(self.source)
@@ -229,9 +236,12 @@ def _evaluate_one(policy: Policy, checkpoints: tuple[Path, ...], world: str, gro
 def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str, noisy: bool,
            episodes: int, max_steps: int, seed: int, jitter: tuple[float, float]
            ) -> list[EpisodeResult]:
-    env, actor = load_policy(checkpoints, seed, max_steps, policy.mirror,
-                             world=world, noise=noisy, start_jitter_xy=jitter[0],
-                             start_jitter_yaw=jitter[1])
+    changes = {"world": world, "noise": noisy, "start_jitter_xy": jitter[0],
+               "start_jitter_yaw": jitter[1]}
+    if is_baseline(policy.source):
+        env, actor = baseline_env(str(policy.source), seed, max_steps, **changes)
+    else:
+        env, actor = load_policy(checkpoints, seed, max_steps, policy.mirror, **changes)
     try:
         driven = run_episodes(actor, env, episodes, max_steps)
     finally:
@@ -243,7 +253,8 @@ def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str
         results.append(EpisodeResult(
             policy.name, policy.seed, world, group, noisy, e.steps, e.cause != 0, e.score,
             round(float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()), 3),
-            len(cells) * COVERAGE_CELL ** 2, "+".join(c.name for c in checkpoints)))
+            len(cells) * COVERAGE_CELL ** 2,
+            "+".join(c.name for c in checkpoints) or str(policy.source)))
     return results
 
 
@@ -381,14 +392,16 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
             worlds: Sequence[str] = (), noise: str = "both", episodes: int = 2,
             max_steps: int = 1000, workers: int = 1, progress: bool = True,
             command: str = "qexplore compare", checkpoint: str = "final",
-            only: Sequence[str] = (), mirror: str = "off") -> Path:
+            only: Sequence[str] = (), mirror: str = "off", baselines: Sequence[str] = ()
+            ) -> Path:
     """Train what a plan is missing, evaluate every policy and write the report.
 
     Everything (plan, configs, worlds, run folders) is checked before any training.
     ``checkpoint`` picks each run's evaluated weights (:data:`CHECKPOINTS`, see
     :class:`Policy`). ``only`` keeps the named policies of the plan (all if empty).
     ``mirror`` (:data:`MIRROR_MODES`) drives the policies as trained, left-right symmetric,
-    or both.
+    or both. ``baselines`` (:data:`~qexplore.experiments.sources.BASELINES` names) drive
+    beside them, first, and never mirrored.
 
     Returns:
         The path of ``compare.md``.
@@ -399,7 +412,7 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     out = Path(out)
     if only and plan is None:
         raise ValueError("--policies picks policies of a plan; give the plan with --plan.")
-    jobs, plan_worlds, plan_zoo = read_plan(plan, out, only) if plan is not None else ([], [], {})
+    jobs, plan_worlds, fixed = read_plan(plan, out, only) if plan is not None else ([], [], {})
     groups = world_groups(list(worlds) or plan_worlds)
     if noise not in NOISE_MODES:
         raise ValueError(f"noise must be one of {list(NOISE_MODES)}, got {noise!r}.")
@@ -415,17 +428,22 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
                                  "(e.g. with --checkpoint best), run `qexplore validate` on its "
                                  "runs, then compare again.")
             policy.checkpoint_paths()  # as policies_from_runs checks run folders
-    zoo = [Policy(label, source_label(source)[1], source, checkpoint)
-           for label, source in plan_zoo.items()]
-    existing = [*zoo, *policies_from_runs(runs, checkpoint)]
+    sources = {**{source_label(s)[0]: s for s in map(check_source,
+                                                       (BASELINE_PREFIX + b for b in baselines))},
+               **fixed}
+    existing = [*(Policy(label, source_label(source)[1], source, checkpoint)
+                  for label, source in sources.items()), *policies_from_runs(runs, checkpoint)]
     # Before training the plan, not once its first run is driven.
     check_mirrorable_policies(jobs, [p.source for p in existing], mirror)
     start = time.perf_counter()
     if jobs:
         train_jobs(jobs, workers, progress=progress)
     policies = [*planned, *existing]
-    mirrored = [replace(p, mirror=True) for p in policies]
-    policies = {"off": policies, "on": mirrored, "both": [*policies, *mirrored]}[mirror]
+    fixed_ones = [p for p in policies if is_baseline(p.source)]
+    learned = [p for p in policies if not is_baseline(p.source)]
+    mirrored = [replace(p, mirror=True) for p in learned]
+    policies = [*fixed_ones, *{"off": learned, "on": mirrored,
+                               "both": [*learned, *mirrored]}[mirror]]
     results = evaluate(policies, groups, noise, episodes, max_steps, workers=workers,
                        progress=progress, cache_dir=out / "episodes")
     return write_report(results, out, command, time.perf_counter() - start)

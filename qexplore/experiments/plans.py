@@ -9,7 +9,6 @@ Nothing here imports torch, so the command line refuses a bad plan at once.
 from __future__ import annotations
 
 import dataclasses
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +16,14 @@ from typing import Any, NamedTuple
 
 import yaml
 
-from qexplore.runs.layout import RUN_CONFIG, check_trained_run
+from qexplore.experiments.sources import (
+    BASELINE_PREFIX,
+    baseline_name,
+    is_baseline,
+    label_of,
+    source_label,
+)
+from qexplore.runs.layout import RUN_CONFIG
 from qexplore.trainers.config import (
     ModelSection,
     TrainConfig,
@@ -63,31 +69,36 @@ def refuse_other_config(job: Job, fix: str) -> None:
                          f"one ({'; '.join(changes)}); {fix}.")
 
 
-#: The keys of one policy in a plan file: one to train, or ``zoo`` alone naming a zoo policy.
-POLICY_KEYS = ("preset", "world", "overrides", "extends", "zoo")
+#: The keys of one policy in a plan file: one to train, or one of :data:`FIXED_KEYS` alone.
+POLICY_KEYS = ("preset", "world", "overrides", "extends", "zoo", "baseline")
+#: The keys of a policy that is not trained: a zoo policy or a baseline, and their prefixes.
+FIXED_KEYS = {"zoo": PREFIX, "baseline": BASELINE_PREFIX}
 
 
 class Plan(NamedTuple):
-    """A comparison plan: runs to train, worlds, and zoo policies to drive as they are."""
+    """A comparison plan: runs to train, worlds, and policies to drive as they are."""
 
     jobs: list[Job]
     worlds: list[str]
-    zoo: dict[str, str]
-    """Label -> ``zoo:NAME``, for the plan's entries that name a zoo policy."""
+    fixed: dict[str, str]
+    """Label -> ``zoo:NAME`` or ``baseline:NAME``, for the entries that are not trained."""
 
 
-def _zoo_entry(label: str, spec: dict[str, Any], path: Path) -> str:
-    """``zoo:NAME`` of a plan entry ``{zoo: NAME}``, the name checked against the zoo.
+def _fixed_entry(label: str, spec: dict[str, Any], path: Path) -> str:
+    """The source of a plan entry ``{zoo: NAME}`` or ``{baseline: NAME}``, the name checked.
 
     Raises:
-        ValueError: For other keys beside ``zoo``, or a name the zoo does not hold.
+        ValueError: For other keys beside it, or a name the zoo or the baselines lack.
     """
-    name = spec["zoo"]
-    if set(spec) != {"zoo"} or not isinstance(name, str):
-        raise ValueError(f"Plan file {path}: policy {label!r} names a zoo policy, which is "
-                         f"driven as it was packed: give only zoo: NAME, got {spec!r}.")
+    key = next(k for k in FIXED_KEYS if k in spec)
+    name = spec[key]
+    if len(spec) != 1 or not isinstance(name, str):
+        raise ValueError(f"Plan file {path}: policy {label!r} names a {key} policy, which is "
+                         f"driven as it is: give only {key}: NAME, got {spec!r}.")
     try:
-        return PREFIX + find(name).name
+        if key == "zoo":
+            return PREFIX + find(name).name
+        return BASELINE_PREFIX + baseline_name(name)
     except ValueError as err:
         raise ValueError(f"Plan file {path}, policy {label!r}: {err}") from None
 
@@ -115,9 +126,11 @@ def _resolve_policy(label: str, policies: dict[str, Any], path: Path,
     if not isinstance(overrides, list):
         raise ValueError(f"Plan file {path}: policy {label!r}: overrides must be a list of "
                          f"key=value strings, got {overrides!r}.")
-    if "zoo" in spec:
-        raise ValueError(f"Plan file {path}: policy {label!r} names a zoo policy (zoo: "
-                         f"{spec['zoo']}), which is not trained again: give only zoo: NAME.")
+    fixed = set(FIXED_KEYS) & set(spec)
+    if fixed:
+        key = fixed.pop()
+        raise ValueError(f"Plan file {path}: policy {label!r} names a {key} policy ({key}: "
+                         f"{spec[key]}), which is not trained: give only {key}: NAME.")
     for key in ("preset", "world", "extends"):
         if key in spec and not isinstance(spec[key], str):
             raise ValueError(f"Plan file {path}: policy {label!r}: {key} must be one name "
@@ -128,9 +141,9 @@ def _resolve_policy(label: str, policies: dict[str, Any], path: Path,
         if parent not in policies:
             raise ValueError(f"Plan file {path}: policy {label!r} extends {parent!r}, which "
                              f"is not a policy of the plan ({sorted(policies)}).")
-        if "zoo" in (policies[parent] or {}):
+        if set(FIXED_KEYS) & set(policies[parent] or {}):
             raise ValueError(f"Plan file {path}: policy {label!r} extends {parent!r}, a zoo "
-                             "policy, which has no training entry to extend.")
+                             "policy or baseline, which has no training entry to extend.")
         if parent in (*seen, label):
             chain = " -> ".join((*seen, label, parent))
             raise ValueError(f"Plan file {path}: policies extend each other in a cycle: "
@@ -152,7 +165,8 @@ def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()) -> Plan:
     A plan is YAML with ``seeds`` (list), ``worlds`` (evaluation tokens, see
     :func:`world_groups`) and ``policies``: label -> ``{preset, world, overrides, extends}``
     (``extends: label`` inherits that policy's entry, see :func:`_resolve_policy`), or label
-    -> ``{zoo: NAME}`` for a packed policy compared as it is (not trained, one seed). Runs go
+    -> ``{zoo: NAME}`` or ``{baseline: NAME}`` for a policy compared as it is (not trained,
+    one seed). Runs go
     to ``<out>/runs/<label>_seed<seed>``. ``only`` keeps the named policies (all if empty).
 
     Raises:
@@ -177,11 +191,11 @@ def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()) -> Plan:
     if missing:
         raise ValueError(f"Plan file {path} has no policies {missing}; it has "
                          f"{sorted(plan['policies'])}.")
-    jobs, zoo = [], {}
+    jobs, fixed = [], {}
     for label, entry in plan["policies"].items():
-        if isinstance(entry, dict) and "zoo" in entry:
+        if isinstance(entry, dict) and set(FIXED_KEYS) & set(entry):
             if not only or label in only:
-                zoo[label] = _zoo_entry(label, entry, path)
+                fixed[label] = _fixed_entry(label, entry, path)
             continue
         spec = _resolve_policy(label, plan["policies"], path)  # every entry checked
         if only and label not in only:
@@ -197,35 +211,7 @@ def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()) -> Plan:
             job = Job(config.env.world, int(seed), config, out / "runs" / name, preset)
             refuse_other_config(job, "delete it or choose another --out")
             jobs.append(job)
-    return Plan(jobs, list(plan.get("worlds") or []), zoo)
-
-
-def check_source(source: str | Path) -> str | Path:
-    """Refuse a policy source that is neither a trained run folder nor a zoo policy.
-
-    Raises:
-        ValueError: For an unknown zoo name, or a folder without config and checkpoints.
-    """
-    if is_zoo_name(source):
-        find(str(source))
-        return str(source)
-    return check_trained_run(Path(source))
-
-
-def source_label(source: str | Path) -> tuple[str, int]:
-    """The label and seed of a run folder (:func:`label_of`) or of ``zoo:NAME`` (its own)."""
-    if is_zoo_name(source):
-        policy = find(str(source))
-        return PREFIX + policy.name, policy.config().seed
-    return label_of(Path(source))
-
-
-def label_of(run_dir: Path) -> tuple[str, int]:
-    """A run folder's policy label and seed: ``tuned_seed2`` -> (``tuned``, 2)."""
-    match = re.fullmatch(r"(.+?)_?seed(\d+)", run_dir.name)
-    if match:
-        return match.group(1), int(match.group(2))
-    return run_dir.name, load_run_config(run_dir).seed
+    return Plan(jobs, list(plan.get("worlds") or []), fixed)
 
 
 def refuse_unmirrorable(label: str, model: ModelSection, mirror: str) -> None:
@@ -245,7 +231,7 @@ def check_mirrorable_policies(jobs: Sequence[Job], sources: Sequence[str | Path]
                               ) -> None:
     """Refuse ``--mirror`` for any planned or existing policy that cannot be driven mirrored.
 
-    ``sources`` are run folders and ``zoo:NAME`` policies.
+    ``sources`` are run folders and ``zoo:NAME`` policies; baselines are driven as they are.
 
     Raises:
         ValueError: From :func:`refuse_unmirrorable`, for the first such policy.
@@ -254,6 +240,6 @@ def check_mirrorable_policies(jobs: Sequence[Job], sources: Sequence[str | Path]
         return
     for job in jobs:
         refuse_unmirrorable(label_of(job.run_dir)[0], job.config.model, mirror)
-    for source in sources:
+    for source in (s for s in sources if not is_baseline(s)):
         config = find(str(source)).config() if is_zoo_name(source) else load_run_config(source)
         refuse_unmirrorable(source_label(source)[0], config.model, mirror)

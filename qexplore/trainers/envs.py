@@ -308,10 +308,12 @@ def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,
 
 
 def make_driving_env(config: TrainConfig, seed: int, max_steps: int, keep_depth: bool = False,
-                     **env_changes: Any) -> tuple[EnvSection, CorridorPipeline]:
+                     expert_labels: bool = False, **env_changes: Any
+                     ) -> tuple[EnvSection, CorridorPipeline]:
     """The env a trained policy of ``config`` drives in, and the env section it was built from.
 
-    ``evaluate``, ``play``, ``compare`` and the zoo drive policies in it.
+    ``evaluate``, ``play``, ``compare`` and the zoo drive policies in it; ``expert_labels``
+    adds the scripted expert's command (``compare``'s expert baseline drives by it).
 
     ``env_changes`` replace fields of the run's env section; ``None`` values keep the run's.
     ``noise=True`` means noisy depth in every episode, whatever share of episodes the run
@@ -322,4 +324,5 @@ def make_driving_env(config: TrainConfig, seed: int, max_steps: int, keep_depth:
         changes.setdefault("noise_probability", 1.0)
     env_section = dataclasses.replace(config.env, **changes)
     return env_section, make_env(env_section, seed, max_episode_steps=max_steps,
-                                 keep_depth=keep_depth, model=config.model)
+                                 keep_depth=keep_depth, model=config.model,
+                                 expert_labels=expert_labels)

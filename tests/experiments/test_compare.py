@@ -12,10 +12,10 @@ from qexplore.experiments.compare import (
     Policy,
     compare,
     evaluate,
-    label_of,
     policies_from_runs,
 )
 from qexplore.experiments.plans import read_plan
+from qexplore.experiments.sources import label_of
 from qexplore.runs.records import best_checkpoint, best_checkpoints
 from tests.experiments.test_reproduce import TINY
 
