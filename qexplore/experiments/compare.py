@@ -22,7 +22,8 @@ over the worlds of each group (a built-in world, the held-out procedural network
 files) and then given as mean and spread over the training seeds; survival also with its
 95 % interval, a stratified bootstrap over seeds and episodes
 (:mod:`~qexplore.experiments.intervals`). The output folder gets
-``compare.md`` (the table), ``compare.json`` (every episode) and ``compare.png`` (survival
+``compare.md`` (the table), ``compare.json`` (every episode), ``compare_profiles.png`` (the
+share of episodes that drove each number of steps) and ``compare.png`` (survival
 rate per group, clean beside noisy); ``episodes/`` caches each policy's episodes per world,
 so running a comparison again, or with a policy added, drives only what changed.
 """
@@ -44,8 +45,8 @@ from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
 from qexplore.envs.world_groups import world_groups
 from qexplore.experiments.baselines import baseline_env
-from qexplore.experiments.figures import plot_survival
-from qexplore.experiments.intervals import rate_interval
+from qexplore.experiments.figures import plot_profiles, plot_survival
+from qexplore.experiments.intervals import profile_intervals, rate_interval
 from qexplore.experiments.jobs import train_jobs
 from qexplore.experiments.loading import load_policy
 from qexplore.experiments.plans import check_mirrorable_policies, read_plan
@@ -61,6 +62,8 @@ from qexplore.runs.records import best_checkpoints, validated_rounds
 from qexplore.trainers.testing import run_episodes
 from qexplore.zoo.catalog import find, is_zoo_name
 
+#: Step counts at which the performance profiles (``compare_profiles.png``) are read.
+PROFILE_POINTS = 41
 #: Side of the floor cells counted for coverage, in metres.
 COVERAGE_CELL = 0.5
 NOISE_MODES = ("clean", "noisy", "both")
@@ -297,13 +300,18 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
 def summarise(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
     """Per policy, group and noise: each metric's mean and spread over the seeds.
 
-    ``survival_ci`` is survival's 95 % interval (:func:`~qexplore.experiments.intervals.
-    rate_interval`) over the seeds x episodes matrix, each seed's episodes in task order.
+    Over the seeds x episodes matrix of a row (each seed's episodes in task order, see
+    :mod:`~qexplore.experiments.intervals`): ``survival_ci`` is survival's 95 % interval and
+    ``steps_profile`` the share of episodes that drove at least each of
+    :data:`PROFILE_POINTS` numbers of steps (0 to the longest episode of ``results``), with
+    its interval.
 
     Raises:
         ValueError: If the seeds of one policy drove different numbers of episodes there.
     """
     rows = []
+    longest = max((r.steps for r in results), default=0)
+    thresholds = np.linspace(0, longest, PROFILE_POINTS) - 0.5  # "more than t - 0.5": ">= t"
     # In order of first appearance: policies as given, world groups as given, clean first.
     labels = list(dict.fromkeys(r.label for r in results))
     groups = list(dict.fromkeys(r.group for r in results))
@@ -325,7 +333,11 @@ def summarise(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
         if len({len(episodes) for episodes in survived}) != 1:
             raise ValueError(f"{label} drove {[len(e) for e in survived]} episodes in {group} "
                              f"with seeds {seeds}: compare them on the same episodes.")
+        steps = np.array([[r.steps for r in chosen if r.seed == s] for s in seeds], float)
         row["survival_ci"] = rate_interval(np.array(survived))
+        share, low, high = profile_intervals(steps, thresholds)
+        row["steps_profile"] = {"steps": (thresholds + 0.5).tolist(), "share": share.tolist(),
+                                "low": low.tolist(), "high": high.tolist()}
         rows.append(row)
     return rows
 
@@ -355,7 +367,7 @@ def _survival_table(rows: list[dict[str, Any]]) -> list[str]:
 
 def write_report(results: Sequence[EpisodeResult], out: Path, command: str,
                  wall_time_s: float) -> Path:
-    """``compare.md``, ``compare.json`` and ``compare.png`` in ``out``; returns the table."""
+    """``compare.md``, ``compare.json`` and the charts in ``out``; returns the table."""
     out.mkdir(parents=True, exist_ok=True)
     rows = summarise(results)
     with atomic_path(out / "compare.json") as partial:
@@ -381,8 +393,10 @@ def write_report(results: Sequence[EpisodeResult], out: Path, command: str,
         partial.write_text("\n".join(lines) + "\n")
     try:
         plot_survival(rows, out / "compare.png")
+        plot_profiles(rows, out / "compare_profiles.png")
     except ImportError as err:
-        (out / "compare.png").unlink(missing_ok=True)  # an earlier comparison's chart
+        for chart in ("compare.png", "compare_profiles.png"):  # an earlier comparison's
+            (out / chart).unlink(missing_ok=True)
         with atomic_path(table) as partial:
             partial.write_text("\n".join([*lines, "", f"No chart: {err}"]) + "\n")
     return table

@@ -221,6 +221,42 @@ def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
     return _save(fig, path, plt)
 
 
+def plot_profiles(rows: list[dict[str, Any]], path: Path) -> Path:
+    """Performance profiles: the share of episodes still driving after each number of steps.
+
+    One panel per world group (columns) and depth (rows), one line per policy with its 95 %
+    band.
+
+    ``rows`` are :func:`qexplore.experiments.compare.summarise` rows.
+    """
+    plt = _pyplot()
+    modes = sorted({row["noisy"] for row in rows})
+    groups = list(dict.fromkeys(row["group"] for row in rows))
+    labels = list(dict.fromkeys(row["policy"] for row in rows))
+    fig, axes = plt.subplots(len(modes), len(groups), figsize=(3.2 * len(groups) + 0.6,
+                                                              2.6 * len(modes) + 0.8),
+                             squeeze=False, sharex=True, sharey=True)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for row in rows:
+        ax = axes[modes.index(row["noisy"])][groups.index(row["group"])]
+        profile, colour = row["steps_profile"], colours[labels.index(row["policy"]) % 10]
+        ax.plot(profile["steps"], np.array(profile["share"]) * 100, color=colour,
+                label=row["policy"])
+        ax.fill_between(profile["steps"], np.array(profile["low"]) * 100,
+                        np.array(profile["high"]) * 100, color=colour, alpha=0.2, lw=0)
+        ax.set_title(f"{row['group']}, {'noisy' if row['noisy'] else 'clean'} depth",
+                     fontsize=9)
+    for ax in axes[-1]:
+        ax.set_xlabel("steps driven")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("episodes still driving, %")
+    columns = min(4, len(labels))
+    fig.legend(*axes[0][0].get_legend_handles_labels(), fontsize=8, ncol=columns,
+               loc="lower center")
+    fig.tight_layout(rect=(0, 0.05 * -(-len(labels) // columns) + 0.02, 1, 1))
+    return _save(fig, path, plt)
+
+
 def _save(fig, path: Path, plt) -> Path:  # type: ignore[no-untyped-def]
     with atomic_path(path) as partial:
         fig.savefig(partial, dpi=100)

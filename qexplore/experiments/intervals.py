@@ -1,12 +1,15 @@
-"""95 % intervals of a comparison's survival rates, by stratified bootstrap (rliable).
+"""95 % intervals of a comparison's figures, by stratified bootstrap (rliable).
 
-Survival is 0 or 1 per episode. For one policy, world group and depth, the episodes form a
-matrix of training seeds x episodes (each of the group's worlds with its episodes, in the same
-order for every seed). The interval is rliable's ``get_interval_estimates`` of the mean with
-``task_bootstrap=True``: each bootstrap sample draws the episodes' columns with replacement
-and, within each, the seeds with replacement (Agarwal et al., "Deep Reinforcement Learning at
-the Edge of the Statistical Precipice", 2021), so the interval holds both the spread between
-seeds and the luck of the networks and starts. Resampling the seeds within each column on
+For one policy, world group and depth, an episode's figure (survived: 0 or 1; steps before a
+collision) forms a matrix of training seeds x episodes (each of the group's worlds with its
+episodes, in the same order for every seed). The intervals are rliable's: of the survival
+rate (``get_interval_estimates`` of the mean) and of the performance profile of the steps
+(the share of episodes that drove more than each number of steps,
+``create_performance_profile``), both with ``task_bootstrap=True``: each bootstrap
+sample draws the episodes' columns with replacement and, within each, the seeds with
+replacement (Agarwal et al., "Deep Reinforcement Learning at the Edge of the Statistical
+Precipice", 2021), so the interval holds both the spread between seeds and the luck of the
+networks and starts. Resampling the seeds within each column on
 their own is that stratified bootstrap's choice: a seed that fails everywhere counts as
 failures spread over the columns, so with few seeds that disagree throughout, the interval
 is narrower than one drawn over whole seeds. The generator is seeded: a table computed again
@@ -15,13 +18,52 @@ gives the same interval.
 
 from __future__ import annotations
 
+import contextlib
 import warnings
+from collections.abc import Iterator
 
 import numpy as np
 
-#: The interval's coverage, and the bootstrap samples it is estimated from.
+#: The interval's coverage, and the bootstrap samples it is estimated from: fewer for a
+#: profile's band, drawn in a chart, whose 41 points cost as much as 41 intervals.
 CONFIDENCE = 0.95
 REPS = 2000
+PROFILE_REPS = 500
+
+
+@contextlib.contextmanager
+def _seeded(seed: int) -> Iterator[None]:
+    """Seed NumPy's global generator for the block, and put its state back after.
+
+    rliable draws its resamples from it: its ``random_state`` argument does not reach them.
+    """
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        with warnings.catch_warnings():  # arch's notice about RandomState, which rliable passes
+            warnings.simplefilter("ignore", FutureWarning)
+            yield
+    finally:
+        np.random.set_state(state)
+
+
+def _matrix(values: np.ndarray) -> np.ndarray:
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 2 or not values.size:
+        raise ValueError(f"outcomes must be seeds x episodes, got shape {values.shape}.")
+    return values
+
+
+def _interval(values: np.ndarray, aggregate, reps: int, seed: int  # type: ignore[no-untyped-def]
+              ) -> tuple[float, float]:
+    from rliable import library as rly
+
+    with _seeded(seed):
+        _, intervals = rly.get_interval_estimates(
+            {"x": _matrix(values)}, lambda scores: np.array([aggregate(scores)]), reps=reps,
+            task_bootstrap=True, confidence_interval_size=CONFIDENCE)
+    low, high = intervals["x"][:, 0]
+    return float(low), float(high)
 
 
 def rate_interval(outcomes: np.ndarray, reps: int = REPS, seed: int = 0) -> tuple[float, float]:
@@ -30,22 +72,25 @@ def rate_interval(outcomes: np.ndarray, reps: int = REPS, seed: int = 0) -> tupl
     Raises:
         ValueError: For anything but a non-empty two-dimensional array.
     """
+    return _interval(outcomes, np.mean, reps, seed)
+
+
+def profile_intervals(values: np.ndarray, thresholds: np.ndarray, reps: int = PROFILE_REPS,
+                      seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A performance profile: the share of episodes above each threshold, with 95 % intervals.
+
+    ``values`` are seeds x episodes; rliable's ``create_performance_profile`` does the work.
+
+    Returns:
+        The profile, its lower and its upper bounds, one value per threshold.
+
+    Raises:
+        ValueError: For anything but a non-empty two-dimensional array.
+    """
     from rliable import library as rly
 
-    outcomes = np.asarray(outcomes, dtype=float)
-    if outcomes.ndim != 2 or not outcomes.size:
-        raise ValueError(f"outcomes must be seeds x episodes, got shape {outcomes.shape}.")
-    # rliable draws its resamples from numpy's global generator (its random_state argument
-    # does not reach them): seed that for the call and put its state back after.
-    state = np.random.get_state()
-    np.random.seed(seed)
-    try:
-        with warnings.catch_warnings():  # arch's notice about RandomState, which rliable passes
-            warnings.simplefilter("ignore", FutureWarning)
-            _, intervals = rly.get_interval_estimates(
-                {"rate": outcomes}, lambda scores: np.array([scores.mean()]), reps=reps,
-                task_bootstrap=True, confidence_interval_size=CONFIDENCE)
-    finally:
-        np.random.set_state(state)
-    low, high = intervals["rate"][:, 0]
-    return float(low), float(high)
+    with _seeded(seed):
+        profiles, intervals = rly.create_performance_profile(
+            {"x": _matrix(values)}, np.asarray(thresholds, dtype=float), reps=reps,
+            task_bootstrap=True, confidence_interval_size=CONFIDENCE)
+    return profiles["x"], intervals["x"][0], intervals["x"][1]

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from qexplore.experiments.intervals import rate_interval
+from qexplore.experiments.intervals import profile_intervals, rate_interval
 
 
 def test_the_interval_of_60_episodes_at_78_percent_is_about_ten_points_each_way():
@@ -35,3 +35,12 @@ def test_a_rate_every_episode_agrees_on_has_no_width():
 def test_anything_but_a_seeds_by_episodes_matrix_is_refused(outcomes):
     with pytest.raises(ValueError, match="outcomes must be seeds x episodes"):
         rate_interval(outcomes)
+
+
+def test_a_performance_profile_is_the_share_of_episodes_past_each_step_count():
+    steps = np.array([[10.0, 50, 50, 200], [200, 200, 30, 80]])
+    thresholds = np.array([0, 20, 60, 150, 199.5])
+    share, low, high = profile_intervals(steps, thresholds)
+    np.testing.assert_allclose(share, [1, 7 / 8, 4 / 8, 3 / 8, 3 / 8])
+    assert np.all(low <= share) and np.all(share <= high)
+    assert low[0] == high[0] == 1.0  # every episode drove more than 0 steps
