@@ -1,31 +1,29 @@
 """``qexplore compare``: the project's benchmark of policies across worlds and depth noise.
 
-A comparison is a set of policies, each a label with one trained run per seed, evaluated on
-a set of worlds with clean and with noisy depth (``DepthNoise`` at its default strength).
-Policies come from run folders that exist (``--runs``), from the zoo (``zoo:NAME``, driven
-with the checkpoint it was packed with), from the baselines (``--baselines``,
+A comparison is a set of policies, each a label with one trained run per seed, evaluated on a
+set of worlds with clean and with noisy depth (``DepthNoise`` at its default strength). Policies
+come from run folders that exist (``--runs``), from the zoo (``zoo:NAME``, driven with the
+checkpoint it was packed with), from the baselines (``--baselines``,
 :mod:`~qexplore.experiments.baselines`), or from a plan file that says how to train them
-(``--plan``, see ``configs/plans/compare.yaml``; its entries may name zoo policies and
-baselines too);
-planned runs that are missing are trained first, several at a time, and finished ones are
-reused. Each run is evaluated with
-its newest checkpoint, with ``checkpoint="best"`` (``--checkpoint best``) with that of its
-best test round, or with ``checkpoint="best:K"`` with its K best rounds' weights together, a
-snapshot ensemble that acts on their mean Q-values. ``mirror="on"`` (``--mirror on``) drives
-each policy left-right symmetric (:class:`~qexplore.models.MirrorAveragedQ`), ``"both"`` as
-it is and symmetric, labelled ``<label>+mirror``.
+(``--plan``, see ``configs/plans/compare.yaml``; its entries may name zoo policies and baselines
+too); planned runs that are missing are trained first, several at a time, and finished ones are
+reused. Each run is evaluated with its newest checkpoint, with ``checkpoint="best"``
+(``--checkpoint best``) with that of its best test round, or with ``checkpoint="best:K"`` with
+its K best rounds' weights together, a snapshot ensemble that acts on their mean Q-values.
+``mirror="on"`` (``--mirror on``) drives each policy left-right symmetric
+(:class:`~qexplore.models.MirrorAveragedQ`), ``"both"`` as it is and symmetric, labelled
+``<label>+mirror``.
 
-Every episode is scored with the paper's reward and measured in what a user of an explorer
-cares about: steps before a collision (capped), whether it collided, the distance driven
-and the floor area covered (distinct 0.5 m cells visited). Per policy, these are averaged
-over the worlds of each group (a built-in world, the held-out procedural networks, the map
-files) and then given as mean and spread over the training seeds; survival also with its
-95 % interval, a stratified bootstrap over seeds and episodes
-(:mod:`~qexplore.experiments.intervals`). The output folder gets
-``compare.md`` (the table), ``compare.json`` (every episode), ``compare_profiles.png`` (the
-share of episodes that drove each number of steps) and ``compare.png`` (survival
-rate per group, clean beside noisy); ``episodes/`` caches each policy's episodes per world,
-so running a comparison again, or with a policy added, drives only what changed.
+Every episode is scored with the paper's reward and measured in what a user of an explorer cares
+about: steps before a collision (capped), whether it collided, the distance driven and the floor
+area covered (distinct 0.5 m cells visited). Per policy, these are averaged over the worlds of
+each group (a built-in world, the held-out procedural networks, the map files) and then given as
+mean and spread over the training seeds; survival also with its 95 % interval, a stratified
+bootstrap over seeds and episodes (:mod:`~qexplore.experiments.intervals`). The output folder
+gets ``compare.md`` (the table), ``compare.json`` (every episode), ``compare.png`` (survival
+rate per group, clean beside noisy) and ``compare_profiles.png`` (the share of episodes still
+driving after each number of steps); ``episodes/`` caches each policy's episodes per world, so
+running a comparison again, or with a policy added, drives only what changed.
 """
 
 from __future__ import annotations
@@ -44,7 +42,7 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
 from qexplore.envs.world_groups import world_groups
-from qexplore.experiments.baselines import baseline_env
+from qexplore.experiments.baselines import BC_WEIGHTS, baseline_env
 from qexplore.experiments.figures import plot_profiles, plot_survival
 from qexplore.experiments.intervals import profile_intervals, rate_interval
 from qexplore.experiments.jobs import train_jobs
@@ -52,11 +50,13 @@ from qexplore.experiments.loading import load_policy
 from qexplore.experiments.plans import check_mirrorable_policies, read_plan
 from qexplore.experiments.sources import (
     BASELINE_PREFIX,
+    baseline_name,
     check_source,
     is_baseline,
     label_of,
     source_label,
 )
+from qexplore.models import default_weights_path
 from qexplore.runs.layout import find_checkpoint
 from qexplore.runs.records import best_checkpoints, validated_rounds
 from qexplore.trainers.testing import run_episodes
@@ -126,8 +126,9 @@ class Policy:
 
     def checkpoint_paths(self) -> tuple[Path, ...]:
         """The checkpoint (or zoo weights) files evaluated, together when more than one."""
-        if is_baseline(self.source):
-            return ()
+        if is_baseline(self.source):  # the CNN a behaviour-cloning baseline reads
+            weights = BC_WEIGHTS.get(baseline_name(str(self.source)))
+            return (default_weights_path(weights),) if weights else ()
         if is_zoo_name(self.source):
             return (find(str(self.source)).weights,)
         run_dir = Path(self.source)

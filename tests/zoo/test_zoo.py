@@ -293,3 +293,17 @@ def test_zoo_build_trains_scores_and_packs_a_plan(tmp_path):
     assert "Measured with `qexplore compare --runs" in card and "--checkpoint final" in card
     assert "| straight | clean |" in card and "| 1 |" in card
     assert ZooPolicy("small", folder).meta()["checkpoint"]["iteration"] == 60
+
+
+def test_the_zoo_page_shows_the_scores_of_the_shipped_cards():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[2] / "docs" / "make_zoo_scores.py"
+    spec = importlib.util.spec_from_file_location("make_zoo_scores", path)
+    make = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(make)
+    assert make.PAGE.read_text() == make.page(), \
+        "docs/zoo.md's scores are stale: run python docs/make_zoo_scores.py"
+    for name in names(SHIPPED):
+        assert f"| `{name}` |" in make.table()
