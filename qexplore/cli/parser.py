@@ -130,8 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     rollout = sub.add_parser("rollout", help="random-policy or expert episodes with a summary")
     rollout.add_argument("--worlds", nargs="+", default=["circular"], metavar="WORLD",
-                         help="worlds: built-in names, .map files, procedural:<seed>, "
-                              "heldout:N (the first N held-out procedural networks)")
+                         help="worlds: built-in names, .map files or folders of them, "
+                              "procedural:<seed>, heldout:N (the first N held-out procedural "
+                              "networks)")
     _hidden_alias(rollout, "--world", "worlds", nargs="+")
     rollout.add_argument("--policy", choices=("random", "expert", "straight"), default="random",
                          help="uniformly random commands, the scripted expert that reads the "
@@ -243,8 +244,8 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--policies", nargs="*", default=[], metavar="LABEL",
                     help="only these policies of the plan (default: all)")
     cp.add_argument("--worlds", nargs="*", default=[], metavar="WORLD",
-                    help="built-in names, .map files, procedural:<seed>, heldout:N (the first "
-                    "N held-out procedural networks); default: the plan's")
+                    help="built-in names, .map files or folders of them, procedural:<seed>, "
+                    "heldout:N (the first N held-out procedural networks); default: the plan's")
     cp.add_argument("--noise", default="both", choices=["clean", "noisy", "both"],
                     help="depth to evaluate with: clean, with DepthNoise, or both")
     cp.add_argument("--episodes", type=_positive, default=2, help="episodes per policy and world")

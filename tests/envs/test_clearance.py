@@ -16,7 +16,7 @@ from qexplore.envs.worlds import Box, World, grid_world, heldout_worlds, straigh
 from ..conftest import SMALL
 
 ROOT = Path(__file__).parents[2]
-SHIPPED_MAPS = sorted([*ROOT.glob("configs/maps/*.map"), *ROOT.glob("qexplore/envs/maps/*.map"),
+SHIPPED_MAPS = sorted([*ROOT.glob("configs/maps/**/*.map"), *ROOT.glob("qexplore/envs/maps/*.map"),
                        *ROOT.glob("tests/data/*.map")])
 # The start's cell touches the wall south of it: 0.25 m from the base centre, which the
 # camera sees about 0.46 m ahead at the edge of its view.

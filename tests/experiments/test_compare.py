@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from pathlib import Path
 
 import pytest
 import yaml
@@ -149,10 +150,23 @@ def test_compare_refuses_a_folder_trained_with_another_config(tmp_path, capsys):
     (["moon"], "Unknown world 'moon'"),
     (["heldout:x"], "heldout:N with N >= 1"),
     ([], "at least one world"),
+    (["tests"], "holds no .map file"),
 ])
 def test_bad_worlds_are_clear_errors(tokens, message):
     with pytest.raises(ValueError, match=message):
         world_groups(tokens)
+
+
+def test_a_folder_of_maps_is_a_column_named_after_it(tmp_path):
+    maps = Path(__file__).parents[2] / "configs" / "maps"
+    groups = world_groups([str(maps / "loops"), str(maps / "long_loop.map"), "straight"])
+    assert list(groups) == ["loops", "maps", "straight"]
+    assert groups["loops"] == sorted(str(p) for p in (maps / "loops").glob("*.map"))
+    assert len(groups["loops"]) >= 5
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "a.map").write_text("@cell 0.5\n###\n#.#\n###\n")
+    with pytest.raises(ValueError, match="a.map"):
+        world_groups([str(tmp_path / "bad")])
 
 
 def test_bad_plans_and_runs_are_clear_errors(tmp_path, capsys):
