@@ -53,6 +53,7 @@ from qexplore.experiments.sources import (
     baseline_name,
     check_source,
     is_baseline,
+    is_depth_blind,
     label_of,
     source_label,
 )
@@ -285,9 +286,13 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
     tasks = [(p, checkpoint, world, group, noisy, episodes, max_steps, seed, jitter, cache_dir)
              for p, checkpoint in zip(policies, checkpoints, strict=True)
              for group, worlds in groups.items() for world in worlds for noisy in modes]
+    # A baseline blind to depth drives the same episodes with noisy depth as with clean: its
+    # noisy task copies the clean one (the task before it) instead of driving it again.
+    copies = {i: i - 1 for i, task in enumerate(tasks)
+              if task[4] and len(modes) == 2 and is_depth_blind(task[0].source)}
     # Cached episodes are read here; only the others are driven (see task_results).
-    per_task = [_cached(*task) for task in tasks]
-    to_drive = [i for i, done in enumerate(per_task) if done is None]
+    per_task = [None if i in copies else _cached(*task) for i, task in enumerate(tasks)]
+    to_drive = [i for i, done in enumerate(per_task) if done is None and i not in copies]
     bar = tqdm(total=len(tasks), initial=len(tasks) - len(to_drive), unit="world",
                desc="compare", disable=not progress)
     with task_results(_evaluate_one, [tasks[i] for i in to_drive], workers) as driven:
@@ -295,6 +300,8 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
             per_task[to_drive[j]] = done
             bar.update()
     bar.close()
+    for i, clean in copies.items():
+        per_task[i] = [replace(episode, noisy=True) for episode in per_task[clean] or []]
     return [episode for done in per_task for episode in done or []]  # in task order
 
 

@@ -26,11 +26,20 @@ BASELINES = {
     "straight": "the straight command at every step",
     "random": "uniformly random commands",
 }
+#: The baselines whose commands never read the depth: with noisy depth they drive the same
+#: episodes as with clean depth (the noise has its own generator, the collision test reads the
+#: simulator's exact depth).
+DEPTH_BLIND = frozenset({"expert", "straight", "random"})
 
 
 def is_baseline(source: object) -> bool:
     """Whether a source names a baseline (``baseline:NAME``)."""
     return isinstance(source, str) and source.startswith(BASELINE_PREFIX)
+
+
+def is_depth_blind(source: object) -> bool:
+    """Whether a source is a baseline of :data:`DEPTH_BLIND`."""
+    return is_baseline(source) and baseline_name(str(source)) in DEPTH_BLIND
 
 
 def baseline_name(source: str) -> str:

@@ -93,3 +93,19 @@ def test_a_baseline_plan_entry_takes_no_other_keys(tmp_path):
     with pytest.raises(ValueError, match=r"policy 'e' names a baseline policy, .* give only "
                                          r"baseline: NAME"):
         read_plan(plan, tmp_path)
+
+
+def test_a_depth_blind_baseline_drives_its_noisy_episodes_once(monkeypatch):
+    from qexplore.experiments import compare
+
+    policies = compare.policies_from_runs(["baseline:random", "baseline:expert"])
+    settings = {"groups": {"circular": ["circular"]}, "episodes": 2, "max_steps": 30,
+                "progress": False}
+    driven_noisy = compare.evaluate(policies, noise="noisy", **settings)
+    drives = []
+    drive = compare._drive
+    monkeypatch.setattr(compare, "_drive", lambda *task: drives.append(task[4]) or drive(*task))
+    both = compare.evaluate(policies, noise="both", **settings)
+    assert drives == [False, False]  # one clean task per baseline, no noisy one
+    assert [e for e in both if e.noisy] == driven_noisy  # what driving them gives
+    assert len(both) == 2 * len(driven_noisy)
