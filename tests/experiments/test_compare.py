@@ -317,3 +317,20 @@ def test_the_tables_are_written_before_the_chart(tmp_path, monkeypatch):
     with pytest.raises(OSError):
         compare_module.write_report(results, tmp_path, "qexplore compare", 1.0)
     assert "| p | straight | clean |" in (tmp_path / "compare.md").read_text()
+
+
+def test_the_headline_plan_is_sized_for_intervals_and_its_seed_0_is_the_zoo(tmp_path):
+    from qexplore.zoo.catalog import find
+
+    plan = read_plan(Path(__file__).parents[2] / "configs" / "plans" / "headline.yaml", tmp_path)
+    seeds = {job.seed for job in plan.jobs}
+    assert len(seeds) >= 5
+    assert "heldout:40" in plan.worlds
+    assert set(plan.fixed) == {"expert", "bc", "bc-procedural", "straight", "random"}
+    zoo = {"paper": "paper-circular", "tuned": "circular", "procedural": "procedural"}
+    for job in plan.jobs:
+        if job.seed == 0:
+            label = job.run_dir.name.removesuffix("_seed0")
+            ours, shipped = job.config, find(zoo.pop(label)).config()
+            assert dataclasses.replace(ours, logger=shipped.logger) == shipped, label
+    assert not zoo
