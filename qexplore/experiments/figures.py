@@ -187,7 +187,7 @@ def plot_trajectories(test: dict, env: EnvSection, path: Path) -> Path:
 
 
 def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
-    """Survival rate per policy and world group with 95 % intervals, clean beside noisy.
+    """Survival rate per policy and world group with 95 % intervals, clean above noisy.
 
     ``rows`` are :func:`qexplore.experiments.compare.summarise` rows.
     """
@@ -195,11 +195,15 @@ def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
     modes = sorted({row["noisy"] for row in rows})
     groups = list(dict.fromkeys(row["group"] for row in rows))
     labels = list(dict.fromkeys(row["policy"] for row in rows))
-    fig, axes = plt.subplots(1, len(modes), figsize=(1.4 + 1.3 * len(groups) * len(modes) *
-                                                     max(1, len(labels)) / 3, 3.8),
-                             squeeze=False, sharey=True)
+    columns = min(4, len(labels))  # of the legend, below the bars, which reach the top at 100 %
+    rows_of_labels = -(-len(labels) // columns)
+    legend_height = 0.25 * rows_of_labels + 0.3
+    fig, axes = plt.subplots(len(modes), 1, figsize=(min(14.0, 2.0 + 0.3 * len(groups) *
+                                                         max(3, len(labels))),
+                                                     2.6 * len(modes) + legend_height + 0.4),
+                             squeeze=False, sharex=True, sharey=True)
     width = 0.8 / len(labels)
-    for ax, noisy in zip(axes[0], modes, strict=True):
+    for ax, noisy in zip(axes[:, 0], modes, strict=True):
         for i, label in enumerate(labels):
             found = {row["group"]: row for row in rows
                      if row["policy"] == label and row["noisy"] == noisy}
@@ -210,14 +214,13 @@ def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
             errors = [mean - interval[:, 0], interval[:, 1] - mean]  # the 95 % interval
             ax.bar(np.arange(len(groups)) + (i - (len(labels) - 1) / 2) * width, mean, width,
                    yerr=errors, capsize=2, label=label)
-        ax.set_xticks(np.arange(len(groups)), groups, rotation=25, ha="right")
-        ax.set(title=f"{'noisy' if noisy else 'clean'} depth", ylim=(0, 105))
-    axes[0][0].set_ylabel("survival to the step cap, % (95 % interval)")
-    columns = min(3, len(labels))  # below the bars, which reach the top at 100 %
-    rows_of_labels = -(-len(labels) // columns)
+        ax.set(title=f"{'noisy' if noisy else 'clean'} depth", ylim=(0, 105),
+               ylabel="survival, % (95 % interval)")
+    axes[-1][0].set_xticks(np.arange(len(groups)), groups)
+    height = fig.get_figheight()
     fig.legend(*axes[0][0].get_legend_handles_labels(), fontsize=8, ncol=columns,
                loc="lower center")
-    fig.tight_layout(rect=(0, 0.06 * rows_of_labels, 1, 1))
+    fig.tight_layout(rect=(0, legend_height / height, 1, 1))
     return _save(fig, path, plt)
 
 
