@@ -197,12 +197,12 @@ def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
     labels = list(dict.fromkeys(row["policy"] for row in rows))
     columns = min(4, len(labels))  # of the legend, below the bars, which reach the top at 100 %
     rows_of_labels = -(-len(labels) // columns)
-    legend_height = 0.25 * rows_of_labels + 0.3
-    fig, axes = plt.subplots(len(modes), 1, figsize=(min(14.0, 2.0 + 0.3 * len(groups) *
-                                                         max(3, len(labels))),
-                                                     2.6 * len(modes) + legend_height + 0.4),
-                             squeeze=False, sharex=True, sharey=True)
-    width = 0.8 / len(labels)
+    legend_height = 0.25 * rows_of_labels + 0.3  # inches
+    width = min(14.0, 2.0 + 0.3 * len(groups) * max(3, len(labels)))
+    height = 2.6 * len(modes) + legend_height + 0.4
+    fig, axes = plt.subplots(len(modes), 1, figsize=(width, height), squeeze=False,
+                             sharex=True, sharey=True)
+    bar = 0.8 / len(labels)
     for ax, noisy in zip(axes[:, 0], modes, strict=True):
         for i, label in enumerate(labels):
             found = {row["group"]: row for row in rows
@@ -212,12 +212,11 @@ def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
             interval = np.array([found[g]["survival_ci"] if g in found else (0, 0)
                                  for g in groups]) * 100
             errors = [mean - interval[:, 0], interval[:, 1] - mean]  # the 95 % interval
-            ax.bar(np.arange(len(groups)) + (i - (len(labels) - 1) / 2) * width, mean, width,
+            ax.bar(np.arange(len(groups)) + (i - (len(labels) - 1) / 2) * bar, mean, bar,
                    yerr=errors, capsize=2, label=label)
         ax.set(title=f"{'noisy' if noisy else 'clean'} depth", ylim=(0, 105),
                ylabel="survival, % (95 % interval)")
     axes[-1][0].set_xticks(np.arange(len(groups)), groups)
-    height = fig.get_figheight()
     fig.legend(*axes[0][0].get_legend_handles_labels(), fontsize=8, ncol=columns,
                loc="lower center")
     fig.tight_layout(rect=(0, legend_height / height, 1, 1))
