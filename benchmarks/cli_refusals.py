@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 import qexplore
-from qexplore.trainers.config import dump_config, load_config
+from qexplore.config import dump_config, load_config
 
 #: The installed package's folder, named ``<qexplore>`` in the table (the zoo's path).
 PACKAGE = str(Path(qexplore.__file__).parent)

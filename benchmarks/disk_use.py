@@ -17,7 +17,7 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from qexplore.trainers.config import load_config
+from qexplore.config import load_config
 from qexplore.trainers.dqn import train
 
 SHORT = ["collector.iterations=20", "eval.test_interval=10", "eval.checkpoint_interval=10",

@@ -23,8 +23,8 @@ import warnings
 import torch
 from env_throughput import core_loop, lap_actions
 
+from qexplore.config import load_config
 from qexplore.envs import CorridorConfig
-from qexplore.trainers.config import load_config
 from qexplore.trainers.dqn import train
 
 

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from qexplore.config import load_config
 from qexplore.runs.records import mean_score
-from qexplore.trainers.config import load_config
 from qexplore.trainers.dqn import train
 
 VARIANTS = {

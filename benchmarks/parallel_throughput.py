@@ -32,10 +32,10 @@ import torch
 from torchrl.collectors import Collector
 from torchrl.modules import EGreedyModule
 
+from qexplore.config import EnvSection
 from qexplore.envs.config import CorridorConfig
 from qexplore.envs.core import CorridorSim
 from qexplore.models import EGreedyPolicy, make_qvalue_actor
-from qexplore.trainers.config import EnvSection
 from qexplore.trainers.envs import POLL_INTERVAL, CorridorWorkers, make_training_env
 
 SECTION = EnvSection(world="circular", max_episode_steps=200)

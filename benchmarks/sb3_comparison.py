@@ -30,8 +30,8 @@ import time
 import gymnasium as gym
 import torch
 
+from qexplore.config import load_config
 from qexplore.envs.registration import register_envs
-from qexplore.trainers.config import load_config
 from qexplore.trainers.dqn import train
 from qexplore.transforms import FeatureObservation
 

@@ -30,11 +30,11 @@ from torchrl.data import TensorDictReplayBuffer
 from torchrl.modules import EGreedyModule, QValueActor
 
 import qexplore.trainers.dqn as dqn
+from qexplore.config import load_config
 from qexplore.envs import CorridorEnv
 from qexplore.envs.core import CorridorSim
 from qexplore.models import make_qvalue_actor
 from qexplore.trainers.components import make_loss, make_optimizer
-from qexplore.trainers.config import load_config
 from qexplore.trainers.envs import make_env
 from qexplore.transforms import FrozenCNNFeatures
 

@@ -72,7 +72,7 @@ def test_pretrain_checks_its_arguments_before_collecting(tmp_path, capsys, monke
     assert main(["collect", "--worlds", "straight", "nowhere", "--out",
                  str(tmp_path / "data.pt")]) == 2
     assert "worlds[1]: Unknown world 'nowhere'" in capsys.readouterr().err
-    from qexplore.trainers.stage1 import CollectConfig
+    from qexplore.config.pretraining import CollectConfig
 
     assert CollectConfig(worlds=("pretrain", "procedural")).worlds[1] == "procedural"  # README's
 
@@ -149,7 +149,7 @@ def test_torchrl_logs_warnings_only_unless_the_user_asks(set_by_user, monkeypatc
 
 
 def test_train_prints_the_resolved_config_that_it_would_train_with(tmp_path, capsys):
-    from qexplore.trainers.config import load_config
+    from qexplore.config import load_config
 
     assert main(["train", "--print-config", "--preset", "tuned", "--world", "straight",
                  "optim.lr=3e-4", f"logger.run_dir={tmp_path}"]) == 0
@@ -261,7 +261,7 @@ def test_a_missing_optional_package_is_an_error_line_not_a_traceback(tmp_path, c
 
 def _fake_run(folder, config="valid"):
     """A run folder's config.yaml (``None``: none) and an empty checkpoint: never loaded."""
-    from qexplore.trainers.config import dump_config, load_config
+    from qexplore.config import dump_config, load_config
 
     (folder / "checkpoints").mkdir(parents=True)
     (folder / "checkpoints" / "iter_000001.pt").write_bytes(b"")
@@ -279,7 +279,7 @@ def test_every_refusal_of_bad_input_comes_before_torch_loads(tmp_path):
     for name in ("old.gif", "old.pt"):
         (tmp_path / name).write_bytes(b"")
     (tmp_path / "data").mkdir()
-    from qexplore.trainers.config import dump_config, load_config
+    from qexplore.config import dump_config, load_config
 
     remembers = _fake_run(tmp_path / "remembers", None)  # reads its last command: no mirror
     dump_config(load_config("paper", ["env.world=straight", "model.previous_action=true"])[0],

@@ -21,9 +21,9 @@ from pathlib import Path
 import pytest
 
 from qexplore.cli import main
+from qexplore.config import load_config
 from qexplore.runs.layout import RUN_MARKER, check_replaceable, foreign_entries
 from qexplore.trainers import dqn
-from qexplore.trainers.config import load_config
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
         "eval.checkpoint_interval=10", "eval.resume_interval=10", "eval.test_interval=20",

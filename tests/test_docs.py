@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from qexplore.trainers.config import TrainConfig
+from qexplore.config import TrainConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -125,8 +125,8 @@ API = {
                    "qexplore.transforms.FrozenCNNFeatures"],
     "models": ["qexplore.models.DepthCNN", "qexplore.models.QNetwork",
                "qexplore.models.EGreedyPolicy"],
-    "training": ["qexplore.trainers.dqn.train", "qexplore.trainers.config.TrainConfig",
-                 *(f"qexplore.trainers.config.{section}" for section in (
+    "training": ["qexplore.trainers.dqn.train", "qexplore.config.TrainConfig",
+                 *(f"qexplore.config.{section}" for section in (
                      "EnvSection", "ModelSection", "CollectorSection", "ExplorationSection",
                      "BufferSection", "OptimSection", "LossSection", "EvalSection",
                      "LoggerSection", "RaySection"))],

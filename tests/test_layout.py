@@ -6,6 +6,8 @@ an import deferred into a function to hide a circle is a circle here too, and so
 """
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -16,7 +18,7 @@ PACKAGE = Path(qexplore.__file__).parent
 
 #: Floors, bottom up: a module imports only from its own floor or those below it.
 FLOORS = (("_atomic", "_versioned", "_quiet_pybullet", "_pool", "_suggest", "_progress"),
-          ("envs",), ("models",), ("transforms",), ("runs",), ("trainers",), ("zoo",),
+          ("envs",), ("models",), ("transforms",), ("runs",), ("config",), ("trainers",), ("zoo",),
           ("experiments",), ("cli", "__main__"))
 
 #: Modules still over :data:`MAX_LINES`, each to be split; every one must still be over it.
@@ -135,3 +137,19 @@ def test_no_module_is_over_600_lines(name):
         assert lines > MAX_LINES, f"{name} has {lines} lines now: remove it from TOO_LONG"
     else:
         assert lines <= MAX_LINES, f"{name} has {lines} lines, more than {MAX_LINES}: split it"
+
+
+def test_the_config_package_imports_no_torch():
+    code = ("import sys, qexplore.config; "
+            "print(sorted(m for m in ('torch', 'torchrl', 'tensordict') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.strip() == "[]"
+
+
+def test_the_zoo_does_not_import_the_trainers():
+    graph = _graph()
+    found = [f"{name} -> {target}" for name, targets in graph.items()
+             if name.startswith("qexplore.zoo") for target in sorted(targets)
+             if target.startswith("qexplore.trainers")]
+    assert not found, "the zoo loads shipped policies without training code: " + ", ".join(found)

@@ -13,8 +13,8 @@ import pybullet
 import pytest
 import torch
 
+from qexplore.config import EnvSection, load_config
 from qexplore.envs import CorridorEnv
-from qexplore.trainers.config import EnvSection, load_config
 from qexplore.trainers.dqn import train
 from qexplore.trainers.envs import make_env
 

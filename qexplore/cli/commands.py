@@ -20,6 +20,8 @@ import numpy as np
 import yaml
 
 from qexplore._atomic import check_writable
+from qexplore.config import TrainConfig, check_mirrorable, load_config, load_run_config
+from qexplore.config.pretraining import CollectConfig, pretrain_plan
 from qexplore.envs import BUILTIN_WORLDS, CorridorConfig
 from qexplore.envs.core import END_LABELS
 from qexplore.envs.rollout import rollout, rollout_statistics
@@ -37,8 +39,6 @@ from qexplore.runs.records import (
     mean_score,
     read_tests,
 )
-from qexplore.trainers.config import TrainConfig, check_mirrorable, load_config, load_run_config
-from qexplore.trainers.stage1 import CollectConfig, pretrain_plan
 from qexplore.zoo import catalog
 
 

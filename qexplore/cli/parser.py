@@ -22,8 +22,8 @@ from qexplore.cli.commands import (
     cmd_worlds,
     cmd_zoo,
 )
+from qexplore.config.pretraining import EVAL_FRAMES, EVAL_WORLDS, CollectConfig, PretrainConfig
 from qexplore.experiments.sources import BASELINES
-from qexplore.trainers.stage1 import EVAL_FRAMES, EVAL_WORLDS, CollectConfig, PretrainConfig
 
 
 def _size(text: str) -> tuple[int, int]:

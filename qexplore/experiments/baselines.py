@@ -25,9 +25,9 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.modules import QValueActor
 
+from qexplore.config import TrainConfig, load_config
 from qexplore.envs import ACTIONS
 from qexplore.experiments.sources import baseline_name
-from qexplore.trainers.config import TrainConfig, load_config
 from qexplore.trainers.envs import CorridorPipeline, make_driving_env
 from qexplore.transforms import FrozenCNNFeatures
 

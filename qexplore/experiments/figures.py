@@ -15,11 +15,11 @@ from typing import Any
 import numpy as np
 
 from qexplore._atomic import atomic_path
+from qexplore.config import EnvSection, load_run_config
 from qexplore.envs.core import ACTIONS
 from qexplore.envs.topdown import TopDownRenderer
 from qexplore.experiments.paper import PAPER
 from qexplore.runs.records import read_scalar, read_summary, read_tests
-from qexplore.trainers.config import EnvSection, load_run_config
 
 
 def _pyplot():  # type: ignore[no-untyped-def]

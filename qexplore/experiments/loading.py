@@ -8,13 +8,13 @@ from typing import Any
 from torchrl.envs import TransformedEnv
 from torchrl.modules import QValueActor
 
-from qexplore.models import ensemble_qvalue_actor, mirrored_qvalue_actor
-from qexplore.trainers.components import load_actor
-from qexplore.trainers.config import (
+from qexplore.config import (
     EnvSection,
     ModelSection,
     check_mirrorable,
 )
+from qexplore.models import ensemble_qvalue_actor, mirrored_qvalue_actor
+from qexplore.trainers.components import load_actor
 from qexplore.trainers.envs import make_driving_env
 from qexplore.transforms import FrozenCNNFeatures
 from qexplore.zoo.catalog import resolve
@@ -28,7 +28,7 @@ def mirror_actor(actor: QValueActor, env: TransformedEnv, model: ModelSection) -
     (``make_env(..., keep_depth=True)``): its mirrored view goes through that CNN.
 
     Raises:
-        ValueError: For a policy that :func:`~qexplore.trainers.config.mirror_refusal` refuses.
+        ValueError: For a policy that :func:`~qexplore.config.mirror_refusal` refuses.
     """
     check_mirrorable(model)
     cnn = next((t.cnn for t in env.transform if isinstance(t, FrozenCNNFeatures)), None)

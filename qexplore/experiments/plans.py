@@ -16,15 +16,7 @@ from typing import Any, NamedTuple
 
 import yaml
 
-from qexplore.experiments.sources import (
-    BASELINE_PREFIX,
-    baseline_name,
-    is_baseline,
-    label_of,
-    source_label,
-)
-from qexplore.runs.layout import RUN_CONFIG
-from qexplore.trainers.config import (
+from qexplore.config import (
     ModelSection,
     TrainConfig,
     config_changes,
@@ -34,6 +26,14 @@ from qexplore.trainers.config import (
     mirror_refusal,
     with_run_map,
 )
+from qexplore.experiments.sources import (
+    BASELINE_PREFIX,
+    baseline_name,
+    is_baseline,
+    label_of,
+    source_label,
+)
+from qexplore.runs.layout import RUN_CONFIG
 from qexplore.zoo.catalog import PREFIX, find, is_zoo_name
 
 
@@ -218,7 +218,7 @@ def refuse_unmirrorable(label: str, model: ModelSection, mirror: str) -> None:
     """Refuse ``--mirror`` for a policy whose Q-network cannot be driven mirrored.
 
     Raises:
-        ValueError: For a policy that :func:`~qexplore.trainers.config.mirror_refusal`
+        ValueError: For a policy that :func:`~qexplore.config.mirror_refusal`
             refuses (checked on its config, before any run is trained or loaded).
     """
     why = mirror_refusal(model)

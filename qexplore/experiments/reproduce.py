@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from qexplore._atomic import atomic_path
+from qexplore.config import load_config
 from qexplore.envs.worlds import resolve_world
 from qexplore.experiments.figures import plot_comparison
 from qexplore.experiments.jobs import train_jobs
@@ -22,7 +23,6 @@ from qexplore.experiments.paper import PAPER, PAPER_WORLDS
 from qexplore.experiments.plans import Job, refuse_other_config
 from qexplore.runs.layout import run_name
 from qexplore.runs.records import read_summary, read_tests
-from qexplore.trainers.config import load_config
 
 
 def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_WORLDS,

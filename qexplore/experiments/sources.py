@@ -11,8 +11,8 @@ import re
 from pathlib import Path
 
 from qexplore._suggest import did_you_mean
+from qexplore.config import load_run_config
 from qexplore.runs.layout import check_trained_run
-from qexplore.trainers.config import load_run_config
 from qexplore.zoo.catalog import PREFIX as ZOO_PREFIX
 from qexplore.zoo.catalog import find, is_zoo_name
 

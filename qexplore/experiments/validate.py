@@ -33,6 +33,7 @@ from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
+from qexplore.config import TrainConfig, load_run_config
 from qexplore.runs.layout import checkpoint_path
 from qexplore.runs.records import (
     VALIDATION_FILE,
@@ -42,7 +43,6 @@ from qexplore.runs.records import (
     read_validation,
 )
 from qexplore.trainers.components import load_actor
-from qexplore.trainers.config import TrainConfig, load_run_config
 from qexplore.trainers.testing import make_test_envs, run_test_round
 
 

@@ -37,9 +37,9 @@ from typing import Any
 
 import yaml
 
+from qexplore.config import load_config
 from qexplore.envs.world_groups import world_groups
 from qexplore.experiments.plans import Job, read_plan, refuse_other_config
-from qexplore.trainers.config import load_config
 from qexplore.zoo.pack import NAME_PATTERN
 
 #: The keys of one zoo entry, and of the plan.

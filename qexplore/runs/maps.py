@@ -75,7 +75,7 @@ def moved_map_copy(run_dir: str | Path, saved: Any, world: Any) -> bool:
     """Whether ``world`` is the run folder's own copy of the map it saved as ``saved``.
 
     The same map, read from where the folder lies now
-    (:func:`~qexplore.trainers.config.load_run_config`).
+    (:func:`~qexplore.config.load_run_config`).
     """
     return isinstance(saved, str) and isinstance(world, str) and saved != world and \
         Path(saved).name == Path(world).name and own_map_copy(run_dir, world) == world

@@ -18,7 +18,7 @@ from typing import Any
 import torch
 from torchrl.collectors import Collector
 
-from qexplore.trainers.config import TrainConfig
+from qexplore.config import TrainConfig
 from qexplore.trainers.envs import CorridorPipeline, make_env
 from qexplore.trainers.losses import uses_expert
 

@@ -15,9 +15,9 @@ from torchrl.envs import TransformedEnv
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 
+from qexplore.config import TrainConfig
 from qexplore.models import make_depth_qvalue_actor, make_qvalue_actor
 from qexplore.runs.weights import load_weights
-from qexplore.trainers.config import TrainConfig
 from qexplore.trainers.losses import EpsilonGreedyTD0, EuclideanDQNLoss
 
 

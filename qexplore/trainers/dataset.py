@@ -23,11 +23,11 @@ from tensordict import TensorDict
 from tqdm import tqdm
 
 from qexplore._atomic import read_json
+from qexplore.config.env import corridor_settings
+from qexplore.config.pretraining import CollectConfig, check_dataset_folder
 from qexplore.envs import CorridorConfig, CorridorSim
 from qexplore.envs.expert import Expert
 from qexplore.models.cnn import CLASSES
-from qexplore.trainers.env_section import corridor_settings
-from qexplore.trainers.stage1 import CollectConfig, check_dataset_folder
 from qexplore.transforms import DepthDownsample
 
 

@@ -27,13 +27,13 @@ from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
 from qexplore._atomic import atomic_path
 from qexplore._progress import progress_bar
+from qexplore.config import TrainConfig, config_values
 from qexplore.models import CLASSES, EGreedyPolicy
 from qexplore.runs.layout import checkpoint_path
 from qexplore.runs.records import depth_scores, mean_score
 from qexplore.runs.weights import save_weights
 from qexplore.trainers.collectors import make_collector, shutdown_collector
 from qexplore.trainers.components import make_actor, make_exploration, make_loss, make_optimizer
-from qexplore.trainers.config import TrainConfig, config_values
 from qexplore.trainers.envs import make_training_env
 from qexplore.trainers.loggers import RunLogger
 from qexplore.trainers.losses import ExpertMarginLoss, uses_expert

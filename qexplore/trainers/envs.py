@@ -32,9 +32,9 @@ from torchrl.envs import (
     TransformedEnv,
 )
 
+from qexplore.config import EnvSection, ModelSection, TrainConfig
 from qexplore.envs import CorridorEnv
 from qexplore.models.cnn import CLASSES
-from qexplore.trainers.config import EnvSection, ModelSection, TrainConfig
 from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures, PreviousAction
 
 CNN_INPUT = (120, 160)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from torchrl.record.loggers import CSVLogger, Logger
 
-from qexplore.trainers.config import LoggerSection
+from qexplore.config import LoggerSection
 
 #: Backend -> (package to import, pip requirement).
 PACKAGES = {"tensorboard": ("tensorboard", "tensorboard"), "wandb": ("wandb", "wandb")}

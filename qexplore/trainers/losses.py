@@ -25,7 +25,7 @@ from torchrl.modules import QValueActor
 from torchrl.objectives import DQNLoss
 from torchrl.objectives.value import TD0Estimator
 
-from qexplore.trainers.config import TrainConfig
+from qexplore.config import TrainConfig
 
 
 class EuclideanDQNLoss(DQNLoss):

@@ -20,10 +20,10 @@ from tensordict import TensorDict
 from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
+from qexplore.config.pretraining import PretrainConfig, PretrainPlan
 from qexplore.models.cnn import CLASSES, DepthCNN, save_cnn
 from qexplore.models.qnet import MIRRORED
 from qexplore.trainers.dataset import class_balance, collect, describe, load_dataset
-from qexplore.trainers.stage1 import PretrainConfig, PretrainPlan
 
 #: Label permutation of a left-right mirrored image: left <-> right.
 MIRROR = torch.tensor([CLASSES.index(MIRRORED[name]) for name in CLASSES])
@@ -123,7 +123,7 @@ def run_pretrain(plan: PretrainPlan, out: Path, progress: bool = True,
     confusion matrices) beside it with the suffix ``.json``.
 
     Args:
-        plan: What to do (:func:`~qexplore.trainers.stage1.pretrain_plan`).
+        plan: What to do (:func:`~qexplore.config.pretraining.pretrain_plan`).
         out: The weights file.
         progress: Show progress bars.
         say: Called with each line of the summary (``print`` on the command line).

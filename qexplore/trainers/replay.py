@@ -18,7 +18,7 @@ from torchrl.data import LazyTensorStorage, PrioritizedSampler, TensorDictReplay
 from torchrl.envs import Compose, Transform
 from torchrl.envs.transforms import MultiStepTransform
 
-from qexplore.trainers.config import TrainConfig
+from qexplore.config import TrainConfig
 from qexplore.trainers.frames import FlattenSteps, KeepKeys, SharedFrames, ring_size
 from qexplore.trainers.losses import EXPERT_KEY
 from qexplore.transforms import PREVIOUS_ACTION_KEY

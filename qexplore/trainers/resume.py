@@ -38,8 +38,8 @@ from torchrl.checkpoint import (
 from torchrl.collectors import Collector
 
 from qexplore._atomic import atomic_path
+from qexplore.config import config_changes
 from qexplore.runs.maps import moved_map_copy
-from qexplore.trainers.config import config_changes
 from qexplore.trainers.envs import CorridorPipeline
 
 RESUME_DIR = "resume"
@@ -162,7 +162,7 @@ def refuse_edited_config(checkpointer: RunCheckpointer, values: dict[str, Any]) 
 
     Args:
         checkpointer: Made with ``resume=True`` and a ``config`` component
-            (:func:`~qexplore.trainers.config.config_values`), as :func:`train` makes it.
+            (:func:`~qexplore.config.config_values`), as :func:`train` makes it.
         values: The config the run is resumed with, as :func:`config_values` gives it.
 
     Raises:

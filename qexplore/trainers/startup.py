@@ -18,6 +18,7 @@ from typing import Any
 import torch
 
 from qexplore._atomic import atomic_path
+from qexplore.config import TrainConfig, dump_config, load_run_config, with_run_map
 from qexplore.models import load_cnn
 from qexplore.runs.layout import (
     MARKER_TEXT,
@@ -28,7 +29,6 @@ from qexplore.runs.layout import (
 )
 from qexplore.runs.maps import keep_map_copy
 from qexplore.trainers.collectors import check_ray
-from qexplore.trainers.config import TrainConfig, dump_config, load_run_config, with_run_map
 from qexplore.trainers.loggers import check_backend
 from qexplore.trainers.replay import check_prioritized
 from qexplore.trainers.resume import require_resume_point, resume_iteration

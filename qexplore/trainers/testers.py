@@ -29,9 +29,9 @@ import torch
 from torchrl.modules import QValueActor
 
 from qexplore._progress import progress_bar
+from qexplore.config import TrainConfig
 from qexplore.runs.layout import checkpoint_path
 from qexplore.trainers.components import load_actor
-from qexplore.trainers.config import TrainConfig
 from qexplore.trainers.envs import CorridorPipeline
 from qexplore.trainers.resume import SimulatorState
 from qexplore.trainers.testing import make_test_envs, resident_memory_mb, run_test_round

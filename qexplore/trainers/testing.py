@@ -20,8 +20,8 @@ from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
 from torchrl.modules import QValueActor
 
 from qexplore._progress import progress_bar
+from qexplore.config import TrainConfig
 from qexplore.envs.rewards import paper_score
-from qexplore.trainers.config import TrainConfig
 from qexplore.trainers.envs import CorridorPipeline, make_env
 from qexplore.transforms import DepthNoise
 

@@ -19,7 +19,7 @@ import torch
 from torch import nn
 from torchrl.modules import QValueActor
 
-from qexplore.trainers.config import TrainConfig
+from qexplore.config import TrainConfig
 from qexplore.trainers.envs import CNN_INPUT, CorridorPipeline, make_driving_env
 from qexplore.transforms import DepthDownsample, FrozenCNNFeatures
 from qexplore.transforms.depth_units import MAX_METRIC_DEPTH

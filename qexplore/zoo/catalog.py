@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from qexplore._suggest import did_you_mean
+from qexplore.config import TrainConfig, dotted, load_config, load_run_config
 from qexplore.runs.layout import find_checkpoint
-from qexplore.trainers.config import TrainConfig, dotted, load_config, load_run_config
 
 #: How a command line names a zoo policy instead of a run folder: ``zoo:procedural``.
 PREFIX = "zoo:"

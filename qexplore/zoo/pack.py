@@ -15,11 +15,11 @@ from typing import Any
 
 import qexplore
 from qexplore._atomic import atomic_path
+from qexplore.config import TrainConfig, config_values, load_config, load_run_config
 from qexplore.models import SHIPPED_WEIGHTS
 from qexplore.runs.layout import find_checkpoint
 from qexplore.runs.records import best_checkpoint, read_summary, read_tests
 from qexplore.runs.weights import load_weights
-from qexplore.trainers.config import TrainConfig, config_values, load_config, load_run_config
 from qexplore.zoo.card import render_card
 from qexplore.zoo.catalog import META_FORMAT, META_VERSION, ZooPolicy, file_digest, zoo_dir
 from qexplore.zoo.weights import STORED_DTYPE, save_policy_weights

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from qexplore.config import EnvSection
 from qexplore.envs import CorridorEnv
 from qexplore.envs.config import CorridorConfig
 from qexplore.envs.core import CorridorSim
@@ -17,7 +18,6 @@ from qexplore.envs.worlds import (
     resolve_source,
     resolve_world,
 )
-from qexplore.trainers.config import EnvSection
 from qexplore.trainers.envs import make_env
 
 SMALL = CorridorConfig(width=80, height=60)

@@ -48,7 +48,7 @@ def test_the_expert_straight_and_random_baselines_command_as_they_say():
 
 
 def test_baselines_start_where_a_learned_policy_does(tmp_path):
-    from qexplore.trainers.config import load_config
+    from qexplore.config import load_config
 
     learned = load_config("tuned", ["env.world=procedural"])[0]
     starts = []

@@ -3,11 +3,11 @@ import json
 import numpy as np
 import pytest
 
+from qexplore.config import load_config
 from qexplore.experiments import figures as plots
 from qexplore.experiments import video
 from qexplore.experiments.figures import plot_comparison, plot_trajectories, plural, smooth
 from qexplore.experiments.video import write_video
-from qexplore.trainers.config import load_config
 from tests.bars import record_bars
 
 

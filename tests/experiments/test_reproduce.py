@@ -13,6 +13,7 @@ import time
 import pytest
 
 from qexplore.cli import main
+from qexplore.config import dump_config, load_config
 from qexplore.experiments import jobs as jobs_module
 from qexplore.experiments.jobs import train_jobs
 from qexplore.experiments.plans import Job, refuse_other_config
@@ -20,7 +21,6 @@ from qexplore.experiments.reproduce import plan
 from qexplore.runs.layout import RUN_MARKER
 from qexplore.runs.maps import keep_map_copy
 from qexplore.runs.records import best_checkpoint, read_summary, read_tests
-from qexplore.trainers.config import dump_config, load_config
 from qexplore.trainers.resume import resume_iteration
 from tests.bars import record_bars
 
@@ -93,9 +93,9 @@ def test_reproduce_resumes_a_stopped_run(tmp_path, monkeypatch):
 def test_reproduce_pretrain_trains_on_its_own_cnn(tmp_path, monkeypatch):
     import shutil
 
+    from qexplore.config import load_config
     from qexplore.models import default_weights_path
     from qexplore.trainers import pretrain
-    from qexplore.trainers.config import load_config
 
     calls = []
 

@@ -8,12 +8,12 @@ import torch
 import yaml
 
 from qexplore.cli import main
+from qexplore.config import load_config
 from qexplore.envs.worlds import VALIDATION_SEED_START
 from qexplore.experiments import validate as validate_module
 from qexplore.experiments.compare import Policy, compare
 from qexplore.experiments.validate import validate
 from qexplore.runs.records import VALIDATION_FILE, best_checkpoint, mean_score, read_validation
-from qexplore.trainers.config import load_config
 from qexplore.trainers.dqn import train
 from tests.experiments.test_reproduce import TINY
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 import torch
 
+from qexplore.config import load_config
 from qexplore.trainers import components, dqn, testing
-from qexplore.trainers.config import load_config
 from qexplore.trainers.testers import BackgroundTests, InProcessTests
 from tests.bars import record_bars
 from tests.trainers.test_resume import RESUMABLE, _crash_at_update, _same_run
@@ -117,7 +117,7 @@ def test_a_training_process_can_yield_the_cpu_to_its_test_worker(tmp_path):
     code = f"""
 import os
 import qexplore.trainers.dqn as dqn
-from qexplore.trainers.config import load_config
+from qexplore.config import load_config
 from tests.trainers.test_resume import RESUMABLE
 real, seen = dqn._start_tests, []
 def spy(tester, yield_to_tests):

@@ -7,10 +7,10 @@ import pytest
 import torch
 
 from qexplore.cli import main
+from qexplore.config import load_config, load_run_config
 from qexplore.models import make_qvalue_actor
 from qexplore.runs.layout import RUN_MARKER
 from qexplore.trainers.components import make_loss
-from qexplore.trainers.config import load_config, load_run_config
 from qexplore.trainers.dqn import train
 from qexplore.trainers.envs import make_env
 from qexplore.trainers.startup import kept_if_start_fails

@@ -5,7 +5,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from qexplore.trainers.config import load_config
+from qexplore.config import load_config
 from qexplore.trainers.frames import FlattenSteps, SharedFrames, ring_size
 from qexplore.trainers.replay import ResumableMultiStep, make_replay_buffer
 

@@ -4,7 +4,7 @@ import importlib.util
 
 import pytest
 
-from qexplore.trainers.config import LoggerSection, load_config
+from qexplore.config import LoggerSection, load_config
 from qexplore.trainers.dqn import train
 from qexplore.trainers.loggers import RunLogger, check_backend
 

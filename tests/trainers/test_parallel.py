@@ -10,9 +10,9 @@ from torchrl.collectors import Collector
 from torchrl.envs import ParallelEnv
 from torchrl.modules import EGreedyModule
 
+from qexplore.config import EnvSection, load_config
 from qexplore.models import make_qvalue_actor
 from qexplore.trainers import dqn, envs
-from qexplore.trainers.config import EnvSection, load_config
 from qexplore.trainers.envs import make_training_env
 from tests.trainers.test_resume import RESUMABLE, _crash_at_update, _same_run
 

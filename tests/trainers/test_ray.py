@@ -5,8 +5,8 @@ import json
 
 import pytest
 
+from qexplore.config import load_config
 from qexplore.trainers import collectors, dqn
-from qexplore.trainers.config import load_config
 
 RAY_RUN = ["collector.backend=ray", "collector.num_workers=2", "collector.iterations=40",
            "buffer.size=60", "buffer.batch_size=8", "eval.checkpoint_interval=20",

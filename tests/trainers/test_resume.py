@@ -15,9 +15,9 @@ import pytest
 import torch
 
 from qexplore.cli import main
+from qexplore.config import load_config
 from qexplore.trainers import dqn
 from qexplore.trainers import resume as resume_module
-from qexplore.trainers.config import load_config
 from qexplore.trainers.resume import resume_iteration, truncate_scalars
 
 # Every piece with state: depth noise and jittered starts (simulator and noise generators),

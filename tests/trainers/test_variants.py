@@ -8,6 +8,7 @@ from tensordict import TensorDict
 from torchrl.data import Categorical
 from torchrl.modules import QValueActor
 
+from qexplore.config import load_config
 from qexplore.experiments.loading import mirror_actor
 from qexplore.models import (
     DepthQNetwork,
@@ -18,7 +19,6 @@ from qexplore.models import (
 )
 from qexplore.trainers import replay
 from qexplore.trainers.components import make_actor, make_loss, make_optimizer
-from qexplore.trainers.config import load_config
 from qexplore.trainers.dqn import train
 from qexplore.trainers.envs import make_env
 from qexplore.trainers.losses import ExpertMarginLoss

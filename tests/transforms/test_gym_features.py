@@ -4,8 +4,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from qexplore.config import EnvSection
 from qexplore.envs.registration import register_envs
-from qexplore.trainers.config import EnvSection
 from qexplore.trainers.envs import make_env
 from qexplore.transforms import FeatureObservation
 

@@ -2,7 +2,7 @@ import time
 
 import pytest
 
-from qexplore.trainers.config import TrainConfig, dump_config, load_config, preset_names
+from qexplore.config import TrainConfig, dump_config, load_config, preset_names
 
 
 def test_paper_preset_is_table_ii():
@@ -139,8 +139,8 @@ def test_env_settings_reach_the_simulator_by_their_names_there():
     or the perception pipeline's; a new field must be one or the other."""
     import dataclasses
 
+    from qexplore.config.env import CORRIDOR_NAMES, EnvSection, corridor_settings
     from qexplore.envs import CorridorConfig
-    from qexplore.trainers.env_section import CORRIDOR_NAMES, EnvSection, corridor_settings
 
     pipeline = {"world", "downsample_mode", "noise", "noise_probability", "cnn_weights",
                 "new_world_every", "procedural_widths", "procedural_nodes",
@@ -167,7 +167,7 @@ def test_env_settings_reach_the_simulator_by_their_names_there():
 
 def test_procedural_settings_are_checked_without_generating_a_network(monkeypatch):
     import qexplore.envs.worlds as worlds
-    from qexplore.trainers.env_section import EnvSection
+    from qexplore.config.env import EnvSection
 
     def refuse(*args, **kwargs):
         raise AssertionError("a network was generated to check the settings")

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from qexplore.config.value_checks import expect, expect_jitters
 from qexplore.envs.config import DOWNSAMPLE_MODES, RENDERERS, REWARDS, CorridorConfig
 from qexplore.envs.worlds import ProceduralCorridors, World, resolve_source, resolve_world
-from qexplore.trainers.checks import expect, expect_jitters
 
 #: Fields of a config section that [`CorridorConfig`][qexplore.envs.CorridorConfig] names otherwise:
 #: the section's image size is ``camera_width`` x ``camera_height`` pixels

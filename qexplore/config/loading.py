@@ -2,10 +2,8 @@
 
 Presets are YAML files in the repository's ``configs/`` folder (which a wheel carries as
 ``qexplore/configs``), found by name; any YAML path works too; dotted overrides such as
-``optim.lr=1e-4`` replace single values. The sections of the tree
-(`qexplore.trainers.sections`, the ``env`` section in
-`qexplore.trainers.env_section`) are re-exported here. Every key and value is checked
-before any work starts, and errors name the key, the value and what is allowed.
+``optim.lr=1e-4`` replace single values. Every key and value is checked before any work
+starts, and errors name the key, the value and what is allowed.
 """
 
 from __future__ import annotations
@@ -21,61 +19,10 @@ import yaml
 
 from qexplore._atomic import atomic_path
 from qexplore._suggest import did_you_mean
+from qexplore.config.model import ModelSection
+from qexplore.config.run import TrainConfig
 from qexplore.runs.layout import RUN_CONFIG
 from qexplore.runs.maps import own_map_copy, same_map
-from qexplore.trainers.env_section import EnvSection
-from qexplore.trainers.sections import (
-    BACKENDS,
-    KEPT_WEIGHTS,
-    LOGGERS,
-    LOSS_FUNCTIONS,
-    MODEL_KINDS,
-    OPTIMIZERS,
-    TARGET_UPDATES,
-    WANDB_MODES,
-    BufferSection,
-    CollectorSection,
-    EvalSection,
-    ExplorationSection,
-    LoggerSection,
-    LossSection,
-    ModelSection,
-    OptimSection,
-    RaySection,
-    TrainConfig,
-)
-
-#: The sections are re-exported: ``from qexplore.trainers.config import TrainConfig`` works.
-__all__ = [
-    "BACKENDS",
-    "MODEL_KINDS",
-    "OPTIMIZERS",
-    "LOSS_FUNCTIONS",
-    "TARGET_UPDATES",
-    "KEPT_WEIGHTS",
-    "LOGGERS",
-    "WANDB_MODES",
-    "EnvSection",
-    "ModelSection",
-    "CollectorSection",
-    "ExplorationSection",
-    "BufferSection",
-    "OptimSection",
-    "LossSection",
-    "EvalSection",
-    "LoggerSection",
-    "RaySection",
-    "TrainConfig",
-    "PRESET_DIR",
-    "config_changes",
-    "config_values",
-    "dump_config",
-    "load_config",
-    "load_run_config",
-    "mirror_refusal",
-    "preset_names",
-    "with_run_map",
-]
 
 
 def _coerce_number(key: str, value: Any, annotation: type) -> int | float:
@@ -220,7 +167,7 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
     folder lies now.
 
     Args:
-        preset: A preset name (one of [`preset_names()`][qexplore.trainers.config.preset_names])
+        preset: A preset name (one of [`preset_names()`][qexplore.config.preset_names])
             or the path of a YAML file.
         overrides: Dotted ``section.key=value`` changes; values are YAML
             (``optim.lr=1e-4``, ``model.hidden=[512,256,64]``, ``logger.name=null``);
@@ -234,7 +181,7 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
             section, a value of the wrong type, or an out-of-range or contradictory value.
 
     Examples:
-        >>> from qexplore.trainers.config import load_config
+        >>> from qexplore.config import load_config
         >>> config, name = load_config("paper", ["optim.lr=1e-4", "env.world=circular"])
         >>> name, config.optim.lr, config.env.world, config.buffer.size
         ('paper', 0.0001, 'circular', 5000)
@@ -249,33 +196,6 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
     return _build(TrainConfig, values, ""), name
 
 
-def mirror_refusal(model: ModelSection) -> str | None:
-    """Why a policy of ``model`` cannot be driven left-right symmetric, or ``None``.
-
-    The mirror flips one view and swaps left and right; it has no mirror image of the
-    command taken last, nor of past frames that a two-stage policy keeps as CNN features only.
-    """
-    if model.previous_action:
-        return ("it reads its last command (model.previous_action=true), which the mirror "
-                "does not swap")
-    if model.kind == "two_stage" and model.frame_stack > 1:
-        return (f"it stacks {model.frame_stack} frames of CNN features, whose past depth is "
-                "not kept")
-    return None
-
-
-def check_mirrorable(model: ModelSection) -> None:
-    """Refuse to drive a policy of ``model`` mirrored (`mirror_refusal()`).
-
-    Raises:
-        ValueError: Saying why, and to evaluate it without mirroring.
-    """
-    why = mirror_refusal(model)
-    if why:
-        raise ValueError(f"This policy cannot be driven mirrored ({why}); evaluate it without "
-                         "mirroring.")
-
-
 def load_run_config(run_dir: str | Path, overrides: list[str] | tuple[str, ...] = ()
                     ) -> TrainConfig:
     """The config a run folder was trained with, its map world read from the folder's copy.
@@ -286,7 +206,7 @@ def load_run_config(run_dir: str | Path, overrides: list[str] | tuple[str, ...] 
     Args:
         run_dir: The run folder.
         overrides: Dotted ``KEY=VALUE`` changes, as
-            [`load_config()`][qexplore.trainers.config.load_config] takes them.
+            [`load_config()`][qexplore.config.load_config] takes them.
 
     Returns:
         The validated config.
