@@ -34,10 +34,10 @@ from tensordict import TensorDict
 from torchrl.envs import ExplorationType, set_exploration_type
 
 from qexplore.envs.worlds import heldout_worlds
+from qexplore.evaluation import run_episodes
 from qexplore.experiments.compare import evaluate, policies_from_runs
 from qexplore.experiments.loading import load_run
-from qexplore.trainers.envs import make_training_env
-from qexplore.trainers.testing import run_episodes
+from qexplore.pipeline import make_training_env
 from qexplore.transforms import FrozenCNNFeatures
 from qexplore.zoo.catalog import resolve
 

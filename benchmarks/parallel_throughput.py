@@ -36,7 +36,7 @@ from qexplore.config import EnvSection
 from qexplore.envs.config import CorridorConfig
 from qexplore.envs.core import CorridorSim
 from qexplore.models import EGreedyPolicy, make_qvalue_actor
-from qexplore.trainers.envs import POLL_INTERVAL, CorridorWorkers, make_training_env
+from qexplore.pipeline import POLL_INTERVAL, CorridorWorkers, make_training_env
 
 SECTION = EnvSection(world="circular", max_episode_steps=200)
 

@@ -34,8 +34,8 @@ from qexplore.config import load_config
 from qexplore.envs import CorridorEnv
 from qexplore.envs.core import CorridorSim
 from qexplore.models import make_qvalue_actor
+from qexplore.pipeline import make_env
 from qexplore.trainers.components import make_loss, make_optimizer
-from qexplore.trainers.envs import make_env
 from qexplore.transforms import FrozenCNNFeatures
 
 

@@ -17,8 +17,10 @@ import qexplore
 PACKAGE = Path(qexplore.__file__).parent
 
 #: Floors, bottom up: a module imports only from its own floor or those below it.
-FLOORS = (("_atomic", "_versioned", "_quiet_pybullet", "_pool", "_suggest", "_progress"),
-          ("envs",), ("models",), ("transforms",), ("runs",), ("config",), ("trainers",), ("zoo",),
+FLOORS = (("_atomic", "_versioned", "_quiet_pybullet", "_pool", "_suggest", "_progress",
+           "_memory"),
+          ("envs",), ("models",), ("transforms",), ("runs",), ("config",), ("pipeline",),
+          ("evaluation",), ("zoo",), ("trainers",),
           ("experiments",), ("cli", "__main__"))
 
 #: Modules still over :data:`MAX_LINES`, each to be split; every one must still be over it.

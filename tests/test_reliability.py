@@ -15,8 +15,8 @@ import torch
 
 from qexplore.config import EnvSection, load_config
 from qexplore.envs import CorridorEnv
+from qexplore.pipeline import make_env
 from qexplore.trainers.dqn import train
-from qexplore.trainers.envs import make_env
 
 from .conftest import SMALL
 

@@ -295,8 +295,8 @@ def _check_episode_options(args: argparse.Namespace) -> None:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Run greedy episodes of a checkpoint and print a table and a summary."""
     _check_episode_options(args)
+    from qexplore.evaluation import run_episodes  # torch: after the checks
     from qexplore.experiments.loading import load_run  # torch: after the checks
-    from qexplore.trainers.testing import run_episodes  # torch: after the checks
 
     checkpoint, env_section, env, actor = load_run(args.run, args.seed, args.max_steps,
                                                    **_episode_options(args))

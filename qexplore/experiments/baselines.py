@@ -28,7 +28,7 @@ from torchrl.modules import QValueActor
 from qexplore.config import TrainConfig, load_config
 from qexplore.envs import ACTIONS
 from qexplore.experiments.sources import baseline_name
-from qexplore.trainers.envs import CorridorPipeline, make_driving_env
+from qexplore.pipeline import CorridorPipeline, make_driving_env
 from qexplore.transforms import FrozenCNNFeatures
 
 #: The shipped CNN weights each behaviour-cloning baseline reads.
@@ -80,7 +80,7 @@ def baseline_env(name: str, seed: int, max_steps: int, **env_changes: Any
                  ) -> tuple[CorridorPipeline, TensorDictModule]:
     """The env baseline ``name`` drives in, and its actor.
 
-    ``env_changes``: as for [`make_driving_env()`][qexplore.trainers.envs.make_driving_env]
+    ``env_changes``: as for [`make_driving_env()`][qexplore.pipeline.make_driving_env]
     (world, noise, start jitter).
 
     Raises:

@@ -42,6 +42,7 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
 from qexplore.envs.world_groups import world_groups
+from qexplore.evaluation import run_episodes
 from qexplore.experiments.baselines import BC_WEIGHTS, baseline_env
 from qexplore.experiments.figures import plot_profiles, plot_survival
 from qexplore.experiments.intervals import profile_intervals, rate_interval
@@ -60,7 +61,6 @@ from qexplore.experiments.sources import (
 from qexplore.models import default_weights_path
 from qexplore.runs.layout import find_checkpoint
 from qexplore.runs.records import best_checkpoints, validated_rounds
-from qexplore.trainers.testing import run_episodes
 from qexplore.zoo.catalog import find, is_zoo_name
 
 #: Step counts at which the performance profiles (``compare_profiles.png``) are read.

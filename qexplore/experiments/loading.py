@@ -14,8 +14,7 @@ from qexplore.config import (
     check_mirrorable,
 )
 from qexplore.models import ensemble_qvalue_actor, mirrored_qvalue_actor
-from qexplore.trainers.components import load_actor
-from qexplore.trainers.envs import make_driving_env
+from qexplore.pipeline import load_actor, make_driving_env
 from qexplore.transforms import FrozenCNNFeatures
 from qexplore.zoo.catalog import resolve
 from qexplore.zoo.weights import load_source_actor
@@ -42,7 +41,7 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
 
     ``run_or_checkpoint`` is a run folder, one of its checkpoints or a zoo policy
     (``zoo:NAME``, :mod:`qexplore.zoo`). ``env_changes``: see
-    [`make_driving_env()`][qexplore.trainers.envs.make_driving_env].
+    [`make_driving_env()`][qexplore.pipeline.make_driving_env].
     ``mirror=True`` makes the actor left-right symmetric (:func:`mirror_actor`); the env then
     keeps the depth.
 
@@ -70,7 +69,7 @@ def load_policy(checkpoints: tuple[Path, ...], seed: int, max_steps: int,
     Several checkpoints of one run act together on their mean Q-values (a snapshot
     ensemble); ``mirror=True`` then makes that mean left-right symmetric. The env is built
     from the first checkpoint's config; ``env_changes``: see
-    [`make_driving_env()`][qexplore.trainers.envs.make_driving_env].
+    [`make_driving_env()`][qexplore.pipeline.make_driving_env].
 
     Raises:
         ValueError: As :func:`load_run`.

@@ -34,6 +34,8 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
 from qexplore.config import TrainConfig, load_run_config
+from qexplore.evaluation import make_test_envs, run_test_round
+from qexplore.pipeline import load_actor
 from qexplore.runs.layout import checkpoint_path
 from qexplore.runs.records import (
     VALIDATION_FILE,
@@ -42,8 +44,6 @@ from qexplore.runs.records import (
     read_tests,
     read_validation,
 )
-from qexplore.trainers.components import load_actor
-from qexplore.trainers.testing import make_test_envs, run_test_round
 
 
 def _write(run_dir: Path, settings: ValidationSettings, rounds: list[dict[str, Any]]) -> None:

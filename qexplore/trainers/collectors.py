@@ -1,7 +1,7 @@
 """The training collector: TorchRL's ``Collector`` on this machine, or its ``RayCollector``.
 
 ``collector.backend=local`` steps ``collector.num_envs`` corridors (one in this process, or a
-``ParallelEnv`` of workers, :func:`qexplore.trainers.envs.make_training_env`) with the policy
+``ParallelEnv`` of workers, :func:`qexplore.pipeline.make_training_env`) with the policy
 in this process. ``collector.backend=ray`` runs ``collector.num_workers`` Ray actors, each a
 ``Collector`` over its own corridor with the frozen CNN, and sends them the Q-network's
 weights every ``ray.weight_update_interval`` iterations; ``ray.address`` picks a Ray started
@@ -19,7 +19,7 @@ import torch
 from torchrl.collectors import Collector
 
 from qexplore.config import TrainConfig
-from qexplore.trainers.envs import CorridorPipeline, make_env
+from qexplore.pipeline import CorridorPipeline, make_env
 from qexplore.trainers.losses import uses_expert
 
 

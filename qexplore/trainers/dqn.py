@@ -26,15 +26,17 @@ from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
 from qexplore._atomic import atomic_path
+from qexplore._memory import resident_memory_mb
 from qexplore._progress import progress_bar
 from qexplore.config import TrainConfig, config_values
+from qexplore.evaluation import make_test_envs, sample_test_states
 from qexplore.models import CLASSES, EGreedyPolicy
+from qexplore.pipeline import make_actor, make_training_env
 from qexplore.runs.layout import checkpoint_path
 from qexplore.runs.records import depth_scores, mean_score
 from qexplore.runs.weights import save_weights
 from qexplore.trainers.collectors import make_collector, shutdown_collector
-from qexplore.trainers.components import make_actor, make_exploration, make_loss, make_optimizer
-from qexplore.trainers.envs import make_training_env
+from qexplore.trainers.components import make_exploration, make_loss, make_optimizer
 from qexplore.trainers.loggers import RunLogger
 from qexplore.trainers.losses import ExpertMarginLoss, uses_expert
 from qexplore.trainers.replay import make_replay_buffer
@@ -49,7 +51,6 @@ from qexplore.trainers.resume import (
 )
 from qexplore.trainers.startup import kept_if_start_fails, open_run_dir
 from qexplore.trainers.testers import BackgroundTests, InProcessTests, make_tester
-from qexplore.trainers.testing import make_test_envs, resident_memory_mb, sample_test_states
 from qexplore.transforms import PREVIOUS_ACTION_KEY
 
 

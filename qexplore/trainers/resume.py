@@ -39,8 +39,8 @@ from torchrl.collectors import Collector
 
 from qexplore._atomic import atomic_path
 from qexplore.config import config_changes
+from qexplore.pipeline import CorridorPipeline
 from qexplore.runs.maps import moved_map_copy
-from qexplore.trainers.envs import CorridorPipeline
 
 RESUME_DIR = "resume"
 #: The scalars logged with each test round (clean and noisy: ``eval.noisy_too``).

@@ -28,13 +28,13 @@ from typing import Any
 import torch
 from torchrl.modules import QValueActor
 
+from qexplore._memory import resident_memory_mb
 from qexplore._progress import progress_bar
 from qexplore.config import TrainConfig
+from qexplore.evaluation import make_test_envs, run_test_round
+from qexplore.pipeline import CorridorPipeline, load_actor
 from qexplore.runs.layout import checkpoint_path
-from qexplore.trainers.components import load_actor
-from qexplore.trainers.envs import CorridorPipeline
 from qexplore.trainers.resume import SimulatorState
-from qexplore.trainers.testing import make_test_envs, resident_memory_mb, run_test_round
 
 #: Seconds between checks that the worker is alive while waiting for a round.
 POLL_S = 1.0
@@ -68,7 +68,7 @@ class InProcessTests:
 
     Args:
         actor: The Q-network actor being trained.
-        envs: The test envs (:func:`qexplore.trainers.testing.make_test_envs`).
+        envs: The test envs (:func:`qexplore.evaluation.make_test_envs`).
         config: The run's config.
     """
 
@@ -261,7 +261,7 @@ def make_tester(config: TrainConfig, run_dir: Path, actor: QValueActor,
                 envs: dict[str, CorridorPipeline]) -> InProcessTests | BackgroundTests:
     """The test rounds of a run as ``eval.background`` asks.
 
-    ``envs`` are the trainer's test envs (:func:`qexplore.trainers.testing.make_test_envs`); a
+    ``envs`` are the trainer's test envs (:func:`qexplore.evaluation.make_test_envs`); a
     worker starts from where they stand now, with this process's number of threads.
     """
     if config.eval.background:

@@ -20,7 +20,7 @@ from torch import nn
 from torchrl.modules import QValueActor
 
 from qexplore.config import TrainConfig
-from qexplore.trainers.envs import CNN_INPUT, CorridorPipeline, make_driving_env
+from qexplore.pipeline import CNN_INPUT, CorridorPipeline, make_driving_env
 from qexplore.transforms import DepthDownsample, FrozenCNNFeatures
 from qexplore.transforms.depth_units import MAX_METRIC_DEPTH
 from qexplore.zoo.catalog import PREFIX, find, is_zoo_name, resolve

@@ -15,7 +15,7 @@ from torchrl.modules import QValueActor
 
 from qexplore._atomic import atomic_path
 from qexplore.config import TrainConfig
-from qexplore.trainers.components import load_actor, make_actor
+from qexplore.pipeline import load_actor, make_actor
 from qexplore.zoo.catalog import ZooPolicy
 
 #: What the weights are stored in; floating-point tensors are cast to it.

@@ -183,8 +183,8 @@ def test_procedural_settings_are_checked_without_generating_a_network(monkeypatc
 def test_a_map_world_is_read_once_on_its_way_to_the_simulators(monkeypatch, tmp_path):
     """The config reads the map; the training and test envs are given what it read."""
     import qexplore.envs.worlds as worlds
-    from qexplore.trainers.envs import make_training_env
-    from qexplore.trainers.testing import make_test_envs
+    from qexplore.evaluation import make_test_envs
+    from qexplore.pipeline import make_training_env
 
     config, _ = load_config("tuned", ["env.world=tests/data/square_loop.map",
                                       "eval.noisy_too=true"])

@@ -18,7 +18,7 @@ from qexplore.envs.worlds import (
     resolve_source,
     resolve_world,
 )
-from qexplore.trainers.envs import make_env
+from qexplore.pipeline import make_env
 
 SMALL = CorridorConfig(width=80, height=60)
 

@@ -8,7 +8,7 @@ import torch
 from qexplore.cli import main
 from qexplore.experiments.baselines import baseline_actor, baseline_config, baseline_env
 from qexplore.experiments.plans import read_plan
-from qexplore.trainers.envs import make_driving_env
+from qexplore.pipeline import make_driving_env
 from tests.test_cli import main_in_a_fresh_process
 from tests.zoo.test_zoo import _greedy_states
 

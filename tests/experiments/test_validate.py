@@ -134,7 +134,7 @@ def test_bad_runs_and_noise_on_noisy_runs_are_clear_errors(run, tmp_path):
 
 
 def test_each_episode_meets_the_same_noise_whatever_the_episodes_before_it():
-    from qexplore.trainers.testing import make_test_envs, run_episodes
+    from qexplore.evaluation import make_test_envs, run_episodes
 
     config, _ = load_config("paper", ["env.noise=true", "eval.test_episodes=2"])
     env = make_test_envs(config)["test"]

@@ -7,8 +7,9 @@ from pathlib import Path
 import pytest
 import torch
 
+from qexplore import evaluation, pipeline
 from qexplore.config import load_config
-from qexplore.trainers import components, dqn, testing
+from qexplore.trainers import dqn
 from qexplore.trainers.testers import BackgroundTests, InProcessTests
 from tests.bars import record_bars
 from tests.trainers.test_resume import RESUMABLE, _crash_at_update, _same_run
@@ -60,7 +61,7 @@ def test_resume_retests_the_rounds_pending_at_the_resume_point(in_process, tmp_p
 
 def _tester(tmp_path):
     config = load_config("paper", BACKGROUND)[0]
-    env = testing.make_test_env(config)
+    env = evaluation.make_test_env(config)
     state = {"test": env.sim_state()}
     env.close()
     (tmp_path / "checkpoints").mkdir()
@@ -164,10 +165,10 @@ print("lowered by", os.nice(0) - before)
 def test_an_in_process_round_shows_a_bar_of_its_steps(monkeypatch):
     """The training bar stands still during an in-process round: a bar of its steps moves."""
     config = load_config("paper", [*BACKGROUND, "eval.background=false"])[0]
-    envs = testing.make_test_envs(config)
+    envs = evaluation.make_test_envs(config)
     try:
-        tester = InProcessTests(components.make_actor(config, envs["test"]), envs, config)
-        bars = record_bars(monkeypatch, testing)
+        tester = InProcessTests(pipeline.make_actor(config, envs["test"]), envs, config)
+        bars = record_bars(monkeypatch, evaluation.episodes)
         tester.submit(30, progress=True)
         (test,) = tester.finished()
         tester.submit(60)
@@ -187,8 +188,8 @@ def test_waiting_for_background_rounds_shows_a_bar_whose_clock_runs(tmp_path, mo
     from qexplore.trainers import testers
 
     tester = _tester(tmp_path)
-    env = testing.make_test_env(tester.config)
-    actor = components.make_actor(tester.config, env)
+    env = evaluation.make_test_env(tester.config)
+    actor = pipeline.make_actor(tester.config, env)
     states = torch.zeros((2, *env.observation_spec[tester.config.model.observation_key].shape))
     env.close()
     dqn._checkpoint(actor, states, 30, tmp_path, SimpleNamespace(log_scalar=lambda *a, **k: 0))

@@ -12,8 +12,9 @@ from torchrl.modules import EGreedyModule
 
 from qexplore.config import EnvSection, load_config
 from qexplore.models import make_qvalue_actor
-from qexplore.trainers import dqn, envs
-from qexplore.trainers.envs import make_training_env
+from qexplore.pipeline import envs as pipeline_envs
+from qexplore.pipeline import make_training_env, workers
+from qexplore.trainers import dqn
 from tests.trainers.test_resume import RESUMABLE, _crash_at_update, _same_run
 
 SECTION = EnvSection(world="circular", noise=True, start_jitter_xy=0.05, start_jitter_yaw=0.05,
@@ -58,7 +59,7 @@ def test_a_step_and_its_reset_are_one_round_trip_with_torchrls_data(monkeypatch)
     assert merged[("next", "done")].any(), "the episodes should cross a reset"
     assert len(resets) == 1  # the first reset only: later ones came back with their step
     resets.clear()
-    monkeypatch.setattr(envs, "CorridorWorkers", ParallelEnv)  # TorchRL's two round trips
+    monkeypatch.setattr(pipeline_envs, "CorridorWorkers", ParallelEnv)  # TorchRL's two round trips
     torchrl_own = _collect(2)
     assert len(resets) > 1
     for key in ("features", "action", ("next", "features"), ("next", "reward"),
@@ -83,7 +84,7 @@ def test_the_cnn_runs_in_the_main_process_on_all_workers():
 
 def test_an_env_built_in_the_main_process_leaves_its_scheduling_policy_alone():
     policy = os.sched_getscheduler(0) if hasattr(os, "sched_getscheduler") else None
-    assert envs._as_batch_process(dict, seed=1) == {"seed": 1}  # arguments are passed on
+    assert workers._as_batch_process(dict, seed=1) == {"seed": 1}  # arguments are passed on
     if policy is not None:
         assert os.sched_getscheduler(0) == policy
 

@@ -17,10 +17,10 @@ from qexplore.models import (
     make_qvalue_actor,
     mirrored_qvalue_actor,
 )
+from qexplore.pipeline import make_actor, make_env
 from qexplore.trainers import replay
-from qexplore.trainers.components import make_actor, make_loss, make_optimizer
+from qexplore.trainers.components import make_loss, make_optimizer
 from qexplore.trainers.dqn import train
-from qexplore.trainers.envs import make_env
 from qexplore.trainers.losses import ExpertMarginLoss
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 
@@ -348,9 +348,9 @@ def test_noise_in_a_share_of_episodes_resumes_and_compares_as_every_episode(tmp_
 def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, monkeypatch):
     import json
 
+    from qexplore.evaluation import make_test_envs
     from qexplore.experiments.report import write_results
     from qexplore.runs.records import mean_score
-    from qexplore.trainers.testing import make_test_envs
     from tests.trainers.test_resume import RESUMABLE
 
     clean_training = [o for o in RESUMABLE if o != "env.noise=true"]

@@ -6,7 +6,7 @@ import torch
 
 from qexplore.config import EnvSection
 from qexplore.envs.registration import register_envs
-from qexplore.trainers.envs import make_env
+from qexplore.pipeline import make_env
 from qexplore.transforms import FeatureObservation
 
 

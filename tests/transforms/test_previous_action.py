@@ -6,7 +6,7 @@ from torchrl.envs import GymEnv, SerialEnv, TransformedEnv, check_env_specs
 
 from qexplore.config import load_config
 from qexplore.envs import CorridorEnv
-from qexplore.trainers.envs import make_training_env
+from qexplore.pipeline import make_training_env
 from qexplore.transforms import PreviousAction
 
 

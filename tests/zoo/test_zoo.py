@@ -12,9 +12,9 @@ from torchrl.envs import ExplorationType, set_exploration_type
 import qexplore.zoo as zoo
 from qexplore.cli import main
 from qexplore.config import load_config
+from qexplore.evaluation import run_episodes
 from qexplore.experiments.loading import load_run
 from qexplore.trainers.dqn import train
-from qexplore.trainers.testing import run_episodes
 from qexplore.zoo.catalog import SHIPPED, ZOO_ENV, ZooPolicy, file_digest, names
 from qexplore.zoo.pack import pack
 from tests.test_cli import main_in_a_fresh_process

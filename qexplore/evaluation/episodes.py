@@ -1,0 +1,85 @@
+"""Greedy episodes of a policy in an env: the loop every evaluation drives, and its record."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
+from torchrl.modules import QValueActor
+
+from qexplore._progress import progress_bar
+from qexplore.envs.rewards import paper_score
+from qexplore.transforms import DepthNoise
+
+
+@dataclass
+class Episode:
+    """One greedy test episode.
+
+    Attributes:
+        score: Return under the paper's reward (+1 per step, -50 on collision): the test
+            score of Fig. 6, whatever reward the policy was trained with.
+        steps: Steps taken.
+        cause: Termination cause (0 = none: the step cap was reached).
+        path: Poses (steps + 1, 3) from the start.
+        world: Name of the world driven (procedural training tests on several).
+        reward_sum: Return under the env's own reward (equal to ``score`` for the paper's).
+    """
+
+    score: float
+    steps: int
+    cause: int
+    path: np.ndarray
+    world: str = ""
+    reward_sum: float = 0.0
+
+
+def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int,
+                 noise_seed: int | None = None, progress: bool = False) -> list[Episode]:
+    """Greedy episodes (no exploration) of at most ``max_steps`` steps.
+
+    Only poses and rewards are kept: a 1000-step rollout with its feature maps would hold
+    about 150 MB.
+
+    Args:
+        actor: The policy.
+        env: The env, driven on from its state.
+        episodes: How many.
+        max_steps: Step cap of each.
+        noise_seed: Reseed the env's ``DepthNoise`` with ``noise_seed + k`` before episode
+            ``k``, so that its noise does not depend on how long the episodes before it
+            lasted (``qexplore validate``: every checkpoint meets the same noise).
+        progress: Show a progress bar of the steps (on stderr): a 1000-step episode takes
+            ten seconds or more.
+    """
+    noises = [t for t in env.transform if isinstance(t, DepthNoise)]
+    results = []
+    bar = progress_bar(total=episodes * max_steps, desc="episodes", unit="step",
+                       disable=not progress, leave=False)
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad(), bar:
+        for k in range(episodes):
+            bar.set_postfix(episode=f"{k + 1}/{episodes}", refresh=False)
+            if noise_seed is not None:
+                for noise in noises:  # before the reset: its noisy-or-clean draw too
+                    noise.set_seed(noise_seed + k)
+            td = env.reset()
+            world = env.base_env.world.name
+            poses, reward_sum, cause, steps = [td["pose"]], 0.0, 0, 0
+            while steps < max_steps:
+                out = env.step(actor(td))["next"]
+                steps += 1
+                poses.append(out["pose"])
+                reward_sum += float(out["reward"])
+                cause = int(out["termination_cause"])
+                bar.update()
+                if out["done"].item():
+                    break
+                td = out
+            bar.update(max_steps - steps)  # the steps an earlier end leaves out
+            config = env.base_env.config
+            score = paper_score(steps, cause != 0, config.step_reward, config.collision_reward)
+            results.append(Episode(score, steps, cause, torch.stack(poses).numpy(), world,
+                                   reward_sum))
+    return results
