@@ -23,11 +23,10 @@ from qexplore._atomic import check_writable
 from qexplore.config import TrainConfig, check_mirrorable, load_config, load_run_config
 from qexplore.config.pretraining import CollectConfig, pretrain_plan
 from qexplore.envs import BUILTIN_WORLDS, CorridorConfig
-from qexplore.envs.core import END_LABELS
-from qexplore.envs.rollout import rollout, rollout_statistics
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.world_groups import world_groups
 from qexplore.envs.worlds import resolve_world
+from qexplore.evaluation.rollout import rollout, rollout_statistics
 from qexplore.experiments.plans import check_mirrorable_policies, read_plan
 from qexplore.experiments.sources import check_source
 from qexplore.experiments.video import check_video_path, write_video
@@ -93,19 +92,20 @@ def cmd_rollout(args: argparse.Namespace) -> int:
                             start_jitter_xy=jitter_xy, start_jitter_yaw=jitter_yaw,
                             start_jitter_along=args.jitter_along)
     start = time.perf_counter()
-    rows = rollout(worlds, args.policy, config, args.seed, args.episodes,
-                   progress=not args.quiet)
-    stats = rollout_statistics(rows, time.perf_counter() - start)
+    episodes = rollout(worlds, args.policy, config, args.seed, args.episodes,
+                       progress=not args.quiet)
+    stats = rollout_statistics(episodes, time.perf_counter() - start)
     along = ("on the world axes" if args.jitter_along is None else
              f"{args.jitter_along} m along the start heading")
     print(f"\n{args.policy} policy, seed {args.seed}, depth {width}x{height}, start jitter "
           f"{jitter_xy} m / {jitter_yaw} rad ({along}), step cap {args.max_steps}")
     print("| world | episode | steps | return | end |\n|---|---:|---:|---:|---|")
-    for row in rows:
-        print(f"| {row.world} | {row.episode} | {row.steps} | {row.total:.0f} | {row.end} |")
+    for index, episode in enumerate(episodes):
+        print(f"| {episode.world} | {index % args.episodes} | {episode.steps} | "
+              f"{episode.reward_sum:.0f} | {episode.end} |")
     print(f"\nmean steps {stats.mean_steps:.1f} +- {stats.sd_steps:.1f}, mean return "
           f"{stats.mean_return:.1f} +- {stats.sd_return:.1f}; reached the step cap in "
-          f"{stats.survived} of {len(rows)} episodes; {stats.steps} steps in "
+          f"{stats.survived} of {len(episodes)} episodes; {stats.steps} steps in "
           f"{stats.elapsed_s:.1f} s ({stats.steps / stats.elapsed_s:.0f} steps/s)")
     print("most common returns: " + ", ".join(f"{r:.0f} in {n}" for r, n in stats.common))
     return 0
@@ -312,9 +312,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
           f"{args.max_steps} steps, {noise})")
     print("| episode | steps | score | end |\n|---:|---:|---:|---|")
     for i, e in enumerate(episodes):
-        print(f"| {i} | {e.steps} | {e.score:.0f} | {END_LABELS[e.cause]} |")
+        print(f"| {i} | {e.steps} | {e.score:.0f} | {e.end} |")
     scores = np.array([e.score for e in episodes])
-    survived = sum(e.cause == 0 for e in episodes)
+    survived = sum(not e.collided for e in episodes)
     print(f"\nmean score {scores.mean():.1f} +- {scores.std():.1f}; {survived} of "
           f"{len(episodes)} episodes reached the step cap")
     return 0
@@ -381,8 +381,8 @@ def cmd_play(args: argparse.Namespace) -> int:
     recorded = drive(args.run, args.max_steps, args.seed, progress=not args.quiet,
                      **_episode_options(args))
     out = write_video(recorded.frames, out, fps=recorded.fps)
-    print(f"{recorded.steps} steps, score {recorded.score:.0f}, ends: {END_LABELS[recorded.cause]}"
-          f" -> {out}")
+    episode = recorded.episode
+    print(f"{episode.steps} steps, score {episode.score:.0f}, ends: {episode.end} -> {out}")
     return 0
 
 

@@ -2,17 +2,28 @@
 
 Below every trainer, as Stable-Baselines3 keeps ``common/evaluation.py``: training's
 evaluation rounds, ``qexplore evaluate``, ``compare``, ``validate``, ``play`` and the zoo
-drive policies with [`run_episodes()`][qexplore.evaluation.run_episodes].
+drive learned policies with [`run_episodes()`][qexplore.evaluation.run_episodes], and
+``qexplore rollout`` drives the scripted ones with
+[`rollout()`][qexplore.evaluation.rollout.rollout]; each keeps its episodes as
+[`Episode`][qexplore.evaluation.Episode] records.
+
+The record and the scripted baselines load without torch; the names that need it
+(``run_episodes`` and the evaluation rounds) import it on first use.
 """
 
-from qexplore.evaluation.episodes import Episode, run_episodes
-from qexplore.evaluation.rounds import (
-    NOISY_TEST_ENV,
-    make_test_env,
-    make_test_envs,
-    run_test_round,
-    sample_test_states,
-)
+from typing import TYPE_CHECKING, Any
+
+from qexplore.evaluation.episode import Episode
+
+#: The names imported with torch on first use, by module.
+_WITH_TORCH = {
+    "run_episodes": "qexplore.evaluation.episodes",
+    "NOISY_TEST_ENV": "qexplore.evaluation.rounds",
+    "make_test_env": "qexplore.evaluation.rounds",
+    "make_test_envs": "qexplore.evaluation.rounds",
+    "run_test_round": "qexplore.evaluation.rounds",
+    "sample_test_states": "qexplore.evaluation.rounds",
+}
 
 __all__ = [
     "NOISY_TEST_ENV",
@@ -23,3 +34,26 @@ __all__ = [
     "run_test_round",
     "sample_test_states",
 ]
+
+if TYPE_CHECKING:
+    from qexplore.evaluation.episodes import run_episodes
+    from qexplore.evaluation.rounds import (
+        NOISY_TEST_ENV,
+        make_test_env,
+        make_test_envs,
+        run_test_round,
+        sample_test_states,
+    )
+else:  # hidden from type checkers, which would otherwise accept any name from this module
+
+    def __getattr__(name: str) -> Any:
+        if name in _WITH_TORCH:
+            import importlib
+
+            value = getattr(importlib.import_module(_WITH_TORCH[name]), name)
+            globals()[name] = value  # imported once
+            return value
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+    def __dir__() -> list[str]:
+        return sorted({*globals(), *_WITH_TORCH})

@@ -2,42 +2,23 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
 
-import numpy as np
 import torch
+from tensordict import TensorDictBase
 from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
 from torchrl.modules import QValueActor
 
 from qexplore._progress import progress_bar
 from qexplore.envs.rewards import paper_score
+from qexplore.evaluation.episode import Episode
 from qexplore.transforms import DepthNoise
 
 
-@dataclass
-class Episode:
-    """One greedy test episode.
-
-    Attributes:
-        score: Return under the paper's reward (+1 per step, -50 on collision): the test
-            score of Fig. 6, whatever reward the policy was trained with.
-        steps: Steps taken.
-        cause: Termination cause (0 = none: the step cap was reached).
-        path: Poses (steps + 1, 3) from the start.
-        world: Name of the world driven (procedural training tests on several).
-        reward_sum: Return under the env's own reward (equal to ``score`` for the paper's).
-    """
-
-    score: float
-    steps: int
-    cause: int
-    path: np.ndarray
-    world: str = ""
-    reward_sum: float = 0.0
-
-
 def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int,
-                 noise_seed: int | None = None, progress: bool = False) -> list[Episode]:
+                 noise_seed: int | None = None, progress: bool = False, noisy: bool = False,
+                 watch: Callable[[TensorDictBase], None] | None = None,
+                 desc: str = "episodes") -> list[Episode]:
     """Greedy episodes (no exploration) of at most ``max_steps`` steps.
 
     Only poses and rewards are kept: a 1000-step rollout with its feature maps would hold
@@ -53,10 +34,17 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
             lasted (``qexplore validate``: every checkpoint meets the same noise).
         progress: Show a progress bar of the steps (on stderr): a 1000-step episode takes
             ten seconds or more.
+        noisy: What the episodes record as their depth (``Episode.noisy``).
+        watch: Called with each observation before the policy acts on it (``qexplore
+            play`` draws its video frames from them).
+        desc: The progress bar's description.
+
+    Returns:
+        The episodes, in the order driven.
     """
     noises = [t for t in env.transform if isinstance(t, DepthNoise)]
     results = []
-    bar = progress_bar(total=episodes * max_steps, desc="episodes", unit="step",
+    bar = progress_bar(total=episodes * max_steps, desc=desc, unit="step",
                        disable=not progress, leave=False)
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad(), bar:
         for k in range(episodes):
@@ -68,6 +56,8 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
             world = env.base_env.world.name
             poses, reward_sum, cause, steps = [td["pose"]], 0.0, 0, 0
             while steps < max_steps:
+                if watch is not None:
+                    watch(td)
                 out = env.step(actor(td))["next"]
                 steps += 1
                 poses.append(out["pose"])
@@ -80,6 +70,6 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
             bar.update(max_steps - steps)  # the steps an earlier end leaves out
             config = env.base_env.config
             score = paper_score(steps, cause != 0, config.step_reward, config.collision_reward)
-            results.append(Episode(score, steps, cause, torch.stack(poses).numpy(), world,
-                                   reward_sum))
+            results.append(Episode(score, steps, cause, world, reward_sum, noisy,
+                                   torch.stack(poses).numpy()))
     return results

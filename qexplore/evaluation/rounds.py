@@ -81,10 +81,6 @@ def run_test_round(actor: QValueActor, test_envs: dict[str, TransformedEnv],
         actor = copy.deepcopy(actor).cpu()
     driven = []
     for name, env in test_envs.items():
-        episodes = run_episodes(actor, env, config.eval.test_episodes, config.eval.test_max_steps,
-                                noise_seed, progress)
-        driven += [(name == NOISY_TEST_ENV, e) for e in episodes]
-    return {"iteration": iteration, "episodes": [
-        {"score": e.score, "steps": e.steps, "cause": e.cause, "world": e.world,
-         "reward_sum": round(e.reward_sum, 3), "noisy": noisy, "path": e.path.round(3).tolist()}
-        for noisy, e in driven]}
+        driven += run_episodes(actor, env, config.eval.test_episodes, config.eval.test_max_steps,
+                               noise_seed, progress, noisy=name == NOISY_TEST_ENV)
+    return {"iteration": iteration, "episodes": [e.to_json() for e in driven]}

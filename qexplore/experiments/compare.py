@@ -32,17 +32,17 @@ import json
 import re
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
+from qexplore._progress import progress_bar
 from qexplore.envs.world_groups import world_groups
-from qexplore.evaluation import run_episodes
+from qexplore.evaluation import Episode, run_episodes
 from qexplore.experiments.baselines import BC_WEIGHTS, baseline_env
 from qexplore.experiments.figures import plot_profiles, plot_survival
 from qexplore.experiments.intervals import profile_intervals, rate_interval
@@ -65,8 +65,6 @@ from qexplore.zoo.catalog import find, is_zoo_name
 
 #: Step counts at which the performance profiles (``compare_profiles.png``) are read.
 PROFILE_POINTS = 41
-#: Side of the floor cells counted for coverage, in metres.
-COVERAGE_CELL = 0.5
 NOISE_MODES = ("clean", "noisy", "both")
 #: Policies driven as trained, left-right symmetric (``+mirror``), or both.
 MIRROR_MODES = ("off", "on", "both")
@@ -147,20 +145,66 @@ class Policy:
 
 
 @dataclass(frozen=True)
-class EpisodeResult:
-    """One evaluation episode of a policy (a row of ``compare.json``)."""
+class PolicyEpisode:
+    """One evaluation episode of a policy's training seed in a world group (``compare.json``).
+
+    Attributes:
+        label: The policy's name (`Policy.name`).
+        seed: Its training seed.
+        group: The world group the episode's world belongs to.
+        episode: The episode, without its path.
+        checkpoint: The checkpoint files driven, ``+``-joined, or the policy's source.
+    """
 
     label: str
     seed: int
+    group: str
+    episode: Episode
+    checkpoint: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        """The row as JSON's types: the policy's fields, then the episode's."""
+        return {"label": self.label, "seed": self.seed, "group": self.group,
+                "checkpoint": self.checkpoint, **self.episode.to_json(path=False)}
+
+    @classmethod
+    def from_json(cls, row: dict[str, Any]) -> PolicyEpisode:
+        """The row that `to_json()` wrote.
+
+        Raises:
+            ValueError: If a key is missing or unknown.
+            KeyError: If a policy field is missing.
+        """
+        values = dict(row)
+        fields = {name: values.pop(name) for name in ("label", "seed", "group", "checkpoint")}
+        return cls(**fields, episode=Episode.from_json(values))
+
+
+@dataclass(frozen=True)
+class DriveTask:
+    """The episodes of one policy in one world with one depth: what a worker drives.
+
+    Attributes:
+        policy: The policy.
+        checkpoints: Its checkpoint (or zoo weights) files, driven together when several.
+        world: The world.
+        group: The world's group.
+        noisy: Noisy depth.
+        episodes: How many episodes.
+        max_steps: Step cap of each.
+        seed: Seed of the env (start jitter, noise).
+        jitter: Start jitter (metres across the start heading, radians).
+    """
+
+    policy: Policy
+    checkpoints: tuple[Path, ...]
     world: str
     group: str
     noisy: bool
-    steps: int
-    collided: bool
-    score: float
-    distance_m: float
-    coverage_m2: float
-    checkpoint: str = ""
+    episodes: int
+    max_steps: int
+    seed: int
+    jitter: tuple[float, float]
 
 
 def policies_from_runs(sources: Sequence[str | Path], checkpoint: str = "final"
@@ -185,88 +229,76 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.+-]+", "_", text)
 
 
-def _cache_file(cache_dir: Path, policy: Policy, world: str, noisy: bool) -> Path:
+def _cache_file(cache_dir: Path, task: DriveTask) -> Path:
+    policy = task.policy
     return (cache_dir / _slug(f"{policy.name}_seed{policy.seed}") /
-            f"{_slug(world)}_{'noisy' if noisy else 'clean'}.json")
+            f"{_slug(task.world)}_{'noisy' if task.noisy else 'clean'}.json")
 
 
-def _cache_key(checkpoints: tuple[Path, ...], world: str, noisy: bool, episodes: int,
-               max_steps: int, seed: int, jitter: tuple[float, float]) -> list[Any]:
+def _cache_key(task: DriveTask) -> list[Any]:
     """What cached episodes must match: checkpoint names, sizes, times and the settings."""
-    stats = [(c.name, c.stat()) for c in checkpoints]
+    stats = [(c.name, c.stat()) for c in task.checkpoints]
     files = [[name, stat.st_size, stat.st_mtime_ns] for name, stat in stats]
-    return [files, world, noisy, episodes, max_steps, seed, list(jitter)]
+    return [files, task.world, task.noisy, task.episodes, task.max_steps, task.seed,
+            list(task.jitter)]
 
 
-def _cached(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str,
-            noisy: bool, episodes: int, max_steps: int, seed: int,
-            jitter: tuple[float, float], cache_dir: Path | None = None
-            ) -> list[EpisodeResult] | None:
-    """The cached episodes of one policy in one world, or ``None`` if they must be driven.
+def _cached(task: DriveTask, cache_dir: Path | None = None) -> list[PolicyEpisode] | None:
+    """The cached episodes of one task, or ``None`` if they must be driven.
 
     The cache holds one file per policy, world and depth mode, keyed by :func:`_cache_key`,
     so a comparison run again, or with a policy added, only drives what changed.
     """
     if cache_dir is None:
         return None
-    cached = _cache_file(cache_dir, policy, world, noisy)
+    cached = _cache_file(cache_dir, task)
     if not cached.is_file():
         return None
     try:
         saved = json.loads(cached.read_text())
-        if saved.get("key") != _cache_key(checkpoints, world, noisy, episodes, max_steps,
-                                          seed, jitter):
+        if saved.get("key") != _cache_key(task):
             return None
-        return [EpisodeResult(**{**r, "group": group}) for r in saved["episodes"]]
+        return [replace(PolicyEpisode.from_json(row), group=task.group)
+                for row in saved["episodes"]]
     except (ValueError, TypeError, KeyError, AttributeError):
         return None  # damaged or from another version: driven again and rewritten
 
 
-def _evaluate_one(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str,
-                  noisy: bool, episodes: int, max_steps: int, seed: int,
-                  jitter: tuple[float, float], cache_dir: Path | None = None
-                  ) -> list[EpisodeResult]:
+def _evaluate_one(task: DriveTask, cache_dir: Path | None = None) -> list[PolicyEpisode]:
     """Worker: drive greedy episodes of one policy in one world and cache them."""
-    results = _drive(policy, checkpoints, world, group, noisy, episodes, max_steps, seed,
-                     jitter)
+    results = _drive(task)
     if cache_dir is not None:
-        cached = _cache_file(cache_dir, policy, world, noisy)
+        cached = _cache_file(cache_dir, task)
         cached.parent.mkdir(parents=True, exist_ok=True)
-        key = _cache_key(checkpoints, world, noisy, episodes, max_steps, seed, jitter)
         with atomic_path(cached) as partial:
-            partial.write_text(json.dumps({"key": key, "episodes": [asdict(r) for r in results]}))
+            partial.write_text(json.dumps({"key": _cache_key(task),
+                                           "episodes": [r.to_json() for r in results]}))
     return results
 
 
-def _drive(policy: Policy, checkpoints: tuple[Path, ...], world: str, group: str, noisy: bool,
-           episodes: int, max_steps: int, seed: int, jitter: tuple[float, float]
-           ) -> list[EpisodeResult]:
-    changes = {"world": world, "noise": noisy, "start_jitter_xy": jitter[0],
-               "start_jitter_yaw": jitter[1]}
+def _drive(task: DriveTask) -> list[PolicyEpisode]:
+    policy = task.policy
+    changes = {"world": task.world, "noise": task.noisy, "start_jitter_xy": task.jitter[0],
+               "start_jitter_yaw": task.jitter[1]}
     if is_baseline(policy.source):
-        env, actor = baseline_env(str(policy.source), seed, max_steps, **changes)
+        env, actor = baseline_env(str(policy.source), task.seed, task.max_steps, **changes)
     else:
-        env, actor = load_policy(checkpoints, seed, max_steps, policy.mirror, **changes)
+        env, actor = load_policy(task.checkpoints, task.seed, task.max_steps, policy.mirror,
+                                 **changes)
     try:
-        driven = run_episodes(actor, env, episodes, max_steps)
+        driven = run_episodes(actor, env, task.episodes, task.max_steps, noisy=task.noisy)
     finally:
         env.close()
-    results = []
-    for e in driven:
-        xy = e.path[:, :2]
-        cells = {tuple(c) for c in np.floor(xy / COVERAGE_CELL).astype(int).tolist()}
-        results.append(EpisodeResult(
-            policy.name, policy.seed, world, group, noisy, e.steps, e.cause != 0, e.score,
-            round(float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()), 3),
-            len(cells) * COVERAGE_CELL ** 2,
-            "+".join(c.name for c in checkpoints) or str(policy.source)))
-    return results
+    checkpoint = "+".join(c.name for c in task.checkpoints) or str(policy.source)
+    # Named as the comparison names the world (a map by its path), not as the env does.
+    return [PolicyEpisode(policy.name, policy.seed, task.group,
+                          replace(e, world=task.world, path=None), checkpoint) for e in driven]
 
 
 def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: str = "both",
              episodes: int = 2, max_steps: int = 1000, seed: int = 0,
              jitter: tuple[float, float] = (0.1, 0.1), workers: int = 1,
-             progress: bool = True, cache_dir: Path | None = None) -> list[EpisodeResult]:
+             progress: bool = True, cache_dir: Path | None = None) -> list[PolicyEpisode]:
     """Every policy in every world, with clean and/or noisy depth.
 
     ``cache_dir`` keeps each policy's episodes per world and depth mode (see :func:`_cached`).
@@ -283,29 +315,31 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
     modes = {"clean": [False], "noisy": [True], "both": [False, True]}[noise]
     # Each run's checkpoints are chosen once ("best" reads its tests.json), not once per world.
     checkpoints = [p.checkpoint_paths() for p in policies]
-    tasks = [(p, checkpoint, world, group, noisy, episodes, max_steps, seed, jitter, cache_dir)
+    tasks = [DriveTask(p, checkpoint, world, group, noisy, episodes, max_steps, seed, jitter)
              for p, checkpoint in zip(policies, checkpoints, strict=True)
              for group, worlds in groups.items() for world in worlds for noisy in modes]
     # A baseline blind to depth drives the same episodes with noisy depth as with clean: its
     # noisy task copies the clean one (the task before it) instead of driving it again.
     copies = {i: i - 1 for i, task in enumerate(tasks)
-              if task[4] and len(modes) == 2 and is_depth_blind(task[0].source)}
+              if task.noisy and len(modes) == 2 and is_depth_blind(task.policy.source)}
     # Cached episodes are read here; only the others are driven (see task_results).
-    per_task = [None if i in copies else _cached(*task) for i, task in enumerate(tasks)]
+    per_task = [None if i in copies else _cached(task, cache_dir)
+                for i, task in enumerate(tasks)]
     to_drive = [i for i, done in enumerate(per_task) if done is None and i not in copies]
-    bar = tqdm(total=len(tasks), initial=len(tasks) - len(to_drive), unit="world",
-               desc="compare", disable=not progress)
-    with task_results(_evaluate_one, [tasks[i] for i in to_drive], workers) as driven:
+    bar = progress_bar(total=len(tasks), initial=len(tasks) - len(to_drive), unit="world",
+                       desc="compare", disable=not progress)
+    with bar, task_results(_evaluate_one, [(tasks[i], cache_dir) for i in to_drive],
+                           workers) as driven:
         for j, done in driven:
             per_task[to_drive[j]] = done
             bar.update()
-    bar.close()
     for i, clean in copies.items():
-        per_task[i] = [replace(episode, noisy=True) for episode in per_task[clean] or []]
+        per_task[i] = [replace(row, episode=replace(row.episode, noisy=True))
+                       for row in per_task[clean] or []]
     return [episode for done in per_task for episode in done or []]  # in task order
 
 
-def summarise(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
+def summarise(results: Sequence[PolicyEpisode]) -> list[dict[str, Any]]:
     """Per policy, group and noise: each metric's mean and spread over the seeds.
 
     Over the seeds x episodes matrix of a row (each seed's episodes in task order, see
@@ -318,17 +352,19 @@ def summarise(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
         ValueError: If the seeds of one policy drove different numbers of episodes there.
     """
     rows = []
-    longest = max((r.steps for r in results), default=0)
+    longest = max((r.episode.steps for r in results), default=0)
     thresholds = np.linspace(0, longest, PROFILE_POINTS) - 0.5  # "more than t - 0.5": ">= t"
     # In order of first appearance: policies as given, world groups as given, clean first.
     labels = list(dict.fromkeys(r.label for r in results))
     groups = list(dict.fromkeys(r.group for r in results))
-    keys = sorted({(r.label, r.group, r.noisy) for r in results},
+    keys = sorted({(r.label, r.group, r.episode.noisy) for r in results},
                   key=lambda k: (labels.index(k[0]), groups.index(k[1]), k[2]))
     for label, group, noisy in keys:
-        chosen = [r for r in results if (r.label, r.group, r.noisy) == (label, group, noisy)]
+        chosen = [r for r in results
+                  if (r.label, r.group, r.episode.noisy) == (label, group, noisy)]
         seeds = sorted({r.seed for r in chosen})
-        per_seed = {name: [float(np.mean([getattr(r, name) for r in chosen if r.seed == s]))
+        per_seed = {name: [float(np.mean([getattr(r.episode, name) for r in chosen
+                                           if r.seed == s]))
                            for s in seeds]
                     for name in ("steps", "collided", "score", "distance_m", "coverage_m2")}
         row: dict[str, Any] = {"policy": label, "group": group, "noisy": noisy,
@@ -337,11 +373,13 @@ def summarise(results: Sequence[EpisodeResult]) -> list[dict[str, Any]]:
         for name, values in per_seed.items():
             row[name] = (float(np.mean(values)), float(np.std(values)))
         row["survival"] = (1 - row["collided"][0], row["collided"][1])
-        survived = [[0.0 if r.collided else 1.0 for r in chosen if r.seed == s] for s in seeds]
+        survived = [[0.0 if r.episode.collided else 1.0 for r in chosen if r.seed == s]
+                    for s in seeds]
         if len({len(episodes) for episodes in survived}) != 1:
             raise ValueError(f"{label} drove {[len(e) for e in survived]} episodes in {group} "
                              f"with seeds {seeds}: compare them on the same episodes.")
-        steps = np.array([[r.steps for r in chosen if r.seed == s] for s in seeds], float)
+        steps = np.array([[r.episode.steps for r in chosen if r.seed == s] for s in seeds],
+                         float)
         row["survival_ci"] = rate_interval(np.array(survived))
         share, low, high = profile_intervals(steps, thresholds)
         row["steps_profile"] = {"steps": (thresholds + 0.5).tolist(), "share": share.tolist(),
@@ -373,14 +411,14 @@ def _survival_table(rows: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
-def write_report(results: Sequence[EpisodeResult], out: Path, command: str,
+def write_report(results: Sequence[PolicyEpisode], out: Path, command: str,
                  wall_time_s: float) -> Path:
     """``compare.md``, ``compare.json`` and the charts in ``out``; returns the table."""
     out.mkdir(parents=True, exist_ok=True)
     rows = summarise(results)
     with atomic_path(out / "compare.json") as partial:
         partial.write_text(json.dumps({"command": command, "wall_time_s": round(wall_time_s, 1),
-                                       "episodes": [asdict(r) for r in results],
+                                       "episodes": [r.to_json() for r in results],
                                        "summary": rows}, indent=1, default=str))
     lines = [f"Command: `{command}` ({wall_time_s / 60:.1f} min). Mean ± spread over training "
              "seeds; each seed's value is the mean over the group's worlds and episodes. "

@@ -12,14 +12,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
-from torchrl.envs import ExplorationType, set_exploration_type
+from tensordict import TensorDictBase
 
 from qexplore._atomic import atomic_path
-from qexplore._progress import progress_bar
-from qexplore.envs.core import END_LABELS
-from qexplore.envs.rewards import paper_score
 from qexplore.envs.topdown import TopDownRenderer
+from qexplore.evaluation import Episode, run_episodes
 from qexplore.experiments.figures import plot_run, plural
 from qexplore.experiments.loading import load_run
 from qexplore.experiments.paper import PAPER
@@ -35,13 +32,11 @@ from qexplore.runs.records import (
 
 @dataclass
 class Drive:
-    """A recorded greedy episode: video frames and its outcome."""
+    """A recorded greedy episode: its video frames, their rate and the episode."""
 
     frames: list[np.ndarray]
     fps: float
-    steps: int
-    score: float
-    cause: int
+    episode: Episode
 
 
 def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0, progress: bool = False,
@@ -54,32 +49,28 @@ def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0, progress
     _, _, env, actor = load_run(run_or_checkpoint, seed, max_steps, keep_depth=True,
                                 **run_options)
     fps = 1 / env.base_env.config.control_period  # real time: one frame per command
-    frames, path, cause = [], [], 0
+    frames: list[np.ndarray] = []
+    path: list[np.ndarray] = []
+    renderers: list[TopDownRenderer] = []
+
+    def record(td: TensorDictBase) -> None:
+        if not renderers:  # after the reset: with a procedural world it builds the network
+            renderers.append(TopDownRenderer(env.base_env.world, max_pixels=240))
+        path.append(td["pose"].numpy())
+        depth = depth_to_rgb(td["depth"][0].numpy())
+        scale = max(1, 240 // depth.shape[0])  # show small depth images enlarged
+        depth = depth.repeat(scale, 0).repeat(scale, 1)
+        top = renderers[0].draw(td["pose"].numpy(), np.stack(path))
+        height = max(depth.shape[0], top.shape[0])
+        pad = [np.pad(im, ((0, height - im.shape[0]), (0, 4), (0, 0))) for im in (depth, top)]
+        frames.append(np.concatenate(pad, axis=1))
+
     try:
-        td = env.reset()
-        # Drawn after the reset: with a procedural world, the reset builds the episode's network.
-        renderer = TopDownRenderer(env.base_env.world, max_pixels=240)
-        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-            for _ in progress_bar(range(max_steps), desc=f"driving {Path(run_or_checkpoint).name}",
-                                  unit="step", disable=not progress, leave=False):
-                path.append(td["pose"].numpy())
-                depth = depth_to_rgb(td["depth"][0].numpy())
-                scale = max(1, 240 // depth.shape[0])  # show small depth images enlarged
-                depth = depth.repeat(scale, 0).repeat(scale, 1)
-                top = renderer.draw(td["pose"].numpy(), np.stack(path))
-                height = max(depth.shape[0], top.shape[0])
-                pad = [np.pad(im, ((0, height - im.shape[0]), (0, 4), (0, 0)))
-                       for im in (depth, top)]
-                frames.append(np.concatenate(pad, axis=1))
-                td = env.step(actor(td))["next"]
-                cause = int(td["termination_cause"])
-                if td["done"].item():
-                    break
-        config = env.base_env.config
+        (episode,) = run_episodes(actor, env, 1, max_steps, progress=progress, watch=record,
+                                  desc=f"driving {Path(run_or_checkpoint).name}")
     finally:
         env.close()
-    score = paper_score(len(frames), cause != 0, config.step_reward, config.collision_reward)
-    return Drive(frames, fps, len(frames), score, cause)
+    return Drive(frames, fps, episode)
 
 
 def write_results(run_dir: str | Path, video_steps: int = 300, progress: bool = False
@@ -123,13 +114,13 @@ def write_results(run_dir: str | Path, video_steps: int = 300, progress: bool = 
     lines += ["", "Test rounds (greedy episodes from jittered starts):", "",
               "| iteration | mean score | steps per episode | ends |", "|---:|---:|---|---|"]
     for test in tests:
-        episodes = test["episodes"]
+        episodes = [Episode.from_json(row) for row in test["episodes"]]
         score = f"{mean_score(test):.1f}"
         if depths := depth_scores(test):  # eval.noisy_too: the clean episodes come first
             score += f" (clean {depths['clean']:.1f}, noisy {depths['noisy']:.1f})"
         lines.append(f"| {test['iteration']} | {score} | "
-                     f"{', '.join(str(e['steps']) for e in episodes)} | "
-                     f"{', '.join(END_LABELS[e['cause']] for e in episodes)} |")
+                     f"{', '.join(str(e.steps) for e in episodes)} | "
+                     f"{', '.join(e.end for e in episodes)} |")
     try:
         figures = plot_run(run_dir, world)
         lines += ["", " ".join(f"![{f.stem}]({f.name})" for f in figures), ""]
@@ -141,8 +132,9 @@ def write_results(run_dir: str | Path, video_steps: int = 300, progress: bool = 
                          world="procedural:heldout" if world == "procedural" else None)
         write_video(recorded.frames, run_dir / "best.gif", fps=recorded.fps, progress=progress)
         lines += [f"Video of the best checkpoint ({checkpoint.name}): `best.gif`, "
-                  f"{plural(recorded.steps, 'step')}, score {recorded.score:.0f}, ends: "
-                  f"{END_LABELS[recorded.cause]}.", "", "![best](best.gif)", ""]
+                  f"{plural(recorded.episode.steps, 'step')}, score "
+                  f"{recorded.episode.score:.0f}, ends: {recorded.episode.end}.", "",
+                  "![best](best.gif)", ""]
     except ImportError as err:
         lines += [f"No video: {err}", ""]
     with atomic_path(run_dir / "results.md") as partial:

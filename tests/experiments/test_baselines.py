@@ -104,8 +104,8 @@ def test_a_depth_blind_baseline_drives_its_noisy_episodes_once(monkeypatch):
     driven_noisy = compare.evaluate(policies, noise="noisy", **settings)
     drives = []
     drive = compare._drive
-    monkeypatch.setattr(compare, "_drive", lambda *task: drives.append(task[4]) or drive(*task))
+    monkeypatch.setattr(compare, "_drive", lambda task: drives.append(task.noisy) or drive(task))
     both = compare.evaluate(policies, noise="both", **settings)
     assert drives == [False, False]  # one clean task per baseline, no noisy one
-    assert [e for e in both if e.noisy] == driven_noisy  # what driving them gives
+    assert [e for e in both if e.episode.noisy] == driven_noisy  # what driving them gives
     assert len(both) == 2 * len(driven_noisy)

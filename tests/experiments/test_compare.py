@@ -9,6 +9,7 @@ import yaml
 
 from qexplore.cli import main
 from qexplore.envs.world_groups import world_groups
+from qexplore.evaluation import Episode
 from qexplore.experiments.compare import (
     Policy,
     compare,
@@ -47,7 +48,7 @@ def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path
                                               "procedural:1000001",
                                               "tests/data/square_loop.map"}
     assert all(0 < e["steps"] <= 15 and e["distance_m"] > 0 for e in episodes)
-    assert all(e["score"] == (e["steps"] - 51 if e["collided"] else e["steps"])
+    assert all(e["score"] == (e["steps"] - 51 if e["cause"] else e["steps"])
                for e in episodes)  # the paper's reward
     assert (out / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     trained = (out / "runs" / "tiny_seed1" / "summary.json").stat().st_mtime_ns
@@ -71,7 +72,7 @@ def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path
     # Worker processes (no cache) drive the same episodes as this process did.
     pooled = evaluate(runs[:1], {"straight": ["straight"]}, episodes=1, max_steps=15,
                       workers=2, progress=False)
-    assert [dataclasses.asdict(e) for e in pooled] == [
+    assert [e.to_json() for e in pooled] == [
         e for e in episodes if e["seed"] == 0 and e["world"] == "straight"]
     assert {e["checkpoint"] for e in episodes} == {"iter_000040.pt"}  # the newest
     run = out / "runs" / "tiny_seed0"
@@ -281,8 +282,8 @@ def test_the_tables_are_written_without_matplotlib_with_a_note(tmp_path, monkeyp
         raise ImportError("Figures need matplotlib: pip install 'qexplore[plots]'")
 
     monkeypatch.setattr(compare_module, "plot_survival", no_matplotlib)
-    results = [compare_module.EpisodeResult("p", 0, "straight", "straight", False, 30, True,
-                                            -20.0, 3.6, 2.0)]
+    results = [compare_module.PolicyEpisode(
+        "p", 0, "straight", Episode(-20.0, 30, 1, "straight", distance_m=3.6, coverage_m2=2.0))]
     table = compare_module.write_report(results, tmp_path, "qexplore compare", 1.0)
     text = table.read_text()
     assert "| p | straight | clean |" in text and "No chart: Figures need matplotlib" in text
@@ -312,8 +313,8 @@ def test_the_tables_are_written_before_the_chart(tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(compare_module, "plot_survival", disk_full)
-    results = [compare_module.EpisodeResult("p", 0, "straight", "straight", False, 30, True,
-                                            -20.0, 3.6, 2.0)]
+    results = [compare_module.PolicyEpisode(
+        "p", 0, "straight", Episode(-20.0, 30, 1, "straight", distance_m=3.6, coverage_m2=2.0))]
     with pytest.raises(OSError):
         compare_module.write_report(results, tmp_path, "qexplore compare", 1.0)
     assert "| p | straight | clean |" in (tmp_path / "compare.md").read_text()

@@ -69,10 +69,11 @@ def test_reproduce_validates_every_config_before_work(tmp_path):
 
 def test_reproduce_resumes_a_stopped_run(tmp_path, monkeypatch):
     from qexplore.trainers import dqn
+    from qexplore.trainers.learner import Learner
 
     out = tmp_path / "repro"
     job = plan(out, worlds=["straight"], overrides=TINY)[0]
-    real, calls = dqn._update, [0]
+    real, calls = Learner.gradient_step, [0]
 
     def crash(*args):
         calls[0] += 1
@@ -80,7 +81,7 @@ def test_reproduce_resumes_a_stopped_run(tmp_path, monkeypatch):
             raise KeyboardInterrupt("stopped")
         return real(*args)
 
-    monkeypatch.setattr(dqn, "_update", crash)
+    monkeypatch.setattr(Learner, "gradient_step", crash)
     with pytest.raises(KeyboardInterrupt):
         dqn.train(job.config, job.run_dir, "paper", progress=False)
     monkeypatch.undo()
@@ -322,10 +323,11 @@ def test_progress_reads_the_iteration_of_a_run_still_collecting(tmp_path):
 
 
 def test_results_show_bars_of_the_video_driven_and_written(short_run, monkeypatch):
+    from qexplore.evaluation import episodes
     from qexplore.experiments import report, video
 
     job, _ = short_run
-    bars = record_bars(monkeypatch, report, video)
+    bars = record_bars(monkeypatch, episodes, video)
     report.write_results(job.run_dir, video_steps=5, progress=True)
     (driven,) = bars.named("driving iter_000020.pt")
     (written,) = bars.named("writing best.gif")

@@ -166,7 +166,7 @@ def test_compare_drives_a_zoo_policy_beside_its_run_on_the_same_episodes(in_zoo,
     episodes = json.loads((tmp_path / "cmp" / "compare.json").read_text())["episodes"]
     by_label = {}
     for e in episodes:
-        by_label.setdefault(e["label"], []).append((e["world"], e["steps"], e["collided"]))
+        by_label.setdefault(e["label"], []).append((e["world"], e["steps"], e["cause"] != 0))
     assert sorted(by_label) == ["packed", "run", "zoo:tiny"]
     # The packed policy is the run's best checkpoint in float16: the same episodes.
     assert by_label["packed"] == by_label["zoo:tiny"] == by_label["run"]

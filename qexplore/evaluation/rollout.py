@@ -12,25 +12,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from tqdm import tqdm
 
+from qexplore._progress import progress_bar
 from qexplore.envs.config import CorridorConfig
-from qexplore.envs.core import ACTIONS, END_LABELS, CorridorSim
+from qexplore.envs.core import ACTIONS, CorridorSim
 from qexplore.envs.expert import Expert
+from qexplore.envs.rewards import paper_score
+from qexplore.evaluation.episode import Episode
 
 #: The policies `rollout()` drives.
 POLICIES = ("random", "straight", "expert")
-
-
-@dataclass(frozen=True)
-class RolloutEpisode:
-    """One episode of `rollout()`: its world, number, steps, return and how it ended."""
-
-    world: str
-    episode: int
-    steps: int
-    total: float
-    end: str
 
 
 @dataclass(frozen=True)
@@ -58,49 +49,54 @@ def rollout_policy(policy: str, sim: CorridorSim, rng: np.random.Generator
     return lambda pose: int(rng.integers(3))
 
 
-def rollout_episode(sim: CorridorSim, act: Callable[[np.ndarray], int]
-                    ) -> tuple[int, float, str]:
-    """Steps, return and end of one episode of ``act``."""
+def rollout_episode(sim: CorridorSim, act: Callable[[np.ndarray], int]) -> Episode:
+    """One episode of ``act`` on the bare simulator, from its next reset."""
     result = sim.reset()
-    steps, total = 0, 0.0
+    poses, reward_sum = [result.pose], 0.0
     while True:
         result = sim.step(act(result.pose))
-        steps, total = steps + 1, total + result.reward
+        poses.append(result.pose)
+        reward_sum += result.reward
         if result.terminated or result.truncated:
             break
-    return steps, total, END_LABELS[int(result.cause) if result.terminated else 0]
+    steps, cause = len(poses) - 1, int(result.cause) if result.terminated else 0
+    config = sim.config
+    score = paper_score(steps, cause != 0, config.step_reward, config.collision_reward)
+    return Episode(score, steps, cause, sim.world.name, reward_sum, path=np.stack(poses))
 
 
 def rollout(worlds: Sequence[str], policy: str, config: CorridorConfig, seed: int,
-            episodes: int, progress: bool = False) -> list[RolloutEpisode]:
-    """``episodes`` episodes of ``policy`` (one of `POLICIES`) in each world.
+            episodes: int, progress: bool = False) -> list[Episode]:
+    """``episodes`` episodes of ``policy`` (one of `POLICIES`) in each world, world by world.
 
     The simulator of world k is seeded ``seed + k``; the random commands are drawn from one
     generator seeded ``seed``.
     """
     rng = np.random.default_rng(seed)
-    rows = []
-    with tqdm(total=len(worlds) * episodes, desc=f"{policy} policy", unit="episode",
-              disable=not progress) as bar:
+    driven = []
+    with progress_bar(total=len(worlds) * episodes, desc=f"{policy} policy", unit="episode",
+                      disable=not progress) as bar:
         for index, world in enumerate(worlds):  # one simulator at a time: one PyBullet client
             sim = CorridorSim(world, config)
             sim.seed(seed + index)
             act = rollout_policy(policy, sim, rng)
             try:
-                for episode in range(episodes):
-                    rows.append(RolloutEpisode(sim.world.name, episode,
-                                               *rollout_episode(sim, act)))
+                for _ in range(episodes):
+                    driven.append(rollout_episode(sim, act))
                     bar.update()
             finally:
                 sim.close()
-    return rows
+    return driven
 
 
-def rollout_statistics(rows: Sequence[RolloutEpisode], elapsed_s: float) -> RolloutStatistics:
-    """Mean and spread of the steps and returns, survivals, and the five commonest returns."""
-    lengths = np.array([r.steps for r in rows])
-    returns = np.array([r.total for r in rows])
+def rollout_statistics(episodes: Sequence[Episode], elapsed_s: float) -> RolloutStatistics:
+    """Mean and spread of the steps and returns, survivals, and the five commonest returns.
+
+    The return is the env's own (``reward_sum``): the config's reward, the paper's by default.
+    """
+    lengths = np.array([e.steps for e in episodes])
+    returns = np.array([e.reward_sum for e in episodes])
     return RolloutStatistics(
         float(lengths.mean()), float(lengths.std()), float(returns.mean()),
-        float(returns.std()), sum(r.end == "step cap" for r in rows), int(lengths.sum()),
+        float(returns.std()), sum(not e.collided for e in episodes), int(lengths.sum()),
         elapsed_s, collections.Counter(float(r) for r in returns).most_common(5))
