@@ -35,7 +35,7 @@ from qexplore.envs import CorridorEnv
 from qexplore.envs.core import CorridorSim
 from qexplore.models import make_qvalue_actor
 from qexplore.pipeline import make_env
-from qexplore.trainers.components import make_loss, make_optimizer
+from qexplore.trainers.learner import Learner, make_loss, make_optimizer
 from qexplore.transforms import FrozenCNNFeatures
 
 
@@ -128,7 +128,7 @@ def main() -> None:
     for owner, attribute, name in (
             (CorridorSim, "step", "simulator step (physics + render)"),
             (FrozenCNNFeatures, "_apply_transform", "FrozenCNNFeatures"),
-            (dqn, "_update", "gradient step"),
+            (Learner, "gradient_step", "gradient step"),
             (QValueActor, "forward", "policy forward"),
             (EGreedyModule, "forward", "epsilon-greedy"),
             (TensorDictReplayBuffer, "extend", "replay extend"),

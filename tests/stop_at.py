@@ -12,6 +12,7 @@ from pathlib import Path
 
 from qexplore.cli import main
 from qexplore.trainers import dqn
+from qexplore.trainers.learner import Learner
 
 
 def _at(moment_reached, action, flag):
@@ -21,8 +22,8 @@ def _at(moment_reached, action, flag):
     time.sleep(5)  # the test signals at once; a stop that only asks waits for this to end
 
 
-def _hook(name, moment, action, flag, when=lambda calls: True):
-    real, calls = getattr(dqn, name), [0]
+def _hook(owner, name, moment, action, flag, when=lambda calls: True):
+    real, calls = getattr(owner, name), [0]
 
     def hooked(*args, **kwargs):
         calls[0] += 1
@@ -30,13 +31,13 @@ def _hook(name, moment, action, flag, when=lambda calls: True):
             _at(moment, action, flag)
         return real(*args, **kwargs)
 
-    setattr(dqn, name, hooked)
+    setattr(owner, name, hooked)
 
 
 if __name__ == "__main__":
     moment, action, flag = sys.argv[1], sys.argv[2], Path(sys.argv[3])
-    target = {"startup": ("make_tester", lambda calls: True),
-              "midrun": ("_iteration", lambda calls: calls == 3),
-              "end": ("_finish", lambda calls: True)}[moment]
-    _hook(target[0], moment, action, flag, target[1])
+    owner, name, when = {"startup": (dqn, "make_tester", lambda calls: True),
+                         "midrun": (Learner, "step", lambda calls: calls == 3),
+                         "end": (dqn, "_finish", lambda calls: True)}[moment]
+    _hook(owner, name, moment, action, flag, when)
     sys.exit(main(sys.argv[sys.argv.index("--") + 1:]))

@@ -24,6 +24,7 @@ from qexplore.cli import main
 from qexplore.config import load_config
 from qexplore.runs.layout import RUN_MARKER, check_replaceable, foreign_entries
 from qexplore.trainers import dqn
+from qexplore.trainers.learner import Learner
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
         "eval.checkpoint_interval=10", "eval.resume_interval=10", "eval.test_interval=20",
@@ -37,7 +38,7 @@ def stopped_run(tmp_path_factory):
     """A run folder stopped at iteration 25 with a resume point at 20."""
     run = tmp_path_factory.mktemp("stopped") / "run"
     config = load_config("paper", TINY)[0]
-    real, calls = dqn._iteration, [0]
+    real, calls = Learner.step, [0]
 
     def iteration(*args):
         calls[0] += 1
@@ -45,12 +46,12 @@ def stopped_run(tmp_path_factory):
             raise KeyboardInterrupt("stopped for the test")
         return real(*args)
 
-    dqn._iteration = iteration
+    Learner.step = iteration
     try:
         with pytest.raises(KeyboardInterrupt):
             dqn.train(config, run, progress=False)
     finally:
-        dqn._iteration = real
+        Learner.step = real
     return run
 
 

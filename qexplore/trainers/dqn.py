@@ -1,10 +1,10 @@
 """Stage 2: [`train()`][qexplore.trainers.dqn.train], Algorithm 1's loop, writing a run folder.
 
 ``TransformedEnv(CorridorEnv, Compose(DepthDownsample, [DepthNoise], FrozenCNNFeatures))``
--> ``Collector`` -> ``TensorDictReplayBuffer`` -> ``DQNLoss`` -> optimizer:
-[`train()`][qexplore.trainers.dqn.train] assembles them from the factories of
-`qexplore.trainers.components` (and the env, collector and buffer modules) in that order, as
-TorchRL's ``dqn_atari.py`` does, then runs the loop.
+-> ``Collector`` -> ``TensorDictReplayBuffer`` -> `Learner` (``DQNLoss``, target updater,
+expert margin, optimizer): [`train()`][qexplore.trainers.dqn.train] assembles them from the
+factories of the env, exploration, collector, buffer and learner modules in that order, as
+TorchRL's ``dqn_atari.py`` does, then runs the loop: collect, store, learn, log, test, save.
 """
 
 from __future__ import annotations
@@ -19,11 +19,8 @@ from typing import Any
 
 import numpy as np
 import torch
-from tensordict import TensorDictBase
 from torchrl.checkpoint import RunCheckpointer, StopOnSignal
-from torchrl.data import TensorDictReplayBuffer
-from torchrl.modules import EGreedyModule, QValueActor
-from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
+from torchrl.modules import QValueActor
 
 from qexplore._atomic import atomic_path
 from qexplore._memory import resident_memory_mb
@@ -36,9 +33,10 @@ from qexplore.runs.layout import checkpoint_path
 from qexplore.runs.records import depth_scores, mean_score
 from qexplore.runs.weights import save_weights
 from qexplore.trainers.collectors import make_collector, shutdown_collector
-from qexplore.trainers.components import make_exploration, make_loss, make_optimizer
+from qexplore.trainers.exploration import make_exploration
+from qexplore.trainers.learner import Learner
 from qexplore.trainers.loggers import RunLogger
-from qexplore.trainers.losses import ExpertMarginLoss, uses_expert
+from qexplore.trainers.losses import uses_expert
 from qexplore.trainers.replay import make_replay_buffer
 from qexplore.trainers.resume import (
     SimulatorState,
@@ -140,23 +138,14 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                if c.backend == "local" else None)  # Ray actors build their own
         test_envs = make_test_envs(config)
         test_env = test_envs["test"]
-        key = config.model.observation_key
-        if resume:
-            test_states = torch.load(run_dir / "qvalue_states.pt", weights_only=True)
-        else:
-            test_states = sample_test_states(test_env, config.eval.qvalue_states, config.seed,
-                                             key)
-            with atomic_path(run_dir / "qvalue_states.pt") as partial:
-                torch.save(test_states, partial)
+        test_states = _qvalue_states(config, run_dir, resume, test_env)
         actor = make_actor(config, test_env).to(device)
         tester = make_tester(config, run_dir, actor, test_envs)  # a worker starts from here
         frames_per_iteration = c.frames_per_iteration * c.envs_per_iteration
         exploration = make_exploration(config, test_env.action_spec, device)
-        loss, updater = make_loss(config, actor)
-        margin = (ExpertMarginLoss(actor, config.loss.expert_margin_weight,
-                                   config.loss.expert_margin) if uses_expert(config) else None)
-        optimizer, scheduler = make_optimizer(config, loss.parameters())
-        buffer = make_replay_buffer(config, test_env.observation_spec[key].shape)
+        learner = Learner(config, actor)
+        buffer = make_replay_buffer(
+            config, test_env.observation_spec[config.model.observation_key].shape)
         iterations = c.iterations
         collector = make_collector(
             config, env, EGreedyPolicy(actor, exploration),
@@ -166,13 +155,12 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         state: dict[str, Any] = {"iteration": 0, "preset": preset, "tests": [],
                                  "wall_time_s": 0.0}
         envs = {"train": env} if env is not None else {}
-        components = dict(actor=actor, loss=loss, optimizer=optimizer, scheduler=scheduler,
-                          replay_buffer=buffer, exploration=exploration, run_state=state,
+        # The component names are the resume points' own: renamed, older points do not load.
+        components = dict(actor=actor, **learner.checkpointed(), replay_buffer=buffer,
+                          exploration=exploration, run_state=state,
                           simulators=SimulatorState(collector if env is not None else None,
                                                     {**envs, **tester.simulators()}),
                           **tester.checkpointed())
-        if updater is not None:
-            components["target_updater"] = updater
         values = config_values(config)
         checkpointer = make_checkpointer(run_dir, config.eval.resume_interval, resume,
                                          config=values, **components)
@@ -194,9 +182,15 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
             start = time.perf_counter() - state["wall_time_s"]
             if c.backend == "ray":
                 collector.update_policy_weights_()  # the actors start from these weights
+            # Algorithm 1: collect, store, learn, log, checkpoint and test, then a resume point.
             for iteration, data in enumerate(collector, start=start_iteration + 1):
-                loss_value = _iteration(config, data, buffer, exploration, loss, optimizer,
-                                        scheduler, updater, logger, iteration, device, margin)
+                buffer.extend(data)  # SharedFrames flattens [envs, steps]
+                exploration.step(data.numel())
+                td_loss, margin = learner.step(buffer)
+                if learner.ready(buffer):  # Fig. 4, from the first gradient step on
+                    logger.log_scalar("loss", td_loss, step=iteration)
+                    if learner.margin is not None:
+                        logger.log_scalar("expert_margin", margin, step=iteration)
                 if c.backend == "ray" and iteration % config.ray.weight_update_interval == 0:
                     collector.update_policy_weights_()
                 test_now = iteration % config.eval.test_interval == 0 or iteration == iterations
@@ -214,11 +208,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                 logger.log_scalar("epsilon", eps, step=iteration)
                 state.update(iteration=iteration, wall_time_s=time.perf_counter() - start)
                 _save_resume_point(checkpointer, iteration, iterations, stop.requested)
-                bar.update()
-                bar.set_postfix(loss="-" if math.isnan(loss_value) else f"{loss_value:.3g}",
-                                eps=f"{eps:.2f}",
-                                test=f"{mean_score(tests[-1]):.0f}" if tests else "-",
-                                refresh=False)  # drawn with the count, at tqdm's pace
+                _advance(bar, td_loss, eps, tests)
                 if stop.requested and iteration < iterations:
                     raise TrainingInterrupted(run_dir, iteration)
             summary = _finish(config, run_dir, preset, tests, state["wall_time_s"], checkpointer)
@@ -226,12 +216,24 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         bar.close()
         shutdown_collector(collector, config)
         tester.close()
-        for opened in (env, *test_envs.values()):
-            if opened is not None:
-                opened.close(raise_if_closed=False)  # the collector may have closed it
+        for opened in (*envs.values(), *test_envs.values()):
+            opened.close(raise_if_closed=False)  # the collector may have closed it
     # Only now: until summary.json and the end state, a crash leaves an older point to resume.
     discard_resume_points(run_dir, keep_newest=config.eval.keep_resume_point)
     return summary
+
+
+def _qvalue_states(config: TrainConfig, run_dir: Path, resume: bool, test_env: Any
+                   ) -> torch.Tensor:
+    """The states whose mean Q-values each checkpoint logs: sampled once, saved in the run."""
+    path = run_dir / "qvalue_states.pt"
+    if resume:
+        return torch.load(path, weights_only=True)
+    states = sample_test_states(test_env, config.eval.qvalue_states, config.seed,
+                                config.model.observation_key)
+    with atomic_path(path) as partial:
+        torch.save(states, partial)
+    return states
 
 
 def _finish(config: TrainConfig, run_dir: Path, preset: str, tests: list[dict[str, Any]],
@@ -285,35 +287,6 @@ def _save_resume_point(checkpointer: RunCheckpointer, iteration: int, iterations
         save(checkpointer, iteration, force=stop_requested)
 
 
-def _iteration(config: TrainConfig, data: TensorDictBase, buffer: TensorDictReplayBuffer,
-               exploration: EGreedyModule, loss: DQNLoss, optimizer: torch.optim.Optimizer,
-               scheduler: torch.optim.lr_scheduler.StepLR,
-               updater: HardUpdate | SoftUpdate | None, logger: RunLogger,
-               iteration: int, device: torch.device, margin: ExpertMarginLoss | None = None
-               ) -> float:
-    """Store the collected frames and take the gradient steps of one iteration (Algorithm 1).
-
-    Returns the last gradient step's TD loss (logged as ``loss``, Fig. 4); with ``margin``,
-    the expert's margin term is logged beside it as ``expert_margin``.
-    """
-    buffer.extend(data)  # SharedFrames flattens [envs, steps]
-    exploration.step(data.numel())
-    loss_value = margin_value = math.nan
-    if len(buffer) >= config.buffer.batch_size:
-        for _ in range(config.collector.updates_per_iteration):
-            batch = buffer.sample()
-            if device.type != "cpu":  # a no-op move still rebuilds the tensordict every step
-                batch = batch.to(device)
-            loss_value, margin_value = _update(loss, optimizer, batch, updater, margin)
-            if config.buffer.prioritized:  # DQNLoss wrote each transition's td_error
-                buffer.update_tensordict_priority(batch)
-        logger.log_scalar("loss", loss_value, step=iteration)
-        if margin is not None:
-            logger.log_scalar("expert_margin", margin_value, step=iteration)
-        scheduler.step()  # the schedule counts iterations with gradient steps
-    return loss_value
-
-
 def _record(new_tests: list[dict[str, Any]], tests: list[dict[str, Any]],
             tester: InProcessTests | BackgroundTests, logger: RunLogger) -> None:
     """Append finished test rounds to the run's and log their scores (and test memory)."""
@@ -326,18 +299,12 @@ def _record(new_tests: list[dict[str, Any]], tests: list[dict[str, Any]],
             logger.log_scalar("rss_mb_tests", tester.worker_rss_mb, step=test["iteration"])
 
 
-def _update(loss: DQNLoss, optimizer: torch.optim.Optimizer, batch: TensorDictBase,
-            updater: HardUpdate | SoftUpdate | None, margin: ExpertMarginLoss | None = None
-            ) -> tuple[float, float]:
-    """One gradient step; returns the TD loss and the margin term (NaN without one)."""
-    td_loss = loss(batch)["loss"]
-    margin_loss = margin(batch) if margin is not None else None
-    optimizer.zero_grad()
-    (td_loss if margin_loss is None else td_loss + margin_loss).backward()
-    optimizer.step()
-    if updater is not None:
-        updater.step()
-    return float(td_loss.detach()), math.nan if margin_loss is None else float(margin_loss.detach())
+def _advance(bar: Any, td_loss: float, eps: float, tests: list[dict[str, Any]]) -> None:
+    """Count an iteration on the progress bar, with its loss, epsilon and latest test score."""
+    bar.update()
+    bar.set_postfix(loss="-" if math.isnan(td_loss) else f"{td_loss:.3g}", eps=f"{eps:.2f}",
+                    test=f"{mean_score(tests[-1]):.0f}" if tests else "-",
+                    refresh=False)  # drawn with the count, at tqdm's pace
 
 
 def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, run_dir: Path,

@@ -181,7 +181,7 @@ def test_targets_are_reward_at_collision_and_bellman_otherwise():
 def test_the_paper_loss_is_caffes_euclidean_loss_with_the_papers_gradient():
     """Half the squared TD error: gradient mean((Q - y) dQ), half that of TorchRL's l2."""
     from qexplore.config import load_config
-    from qexplore.trainers.components import make_loss
+    from qexplore.trainers.learner import make_loss
     from qexplore.trainers.losses import EuclideanDQNLoss
 
     batch, target = _hand_made_batch()

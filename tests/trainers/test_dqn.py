@@ -11,8 +11,8 @@ from qexplore.config import load_config, load_run_config
 from qexplore.models import make_qvalue_actor
 from qexplore.pipeline import make_env
 from qexplore.runs.layout import RUN_MARKER
-from qexplore.trainers.components import make_loss
 from qexplore.trainers.dqn import train
+from qexplore.trainers.learner import make_loss
 from qexplore.trainers.startup import kept_if_start_fails
 
 SHORT = ["collector.iterations=60", "buffer.size=50", "buffer.batch_size=8",

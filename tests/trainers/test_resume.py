@@ -18,6 +18,7 @@ from qexplore.cli import main
 from qexplore.config import load_config
 from qexplore.trainers import dqn
 from qexplore.trainers import resume as resume_module
+from qexplore.trainers.learner import Learner
 from qexplore.trainers.resume import resume_iteration, truncate_scalars
 
 # Every piece with state: depth noise and jittered starts (simulator and noise generators),
@@ -46,7 +47,7 @@ def uninterrupted(config, tmp_path_factory):
 
 def _crash_at_update(monkeypatch, call):
     """Make the ``call``-th gradient step raise, as a crash in the middle of an iteration."""
-    real, calls = dqn._update, [0]
+    real, calls = Learner.gradient_step, [0]
 
     def update(*args):
         calls[0] += 1
@@ -54,7 +55,7 @@ def _crash_at_update(monkeypatch, call):
             raise KeyboardInterrupt("injected crash")
         return real(*args)
 
-    monkeypatch.setattr(dqn, "_update", update)
+    monkeypatch.setattr(Learner, "gradient_step", update)
 
 
 def _crash_at_iteration_52(config, run, monkeypatch):
@@ -105,7 +106,7 @@ def test_resume_points_stay_at_multiples_of_the_interval_after_a_stop_between_th
         config, uninterrupted, tmp_path, monkeypatch):
     # A stop at iteration 33 writes a point there; the resumed run's next point is 40, the
     # interval's next multiple, not 20 iterations after the stop.
-    real, calls = dqn._update, [0]
+    real, calls = Learner.gradient_step, [0]
 
     def update(*args):
         calls[0] += 1
@@ -114,7 +115,7 @@ def test_resume_points_stay_at_multiples_of_the_interval_after_a_stop_between_th
         return real(*args)
 
     run = tmp_path / "run"
-    monkeypatch.setattr(dqn, "_update", update)
+    monkeypatch.setattr(Learner, "gradient_step", update)
     with pytest.raises(dqn.TrainingInterrupted):
         dqn.train(config, run, progress=False)
     monkeypatch.undo()

@@ -19,8 +19,8 @@ from qexplore.models import (
 )
 from qexplore.pipeline import make_actor, make_env
 from qexplore.trainers import replay
-from qexplore.trainers.components import make_loss, make_optimizer
 from qexplore.trainers.dqn import train
+from qexplore.trainers.learner import make_loss, make_optimizer
 from qexplore.trainers.losses import ExpertMarginLoss
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
 
