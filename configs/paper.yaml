@@ -3,8 +3,8 @@ seed: 0
 device: cpu
 env:
   world: straight
-  camera_width: 160          # renders the CNN's 120 x 160 input directly
-  camera_height: 120
+  width: 160                 # renders the CNN's 120 x 160 input directly
+  height: 120
   downsample_mode: min       # as the shipped CNN's training data
   noise: false               # the paper adds no noise
   max_episode_steps: 1000

@@ -4,8 +4,8 @@ seed: 0
 device: cpu
 env:
   world: circular
-  camera_width: 160
-  camera_height: 120
+  width: 160
+  height: 120
   downsample_mode: min
   noise: false
   max_episode_steps: 1000

@@ -36,7 +36,7 @@ def _corridor_env():
 
 
 def _transformed_env():  # the training graph's env: downsample, noise, frozen CNN
-    return make_env(EnvSection(noise=True, camera_width=80, camera_height=60), seed=0)
+    return make_env(EnvSection(noise=True, width=80, height=60), seed=0)
 
 
 @needs_proc

@@ -1,7 +1,8 @@
 """The ``env`` section of a run's config: the corridor, its world and its perception pipeline.
 
 The section reads its world once, checks its settings, and gives simulators the
-[`CorridorConfig`][qexplore.envs.CorridorConfig] it sets (`corridor_settings()`).
+[`CorridorConfig`][qexplore.envs.CorridorConfig] it sets (`corridor_settings()`). The fields it
+shares with `CorridorConfig` have their names there, and `CorridorConfig` checks them.
 """
 
 from __future__ import annotations
@@ -12,27 +13,43 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from qexplore.config.value_checks import expect, expect_jitters
-from qexplore.envs.config import DOWNSAMPLE_MODES, RENDERERS, REWARDS, CorridorConfig
+from qexplore.config.value_checks import expect
+from qexplore.envs.config import DOWNSAMPLE_MODES, CorridorConfig, SettingError
 from qexplore.envs.worlds import ProceduralCorridors, World, resolve_source, resolve_world
-
-#: Fields of a config section that [`CorridorConfig`][qexplore.envs.CorridorConfig] names otherwise:
-#: the section's image size is ``camera_width`` x ``camera_height`` pixels
-#: (``CorridorConfig.camera_height`` is the camera's height above the floor, in metres).
-CORRIDOR_NAMES = {"camera_width": "width", "camera_height": "height"}
 
 
 def corridor_settings(section: Any) -> dict[str, Any]:
-    """The `CorridorConfig` fields that a config section sets, by their names there.
+    """The [`CorridorConfig`][qexplore.envs.CorridorConfig] fields that a config section sets.
 
-    Every field of ``section`` (a dataclass) that is, after `CORRIDOR_NAMES`, a field of
-    [`CorridorConfig`][qexplore.envs.CorridorConfig]: the section's other fields are not the
-    simulator's.
+    Every field of ``section`` (a dataclass) that is also a field of `CorridorConfig`, by the
+    same name: the section's other fields are not the simulator's.
     """
     simulator = {f.name for f in dataclasses.fields(CorridorConfig)}
-    settings = {CORRIDOR_NAMES.get(f.name, f.name): getattr(section, f.name)
-                for f in dataclasses.fields(section)}
-    return {name: value for name, value in settings.items() if name in simulator}
+    return {f.name: getattr(section, f.name) for f in dataclasses.fields(section)
+            if f.name in simulator}
+
+
+def checked_corridor(section: Any, prefix: str) -> CorridorConfig:
+    """The `CorridorConfig` of a section's simulator fields, its refusal in the config's words.
+
+    `CorridorConfig` checks the fields it shares with a config section, so that a value is
+    allowed in a config exactly when the simulator takes it.
+
+    Args:
+        section: A config section (a dataclass); see `corridor_settings()`.
+        prefix: The section's name in the config (``env``).
+
+    Returns:
+        The simulator's settings; the fields the section does not set keep their defaults.
+
+    Raises:
+        ValueError: ``Invalid config value PREFIX.FIELD=VALUE: what is allowed.``
+    """
+    try:
+        return CorridorConfig(**corridor_settings(section))
+    except SettingError as err:
+        raise ValueError(f"Invalid config value {prefix}.{err.name}={err.value!r}: "
+                         f"{err.allowed}.") from None
 
 
 @dataclass(frozen=True)
@@ -44,31 +61,28 @@ class EnvSection:
             on a new procedural network every ``new_world_every`` episodes (the run's test
             rounds then drive validation networks; the held-out ones are left for
             ``qexplore compare``, and neither split is drawn in training).
-        camera_width: Rendered depth width (160 renders the CNN's input size directly).
-        camera_height: Rendered depth height.
+        width: `CorridorConfig`'s: rendered depth width in pixels (160 renders the CNN's
+            input size directly).
+        height: `CorridorConfig`'s: rendered depth height in pixels.
         downsample_mode: ``DepthDownsample`` mode (must match the CNN's training data).
         noise: Add ``DepthNoise`` (off in the paper preset).
         noise_probability: With ``noise``, the probability that an episode (training or
             test round) is noisy, drawn at each reset; 1 makes every episode noisy.
-        max_episode_steps: Truncation of training episodes.
-        start_jitter_xy: Start position jitter in metres (both world axes, or across the
-            start heading when ``start_jitter_along`` is set).
-        start_jitter_yaw: Start heading jitter in radians.
-        start_jitter_along: Start position jitter along the start heading in metres;
-            ``None`` jitters the world axes by ``start_jitter_xy`` instead.
+        max_episode_steps: `CorridorConfig`'s: truncation of training episodes.
+        start_jitter_xy: `CorridorConfig`'s: start position jitter in metres.
+        start_jitter_yaw: `CorridorConfig`'s: start heading jitter in radians.
+        start_jitter_along: `CorridorConfig`'s: start position jitter along the start heading
+            in metres (``None``: the world axes are jittered by ``start_jitter_xy``).
         cnn_weights: CNN weights file, or the name of weights shipped in the package
             (``pretrain``, ``procedural``: ``qexplore.models.SHIPPED_WEIGHTS``); ``None``
             for ``pretrain``.
-        renderer: ``tiny`` (CPU, everywhere), ``egl`` (GPU, error if it does not load) or
-            ``auto`` (EGL when it loads, else tiny). Images differ slightly between them.
-        reward: ``paper`` (+1 per step) or ``progress`` (motion along the corridor); test
-            scores are always also computed with the paper's reward.
-        turn_penalty: Subtracted from each non-terminal turning step's reward.
-        flip_penalty: Subtracted from each non-terminal step's reward that turns the other
-            way than the step before it.
-        clearance_penalty: Subtracted from each non-terminal step's reward in full at wall
-            contact, linearly less up to ``clearance_margin`` (0: off).
-        clearance_margin: Gap in metres between base and wall from which on no clearance
+        renderer: `CorridorConfig`'s: ``tiny`` (CPU), ``egl`` (GPU) or ``auto``.
+        reward: `CorridorConfig`'s: ``paper`` or ``progress``; test scores are always also
+            computed with the paper's reward.
+        turn_penalty: `CorridorConfig`'s: subtracted from each turning step's reward.
+        flip_penalty: `CorridorConfig`'s: subtracted from each step that turns the other way.
+        clearance_penalty: `CorridorConfig`'s: subtracted near walls (0: off).
+        clearance_margin: `CorridorConfig`'s: wall gap in metres from which on no clearance
             penalty is due.
         new_world_every: ``world=procedural``: episodes per drawn network.
         procedural_widths: ``world=procedural``: (min, max) corridor width in metres.
@@ -77,13 +91,13 @@ class EnvSection:
 
     Raises:
         ValueError: ``Invalid config value env.key=value: what is allowed.``, for a value out
-            of range or a world that cannot be read (the world is read when the section is
-            built).
+            of range (`CorridorConfig`'s checks for its fields) or a world that cannot be
+            read (the world is read when the section is built).
     """
 
     world: str = "straight"
-    camera_width: int = 160
-    camera_height: int = 120
+    width: int = 160
+    height: int = 120
     downsample_mode: str = "min"
     noise: bool = False
     noise_probability: float = 1.0
@@ -109,26 +123,15 @@ class EnvSection:
             # Saved absolute in config.yaml: the run then evaluates, plays and resumes from
             # any folder, not only from the one it was started in.
             object.__setattr__(self, "world", str(map_file.resolve()))
-        expect(self.reward in REWARDS, "env.reward", self.reward, f"one of {list(REWARDS)}")
-        expect(self.turn_penalty >= 0, "env.turn_penalty", self.turn_penalty, "must be >= 0")
-        expect(self.flip_penalty >= 0, "env.flip_penalty", self.flip_penalty, "must be >= 0")
-        expect(self.clearance_penalty >= 0, "env.clearance_penalty", self.clearance_penalty,
-               "must be >= 0")
-        expect(self.clearance_margin > 0, "env.clearance_margin", self.clearance_margin,
-               "must be > 0 metres")
         expect(0 < self.noise_probability <= 1, "env.noise_probability",
                self.noise_probability, "must be in (0, 1]; env.noise=false turns noise off")
         expect(len(self.procedural_widths) == 2, "env.procedural_widths",
                list(self.procedural_widths), "a [min, max] pair of widths in metres")
         expect(len(self.procedural_nodes) == 2, "env.procedural_nodes",
                list(self.procedural_nodes), "a [columns, rows] pair")
-        expect(self.renderer in RENDERERS, "env.renderer", self.renderer,
-               f"one of {list(RENDERERS)}")
         expect(self.downsample_mode in DOWNSAMPLE_MODES, "env.downsample_mode",
                self.downsample_mode, f"one of {list(DOWNSAMPLE_MODES)}")
-        for name in ("camera_width", "camera_height", "max_episode_steps"):
-            expect(getattr(self, name) >= 1, f"env.{name}", getattr(self, name), "must be >= 1")
-        expect_jitters(self, "env")
+        self.simulator  # noqa: B018 (building it runs CorridorConfig's checks of its fields)
         try:
             self.procedural()  # checks the generator's settings, draws nothing
         except ValueError as err:
@@ -140,13 +143,9 @@ class EnvSection:
     def simulator(self) -> CorridorConfig:
         """The robot, camera, reward and episode settings the simulator gets from these.
 
-        Raises:
-            ValueError: If the simulator refuses a value.
+        Built, and so checked, with the section (`checked_corridor()`).
         """
-        try:
-            return CorridorConfig(**corridor_settings(self))
-        except ValueError as err:
-            raise ValueError(f"Invalid env settings: {err}") from None
+        return checked_corridor(self, "env")
 
     @functools.cached_property
     def _source(self) -> World | ProceduralCorridors:

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from qexplore.config.value_checks import expect, expect_jitters
+from qexplore.config.env import checked_corridor
+from qexplore.config.value_checks import expect
 
 KEPT_WEIGHTS = ("tested", "all")
 
@@ -73,4 +74,4 @@ class EvalSection:
                      "test_max_steps", "qvalue_states"):
             expect(getattr(self, name) >= 1, f"eval.{name}", getattr(self, name),
                    "must be >= 1")
-        expect_jitters(self, "eval")
+        checked_corridor(self, "eval")  # start_jitter_*: the test env's, CorridorConfig checks them

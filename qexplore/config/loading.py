@@ -3,7 +3,8 @@
 Presets are YAML files in the repository's ``configs/`` folder (which a wheel carries as
 ``qexplore/configs``), found by name; any YAML path works too; dotted overrides such as
 ``optim.lr=1e-4`` replace single values. Every key and value is checked before any work
-starts, and errors name the key, the value and what is allowed.
+starts, and errors name the key, the value and what is allowed. A key that was renamed
+(`RENAMED_KEYS`) still loads under its old name, with a ``FutureWarning``.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import dataclasses
 import math
 import types
 import typing
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +25,15 @@ from qexplore.config.model import ModelSection
 from qexplore.config.run import TrainConfig
 from qexplore.runs.layout import RUN_CONFIG
 from qexplore.runs.maps import own_map_copy, same_map
+
+#: Config keys that were renamed, dotted, old name -> new name. A preset, a run folder's
+#: ``config.yaml`` or an override that sets an old key loads as if it set the new one, with a
+#: ``FutureWarning``; one that sets both is refused.
+RENAMED_KEYS: dict[str, str] = {
+    # The names CorridorConfig gives the image size (its camera_height is in metres).
+    "env.camera_width": "env.width",
+    "env.camera_height": "env.height",
+}
 
 
 def _coerce_number(key: str, value: Any, annotation: type) -> int | float:
@@ -109,7 +120,79 @@ def preset_names() -> list[str]:
     return sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
 
 
-def _read_preset(preset: str | Path) -> tuple[dict[str, Any], str]:
+def _section_at(values: dict[str, Any], path: list[str], create: bool = False
+                ) -> dict[str, Any] | None:
+    """The mapping at ``path`` in nested ``values`` (made where missing, with ``create``)."""
+    node: Any = values
+    for part in path:
+        if part not in node and create:
+            node[part] = {}
+        node = node.get(part)
+        if not isinstance(node, dict):
+            return None
+    return node
+
+
+def _rename_keys(values: dict[str, Any], source: str, renamed: dict[str, list[str]]) -> None:
+    """Move every old key of `RENAMED_KEYS` that ``values`` sets to its new name, in place.
+
+    Args:
+        values: A nested config dict, from ``source``.
+        source: Where the values come from, for messages (``preset 'paper'``).
+        renamed: Old key -> the sources that set it; the keys moved here are added.
+
+    Raises:
+        ValueError: If ``values`` sets both a key's old name and its new one.
+    """
+    for old, new in RENAMED_KEYS.items():
+        *old_path, old_name = old.split(".")
+        parent = _section_at(values, old_path)
+        if parent is None or old_name not in parent:
+            continue
+        *new_path, new_name = new.split(".")
+        target = _section_at(values, new_path, create=True)
+        if target is None:  # the new key's section is not a mapping: _build says so
+            continue
+        if new_name in target:
+            raise ValueError(f"Both {old} and {new} are set in {source}: they are the old "
+                             f"and the new name of one key; keep only {new}.")
+        target[new_name] = parent.pop(old_name)
+        renamed.setdefault(old, []).append(source)
+
+
+def _rename_overrides(overrides: list[str] | tuple[str, ...],
+                      renamed: dict[str, list[str]]) -> list[str]:
+    """``overrides``, each ``OLD=VALUE`` of a renamed key written ``NEW=VALUE``.
+
+    Raises:
+        ValueError: If the overrides set both a key's old name and its new one.
+    """
+    keys = [o.partition("=")[0].strip() for o in overrides]
+    result = []
+    for override, key in zip(overrides, keys, strict=True):
+        new = RENAMED_KEYS.get(key)
+        if new is None or "=" not in override:
+            result.append(override)
+            continue
+        if new in keys:
+            raise ValueError(f"Both {key} and {new} are set in the overrides: they are the old "
+                             f"and the new name of one key; keep only {new}.")
+        renamed.setdefault(key, []).append("the overrides")
+        result.append(f"{new}={override.partition('=')[2]}")
+    return result
+
+
+def _warn_renamed(renamed: dict[str, list[str]]) -> None:
+    for old, sources in renamed.items():
+        # FutureWarning, not DeprecationWarning: it is meant for the config's author, and
+        # Python shows it by default.
+        warnings.warn(f"Config key {old} is now called {RENAMED_KEYS[old]}: rename it in "
+                      f"{' and '.join(dict.fromkeys(sources))}. The old name still loads, "
+                      "but a later qexplore will refuse it.", FutureWarning, stacklevel=3)
+
+
+def _read_preset(preset: str | Path, renamed: dict[str, list[str]]
+                 ) -> tuple[dict[str, Any], str]:
     path = Path(preset)
     if path.suffix in (".yaml", ".yml"):
         if not path.is_file():
@@ -133,6 +216,7 @@ def _read_preset(preset: str | Path) -> tuple[dict[str, Any], str]:
     if not isinstance(values, dict):
         raise ValueError(f"{what} must be a YAML mapping of sections (env:, optim:, "
                          f"...){fix}, got a {type(values).__name__}.")
+    _rename_keys(values, f"{what[0].lower()}{what[1:]}{where}", renamed)
     return values, name
 
 
@@ -178,7 +262,13 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
 
     Raises:
         ValueError: Naming the key and the allowed values, for an unknown preset, key or
-            section, a value of the wrong type, or an out-of-range or contradictory value.
+            section, a value of the wrong type, or an out-of-range or contradictory value;
+            or naming both keys, for a preset or overrides that set a renamed key
+            (`RENAMED_KEYS`) by its old and its new name.
+
+    Warns:
+        FutureWarning: Once for each old name of a renamed key that the preset or the
+            overrides set (the value is taken as the new key's).
 
     Examples:
         >>> from qexplore.config import load_config
@@ -186,13 +276,16 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
         >>> name, config.optim.lr, config.env.world, config.buffer.size
         ('paper', 0.0001, 'circular', 5000)
     """
-    values, name = _read_preset(preset)
+    renamed: dict[str, list[str]] = {}
+    values, name = _read_preset(preset, renamed)
     env = values.get("env")
     if Path(preset).name == RUN_CONFIG and isinstance(env, dict) and \
             isinstance(env.get("world"), str):  # a run folder's: its own map, wherever it lies
         env["world"] = own_map_copy(Path(preset).parent, env["world"])
-    for override in overrides:
+    for override in _rename_overrides(overrides, renamed):
         _set_dotted(values, override)
+    _rename_keys(values, "the overrides", renamed)  # a whole section set: env={...}
+    _warn_renamed(renamed)
     return _build(TrainConfig, values, ""), name
 
 

@@ -38,8 +38,8 @@ class CollectConfig:
             worlds, never used for RL).
         frames: Number of labelled frames in all.
         seed: Seed of the perturbations and the start jitter.
-        camera_width: Rendered depth width in pixels.
-        camera_height: Rendered depth height in pixels.
+        width: Rendered depth width in pixels.
+        height: Rendered depth height in pixels.
         size: (height, width) after :class:`DepthDownsample` (the CNN's input).
         downsample_mode: :class:`DepthDownsample` mode.
         random_burst_prob: Per-step probability of starting a burst of random commands.
@@ -52,8 +52,8 @@ class CollectConfig:
     worlds: tuple[str, ...] = ("pretrain", "junctions")
     frames: int = 6000
     seed: int = 0
-    camera_width: int = 160
-    camera_height: int = 120
+    width: int = 160
+    height: int = 120
     size: tuple[int, int] = (120, 160)
     downsample_mode: str = "min"
     random_burst_prob: float = 0.08

@@ -22,6 +22,34 @@ INVALID_DEPTH = 0.0
 DOWNSAMPLE_MODES = ("mean", "min", "nearest")
 
 
+class SettingError(ValueError):
+    """A field of [`CorridorConfig`][qexplore.envs.CorridorConfig] holds a value it refuses.
+
+    Its parts let a wrapper word the refusal its own way (the config's ``env`` section names
+    its key) without reading the message.
+
+    Args:
+        name: The field.
+        value: Its value.
+        allowed: What the field takes, e.g. ``"must be >= 0"``.
+        message: The whole message, where ``"{name} {allowed}, got {value!r}."`` does not
+            say it (a check of two fields).
+
+    Attributes:
+        name: The field.
+        value: Its value.
+        allowed: What the field takes.
+    """
+
+    def __init__(self, name: str, value: Any, allowed: str, message: str | None = None) -> None:
+        super().__init__(message or f"{name} {allowed}, got {value!r}.")
+        self.name, self.value, self.allowed = name, value, allowed
+
+    def __reduce__(self) -> tuple[type, tuple[Any, ...]]:
+        # Rebuilt from all its parts: a worker process's refusal reaches its parent whole.
+        return type(self), (self.name, self.value, self.allowed, str(self))
+
+
 @dataclass(frozen=True)
 class CorridorConfig:
     """Everything that defines the simulated robot, its sensor and the reward.
@@ -80,8 +108,8 @@ class CorridorConfig:
             ``None`` (the default) jitters the world axes instead.
 
     Raises:
-        ValueError: If a value is out of range (the message names the field, the value and
-            the allowed range).
+        SettingError: A ``ValueError``, if a value is out of range (the message names the
+            field, the value and the allowed range).
 
     Examples:
         >>> from qexplore.envs import CorridorConfig
@@ -127,7 +155,7 @@ class CorridorConfig:
         for field in dataclasses.fields(self):  # inf and nan pass every range check below
             value = getattr(self, field.name)
             if isinstance(value, float) and not math.isfinite(value):
-                raise ValueError(f"{field.name} must be a finite number, got {value!r}.")
+                raise SettingError(field.name, value, "must be a finite number")
         self._check_sizes()
         self._check_robot_and_task()
 
@@ -135,57 +163,53 @@ class CorridorConfig:
         for name in ("width", "height", "stuck_window"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}.")
+                raise SettingError(name, value, "must be a positive integer")
         positive = ("hfov_deg", "vfov_deg", "min_range", "max_range", "camera_height",
                     "base_radius", "wheel_radius", "wheel_separation", "control_period",
                     "physics_timestep", "collision_depth")
         for name in positive:
             if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}.")
+                raise SettingError(name, getattr(self, name), "must be > 0")
         for name in ("hfov_deg", "vfov_deg"):
             if not getattr(self, name) < 180:
-                raise ValueError(f"{name} must be below 180 degrees, got {getattr(self, name)}.")
+                raise SettingError(name, getattr(self, name), "must be below 180 degrees")
         if self.min_range >= self.max_range:
-            raise ValueError(
-                f"min_range ({self.min_range}) must be lower than max_range ({self.max_range})."
-            )
+            raise SettingError(
+                "min_range", self.min_range, f"must be lower than max_range ({self.max_range})",
+                f"min_range ({self.min_range}) must be lower than max_range ({self.max_range}).")
 
     def _check_robot_and_task(self) -> None:
         if self.renderer not in RENDERERS:
-            raise ValueError(f"renderer must be one of {RENDERERS}, got {self.renderer!r}.")
+            raise SettingError("renderer", self.renderer, f"must be one of {RENDERERS}")
         if not 0 <= self.linear_speed <= 0.7:
-            raise ValueError(
-                f"linear_speed must be in [0, 0.7] m/s (Kobuki limit), got {self.linear_speed}."
-            )
+            raise SettingError("linear_speed", self.linear_speed,
+                               "must be in [0, 0.7] m/s (Kobuki limit)")
         if not 0 < self.angular_speed <= math.pi:
-            raise ValueError(
-                f"angular_speed must be in (0, pi] rad/s (Kobuki limit), got {self.angular_speed}."
-            )
+            raise SettingError("angular_speed", self.angular_speed,
+                               "must be in (0, pi] rad/s (Kobuki limit)")
         if self.control_period < self.physics_timestep:
-            raise ValueError(
+            raise SettingError(
+                "control_period", self.control_period,
+                f"must be at least one physics_timestep ({self.physics_timestep})",
                 f"control_period ({self.control_period}) must be at least one physics_timestep "
-                f"({self.physics_timestep})."
-            )
+                f"({self.physics_timestep}).")
         if self.reward not in REWARDS:
-            raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}.")
+            raise SettingError("reward", self.reward, f"must be one of {REWARDS}")
         for name in ("turn_penalty", "flip_penalty", "clearance_penalty"):
             if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}.")
+                raise SettingError(name, getattr(self, name), "must be >= 0")
         if not self.clearance_margin > 0:
-            raise ValueError(f"clearance_margin must be > 0 metres, got "
-                             f"{self.clearance_margin!r}.")
+            raise SettingError("clearance_margin", self.clearance_margin, "must be > 0 metres")
         for name in ("stuck_distance", "start_jitter_xy", "start_jitter_yaw",
                      "start_jitter_along"):
             value = getattr(self, name)
             if value is not None and not value >= 0:  # None only for start_jitter_along
-                raise ValueError(f"{name} must be >= 0, got {value!r}.")
+                raise SettingError(name, value, "must be >= 0")
         if self.max_episode_steps is not None and (
             not isinstance(self.max_episode_steps, int) or self.max_episode_steps < 1
         ):
-            raise ValueError(
-                f"max_episode_steps must be a positive integer or None, got "
-                f"{self.max_episode_steps!r}."
-            )
+            raise SettingError("max_episode_steps", self.max_episode_steps,
+                               "must be a positive integer or None")
 
     @property
     def substeps(self) -> int:

@@ -152,9 +152,10 @@ def run_pretrain(plan: PretrainPlan, out: Path, progress: bool = True,
         lines += [f"\nexpert-driven frames of {world} (never seen, {len(frames)} frames): "
                   f"accuracy {100 * accuracy(matrix):.1f}%", format_confusion(matrix)]
     collected = dataset_meta["collect"]
+    # A dataset an older qexplore collected names them camera_width and camera_height.
+    camera = [collected.get(name, collected.get(f"camera_{name}")) for name in ("width", "height")]
     meta = {"dataset": dataset_meta, "dataset_frames": len(data), "seed": plan.train.seed,
-            "downsample_mode": collected["downsample_mode"],
-            "camera": [collected["camera_width"], collected["camera_height"]],
+            "downsample_mode": collected["downsample_mode"], "camera": camera,
             "depth_normalisation": f"invalid pixels read as {cnn.max_depth} m, then depth / "
                                    f"{cnn.max_depth}",
             "report": report}

@@ -164,8 +164,7 @@ class GymPolicy:
         run = Path(name).is_dir() or Path(name).suffix == ".pt"
         source = name if is_zoo_name(name) or run else PREFIX + name
         self.net, self.config = depth_policy(source, folder)
-        self.env_kwargs = {"width": self.config.env.camera_width,
-                           "height": self.config.env.camera_height}
+        self.env_kwargs = {"width": self.config.env.width, "height": self.config.env.height}
 
     def q_values(self, obs: Any) -> np.ndarray:
         """The Q-values (left, straight, right) of one observation ``(1, H, W)`` or a batch."""

@@ -63,8 +63,8 @@ def render_card(meta: dict[str, Any], scores: dict[str, Any] | None,
              if env["noise"] else "clean depth")
     lines = [f"# zoo:{meta['name']}", "", meta.get("summary", ""), "",
              "## Trained on", "",
-             f"World `{env['world']}`, depth rendered at {env['camera_width']} x "
-             f"{env['camera_height']} and pooled to the CNN's 160 x 120 ({env['downsample_mode']}"
+             f"World `{env['world']}`, depth rendered at {env['width']} x "
+             f"{env['height']} and pooled to the CNN's 160 x 120 ({env['downsample_mode']}"
              f"), {noise}; CNN weights `{env['cnn_weights'] or 'pretrain'}`; model "
              f"{meta['config']['model']['kind']} with hidden layers "
              f"{meta['config']['model']['hidden']}; "

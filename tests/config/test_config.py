@@ -43,7 +43,8 @@ BAD = [
     (["exploration.eps_end=0.9", "exploration.eps_init=0.5"], r"must not exceed"),
     (["optim.lr"], r"must look like section.key=value"),
     (["device=gpu"], r"device='gpu': 'cpu', 'cuda' or 'cuda:N'"),
-    (["env.renderer=opengl"], r"env.renderer='opengl': one of \['tiny', 'egl', 'auto'\]"),
+    (["env.renderer=opengl"],
+     r"env.renderer='opengl': must be one of \('tiny', 'egl', 'auto'\)\.$"),
     (["collector.backend=mpi"], r"collector.backend='mpi': one of \['local', 'ray'\]"),
     (["collector.num_envs=0"], r"collector.num_envs=0: must be >= 1"),
     (["collector.backend=ray", "collector.num_envs=2"], r"num_envs=2: must be 1 with .*ray"),
@@ -55,10 +56,13 @@ BAD = [
      r"model.frame_stack=2: must be 1 with .*fine_tune"),
     (["loss.n_steps=0"], r"loss.n_steps=0: must be >= 1"),
     (["buffer.beta=2"], r"buffer.beta=2.0: must be in \[0, 1\]"),
-    (["env.reward=speed"], r"env.reward='speed': one of \['paper', 'progress'\]"),
+    (["env.reward=speed"], r"env.reward='speed': must be one of \('paper', 'progress'\)"),
     (["env.turn_penalty=-0.1"], r"env.turn_penalty=-0.1: must be >= 0"),
     (["env.flip_penalty=-0.5"], r"env.flip_penalty=-0.5: must be >= 0"),
-    (["eval.start_jitter_along=-0.1"], r"eval.start_jitter_along=-0.1: must be >= 0 or null"),
+    (["eval.start_jitter_along=-0.1"], r"eval.start_jitter_along=-0.1: must be >= 0"),
+    (["eval.start_jitter_yaw=-1"], r"^Invalid .* eval.start_jitter_yaw=-1.0: must be >= 0\.$"),
+    (["env.width=0"], r"^Invalid config value env.width=0: must be a positive integer\.$"),
+    (["env.max_episode_steps=0"], r"env.max_episode_steps=0: must be a positive integer"),
     (["env.start_jitter_yaw=-1"], r"env.start_jitter_yaw=-1.0: must be >= 0"),
     (["env.procedural_widths=[3.0, 3.5]"], r"procedural settings.*width_range"),
     (["env.world=procedural", "env.new_world_every=0"], r"new_world_every"),
@@ -135,11 +139,11 @@ def test_a_run_name_is_one_folder_name(name):
 
 
 def test_env_settings_reach_the_simulator_by_their_names_there():
-    """Every env field is the simulator's (renamed where CorridorConfig names it otherwise)
-    or the perception pipeline's; a new field must be one or the other."""
+    """Every env field is the simulator's (by its name in CorridorConfig) or the perception
+    pipeline's; a new field must be one or the other."""
     import dataclasses
 
-    from qexplore.config.env import CORRIDOR_NAMES, EnvSection, corridor_settings
+    from qexplore.config.env import EnvSection, corridor_settings
     from qexplore.envs import CorridorConfig
 
     pipeline = {"world", "downsample_mode", "noise", "noise_probability", "cnn_weights",
@@ -147,9 +151,8 @@ def test_env_settings_reach_the_simulator_by_their_names_there():
                 "procedural_extra_edges"}
     simulator = {f.name for f in dataclasses.fields(CorridorConfig)}
     for field in dataclasses.fields(EnvSection):
-        name = CORRIDOR_NAMES.get(field.name, field.name)
-        assert (name in simulator) != (field.name in pipeline), field.name
-    section = EnvSection(camera_width=80, camera_height=60, max_episode_steps=77,
+        assert (field.name in simulator) != (field.name in pipeline), field.name
+    section = EnvSection(width=80, height=60, max_episode_steps=77,
                          start_jitter_xy=0.2, start_jitter_yaw=0.1, start_jitter_along=0.0,
                          reward="progress", turn_penalty=0.5, flip_penalty=0.25,
                          clearance_penalty=2.0, clearance_margin=0.3)
@@ -161,8 +164,22 @@ def test_env_settings_reach_the_simulator_by_their_names_there():
                   "clearance_penalty", "clearance_margin", "renderer"):
         assert getattr(given, field) == getattr(section, field), field
     assert corridor_settings(section) == {
-        CORRIDOR_NAMES.get(f.name, f.name): getattr(section, f.name)
-        for f in dataclasses.fields(EnvSection) if f.name not in pipeline}
+        f.name: getattr(section, f.name) for f in dataclasses.fields(EnvSection)
+        if f.name not in pipeline}
+
+
+def test_a_simulator_refusal_keeps_its_message_and_parts_across_processes():
+    import pickle
+
+    from qexplore.envs import CorridorConfig
+    from qexplore.envs.config import SettingError
+
+    with pytest.raises(SettingError) as refused:
+        CorridorConfig(min_range=5.0)
+    assert str(refused.value) == "min_range (5.0) must be lower than max_range (4.0)."
+    again = pickle.loads(pickle.dumps(refused.value))
+    assert (again.name, again.value, again.allowed, str(again)) == (
+        "min_range", 5.0, "must be lower than max_range (4.0)", str(refused.value))
 
 
 def test_procedural_settings_are_checked_without_generating_a_network(monkeypatch):
