@@ -1,11 +1,11 @@
 """Disk use of a finished run per preset, from the sizes of the files a real short run writes.
 
-A run's disk use is its kept weight files (one per test round with ``eval.keep_weights=tested``,
-the default; one per ``checkpoint_interval`` too with ``all``), its end state
-(``eval.keep_resume_point``: the replay memory, stored at its full capacity from the first
-frame on, with the networks and the optimizer) and some small files. This trains each preset
-for a few iterations (a test round and a checkpoint included), measures each of those files
-and counts them for the preset's full length. Peak: the weights plus the two resume points
+A run's disk use is its kept weight files (one per evaluation round with
+``eval.keep_weights=tested``, the default; one per ``checkpoint_interval`` too with ``all``),
+its end state (``eval.keep_resume_point``: the replay memory, stored at its full capacity from
+the first frame on, with the networks and the optimizer) and some small files. This trains each
+preset for a few iterations (an evaluation round and a checkpoint included), measures each of
+those files and counts them for the preset's full length. Peak: the weights plus the two resume points
 kept while training.
 
     python benchmarks/disk_use.py [--presets paper tuned]
@@ -20,8 +20,8 @@ from pathlib import Path
 from qexplore.config import load_config
 from qexplore.trainers.dqn import train
 
-SHORT = ["collector.iterations=20", "eval.test_interval=10", "eval.checkpoint_interval=10",
-         "eval.test_episodes=1", "eval.test_max_steps=5"]
+SHORT = ["collector.iterations=20", "eval.interval=10", "eval.checkpoint_interval=10",
+         "eval.episodes=1", "eval.max_steps=5"]
 
 
 def size(path: Path) -> int:
@@ -47,9 +47,9 @@ def main() -> None:
             end_state = size(run / "resume")
             small = size(run) - size(run / "checkpoints") - end_state
         e, n = full.eval, full.collector.iterations
-        tested = len(set(range(e.test_interval, n + 1, e.test_interval)) | {n})
+        tested = len(set(range(e.interval, n + 1, e.interval)) | {n})
         every = len(set(range(e.checkpoint_interval, n + 1, e.checkpoint_interval))
-                    | set(range(e.test_interval, n + 1, e.test_interval)) | {n})
+                    | set(range(e.interval, n + 1, e.interval)) | {n})
         finished = [k * weight + end_state + small for k in (tested, every)]
         peak = tested * weight + 2 * end_state + small
         print(f"| {preset} | {n} | {weight / mb:.1f} MB | {tested} / {every} | "

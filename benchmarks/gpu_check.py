@@ -45,7 +45,7 @@ def train_rate(device: str, iterations: int) -> str:
     config, _ = load_config("paper", [
         f"device={device}", "env.world=circular", "env.max_episode_steps=200",
         f"collector.iterations={iterations}", f"eval.checkpoint_interval={iterations}",
-        f"eval.test_interval={iterations}", "eval.test_episodes=1", "eval.test_max_steps=1",
+        f"eval.interval={iterations}", "eval.episodes=1", "eval.max_steps=1",
         "eval.qvalue_states=1", "env.renderer=" + ("auto" if device == "cuda" else "tiny")])
     with tempfile.TemporaryDirectory() as folder:
         summary = train(config, f"{folder}/run", "paper", progress=False)

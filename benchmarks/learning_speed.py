@@ -46,8 +46,8 @@ def main() -> None:
     args = parser.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="qexplore_speed_"))
     common = ["env.world=circular", f"collector.iterations={args.iterations}",
-              f"eval.test_interval={args.test_interval}", f"eval.test_episodes={args.episodes}",
-              f"eval.test_max_steps={args.cap}", f"eval.checkpoint_interval={args.iterations}"]
+              f"eval.interval={args.test_interval}", f"eval.episodes={args.episodes}",
+              f"eval.max_steps={args.cap}", f"eval.checkpoint_interval={args.iterations}"]
     print(f"circular, {args.iterations} iterations, tests every {args.test_interval} "
           f"({args.episodes} episodes, {args.cap}-step cap), threshold {args.threshold:g}")
     print("| variant | iterations to a test score of 100 | per seed | wall s per run |")

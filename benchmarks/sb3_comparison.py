@@ -40,7 +40,7 @@ def qexplore_rate(iterations: int) -> tuple[float, float]:
     """Iterations/s of the training loop, and of the whole ``train()`` call."""
     config, _ = load_config("paper", [
         f"collector.iterations={iterations}", f"eval.checkpoint_interval={iterations}",
-        f"eval.test_interval={iterations}", "eval.test_episodes=1", "eval.test_max_steps=1",
+        f"eval.interval={iterations}", "eval.episodes=1", "eval.max_steps=1",
         "eval.qvalue_states=1", "env.world=circular", "env.max_episode_steps=200",
         f"exploration.annealing_iterations={iterations}"])
     with tempfile.TemporaryDirectory() as folder:

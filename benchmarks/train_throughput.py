@@ -120,7 +120,7 @@ def main() -> None:
         parser.error("--iterations and --rounds must be >= 1")
     n = args.iterations
     overrides = [f"collector.iterations={n}", f"eval.checkpoint_interval={n}",
-                 f"eval.test_interval={n}", "eval.test_episodes=1", "eval.test_max_steps=1",
+                 f"eval.interval={n}", "eval.episodes=1", "eval.max_steps=1",
                  "eval.qvalue_states=1", "env.world=circular", "env.max_episode_steps=200"]
     config, _ = load_config(args.preset, overrides)
 

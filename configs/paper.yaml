@@ -34,9 +34,9 @@ loss:
 eval:
   checkpoint_interval: 300   # weights saved every 300 iterations (Fig. 5)
   resume_interval: 1000      # resume points (not in the paper): replay buffer included
-  test_interval: 1000        # 5 test episodes every 1000 iterations (Fig. 6)
-  test_episodes: 5
-  test_max_steps: 1000
+  interval: 1000        # 5 test episodes every 1000 iterations (Fig. 6)
+  episodes: 5
+  max_steps: 1000
   start_jitter_xy: 0.1       # test starts jittered (the simulator itself is deterministic) ...
   start_jitter_yaw: 0.1
   start_jitter_along: 0.0    # ... across the corridor and in heading only: Algorithm 1 tests

@@ -35,9 +35,9 @@ loss:
 eval:
   checkpoint_interval: 300
   resume_interval: 1000
-  test_interval: 1000
-  test_episodes: 5
-  test_max_steps: 1000
+  interval: 1000
+  episodes: 5
+  max_steps: 1000
   start_jitter_xy: 0.1
   start_jitter_yaw: 0.1
   start_jitter_along: 0.0

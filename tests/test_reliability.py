@@ -159,7 +159,7 @@ def test_training_repeated_gives_identical_losses_on_cpu(tmp_path):
     config, _ = load_config("paper", [
         "collector.iterations=500", "buffer.size=200", "eval.checkpoint_interval=250",
         "model.hidden=[64,32,16]",
-        "eval.test_interval=500", "eval.test_episodes=1", "eval.test_max_steps=20",
+        "eval.interval=500", "eval.episodes=1", "eval.max_steps=20",
         "eval.qvalue_states=8", "optim.optimizer=adam", "optim.lr=1e-4"])
     losses = []
     for name in ("first", "second"):

@@ -18,7 +18,7 @@ policies:
   tuned:                            # configs/tuned.yaml; tests every 250 iterations, 200-step cap
     preset: tuned
     world: circular
-    overrides: [eval.test_interval=250, eval.test_max_steps=200]
+    overrides: [eval.interval=250, eval.max_steps=200]
   end_to_end:                       # the CNN trained with the Q-network, from scratch
     extends: tuned
     overrides: [model=end_to_end]
@@ -30,7 +30,7 @@ policies:
     world: procedural
     overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=soft, loss.tau=0.01,
                 collector.iterations=6000, exploration.annealing_iterations=4000,
-                eval.test_interval=1500]
+                eval.interval=1500]
   # procedural_hard spells out its list: extending procedural_dd would inherit loss.tau=0.01
   # (unused by hard updates but part of the config), and its trained folders would be refused.
   procedural_hard:                  # procedural_dd with hard target updates every 500 steps,
@@ -39,17 +39,17 @@ policies:
     overrides: [model.dueling=true, loss.double_dqn=true, loss.target_update=hard,
                 loss.target_update_interval=500, optim.lr=5.0e-5, buffer.size=20000,
                 collector.iterations=9000, exploration.annealing_iterations=6000,
-                eval.test_interval=1500]
+                eval.interval=1500]
   procedural_cnn:                   # procedural_hard on the CNN pre-trained with procedural
     extends: procedural_hard        # corridors too (shipped weights `procedural`)
     overrides: [env.cnn_weights=procedural]
   procedural_cnn_val:               # procedural_cnn, tested every 500 iterations on 10 validation
     extends: procedural_cnn         # networks: the same training, more checkpoints to choose
-    overrides: [eval.test_interval=500, eval.test_episodes=10]   # from (compare --checkpoint best)
+    overrides: [eval.interval=500, eval.episodes=10]   # from (compare --checkpoint best)
   procedural_decay:                 # procedural_cnn with the learning rate x 0.2 after 4500
     extends: procedural_cnn         # iterations, tested every 750 on 10 validation networks
-    overrides: [optim.lr_step=4500, optim.lr_gamma=0.2, eval.test_interval=750,
-                eval.test_episodes=10]
+    overrides: [optim.lr_step=4500, optim.lr_gamma=0.2, eval.interval=750,
+                eval.episodes=10]
   procedural_noise:                 # procedural_decay trained (and validated) on noisy depth:
     extends: procedural_decay       # DepthNoise at its default strength in every training step
     overrides: [env.noise=true]

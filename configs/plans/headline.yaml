@@ -24,7 +24,7 @@ policies:
                 exploration.eps_end=0.3, exploration.annealing_iterations=6000,
                 buffer.size=20000, buffer.batch_size=64, optim.lr=5e-05, optim.lr_step=4500,
                 optim.lr_gamma=0.2, loss.double_dqn=true, loss.target_update=hard,
-                loss.target_update_interval=500, eval.test_interval=750, eval.test_episodes=10,
+                loss.target_update_interval=500, eval.interval=750, eval.episodes=10,
                 eval.noisy_too=true]
   expert: {baseline: expert}        # reads the exact walls: what the worlds allow
   bc: {baseline: bc}                # the stage-1 CNN's command head (pretrain weights)

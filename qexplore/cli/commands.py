@@ -352,8 +352,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
     for run, rounds in validated.items():
         tested = {t["iteration"]: mean_score(t) for t in read_tests(run)}
         best = best_checkpoints(run, 1, rounds)[0][1]  # what compare --checkpoint validated takes
-        print(f"\n{run / VALIDATION_FILE}\n| iteration | test round | validation | clean | noisy "
-              "| reached the cap |\n|---:|---:|---:|---:|---:|---:|")
+        print(f"\n{run / VALIDATION_FILE}\n| iteration | evaluation round | validation | clean "
+              "| noisy | reached the cap |\n|---:|---:|---:|---:|---:|---:|")
         for r in rounds:
             depths = {k: f"{v:.0f}" for k, v in depth_scores(r).items()}
             capped = sum(e["cause"] == 0 for e in r["episodes"])

@@ -253,7 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--workers", type=_positive, default=1, help="processes at a time")
     cp.add_argument("--checkpoint", default="final",
                     metavar="{final,best,best:K,validated,validated:K}",
-                    help="each run's newest checkpoint, its best test round's, or its K best "
+                    help="each run's newest checkpoint, its best evaluation round's, or its K best "
                     "rounds' together, acting on their mean Q-values; validated ranks the "
                     "rounds of `qexplore validate` (procedural runs test and validate on "
                     "validation networks, never on the held-out ones)")
@@ -276,12 +276,12 @@ def build_parser() -> argparse.ArgumentParser:
                     "depth (procedural runs: on validation networks, never held-out ones; a run "
                     "trained in one world validates in it)")
     va.add_argument("--rounds", type=_positive, metavar="K",
-                    help="only each run's K best test rounds (default: all)")
+                    help="only each run's K best evaluation rounds (default: all)")
     va.add_argument("--noisy-too", action=argparse.BooleanOptionalAction, default=None,
                     help="also drive every round with DepthNoise; default: as the run's "
                     "eval.noisy_too")
     va.add_argument("--max-steps", type=_positive, help="step cap per episode (default: the "
-                    "run's eval.test_max_steps)")
+                    "run's eval.max_steps)")
     va.add_argument("--workers", type=_positive, default=1, help="processes at a time")
     va.add_argument("--quiet", action="store_true", help="no progress bar")
     va.set_defaults(func=cmd_validate)

@@ -67,7 +67,7 @@ class EnvSection:
         downsample_mode: ``DepthDownsample`` mode (must match the CNN's training data).
         noise: Add ``DepthNoise`` (off in the paper preset).
         noise_probability: With ``noise``, the probability that an episode (training or
-            test round) is noisy, drawn at each reset; 1 makes every episode noisy.
+            evaluation round) is noisy, drawn at each reset; 1 makes every episode noisy.
         max_episode_steps: `CorridorConfig`'s: truncation of training episodes.
         start_jitter_xy: `CorridorConfig`'s: start position jitter in metres.
         start_jitter_yaw: `CorridorConfig`'s: start heading jitter in radians.
@@ -199,7 +199,7 @@ class EnvSection:
         """What the simulator is given: the world, or a procedural distribution.
 
         Args:
-            test_networks: 0 for training; else a run's test rounds, which with
+            test_networks: 0 for training; else a run's evaluation rounds, which with
                 ``world=procedural`` cycle through this many validation networks (as many
                 as episodes per round: every round drives the same ones).
 

@@ -20,9 +20,10 @@ class EvalSection:
             whole replay buffer (about 200 MB for the paper preset), so they are rarer than
             the weight checkpoints; a stop by Ctrl-C or SIGTERM writes one at once, only a
             hard kill loses the iterations since the last one.
-        test_interval: Iterations between greedy test episodes (paper: 1000).
-        test_episodes: Test episodes each time (paper: 5).
-        test_max_steps: Step cap of a test episode.
+        interval: Iterations between evaluation rounds of greedy episodes (paper: 1000,
+            Fig. 6).
+        episodes: Episodes of each evaluation round (paper: 5).
+        max_steps: Step cap of an evaluation episode.
         qvalue_states: Size of the fixed test set of states for Fig. 5.
         start_jitter_xy: Start position jitter of test episodes (metres). The simulator is
             deterministic, so without jitter the test episodes would all be the same one.
@@ -32,18 +33,18 @@ class EvalSection:
             from the start's distance along the corridor, as the paper tests from "the start
             position": on a dead end, the score then measures the policy, not where the
             jitter put the start. ``None`` jitters both world axes by ``start_jitter_xy``.
-        background: Drive the test rounds in a worker process while training goes on
+        background: Drive the evaluation rounds in a worker process while training goes on
             (`qexplore.trainers.testers`): the same episodes, number for number, and
             a core that would idle does the testing. The worker holds its own torch, test env
             and Q-network (about 0.5 GB); ``qexplore reproduce`` turns it on.
-        noisy_too: Drive each test round's episodes twice, on clean depth and with
+        noisy_too: Drive each evaluation round's episodes twice, on clean depth and with
             ``DepthNoise`` at its default strength (a second test env seeded like the first:
             every validation network once per round in both). The round's score, which
             ``compare --checkpoint best`` selects on, is then the mean of both, so the weights
             chosen are those that drive well with the noise the comparison also tests. Only
             for runs trained on clean depth (``env.noise=false``).
         keep_weights: Which Q-network weight files (19.8 MB each for the paper's networks)
-            ``checkpoints/`` keeps: ``"tested"`` (the default) those of the test rounds, which
+            ``checkpoints/`` keeps: ``"tested"`` (the default) those of the evaluation rounds, which
             ``evaluate``, ``play``, ``validate`` and ``compare --checkpoint
             best/ensemble/validated`` drive (Fig. 5's Q-values are logged at every
             ``checkpoint_interval`` all the same); ``"all"`` every ``checkpoint_interval``
@@ -55,9 +56,9 @@ class EvalSection:
 
     checkpoint_interval: int = 300
     resume_interval: int = 1000
-    test_interval: int = 1000
-    test_episodes: int = 5
-    test_max_steps: int = 1000
+    interval: int = 1000
+    episodes: int = 5
+    max_steps: int = 1000
     qvalue_states: int = 64
     start_jitter_xy: float = 0.1
     start_jitter_yaw: float = 0.1
@@ -70,8 +71,8 @@ class EvalSection:
     def __post_init__(self) -> None:
         expect(self.keep_weights in KEPT_WEIGHTS, "eval.keep_weights", self.keep_weights,
                f"one of {list(KEPT_WEIGHTS)}")
-        for name in ("checkpoint_interval", "resume_interval", "test_interval", "test_episodes",
-                     "test_max_steps", "qvalue_states"):
+        for name in ("checkpoint_interval", "resume_interval", "interval", "episodes",
+                     "max_steps", "qvalue_states"):
             expect(getattr(self, name) >= 1, f"eval.{name}", getattr(self, name),
                    "must be >= 1")
         checked_corridor(self, "eval")  # start_jitter_*: the test env's, CorridorConfig checks them

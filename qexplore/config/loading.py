@@ -33,6 +33,10 @@ RENAMED_KEYS: dict[str, str] = {
     # The names CorridorConfig gives the image size (its camera_height is in metres).
     "env.camera_width": "env.width",
     "env.camera_height": "env.height",
+    # The eval section's own words: its rounds are evaluation rounds, not "tests".
+    "eval.test_interval": "eval.interval",
+    "eval.test_episodes": "eval.episodes",
+    "eval.test_max_steps": "eval.max_steps",
 }
 
 
@@ -349,9 +353,19 @@ def dotted(values: dict[str, Any]) -> dict[str, Any]:
 
 
 def config_changes(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
-    """``key: old -> new`` for each dotted key (`config_values()`) whose value differs."""
+    """``key: old -> new`` for each dotted key (`config_values()`) whose value differs.
+
+    A key under its old name (`RENAMED_KEYS`), as a resume point saved before the rename holds
+    it, is compared under its new one.
+    """
+    old, new = current_names(old), current_names(new)
     return [f"{key}: {old.get(key)!r} -> {new.get(key)!r}" for key in sorted(old.keys() | new)
             if old.get(key) != new.get(key)]
+
+
+def current_names(values: dict[str, Any]) -> dict[str, Any]:
+    """Dotted config values with each old key of `RENAMED_KEYS` under its new name."""
+    return {RENAMED_KEYS.get(key, key): value for key, value in values.items()}
 
 
 def dump_config(config: TrainConfig, path: str | Path) -> Path:

@@ -40,7 +40,7 @@ class TrainConfig:
         buffer: Experience replay ([`BufferSection`][qexplore.config.BufferSection]).
         optim: Optimizer and schedule ([`OptimSection`][qexplore.config.OptimSection]).
         loss: The DQN loss ([`LossSection`][qexplore.config.LossSection]).
-        eval: Checkpoints and test rounds ([`EvalSection`][qexplore.config.EvalSection]).
+        eval: Checkpoints and evaluation rounds ([`EvalSection`][qexplore.config.EvalSection]).
         logger: Run folders and loggers ([`LoggerSection`][qexplore.config.LoggerSection]).
         ray: The Ray cluster of ``collector.backend=ray``
             ([`RaySection`][qexplore.config.RaySection]).

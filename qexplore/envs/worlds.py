@@ -382,7 +382,7 @@ def procedural_world(seed: int, **kwargs: object) -> World:
 
 #: Generator seeds from here on are never drawn for training: the held-out test corridors.
 HELDOUT_SEED_START = 1_000_000
-#: Seeds from here on: the validation corridors that a run's own test rounds drive (to watch
+#: Seeds from here on: the validation corridors that a run's own evaluation rounds drive (to watch
 #: it learn and pick its best checkpoint), never drawn for training and never held out.
 VALIDATION_SEED_START = 2_000_000
 SPLIT_SEED_START = {"heldout": HELDOUT_SEED_START, "validation": VALIDATION_SEED_START}
@@ -563,7 +563,7 @@ def resolve_world(world: str | Path | World, config: CorridorConfig | None = Non
         f"Unknown world {text!r}{did_you_mean(text, [*BUILTIN_WORLDS, 'procedural'])}. Use "
         f"one of {sorted(BUILTIN_WORLDS)}, a path to a .map "
         "file, 'procedural:<seed>' (e.g. 'procedural:0'), or for training on many corridors "
-        "'procedural' (a new network every episode; a run's test rounds drive validation "
+        "'procedural' (a new network every episode; a run's evaluation rounds drive validation "
         "networks, and the held-out ones, never seen in training, are 'heldout:N' in "
         "`qexplore compare` and 'procedural:heldout' in `qexplore evaluate`)."
     )

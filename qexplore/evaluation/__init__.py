@@ -18,31 +18,31 @@ from qexplore.evaluation.episode import Episode
 #: The names imported with torch on first use, by module.
 _WITH_TORCH = {
     "run_episodes": "qexplore.evaluation.episodes",
-    "NOISY_TEST_ENV": "qexplore.evaluation.rounds",
-    "make_test_env": "qexplore.evaluation.rounds",
-    "make_test_envs": "qexplore.evaluation.rounds",
-    "run_test_round": "qexplore.evaluation.rounds",
-    "sample_test_states": "qexplore.evaluation.rounds",
+    "NOISY_EVAL_ENV": "qexplore.evaluation.rounds",
+    "make_eval_env": "qexplore.evaluation.rounds",
+    "make_eval_envs": "qexplore.evaluation.rounds",
+    "run_eval_round": "qexplore.evaluation.rounds",
+    "sample_eval_states": "qexplore.evaluation.rounds",
 }
 
 __all__ = [
-    "NOISY_TEST_ENV",
+    "NOISY_EVAL_ENV",
     "Episode",
-    "make_test_env",
-    "make_test_envs",
+    "make_eval_env",
+    "make_eval_envs",
     "run_episodes",
-    "run_test_round",
-    "sample_test_states",
+    "run_eval_round",
+    "sample_eval_states",
 ]
 
 if TYPE_CHECKING:
     from qexplore.evaluation.episodes import run_episodes
     from qexplore.evaluation.rounds import (
-        NOISY_TEST_ENV,
-        make_test_env,
-        make_test_envs,
-        run_test_round,
-        sample_test_states,
+        NOISY_EVAL_ENV,
+        make_eval_env,
+        make_eval_envs,
+        run_eval_round,
+        sample_eval_states,
     )
 else:  # hidden from type checkers, which would otherwise accept any name from this module
 

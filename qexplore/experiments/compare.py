@@ -8,7 +8,7 @@ checkpoint it was packed with), from the baselines (``--baselines``,
 (``--plan``, see ``configs/plans/compare.yaml``; its entries may name zoo policies and baselines
 too); planned runs that are missing are trained first, several at a time, and finished ones are
 reused. Each run is evaluated with its newest checkpoint, with ``checkpoint="best"``
-(``--checkpoint best``) with that of its best test round, or with ``checkpoint="best:K"`` with
+(``--checkpoint best``) with that of its best evaluation round, or with ``checkpoint="best:K"`` with
 its K best rounds' weights together, a snapshot ensemble that acts on their mean Q-values.
 ``mirror="on"`` (``--mirror on``) drives each policy left-right symmetric
 (:class:`~qexplore.models.MirrorAveragedQ`), ``"both"`` as it is and symmetric, labelled
@@ -70,8 +70,8 @@ NOISE_MODES = ("clean", "noisy", "both")
 MIRROR_MODES = ("off", "on", "both")
 
 
-#: Which checkpoints of a run are evaluated: its newest, that of its best test round, or those
-#: of its K best test rounds as one ensemble (mean Q-values); ``validated`` ranks the rounds
+#: Which checkpoints of a run are evaluated: its newest, that of its best evaluation round, or those
+#: of its K best evaluation rounds as one ensemble (mean Q-values); ``validated`` ranks the rounds
 #: by ``qexplore validate``'s ``validation.json`` instead of ``tests.json``.
 CHECKPOINTS = ("final", "best", "best:K", "validated", "validated:K")
 
@@ -86,8 +86,8 @@ def checkpoint_count(choice: str) -> int:
         return 1
     kind, _, count = choice.partition(":")
     if kind not in ("best", "validated") or not count.isdigit() or int(count) < 1:
-        raise ValueError(f"checkpoint must be one of {list(CHECKPOINTS)} (K >= 1 test rounds), "
-                         f"got {choice!r}.")
+        raise ValueError(f"checkpoint must be one of {list(CHECKPOINTS)} (K >= 1 evaluation "
+                         f"rounds), got {choice!r}.")
     return int(count)
 
 
@@ -99,7 +99,7 @@ class Policy:
     (``baseline:NAME``); a zoo policy is one checkpoint, the one it was packed with, and a
     baseline has none, whatever ``checkpoint`` says.
 
-    ``checkpoint="best"`` takes the weights of the run's best test round
+    ``checkpoint="best"`` takes the weights of the run's best evaluation round
     (:func:`~qexplore.runs.records.best_checkpoints`), ``"best:K"`` those of its K best
     rounds, driving on their mean Q-values; ``"validated"`` and ``"validated:K"`` rank the
     rounds by their scores in ``validation.json`` (:mod:`qexplore.experiments.validate`). A run
@@ -213,14 +213,14 @@ def policies_from_runs(sources: Sequence[str | Path], checkpoint: str = "final"
 
     Raises:
         ValueError: If a folder has no checkpoint or config, or (``checkpoint="best"``) no
-            finished test rounds; for an unknown zoo name.
+            finished evaluation rounds; for an unknown zoo name.
     """
     policies = []
     for source in sources:
         source = check_source(source)
         label, seed = source_label(source)
         policies.append(Policy(label, seed, source, checkpoint))
-        policies[-1].checkpoint_paths()  # too few test rounds for "best": fail before any work
+        policies[-1].checkpoint_paths()  # too few rounds for "best": fail before any work
     return policies
 
 

@@ -154,7 +154,7 @@ def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
 
 
 def plot_trajectories(test: dict, env: EnvSection, path: Path) -> Path:
-    """The paths of one test round on the top-down map; a red x where an episode collided.
+    """The paths of one evaluation round on the top-down map; a red x where an episode collided.
 
     Args:
         test: One round of ``tests.json``.

@@ -111,7 +111,7 @@ def write_results(run_dir: str | Path, video_steps: int = 300, progress: bool = 
         lines += ["", f"Tested on clean and noisy depth (`eval.noisy_too`): the scores above are "
                   f"the mean of both; the clean episodes alone score {clean[-1]:.1f} in the "
                   f"final round and {max(clean):.1f} at best."]
-    lines += ["", "Test rounds (greedy episodes from jittered starts):", "",
+    lines += ["", "Evaluation rounds (greedy episodes from jittered starts):", "",
               "| iteration | mean score | steps per episode | ends |", "|---:|---:|---|---|"]
     for test in tests:
         episodes = [Episode.from_json(row) for row in test["episodes"]]

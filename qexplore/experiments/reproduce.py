@@ -52,7 +52,7 @@ def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_W
             if any(job.run_dir.name == name for job in jobs):
                 raise ValueError(f"The worlds {list(worlds)} and seeds {list(seeds)} name the "
                                  f"run {name} twice; give each world and seed once.")
-            # Test rounds in a worker: circular's 1000-step rounds do not stall its training
+            # Evaluation rounds in a worker: circular's 1000-step rounds do not stall its training
             # while straight, which tests in seconds, leaves CPU time free. The same results;
             # eval.background=false undoes it.
             config, _ = load_config(preset, ["eval.background=true", *overrides,

@@ -1,16 +1,16 @@
-"""``qexplore validate``: rank a finished run's test rounds again, on more validation episodes.
+"""``qexplore validate``: rank a finished run's evaluation rounds again, on more episodes.
 
-A run's test rounds choose the weights that ``compare --checkpoint best`` evaluates, but a
-round drives only ``eval.test_episodes`` episodes (10 validation networks in the procedural
+A run's evaluation rounds choose the weights that ``compare --checkpoint best`` evaluates, but a
+round drives only ``eval.episodes`` episodes (10 validation networks in the procedural
 plan entries), each from its own start, so the best round is partly luck: one episode of
 ten moves a round's survival by 10 points. :func:`validate` drives the checkpoints of a
-finished run's test rounds again, every round on the same ``episodes`` episodes, with clean
+finished run's evaluation rounds again, every round on the same ``episodes`` episodes, with clean
 and optionally noisy depth, and writes ``validation.json`` in the run folder;
 ``compare --checkpoint validated`` then evaluates its best round.
 
 Every round gets fresh test envs seeded as the run's, and each episode's depth noise is
 reseeded before it starts, so every checkpoint meets the same worlds (for a procedural run,
-the validation networks its test rounds drive, never a held-out one), the same start poses
+the validation networks its evaluation rounds drive, never a held-out one), the same start poses
 and, until its path parts from another's, the same noise: the rounds differ by their weights.
 A run trained in one world (``circular``) validates in that world, the world a comparison
 then reports, so its choice is tuned on it as ``--checkpoint best``'s is.
@@ -34,7 +34,7 @@ from tqdm import tqdm
 from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
 from qexplore.config import TrainConfig, load_run_config
-from qexplore.evaluation import make_test_envs, run_test_round
+from qexplore.evaluation import make_eval_envs, run_eval_round
 from qexplore.pipeline import load_actor
 from qexplore.runs.layout import checkpoint_path
 from qexplore.runs.records import (
@@ -54,9 +54,9 @@ def _write(run_dir: Path, settings: ValidationSettings, rounds: list[dict[str, A
 
 
 def _with_settings(config: TrainConfig, settings: ValidationSettings) -> TrainConfig:
-    """The run's config with ``settings`` as its ``eval`` section's test rounds."""
-    section = dataclasses.replace(config.eval, test_episodes=settings.episodes,
-                                  noisy_too=settings.noisy_too, test_max_steps=settings.max_steps)
+    """The run's config with ``settings`` as its ``eval`` section's evaluation rounds."""
+    section = dataclasses.replace(config.eval, episodes=settings.episodes,
+                                  noisy_too=settings.noisy_too, max_steps=settings.max_steps)
     return dataclasses.replace(config, eval=section)
 
 
@@ -64,10 +64,10 @@ def _validate_round(run_dir: Path, settings: ValidationSettings, iteration: int
                     ) -> dict[str, Any]:
     """Worker: one round's checkpoint on fresh test envs (the same episodes for every round)."""
     config = _with_settings(load_run_config(run_dir), settings)
-    envs = make_test_envs(config)
+    envs = make_eval_envs(config)
     try:
         actor = load_actor(checkpoint_path(run_dir, iteration), config, envs["test"])
-        return run_test_round(actor, envs, config, iteration, noise_seed=config.test_seed)
+        return run_eval_round(actor, envs, config, iteration, noise_seed=config.test_seed)
     finally:
         for env in envs.values():
             env.close()
@@ -95,7 +95,7 @@ def _settings(run_dir: Path, episodes: int, noisy_too: bool | None, max_steps: i
                          "validation episodes are noisy already; drop --noisy-too.")
     settings = ValidationSettings(
         episodes, config.eval.noisy_too if noisy_too is None else noisy_too,
-        config.eval.test_max_steps if max_steps is None else max_steps)
+        config.eval.max_steps if max_steps is None else max_steps)
     saved = read_validation(run_dir)
     if saved is not None and saved[0] != settings:
         raise ValueError(f"{run_dir / VALIDATION_FILE} was driven with {_flags(saved[0])}, not "
@@ -129,19 +129,19 @@ def _refuse_other_episodes(run_dir: Path, rounds: dict[int, dict[str, Any]],
 
 
 def _rounds_to_validate(run_dir: Path, rounds: int | None) -> list[int]:
-    """Iterations of the test rounds to validate, skipping (with a warning) deleted checkpoints.
+    """Iterations of the evaluation rounds to validate, skipping (with a warning) lost checkpoints.
 
     Raises:
-        ValueError: If the run has no test rounds with checkpoints, or fewer than ``rounds``.
+        ValueError: If the run has no evaluation rounds with checkpoints, or fewer than ``rounds``.
     """
     tests = read_tests(run_dir)
     kept = [t for t in tests if checkpoint_path(run_dir, t["iteration"]).is_file()]
     if len(kept) < len(tests):
         missing = sorted({t["iteration"] for t in tests} - {t["iteration"] for t in kept})
-        warnings.warn(f"{run_dir}: the test rounds at iterations {missing} have no "
+        warnings.warn(f"{run_dir}: the evaluation rounds at iterations {missing} have no "
                       "checkpoint (deleted?) and are not validated.", stacklevel=3)
     if tests and not kept:
-        raise ValueError(f"{run_dir}: none of its test rounds has a checkpoint left.")
+        raise ValueError(f"{run_dir}: none of its evaluation rounds has a checkpoint left.")
     chosen = best_checkpoints(run_dir, rounds or len(kept), kept or None)
     return sorted(iteration for _, iteration, _ in chosen)
 
@@ -149,16 +149,16 @@ def _rounds_to_validate(run_dir: Path, rounds: int | None) -> list[int]:
 def validate(run_dirs: Sequence[str | Path], episodes: int = 20, rounds: int | None = None,
              noisy_too: bool | None = None, max_steps: int | None = None, workers: int = 1,
              progress: bool = True) -> dict[Path, list[dict[str, Any]]]:
-    """Drive the checkpoints of finished runs' test rounds again and write ``validation.json``.
+    """Drive the checkpoints of finished runs' evaluation rounds again; write ``validation.json``.
 
     Args:
         run_dirs: Finished run folders.
         episodes: Episodes per round and depth.
-        rounds: Validate only the ``rounds`` best test rounds of each run's ``tests.json``
+        rounds: Validate only the ``rounds`` best evaluation rounds of each run's ``tests.json``
             (a shortlist; default: every round that has its checkpoint).
         noisy_too: Also drive each round with noisy depth (default: as the run's
             ``eval.noisy_too``).
-        max_steps: Step cap (default: the run's ``eval.test_max_steps``).
+        max_steps: Step cap (default: the run's ``eval.max_steps``).
         workers: Processes driving rounds side by side.
         progress: Show a progress bar.
 

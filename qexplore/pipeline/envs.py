@@ -157,13 +157,13 @@ def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
         keep_depth: Keep the downsampled depth in the output (for videos).
         device: Where the CNN runs (the simulator always runs on the CPU).
         model: The model section: what the Q-network reads (default: the paper's).
-        test_networks: For a run's test rounds: with ``env.world=procedural`` they cycle
+        test_networks: For a run's evaluation rounds: with ``env.world=procedural`` they cycle
             through this many validation networks (never trained on, never held out).
         expert_labels: Add the scripted expert's command to each observation
             (``expert_action``, for ``loss.expert_margin_weight``).
         noisy: Noisy depth in every episode, whatever ``env.noise`` says.
         **settings: :class:`~qexplore.envs.CorridorConfig` fields that replace the section's
-            (a test round's start jitter).
+            (an evaluation round's start jitter).
     """
     steps = _observation_steps(env, model or ModelSection(), keep_depth, device)
     corridor = _corridor(env, seed, max_episode_steps, test_networks, expert_labels,

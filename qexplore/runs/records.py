@@ -1,6 +1,6 @@
-"""Every reader of a run folder's records: test rounds, summary, validation, scalars.
+"""Every reader of a run folder's records: evaluation rounds, summary, validation, scalars.
 
-``tests.json`` (every test round's episodes) and ``summary.json`` are written once, at a run's
+``tests.json`` (every evaluation round's episodes) and ``summary.json`` are written once, at a run's
 end; ``validation.json`` by ``qexplore validate``; ``scalars/<name>.csv`` a row per step. The
 scores of a round and the best rounds of a run are read here too, for every command that ranks
 or prints them.
@@ -20,7 +20,7 @@ from qexplore.runs.layout import checkpoint_path
 
 
 def read_tests(run_dir: Path) -> list[dict[str, Any]]:
-    """The test rounds of ``tests.json`` (empty if the run wrote none)."""
+    """The evaluation rounds of ``tests.json`` (empty if the run wrote none)."""
     path = run_dir / "tests.json"
     return read_json(path, DAMAGED_RUN_FILE) if path.is_file() else []
 
@@ -38,7 +38,7 @@ def read_summary(run_dir: Path) -> dict[str, Any]:
 def best_checkpoints(run_dir: str | Path, count: int = 1,
                      rounds: list[dict[str, Any]] | None = None
                      ) -> list[tuple[Path, int, float]]:
-    """The checkpoints of the ``count`` best test rounds, best first, with iteration and score.
+    """The checkpoints of the ``count`` best evaluation rounds, best first, with iteration, score.
 
     Of equal scores the later round ranks first.
 
@@ -48,7 +48,7 @@ def best_checkpoints(run_dir: str | Path, count: int = 1,
         rounds: The rounds to rank, as in ``tests.json`` (default: the run's ``tests.json``).
 
     Raises:
-        ValueError: If the run has fewer test rounds than ``count`` or a chosen round's
+        ValueError: If the run has fewer evaluation rounds than ``count`` or a chosen round's
             checkpoint is missing.
     """
     run_dir = Path(run_dir)
@@ -56,7 +56,7 @@ def best_checkpoints(run_dir: str | Path, count: int = 1,
     if not tests:
         raise ValueError(f"{run_dir} has no tests.json (the run has not finished).")
     if len(tests) < count:
-        raise ValueError(f"{run_dir} has {len(tests)} test rounds, fewer than the {count} "
+        raise ValueError(f"{run_dir} has {len(tests)} evaluation rounds, fewer than the {count} "
                          "asked for; choose fewer.")
     scores = [mean_score(t) for t in tests]
     ranked = sorted(range(len(tests)), key=lambda i: (scores[i], i), reverse=True)[:count]
@@ -73,16 +73,16 @@ def best_checkpoints(run_dir: str | Path, count: int = 1,
 
 
 def best_checkpoint(run_dir: str | Path) -> tuple[Path, int, float]:
-    """The checkpoint of the best test round (the latest of equal ones), its iteration and score.
+    """The checkpoint of the best evaluation round (the latest of equals), its iteration, score.
 
     Raises:
-        ValueError: If the run has no test rounds or their checkpoint is missing.
+        ValueError: If the run has no evaluation rounds or their checkpoint is missing.
     """
     return best_checkpoints(run_dir)[0]
 
 
 def mean_score(test: dict[str, Any], noisy: bool | None = None) -> float:
-    """The mean score of one test round of ``tests.json`` (the value plotted in Fig. 6).
+    """The mean score of one evaluation round of ``tests.json`` (the value plotted in Fig. 6).
 
     Args:
         test: The round.

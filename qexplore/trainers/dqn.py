@@ -26,7 +26,7 @@ from qexplore._atomic import atomic_path
 from qexplore._memory import resident_memory_mb
 from qexplore._progress import progress_bar
 from qexplore.config import TrainConfig, config_values
-from qexplore.evaluation import make_test_envs, sample_test_states
+from qexplore.evaluation import make_eval_envs, sample_eval_states
 from qexplore.models import CLASSES, EGreedyPolicy
 from qexplore.pipeline import make_actor, make_training_env
 from qexplore.runs.layout import checkpoint_path
@@ -136,7 +136,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         env = (make_training_env(config.env, config.seed, c.num_envs, device=device,
                                  model=config.model, expert_labels=uses_expert(config))
                if c.backend == "local" else None)  # Ray actors build their own
-        test_envs = make_test_envs(config)
+        test_envs = make_eval_envs(config)
         test_env = test_envs["test"]
         test_states = _qvalue_states(config, run_dir, resume, test_env)
         actor = make_actor(config, test_env).to(device)
@@ -193,7 +193,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                         logger.log_scalar("expert_margin", margin, step=iteration)
                 if c.backend == "ray" and iteration % config.ray.weight_update_interval == 0:
                     collector.update_policy_weights_()
-                test_now = iteration % config.eval.test_interval == 0 or iteration == iterations
+                test_now = iteration % config.eval.interval == 0 or iteration == iterations
                 if test_now or iteration % config.eval.checkpoint_interval == 0:
                     # Tested weights are always saved: the best test picks the video's weights.
                     _checkpoint(actor, test_states.to(device), iteration, run_dir, logger,
@@ -229,7 +229,7 @@ def _qvalue_states(config: TrainConfig, run_dir: Path, resume: bool, test_env: A
     path = run_dir / "qvalue_states.pt"
     if resume:
         return torch.load(path, weights_only=True)
-    states = sample_test_states(test_env, config.eval.qvalue_states, config.seed,
+    states = sample_eval_states(test_env, config.eval.qvalue_states, config.seed,
                                 config.model.observation_key)
     with atomic_path(path) as partial:
         torch.save(states, partial)
@@ -263,7 +263,7 @@ _yielded = threading.Event()
 
 
 def _start_tests(tester: InProcessTests | BackgroundTests, yield_to_tests: bool) -> None:
-    """Start the test rounds; with ``yield_to_tests``, give their worker the CPU first.
+    """Start the evaluation rounds; with ``yield_to_tests``, give their worker the CPU first.
 
     Once per process: a later run's test worker starts at the lowered priority already and
     gains nothing, so in a reused worker process (``reproduce`` with more runs than workers)
@@ -289,7 +289,7 @@ def _save_resume_point(checkpointer: RunCheckpointer, iteration: int, iterations
 
 def _record(new_tests: list[dict[str, Any]], tests: list[dict[str, Any]],
             tester: InProcessTests | BackgroundTests, logger: RunLogger) -> None:
-    """Append finished test rounds to the run's and log their scores (and test memory)."""
+    """Append finished evaluation rounds to the run's and log their scores (and test memory)."""
     for test in new_tests:
         tests.append(test)
         logger.log_scalar("test_score", mean_score(test), step=test["iteration"])

@@ -43,7 +43,7 @@ from qexplore.pipeline import CorridorPipeline
 from qexplore.runs.maps import moved_map_copy
 
 RESUME_DIR = "resume"
-#: The scalars logged with each test round (clean and noisy: ``eval.noisy_too``).
+#: The scalars logged with each evaluation round (clean and noisy: ``eval.noisy_too``).
 TEST_SCALARS = ("test_score", "test_score_clean", "test_score_noisy", "rss_mb_tests")
 
 
@@ -265,7 +265,7 @@ def truncate_scalars(run_dir: Path, iteration: int, retested: Collection[int] = 
     Args:
         run_dir: The run folder.
         iteration: The resume point's iteration.
-        retested: Iterations whose test round the resumed run drives again (rounds still
+        retested: Iterations whose evaluation round the resumed run drives again (rounds still
             testing in the background at the resume point): their test rows go too.
     """
     for path in (run_dir / "scalars").glob("*.csv"):

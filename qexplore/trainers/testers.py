@@ -1,6 +1,6 @@
-"""Where a run's test rounds are driven: in the training process, or in a worker process.
+"""Where a run's evaluation rounds are driven: in the training process, or in a worker process.
 
-A test round of the paper's protocol drives 5 greedy episodes; once the policy survives, each
+An evaluation round of the paper's protocol drives 5 greedy episodes; once the policy survives, each
 runs to the 1000-step cap and a round costs a minute of simulation, during which an in-process
 run (:class:`InProcessTests`, the default) does not train. With ``eval.background=true``,
 :class:`BackgroundTests` drives the rounds in a worker process instead, on another core. The
@@ -31,7 +31,7 @@ from torchrl.modules import QValueActor
 from qexplore._memory import resident_memory_mb
 from qexplore._progress import progress_bar
 from qexplore.config import TrainConfig
-from qexplore.evaluation import make_test_envs, run_test_round
+from qexplore.evaluation import make_eval_envs, run_eval_round
 from qexplore.pipeline import CorridorPipeline, load_actor
 from qexplore.runs.layout import checkpoint_path
 from qexplore.trainers.resume import SimulatorState
@@ -48,11 +48,11 @@ def _serve(config: TrainConfig, run_dir: Path, env_state: dict[str, list[dict[st
     envs: dict[str, CorridorPipeline] = {}
     iteration = None
     try:
-        envs = make_test_envs(config)
+        envs = make_eval_envs(config)
         SimulatorState(None, envs).load_state_dict(env_state)
         while (iteration := jobs.get()) is not None:
             actor = load_actor(checkpoint_path(run_dir, iteration), config, envs["test"])
-            test = run_test_round(actor, envs, config, iteration)
+            test = run_eval_round(actor, envs, config, iteration)
             results.put((iteration, test, SimulatorState(None, envs).state_dict(),
                          resident_memory_mb()))
     except Exception as err:  # the trainer raises it, with the worker's traceback
@@ -64,11 +64,11 @@ def _serve(config: TrainConfig, run_dir: Path, env_state: dict[str, list[dict[st
 
 
 class InProcessTests:
-    """The test rounds of one run, each driven in this process when it is submitted.
+    """The evaluation rounds of one run, each driven in this process when it is submitted.
 
     Args:
         actor: The Q-network actor being trained.
-        envs: The test envs (:func:`qexplore.evaluation.make_test_envs`).
+        envs: The test envs (:func:`qexplore.evaluation.make_eval_envs`).
         config: The run's config.
     """
 
@@ -86,11 +86,11 @@ class InProcessTests:
         """Nothing to start."""
 
     def submit(self, iteration: int, progress: bool = False) -> None:
-        """Drive the test round of ``iteration`` now, with the actor as it is.
+        """Drive the evaluation round of ``iteration`` now, with the actor as it is.
 
         ``progress`` shows a bar of its steps: the training bar stands still meanwhile.
         """
-        self._done.append(run_test_round(self.actor, self.envs, self.config, iteration,
+        self._done.append(run_eval_round(self.actor, self.envs, self.config, iteration,
                                          progress=progress))
 
     def finished(self, wait: bool = False, progress: bool = False) -> list[dict[str, Any]]:
@@ -111,7 +111,7 @@ class InProcessTests:
 
 
 class BackgroundTests:
-    """The test rounds of one run, driven in order by a worker process.
+    """The evaluation rounds of one run, driven in order by a worker process.
 
     Args:
         config: The run's config (the worker builds the test envs and the actor from it).
@@ -176,7 +176,7 @@ class BackgroundTests:
         """
         done: list[dict[str, Any]] = []
         # miniters=0: a poll's update(0) redraws the clock, at the bar's mininterval.
-        bar = progress_bar(total=len(self.pending), desc="waiting for the test rounds",
+        bar = progress_bar(total=len(self.pending), desc="waiting for the evaluation rounds",
                            unit="round", disable=not (wait and progress), leave=False,
                            miniters=0)
         with bar:
@@ -187,8 +187,8 @@ class BackgroundTests:
                 iteration, test, env_state, rss = message
                 if iteration is None:
                     (failed, error), worker_traceback = test, env_state
-                    where = f"the test round of iteration {failed}" if failed is not None else \
-                        "building the test env"
+                    where = (f"the evaluation round of iteration {failed}" if failed is not None
+                             else "building the test env")
                     raise RuntimeError(f"The test process failed in {where}: {error}\n\nThe "
                                        f"test process's traceback:\n{worker_traceback}")
                 self.pending.remove(iteration)
@@ -259,9 +259,9 @@ class BackgroundTests:
 
 def make_tester(config: TrainConfig, run_dir: Path, actor: QValueActor,
                 envs: dict[str, CorridorPipeline]) -> InProcessTests | BackgroundTests:
-    """The test rounds of a run as ``eval.background`` asks.
+    """The evaluation rounds of a run as ``eval.background`` asks.
 
-    ``envs`` are the trainer's test envs (:func:`qexplore.evaluation.make_test_envs`); a
+    ``envs`` are the trainer's test envs (:func:`qexplore.evaluation.make_eval_envs`); a
     worker starts from where they stand now, with this process's number of threads.
     """
     if config.eval.background:

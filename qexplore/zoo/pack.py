@@ -45,7 +45,7 @@ def _chosen(run_dir: Path, checkpoint: str | int) -> tuple[Path, int, str]:
         path, iteration, score = best_checkpoint(run_dir)
         episodes = len(tests[0]["episodes"])
         return path, iteration, (
-            f"the best of the run's {len(tests)} test rounds (mean score {score:.0f} over "
+            f"the best of the run's {len(tests)} evaluation rounds (mean score {score:.0f} over "
             f"{episodes} episodes each; a procedural run's rounds drive validation networks, "
             "never the held-out ones it is scored on below).")
     if checkpoint == "final":
@@ -85,7 +85,7 @@ def pack(run_dir: str | Path, name: str, checkpoint: str | int = "best",
     Args:
         run_dir: A finished run folder (``config.yaml``, ``checkpoints/``, ``tests.json``).
         name: The policy's name (lower case, digits, ``-`` and ``_``), ``zoo:NAME`` after.
-        checkpoint: ``"best"`` (the best test round's), ``"final"`` (the newest) or an
+        checkpoint: ``"best"`` (the best evaluation round's), ``"final"`` (the newest) or an
             iteration that has a checkpoint.
         scores: The measured scores, ``{"command": ..., "rows": [...]}`` with a row per
             world group and depth as ``compare.json``'s ``summary`` holds them.

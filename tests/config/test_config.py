@@ -33,7 +33,7 @@ BAD = [
     (["buffer.batch_size=6000"], r"buffer.batch_size=6000: must be between 1 and buffer.size"),
     (["optim.optimizer=rmsprop"], r"optim.optimizer='rmsprop': one of \['sgd', 'adam'\]"),
     (["env.world=moon"], r"env.world='moon'.*Unknown world 'moon'.*straight"),
-    (["eval.test_max_steps=0"], r"eval.test_max_steps=0: must be >= 1"),
+    (["eval.max_steps=0"], r"eval.max_steps=0: must be >= 1"),
     (["collector.iterations=ten"], r"collector.iterations needs a number"),
     (["collector.iterations=1.5"], r"collector.iterations needs a whole number"),
     (["env.noise=maybe"], r"env.noise needs true or false"),
@@ -200,7 +200,7 @@ def test_procedural_settings_are_checked_without_generating_a_network(monkeypatc
 def test_a_map_world_is_read_once_on_its_way_to_the_simulators(monkeypatch, tmp_path):
     """The config reads the map; the training and test envs are given what it read."""
     import qexplore.envs.worlds as worlds
-    from qexplore.evaluation import make_test_envs
+    from qexplore.evaluation import make_eval_envs
     from qexplore.pipeline import make_training_env
 
     config, _ = load_config("tuned", ["env.world=tests/data/square_loop.map",
@@ -208,7 +208,7 @@ def test_a_map_world_is_read_once_on_its_way_to_the_simulators(monkeypatch, tmp_
     reads = []
     monkeypatch.setattr(worlds, "load_map", lambda *a, **k: reads.append(a))
     envs = [make_training_env(config.env, config.seed, model=config.model),
-            *make_test_envs(config).values()]
+            *make_eval_envs(config).values()]
     try:
         assert reads == []
         assert [env.base_env.sim.world.name for env in envs] == ["square_loop"] * 3

@@ -6,7 +6,7 @@ import warnings
 import pytest
 import yaml
 
-from qexplore.config import config_values, dump_config, load_config, load_run_config
+from qexplore.config import config_changes, config_values, dump_config, load_config, load_run_config
 from qexplore.config.loading import RENAMED_KEYS
 from qexplore.config.run import TrainConfig
 
@@ -91,3 +91,24 @@ def test_the_old_and_the_new_name_together_are_refused(tmp_path):
     in_preset = re.escape(both.format(f"preset 'old' ({path})"))
     with pytest.raises(ValueError, match=f"^{in_preset}$"):
         load_config(path)
+
+
+def test_the_eval_rounds_keys_load_under_their_test_names():
+    config, warned = load_warned("paper", ["eval.test_interval=7", "eval.test_episodes=2",
+                                           "eval.test_max_steps=30"])
+    assert (config.eval.interval, config.eval.episodes, config.eval.max_steps) == (7, 2, 30)
+    assert [w.split(":")[0] for w in warned] == [
+        "Config key eval.test_interval is now called eval.interval",
+        "Config key eval.test_episodes is now called eval.episodes",
+        "Config key eval.test_max_steps is now called eval.max_steps"]
+
+
+def test_a_resume_point_saved_under_the_old_names_has_no_changes_against_the_new_ones():
+    # A resume point keeps the config's dotted values as they were named when it was saved.
+    values = config_values(load_config("paper")[0])
+    saved = {old: values[new] for old, new in RENAMED_KEYS.items()} | {
+        key: value for key, value in values.items() if key not in RENAMED_KEYS.values()}
+    assert set(RENAMED_KEYS) <= saved.keys()
+    assert config_changes(saved, values) == []
+    assert config_changes({**saved, "eval.test_interval": 7}, values) == [
+        "eval.interval: 7 -> 1000"]

@@ -199,7 +199,7 @@ def test_procedural_test_rounds_drive_the_same_validation_networks():
     assert seeds == [VALIDATION_SEED_START + k for k in (0, 1, 2, 0, 1, 2)]
     assert not set(names) & set(heldout_worlds(20))
     assert EnvSection(world="procedural").world_source() == ProceduralCorridors()
-    # Training's new_world_every is training's: test rounds still take one network an episode.
+    # Training's new_world_every is training's: evaluation rounds still take one network an episode.
     every_2 = EnvSection(world="procedural", new_world_every=2)
     assert _networks_drawn(every_2.world_source(test_networks=3), 6) == names
     assert every_2.world_source().new_world_every == 2

@@ -102,7 +102,7 @@ def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path
 
 
 def fake_run(tmp_path):
-    """A run folder with empty checkpoints at 20 and 40 whose test rounds rank 20 first."""
+    """A run folder with empty checkpoints at 20 and 40 whose evaluation rounds rank 20 first."""
     run = tmp_path / "p_seed0"
     (run / "checkpoints").mkdir(parents=True)
     for iteration in (20, 40):
@@ -124,7 +124,7 @@ def test_the_best_checkpoint_is_the_best_test_rounds(tmp_path):
     assert names("final") == ["iter_000040.pt"]
     assert names("best") == ["iter_000020.pt"]
     assert names("best:2") == ["iter_000020.pt", "iter_000040.pt"]  # best first
-    with pytest.raises(ValueError, match="2 test rounds, fewer than the 3"):
+    with pytest.raises(ValueError, match="2 evaluation rounds, fewer than the 3"):
         names("best:3")
     (run / "tests.json").unlink()
     with pytest.raises(ValueError, match="no tests.json"):
@@ -245,7 +245,7 @@ def test_the_shipped_plan_resolves_every_policy(tmp_path):
     assert dataclasses.replace(gamma, loss=decay.loss, logger=decay.logger) == decay
     assert dataclasses.replace(gamma_noise, env=gamma.env, logger=gamma.logger) == gamma
     short, batch64 = configs["procedural_short_seed0"], configs["procedural_batch64_seed0"]
-    assert (short.env.max_episode_steps, short.eval.test_max_steps) == (200, 1000)
+    assert (short.env.max_episode_steps, short.eval.max_steps) == (200, 1000)
     assert dataclasses.replace(short, env=decay.env, logger=decay.logger) == decay
     assert batch64.buffer.batch_size == 64
     assert dataclasses.replace(batch64, buffer=decay.buffer, logger=decay.logger) == decay

@@ -25,8 +25,8 @@ from qexplore.trainers.resume import resume_iteration
 from tests.bars import record_bars
 
 TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
-        "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.test_interval=20",
-        "eval.test_episodes=2", "eval.test_max_steps=20", "eval.qvalue_states=8"]
+        "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.interval=20",
+        "eval.episodes=2", "eval.max_steps=20", "eval.qvalue_states=8"]
 
 
 def test_reproduce_writes_both_worlds_and_reuses_finished_runs(tmp_path, capsys):
@@ -155,7 +155,7 @@ def test_reproduce_refuses_a_run_of_another_config_and_keeps_it(tmp_path):
 
 _TRAIN_FOREVER = ["collector.iterations=1000000", "buffer.size=40", "buffer.batch_size=8",
                   "eval.checkpoint_interval=1000000", "eval.resume_interval=1000000",
-                  "eval.test_interval=1000000", "eval.qvalue_states=8"]
+                  "eval.interval=1000000", "eval.qvalue_states=8"]
 
 
 def _wait(condition, timeout, what):
@@ -285,7 +285,7 @@ def test_a_worker_signalled_while_it_starts_up_keeps_the_pool_alive():
 
 # Shorter than the replay memory's first batch (32): no loss row is ever logged.
 BEFORE_LEARNING = ["collector.iterations=20", "eval.checkpoint_interval=20",
-                   "eval.test_interval=20", "eval.test_episodes=1", "eval.test_max_steps=5",
+                   "eval.interval=20", "eval.episodes=1", "eval.max_steps=5",
                    "eval.qvalue_states=8"]
 
 

@@ -1,4 +1,4 @@
-"""``qexplore validate``: a finished run's test rounds driven again, to choose its weights."""
+"""``qexplore validate``: a finished run's evaluation rounds driven again, to choose its weights."""
 
 import json
 import shutil
@@ -20,7 +20,7 @@ from tests.experiments.test_reproduce import TINY
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    """A tiny run on procedural corridors with test rounds at iterations 20 and 40."""
+    """A tiny run on procedural corridors with evaluation rounds at iterations 20 and 40."""
     config, _ = load_config("paper", [*TINY, "env.world=procedural"])
     run = tmp_path_factory.mktemp("validate") / "proc_seed0"
     train(config, run, progress=False)
@@ -36,7 +36,7 @@ def run(trained, tmp_path):
 
 def test_every_round_drives_the_same_networks_from_the_same_starts(run):
     rounds = validate([run], episodes=3, max_steps=15, progress=False)[run]
-    assert [r["iteration"] for r in rounds] == [20, 40]  # the test rounds of tests.json
+    assert [r["iteration"] for r in rounds] == [20, 40]  # the evaluation rounds of tests.json
     networks = [f"procedural:{VALIDATION_SEED_START + k}" for k in range(3)]
     starts = []
     for r in rounds:
@@ -48,14 +48,14 @@ def test_every_round_drives_the_same_networks_from_the_same_starts(run):
     settings, saved = read_validation(run)
     assert (settings.episodes, settings.noisy_too, settings.max_steps) == (3, False, 15)
     assert saved == rounds
-    # The training's own test rounds drove 2 episodes from the test env's running state.
+    # The training's own evaluation rounds drove 2 episodes from the test env's running state.
     tests = json.loads((run / "tests.json").read_text())
     assert [len(t["episodes"]) for t in tests] == [2, 2]
 
 
 def test_validation_continues_where_it_stopped_and_refuses_other_settings(run, monkeypatch):
     first = validate([run], episodes=2, rounds=1, max_steps=10, progress=False)[run]
-    assert [r["iteration"] for r in first] == [best_checkpoint(run)[1]]  # the best test round
+    assert [r["iteration"] for r in first] == [best_checkpoint(run)[1]]  # the best evaluation round
     driven = []
     real = validate_module._validate_round
 
@@ -114,7 +114,7 @@ def test_deleted_checkpoints_are_skipped_with_a_warning(run):
     with pytest.warns(UserWarning, match=r"iterations \[20\] have no checkpoint"):
         rounds = validate([run], episodes=1, max_steps=8, progress=False)[run]
     assert [r["iteration"] for r in rounds] == [40]
-    with pytest.raises(ValueError, match="1 test rounds, fewer than the 2"), \
+    with pytest.raises(ValueError, match="1 evaluation rounds, fewer than the 2"), \
             pytest.warns(UserWarning):
         validate([run], episodes=1, rounds=2, max_steps=8, progress=False)
 
@@ -134,10 +134,10 @@ def test_bad_runs_and_noise_on_noisy_runs_are_clear_errors(run, tmp_path):
 
 
 def test_each_episode_meets_the_same_noise_whatever_the_episodes_before_it():
-    from qexplore.evaluation import make_test_envs, run_episodes
+    from qexplore.evaluation import make_eval_envs, run_episodes
 
-    config, _ = load_config("paper", ["env.noise=true", "eval.test_episodes=2"])
-    env = make_test_envs(config)["test"]
+    config, _ = load_config("paper", ["env.noise=true", "eval.episodes=2"])
+    env = make_eval_envs(config)["test"]
     seen = []
 
     def forward(td):  # records every observation and drives straight on

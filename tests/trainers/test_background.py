@@ -1,4 +1,4 @@
-"""Test rounds in a worker process: the same episodes as in-process ones, resumable, and
+"""Evaluation rounds in a worker process: the same episodes as in-process ones, resumable, and
 failures that name their cause."""
 
 import json
@@ -61,7 +61,7 @@ def test_resume_retests_the_rounds_pending_at_the_resume_point(in_process, tmp_p
 
 def _tester(tmp_path):
     config = load_config("paper", BACKGROUND)[0]
-    env = evaluation.make_test_env(config)
+    env = evaluation.make_eval_env(config)
     state = {"test": env.sim_state()}
     env.close()
     (tmp_path / "checkpoints").mkdir()
@@ -73,7 +73,7 @@ def test_a_failing_round_raises_with_the_workers_traceback(tmp_path):
     tester.start()
     try:
         tester.submit(30)  # no checkpoint was saved at iteration 30
-        with pytest.raises(RuntimeError, match="failed in the test round of iteration 30: "
+        with pytest.raises(RuntimeError, match="failed in the evaluation round of iteration 30: "
                            "ValueError: Cannot read the Q-network checkpoint .*iter_000030.pt"):
             tester.finished(wait=True)
     finally:
@@ -165,7 +165,7 @@ print("lowered by", os.nice(0) - before)
 def test_an_in_process_round_shows_a_bar_of_its_steps(monkeypatch):
     """The training bar stands still during an in-process round: a bar of its steps moves."""
     config = load_config("paper", [*BACKGROUND, "eval.background=false"])[0]
-    envs = evaluation.make_test_envs(config)
+    envs = evaluation.make_eval_envs(config)
     try:
         tester = InProcessTests(pipeline.make_actor(config, envs["test"]), envs, config)
         bars = record_bars(monkeypatch, evaluation.episodes)
@@ -176,10 +176,10 @@ def test_an_in_process_round_shows_a_bar_of_its_steps(monkeypatch):
         for env in envs.values():
             env.close()
     (bar, quiet) = bars
-    cap = config.eval.test_episodes * config.eval.test_max_steps
+    cap = config.eval.episodes * config.eval.max_steps
     # Episodes that end early count their steps left out: the bar ends full.
     assert (bar.shown, bar.unit, bar.n, bar.total) == (True, "step", cap, cap)
-    assert len(test["episodes"]) == config.eval.test_episodes and not quiet.shown
+    assert len(test["episodes"]) == config.eval.episodes and not quiet.shown
 
 
 def test_waiting_for_background_rounds_shows_a_bar_whose_clock_runs(tmp_path, monkeypatch):
@@ -188,7 +188,7 @@ def test_waiting_for_background_rounds_shows_a_bar_whose_clock_runs(tmp_path, mo
     from qexplore.trainers import testers
 
     tester = _tester(tmp_path)
-    env = evaluation.make_test_env(tester.config)
+    env = evaluation.make_eval_env(tester.config)
     actor = pipeline.make_actor(tester.config, env)
     states = torch.zeros((2, *env.observation_spec[tester.config.model.observation_key].shape))
     env.close()
@@ -200,7 +200,7 @@ def test_waiting_for_background_rounds_shows_a_bar_whose_clock_runs(tmp_path, mo
         (test,) = tester.finished(wait=True, progress=True)
     finally:
         tester.close()
-    (bar,) = bars.named("waiting for the test rounds")
+    (bar,) = bars.named("waiting for the evaluation rounds")
     assert (bar.n, bar.total, test["iteration"]) == (1, 1, 30)
     # The worker takes seconds to start: the polls meanwhile redraw the bar's clock.
     assert bar.fp.getvalue().count("\r") >= 3

@@ -16,8 +16,8 @@ from qexplore.trainers.learner import make_loss
 from qexplore.trainers.startup import kept_if_start_fails
 
 SHORT = ["collector.iterations=60", "buffer.size=50", "buffer.batch_size=8",
-         "eval.checkpoint_interval=20", "eval.test_interval=30", "eval.test_episodes=2",
-         "eval.test_max_steps=20", "eval.qvalue_states=8", "exploration.annealing_iterations=30",
+         "eval.checkpoint_interval=20", "eval.interval=30", "eval.episodes=2",
+         "eval.max_steps=20", "eval.qvalue_states=8", "exploration.annealing_iterations=30",
          "optim.optimizer=adam", "optim.lr=1e-3"]
 
 
@@ -28,7 +28,7 @@ def test_short_run_writes_the_run_folder(tmp_path):
     assert summary["iterations"] == 60
     losses = (run / "scalars" / "loss.csv").read_text().splitlines()
     assert len(losses) == 60 - 8 + 1  # one loss per iteration once the buffer holds a batch
-    # The weights of each test round (eval.keep_weights=tested): those the commands drive.
+    # The weights of each evaluation round (eval.keep_weights=tested): those the commands drive.
     assert sorted(p.name for p in (run / "checkpoints").iterdir()) == [
         "iter_000030.pt", "iter_000060.pt"]
     tests = json.loads((run / "tests.json").read_text())

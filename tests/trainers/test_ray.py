@@ -10,7 +10,7 @@ from qexplore.trainers import collectors, dqn
 
 RAY_RUN = ["collector.backend=ray", "collector.num_workers=2", "collector.iterations=40",
            "buffer.size=60", "buffer.batch_size=8", "eval.checkpoint_interval=20",
-           "eval.test_interval=40", "eval.test_episodes=1", "eval.test_max_steps=10",
+           "eval.interval=40", "eval.episodes=1", "eval.max_steps=10",
            "eval.qvalue_states=4", "ray.weight_update_interval=5",
            "ray.memory_per_worker_mb=500", "optim.optimizer=adam", "optim.lr=1e-4"]
 

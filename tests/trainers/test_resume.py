@@ -24,9 +24,9 @@ from qexplore.trainers.resume import resume_iteration, truncate_scalars
 # Every piece with state: depth noise and jittered starts (simulator and noise generators),
 # random warm-up frames, annealed exploration, Adam moments, a hard-updated double-DQN target.
 RESUMABLE = ["collector.iterations=60", "buffer.size=40", "buffer.batch_size=8",
-             "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.test_interval=30",
-             "eval.test_episodes=2",
-             "eval.test_max_steps=15", "eval.qvalue_states=8", "env.noise=true",
+             "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.interval=30",
+             "eval.episodes=2",
+             "eval.max_steps=15", "eval.qvalue_states=8", "env.noise=true",
              "env.start_jitter_xy=0.05", "exploration.annealing_iterations=40",
              "optim.optimizer=adam", "optim.lr=1e-3", "loss.target_update=hard",
              "loss.target_update_interval=7", "loss.double_dqn=true",
@@ -263,7 +263,7 @@ def test_sigkill_at_a_random_moment_then_resume_gives_identical_parameters(unint
 def test_sigint_stops_cleanly_and_the_cli_resumes(tmp_path):
     run = tmp_path / "runs" / "run"
     command = _train_command(tmp_path / "runs", "collector.iterations=200",
-                             "eval.test_interval=100", "eval.checkpoint_interval=50",
+                             "eval.interval=100", "eval.checkpoint_interval=50",
                              "eval.resume_interval=50")
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})

@@ -276,10 +276,10 @@ def test_two_stage_model_has_no_convolutions_to_train():
     assert shapes[0] == (256, 64 * 15 * 20) and all(len(s) <= 2 for s in shapes)
 
 
-# A 40-iteration run with a resume point, checkpoints and test rounds every 20 iterations.
+# A 40-iteration run with a resume point, checkpoints and evaluation rounds every 20 iterations.
 SHORT_RUN = ["collector.iterations=40", "buffer.size=30", "buffer.batch_size=8",
-             "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.test_interval=20",
-             "eval.test_episodes=2", "eval.test_max_steps=15", "eval.qvalue_states=8",
+             "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.interval=20",
+             "eval.episodes=2", "eval.max_steps=15", "eval.qvalue_states=8",
              "optim.optimizer=adam"]
 VARIANTS = [*SHORT_RUN, "optim.lr=1e-3", "exploration.annealing_iterations=30",
             "model.dueling=true", "model.frame_stack=2", "model.previous_action=true",
@@ -318,7 +318,7 @@ def test_noise_in_a_share_of_episodes_resumes_and_compares_as_every_episode(tmp_
     from qexplore.transforms import DepthNoise
 
     overrides = ["env.noise=true", "env.noise_probability=0.5", "collector.iterations=2",
-                 "buffer.batch_size=1", "eval.test_episodes=1", "eval.test_max_steps=2",
+                 "buffer.batch_size=1", "eval.episodes=1", "eval.max_steps=2",
                  "eval.qvalue_states=2"]
     config, _ = load_config("paper", overrides)
     env = make_env(config.env, seed=0)
@@ -348,7 +348,7 @@ def test_noise_in_a_share_of_episodes_resumes_and_compares_as_every_episode(tmp_
 def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, monkeypatch):
     import json
 
-    from qexplore.evaluation import make_test_envs
+    from qexplore.evaluation import make_eval_envs
     from qexplore.experiments.report import write_results
     from qexplore.runs.records import mean_score
     from tests.trainers.test_resume import RESUMABLE
@@ -360,13 +360,13 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
         runs[noisy_too] = tmp_path / f"noisy_too_{noisy_too}"
         train(config, runs[noisy_too], progress=False)
     # Fresh, the noisy env starts where the clean one does, and sees other depth there.
-    envs = make_test_envs(config)
+    envs = make_eval_envs(config)
     clean, noisy = (envs[name].reset() for name in ("test", "test_noisy"))
     assert torch.equal(clean["pose"], noisy["pose"])
     assert not torch.equal(clean["features"], noisy["features"])
     for env in envs.values():
         env.close()
-    # Only the test rounds changed: the same training, and the same clean episodes.
+    # Only the evaluation rounds changed: the same training, and the same clean episodes.
     a, b = (torch.load(runs[k] / "checkpoints/iter_000060.pt", weights_only=True)["actor"]
             for k in (False, True))
     assert all(torch.equal(a[k], b[k]) for k in a)

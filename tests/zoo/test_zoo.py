@@ -20,8 +20,8 @@ from qexplore.zoo.pack import pack
 from tests.test_cli import main_in_a_fresh_process
 
 SHORT = ["collector.iterations=60", "buffer.size=50", "buffer.batch_size=8",
-         "eval.checkpoint_interval=20", "eval.test_interval=30", "eval.test_episodes=2",
-         "eval.test_max_steps=20", "eval.qvalue_states=8", "exploration.annealing_iterations=30",
+         "eval.checkpoint_interval=20", "eval.interval=30", "eval.episodes=2",
+         "eval.max_steps=20", "eval.qvalue_states=8", "exploration.annealing_iterations=30",
          "optim.optimizer=adam", "optim.lr=1e-3"]
 SCORES = {"command": "qexplore compare --runs RUN --worlds straight",
           "rows": [{"group": "straight", "noisy": False, "survival": [0.5, 0.0],
