@@ -5,8 +5,8 @@ A run's disk use is its kept weight files (one per evaluation round with
 its end state (``eval.keep_resume_point``: the replay memory, stored at its full capacity from
 the first frame on, with the networks and the optimizer) and some small files. This trains each
 preset for a few iterations (an evaluation round and a checkpoint included), measures each of
-those files and counts them for the preset's full length. Peak: the weights plus the two resume points
-kept while training.
+those files and counts them for the preset's full length. Peak: the weights plus the two
+resume points kept while training.
 
     python benchmarks/disk_use.py [--presets paper tuned]
 """
