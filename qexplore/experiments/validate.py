@@ -29,10 +29,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
 from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
+from qexplore._progress import progress_bar
 from qexplore.config import TrainConfig, load_run_config
 from qexplore.evaluation import make_eval_envs, run_eval_round
 from qexplore.pipeline import load_actor
@@ -184,7 +183,7 @@ def validate(run_dirs: Sequence[str | Path], episodes: int = 20, rounds: int | N
         done[run] = {r["iteration"]: r for r in saved}
         tasks += [(run, settings[run], iteration) for iteration in
                   _rounds_to_validate(run, rounds) if iteration not in done[run]]
-    with tqdm(total=len(tasks), unit="round", desc="validate", disable=not progress) as bar, \
+    with progress_bar(total=len(tasks), unit="round", desc="validate", disable=not progress) as bar, \
             task_results(_validate_round, tasks, workers) as driven:
         for i, result in driven:
             run = tasks[i][0]

@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 import torch
 from tensordict import TensorDict
-from tqdm import tqdm
 
 from qexplore._atomic import read_json
+from qexplore._progress import progress_bar
 from qexplore.config.env import corridor_settings
 from qexplore.config.pretraining import CollectConfig, check_dataset_folder
 from qexplore.envs import CorridorConfig, CorridorSim
@@ -59,7 +59,7 @@ def collect(config: CollectConfig, out: str | Path | None = None, progress: bool
     episode = torch.empty(n, dtype=torch.int64)
     executed = torch.empty(n, dtype=torch.int64)
     world_index = torch.empty(n, dtype=torch.int64)
-    bar = tqdm(total=n, desc="collect", unit="frame", disable=not progress)
+    bar = progress_bar(total=n, desc="collect", unit="frame", disable=not progress)
     bounds = [round(n * k / len(config.worlds)) for k in range(len(config.worlds) + 1)]
     ep = 0
     for w, world in enumerate(config.worlds):

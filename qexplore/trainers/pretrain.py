@@ -17,9 +17,9 @@ from typing import Any
 import torch
 import torch.nn.functional as F
 from tensordict import TensorDict
-from tqdm import tqdm
 
 from qexplore._atomic import atomic_path
+from qexplore._progress import progress_bar
 from qexplore.config.pretraining import PretrainConfig, PretrainPlan
 from qexplore.models.cnn import CLASSES, DepthCNN, save_cnn
 from qexplore.models.qnet import MIRRORED
@@ -90,7 +90,7 @@ def pretrain(data: TensorDict, config: PretrainConfig, progress: bool = True
     shuffle = torch.Generator().manual_seed(config.seed)
     start = time.perf_counter()
     steps = config.epochs * ((len(labels) + config.batch_size - 1) // config.batch_size)
-    bar = tqdm(total=steps, desc="pretrain CNN", unit="batch", disable=not progress)
+    bar = progress_bar(total=steps, desc="pretrain CNN", unit="batch", disable=not progress)
     for epoch in range(config.epochs):
         cnn.train()
         order = torch.randperm(len(labels), generator=shuffle)
