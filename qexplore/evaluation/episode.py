@@ -54,7 +54,7 @@ class Episode:
 
     Examples:
         >>> import numpy as np
-        >>> from qexplore.evaluation.episode import Episode
+        >>> from qexplore.evaluation import Episode
         >>> path = np.array([[0.0, 0.0, 0.0], [0.12, 0.0, 0.0], [0.6, 0.0, 0.0]])
         >>> episode = Episode(score=2.0, steps=2, cause=0, world="straight", path=path)
         >>> episode.end, episode.collided, episode.distance_m, episode.coverage_m2

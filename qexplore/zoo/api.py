@@ -154,10 +154,18 @@ class GymPolicy:
     Examples:
         >>> import gymnasium as gym
         >>> import qexplore.zoo
-        >>> policy = qexplore.zoo.GymPolicy("procedural")  # doctest: +SKIP
-        >>> env = gym.make("qexplore/Corridor-v0", **policy.env_kwargs)  # doctest: +SKIP
-        >>> obs, info = env.reset(seed=0)  # doctest: +SKIP
-        >>> obs, reward, terminated, truncated, info = env.step(policy(obs))  # doctest: +SKIP
+        >>> policy = qexplore.zoo.GymPolicy("procedural")  # shipped with the package
+        >>> policy.env_kwargs
+        {'width': 160, 'height': 120}
+        >>> env = gym.make("qexplore/Corridor-v0", **policy.env_kwargs)
+        >>> obs, info = env.reset(seed=0)
+        >>> policy.q_values(obs).shape  # left, straight, right
+        (3,)
+        >>> action = policy(obs)
+        >>> action in (0, 1, 2)
+        True
+        >>> obs, reward, terminated, truncated, info = env.step(action)
+        >>> env.close()
     """
 
     def __init__(self, name: str, folder: str | Path | None = None) -> None:
