@@ -156,9 +156,26 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    """Train the Q-network from a preset plus overrides; one run folder per run."""
-    if args.resume:
-        return _resume(args)
+    """Train the Q-network from a preset plus overrides, or resume a run; one folder per run."""
+    config, run_dir, preset = _resumed_run(args) if args.resume else _new_run(args)
+    if args.print_config:
+        print(yaml.safe_dump(config.to_dict(), sort_keys=False), end="")
+        return 0
+    from qexplore.trainers.dqn import train  # torch: after every check
+
+    # train() deletes an old folder (--overwrite) only once the new run's start-up checks pass.
+    summary = train(config, run_dir, preset, progress=not args.quiet, resume=bool(args.resume),
+                    overwrite=args.overwrite)
+    return _finish(run_dir, summary, progress=not args.quiet)
+
+
+def _new_run(args: argparse.Namespace) -> tuple[TrainConfig, Path, str]:
+    """The config, run folder and preset name of ``qexplore train`` without ``--resume``.
+
+    Raises:
+        ValueError: If the run folder exists and ``--overwrite`` is not given, or may not be
+            replaced; or for a config error (`load_config()`).
+    """
     overrides = list(args.overrides)
     if args.world:
         overrides.append(f"env.world={args.world}")
@@ -167,19 +184,16 @@ def cmd_train(args: argparse.Namespace) -> int:
     config, preset = load_config(args.preset, overrides)  # validated before torch loads
     if args.out is not None:
         config = _with_run_folder(config, Path(args.out), overrides)
-    if args.print_config:
-        return _print_config(config)
     run_dir = Path(config.logger.run_dir) / (
         config.logger.name or f"{run_name(config.env.world)}_{preset}_seed{config.seed}")
+    if args.print_config:
+        return config, run_dir, preset
     if run_dir.exists() and not args.overwrite:
         raise ValueError(f"Run folder {run_dir} exists already; pass --overwrite to replace "
                          "it or --out DIR for a new one.")
     if args.overwrite and (run_dir.exists() or run_dir.is_symlink()):
         check_replaceable(run_dir)
-    from qexplore.trainers.dqn import train  # torch: after every check
-    # train() deletes the old folder only once the new run's start-up checks pass.
-    summary = train(config, run_dir, preset, progress=not args.quiet, overwrite=args.overwrite)
-    return _finish(run_dir, summary, progress=not args.quiet)
+    return config, run_dir, preset
 
 
 def _with_run_folder(config: TrainConfig, out: Path, overrides: Sequence[str]) -> TrainConfig:
@@ -199,14 +213,15 @@ def _with_run_folder(config: TrainConfig, out: Path, overrides: Sequence[str]) -
     return dataclasses.replace(config, logger=logger)
 
 
-def _print_config(config: TrainConfig) -> int:
-    """``qexplore train --print-config``: every key of the resolved config, as YAML."""
-    print(yaml.safe_dump(config.to_dict(), sort_keys=False), end="")
-    return 0
+def _resumed_run(args: argparse.Namespace) -> tuple[TrainConfig, Path, str]:
+    """``qexplore train --resume RUN``: the saved config of a stopped run, and its folder.
 
+    The preset name is the run's own, which `train()` reads back from its resume point.
 
-def _resume(args: argparse.Namespace) -> int:
-    """``qexplore train --resume RUN``: continue a stopped run with its saved config."""
+    Raises:
+        ValueError: If an option other than ``collector.iterations=N`` is given, or ``RUN``
+            is not a folder.
+    """
     longer = [o for o in args.overrides if o.startswith("collector.iterations=")]
     if len(longer) != len(args.overrides) or args.world or args.seed is not None \
             or args.overwrite or args.out is not None:
@@ -217,13 +232,7 @@ def _resume(args: argparse.Namespace) -> int:
     if not run_dir.is_dir():
         raise ValueError(f"{str(run_dir)!r} does not exist or is not a folder; give the run "
                          "folder to resume (runs/<name>).")
-    config = load_run_config(run_dir, longer)
-    if args.print_config:
-        return _print_config(config)
-    from qexplore.trainers.dqn import train  # torch: after every check
-
-    summary = train(config, run_dir, progress=not args.quiet, resume=True)
-    return _finish(run_dir, summary, progress=not args.quiet)
+    return load_run_config(run_dir, longer), run_dir, "custom"
 
 
 def _finish(run_dir: Path, summary: dict[str, Any], progress: bool = False) -> int:

@@ -183,7 +183,8 @@ def validate(run_dirs: Sequence[str | Path], episodes: int = 20, rounds: int | N
         done[run] = {r["iteration"]: r for r in saved}
         tasks += [(run, settings[run], iteration) for iteration in
                   _rounds_to_validate(run, rounds) if iteration not in done[run]]
-    with progress_bar(total=len(tasks), unit="round", desc="validate", disable=not progress) as bar, \
+    with progress_bar(total=len(tasks), unit="round", desc="validate",
+                      disable=not progress) as bar, \
             task_results(_validate_round, tasks, workers) as driven:
         for i, result in driven:
             run = tasks[i][0]

@@ -19,13 +19,13 @@ from typing import Any
 
 import numpy as np
 import torch
-from torchrl.checkpoint import RunCheckpointer, StopOnSignal
+from torchrl.checkpoint import StopOnSignal
 from torchrl.modules import QValueActor
 
 from qexplore._atomic import atomic_path
 from qexplore._memory import resident_memory_mb
 from qexplore._progress import progress_bar
-from qexplore.config import TrainConfig, config_values
+from qexplore.config import TrainConfig
 from qexplore.evaluation import make_eval_envs, sample_eval_states
 from qexplore.models import CLASSES, EGreedyPolicy
 from qexplore.pipeline import make_actor, make_training_env
@@ -38,15 +38,7 @@ from qexplore.trainers.learner import Learner
 from qexplore.trainers.loggers import RunLogger
 from qexplore.trainers.losses import uses_expert
 from qexplore.trainers.replay import make_replay_buffer
-from qexplore.trainers.resume import (
-    SimulatorState,
-    discard_resume_points,
-    make_checkpointer,
-    refuse_edited_config,
-    restore,
-    save,
-    truncate_scalars,
-)
+from qexplore.trainers.resume import ResumePoints, SimulatorState
 from qexplore.trainers.startup import kept_if_start_fails, open_run_dir
 from qexplore.trainers.testers import BackgroundTests, InProcessTests, make_tester
 from qexplore.transforms import PREVIOUS_ACTION_KEY
@@ -157,18 +149,13 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         envs = {"train": env} if env is not None else {}
         # The component names are the resume points' own: renamed, older points do not load.
         components = dict(actor=actor, **learner.checkpointed(), replay_buffer=buffer,
-                          exploration=exploration, run_state=state,
-                          simulators=SimulatorState(collector if env is not None else None,
-                                                    {**envs, **tester.simulators()}),
-                          **tester.checkpointed())
-        values = config_values(config)
-        checkpointer = make_checkpointer(run_dir, config.eval.resume_interval, resume,
-                                         config=values, **components)
+                          exploration=exploration, run_state=state, **tester.checkpointed())
+        simulators = SimulatorState(collector if env is not None else None,
+                                    {**envs, **tester.simulators()})
+        resume_points = ResumePoints(run_dir, config, resume, simulators=simulators,
+                                     **components)
         if resume:
-            refuse_edited_config(checkpointer, values)
-            restore(checkpointer)
-            # Rounds still testing at the resume point are tested again: their rows go too.
-            truncate_scalars(run_dir, start_iteration, tester.pending)
+            resume_points.restore(start_iteration, retested=tester.pending)
             preset = state["preset"]
     tests = state["tests"]
     bar = progress_bar(total=iterations, initial=start_iteration, unit="it",
@@ -186,32 +173,32 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
             for iteration, data in enumerate(collector, start=start_iteration + 1):
                 buffer.extend(data)  # SharedFrames flattens [envs, steps]
                 exploration.step(data.numel())
-                td_loss, margin = learner.step(buffer)
-                if learner.ready(buffer):  # Fig. 4, from the first gradient step on
-                    logger.log_scalar("loss", td_loss, step=iteration)
-                    if learner.margin is not None:
-                        logger.log_scalar("expert_margin", margin, step=iteration)
+                scalars = learner.step(buffer)  # the loss (Fig. 4) from the first step on
                 if c.backend == "ray" and iteration % config.ray.weight_update_interval == 0:
                     collector.update_policy_weights_()
                 test_now = iteration % config.eval.interval == 0 or iteration == iterations
                 if test_now or iteration % config.eval.checkpoint_interval == 0:
                     # Tested weights are always saved: the best test picks the video's weights.
-                    _checkpoint(actor, test_states.to(device), iteration, run_dir, logger,
-                                keep_weights=test_now or config.eval.keep_weights == "all")
+                    keep = test_now or config.eval.keep_weights == "all"
+                    scalars |= _checkpoint(actor, test_states.to(device), iteration, run_dir,
+                                           keep_weights=keep)
                 if test_now:
                     tester.submit(iteration, progress)  # in-process: a bar of its steps
                 # The last iteration waits for the last round: tests.json holds every round.
                 _record(tester.finished(wait=iteration == iterations, progress=progress),
                         tests, tester, logger)
+                scalars["epsilon"] = exploration.eps.item()
                 # Every iteration, before its resume point: reproduce's bars count these rows.
-                eps = exploration.eps.item()
-                logger.log_scalar("epsilon", eps, step=iteration)
+                logger.log_scalars(scalars, step=iteration)
                 state.update(iteration=iteration, wall_time_s=time.perf_counter() - start)
-                _save_resume_point(checkpointer, iteration, iterations, stop.requested)
-                _advance(bar, td_loss, eps, tests)
+                resume_points.save_due(iteration, stop.requested)
+                _advance(bar, scalars, tests)
                 if stop.requested and iteration < iterations:
                     raise TrainingInterrupted(run_dir, iteration)
-            summary = _finish(config, run_dir, preset, tests, state["wall_time_s"], checkpointer)
+            summary = _finish(config, run_dir, preset, tests, state["wall_time_s"])
+            # Last: a run stopped before its end state resumes from its previous point and
+            # writes the same files again.
+            resume_points.save_end()
     finally:
         bar.close()
         shutdown_collector(collector, config)
@@ -219,7 +206,7 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         for opened in (*envs.values(), *test_envs.values()):
             opened.close(raise_if_closed=False)  # the collector may have closed it
     # Only now: until summary.json and the end state, a crash leaves an older point to resume.
-    discard_resume_points(run_dir, keep_newest=config.eval.keep_resume_point)
+    resume_points.discard()
     return summary
 
 
@@ -237,12 +224,8 @@ def _qvalue_states(config: TrainConfig, run_dir: Path, resume: bool, test_env: A
 
 
 def _finish(config: TrainConfig, run_dir: Path, preset: str, tests: list[dict[str, Any]],
-            wall_time_s: float, checkpointer: RunCheckpointer) -> dict[str, Any]:
-    """Write a finished run's ``tests.json``, ``summary.json`` and end state; return the summary.
-
-    The end state (``eval.keep_resume_point``) comes last: a run stopped before it resumes
-    from its previous point and writes the same files again.
-    """
+            wall_time_s: float) -> dict[str, Any]:
+    """Write a finished run's ``tests.json`` and ``summary.json``; return the summary."""
     with atomic_path(run_dir / "tests.json") as partial:
         partial.write_text(json.dumps(tests))
     summary = {"preset": preset, "world": config.env.world, "seed": config.seed,
@@ -253,8 +236,6 @@ def _finish(config: TrainConfig, run_dir: Path, preset: str, tests: list[dict[st
                **{f"final_test_score_{d}": s for d, s in depth_scores(tests[-1]).items()}}
     with atomic_path(run_dir / "summary.json") as partial:
         partial.write_text(json.dumps(summary, indent=2) + "\n")
-    if config.eval.keep_resume_point:
-        save(checkpointer, config.collector.iterations, force=True)
     return summary
 
 
@@ -276,44 +257,36 @@ def _start_tests(tester: InProcessTests | BackgroundTests, yield_to_tests: bool)
         _yielded.set()
 
 
-def _save_resume_point(checkpointer: RunCheckpointer, iteration: int, iterations: int,
-                       stop_requested: bool) -> None:
-    """Write a resume point when one is due or a stop was asked for.
-
-    None at the last iteration: the end state is written after the run's outcome
-    (`_finish()`).
-    """
-    if iteration < iterations:
-        save(checkpointer, iteration, force=stop_requested)
-
-
 def _record(new_tests: list[dict[str, Any]], tests: list[dict[str, Any]],
             tester: InProcessTests | BackgroundTests, logger: RunLogger) -> None:
     """Append finished evaluation rounds to the run's and log their scores (and test memory)."""
     for test in new_tests:
         tests.append(test)
-        logger.log_scalar("test_score", mean_score(test), step=test["iteration"])
-        for depth, score in depth_scores(test).items():
-            logger.log_scalar(f"test_score_{depth}", score, step=test["iteration"])
+        scalars = {"test_score": mean_score(test),
+                   **{f"test_score_{depth}": s for depth, s in depth_scores(test).items()}}
         if tester.worker_rss_mb is not None:
-            logger.log_scalar("rss_mb_tests", tester.worker_rss_mb, step=test["iteration"])
+            scalars["rss_mb_tests"] = tester.worker_rss_mb
+        logger.log_scalars(scalars, step=test["iteration"])
 
 
-def _advance(bar: Any, td_loss: float, eps: float, tests: list[dict[str, Any]]) -> None:
+def _advance(bar: Any, scalars: dict[str, float], tests: list[dict[str, Any]]) -> None:
     """Count an iteration on the progress bar, with its loss, epsilon and latest test score."""
     bar.update()
-    bar.set_postfix(loss="-" if math.isnan(td_loss) else f"{td_loss:.3g}", eps=f"{eps:.2f}",
+    loss = scalars.get("loss", math.nan)
+    bar.set_postfix(loss="-" if math.isnan(loss) else f"{loss:.3g}",
+                    eps=f"{scalars['epsilon']:.2f}",
                     test=f"{mean_score(tests[-1]):.0f}" if tests else "-",
                     refresh=False)  # drawn with the count, at tqdm's pace
 
 
 def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, run_dir: Path,
-                logger: RunLogger, keep_weights: bool = True) -> None:
-    """Log Q-values and memory, and save the Q-network weights with ``keep_weights``.
+                keep_weights: bool = True) -> dict[str, float]:
+    """Save the Q-network weights with ``keep_weights``; return the checkpoint's scalars.
 
-    Logs the test set's mean Q-value per command (Fig. 5) and the process's resident memory
-    (``rss_mb``, flat once the replay buffer is full). A network that reads the previous
-    command (``model.previous_action``) is given straight, as after a reset.
+    The scalars are the test set's mean Q-value per command (``q_left``, ``q_straight``,
+    ``q_right``: Fig. 5) and the process's resident memory (``rss_mb``, flat once the replay
+    buffer is full). A network that reads the previous command (``model.previous_action``) is
+    given straight, as after a reset.
     """
     inputs = [test_states]
     if PREVIOUS_ACTION_KEY in actor.in_keys:
@@ -321,10 +294,9 @@ def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, r
                                  device=test_states.device))
     with torch.no_grad():
         q = actor.module[0].module(*inputs).mean(0)  # the QNetwork inside the actor
-    for name, value in zip(("q_left", "q_straight", "q_right"), q.tolist(), strict=True):
-        logger.log_scalar(name, value, step=iteration)
-    logger.log_scalar("rss_mb", resident_memory_mb(), step=iteration)
-    if not keep_weights:
-        return
-    weights = {key: value.cpu() for key, value in actor.state_dict().items()}
-    save_weights(checkpoint_path(run_dir, iteration), iteration, weights, q.tolist())
+    scalars = dict(zip(("q_left", "q_straight", "q_right"), q.tolist(), strict=True))
+    scalars["rss_mb"] = resident_memory_mb()
+    if keep_weights:
+        weights = {key: value.cpu() for key, value in actor.state_dict().items()}
+        save_weights(checkpoint_path(run_dir, iteration), iteration, weights, q.tolist())
+    return scalars

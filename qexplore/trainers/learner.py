@@ -45,7 +45,6 @@ class Learner:
         scheduler: The learning rate's ``StepLR``, stepped once per iteration that learns.
 
     Examples:
-        >>> import math
         >>> import torch
         >>> from tensordict import TensorDict
         >>> from torchrl.data import Categorical, LazyTensorStorage, TensorDictReplayBuffer
@@ -54,8 +53,8 @@ class Learner:
         >>> config = TrainConfig()  # batches of 32, one gradient step per iteration
         >>> learner = Learner(config, make_qvalue_actor(Categorical(3)))
         >>> buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(100), batch_size=32)
-        >>> learner.step(buffer)  # no batch yet: nothing learnt
-        (nan, nan)
+        >>> learner.step(buffer)  # no batch yet: nothing learnt, nothing to log
+        {}
         >>> no = torch.zeros(32, 1, dtype=torch.bool)
         >>> transitions = TensorDict({
         ...     "features": torch.rand(32, 64, 15, 20), "action": torch.randint(3, (32,)),
@@ -63,9 +62,9 @@ class Learner:
         ...              "done": no, "terminated": no}}, [32])
         >>> len(buffer.extend(transitions))
         32
-        >>> td_loss, margin = learner.step(buffer)  # one gradient step
-        >>> td_loss > 0, math.isnan(margin)  # the TD loss; no expert margin in this config
-        (True, True)
+        >>> scalars = learner.step(buffer)  # one gradient step
+        >>> list(scalars), scalars["loss"] > 0  # the TD loss; no expert margin in this config
+        (['loss'], True)
         >>> sorted(learner.checkpointed())  # the resume point's names for its parts
         ['loss', 'optimizer', 'scheduler']
     """
@@ -85,7 +84,7 @@ class Learner:
         """Whether ``buffer`` holds a batch, so that `step()` learns from it."""
         return len(buffer) >= self.batch_size
 
-    def step(self, buffer: TensorDictReplayBuffer) -> tuple[float, float]:
+    def step(self, buffer: TensorDictReplayBuffer) -> dict[str, float]:
         """One iteration's learning: ``collector.updates_per_iteration`` gradient steps.
 
         Each samples a batch from ``buffer`` (which then updates its priorities, with
@@ -94,12 +93,13 @@ class Learner:
         transitions.
 
         Returns:
-            The last gradient step's TD loss (Fig. 4) and expert-margin term: NaN before the
-            buffer holds a batch, and the margin NaN without one.
+            The scalars the run logs for the iteration: the last gradient step's TD loss
+            (``loss``, Fig. 4) and, with an expert margin, its term (``expert_margin``); none
+            before the buffer holds a batch.
         """
-        td_loss = margin = math.nan
         if not self.ready(buffer):
-            return td_loss, margin
+            return {}
+        td_loss = margin = math.nan
         for _ in range(self.updates_per_iteration):
             batch = buffer.sample()
             if self.device.type != "cpu":  # a no-op move still rebuilds the tensordict
@@ -108,10 +108,17 @@ class Learner:
             if self.prioritized:  # the loss wrote each transition's td_error
                 buffer.update_tensordict_priority(batch)
         self.scheduler.step()
-        return td_loss, margin
+        scalars = {"loss": td_loss}
+        if self.margin is not None:
+            scalars["expert_margin"] = margin
+        return scalars
 
     def gradient_step(self, batch: TensorDictBase) -> tuple[float, float]:
-        """One gradient step on ``batch``, then the target update; returns `step()`'s pair."""
+        """One gradient step on ``batch``, then the target update.
+
+        Returns:
+            The TD loss and the expert-margin term (NaN without an expert margin).
+        """
         td_loss = self.loss(batch)["loss"]
         margin = self.margin(batch) if self.margin is not None else None
         self.optimizer.zero_grad()

@@ -61,3 +61,8 @@ class RunLogger:
         """Write one value at one iteration to every backend."""
         for logger in self.loggers:
             logger.log_scalar(name, value, step=step)
+
+    def log_scalars(self, values: dict[str, float], step: int) -> None:
+        """Write several named values at one iteration to every backend."""
+        for name, value in values.items():
+            self.log_scalar(name, value, step)

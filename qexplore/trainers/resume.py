@@ -38,7 +38,7 @@ from torchrl.checkpoint import (
 from torchrl.collectors import Collector
 
 from qexplore._atomic import atomic_path
-from qexplore.config import config_changes
+from qexplore.config import TrainConfig, config_changes, config_values
 from qexplore.pipeline import CorridorPipeline
 from qexplore.runs.maps import moved_map_copy
 
@@ -151,6 +151,63 @@ def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: 
     checkpoint = Checkpoint(rng=GlobalRNGState(), **components)
     return RunCheckpointer(checkpoint, directory=directory, interval=interval, keep_last=2,
                            optional=(), resume_path=directory if resume else None)
+
+
+class ResumePoints:
+    """A run's resume points: restored from at the start, saved while it trains, then discarded.
+
+    Args:
+        run_dir: The run folder; the points go to ``<run_dir>/resume``.
+        config: The run's config (``eval.resume_interval``, ``eval.keep_resume_point``).
+        resume: Restore the run from its newest complete resume point (`restore()`), which
+            `require_resume_point()` has checked.
+        **components: What each point holds (``state_dict`` objects); the config's dotted
+            values are added as ``config``, the global RNGs as ``rng``.
+
+    Attributes:
+        checkpointer: TorchRL's ``RunCheckpointer`` that writes and reads the points.
+    """
+
+    def __init__(self, run_dir: Path, config: TrainConfig, resume: bool, **components: Any
+                 ) -> None:
+        self.run_dir, self.config = run_dir, config
+        self.values = config_values(config)
+        self.checkpointer = make_checkpointer(run_dir, config.eval.resume_interval, resume,
+                                              config=self.values, **components)
+
+    def restore(self, iteration: int, retested: Collection[int] = ()) -> None:
+        """Load the newest point into the components, and cut the logs back to it.
+
+        Args:
+            iteration: The point's iteration.
+            retested: Evaluation rounds that were still driving at the point: they are driven
+                again, so their logged rows go too.
+
+        Raises:
+            ValueError: If the run is resumed with another config than it was trained with
+                (`refuse_edited_config()`), or the point is damaged (`restore()`).
+        """
+        refuse_edited_config(self.checkpointer, self.values)
+        restore(self.checkpointer)
+        truncate_scalars(self.run_dir, iteration, retested)
+
+    def save_due(self, iteration: int, stop_requested: bool) -> None:
+        """Write a point when one is due (`save()`), or now if a stop was asked for.
+
+        None at the last iteration: the end state is written after the run's outcome
+        (`save_end()`).
+        """
+        if iteration < self.config.collector.iterations:
+            save(self.checkpointer, iteration, force=stop_requested)
+
+    def save_end(self) -> None:
+        """Write the finished run's end state, with ``eval.keep_resume_point``."""
+        if self.config.eval.keep_resume_point:
+            save(self.checkpointer, self.config.collector.iterations, force=True)
+
+    def discard(self) -> None:
+        """Delete the finished run's points, but its end state (`discard_resume_points()`)."""
+        discard_resume_points(self.run_dir, keep_newest=self.config.eval.keep_resume_point)
 
 
 #: What may change between a stop and a resume: how long the run trains, where, how it logs.

@@ -37,16 +37,16 @@ from qexplore.trainers.resume import require_resume_point, resume_iteration
 def check_startup(config: TrainConfig) -> None:
     """Refuse, before any work or any deletion, what the config asks and this host lacks.
 
-    Checks the logger backends, Ray, prioritized replay's extension, the device and the CNN
+    Checks the device, the logger backends, Ray, prioritized replay's extension and the CNN
     weights file: what a valid config can still name but not get here.
 
     Raises:
         ValueError: Naming the missing piece and how to get it.
     """
+    check_device(config.device)
     check_backend(config.logger)
     check_ray(config)
     check_prioritized(config)
-    check_device(config.device)
     if config.env.cnn_weights is not None:
         load_cnn(config.env.cnn_weights)  # missing or damaged: a ValueError naming the file
 

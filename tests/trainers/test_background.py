@@ -183,7 +183,6 @@ def test_an_in_process_round_shows_a_bar_of_its_steps(monkeypatch):
 
 
 def test_waiting_for_background_rounds_shows_a_bar_whose_clock_runs(tmp_path, monkeypatch):
-    from types import SimpleNamespace
 
     from qexplore.trainers import testers
 
@@ -192,7 +191,7 @@ def test_waiting_for_background_rounds_shows_a_bar_whose_clock_runs(tmp_path, mo
     actor = pipeline.make_actor(tester.config, env)
     states = torch.zeros((2, *env.observation_spec[tester.config.model.observation_key].shape))
     env.close()
-    dqn._checkpoint(actor, states, 30, tmp_path, SimpleNamespace(log_scalar=lambda *a, **k: 0))
+    dqn._checkpoint(actor, states, 30, tmp_path)  # the weights the round drives
     bars = record_bars(monkeypatch, testers)
     tester.start()
     try:

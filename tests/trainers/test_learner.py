@@ -1,7 +1,5 @@
 """The learner's step: gradient steps once the memory holds a batch, the schedule per iteration."""
 
-import math
-
 import torch
 from tensordict import TensorDict
 from torchrl.data import Categorical, LazyTensorStorage, TensorDictReplayBuffer
@@ -42,13 +40,13 @@ def test_a_step_learns_only_once_the_buffer_holds_a_batch_and_schedules_per_iter
     g = torch.Generator().manual_seed(0)
     before = {k: v.clone() for k, v in actor.state_dict().items()}
     buffer.extend(_transitions(7, g))  # one transition short of a batch
-    assert all(math.isnan(value) for value in learner.step(buffer))
+    assert learner.step(buffer) == {}  # nothing learnt, nothing to log
     assert calls == [] and learner.scheduler.last_epoch == 0
     assert all(torch.equal(before[k], v) for k, v in actor.state_dict().items())
     buffer.extend(_transitions(1, g))
     for iteration in (1, 2):
-        td_loss, margin = learner.step(buffer)
-        assert td_loss > 0 and math.isnan(margin)  # no expert margin in this config
+        scalars = learner.step(buffer)
+        assert list(scalars) == ["loss"] and scalars["loss"] > 0  # no expert margin here
         # collector.updates_per_iteration gradient steps, then the schedule steps once.
         assert calls == [8] * 3 * iteration and learner.scheduler.last_epoch == iteration
     assert learner.optimizer.param_groups[0]["lr"] == 0.01 * 0.5 ** 2
@@ -61,8 +59,8 @@ def test_the_expert_margin_and_the_target_updater_are_parts_of_the_step_and_of_r
     assert sorted(learner.checkpointed()) == ["loss", "optimizer", "scheduler", "target_updater"]
     target = learner.loss.target_value_network_params.clone()
     buffer.extend(_transitions(16, torch.Generator().manual_seed(1)))
-    td_loss, margin = learner.step(buffer)  # 3 gradient steps: the target copied after 2
-    assert td_loss > 0 and margin >= 0
+    scalars = learner.step(buffer)  # 3 gradient steps: the target copied after 2
+    assert scalars["loss"] > 0 and scalars["expert_margin"] >= 0
     online = learner.loss.value_network_params.data
     assert (target != learner.loss.target_value_network_params).any()
     assert (online != learner.loss.target_value_network_params).any()  # the 3rd step moved it
