@@ -12,7 +12,7 @@ from torchrl.envs.transforms import Transform
 
 from qexplore.envs.config import DOWNSAMPLE_MODES as MODES
 from qexplore.envs.config import INVALID_DEPTH
-from qexplore.transforms.depth_units import check_dtype
+from qexplore.transforms.depth_units import check_dtype, finite_depth
 
 
 class DepthDownsample(Transform):
@@ -73,6 +73,7 @@ class DepthDownsample(Transform):
             raise ValueError(f"DepthDownsample expects (..., 1, H, W) depth, got shape "
                              f"{tuple(depth.shape)}.")
         check_dtype(depth.dtype, "DepthDownsample")
+        depth = finite_depth(depth, self.invalid_value)  # NaN and inf: no reading
         if tuple(depth.shape[-2:]) == self.size:
             return depth
         lead = depth.shape[:-3]

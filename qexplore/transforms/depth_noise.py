@@ -13,7 +13,7 @@ from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
 from qexplore.envs.config import INVALID_DEPTH
-from qexplore.transforms.depth_units import check_metres
+from qexplore.transforms.depth_units import check_metres, finite_depth
 
 KINECT_BASELINE = 0.075
 KINECT_FOCAL_PX = 580.0
@@ -142,6 +142,7 @@ class DepthNoise(Transform):
     @torch.no_grad()
     def _apply_transform(self, depth: torch.Tensor) -> torch.Tensor:
         check_metres(depth, "DepthNoise")  # millimetres would all leave max_range: all invalid
+        depth = finite_depth(depth, self.invalid_value)  # NaN and inf: no reading
         if not self.active:
             return depth
         valid = depth != self.invalid_value

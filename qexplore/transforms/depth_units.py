@@ -5,11 +5,16 @@ metres, with invalid pixels at ``INVALID_DEPTH`` (0.0), as the simulator renders
 cameras and their drivers (Kinect, RealSense, ROS ``16UC1`` images) give ``uint16``
 millimetres with 0 for no reading: [`DepthToMetres`][qexplore.transforms.DepthToMetres] converts
 that, and the transforms refuse integer depth, and the noise model and the CNN depth beyond
-`MAX_METRIC_DEPTH`, with a message naming the conversion.
+`MAX_METRIC_DEPTH` or below 0, with a message naming the conversion.
+
+Drivers that publish float metres (ROS ``32FC1``) mark a pixel without a reading as NaN, and
+some as +-inf: every transform reads a non-finite pixel as no reading, ``INVALID_DEPTH``
+(`finite_depth()`), as the exported ONNX graph and ``qexplore.zoo.GymPolicy`` do.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import torch
@@ -21,6 +26,9 @@ from qexplore.envs.config import INVALID_DEPTH
 
 #: Metres beyond any depth camera's range: depth above it is taken for millimetres.
 MAX_METRIC_DEPTH = 100.0
+#: Float sensor depth that reads below this everywhere is taken for metres already: as
+#: millimetres it would be a frame within 2 cm of the camera.
+METRES_IF_BELOW = 20.0
 _CONVERT = ("Convert sensor depth first, e.g. uint16 millimetres with "
             "qexplore.transforms.DepthToMetres(scale=0.001).")
 
@@ -32,13 +40,35 @@ def check_dtype(dtype: torch.dtype, owner: str) -> None:
                          + _CONVERT)
 
 
+def finite_depth(depth: torch.Tensor, invalid_value: float = INVALID_DEPTH) -> torch.Tensor:
+    """``depth`` with every NaN and +-inf pixel at ``invalid_value``: no reading.
+
+    Examples:
+        >>> import torch
+        >>> finite_depth(torch.tensor([1.5, float("nan"), float("inf"), -float("inf")]))
+        tensor([1.5000, 0.0000, 0.0000, 0.0000])
+    """
+    # where + isfinite, not nan_to_num: ONNX export writes it as IsNaN / IsInf.
+    return torch.where(torch.isfinite(depth), depth, torch.full_like(depth, invalid_value))
+
+
 def check_metres(depth: torch.Tensor, owner: str) -> None:
-    """Raise ``ValueError`` unless ``depth`` is floating point and reads no more than 100 m."""
+    """Raise ``ValueError`` unless ``depth`` is floating-point metres, in [0, 100] m.
+
+    Non-finite pixels are no readings (`finite_depth()`) and pass.
+    """
     check_dtype(depth.dtype, owner)
-    if depth.numel() and float(depth.amax()) > MAX_METRIC_DEPTH:
+    finite = depth[torch.isfinite(depth)]
+    if not finite.numel():
+        return
+    if float(finite.amax()) > MAX_METRIC_DEPTH:
         raise ValueError(f"{owner} expects depth in metres, got values up to "
-                         f"{float(depth.amax()):g}, beyond {MAX_METRIC_DEPTH:g} m: millimetres? "
-                         + _CONVERT)
+                         f"{float(finite.amax()):g}, beyond {MAX_METRIC_DEPTH:g} m: "
+                         "millimetres? " + _CONVERT)
+    if float(finite.amin()) < 0:
+        raise ValueError(f"{owner} expects depth in metres, >= 0 (0 for no reading), got "
+                         f"values down to {float(finite.amin()):g}: is it a disparity or an "
+                         "offset image? " + _CONVERT)
 
 
 class DepthToMetres(Transform):
@@ -77,9 +107,16 @@ class DepthToMetres(Transform):
         self.invalid_value = float(invalid_value)
 
     def _apply_transform(self, depth: torch.Tensor) -> torch.Tensor:
+        if depth.dtype.is_floating_point and self.scale < 1 and depth.numel():
+            finite = depth[torch.isfinite(depth)]
+            if finite.numel() and float(finite.abs().amax()) < METRES_IF_BELOW:
+                warnings.warn(f"DepthToMetres(scale={self.scale:g}) got float depth that reads "
+                              f"at most {float(finite.abs().amax()):g}: metres already? Then "
+                              "give it as it is (or DepthToMetres(scale=1.0)).", UserWarning,
+                              stacklevel=2)
         metres = depth.to(torch.float32) * self.scale
-        return torch.where(depth == self.sensor_invalid,
-                           torch.full_like(metres, self.invalid_value), metres)
+        unread = (depth == self.sensor_invalid) | ~torch.isfinite(metres)
+        return torch.where(unread, torch.full_like(metres, self.invalid_value), metres)
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
                ) -> TensorDictBase:

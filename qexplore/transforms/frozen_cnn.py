@@ -14,7 +14,7 @@ from torchrl.envs.transforms import Compose, Transform
 
 from qexplore.models.cnn import DepthCNN, load_cnn
 from qexplore.transforms.depth_downsample import DepthDownsample
-from qexplore.transforms.depth_units import check_dtype, check_metres
+from qexplore.transforms.depth_units import check_dtype, check_metres, finite_depth
 
 
 class FrozenCNNFeatures(Transform):
@@ -124,8 +124,9 @@ class FrozenCNNFeatures(Transform):
 
     @torch.no_grad()
     def _apply_transform(self, depth: torch.Tensor) -> torch.Tensor:
+        check_metres(depth, "FrozenCNNFeatures")  # the units first: mm frames are also larger
         self._check_size(depth.shape)
-        check_metres(depth, "FrozenCNNFeatures")
+        depth = finite_depth(depth)  # NaN and inf: no reading
         size = self.cnn.input_size
         lead = depth.shape[:-3]
         weight = self.cnn.classifier.weight

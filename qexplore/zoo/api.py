@@ -22,7 +22,7 @@ from torchrl.modules import QValueActor
 from qexplore.config import TrainConfig
 from qexplore.pipeline import CNN_INPUT, CorridorPipeline, make_driving_env
 from qexplore.transforms import DepthDownsample, FrozenCNNFeatures
-from qexplore.transforms.depth_units import MAX_METRIC_DEPTH
+from qexplore.transforms.depth_units import MAX_METRIC_DEPTH, check_metres
 from qexplore.zoo.catalog import PREFIX, find, is_zoo_name, resolve
 from qexplore.zoo.weights import load_source_actor, load_zoo_actor
 
@@ -175,8 +175,18 @@ class GymPolicy:
         self.env_kwargs = {"width": self.config.env.width, "height": self.config.env.height}
 
     def q_values(self, obs: Any) -> np.ndarray:
-        """The Q-values (left, straight, right) of one observation ``(1, H, W)`` or a batch."""
-        depth = torch.as_tensor(np.asarray(obs, dtype=np.float32))
+        """The Q-values (left, straight, right) of one observation ``(1, H, W)`` or a batch.
+
+        ``obs`` is depth in metres, 0 for no reading; NaN and +-inf pixels read as no
+        reading too, as in the TorchRL pipeline and the ONNX graph.
+
+        Raises:
+            ValueError: For integer depth, or depth beyond 100 m or below 0 (millimetres,
+                say), naming the conversion (``qexplore.transforms.DepthToMetres``).
+        """
+        depth = torch.as_tensor(np.asarray(obs))
+        check_metres(depth, "GymPolicy")
+        depth = depth.to(torch.float32)
         single = depth.ndim == 3
         with torch.no_grad():
             q = self.net(depth[None] if single else depth)
