@@ -1,7 +1,8 @@
 """qexplore: depth-based robot exploration with deep Q-learning (Tai & Liu 2016).
 
 Importing qexplore registers the Gymnasium ids ``qexplore/StraightCorridor-v0``,
-``qexplore/CircularCorridor-v0`` and ``qexplore/Corridor-v0``.
+``qexplore/CircularCorridor-v0`` and ``qexplore/Corridor-v0``; without the import,
+``gymnasium.make("qexplore:qexplore/Corridor-v0")`` imports it first.
 """
 
 from qexplore._quiet_pybullet import import_pybullet

@@ -9,7 +9,8 @@
 Each id makes a [`CorridorGymEnv`][qexplore.envs.CorridorGymEnv], truncated by Gymnasium's
 ``TimeLimit`` after 1000 steps; keyword arguments of ``gymnasium.make`` go to the env
 (``world``, ``render_mode``, ``config`` and [`CorridorConfig`][qexplore.envs.CorridorConfig]
-fields).
+fields). Without ``import qexplore``, the module-prefixed id imports it first:
+``gymnasium.make("qexplore:qexplore/Corridor-v0")``.
 """
 
 from __future__ import annotations
