@@ -63,6 +63,20 @@ def check_writable(path: str | Path) -> Path:
     return path
 
 
+def refuse_missing_folder(path: str | Path) -> None:
+    """Refuse an output file whose folder does not exist, as ``cp`` does, rather than make it.
+
+    A mistyped folder would otherwise appear silently, with the file in it.
+
+    Raises:
+        ValueError: Naming the missing folder and the command that makes it.
+    """
+    folder = Path(path).parent
+    if not folder.is_dir():
+        raise ValueError(f"Cannot write {path}: the folder {folder} does not exist; check the "
+                         f"path, or make the folder first (mkdir -p {folder}).")
+
+
 def describe(err: OSError, path: str | Path | None = None) -> str:
     """What went wrong with a path, in words: ``afile is a file, where a folder is needed``.
 

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from qexplore._atomic import check_writable
+from qexplore._atomic import check_writable, refuse_missing_folder
 from qexplore.config import TrainConfig, check_mirrorable, load_config, load_run_config
 from qexplore.config.pretraining import CollectConfig, pretrain_plan
 from qexplore.envs import BUILTIN_WORLDS, CorridorConfig
@@ -431,6 +431,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     out = Path(args.onnx)
     if out.suffix != ".onnx":
         raise ValueError(f"--onnx {out} must name an .onnx file, e.g. policy.onnx.")
+    refuse_missing_folder(out)
     if (out.exists() or out.is_symlink()) and not args.overwrite:
         raise ValueError(f"{out} exists already; pass --overwrite to replace it, or choose "
                          "another --onnx file.")

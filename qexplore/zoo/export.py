@@ -16,7 +16,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from qexplore._atomic import atomic_path
+from qexplore._atomic import atomic_path, refuse_missing_folder
 from qexplore.zoo.api import DepthPolicy, depth_policy
 
 #: The depth frame a graph reads by default: the Kinect v1's full frame (height, width).
@@ -52,13 +52,15 @@ def export_onnx(source: str | Path, path: str | Path, frame: tuple[int, int] = F
 
     Raises:
         ImportError: Without onnx (the ``export`` extra).
-        ValueError: For a policy that reads more than one frame, or a frame smaller than the
-            CNN's input.
+        ValueError: For a policy that reads more than one frame, a frame smaller than the
+            CNN's input, or a ``path`` whose folder does not exist (it is not made, as ``cp``
+            does not make it).
     """
     try:
         import onnx  # noqa: F401  (torch's exporter needs it)
     except ImportError:
         raise ImportError("ONNX export needs onnx: pip install 'qexplore[export]'") from None
+    refuse_missing_folder(path)
     height, width = frame
     if height < 120 or width < 160:
         raise ValueError(f"frame {width}x{height} is smaller than the CNN's 160x120 input; "
