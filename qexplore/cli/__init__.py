@@ -19,7 +19,7 @@ import sys
 from collections.abc import Sequence
 
 from qexplore._atomic import describe
-from qexplore.cli.parser import _overrides_first, build_parser
+from qexplore.cli.parser import build_parser, parse_command_line
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -28,8 +28,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     # its own variable, set by the user, still wins (and reaches the worker processes).
     os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")
     parser = build_parser()
-    args = parser.parse_args(_overrides_first(parser, list(sys.argv[1:] if argv is None
-                                                         else argv)))
+    args = parse_command_line(parser, list(sys.argv[1:] if argv is None else argv))
     args.argv = None if argv is None else list(argv)[1:]
     try:
         return int(args.func(args))

@@ -364,3 +364,30 @@ def _overrides_first(parser: argparse.ArgumentParser, argv: list[str]) -> list[s
         values = 1 if nargs in (None, "?") else nargs if isinstance(nargs, int) else 0
         (front if _OVERRIDE.match(token) else rest).append(token)
     return [*argv[:at + 1], *front, *rest]
+
+
+def parse_command_line(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """Parse ``argv`` (after `_overrides_first()`); a token no option takes is the command's error.
+
+    argparse reports arguments that no subcommand option took as an error of the whole
+    program, with the usage of every command; here the subcommand that was given names them,
+    with its own usage, and says so when it takes no ``KEY=VALUE`` overrides.
+
+    Raises:
+        SystemExit: With status 2, after printing the error, as argparse does.
+    """
+    args, unknown = parser.parse_known_args(_overrides_first(parser, argv))
+    if not unknown:
+        return args
+    commands = next(a.choices for a in parser._actions
+                    if isinstance(a, argparse._SubParsersAction))
+    command = commands[args.command]
+    message = f"unrecognized arguments: {' '.join(unknown)}"
+    overrides = [token for token in unknown if _OVERRIDE.match(token)]
+    if overrides and not any(a.dest == "overrides" for a in command._actions):
+        takers = [name for name, sub in commands.items()
+                  if any(a.dest == "overrides" for a in sub._actions)]
+        message += (f". qexplore {args.command} takes no KEY=VALUE config overrides (only "
+                    f"{' and '.join(takers)} do); see qexplore {args.command} --help for its "
+                    "options")
+    command.error(message)
