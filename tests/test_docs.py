@@ -126,6 +126,7 @@ API = {
     "models": ["qexplore.models.DepthCNN", "qexplore.models.QNetwork",
                "qexplore.models.EGreedyPolicy"],
     "training": ["qexplore.trainers.dqn.train", "qexplore.config.TrainConfig",
+                 "qexplore.experiments.report.write_results", "qexplore.trainers.learner.Learner",
                  *(f"qexplore.config.{section}" for section in (
                      "EnvSection", "ModelSection", "CollectorSection", "ExplorationSection",
                      "BufferSection", "OptimSection", "LossSection", "EvalSection",

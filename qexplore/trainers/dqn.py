@@ -87,7 +87,9 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     state once finished, see `qexplore.trainers.resume`),
     ``tests.json`` (every test episode) and ``summary.json``; a run on a map file also keeps a
     copy of it, which it trains and resumes on. SIGINT or SIGTERM stop the run at the end of
-    the current iteration, after saving a resume point.
+    the current iteration, after saving a resume point. The figures, ``results.md`` and
+    ``best.gif`` that ``qexplore train`` adds are not written here:
+    ``qexplore.experiments.report.write_results(run_dir)`` writes them for a finished run.
 
     Args:
         config: The run's config.
