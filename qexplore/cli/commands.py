@@ -41,6 +41,9 @@ from qexplore.runs.records import (
 from qexplore.zoo import catalog
 
 
+#: The documentation site (mkdocs.yml's site_url): an installed package has no docs/ folder.
+DOCS_SITE = "https://qexplore.github.io/qexplore/"
+
 def _refuse_existing(path: Path, overwrite: bool) -> None:
     """The overwrite rule of every command that writes a file or a dataset folder.
 
@@ -59,7 +62,7 @@ def cmd_worlds(args: argparse.Namespace) -> int:
         for name in BUILTIN_WORLDS:
             world = resolve_world(name)
             print(f"{name:<16} {len(world.walls):>5}  {world.description}")
-        print("\nAlso: any .map file path (format: docs/simulator.md#the-map-format), "
+        print(f"\nAlso: any .map file path (format: {DOCS_SITE}simulator/#the-map-format), "
               "'procedural:<seed>' (one generated network); for training and `qexplore "
               "compare`, 'procedural' (a new network every episode) and 'heldout:N' (compare: "
               "the first N held-out networks).")

@@ -2,10 +2,11 @@
 
 The graph holds what :class:`~qexplore.zoo.api.DepthPolicy` does: ``DepthDownsample`` from
 the camera's full frame to the CNN's 160 x 120, the frozen CNN and the Q-head, then the
-greedy command. Input ``depth``: float32 (B, 1, H, W) metres, 0 for no reading (H x W fixed
-when exporting, the batch free). Outputs ``command`` (int64 (B,), 0 left, 1 straight,
+greedy command. Input ``depth``: float32 (B, 1, H, W) metres, 0 (or NaN, or +-inf) for no
+reading (H x W fixed when exporting, the batch free); the graph cannot refuse millimetres or
+negative depth, so its caller checks the units. Outputs ``command`` (int64 (B,), 0 left, 1 straight,
 2 right) and ``q_values`` (float32 (B, 3)). Needs the ``export`` extra
-(``pip install 'qexplore[export]'``: onnx, and onnxruntime to run it).
+(``pip install -e '.[export]'`` in the clone: onnx, and onnxruntime to run it).
 """
 
 from __future__ import annotations
@@ -59,7 +60,8 @@ def export_onnx(source: str | Path, path: str | Path, frame: tuple[int, int] = F
     try:
         import onnx  # noqa: F401  (torch's exporter needs it)
     except ImportError:
-        raise ImportError("ONNX export needs onnx: pip install 'qexplore[export]'") from None
+        raise ImportError("ONNX export needs onnx: pip install onnx onnxruntime (the export "
+                          "extra: pip install -e '.[export]' in the clone)") from None
     refuse_missing_folder(path)
     height, width = frame
     if height < 120 or width < 160:
