@@ -40,7 +40,6 @@ from qexplore.runs.records import (
 )
 from qexplore.zoo import catalog
 
-
 #: The documentation site (mkdocs.yml's site_url): an installed package has no docs/ folder.
 DOCS_SITE = "https://qexplore.github.io/qexplore/"
 
