@@ -5,6 +5,7 @@ import sys
 import pytest
 
 from qexplore.cli import main
+from tests.helpers.cli import main_in_a_fresh_process
 
 
 def test_worlds_lists_builtins(capsys):
@@ -104,19 +105,6 @@ def test_help_and_the_gym_envs_start_without_loading_torch():
     from qexplore.envs.torchrl_env import CorridorEnv as defined
 
     assert CorridorEnv is defined
-
-
-def main_in_a_fresh_process(command: list[str], cwd=None) -> str:
-    """``qexplore.cli.main(command)`` in a new interpreter: its status, whether torch was
-    imported (``"2 False"`` for a refusal before torch), then what it wrote to stderr."""
-    code = ("import contextlib, io, sys, qexplore.cli\n"
-            "err = io.StringIO()\n"
-            "with contextlib.redirect_stderr(err):\n"
-            f"    status = qexplore.cli.main({command!r})\n"
-            "print(status, 'torch' in sys.modules)\n"
-            "print(err.getvalue())")
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True, timeout=120, cwd=cwd).stdout
 
 
 @pytest.mark.parametrize("command, message", [

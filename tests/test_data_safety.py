@@ -30,7 +30,7 @@ TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
         "eval.checkpoint_interval=10", "eval.resume_interval=10", "eval.interval=20",
         "eval.episodes=1", "eval.max_steps=10", "eval.qvalue_states=4"]
 FOREIGN = {"thesis.tex": b"precious\n", "checkpoints/my_notes.txt": b"mine\n"}
-DRIVER = Path(__file__).with_name("stop_at.py")
+DRIVER = Path(__file__).parent / "helpers" / "stop_at.py"
 
 
 @pytest.fixture(scope="module")

@@ -17,8 +17,7 @@ from qexplore.config import EnvSection, load_config
 from qexplore.envs import CorridorEnv
 from qexplore.pipeline import make_env
 from qexplore.trainers.dqn import train
-
-from .conftest import SMALL
+from tests.helpers.envs import SMALL
 
 needs_proc = pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="needs Linux /proc")
 

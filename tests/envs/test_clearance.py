@@ -12,8 +12,7 @@ from qexplore.envs.clearance import StartClearance
 from qexplore.envs.core import START_DRAWS
 from qexplore.envs.maps import parse_map
 from qexplore.envs.worlds import Box, World, grid_world, heldout_worlds, straight_world
-
-from ..conftest import SMALL
+from tests.helpers.envs import SMALL
 
 ROOT = Path(__file__).parents[2]
 SHIPPED_MAPS = sorted([*ROOT.glob("configs/maps/**/*.map"), *ROOT.glob("qexplore/envs/maps/*.map"),

@@ -11,8 +11,7 @@ from gymnasium.utils.env_checker import check_env
 
 import qexplore  # noqa: F401  (registers the ids)
 from qexplore.envs import GYM_IDS, CorridorEnv, CorridorGymEnv
-
-from ..conftest import SMALL
+from tests.helpers.envs import SMALL
 
 
 @pytest.mark.parametrize("env_id", sorted(GYM_IDS))

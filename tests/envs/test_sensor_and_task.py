@@ -5,8 +5,7 @@ import torch
 
 from qexplore.envs import INVALID_DEPTH, Box, CorridorEnv, TerminationCause, World
 from qexplore.envs.calibration import measure
-
-from ..conftest import SMALL
+from tests.helpers.envs import SMALL
 
 CAMERA_FORWARD = 0.04  # CorridorConfig.camera_forward: optical centre ahead of the base
 

@@ -6,8 +6,7 @@ import torch
 from torchrl.envs import ParallelEnv, SerialEnv, check_env_specs
 
 from qexplore.envs import CorridorEnv
-
-from ..conftest import SMALL
+from tests.helpers.envs import SMALL
 
 WORLDS = ["straight", "circular", "pretrain", "procedural:0"]
 

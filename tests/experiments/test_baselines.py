@@ -9,8 +9,8 @@ from qexplore.cli import main
 from qexplore.experiments.baselines import baseline_actor, baseline_config, baseline_env
 from qexplore.experiments.plans import read_plan
 from qexplore.pipeline import make_driving_env
-from tests.test_cli import main_in_a_fresh_process
-from tests.zoo.test_zoo import _greedy_states
+from tests.helpers.cli import main_in_a_fresh_process
+from tests.helpers.driving import greedy_states
 
 JITTER = {"start_jitter_xy": 0.1, "start_jitter_yaw": 0.1}
 
@@ -20,7 +20,7 @@ def test_behaviour_cloning_takes_the_argmax_of_the_stage1_cnns_command_head():
                               world="procedural:5", **JITTER)
     try:
         actor = baseline_actor("bc-procedural", env)
-        tds, commands = _greedy_states(env, actor, 30)
+        tds, commands = greedy_states(env, actor, 30)
         cnn = next(t.cnn for t in env.transform if hasattr(t, "cnn"))
         with torch.no_grad():
             expected = [int(cnn(td["depth"][None]).argmax()) for td in tds]
@@ -33,14 +33,14 @@ def test_behaviour_cloning_takes_the_argmax_of_the_stage1_cnns_command_head():
 def test_the_expert_straight_and_random_baselines_command_as_they_say():
     env, expert = baseline_env("expert", 0, 60, world="circular", **JITTER)
     try:
-        tds, commands = _greedy_states(env, expert, 40)
+        tds, commands = greedy_states(env, expert, 40)
         assert commands == [int(td["expert_action"]) for td in tds]
     finally:
         env.close()
     env, straight = baseline_env("straight", 0, 60, world="circular")
     try:
-        assert set(_greedy_states(env, straight, 10)[1]) == {1}
-        draws = [_greedy_states(env, baseline_actor("random", env, seed=3), 30)[1]
+        assert set(greedy_states(env, straight, 10)[1]) == {1}
+        draws = [greedy_states(env, baseline_actor("random", env, seed=3), 30)[1]
                  for _ in range(2)]
     finally:
         env.close()

@@ -19,20 +19,11 @@ from qexplore.experiments.compare import (
 from qexplore.experiments.plans import read_plan
 from qexplore.experiments.sources import label_of
 from qexplore.runs.records import best_checkpoint, best_checkpoints
-from tests.experiments.test_reproduce import TINY
-
-
-def _plan(path, overrides=(), seeds=(0, 1)):
-    path.write_text(yaml.safe_dump({
-        "seeds": list(seeds),
-        "worlds": ["straight", "heldout:2", "tests/data/square_loop.map"],
-        "policies": {"tiny": {"preset": "paper", "world": "circular",
-                              "overrides": [*TINY, *overrides]}}}))
-    return path
+from tests.helpers.runs import fake_ranked_run, tiny_plan
 
 
 def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path, capsys):
-    plan, out = _plan(tmp_path / "plan.yaml"), tmp_path / "cmp"
+    plan, out = tiny_plan(tmp_path / "plan.yaml"), tmp_path / "cmp"
     args = ["compare", "--plan", str(plan), "--out", str(out), "--episodes", "1",
             "--max-steps", "15", "--quiet"]
     assert main(args) == 0
@@ -101,25 +92,8 @@ def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path
         compare(tmp_path / "mirror", runs=[run], worlds=["straight"], mirror="yes")
 
 
-def fake_run(tmp_path):
-    """A run folder with empty checkpoints at 20 and 40 whose evaluation rounds rank 20 first."""
-    run = tmp_path / "p_seed0"
-    (run / "checkpoints").mkdir(parents=True)
-    for iteration in (20, 40):
-        (run / "checkpoints" / f"iter_{iteration:06d}.pt").write_bytes(b"")
-    rounds = [{"iteration": 20, "episodes": [{"score": 100.0}]},
-              {"iteration": 40, "episodes": [{"score": 5.0}]}]
-    (run / "tests.json").write_text(json.dumps(rounds))
-    (run / "config.yaml").write_text("")  # a run folder to compare's eyes
-
-    def names(choice):
-        return [path.name for path in Policy("p", 0, run, choice).checkpoint_paths()]
-
-    return run, names
-
-
 def test_the_best_checkpoint_is_the_best_test_rounds(tmp_path):
-    run, names = fake_run(tmp_path)
+    run, names = fake_ranked_run(tmp_path)
 
     assert names("final") == ["iter_000040.pt"]
     assert names("best") == ["iter_000020.pt"]
@@ -140,9 +114,9 @@ def test_compare_refuses_a_folder_trained_with_another_config(tmp_path, capsys):
     out = tmp_path / "cmp"
     args = ["--out", str(out), "--episodes", "1", "--max-steps", "5", "--quiet",
             "--noise", "clean", "--worlds", "straight"]
-    assert main(["compare", "--plan", str(_plan(tmp_path / "a.yaml", seeds=[0])), *args]) == 0
+    assert main(["compare", "--plan", str(tiny_plan(tmp_path / "a.yaml", seeds=[0])), *args]) == 0
     capsys.readouterr()
-    changed = _plan(tmp_path / "b.yaml", ["optim.lr=1e-3"], seeds=[0])
+    changed = tiny_plan(tmp_path / "b.yaml", ["optim.lr=1e-3"], seeds=[0])
     assert main(["compare", "--plan", str(changed), *args]) == 2
     assert "trained with another config" in capsys.readouterr().err
 

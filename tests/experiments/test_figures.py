@@ -8,7 +8,7 @@ from qexplore.experiments import figures as plots
 from qexplore.experiments import video
 from qexplore.experiments.figures import plot_comparison, plot_trajectories, plural, smooth
 from qexplore.experiments.video import write_video
-from tests.bars import record_bars
+from tests.helpers.bars import record_bars
 
 
 def test_smooth_is_a_trailing_mean():

@@ -22,11 +22,8 @@ from qexplore.runs.layout import RUN_MARKER
 from qexplore.runs.maps import keep_map_copy
 from qexplore.runs.records import best_checkpoint, read_summary, read_tests
 from qexplore.trainers.resume import resume_iteration
-from tests.bars import record_bars
-
-TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
-        "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.interval=20",
-        "eval.episodes=2", "eval.max_steps=20", "eval.qvalue_states=8"]
+from tests.helpers.bars import record_bars
+from tests.helpers.runs import TINY
 
 
 def test_reproduce_writes_both_worlds_and_reuses_finished_runs(tmp_path, capsys):

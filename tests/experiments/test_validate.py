@@ -15,7 +15,7 @@ from qexplore.experiments.compare import Policy, compare
 from qexplore.experiments.validate import validate
 from qexplore.runs.records import VALIDATION_FILE, best_checkpoint, mean_score, read_validation
 from qexplore.trainers.dqn import train
-from tests.experiments.test_reproduce import TINY
+from tests.helpers.runs import TINY, fake_ranked_run, tiny_plan
 
 
 @pytest.fixture(scope="module")
@@ -170,9 +170,7 @@ def test_noisy_too_and_workers_drive_the_same_rounds(run, tmp_path):
 
 
 def test_compare_validated_evaluates_the_best_validated_round(tmp_path):
-    from tests.experiments.test_compare import fake_run
-
-    run, names = fake_run(tmp_path)
+    run, names = fake_ranked_run(tmp_path)
 
     with pytest.raises(ValueError, match="no validated rounds.*qexplore validate"):
         names("validated")
@@ -208,10 +206,8 @@ def test_the_command_prints_each_round_and_marks_the_best(run, capsys):
     assert "is not a qexplore run folder (no config.yaml)" in capsys.readouterr().err
 
 
-def test_compare_refuses_validated_before_training_a_plan(tmp_path):
-    from tests.experiments.test_compare import _plan
-
-    plan = _plan(tmp_path / "plan.yaml")
+def test_compare_refuses_validated_before_training_atiny_plan(tmp_path):
+    plan = tiny_plan(tmp_path / "plan.yaml")
     with pytest.raises(ValueError, match="is not trained yet: train the plan first"):
         compare(tmp_path / "cmp", plan=plan, checkpoint="validated", progress=False)
     assert not (tmp_path / "cmp" / "runs").exists()

@@ -11,19 +11,19 @@ from qexplore import evaluation, pipeline
 from qexplore.config import load_config
 from qexplore.trainers import dqn
 from qexplore.trainers.testers import BackgroundTests, InProcessTests
-from tests.bars import record_bars
-from tests.trainers.test_resume import RESUMABLE, _crash_at_update, _same_run
+from tests.helpers.bars import record_bars
+from tests.helpers.runs import RESUMABLE, crash_at_update, same_run
 
 # Resume points at test iterations: the round submitted just before a save is still testing.
 BACKGROUND = [*RESUMABLE, "eval.resume_interval=30", "eval.background=true"]
 
 
-@pytest.fixture(scope="module")
-def in_process(tmp_path_factory):
-    config = load_config("paper", [*BACKGROUND, "eval.background=false"])[0]
-    run = tmp_path_factory.mktemp("in_process") / "run"
-    dqn.train(config, run, progress=False)
-    return run
+@pytest.fixture
+def in_process(resumable_run):
+    """The session's RESUMABLE run: its evaluation rounds ran in the training process, and its
+    resume points, every 20 iterations rather than 30, change none of its numbers (as
+    test_resume.py's resume_interval=25 run shows)."""
+    return resumable_run
 
 
 def test_background_rounds_equal_in_process_rounds(in_process, tmp_path):
@@ -31,7 +31,7 @@ def test_background_rounds_equal_in_process_rounds(in_process, tmp_path):
     run = tmp_path / "run"
     summary = dqn.train(config, run, progress=False)
     assert summary["iterations"] == 60
-    assert _same_run(in_process, run) == (True, True, True)
+    assert same_run(in_process, run) == (True, True, True)
     assert [t["iteration"] for t in json.loads((run / "tests.json").read_text())] == [30, 60]
     rss = (run / "scalars" / "rss_mb_tests.csv").read_text().splitlines()
     assert [row.split(",")[0] for row in rss] == ["30", "60"]
@@ -50,13 +50,13 @@ def test_resume_retests_the_rounds_pending_at_the_resume_point(in_process, tmp_p
 
     monkeypatch.setattr(BackgroundTests, "state_dict", state_dict)
     run = tmp_path / "run"
-    _crash_at_update(monkeypatch, call=40)  # iteration 47: after the resume point at 30
+    crash_at_update(monkeypatch, call=40)  # iteration 47: after the resume point at 30
     with pytest.raises(KeyboardInterrupt):
         dqn.train(config, run, progress=False)
     assert saved_pending == [[30]]  # the worker was still starting when round 30 was saved
     monkeypatch.undo()
     dqn.train(config, run, progress=False, resume=True)
-    assert _same_run(in_process, run) == (True, True, True)
+    assert same_run(in_process, run) == (True, True, True)
 
 
 def _tester(tmp_path):
@@ -119,7 +119,7 @@ def test_a_training_process_can_yield_the_cpu_to_its_test_worker(tmp_path):
 import os
 import qexplore.trainers.dqn as dqn
 from qexplore.config import load_config
-from tests.trainers.test_resume import RESUMABLE
+from tests.helpers.runs import RESUMABLE
 real, seen = dqn._start_tests, []
 def spy(tester, yield_to_tests):
     real(tester, yield_to_tests)

@@ -14,17 +14,12 @@ from qexplore.runs.layout import RUN_MARKER
 from qexplore.trainers.dqn import train
 from qexplore.trainers.learner import make_loss
 from qexplore.trainers.startup import kept_if_start_fails
-
-SHORT = ["collector.iterations=60", "buffer.size=50", "buffer.batch_size=8",
-         "eval.checkpoint_interval=20", "eval.interval=30", "eval.episodes=2",
-         "eval.max_steps=20", "eval.qvalue_states=8", "exploration.annealing_iterations=30",
-         "optim.optimizer=adam", "optim.lr=1e-3"]
+from tests.helpers.runs import SHORT
 
 
-def test_short_run_writes_the_run_folder(tmp_path):
+def test_short_run_writes_the_run_folder(short_training):
     config, _ = load_config("paper", SHORT)
-    summary = train(config, tmp_path / "run", "paper", progress=False)
-    run = tmp_path / "run"
+    run, summary = short_training  # train(config, run, "paper"), once per session
     assert summary["iterations"] == 60
     losses = (run / "scalars" / "loss.csv").read_text().splitlines()
     assert len(losses) == 60 - 8 + 1  # one loss per iteration once the buffer holds a batch
@@ -95,13 +90,12 @@ def test_a_run_on_a_map_file_keeps_a_copy_and_evaluates_from_anywhere(
     assert (moved / "loop.map").read_bytes() == copied
 
 
-def test_checkpoint_weights_load_into_a_fresh_actor(tmp_path):
+def test_checkpoint_weights_load_into_a_fresh_actor(short_run):
     config, _ = load_config("paper", SHORT)
-    train(config, tmp_path / "run", progress=False)
     env = make_env(config.env, seed=0)
     try:
         actor = make_qvalue_actor(env.action_spec, config.model.hidden)
-        state = torch.load(tmp_path / "run" / "checkpoints" / "iter_000060.pt", weights_only=True)
+        state = torch.load(short_run / "checkpoints" / "iter_000060.pt", weights_only=True)
         actor.load_state_dict(state["actor"])
         assert actor(env.reset())["action"].item() in (0, 1, 2)
     finally:
@@ -212,10 +206,8 @@ def test_train_command_rejects_bad_config_before_work(tmp_path, capsys):
     assert not any(tmp_path.iterdir())
 
 
-def test_evaluate_command(tmp_path, capsys):
-    assert main(["train", "--quiet", f"logger.run_dir={tmp_path}", "logger.name=run", *SHORT]) == 0
-    capsys.readouterr()
-    run = tmp_path / "run"
+def test_evaluate_command(short_run_copy, tmp_path, capsys):
+    run = short_run_copy  # tmp_path / "run": its checkpoints and config are damaged below
     assert main(["evaluate", str(run), "--world", "circular", "--episodes", "2",
                  "--max-steps", "15"]) == 0
     out = capsys.readouterr().out
@@ -270,12 +262,11 @@ def test_evaluate_command(tmp_path, capsys):
     assert "another architecture" in capsys.readouterr().err
 
 
-def test_play_writes_a_gif_and_an_mp4(tmp_path, capsys, monkeypatch):
+def test_play_writes_a_gif_and_an_mp4(short_run, tmp_path, capsys, monkeypatch):
     from qexplore.experiments import report
 
-    assert main(["train", "--quiet", f"logger.run_dir={tmp_path}", "logger.name=run", *SHORT]) == 0
     out = tmp_path / "play.gif"
-    assert main(["play", str(tmp_path / "run"), "--world", "circular", "--max-steps", "6",
+    assert main(["play", str(short_run), "--world", "circular", "--max-steps", "6",
                  "--out", str(out)]) == 0
     from PIL import Image
 
@@ -283,19 +274,19 @@ def test_play_writes_a_gif_and_an_mp4(tmp_path, capsys, monkeypatch):
         assert gif.n_frames >= 2 and gif.size[0] > 160  # depth beside the top-down view
     capsys.readouterr()
     # evaluate's options: noisy depth, mirrored, from the start position, no bar
-    assert main(["play", str(tmp_path / "run"), "--max-steps", "4", "--noise", "--mirror",
+    assert main(["play", str(short_run), "--max-steps", "4", "--noise", "--mirror",
                  "--jitter", "0", "0", "--quiet", "--out", str(tmp_path / "noisy.gif")]) == 0
     assert f"-> {tmp_path / 'noisy.gif'}" in capsys.readouterr().out
     real_drive = report.drive
     monkeypatch.setattr(report, "drive", lambda *a, **k: pytest.fail("drove before the check"))
-    assert main(["play", str(tmp_path / "run"), "--out", str(tmp_path / "x.avi")]) == 2
+    assert main(["play", str(short_run), "--out", str(tmp_path / "x.avi")]) == 2
     assert "Videos are written as .gif or .mp4, got 'x.avi'" in capsys.readouterr().err
     monkeypatch.setattr(report, "drive", real_drive)
     pytest.importorskip("imageio_ffmpeg", reason="pip install imageio-ffmpeg for MP4 videos")
     import imageio_ffmpeg
 
     mp4 = tmp_path / "play.mp4"
-    assert main(["play", str(tmp_path / "run"), "--max-steps", "6", "--out", str(mp4)]) == 0
+    assert main(["play", str(short_run), "--max-steps", "6", "--out", str(mp4)]) == 0
     reader = imageio_ffmpeg.read_frames(str(mp4))
     meta = next(reader)
     assert meta["size"][0] % 16 == 0 and sum(1 for _ in reader) >= 2

@@ -7,8 +7,7 @@ import pytest
 from qexplore.config import LoggerSection, load_config
 from qexplore.trainers.dqn import train
 from qexplore.trainers.loggers import RunLogger, check_backend
-
-from .test_dqn import SHORT
+from tests.helpers.runs import SHORT
 
 
 @pytest.mark.parametrize("backend", ["tensorboard", "wandb"])

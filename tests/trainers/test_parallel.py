@@ -15,7 +15,7 @@ from qexplore.models import make_qvalue_actor
 from qexplore.pipeline import envs as pipeline_envs
 from qexplore.pipeline import make_training_env, workers
 from qexplore.trainers import dqn
-from tests.trainers.test_resume import RESUMABLE, _crash_at_update, _same_run
+from tests.helpers.runs import RESUMABLE, crash_at_update, same_run
 
 SECTION = EnvSection(world="circular", noise=True, start_jitter_xy=0.05, start_jitter_yaw=0.05,
                      max_episode_steps=12)  # short episodes: the 40 frames cross resets
@@ -101,7 +101,7 @@ def parallel_runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("parallel")
     dqn.train(config, root / "uninterrupted", progress=False)
     with pytest.MonkeyPatch.context() as patch:
-        _crash_at_update(patch, call=45)
+        crash_at_update(patch, call=45)
         with pytest.raises(KeyboardInterrupt):
             dqn.train(config, root / "crashed", progress=False)
     return config, root
@@ -111,7 +111,7 @@ def test_parallel_run_resumes_to_identical_parameters(parallel_runs, tmp_path):
     config, root = parallel_runs
     run = shutil.copytree(root / "crashed", tmp_path / "run")
     dqn.train(config, run, progress=False, resume=True)
-    assert _same_run(root / "uninterrupted", run) == (True, True, True)
+    assert same_run(root / "uninterrupted", run) == (True, True, True)
 
 
 def test_resume_with_another_num_envs_is_a_clear_error(parallel_runs, tmp_path):

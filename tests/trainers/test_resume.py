@@ -12,7 +12,6 @@ import time
 import warnings
 
 import pytest
-import torch
 
 from qexplore.cli import main
 from qexplore.config import load_config
@@ -20,17 +19,7 @@ from qexplore.trainers import dqn
 from qexplore.trainers import resume as resume_module
 from qexplore.trainers.learner import Learner
 from qexplore.trainers.resume import resume_iteration, truncate_scalars
-
-# Every piece with state: depth noise and jittered starts (simulator and noise generators),
-# random warm-up frames, annealed exploration, Adam moments, a hard-updated double-DQN target.
-RESUMABLE = ["collector.iterations=60", "buffer.size=40", "buffer.batch_size=8",
-             "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.interval=30",
-             "eval.episodes=2",
-             "eval.max_steps=15", "eval.qvalue_states=8", "env.noise=true",
-             "env.start_jitter_xy=0.05", "exploration.annealing_iterations=40",
-             "optim.optimizer=adam", "optim.lr=1e-3", "loss.target_update=hard",
-             "loss.target_update_interval=7", "loss.double_dqn=true",
-             "collector.init_random_frames=10", "eval.keep_weights=all"]
+from tests.helpers.runs import RESUMABLE, crash_at_update, same_run
 
 
 @pytest.fixture(scope="module")
@@ -38,43 +27,18 @@ def config():
     return load_config("paper", RESUMABLE)[0]
 
 
-@pytest.fixture(scope="module")
-def uninterrupted(config, tmp_path_factory):
-    run = tmp_path_factory.mktemp("uninterrupted") / "run"
-    dqn.train(config, run, progress=False)
-    return run
-
-
-def _crash_at_update(monkeypatch, call):
-    """Make the ``call``-th gradient step raise, as a crash in the middle of an iteration."""
-    real, calls = Learner.gradient_step, [0]
-
-    def update(*args):
-        calls[0] += 1
-        if calls[0] == call:
-            raise KeyboardInterrupt("injected crash")
-        return real(*args)
-
-    monkeypatch.setattr(Learner, "gradient_step", update)
+@pytest.fixture
+def uninterrupted(resumable_run):
+    """The session's RESUMABLE run that never stopped: what a resumed run must end as."""
+    return resumable_run
 
 
 def _crash_at_iteration_52(config, run, monkeypatch):
     """Train ``run`` until its 45th gradient step (iteration 52) raises, as a crash."""
-    _crash_at_update(monkeypatch, call=45)
+    crash_at_update(monkeypatch, call=45)
     with pytest.raises(KeyboardInterrupt):
         dqn.train(config, run, progress=False)
     monkeypatch.undo()
-
-
-def _same_run(a, b):
-    weights_a = torch.load(a / "checkpoints" / "iter_000060.pt", weights_only=True)["actor"]
-    weights_b = torch.load(b / "checkpoints" / "iter_000060.pt", weights_only=True)["actor"]
-    same_weights = all(torch.equal(weights_a[k], weights_b[k]) for k in weights_a)
-    same_logs = all((a / "scalars" / f).read_text() == (b / "scalars" / f).read_text()
-                    for f in ("loss.csv", "test_score.csv", "q_left.csv"))
-    same_tests = json.loads((a / "tests.json").read_text()) == \
-        json.loads((b / "tests.json").read_text())
-    return same_weights, same_logs, same_tests
 
 
 def test_crashed_run_resumes_to_identical_parameters(config, uninterrupted, tmp_path,
@@ -84,7 +48,7 @@ def test_crashed_run_resumes_to_identical_parameters(config, uninterrupted, tmp_
     assert resume_iteration(run) == 40
     summary = dqn.train(config, run, progress=False, resume=True)
     assert summary["iterations"] == 60
-    assert _same_run(uninterrupted, run) == (True, True, True)
+    assert same_run(uninterrupted, run) == (True, True, True)
 
 
 def test_resume_points_follow_their_own_interval(config, uninterrupted, tmp_path,
@@ -99,7 +63,7 @@ def test_resume_points_follow_their_own_interval(config, uninterrupted, tmp_path
         "checkpoint-000000000025", "checkpoint-000000000050"]
     assert (run / "checkpoints" / "iter_000040.pt").is_file()
     dqn.train(config, run, progress=False, resume=True)
-    assert _same_run(uninterrupted, run) == (True, True, True)
+    assert same_run(uninterrupted, run) == (True, True, True)
 
 
 def test_resume_points_stay_at_multiples_of_the_interval_after_a_stop_between_them(
@@ -120,14 +84,14 @@ def test_resume_points_stay_at_multiples_of_the_interval_after_a_stop_between_th
         dqn.train(config, run, progress=False)
     monkeypatch.undo()
     assert resume_iteration(run) == 33
-    _crash_at_update(monkeypatch, call=12)  # iteration 45 of the resumed run
+    crash_at_update(monkeypatch, call=12)  # iteration 45 of the resumed run
     with pytest.raises(KeyboardInterrupt):
         dqn.train(config, run, progress=False, resume=True)
     monkeypatch.undo()
     assert sorted(p.name for p in (run / "resume").glob("checkpoint-*")) == [
         "checkpoint-000000000033", "checkpoint-000000000040"]
     dqn.train(config, run, progress=False, resume=True)
-    assert _same_run(uninterrupted, run) == (True, True, True)
+    assert same_run(uninterrupted, run) == (True, True, True)
 
 
 def test_the_comparison_detects_a_resume_without_the_simulators(config, uninterrupted,
@@ -138,7 +102,7 @@ def test_the_comparison_detects_a_resume_without_the_simulators(config, uninterr
     monkeypatch.setattr(resume_module.SimulatorState, "load_state_dict",
                         lambda self, state: None)
     dqn.train(config, run, progress=False, resume=True)
-    assert _same_run(uninterrupted, run)[0] is False
+    assert same_run(uninterrupted, run)[0] is False
 
 
 def test_resume_refuses_folders_without_a_resume_point_or_finished(config, uninterrupted,
@@ -174,7 +138,7 @@ def test_a_finished_run_trains_longer_as_if_it_had_never_stopped(config, uninter
     assert main(["train", "--resume", str(run), "collector.iterations=60", "--quiet"]) == 0
     assert json.loads((run / "summary.json").read_text())["iterations"] == 60
     assert load_config(run / "config.yaml")[0].collector.iterations == 60
-    assert _same_run(uninterrupted, run) == (True, True, True)
+    assert same_run(uninterrupted, run) == (True, True, True)
 
 
 def test_only_tested_weights_are_kept_by_default(tmp_path):
@@ -257,7 +221,7 @@ def test_sigkill_at_a_random_moment_then_resume_gives_identical_parameters(unint
     resumed = subprocess.run(_train_command(tmp_path / "runs")[:5] + ["--resume", str(run)],
                              capture_output=True, text=True, timeout=600)
     assert resumed.returncode == 0, resumed.stderr
-    assert _same_run(uninterrupted, run) == (True, True, True)
+    assert same_run(uninterrupted, run) == (True, True, True)
 
 
 def test_sigint_stops_cleanly_and_the_cli_resumes(tmp_path):

@@ -23,6 +23,7 @@ from qexplore.trainers.dqn import train
 from qexplore.trainers.learner import make_loss, make_optimizer
 from qexplore.trainers.losses import ExpertMarginLoss
 from qexplore.trainers.replay import check_prioritized, make_replay_buffer
+from tests.helpers.runs import RESUMABLE, crash_at_update
 
 SPEC = Categorical(3, shape=(), dtype=torch.int64)
 
@@ -294,11 +295,9 @@ VARIANTS = [*SHORT_RUN, "optim.lr=1e-3", "exploration.annealing_iterations=30",
 
 
 def test_all_variants_together_resume_exactly(tmp_path, monkeypatch):
-    from tests.trainers.test_resume import _crash_at_update
-
     config, _ = load_config("tuned", VARIANTS)
     train(config, tmp_path / "whole", progress=False)
-    _crash_at_update(monkeypatch, call=28)  # after the resume point at iteration 20
+    crash_at_update(monkeypatch, call=28)  # after the resume point at iteration 20
     with pytest.raises(KeyboardInterrupt):
         train(config, tmp_path / "resumed", progress=False)
     monkeypatch.undo()
@@ -351,7 +350,6 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
     from qexplore.evaluation import make_eval_envs
     from qexplore.experiments.report import write_results
     from qexplore.runs.records import mean_score
-    from tests.trainers.test_resume import RESUMABLE
 
     clean_training = [o for o in RESUMABLE if o != "env.noise=true"]
     runs = {}

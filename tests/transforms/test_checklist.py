@@ -10,8 +10,7 @@ from torchrl.envs import Compose, ParallelEnv, SerialEnv, TransformedEnv, check_
 
 from qexplore.models import DepthCNN
 from qexplore.transforms import DepthDownsample, DepthNoise, DepthToMetres, FrozenCNNFeatures
-
-from .fake_env import FakeDepthEnv
+from tests.helpers.fake_env import FakeDepthEnv
 
 # Each case: (name, transform factory, env depth size, output key, output shape per item).
 CASES = {

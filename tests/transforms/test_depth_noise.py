@@ -4,8 +4,7 @@ from tensordict import TensorDict
 from torchrl.envs import TransformedEnv
 
 from qexplore.transforms import DepthNoise, axial_sigma
-
-from .fake_env import FakeDepthEnv
+from tests.helpers.fake_env import FakeDepthEnv
 
 
 def _noisy(noise, depth):

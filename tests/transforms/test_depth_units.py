@@ -7,8 +7,7 @@ from torchrl.envs import Compose, TransformedEnv, check_env_specs
 
 from qexplore.models.cnn import load_cnn
 from qexplore.transforms import DepthDownsample, DepthNoise, DepthToMetres, FrozenCNNFeatures
-
-from .fake_env import FakeDepthEnv
+from tests.helpers.fake_env import FakeDepthEnv
 
 
 def millimetres(height=120, width=160):

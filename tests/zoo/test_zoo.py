@@ -7,22 +7,18 @@ import re
 import numpy as np
 import pytest
 import torch
-from torchrl.envs import ExplorationType, set_exploration_type
 
 import qexplore.zoo as zoo
 from qexplore.cli import main
 from qexplore.config import load_config
 from qexplore.evaluation import run_episodes
 from qexplore.experiments.loading import load_run
-from qexplore.trainers.dqn import train
 from qexplore.zoo.catalog import SHIPPED, ZOO_ENV, ZooPolicy, file_digest, names
 from qexplore.zoo.pack import pack
-from tests.test_cli import main_in_a_fresh_process
+from tests.helpers.cli import main_in_a_fresh_process
+from tests.helpers.driving import greedy_states
+from tests.helpers.runs import SHORT
 
-SHORT = ["collector.iterations=60", "buffer.size=50", "buffer.batch_size=8",
-         "eval.checkpoint_interval=20", "eval.interval=30", "eval.episodes=2",
-         "eval.max_steps=20", "eval.qvalue_states=8", "exploration.annealing_iterations=30",
-         "optim.optimizer=adam", "optim.lr=1e-3"]
 SCORES = {"command": "qexplore compare --runs RUN --worlds straight",
           "rows": [{"group": "straight", "noisy": False, "survival": [0.5, 0.0],
                     "steps": [20.0, 0.0], "score": [3.0, 0.0], "episodes": 2}]}
@@ -31,13 +27,12 @@ ONNX_ATOL = 1e-4
 
 
 @pytest.fixture(scope="module")
-def packed(tmp_path_factory):
-    """A tiny trained run and its policy packed as ``tiny`` into a zoo folder of the test's."""
-    root = tmp_path_factory.mktemp("zoo")
-    config, _ = load_config("paper", SHORT)
-    train(config, root / "run", "paper", progress=False)
-    policy = pack(root / "run", "tiny", "best", SCORES, folder=root / "policies")
-    return root / "run", policy
+def packed(short_run, tmp_path_factory):
+    """The session's SHORT run and its policy packed as ``tiny`` into a zoo folder of the
+    test's."""
+    policy = pack(short_run, "tiny", "best", SCORES,
+                  folder=tmp_path_factory.mktemp("zoo") / "policies")
+    return short_run, policy
 
 
 @pytest.fixture
@@ -45,21 +40,6 @@ def in_zoo(packed, monkeypatch):
     """``zoo:tiny`` resolvable by the command line and ``load_run`` ($QEXPLORE_ZOO)."""
     monkeypatch.setenv(ZOO_ENV, str(packed[1].folder))
     return packed
-
-
-def _greedy_states(env, actor, steps):
-    """Observations of an episode driven by ``actor``, and the commands it took."""
-    states, commands = [], []
-    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-        td = env.reset()
-        for _ in range(steps):
-            td = actor(td)
-            states.append(td.exclude("action", "action_value", "chosen_action_value").clone())
-            commands.append(int(td["action"]))
-            td = env.step(td)["next"]
-            if td["done"].item():
-                td = env.reset()
-    return states, commands
 
 
 def test_the_packed_files_hold_float16_weights_config_and_a_card_naming_their_sha256(packed):
@@ -98,7 +78,7 @@ def test_float16_drives_as_float32_on_test_states_and_in_an_episode(in_zoo):
     _, _, env32, actor32 = load_run(run, seed=3, max_steps=100)
     _, _, env16, actor16 = load_run("zoo:tiny", seed=3, max_steps=100)
     try:
-        states, _ = _greedy_states(env32, actor32, 60)  # fixed states, visited by float32
+        states, _ = greedy_states(env32, actor32, 60)  # fixed states, visited by float32
         with torch.no_grad():
             same = [int(actor16(s.clone())["action"]) == int(actor32(s.clone())["action"])
                     for s in states]
@@ -121,7 +101,7 @@ def test_load_make_env_and_the_gym_callable_agree_with_the_torch_pipeline(packed
     gym_policy = zoo.GymPolicy("tiny", policy.folder)
     try:
         assert env.base_env.world.name == "circular"
-        states, commands = _greedy_states(env, actor, 40)
+        states, commands = greedy_states(env, actor, 40)
     finally:
         env.close()
     # The depth the pipeline downsampled is the camera's 160 x 120 frame itself here.
@@ -207,7 +187,7 @@ def test_the_onnx_graph_gives_the_torch_pipeline_commands_on_full_frames(packed,
     actor, _ = zoo.load("tiny", policy.folder)
     env = zoo.make_env("tiny", world="circular", folder=policy.folder, keep_depth=True)
     try:
-        states, commands = _greedy_states(env, actor, 30)
+        states, commands = greedy_states(env, actor, 30)
     finally:
         env.close()
     session = ort.InferenceSession(str(path))

@@ -9,8 +9,12 @@ from torchrl.envs import EnvBase
 class FakeDepthEnv(EnvBase):
     """Depth (1, H, W) in [0, 4] with ~10% invalid (0.0) pixels, plus an untouched key.
 
-    With ``millimetres`` an integer dtype, the depth is millimetres of that dtype, as depth
-    cameras give it (uint16).
+    Args:
+        height: Rows of the depth image.
+        width: Columns of the depth image.
+        seed: Seed of the generator the depth is drawn from.
+        millimetres: An integer dtype (``torch.uint16``) for depth in millimetres of that
+            dtype, as depth cameras give it; ``None`` for float32 metres.
     """
 
     def __init__(self, height=120, width=160, seed=0, millimetres=None):

@@ -1,6 +1,6 @@
 """Run ``qexplore`` and pause it at one moment of a training run, for the data-safety tests.
 
-``python tests/stop_at.py MOMENT ACTION FLAG_FILE -- qexplore-args...``: at ``MOMENT``
+``python tests/helpers/stop_at.py MOMENT ACTION FLAG_FILE -- qexplore-args...``: at ``MOMENT``
 (``startup``: while the run is being built; ``midrun``: the third iteration; ``end``: while
 the finished run writes its outcome) the run writes ``FLAG_FILE`` and then, for ``ACTION``
 ``pause``, sleeps until the test signals it, or for ``raise``, raises an exception there.
