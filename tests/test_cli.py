@@ -120,7 +120,7 @@ def test_help_and_the_gym_envs_start_without_loading_torch():
     (["play", "nowhere"], "'nowhere' does not exist"),
 ])
 def test_bad_configs_and_paths_are_refused_before_torch_loads(command, message):
-    # Loading torch takes seconds: a typo should fail at once (issue 4: in under a second).
+    # Loading torch takes seconds: a typo is refused at once, before torch is imported.
     done = main_in_a_fresh_process(command)
     assert done.split("\n")[0] == "2 False"
     assert message in done
@@ -261,7 +261,7 @@ def _fake_run(folder, config="valid"):
 
 
 def test_every_refusal_of_bad_input_comes_before_torch_loads(tmp_path):
-    # Issue 42, item 9: these took 5-11 s, loading torch (and PyBullet's trainers) first.
+    # Each refusal is given before torch (and PyBullet's trainers) load, which takes 5-11 s.
     run, bad, bare = (_fake_run(tmp_path / "run"), _fake_run(tmp_path / "bad", "env: [a"),
                       _fake_run(tmp_path / "bare", None))
     for name in ("old.gif", "old.pt"):
@@ -346,7 +346,7 @@ def _parsed(argv):
 
 
 def test_an_override_after_a_list_option_is_an_override():
-    # Issue 42, item 11: --worlds took collector.iterations=5 as a world.
+    # An override after a list option (--worlds) is an override, not one more world.
     args = _parsed(["reproduce", "--worlds", "straight", "collector.iterations=5", "--seeds",
                     "0", "1", "optim.lr=1e-4", "--quiet", "seed=3"])
     assert args.worlds == ["straight"] and args.seeds == [0, 1]

@@ -141,7 +141,7 @@ def test_overwrite_replaces_a_run_folder_of_its_own_files_only(stopped_run, tmp_
     with pytest.raises(ValueError, match=r"also holds scalars/plot.py, which qexplore did not "
                                          r"write; --overwrite would delete them"):
         check_replaceable(runs / "run")
-    # The reproduction: a folder of the user's, named as a run.
+    # A folder of the user's that is named as the run: --overwrite refuses it and keeps it.
     mydata = tmp_path / "x" / "mydata"
     mydata.mkdir(parents=True)
     (mydata / "thesis.tex").write_bytes(b"precious\n")
