@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from qexplore.envs import CorridorConfig
-from qexplore.envs.maps import load_map, parse_map
+from qexplore.envs.maps import MAX_CELLS, load_map, parse_map
 from qexplore.envs.worlds import grid_world
 
 GOOD = """; a comment
@@ -137,13 +137,17 @@ def test_random_bytes_load_or_raise_value_error(data, tmp_path_factory):
 
 
 @settings(max_examples=10, deadline=2000)
-@given(width=st.integers(1, 10**6), height=st.integers(1, 10**6))
-def test_huge_declared_sizes_are_refused_fast(width, height):
-    text = "\n".join(["#" * min(width, 5000)] * min(height, 60))
-    try:
+@given(cells=st.integers(MAX_CELLS + 1, 4 * MAX_CELLS), height=st.integers(3, 2000))
+def test_huge_declared_sizes_are_refused_fast(cells, height):
+    # A closed map with one start, valid but for its size: only the size check refuses it,
+    # before the cells are read one by one (the deadline).
+    width = max(3, -(-cells // height))
+    inside = ["#" + "." * (width - 2) + "#"] * (height - 2)
+    inside[0] = "#>" + inside[0][2:]
+    text = "\n".join(["#" * width, *inside, "#" * width])
+    with pytest.raises(ValueError, match=rf"line 1, column 1: the grid has {height} x {width} "
+                                         rf"cells, more than the {MAX_CELLS} allowed"):
         parse_map(text)
-    except ValueError:
-        pass
 
 
 @st.composite
