@@ -13,6 +13,7 @@ should answer in under a second and never wait for torch.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import subprocess
 import sys
 import tempfile
@@ -39,6 +40,7 @@ def make_fixtures(root: Path) -> None:
     for name in ("existing.gif", "existing.pt"):
         (root / name).write_bytes(b"")
     (root / "dataset").mkdir()
+    (root / "dangling").symlink_to(root / "nowhere")  # a link to nothing
 
 
 def refusals(root: Path) -> list[tuple[str, list[str]]]:
@@ -82,6 +84,18 @@ def refusals(root: Path) -> list[tuple[str, list[str]]]:
         ("evaluate zoo:nosuchpolicy", ["evaluate", "zoo:nosuchpolicy"]),
         ("export zoo:nosuchpolicy", ["export", "zoo:nosuchpolicy", "--onnx",
                                      str(root / "policy.onnx")]),
+        ("export --frame 10x10", ["export", "zoo:procedural", "--onnx",
+                                  str(root / "policy.onnx"), "--frame", "10x10"]),
+        ("train device=cuda (no NVIDIA driver)", ["train", "device=cuda",
+                                                  "--out", str(root / "cuda")]),
+        *[(f"train logger.backend={backend} (not installed)",
+           ["train", f"logger.backend={backend}", "--out", str(root / backend)])
+          for backend in ("wandb", "tensorboard")  # an installed one would train
+          if importlib.util.find_spec(backend) is None],
+        ("train --out: a link to nothing", ["train", "--out", str(root / "dangling")]),
+        ("compare --out: a link to nothing", ["compare", "--runs", "zoo:procedural",
+                                              "--worlds", "circular",
+                                              "--out", str(root / "dangling")]),
     ]
 
 

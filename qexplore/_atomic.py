@@ -46,6 +46,7 @@ def check_writable(path: str | Path) -> Path:
             needed, no permission), naming ``path`` itself rather than the temporary name.
     """
     path = Path(path)
+    refuse_dangling_link(path)
     if path.is_dir():
         raise ValueError(f"{path} is a folder; give the name of the file to write.")
     existing = next((p for p in path.parents if p.exists()), Path("."))
@@ -61,6 +62,22 @@ def check_writable(path: str | Path) -> Path:
         raise ValueError(f"Cannot write {path}: {describe(err, path)}; check the path and "
                          "its permissions.") from None
     return path
+
+
+def refuse_dangling_link(path: str | Path) -> None:
+    """Refuse an output path through a symbolic link to nothing, naming the link.
+
+    Making a file or folder there fails with "File exists", which hides the cause.
+
+    Raises:
+        ValueError: If ``path`` or one of its folders is a link whose target does not exist.
+    """
+    path = Path(path)
+    link = next((p for p in (path, *path.parents) if p.is_symlink() and not p.exists()), None)
+    if link is not None:
+        raise ValueError(f"Cannot write {path}: {link} is a symbolic link to "
+                         f"{os.readlink(link)}, which does not exist; create its target, remove "
+                         "the link, or choose another path.")
 
 
 def refuse_missing_folder(path: str | Path) -> None:

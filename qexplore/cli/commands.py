@@ -19,8 +19,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from qexplore._atomic import check_writable, refuse_missing_folder
+from qexplore._atomic import check_writable, refuse_dangling_link, refuse_missing_folder
 from qexplore.config import TrainConfig, check_mirrorable, load_config, load_run_config
+from qexplore.config.host import check_host
 from qexplore.config.pretraining import CollectConfig, pretrain_plan
 from qexplore.envs import BUILTIN_WORLDS, CorridorConfig
 from qexplore.envs.topdown import TopDownRenderer, write_png
@@ -163,6 +164,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.print_config:
         print(yaml.safe_dump(config.to_dict(), sort_keys=False), end="")
         return 0
+    check_host(config)  # a GPU or a logger package this machine lacks: before torch loads
     from qexplore.trainers.dqn import train  # torch: after every check
 
     # train() deletes an old folder (--overwrite) only once the new run's start-up checks pass.
@@ -190,6 +192,7 @@ def _new_run(args: argparse.Namespace) -> tuple[TrainConfig, Path, str]:
         config.logger.name or f"{run_name(config.env.world)}_{preset}_seed{config.seed}")
     if args.print_config:
         return config, run_dir, preset
+    refuse_dangling_link(run_dir)
     if run_dir.exists() and not args.overwrite:
         raise ValueError(f"Run folder {run_dir} exists already; pass --overwrite to replace "
                          "it or --out DIR for a new one.")
@@ -260,6 +263,7 @@ def _finish(run_dir: Path, summary: dict[str, Any], progress: bool = False) -> i
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Stage 2 of the paper on straight and circular (optionally stage 1 first), one table."""
     out = Path(args.out)
+    refuse_dangling_link(out)
     overrides = list(args.overrides)
     if args.pretrain:
         overrides.append(f"env.cnn_weights={out / 'pretrain' / 'depth_cnn.pt'}")

@@ -25,6 +25,9 @@ from qexplore.cli.commands import (
 from qexplore.config.pretraining import EVAL_FRAMES, EVAL_WORLDS, CollectConfig, PretrainConfig
 from qexplore.experiments.sources import BASELINES
 
+#: The CNN's input (height, width), which an exported graph pools the camera's frame to.
+CNN_HEIGHT, CNN_WIDTH = CollectConfig.size
+
 
 def _size(text: str) -> tuple[int, int]:
     try:
@@ -33,6 +36,16 @@ def _size(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(f"size must look like 160x120, got {text!r}") from None
     if width < 1 or height < 1:
         raise argparse.ArgumentTypeError(f"size must be positive, got {text!r}")
+    return width, height
+
+
+def _onnx_frame(text: str) -> tuple[int, int]:
+    """``--frame WxH`` of ``export``: the camera's full frame, at least the CNN's 160x120."""
+    width, height = _size(text)
+    if width < CNN_WIDTH or height < CNN_HEIGHT:
+        raise argparse.ArgumentTypeError(
+            f"frame {text} is smaller than the CNN's {CNN_WIDTH}x{CNN_HEIGHT} input; give the "
+            "camera's full frame, e.g. 640x480")
     return width, height
 
 
@@ -317,7 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("run", metavar="RUN_OR_CHECKPOINT",
                     help="a run folder (its latest checkpoint), a checkpoint file or zoo:NAME")
     ex.add_argument("--onnx", required=True, metavar="FILE", help="the .onnx file to write")
-    ex.add_argument("--frame", type=_size, default=(640, 480), metavar="WxH",
+    ex.add_argument("--frame", type=_onnx_frame, default=(640, 480), metavar="WxH",
                     help="the camera frame the graph reads (its full frame: the graph pools "
                     "it to the CNN's 160x120 itself)")
     ex.add_argument("--overwrite", action="store_true", help="replace an existing file")

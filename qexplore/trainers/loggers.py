@@ -7,29 +7,12 @@ one that is not installed is refused before any work starts.
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 from torchrl.record.loggers import CSVLogger, Logger
 
 from qexplore.config import LoggerSection
-
-#: Backend -> (package to import, pip requirement).
-PACKAGES = {"tensorboard": ("tensorboard", "tensorboard"), "wandb": ("wandb", "wandb")}
-
-
-def check_backend(section: LoggerSection) -> None:
-    """Refuse a backend whose package is missing, naming the install command.
-
-    Raises:
-        ValueError: If ``logger.backend`` needs a package that is not installed.
-    """
-    if section.backend in PACKAGES:
-        module, requirement = PACKAGES[section.backend]
-        if importlib.util.find_spec(module) is None:
-            raise ValueError(f"logger.backend={section.backend!r} needs the {module} package: "
-                             f"pip install {requirement} (or use logger.backend=csv).")
-
+from qexplore.config.host import check_backend
 
 class RunLogger:
     """Log each scalar to every backend of a run folder.

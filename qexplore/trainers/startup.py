@@ -19,6 +19,7 @@ import torch
 
 from qexplore._atomic import atomic_path
 from qexplore.config import TrainConfig, dump_config, load_run_config, with_run_map
+from qexplore.config.host import check_host
 from qexplore.models import load_cnn
 from qexplore.runs.layout import (
     MARKER_TEXT,
@@ -29,7 +30,6 @@ from qexplore.runs.layout import (
 )
 from qexplore.runs.maps import keep_map_copy
 from qexplore.trainers.collectors import check_ray
-from qexplore.trainers.loggers import check_backend
 from qexplore.trainers.replay import check_prioritized
 from qexplore.trainers.resume import require_resume_point, resume_iteration
 
@@ -43,8 +43,8 @@ def check_startup(config: TrainConfig) -> None:
     Raises:
         ValueError: Naming the missing piece and how to get it.
     """
+    check_host(config)  # again: train() may be called from Python
     check_device(config.device)
-    check_backend(config.logger)
     check_ray(config)
     check_prioritized(config)
     if config.env.cnn_weights is not None:
