@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -19,7 +20,7 @@ from qexplore.experiments.compare import (
 from qexplore.experiments.plans import read_plan
 from qexplore.experiments.sources import label_of
 from qexplore.runs.records import best_checkpoint, best_checkpoints
-from tests.helpers.runs import fake_ranked_run, tiny_plan
+from tests.helpers.runs import SHORT, fake_ranked_run, tiny_plan
 
 
 def test_compare_trains_a_plan_once_and_writes_table_chart_and_episodes(tmp_path, capsys):
@@ -110,13 +111,18 @@ def test_the_best_checkpoint_is_the_best_test_rounds(tmp_path):
         compare(tmp_path / "out", worlds=["straight"], checkpoint="worst")
 
 
-def test_compare_refuses_a_folder_trained_with_another_config(tmp_path, capsys):
+def test_compare_refuses_a_folder_trained_with_another_config(short_run, tmp_path, capsys):
     out = tmp_path / "cmp"
     args = ["--out", str(out), "--episodes", "1", "--max-steps", "5", "--quiet",
             "--noise", "clean", "--worlds", "straight"]
-    assert main(["compare", "--plan", str(tiny_plan(tmp_path / "a.yaml", seeds=[0])), *args]) == 0
+    # The plan's run of its policy: the session's run of the same config, which compare reuses.
+    shutil.copytree(short_run, out / "runs" / "short_seed0")
+    policy = {"preset": "paper", "world": "straight", "overrides": SHORT}
+    plan = _policies_plan(tmp_path / "a.yaml", {"short": policy})
+    assert main(["compare", "--plan", str(plan), *args]) == 0
     capsys.readouterr()
-    changed = tiny_plan(tmp_path / "b.yaml", ["optim.lr=1e-3"], seeds=[0])
+    changed = _policies_plan(tmp_path / "b.yaml", {"short": {
+        **policy, "overrides": [*SHORT, "optim.lr=1e-2"]}})
     assert main(["compare", "--plan", str(changed), *args]) == 2
     assert "trained with another config" in capsys.readouterr().err
 

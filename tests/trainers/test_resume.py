@@ -5,11 +5,13 @@ import json
 import os
 import pickle
 import random
+import shutil
 import signal
 import subprocess
 import sys
 import time
 import warnings
+from pathlib import Path
 
 import pytest
 
@@ -41,10 +43,23 @@ def _crash_at_iteration_52(config, run, monkeypatch):
     monkeypatch.undo()
 
 
-def test_crashed_run_resumes_to_identical_parameters(config, uninterrupted, tmp_path,
-                                                     monkeypatch):
-    run = tmp_path / "run"
-    _crash_at_iteration_52(config, run, monkeypatch)  # after the resume point at 40
+@pytest.fixture(scope="module")
+def crashed_once(config, tmp_path_factory):
+    """A run of ``config`` crashed at iteration 52, after its resume point at 40."""
+    run = tmp_path_factory.mktemp("crashed") / "run"
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        _crash_at_iteration_52(config, run, monkeypatch)
+    return run
+
+
+@pytest.fixture
+def crashed(crashed_once, tmp_path):
+    """A copy of ``crashed_once`` in the test's ``tmp_path / "run"``, to resume or damage."""
+    return Path(shutil.copytree(crashed_once, tmp_path / "run"))
+
+
+def test_crashed_run_resumes_to_identical_parameters(config, uninterrupted, crashed):
+    run = crashed  # at iteration 52, after the resume point at 40
     assert resume_iteration(run) == 40
     summary = dqn.train(config, run, progress=False, resume=True)
     assert summary["iterations"] == 60
@@ -95,10 +110,9 @@ def test_resume_points_stay_at_multiples_of_the_interval_after_a_stop_between_th
 
 
 def test_the_comparison_detects_a_resume_without_the_simulators(config, uninterrupted,
-                                                                  tmp_path, monkeypatch):
+                                                                  crashed, monkeypatch):
     # Resuming with fresh simulators (episode, noise and jitter state lost) must be caught.
-    run = tmp_path / "run"
-    _crash_at_iteration_52(config, run, monkeypatch)
+    run = crashed
     monkeypatch.setattr(resume_module.SimulatorState, "load_state_dict",
                         lambda self, state: None)
     dqn.train(config, run, progress=False, resume=True)
@@ -261,10 +275,8 @@ def _folder_bytes(folder):
 
 
 @pytest.mark.parametrize("damage", ["truncated", "corrupted"])
-def test_damaged_resume_point_is_a_clear_error_and_changes_nothing(damage, config, tmp_path,
-                                                                  monkeypatch):
-    run = tmp_path / "run"
-    _crash_at_iteration_52(config, run, monkeypatch)
+def test_damaged_resume_point_is_a_clear_error_and_changes_nothing(damage, config, crashed):
+    run = crashed
     newest = run / "resume" / "checkpoint-000000000040"
     state = next(newest.rglob("*loss*/**/*.memmap"))
     data = state.read_bytes()
@@ -283,10 +295,8 @@ def test_unwritable_run_folder_is_a_clear_error(config, tmp_path):
         dqn.train(config, blocker / "run", progress=False)
 
 
-def test_an_edited_config_is_refused_at_resume_naming_the_keys(config, uninterrupted, tmp_path,
-                                                                monkeypatch, capsys):
-    run = tmp_path / "run"
-    _crash_at_iteration_52(config, run, monkeypatch)
+def test_an_edited_config_is_refused_at_resume_naming_the_keys(config, crashed, capsys):
+    run = crashed
     saved = run / "config.yaml"
     trained = saved.read_text()
     before = _folder_bytes(run)
