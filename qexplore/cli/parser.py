@@ -394,7 +394,7 @@ def parse_command_line(parser: argparse.ArgumentParser, argv: list[str]) -> argp
         return args
     commands = next(a.choices for a in parser._actions
                     if isinstance(a, argparse._SubParsersAction))
-    command = commands[args.command]
+    command: argparse.ArgumentParser = commands[args.command]
     message = f"unrecognized arguments: {' '.join(unknown)}"
     overrides = [token for token in unknown if _OVERRIDE.match(token)]
     if overrides and not any(a.dest == "overrides" for a in command._actions):

@@ -14,6 +14,7 @@ from torchrl.record.loggers import CSVLogger, Logger
 from qexplore.config import LoggerSection
 from qexplore.config.host import check_backend
 
+
 class RunLogger:
     """Log each scalar to every backend of a run folder.
 
