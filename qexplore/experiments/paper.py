@@ -8,5 +8,8 @@ PAPER = {
     "circular": ("best", 80.0, "130 steps (about one lap), then a collision"),
 }
 
+#: The step cap of the paper's test episodes (the ``paper`` preset's ``eval.max_steps``).
+PAPER_STEP_CAP = 1000
+
 #: The worlds the paper trains and tests on, which ``qexplore reproduce`` trains by default.
 PAPER_WORLDS = ("straight", "circular")

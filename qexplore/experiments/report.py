@@ -19,7 +19,8 @@ from qexplore.envs.topdown import TopDownRenderer
 from qexplore.evaluation import Episode, run_episodes
 from qexplore.experiments.figures import plot_run, plural
 from qexplore.experiments.loading import load_run
-from qexplore.experiments.paper import PAPER
+from qexplore.config import load_run_config
+from qexplore.experiments.paper import PAPER, PAPER_STEP_CAP
 from qexplore.experiments.video import depth_to_rgb, write_video
 from qexplore.runs.records import (
     best_checkpoint,
@@ -95,16 +96,21 @@ def write_results(run_dir: str | Path, video_steps: int = 300, progress: bool = 
     summary = read_summary(run_dir)
     world = summary["world"]
     checkpoint, best_iteration, best_score = best_checkpoint(run_dir)
+    cap = load_run_config(run_dir).eval.max_steps
     lines = [f"# {run_dir.name}", "",
              f"Preset `{summary['preset']}`, world `{world}`, seed {summary['seed']}, "
              f"{summary['iterations']} iterations in {summary['wall_time_s']:.0f} s.", "",
-             "| | final test score | best test score |", "|---|---:|---:|",
-             f"| this run | {summary['final_test_score']:.1f} | {best_score:.1f} "
+             "| | step cap | final test score | best test score |", "|---|---:|---:|---:|",
+             f"| this run | {cap} | {summary['final_test_score']:.1f} | {best_score:.1f} "
              f"(iteration {best_iteration}) |"]
     if world in PAPER:
         stat, value, meaning = PAPER[world]
         cells = [f"{value:g}: {meaning}" if stat == s else "" for s in ("final", "best")]
-        lines.append(f"| paper (Fig. 6) | {cells[0]} | {cells[1]} |")
+        lines.append(f"| paper (Fig. 6) | {PAPER_STEP_CAP} | {cells[0]} | {cells[1]} |")
+        if cap != PAPER_STEP_CAP:
+            lines += ["", f"This run's evaluation episodes stop after {cap} steps, the paper's "
+                      f"after {PAPER_STEP_CAP}: a score here is at most {cap}. Train with "
+                      f"`eval.max_steps={PAPER_STEP_CAP}` to compare like with like."]
     tests = read_tests(run_dir)
     if depth_scores(tests[-1]):
         clean = [mean_score(t, noisy=False) for t in tests]
