@@ -15,11 +15,11 @@ import numpy as np
 from tensordict import TensorDictBase
 
 from qexplore._atomic import atomic_path
+from qexplore.config import load_run_config
 from qexplore.envs.topdown import TopDownRenderer
 from qexplore.evaluation import Episode, run_episodes
 from qexplore.experiments.figures import plot_run, plural
 from qexplore.experiments.loading import load_run
-from qexplore.config import load_run_config
 from qexplore.experiments.paper import PAPER, PAPER_STEP_CAP
 from qexplore.experiments.video import depth_to_rgb, write_video
 from qexplore.runs.records import (
