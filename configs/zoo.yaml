@@ -20,7 +20,7 @@ policies:
     entry: procedural_eps30_b64_vnoise
     seed: 0
     checkpoint: best                # best test round, on clean and noisy validation networks
-    summary: "trained on procedural corridor networks, clean and noisy depth: try it on your map"
+    summary: "trained on procedural corridor networks (clean depth, chosen on clean and noisy): try it on your map"
     limits:
       - "Chosen on validation networks (1.5-2.0 m corridors, right-angled junctions); narrower corridors and curves it has not seen."
   circular:

@@ -61,6 +61,8 @@ def render_card(meta: dict[str, Any], scores: dict[str, Any] | None,
     env, check = meta["config"]["env"], meta["checkpoint"]
     noise = (f"noisy depth (DepthNoise) in {env['noise_probability']:.0%} of episodes"
              if env["noise"] else "clean depth")
+    if meta["config"]["eval"]["noisy_too"]:  # the rounds that chose the checkpoint
+        noise += " (its evaluation rounds drove clean and noisy depth: eval.noisy_too)"
     lines = [f"# zoo:{meta['name']}", "", meta.get("summary", ""), "",
              "## Trained on", "",
              f"World `{env['world']}`, depth rendered at {env['width']} x "
