@@ -423,7 +423,8 @@ def write_report(results: Sequence[PolicyEpisode], out: Path, command: str,
     lines = [f"Command: `{command}` ({wall_time_s / 60:.1f} min). Mean ± spread over training "
              "seeds; each seed's value is the mean over the group's worlds and episodes. "
              "Survival: episodes that reached the step cap without a collision, with its 95 % "
-             "interval (stratified bootstrap over seeds and episodes). Score: the paper's "
+             "interval (stratified bootstrap over seeds and episodes; Wilson's score interval "
+             "where every episode agreed). Score: the paper's "
              "reward.", "", *_survival_table(rows), "",
              "| policy | worlds | depth | survival % (95 % interval) | steps before collision | "
              "score | distance m | coverage m² | seeds x episodes |",

@@ -14,6 +14,11 @@ their own is that stratified bootstrap's choice: a seed that fails everywhere co
 failures spread over the columns, so with few seeds that disagree throughout, the interval
 is narrower than one drawn over whole seeds. The generator is seeded: a table computed again
 gives the same interval.
+
+Where every episode agrees (all survived, or none), no resample differs and the bootstrap has
+no width: three episodes would read as certainty. A survival rate then gets Wilson's score
+interval of the proportion over all its episodes instead (`wilson_interval()`), which keeps a
+width that shrinks with their number.
 """
 
 from __future__ import annotations
@@ -67,12 +72,47 @@ def _interval(values: np.ndarray, aggregate, reps: int, seed: int  # type: ignor
 
 
 def rate_interval(outcomes: np.ndarray, reps: int = REPS, seed: int = 0) -> tuple[float, float]:
-    """The 95 % stratified-bootstrap interval of the mean of ``outcomes`` (seeds x episodes).
+    """The 95 % interval of the mean of 0/1 ``outcomes`` (seeds x episodes).
+
+    rliable's stratified bootstrap; where every outcome is the same, Wilson's score interval
+    over all of them (`wilson_interval()`), since the bootstrap's would have no width.
 
     Raises:
         ValueError: For anything but a non-empty two-dimensional array.
     """
-    return _interval(outcomes, np.mean, reps, seed)
+    values = _matrix(outcomes)
+    if np.all(values == values.flat[0]):
+        return wilson_interval(float(values.sum()), values.size)
+    return _interval(values, np.mean, reps, seed)
+
+
+def wilson_interval(successes: float, trials: int, confidence: float = CONFIDENCE
+                    ) -> tuple[float, float]:
+    """Wilson's score interval of a proportion: ``successes`` of ``trials``.
+
+    Unlike the normal approximation it stays inside [0, 1] and keeps a width when every trial
+    agrees (3 of 3: 0.44-1).
+
+    Raises:
+        ValueError: If ``trials`` < 1 or ``successes`` is outside [0, trials].
+
+    Examples:
+        >>> low, high = wilson_interval(3, 3)
+        >>> round(low, 2), high
+        (0.44, 1.0)
+    """
+    if trials < 1 or not 0 <= successes <= trials:
+        raise ValueError(f"need 0 <= successes <= trials and trials >= 1, got {successes} of "
+                         f"{trials}.")
+    from statistics import NormalDist
+
+    z = NormalDist().inv_cdf(0.5 + confidence / 2)
+    p, n = successes / trials, trials
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == trials else min(1.0, centre + half)
+    return float(low), float(high)
 
 
 def profile_intervals(values: np.ndarray, thresholds: np.ndarray, reps: int = PROFILE_REPS,

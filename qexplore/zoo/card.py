@@ -79,7 +79,9 @@ def render_card(meta: dict[str, Any], scores: dict[str, Any] | None,
              "## Scores", ""]
     if scores:
         lines += [f"Measured with `{scores['command']}` (the paper's reward; survival: "
-                  "episodes that reached the step cap).", "", *scores_table(scores["rows"])]
+                  "episodes that reached the step cap; 95 % intervals by rliable's stratified "
+                  "bootstrap, or Wilson's score interval where every episode agreed).", "",
+                  *scores_table(scores["rows"])]
     else:
         lines.append("Not measured yet.")
     lines += ["", "## Files", "",

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from qexplore.experiments.intervals import profile_intervals, rate_interval
+from qexplore.experiments.intervals import profile_intervals, rate_interval, wilson_interval
 
 
 def test_the_interval_of_60_episodes_at_78_percent_is_about_ten_points_each_way():
@@ -26,9 +26,24 @@ def test_more_episodes_narrow_the_interval_and_it_follows_the_rate():
     assert rate_interval(worse)[1] < low_many
 
 
-def test_a_rate_every_episode_agrees_on_has_no_width():
-    assert rate_interval(np.ones((3, 10))) == (1.0, 1.0)
-    assert rate_interval(np.zeros((1, 4))) == (0.0, 0.0)
+def test_a_rate_every_episode_agrees_on_keeps_a_width_that_shrinks_with_the_episodes():
+    # The bootstrap's would be 100-100: Wilson's score interval of all the episodes instead.
+    assert rate_interval(np.ones((1, 3))) == wilson_interval(3, 3)
+    assert rate_interval(np.ones((3, 10))) == wilson_interval(30, 30)
+    assert rate_interval(np.zeros((1, 4))) == wilson_interval(0, 4)
+    low3, high3 = rate_interval(np.ones((1, 3)))
+    low60, _ = rate_interval(np.ones((3, 20)))
+    assert high3 == 1.0 and round(low3, 2) == 0.44 and round(low60, 2) == 0.94
+    low0, high0 = rate_interval(np.zeros((1, 3)))
+    assert low0 == 0.0 and round(high0, 2) == 0.56
+
+
+def test_wilson_matches_its_formula_and_refuses_impossible_counts():
+    low, high = wilson_interval(7, 20)  # p = 0.35, z = 1.96: the textbook 0.181-0.567
+    assert (round(low, 3), round(high, 3)) == (0.181, 0.567)
+    for successes, trials in ((4, 3), (-1, 3), (0, 0)):
+        with pytest.raises(ValueError, match="successes <= trials"):
+            wilson_interval(successes, trials)
 
 
 @pytest.mark.parametrize("outcomes", [np.ones(5), np.ones((0, 3)), np.ones((2, 2, 2))])
