@@ -7,12 +7,17 @@ one that is not installed is refused before any work starts.
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from torchrl.record.loggers import CSVLogger, Logger
 
 from qexplore.config import LoggerSection
 from qexplore.config.host import check_backend
+
+#: The folders TorchRL's ``CSVLogger`` makes beside ``scalars/`` for the videos and texts it
+#: could log: a run logs neither, so they go again.
+CSV_UNUSED = ("videos", "texts")
 
 
 class RunLogger:
@@ -26,8 +31,12 @@ class RunLogger:
 
     def __init__(self, run_dir: Path, section: LoggerSection) -> None:
         check_backend(section)
+        unused = [run_dir / name for name in CSV_UNUSED if not (run_dir / name).exists()]
         self.loggers: list[Logger] = [CSVLogger(exp_name=run_dir.name,
                                                 log_dir=str(run_dir.parent))]
+        for folder in unused:  # CSVLogger makes them at once; a run logs no video or text
+            with contextlib.suppress(OSError):  # not empty, or gone: leave it be
+                folder.rmdir()
         if section.backend == "tensorboard":
             from torchrl.record.loggers import TensorboardLogger
 
