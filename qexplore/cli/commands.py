@@ -7,8 +7,10 @@ checks), so that a wrong path or value fails at once.
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
 import importlib.util
+import json
 import shutil
 import sys
 import time
@@ -19,7 +21,12 @@ from typing import Any
 import numpy as np
 import yaml
 
-from qexplore._atomic import check_writable, refuse_dangling_link, refuse_missing_folder
+from qexplore._atomic import (
+    atomic_path,
+    check_writable,
+    refuse_dangling_link,
+    refuse_missing_folder,
+)
 from qexplore.config import TrainConfig, check_mirrorable, load_config, load_run_config
 from qexplore.config.host import check_host
 from qexplore.config.pretraining import CollectConfig, pretrain_plan
@@ -27,6 +34,7 @@ from qexplore.envs import BUILTIN_WORLDS, CorridorConfig
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.world_groups import world_groups
 from qexplore.envs.worlds import resolve_world
+from qexplore.evaluation import Episode
 from qexplore.evaluation.rollout import rollout, rollout_statistics
 from qexplore.experiments.plans import check_mirrorable_policies, read_plan
 from qexplore.experiments.sources import check_source
@@ -308,31 +316,85 @@ def _check_episode_options(args: argparse.Namespace) -> None:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    """Run greedy episodes of a checkpoint and print a table and a summary."""
+    """Run greedy episodes of a checkpoint; print a table and a summary, and write ``--out``.
+
+    Ctrl-C stops the episodes: those already driven are printed and written all the same.
+    """
     _check_episode_options(args)
-    from qexplore.evaluation import run_episodes  # torch: after the checks
+    out = _episodes_file(Path(args.out), args.overwrite) if args.out else None
+    from qexplore.evaluation import drive_episodes  # torch: after the checks
     from qexplore.experiments.loading import load_run  # torch: after the checks
 
     checkpoint, env_section, env, actor = load_run(args.run, args.seed, args.max_steps,
                                                    **_episode_options(args))
+    name = args.run if catalog.is_zoo_name(args.run) else str(checkpoint)
+    episodes, stopped = [], False
     try:
-        episodes = run_episodes(actor, env, args.episodes, args.max_steps,
-                                progress=not args.quiet)
+        for episode in drive_episodes(actor, env, args.episodes, args.max_steps,
+                                      progress=not args.quiet, desc=f"evaluate {name}",
+                                      leave=True):
+            episodes.append(episode)
+    except KeyboardInterrupt:
+        stopped = True
     finally:
         env.close()
     noise = (f"noisy depth in {env_section.noise_probability:.0%} of episodes"
              if env_section.noise else "clean depth")
     mirrored = ", mirrored" if args.mirror else ""
-    print(f"{checkpoint}{mirrored} in {env_section.world} (seed {args.seed}, cap "
+    print(f"{name}{mirrored} in {env_section.world} (seed {args.seed}, cap "
           f"{args.max_steps} steps, {noise})")
     print("| episode | steps | score | end |\n|---:|---:|---:|---|")
     for i, e in enumerate(episodes):
         print(f"| {i} | {e.steps} | {e.score:.0f} | {e.end} |")
-    scores = np.array([e.score for e in episodes])
-    survived = sum(not e.collided for e in episodes)
-    print(f"\nmean score {scores.mean():.1f} +- {scores.std():.1f}; {survived} of "
-          f"{len(episodes)} episodes reached the step cap")
+    if episodes:
+        scores = np.array([e.score for e in episodes])
+        survived = sum(not e.collided for e in episodes)
+        print(f"\nmean score {scores.mean():.1f} +- {scores.std():.1f}; {survived} of "
+              f"{len(episodes)} episodes reached the step cap")
+    if out is not None:
+        _write_episodes(out, episodes)
+        print(f"episodes: {out}")
+    if stopped:
+        print(f"qexplore evaluate: stopped after {len(episodes)} of {args.episodes} episodes.",
+              file=sys.stderr)
+        return 130  # the shell's status for a command stopped by SIGINT
     return 0
+
+
+#: The files ``evaluate --out`` writes, by suffix.
+EPISODE_FORMATS = (".json", ".csv")
+
+
+def _episodes_file(out: Path, overwrite: bool) -> Path:
+    """``evaluate --out``, checked before any episode is driven.
+
+    Raises:
+        ValueError: For another suffix than `EPISODE_FORMATS`, an existing file without
+            ``--overwrite``, or a path that cannot be written.
+    """
+    if out.suffix not in EPISODE_FORMATS:
+        raise ValueError(f"--out {out} must end in one of {list(EPISODE_FORMATS)}, e.g. "
+                         "episodes.csv.")
+    if (out.exists() or out.is_symlink()) and not overwrite:
+        raise ValueError(f"{out} exists already; pass --overwrite to replace it, or choose "
+                         "another --out file.")
+    refuse_missing_folder(out)
+    return check_writable(out)
+
+
+def _write_episodes(out: Path, episodes: Sequence[Episode]) -> None:
+    """Every episode's record (its path left out): a JSON list, or one CSV row each."""
+    rows = [episode.to_json(path=False) for episode in episodes]
+    with atomic_path(out) as partial:
+        if out.suffix == ".json":
+            partial.write_text(json.dumps(rows, indent=1) + "\n")
+            return
+        with partial.open("w", newline="") as file:
+            fields = [*Episode(0.0, 0, 0).to_json(path=False), "end"]  # the record's own keys
+            writer = csv.DictWriter(file, fieldnames=fields)
+            writer.writeheader()
+            for row, episode in zip(rows, episodes, strict=True):
+                writer.writerow({**row, "end": episode.end})
 
 
 def cmd_compare(args: argparse.Namespace) -> int:

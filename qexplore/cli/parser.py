@@ -243,6 +243,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="a run folder (its latest checkpoint), a checkpoint file or zoo:NAME "
                     "(a shipped policy, `qexplore zoo` lists them)")
     ev.add_argument("--episodes", type=_positive, default=5, help="greedy episodes")
+    ev.add_argument("--out", metavar="FILE",
+                    help="also write every episode to FILE: .json (a list of records) or .csv "
+                    "(one row each); on Ctrl-C the episodes driven so far")
+    ev.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     _add_episode_options(ev, max_steps=1000, jitter=(0.1, 0.1))
     ev.set_defaults(func=cmd_evaluate)
 

@@ -17,6 +17,7 @@ from qexplore.evaluation.episode import Episode
 
 #: The names imported with torch on first use, by module.
 _WITH_TORCH = {
+    "drive_episodes": "qexplore.evaluation.episodes",
     "run_episodes": "qexplore.evaluation.episodes",
     "NOISY_EVAL_ENV": "qexplore.evaluation.rounds",
     "make_eval_env": "qexplore.evaluation.rounds",
@@ -28,6 +29,7 @@ _WITH_TORCH = {
 __all__ = [
     "NOISY_EVAL_ENV",
     "Episode",
+    "drive_episodes",
     "make_eval_env",
     "make_eval_envs",
     "run_episodes",
@@ -36,7 +38,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from qexplore.evaluation.episodes import run_episodes
+    from qexplore.evaluation.episodes import drive_episodes, run_episodes
     from qexplore.evaluation.rounds import (
         NOISY_EVAL_ENV,
         make_eval_env,

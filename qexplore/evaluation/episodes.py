@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import torch
 from tensordict import TensorDictBase
@@ -18,7 +18,7 @@ from qexplore.transforms import DepthNoise
 def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int,
                  noise_seed: int | None = None, progress: bool = False, noisy: bool = False,
                  watch: Callable[[TensorDictBase], None] | None = None,
-                 desc: str = "episodes") -> list[Episode]:
+                 desc: str = "episodes", leave: bool = False) -> list[Episode]:
     """Greedy episodes (no exploration) of at most ``max_steps`` steps.
 
     Only poses and rewards are kept: a 1000-step rollout with its feature maps would hold
@@ -38,14 +38,24 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
         watch: Called with each observation before the policy acts on it (``qexplore
             play`` draws its video frames from them).
         desc: The progress bar's description.
+        leave: Leave the finished bar on the terminal (a command's own bar), rather than
+            clear it (a bar under training's).
 
     Returns:
-        The episodes, in the order driven.
+        The episodes, in the order driven; `drive_episodes()` gives each as it ends.
     """
+    return list(drive_episodes(actor, env, episodes, max_steps, noise_seed, progress, noisy,
+                               watch, desc, leave))
+
+
+def drive_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int,
+                   noise_seed: int | None = None, progress: bool = False, noisy: bool = False,
+                   watch: Callable[[TensorDictBase], None] | None = None,
+                   desc: str = "episodes", leave: bool = False) -> Iterator[Episode]:
+    """`run_episodes()`, each episode as soon as it ends: a caller stopped keeps the others."""
     noises = [t for t in env.transform if isinstance(t, DepthNoise)]
-    results = []
     bar = progress_bar(total=episodes * max_steps, desc=desc, unit="step",
-                       disable=not progress, leave=False)
+                       disable=not progress, leave=leave)
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad(), bar:
         for k in range(episodes):
             bar.set_postfix(episode=f"{k + 1}/{episodes}", refresh=False)
@@ -70,6 +80,5 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
             bar.update(max_steps - steps)  # the steps an earlier end leaves out
             config = env.base_env.config
             score = paper_score(steps, cause != 0, config.step_reward, config.collision_reward)
-            results.append(Episode(score, steps, cause, world, reward_sum, noisy,
-                                   torch.stack(poses).numpy()))
-    return results
+            yield Episode(score, steps, cause, world, reward_sum, noisy,
+                          torch.stack(poses).numpy())
