@@ -212,8 +212,12 @@ def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
             interval = np.array([found[g]["survival_ci"] if g in found else (0, 0)
                                  for g in groups]) * 100
             errors = [mean - interval[:, 0], interval[:, 1] - mean]  # the 95 % interval
-            ax.bar(np.arange(len(groups)) + (i - (len(labels) - 1) / 2) * bar, mean, bar,
-                   yerr=errors, capsize=2, label=label)
+            bars = ax.bar(np.arange(len(groups)) + (i - (len(labels) - 1) / 2) * bar, mean,
+                          bar, yerr=errors, capsize=2, label=label)
+            # Each bar's rate on its end: a 0 % bar has no height to be seen by.
+            ax.bar_label(bars, [f"{m:.0f}" if g in found else "" for m, g in zip(mean, groups,
+                                                                               strict=True)],
+                         label_type="edge", padding=1, fontsize=6)
         ax.set(title=f"{'noisy' if noisy else 'clean'} depth", ylim=(0, 105),
                ylabel="survival, % (95 % interval)")
     axes[-1][0].set_xticks(np.arange(len(groups)), groups)
