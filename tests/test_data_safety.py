@@ -26,9 +26,10 @@ from qexplore.runs.layout import RUN_MARKER, check_replaceable, foreign_entries
 from qexplore.trainers import dqn
 from qexplore.trainers.learner import Learner
 
-TINY = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
-        "eval.checkpoint_interval=10", "eval.resume_interval=10", "eval.interval=20",
-        "eval.episodes=1", "eval.max_steps=10", "eval.qvalue_states=4"]
+# 40 iterations, weights and resume points every 10, evaluation rounds at 20 and 40.
+EVERY_10 = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
+            "eval.checkpoint_interval=10", "eval.resume_interval=10", "eval.interval=20",
+            "eval.episodes=1", "eval.max_steps=10", "eval.qvalue_states=4"]
 FOREIGN = {"thesis.tex": b"precious\n", "checkpoints/my_notes.txt": b"mine\n"}
 DRIVER = Path(__file__).parent / "helpers" / "stop_at.py"
 
@@ -37,7 +38,7 @@ DRIVER = Path(__file__).parent / "helpers" / "stop_at.py"
 def stopped_run(tmp_path_factory):
     """A run folder stopped at iteration 25 with a resume point at 20."""
     run = tmp_path_factory.mktemp("stopped") / "run"
-    config = load_config("paper", TINY)[0]
+    config = load_config("paper", EVERY_10)[0]
     real, calls = Learner.step, [0]
 
     def iteration(*args):
@@ -78,7 +79,7 @@ def _args(runs, flag):
     if flag == "--resume":
         return ["train", "--quiet", "--resume", str(run)]
     return ["train", "--quiet", "--preset", "paper", f"logger.run_dir={runs}", "logger.name=run",
-            *TINY, *([flag] if flag else [])]
+            *EVERY_10, *([flag] if flag else [])]
 
 
 def _intact(runs, files):

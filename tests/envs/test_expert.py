@@ -6,11 +6,11 @@ from qexplore.envs.expert import ClearanceField, Expert
 from qexplore.envs.worlds import resolve_world
 
 # The expert reads geometry, not depth: a tiny image keeps these long drives fast.
-TINY = dict(width=16, height=12, start_jitter_xy=0.15, start_jitter_yaw=0.2)
+TINY_VIEW = dict(width=16, height=12, start_jitter_xy=0.15, start_jitter_yaw=0.2)
 
 
 def _episodes(world, n=5, max_steps=1000):
-    sim = CorridorSim(world, CorridorConfig(max_episode_steps=max_steps, **TINY))
+    sim = CorridorSim(world, CorridorConfig(max_episode_steps=max_steps, **TINY_VIEW))
     sim.seed(0)
     expert, results = Expert(sim), []
     try:
@@ -56,8 +56,8 @@ def test_env_expert_labels_are_the_experts_command_in_the_current_network():
 
     from qexplore.envs import CorridorEnv
 
-    env = CorridorEnv("procedural", expert_labels=True, seed=0, **TINY)
-    plain = CorridorEnv("straight", **TINY)
+    env = CorridorEnv("procedural", expert_labels=True, seed=0, **TINY_VIEW)
+    plain = CorridorEnv("straight", **TINY_VIEW)
     try:
         check_env_specs(env)
         assert "expert_action" in env.observation_spec.keys()

@@ -287,7 +287,7 @@ BEFORE_LEARNING = ["collector.iterations=20", "eval.checkpoint_interval=20",
 
 
 @pytest.fixture(scope="module")
-def short_run(tmp_path_factory):
+def run_before_learning(tmp_path_factory):
     """A 20-iteration reproduction of straight, its bars recorded."""
     job = plan(tmp_path_factory.mktemp("short"), worlds=["straight"],
                overrides=BEFORE_LEARNING)[0]
@@ -297,8 +297,8 @@ def short_run(tmp_path_factory):
     return job, bars
 
 
-def test_the_bars_of_a_run_shorter_than_a_batch_count_its_iterations(short_run):
-    job, bars = short_run
+def test_the_bars_of_a_run_shorter_than_a_batch_count_its_iterations(run_before_learning):
+    job, bars = run_before_learning
     (bar,) = bars.named("straight_seed0")
     assert (bar.n, bar.total) == (20, 20)  # read from loss.csv, they stood at 0 throughout
     assert not (job.run_dir / "scalars" / "loss.csv").exists()
@@ -319,11 +319,11 @@ def test_progress_reads_the_iteration_of_a_run_still_collecting(tmp_path):
                                                           "now": "figures and video"})
 
 
-def test_results_show_bars_of_the_video_driven_and_written(short_run, monkeypatch):
+def test_results_show_bars_of_the_video_driven_and_written(run_before_learning, monkeypatch):
     from qexplore.evaluation import episodes
     from qexplore.experiments import report, video
 
-    job, _ = short_run
+    job, _ = run_before_learning
     bars = record_bars(monkeypatch, episodes, video)
     report.write_results(job.run_dir, video_steps=5, progress=True)
     (driven,) = bars.named("driving iter_000020.pt")
