@@ -453,10 +453,12 @@ def cmd_play(args: argparse.Namespace) -> int:
     check_writable(check_video_path(out))  # before driving
     _refuse_existing(out, args.overwrite)
     _check_episode_options(args)
+    if not args.speed > 0:
+        raise ValueError(f"--speed must be > 0 (1 plays in real time), got {args.speed}.")
     from qexplore.experiments.report import drive  # torch: after the checks
 
     recorded = drive(args.run, args.max_steps, args.seed, progress=not args.quiet,
-                     **_episode_options(args))
+                     speed=args.speed, **_episode_options(args))
     out = write_video(recorded.frames, out, fps=recorded.fps)
     episode = recorded.episode
     print(f"{episode.steps} steps, score {episode.score:.0f}, ends: {episode.end} -> {out}")

@@ -310,6 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "extra; for zoo:NAME, NAME.gif in this folder) "
                     "(default: play.gif in the run folder)")
     pl.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    pl.add_argument("--speed", type=float, default=1.0,
+                    help="playback speed: 1 is real time (a frame per 0.4 s command), 4 four "
+                    "times faster")
     _add_episode_options(pl, max_steps=300, jitter=None)
     pl.set_defaults(func=cmd_play)
 

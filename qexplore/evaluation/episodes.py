@@ -35,8 +35,9 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
         progress: Show a progress bar of the steps (on stderr): a 1000-step episode takes
             ten seconds or more.
         noisy: What the episodes record as their depth (``Episode.noisy``).
-        watch: Called with each observation before the policy acts on it (``qexplore
-            play`` draws its video frames from them).
+        watch: Called with each observation and the policy's output on it (``action``,
+            ``action_value``), before the env steps (``qexplore play`` draws its video frames
+            from them).
         desc: The progress bar's description.
         leave: Leave the finished bar on the terminal (a command's own bar), rather than
             clear it (a bar under training's).
@@ -66,9 +67,10 @@ def drive_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_s
             world = env.base_env.world.name
             poses, reward_sum, cause, steps = [td["pose"]], 0.0, 0, 0
             while steps < max_steps:
+                td = actor(td)
                 if watch is not None:
                     watch(td)
-                out = env.step(actor(td))["next"]
+                out = env.step(td)["next"]
                 steps += 1
                 poses.append(out["pose"])
                 reward_sum += float(out["reward"])

@@ -21,7 +21,7 @@ from qexplore.evaluation import Episode, run_episodes
 from qexplore.experiments.figures import plot_run, plural
 from qexplore.experiments.loading import load_run
 from qexplore.experiments.paper import PAPER, PAPER_STEP_CAP
-from qexplore.experiments.video import depth_to_rgb, write_video
+from qexplore.experiments.video import caption, depth_to_rgb, write_video
 from qexplore.runs.records import (
     best_checkpoint,
     depth_scores,
@@ -41,15 +41,22 @@ class Drive:
 
 
 def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0, progress: bool = False,
-          **run_options: Any) -> Drive:
+          speed: float = 1.0, **run_options: Any) -> Drive:
     """Drive one greedy episode, keeping depth view + top-down view frames side by side.
 
+    Each frame has a caption: the step, the command the policy gave and its Q-values.
     ``run_options`` are :func:`~qexplore.experiments.loading.load_run`'s (``world``, start jitter,
-    ``noise``, ``mirror``); ``progress`` shows a bar of the steps.
+    ``noise``, ``mirror``); ``progress`` shows a bar of the steps; ``speed`` plays the video
+    that many times faster than the robot drove (1: real time, a frame per 0.4 s command).
+
+    Raises:
+        ValueError: If ``speed`` is not a positive number; as ``load_run``.
     """
+    if not speed > 0:
+        raise ValueError(f"speed must be > 0 (1 plays in real time), got {speed!r}.")
     _, _, env, actor = load_run(run_or_checkpoint, seed, max_steps, keep_depth=True,
                                 **run_options)
-    fps = 1 / env.base_env.config.control_period  # real time: one frame per command
+    fps = speed / env.base_env.config.control_period  # speed 1: one frame per command
     frames: list[np.ndarray] = []
     path: list[np.ndarray] = []
     renderers: list[TopDownRenderer] = []
@@ -64,7 +71,8 @@ def drive(run_or_checkpoint: str | Path, max_steps: int, seed: int = 0, progress
         top = renderers[0].draw(td["pose"].numpy(), np.stack(path))
         height = max(depth.shape[0], top.shape[0])
         pad = [np.pad(im, ((0, height - im.shape[0]), (0, 4), (0, 0))) for im in (depth, top)]
-        frames.append(np.concatenate(pad, axis=1))
+        frames.append(caption(np.concatenate(pad, axis=1), len(frames),
+                              int(td["action"]), td["action_value"].tolist()))
 
     try:
         (episode,) = run_episodes(actor, env, 1, max_steps, progress=progress, watch=record,

@@ -41,6 +41,30 @@ def check_video_path(path: str | Path) -> Path:
     return path
 
 
+#: The commands' names, by action index, for the captions.
+COMMANDS = ("left", "straight", "right")
+#: The caption strip's height in pixels, under each frame.
+CAPTION_HEIGHT = 14
+
+
+def caption(frame: np.ndarray, step: int, command: int, q_values: list[float]) -> np.ndarray:
+    """``frame`` with a strip under it: the step, the command given and its Q-values.
+
+    Needs Pillow (the ``plots`` extra, which GIFs need anyway); without it the frame is
+    returned as it is.
+    """
+    try:
+        from PIL import Image, ImageDraw, ImageFont
+    except ImportError:
+        return frame
+    strip = Image.new("RGB", (frame.shape[1], CAPTION_HEIGHT))
+    values = " / ".join(f"{q:.1f}" for q in q_values)
+    ImageDraw.Draw(strip).text((4, 1), f"step {step} | {COMMANDS[command]} | Q left / straight "
+                               f"/ right: {values}", fill=(255, 255, 255),
+                               font=ImageFont.load_default(size=CAPTION_HEIGHT - 3))
+    return np.concatenate([frame, np.asarray(strip)], axis=0)
+
+
 def write_video(frames: list[np.ndarray], path: str | Path, fps: float,
                 progress: bool = False) -> Path:
     """Write (H, W, 3) uint8 frames as an animated GIF or an H.264 MP4 (atomically).
