@@ -47,8 +47,10 @@ def refusals(root: Path) -> list[tuple[str, list[str]]]:
     """Each refusal's label and its command line (after ``qexplore``)."""
     run = str(root / "run")
     return [
-        ("train: the run folder exists", ["train", "--world", "straight",
-                                          f"logger.run_dir={root}", "logger.name=run"]),
+        (
+            "train: the run folder exists",
+            ["train", "--world", "straight", f"logger.run_dir={root}", "logger.name=run"],
+        ),
         ("train --preset tunned", ["train", "--preset", "tunned"]),
         ("train collector.iteratons=5", ["train", "collector.iteratons=5"]),
         ("train --world circ", ["train", "--world", "circ"]),
@@ -57,45 +59,100 @@ def refusals(root: Path) -> list[tuple[str, list[str]]]:
         ("evaluate --world nosuchworld", ["evaluate", run, "--world", "nosuchworld"]),
         ("evaluate: no config.yaml", ["evaluate", str(root / "noconfig")]),
         ("evaluate: bad config.yaml", ["evaluate", str(root / "badyaml")]),
-        ("play --world nosuchworld", ["play", run, "--world", "nosuchworld",
-                                      "--out", str(root / "new.gif")]),
+        (
+            "play --world nosuchworld",
+            ["play", run, "--world", "nosuchworld", "--out", str(root / "new.gif")],
+        ),
         ("play: the output exists", ["play", run, "--out", str(root / "existing.gif")]),
         ("rollout --world nosuchworld", ["rollout", "--world", "nosuchworld"]),
         ("rollout --world heldout:0", ["rollout", "--world", "heldout:0"]),
-        ("reproduce --worlds straight KEY=VALUE", ["reproduce", "--worlds", "straight",
-                                                  "collector.iteratons=5",
-                                                  "--out", str(root / "rp")]),
-        ("compare --worlds nosuchworld", ["compare", "--runs", run, "--worlds", "nosuchworld",
-                                          "--out", str(root / "cmp")]),
-        ("collect --worlds nowhere", ["collect", "--worlds", "nowhere",
-                                      "--out", str(root / "data")]),
+        (
+            "reproduce --worlds straight KEY=VALUE",
+            [
+                "reproduce",
+                "--worlds",
+                "straight",
+                "collector.iteratons=5",
+                "--out",
+                str(root / "rp"),
+            ],
+        ),
+        (
+            "compare --worlds nosuchworld",
+            ["compare", "--runs", run, "--worlds", "nosuchworld", "--out", str(root / "cmp")],
+        ),
+        (
+            "collect --worlds nowhere",
+            ["collect", "--worlds", "nowhere", "--out", str(root / "data")],
+        ),
         ("collect: the output exists", ["collect", "--out", str(root / "dataset")]),
         ("pretrain: the output exists", ["pretrain", "--out", str(root / "existing.pt")]),
         ("validate: no config.yaml", ["validate", str(root / "noconfig")]),
-        ("train --overwrite: not a run folder", ["train", "--world", "straight", "--overwrite",
-                                                 f"logger.run_dir={root}",
-                                                 "logger.name=dataset"]),
-        ("compare --runs: not a run", ["compare", "--runs", str(root / "noconfig"),
-                                       "--worlds", "circular", "--out", str(root / "cmp")]),
-        ("compare --plan: no such file", ["compare", "--plan", str(root / "none.yaml"),
-                                          "--out", str(root / "cmp")]),
-        ("pretrain --data: not a dataset", ["pretrain", "--data", str(root / "noconfig"),
-                                            "--out", str(root / "new.pt")]),
+        (
+            "train --overwrite: not a run folder",
+            [
+                "train",
+                "--world",
+                "straight",
+                "--overwrite",
+                f"logger.run_dir={root}",
+                "logger.name=dataset",
+            ],
+        ),
+        (
+            "compare --runs: not a run",
+            [
+                "compare",
+                "--runs",
+                str(root / "noconfig"),
+                "--worlds",
+                "circular",
+                "--out",
+                str(root / "cmp"),
+            ],
+        ),
+        (
+            "compare --plan: no such file",
+            ["compare", "--plan", str(root / "none.yaml"), "--out", str(root / "cmp")],
+        ),
+        (
+            "pretrain --data: not a dataset",
+            ["pretrain", "--data", str(root / "noconfig"), "--out", str(root / "new.pt")],
+        ),
         ("evaluate zoo:nosuchpolicy", ["evaluate", "zoo:nosuchpolicy"]),
-        ("export zoo:nosuchpolicy", ["export", "zoo:nosuchpolicy", "--onnx",
-                                     str(root / "policy.onnx")]),
-        ("export --frame 10x10", ["export", "zoo:procedural", "--onnx",
-                                  str(root / "policy.onnx"), "--frame", "10x10"]),
-        ("train device=cuda (no NVIDIA driver)", ["train", "device=cuda",
-                                                  "--out", str(root / "cuda")]),
-        *[(f"train logger.backend={backend} (not installed)",
-           ["train", f"logger.backend={backend}", "--out", str(root / backend)])
-          for backend in ("wandb", "tensorboard")  # an installed one would train
-          if importlib.util.find_spec(backend) is None],
+        (
+            "export zoo:nosuchpolicy",
+            ["export", "zoo:nosuchpolicy", "--onnx", str(root / "policy.onnx")],
+        ),
+        (
+            "export --frame 10x10",
+            ["export", "zoo:procedural", "--onnx", str(root / "policy.onnx"), "--frame", "10x10"],
+        ),
+        (
+            "train device=cuda (no NVIDIA driver)",
+            ["train", "device=cuda", "--out", str(root / "cuda")],
+        ),
+        *[
+            (
+                f"train logger.backend={backend} (not installed)",
+                ["train", f"logger.backend={backend}", "--out", str(root / backend)],
+            )
+            for backend in ("wandb", "tensorboard")  # an installed one would train
+            if importlib.util.find_spec(backend) is None
+        ],
         ("train --out: a link to nothing", ["train", "--out", str(root / "dangling")]),
-        ("compare --out: a link to nothing", ["compare", "--runs", "zoo:procedural",
-                                              "--worlds", "circular",
-                                              "--out", str(root / "dangling")]),
+        (
+            "compare --out: a link to nothing",
+            [
+                "compare",
+                "--runs",
+                "zoo:procedural",
+                "--worlds",
+                "circular",
+                "--out",
+                str(root / "dangling"),
+            ],
+        ),
     ]
 
 
@@ -107,8 +164,12 @@ def timed(argv: list[str], repeat: int) -> tuple[int, float, bool, str]:
         start = time.perf_counter()
         done = subprocess.run(command, capture_output=True, text=True, timeout=300)
         best = min(best, time.perf_counter() - start)
-    traced = subprocess.run([sys.executable, "-X", "importtime", "-m", "qexplore", *argv],
-                            capture_output=True, text=True, timeout=300)
+    traced = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "qexplore", *argv],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     torch = any(line.rpartition("|")[2].strip() == "torch" for line in traced.stderr.splitlines())
     lines = done.stderr.strip().splitlines() or [""]
     return done.returncode, best, torch, lines[0]
@@ -130,8 +191,11 @@ def main() -> None:
             status, wall, torch, message = timed(argv, args.repeat)
             message = message.replace(tmp, "<tmp>").replace(PACKAGE, "<qexplore>")
             message = message.replace("|", "/")
-            print(f"| {label} | {status} | {wall:.2f} | {wall / base:.1f} | "
-                  f"{'yes' if torch else 'no'} | {message[:90]} |", flush=True)
+            print(
+                f"| {label} | {status} | {wall:.2f} | {wall / base:.1f} | "
+                f"{'yes' if torch else 'no'} | {message[:90]} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -20,14 +20,22 @@ from pathlib import Path
 from qexplore.config import load_config
 from qexplore.trainers.dqn import train
 
-SHORT = ["collector.iterations=20", "eval.interval=10", "eval.checkpoint_interval=10",
-         "eval.episodes=1", "eval.max_steps=5"]
+SHORT = [
+    "collector.iterations=20",
+    "eval.interval=10",
+    "eval.checkpoint_interval=10",
+    "eval.episodes=1",
+    "eval.max_steps=5",
+]
 
 
 def size(path: Path) -> int:
     """Bytes of a file, or of every file under a folder."""
-    return path.stat().st_size if path.is_file() else sum(
-        p.stat().st_size for p in path.rglob("*") if p.is_file())
+    return (
+        path.stat().st_size
+        if path.is_file()
+        else sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+    )
 
 
 def main() -> None:
@@ -35,8 +43,10 @@ def main() -> None:
     parser.add_argument("--presets", nargs="+", default=["paper", "tuned"])
     args = parser.parse_args()
     mb = 1e6
-    print("| preset | iterations | weight file | kept weights (tested / all) | end state | "
-          "finished run (tested / all) | peak while training |")
+    print(
+        "| preset | iterations | weight file | kept weights (tested / all) | end state | "
+        "finished run (tested / all) | peak while training |"
+    )
     print("|---|---|---|---|---|---|---|")
     for preset in args.presets:
         full = load_config(preset)[0]
@@ -48,13 +58,18 @@ def main() -> None:
             small = size(run) - size(run / "checkpoints") - end_state
         e, n = full.eval, full.collector.iterations
         tested = len(set(range(e.interval, n + 1, e.interval)) | {n})
-        every = len(set(range(e.checkpoint_interval, n + 1, e.checkpoint_interval))
-                    | set(range(e.interval, n + 1, e.interval)) | {n})
+        every = len(
+            set(range(e.checkpoint_interval, n + 1, e.checkpoint_interval))
+            | set(range(e.interval, n + 1, e.interval))
+            | {n}
+        )
         finished = [k * weight + end_state + small for k in (tested, every)]
         peak = tested * weight + 2 * end_state + small
-        print(f"| {preset} | {n} | {weight / mb:.1f} MB | {tested} / {every} | "
-              f"{end_state / mb:.0f} MB | {finished[0] / mb:.0f} / {finished[1] / mb:.0f} MB | "
-              f"{peak / mb:.0f} MB |")
+        print(
+            f"| {preset} | {n} | {weight / mb:.1f} MB | {tested} / {every} | "
+            f"{end_state / mb:.0f} MB | {finished[0] / mb:.0f} / {finished[1] / mb:.0f} MB | "
+            f"{peak / mb:.0f} MB |"
+        )
 
 
 if __name__ == "__main__":

@@ -50,18 +50,28 @@ def raw_loop(config: CorridorConfig, actions: list[int]) -> float:
     for action in actions:
         w = (1.0, 0.0, -1.0)[action] * config.angular_speed
         v = config.linear_speed
-        c.setJointMotorControlArray(body, wheels, pybullet.VELOCITY_CONTROL,
-                                    targetVelocities=[(v - w * half) / r, (v + w * half) / r],
-                                    forces=[5.0, 5.0])
+        c.setJointMotorControlArray(
+            body,
+            wheels,
+            pybullet.VELOCITY_CONTROL,
+            targetVelocities=[(v - w * half) / r, (v + w * half) / r],
+            forces=[5.0, 5.0],
+        )
         for _ in range(config.substeps):
             c.stepSimulation()
         pos, quat = c.getBasePositionAndOrientation(body)
         rot = np.array(c.getMatrixFromQuaternion(quat)).reshape(3, 3)
         eye = np.asarray(pos) + rot @ offset
         view = c.computeViewMatrix(eye.tolist(), (eye + rot[:, 0]).tolist(), rot[:, 2].tolist())
-        img = c.getCameraImage(config.width, config.height, view, proj,
-                               renderer=pybullet.ER_TINY_RENDERER,
-                               flags=pybullet.ER_NO_SEGMENTATION_MASK, shadow=0)
+        img = c.getCameraImage(
+            config.width,
+            config.height,
+            view,
+            proj,
+            renderer=pybullet.ER_TINY_RENDERER,
+            flags=pybullet.ER_NO_SEGMENTATION_MASK,
+            shadow=0,
+        )
         depth = buffer_to_metric(np.reshape(img[3], (config.height, config.width)))
         float(depth.min())
         any(p[2] != floor for p in c.getContactPoints(bodyA=body))
@@ -105,8 +115,12 @@ def gym_loop(config: CorridorConfig, actions: list[int]) -> float:
     return len(actions) / elapsed
 
 
-VARIANTS = {"raw PyBullet loop": raw_loop, "CorridorSim (core)": core_loop,
-            "CorridorEnv (TorchRL)": torchrl_loop, "CorridorGymEnv": gym_loop}
+VARIANTS = {
+    "raw PyBullet loop": raw_loop,
+    "CorridorSim (core)": core_loop,
+    "CorridorEnv (TorchRL)": torchrl_loop,
+    "CorridorGymEnv": gym_loop,
+}
 
 
 def main() -> None:
@@ -115,8 +129,10 @@ def main() -> None:
     parser.add_argument("--sizes", nargs="+", default=["160x120", "640x480"])
     args = parser.parse_args()
     torch.set_num_threads(1)
-    print(f"machine: {platform.processor() or platform.machine()}, "
-          f"{torch.get_num_threads()} torch thread, pybullet {pybullet.getAPIVersion()}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, "
+        f"{torch.get_num_threads()} torch thread, pybullet {pybullet.getAPIVersion()}"
+    )
     for size in args.sizes:
         width, height = (int(v) for v in size.split("x"))
         config = CorridorConfig(width=width, height=height, max_episode_steps=None)

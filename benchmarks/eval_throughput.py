@@ -60,8 +60,15 @@ def one_at_a_time(worlds: list[str], steps: int) -> tuple[float, float]:
 def process_pool(worlds: list[str], steps: int, workers: int) -> float:
     """Steps/s of compare's task pool (process start-up included, as a user meets it)."""
     start = time.perf_counter()
-    results = evaluate(policies_from_runs([POLICY]), {"held-out": worlds}, noise="clean",
-                       episodes=1, max_steps=steps, workers=workers, progress=False)
+    results = evaluate(
+        policies_from_runs([POLICY]),
+        {"held-out": worlds},
+        noise="clean",
+        episodes=1,
+        max_steps=steps,
+        workers=workers,
+        progress=False,
+    )
     return sum(r.steps for r in results) / (time.perf_counter() - start)
 
 
@@ -126,8 +133,10 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)  # as compare's workers: one torch thread per process
     cores = os.cpu_count() or 1
-    print(f"machine: {platform.processor() or platform.machine()}, {cores} CPUs, "
-          f"torch {torch.__version__}, 1 torch thread per process")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {cores} CPUs, "
+        f"torch {torch.__version__}, 1 torch thread per process"
+    )
     worlds = heldout_worlds(args.worlds)
     base, ms_per_step = one_at_a_time(worlds, args.steps)
     rates = {"one at a time": base}
@@ -144,8 +153,10 @@ def main() -> None:
     print(f"| one-at-a-time step (all of it) | {ms_per_step:.2f} |")
     for name, ms in parts.items():
         print(f"| {name} | {ms:.2f} |")
-    print(f"\nbound: {cores} cores x {ms_per_step:.2f} ms / {parts['simulator step']:.2f} ms "
-          f"(the simulator alone) = {bound:.2f} x one at a time, whatever the arrangement")
+    print(
+        f"\nbound: {cores} cores x {ms_per_step:.2f} ms / {parts['simulator step']:.2f} ms "
+        f"(the simulator alone) = {bound:.2f} x one at a time, whatever the arrangement"
+    )
 
 
 if __name__ == "__main__":

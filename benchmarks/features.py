@@ -1,6 +1,6 @@
 """Frames/s of FrozenCNNFeatures on CPU for batch 1 (one env step) and batch 32 (a replay batch).
 
-    python benchmarks/features.py [--threads N]
+python benchmarks/features.py [--threads N]
 """
 
 from __future__ import annotations

@@ -29,8 +29,7 @@ from qexplore.trainers.dqn import train
 
 
 def render_rate(renderer: str, width: int, height: int, actions: list[int]) -> str:
-    config = CorridorConfig(width=width, height=height, max_episode_steps=None,
-                            renderer=renderer)
+    config = CorridorConfig(width=width, height=height, max_episode_steps=None, renderer=renderer)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -42,11 +41,21 @@ def render_rate(renderer: str, width: int, height: int, actions: list[int]) -> s
 def train_rate(device: str, iterations: int) -> str:
     if device == "cuda" and not torch.cuda.is_available():
         return f"n/a (no CUDA device visible; torch {torch.__version__})"
-    config, _ = load_config("paper", [
-        f"device={device}", "env.world=circular", "env.max_episode_steps=200",
-        f"collector.iterations={iterations}", f"eval.checkpoint_interval={iterations}",
-        f"eval.interval={iterations}", "eval.episodes=1", "eval.max_steps=1",
-        "eval.qvalue_states=1", "env.renderer=" + ("auto" if device == "cuda" else "tiny")])
+    config, _ = load_config(
+        "paper",
+        [
+            f"device={device}",
+            "env.world=circular",
+            "env.max_episode_steps=200",
+            f"collector.iterations={iterations}",
+            f"eval.checkpoint_interval={iterations}",
+            f"eval.interval={iterations}",
+            "eval.episodes=1",
+            "eval.max_steps=1",
+            "eval.qvalue_states=1",
+            "env.renderer=" + ("auto" if device == "cuda" else "tiny"),
+        ],
+    )
     with tempfile.TemporaryDirectory() as folder:
         summary = train(config, f"{folder}/run", "paper", progress=False)
     return f"{iterations / summary['wall_time_s']:.1f}"
@@ -56,16 +65,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
     parser.add_argument("--iterations", type=int, default=600)
-    parser.add_argument("--frames", type=int, default=None,
-                        help="render only the lap's first N steps (default: the whole lap)")
+    parser.add_argument(
+        "--frames",
+        type=int,
+        default=None,
+        help="render only the lap's first N steps (default: the whole lap)",
+    )
     args = parser.parse_args()
     if args.iterations < 1 or (args.frames is not None and args.frames < 1):
         parser.error("--iterations and --frames must be >= 1")
     gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else "none visible"
-    print(f"machine: {platform.processor() or platform.machine()}, GPU: {gpu}, "
-          f"torch {torch.__version__} (CUDA build {torch.version.cuda})")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, GPU: {gpu}, "
+        f"torch {torch.__version__} (CUDA build {torch.version.cuda})"
+    )
     actions = lap_actions(CorridorConfig(width=160, height=120, max_episode_steps=None))
-    actions = actions[:args.frames]
+    actions = actions[: args.frames]
     print(f"\nsimulator steps/s, the first {len(actions)} steps of a lap of circular (best of 2)")
     print("| renderer | 160 x 120 | 640 x 480 |\n|---|---:|---:|")
     for renderer in ("tiny", "egl"):

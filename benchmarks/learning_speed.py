@@ -24,8 +24,12 @@ from qexplore.trainers.dqn import train
 
 VARIANTS = {
     "DQN (tuned)": [],
-    "double + dueling": ["model.dueling=true", "loss.double_dqn=true",
-                         "loss.target_update=soft", "loss.tau=0.01"],
+    "double + dueling": [
+        "model.dueling=true",
+        "loss.double_dqn=true",
+        "loss.target_update=soft",
+        "loss.tau=0.01",
+    ],
 }
 
 
@@ -45,11 +49,18 @@ def main() -> None:
     parser.add_argument("--out", help="keep the runs here (default: a temporary folder)")
     args = parser.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="qexplore_speed_"))
-    common = ["env.world=circular", f"collector.iterations={args.iterations}",
-              f"eval.interval={args.test_interval}", f"eval.episodes={args.episodes}",
-              f"eval.max_steps={args.cap}", f"eval.checkpoint_interval={args.iterations}"]
-    print(f"circular, {args.iterations} iterations, tests every {args.test_interval} "
-          f"({args.episodes} episodes, {args.cap}-step cap), threshold {args.threshold:g}")
+    common = [
+        "env.world=circular",
+        f"collector.iterations={args.iterations}",
+        f"eval.interval={args.test_interval}",
+        f"eval.episodes={args.episodes}",
+        f"eval.max_steps={args.cap}",
+        f"eval.checkpoint_interval={args.iterations}",
+    ]
+    print(
+        f"circular, {args.iterations} iterations, tests every {args.test_interval} "
+        f"({args.episodes} episodes, {args.cap}-step cap), threshold {args.threshold:g}"
+    )
     print("| variant | iterations to a test score of 100 | per seed | wall s per run |")
     print("|---|---:|---|---:|")
     results = {}
@@ -64,11 +75,13 @@ def main() -> None:
             tests = json.loads((run / "tests.json").read_text())
             reached.append(first_reaching(tests, args.threshold))
         found = [r for r in reached if r is not None]
-        cell = (f"{np.mean(found):.0f} ± {np.std(found):.0f}" if found else "never")
+        cell = f"{np.mean(found):.0f} ± {np.std(found):.0f}" if found else "never"
         if len(found) < len(reached):
             cell += f" ({len(reached) - len(found)} never within {args.iterations})"
-        print(f"| {name} | {cell} | {', '.join(str(r) for r in reached)} | "
-              f"{np.mean(walls):.0f} |", flush=True)
+        print(
+            f"| {name} | {cell} | {', '.join(str(r) for r in reached)} | {np.mean(walls):.0f} |",
+            flush=True,
+        )
         results[name] = reached
     (out / "learning_speed.json").write_text(json.dumps(results))
     print(f"runs: {out}")

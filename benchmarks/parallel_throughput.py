@@ -60,12 +60,18 @@ def collector_rate(num_envs: int, in_workers: bool, frames: int) -> float:
     env = make_training_env(SECTION, seed=0, num_envs=num_envs, in_workers=in_workers)
     actor = make_qvalue_actor(env.action_spec_unbatched, (256, 128, 64))
     # The trainer's policy: the Q-network is skipped on steps where every worker explores.
-    policy = EGreedyPolicy(actor, EGreedyModule(env.action_spec_unbatched, eps_init=0.5,
-                                                eps_end=0.5))
+    policy = EGreedyPolicy(
+        actor, EGreedyModule(env.action_spec_unbatched, eps_init=0.5, eps_end=0.5)
+    )
     # Endless, stopped by hand: a collector that reaches total_frames closes its env inside
     # the last next(), and stopping worker processes takes a second or more.
-    collector = Collector(env, policy, frames_per_batch=4 * num_envs, total_frames=-1,
-                          auto_register_policy_transforms=False)
+    collector = Collector(
+        env,
+        policy,
+        frames_per_batch=4 * num_envs,
+        total_frames=-1,
+        auto_register_policy_transforms=False,
+    )
     iterator = iter(collector)
     next(iterator)  # warm-up batch
     start, collected = time.perf_counter(), 0
@@ -77,8 +83,9 @@ def collector_rate(num_envs: int, in_workers: bool, frames: int) -> float:
     return collected / elapsed
 
 
-def _bare_sim_steps(frames: int, barrier: multiprocessing.synchronize.Barrier,
-                    rates: multiprocessing.Queue) -> None:
+def _bare_sim_steps(
+    frames: int, barrier: multiprocessing.synchronize.Barrier, rates: multiprocessing.Queue
+) -> None:
     sim = CorridorSim("circular", CorridorConfig(width=160, height=120, max_episode_steps=200))
     sim.reset()
     sim.step(1)  # warm-up: the first render is not timed
@@ -95,8 +102,10 @@ def bare_sim_rate(processes: int, frames: int) -> float:
     """Total steps/s of ``processes`` independent bare simulators stepping at once."""
     context = multiprocessing.get_context("spawn")
     barrier, rates = context.Barrier(processes), context.Queue()
-    workers = [context.Process(target=_bare_sim_steps, args=(frames, barrier, rates))
-               for _ in range(processes)]
+    workers = [
+        context.Process(target=_bare_sim_steps, args=(frames, barrier, rates))
+        for _ in range(processes)
+    ]
     for worker in workers:
         worker.start()
     total = sum(rates.get() for _ in workers)
@@ -121,14 +130,17 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2, 4])
     args = parser.parse_args()
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"torch {torch.__version__} ({torch.get_num_threads()} threads in the main process)")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+        f"torch {torch.__version__} ({torch.get_num_threads()} threads in the main process)"
+    )
     variants = {"in process": (1, False, False)}
-    variants.update({f"N={n} worker{'s' if n > 1 else ''}": (n, True, False)
-                     for n in args.workers})
+    variants.update({f"N={n} worker{'s' if n > 1 else ''}": (n, True, False) for n in args.workers})
     variants["N=2, busy-wait"] = (2, True, True)  # TorchRL's own wait, for comparison
-    for title, measure in (("env frames/s (random commands)", env_rate),
-                           ("collector frames/s (Q-network + epsilon-greedy)", collector_rate)):
+    for title, measure in (
+        ("env frames/s (random commands)", env_rate),
+        ("collector frames/s (Q-network + epsilon-greedy)", collector_rate),
+    ):
         best = dict.fromkeys(variants, 0.0)
         for _ in range(args.rounds):
             for name, (n, in_workers, busy_wait) in variants.items():

@@ -38,11 +38,20 @@ from qexplore.transforms import FeatureObservation
 
 def qexplore_rate(iterations: int) -> tuple[float, float]:
     """Iterations/s of the training loop, and of the whole ``train()`` call."""
-    config, _ = load_config("paper", [
-        f"collector.iterations={iterations}", f"eval.checkpoint_interval={iterations}",
-        f"eval.interval={iterations}", "eval.episodes=1", "eval.max_steps=1",
-        "eval.qvalue_states=1", "env.world=circular", "env.max_episode_steps=200",
-        f"exploration.annealing_iterations={iterations}"])
+    config, _ = load_config(
+        "paper",
+        [
+            f"collector.iterations={iterations}",
+            f"eval.checkpoint_interval={iterations}",
+            f"eval.interval={iterations}",
+            "eval.episodes=1",
+            "eval.max_steps=1",
+            "eval.qvalue_states=1",
+            "env.world=circular",
+            "env.max_episode_steps=200",
+            f"exploration.annealing_iterations={iterations}",
+        ],
+    )
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
         summary = train(config, f"{folder}/run", "paper", progress=False)
@@ -56,15 +65,32 @@ def sb3_rate(iterations: int) -> float:
     from stable_baselines3 import DQN
 
     register_envs()
-    env = FeatureObservation(gym.make("qexplore/CircularCorridor-v0", width=160, height=120,
-                                      max_episode_steps=200))
-    model = DQN("MlpPolicy", env, learning_rate=1e-6, buffer_size=5000, learning_starts=32,
-                batch_size=32, gamma=0.85, train_freq=1, gradient_steps=1,
-                target_update_interval=10000, exploration_fraction=1.0,
-                exploration_initial_eps=1.0, exploration_final_eps=0.1, seed=0, device="cpu",
-                policy_kwargs={"net_arch": [256, 128, 64], "activation_fn": torch.nn.ReLU,
-                               "optimizer_class": torch.optim.SGD,
-                               "optimizer_kwargs": {"momentum": 0.9}})
+    env = FeatureObservation(
+        gym.make("qexplore/CircularCorridor-v0", width=160, height=120, max_episode_steps=200)
+    )
+    model = DQN(
+        "MlpPolicy",
+        env,
+        learning_rate=1e-6,
+        buffer_size=5000,
+        learning_starts=32,
+        batch_size=32,
+        gamma=0.85,
+        train_freq=1,
+        gradient_steps=1,
+        target_update_interval=10000,
+        exploration_fraction=1.0,
+        exploration_initial_eps=1.0,
+        exploration_final_eps=0.1,
+        seed=0,
+        device="cpu",
+        policy_kwargs={
+            "net_arch": [256, 128, 64],
+            "activation_fn": torch.nn.ReLU,
+            "optimizer_class": torch.optim.SGD,
+            "optimizer_kwargs": {"momentum": 0.9},
+        },
+    )
     start = time.perf_counter()
     model.learn(total_timesteps=iterations)
     elapsed = time.perf_counter() - start
@@ -81,27 +107,37 @@ def main() -> None:
         parser.error("--iterations and --rounds must be >= 1")
     import stable_baselines3
 
-    print(f"machine: {platform.processor() or platform.machine()}, torch {torch.__version__} "
-          f"({torch.get_num_threads()} threads), stable-baselines3 {stable_baselines3.__version__}")
-    best = {"qexplore (TorchRL), training loop": 0.0, "qexplore (TorchRL), whole train()": 0.0,
-            "Stable-Baselines3 DQN, learn()": 0.0}
+    print(
+        f"machine: {platform.processor() or platform.machine()}, torch {torch.__version__} "
+        f"({torch.get_num_threads()} threads), stable-baselines3 {stable_baselines3.__version__}"
+    )
+    best = {
+        "qexplore (TorchRL), training loop": 0.0,
+        "qexplore (TorchRL), whole train()": 0.0,
+        "Stable-Baselines3 DQN, learn()": 0.0,
+    }
     ratios = []  # loop / SB3 within each round: both ran within a minute of each other
     for round_ in range(1, args.rounds + 1):
         rates = (*qexplore_rate(args.iterations), sb3_rate(args.iterations))
         for name, rate in zip(best, rates, strict=True):
             best[name] = max(best[name], rate)
         ratios.append(rates[0] / rates[2])
-        print(f"round {round_}: " + ", ".join(f"{name} {rate:.1f}"
-                                              for name, rate in zip(best, rates, strict=True))
-              + f"; loop / SB3 {ratios[-1]:.2f}", flush=True)
+        print(
+            f"round {round_}: "
+            + ", ".join(f"{name} {rate:.1f}" for name, rate in zip(best, rates, strict=True))
+            + f"; loop / SB3 {ratios[-1]:.2f}",
+            flush=True,
+        )
     sb3 = best["Stable-Baselines3 DQN, learn()"]
     print(f"\n{args.iterations} iterations x {args.rounds} rounds (best round), paper settings")
     print(f"| {'trainer':<34} | {'it/s':>6} | {'vs SB3':>6} |")
     print(f"|{'-' * 36}|{'-' * 8}|{'-' * 8}|")
     for name, rate in best.items():
         print(f"| {name:<34} | {rate:6.1f} | {rate / sb3:6.2f} |")
-    print(f"\nqexplore's loop / SB3 per round: median {statistics.median(ratios):.2f} "
-          f"(min {min(ratios):.2f}, max {max(ratios):.2f})")
+    print(
+        f"\nqexplore's loop / SB3 per round: median {statistics.median(ratios):.2f} "
+        f"(min {min(ratios):.2f}, max {max(ratios):.2f})"
+    )
 
 
 if __name__ == "__main__":

@@ -111,36 +111,55 @@ def time_parts(config) -> tuple[float, float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--iterations", type=int, default=1500)
-    parser.add_argument("--preset", choices=["paper", "tuned"], default="paper",
-                        help="paper: Table II (SGD); tuned: configs/tuned.yaml (Adam)")
-    parser.add_argument("--rounds", type=int, default=3,
-                        help="parts-then-loop rounds; the ratio's median is the figure")
+    parser.add_argument(
+        "--preset",
+        choices=["paper", "tuned"],
+        default="paper",
+        help="paper: Table II (SGD); tuned: configs/tuned.yaml (Adam)",
+    )
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        help="parts-then-loop rounds; the ratio's median is the figure",
+    )
     args = parser.parse_args()
     if args.iterations < 1 or args.rounds < 1:
         parser.error("--iterations and --rounds must be >= 1")
     n = args.iterations
-    overrides = [f"collector.iterations={n}", f"eval.checkpoint_interval={n}",
-                 f"eval.interval={n}", "eval.episodes=1", "eval.max_steps=1",
-                 "eval.qvalue_states=1", "env.world=circular", "env.max_episode_steps=200"]
+    overrides = [
+        f"collector.iterations={n}",
+        f"eval.checkpoint_interval={n}",
+        f"eval.interval={n}",
+        "eval.episodes=1",
+        "eval.max_steps=1",
+        "eval.qvalue_states=1",
+        "env.world=circular",
+        "env.max_episode_steps=200",
+    ]
     config, _ = load_config(args.preset, overrides)
 
     clock = LoopClock()
     for owner, attribute, name in (
-            (CorridorSim, "step", "simulator step (physics + render)"),
-            (FrozenCNNFeatures, "_apply_transform", "FrozenCNNFeatures"),
-            (Learner, "gradient_step", "gradient step"),
-            (QValueActor, "forward", "policy forward"),
-            (EGreedyModule, "forward", "epsilon-greedy"),
-            (TensorDictReplayBuffer, "extend", "replay extend"),
-            (TensorDictReplayBuffer, "sample", "replay sample"),
-            (dqn, "save", f"resume points (every {config.eval.resume_interval} "
-                          "iterations)")):
+        (CorridorSim, "step", "simulator step (physics + render)"),
+        (FrozenCNNFeatures, "_apply_transform", "FrozenCNNFeatures"),
+        (Learner, "gradient_step", "gradient step"),
+        (QValueActor, "forward", "policy forward"),
+        (EGreedyModule, "forward", "epsilon-greedy"),
+        (TensorDictReplayBuffer, "extend", "replay extend"),
+        (TensorDictReplayBuffer, "sample", "replay sample"),
+        (dqn, "save", f"resume points (every {config.eval.resume_interval} iterations)"),
+    ):
         clock.wrap(owner, attribute, name)
-    print(f"torch threads {torch.get_num_threads()}, {n} iterations, {args.preset} preset "
-          f"({config.optim.optimizer}) on circular; ms per call of each part timed alone, "
-          "mean of before and after the round's loop")
-    print("| round | env step (physics + 160x120 render) | FrozenCNNFeatures, batch 1 | "
-          "DQN gradient step, batch 32 | bound (it/s) | real loop (it/s) | loop / bound |")
+    print(
+        f"torch threads {torch.get_num_threads()}, {n} iterations, {args.preset} preset "
+        f"({config.optim.optimizer}) on circular; ms per call of each part timed alone, "
+        "mean of before and after the round's loop"
+    )
+    print(
+        "| round | env step (physics + 160x120 render) | FrozenCNNFeatures, batch 1 | "
+        "DQN gradient step, batch 32 | bound (it/s) | real loop (it/s) | loop / bound |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|")
     ratios = []
     before = time_parts(config)
@@ -156,12 +175,18 @@ def main() -> None:
         bound = 1 / (t_env + t_feat + t_grad)
         loop = n / summary["wall_time_s"]
         ratios.append(loop / bound)
-        print(f"| {round_} | {1000 * t_env:.2f} | {1000 * t_feat:.2f} | {1000 * t_grad:.2f} | "
-              f"{bound:.1f} | {loop:.1f} | {loop / bound:.2f} |", flush=True)
-    print(f"\nloop / bound: median {statistics.median(ratios):.2f} over {args.rounds} "
-          f"round(s) (min {min(ratios):.2f}, max {max(ratios):.2f})")
-    print("\nwhere the loop's time goes in the last round (ms per iteration, timed inside "
-          "the loop)")
+        print(
+            f"| {round_} | {1000 * t_env:.2f} | {1000 * t_feat:.2f} | {1000 * t_grad:.2f} | "
+            f"{bound:.1f} | {loop:.1f} | {loop / bound:.2f} |",
+            flush=True,
+        )
+    print(
+        f"\nloop / bound: median {statistics.median(ratios):.2f} over {args.rounds} "
+        f"round(s) (min {min(ratios):.2f}, max {max(ratios):.2f})"
+    )
+    print(
+        "\nwhere the loop's time goes in the last round (ms per iteration, timed inside the loop)"
+    )
     print("| part | ms |\n|---|---:|")
     for name, seconds in clock.seconds.items():
         print(f"| {name} | {1000 * seconds / n:.2f} |")

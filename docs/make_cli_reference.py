@@ -39,16 +39,23 @@ def _options(command: argparse.ArgumentParser) -> list[str]:
     for action in command._actions:
         if action.help == argparse.SUPPRESS or isinstance(action, argparse._HelpAction):
             continue
-        names = (", ".join(f"`{n}`" for n in action.option_strings)
-                 or f"`{action.metavar or action.dest}`")
+        names = (
+            ", ".join(f"`{n}`" for n in action.option_strings)
+            or f"`{action.metavar or action.dest}`"
+        )
         if action.option_strings and action.nargs != 0:
             metavar = formatter._format_args(action, action.dest.upper())
             names += f" `{metavar}`"
         default = action.default
         if isinstance(default, (list, tuple)) and action.nargs not in (None, "?"):
             default = " ".join(map(str, default))  # as it would be typed
-        unset = default is None or default is False or default == [] or \
-            default == argparse.SUPPRESS or not action.option_strings
+        unset = (
+            default is None
+            or default is False
+            or default == []
+            or default == argparse.SUPPRESS
+            or not action.option_strings
+        )
         shown = "" if unset else f"`{default}`"
         rows.append(f"| {names} | {shown} | {_cell(action.help or '')} |")
     return rows
@@ -59,15 +66,26 @@ def reference() -> str:
     os.environ["COLUMNS"] = str(WIDTH)  # argparse wraps usage to the terminal's width
     parser = build_parser()
     summaries = _summaries(parser)
-    lines = ["# Command line", "",
-             "Every command of `qexplore`, with each option, its default and what it does. "
-             "`qexplore <command> --help` prints the same. Commands that take a config (`train`, "
-             "`reproduce`, `compare`) also take dotted overrides such as `optim.lr=1e-4`: every "
-             "key is on the [training page](training.md#config-keys).", "",
-             "```text", parser.format_usage().strip(), "```", ""]
+    lines = [
+        "# Command line",
+        "",
+        "Every command of `qexplore`, with each option, its default and what it does. "
+        "`qexplore <command> --help` prints the same. Commands that take a config (`train`, "
+        "`reproduce`, `compare`) also take dotted overrides such as `optim.lr=1e-4`: every "
+        "key is on the [training page](training.md#config-keys).",
+        "",
+        "```text",
+        parser.format_usage().strip(),
+        "```",
+        "",
+    ]
     for name, command in _subcommands(parser).items():
-        lines += [f"## `qexplore {name}`", "", _cell(summaries.get(name, "")).capitalize() + ".",
-                  ""]
+        lines += [
+            f"## `qexplore {name}`",
+            "",
+            _cell(summaries.get(name, "")).capitalize() + ".",
+            "",
+        ]
         if command.description:
             lines += [_cell(command.description), ""]
         lines += ["```text", command.format_usage().strip(), "```", "", *_options(command), ""]

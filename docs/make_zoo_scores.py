@@ -29,12 +29,21 @@ def table() -> str:
     lines = ["| policy | " + " | ".join(groups) + " |", "|---|" + "---:|" * len(groups)]
     for name, found in rows.items():
         cells = {(r["group"], r["noisy"]): _cell(r) for r in found}
-        lines.append(f"| `{name}` | " + " | ".join(
-            " / ".join(cells[(g, noisy)] for noisy in (False, True) if (g, noisy) in cells)
-            for g in groups) + " |")
+        lines.append(
+            f"| `{name}` | "
+            + " | ".join(
+                " / ".join(cells[(g, noisy)] for noisy in (False, True) if (g, noisy) in cells)
+                for g in groups
+            )
+            + " |"
+        )
     episodes = {r["group"]: r["episodes"] for found in rows.values() for r in found}
-    lines += ["", "Episodes per policy, group and depth: " + ", ".join(
-        f"{group} {count}" for group, count in episodes.items()) + "."]
+    lines += [
+        "",
+        "Episodes per policy, group and depth: "
+        + ", ".join(f"{group} {count}" for group, count in episodes.items())
+        + ".",
+    ]
     return "\n".join(lines)
 
 

@@ -59,8 +59,9 @@ def check_writable(path: str | Path) -> Path:
         elif not os.access(existing, os.W_OK | os.X_OK):
             raise PermissionError(13, "Permission denied", str(existing))
     except OSError as err:
-        raise ValueError(f"Cannot write {path}: {describe(err, path)}; check the path and "
-                         "its permissions.") from None
+        raise ValueError(
+            f"Cannot write {path}: {describe(err, path)}; check the path and its permissions."
+        ) from None
     return path
 
 
@@ -75,9 +76,11 @@ def refuse_dangling_link(path: str | Path) -> None:
     path = Path(path)
     link = next((p for p in (path, *path.parents) if p.is_symlink() and not p.exists()), None)
     if link is not None:
-        raise ValueError(f"Cannot write {path}: {link} is a symbolic link to "
-                         f"{os.readlink(link)}, which does not exist; create its target, remove "
-                         "the link, or choose another path.")
+        raise ValueError(
+            f"Cannot write {path}: {link} is a symbolic link to "
+            f"{os.readlink(link)}, which does not exist; create its target, remove "
+            "the link, or choose another path."
+        )
 
 
 def refuse_missing_folder(path: str | Path) -> None:
@@ -90,8 +93,10 @@ def refuse_missing_folder(path: str | Path) -> None:
     """
     folder = Path(path).parent
     if not folder.is_dir():
-        raise ValueError(f"Cannot write {path}: the folder {folder} does not exist; check the "
-                         f"path, or make the folder first (mkdir -p {folder}).")
+        raise ValueError(
+            f"Cannot write {path}: the folder {folder} does not exist; check the "
+            f"path, or make the folder first (mkdir -p {folder})."
+        )
 
 
 def describe(err: OSError, path: str | Path | None = None) -> str:

@@ -22,8 +22,9 @@ def _one_torch_thread() -> None:
     torch.set_num_threads(1)
 
 
-def _in_this_process(function: Callable[..., T], tasks: list[tuple[Any, ...]]
-                     ) -> Iterator[tuple[int, T]]:
+def _in_this_process(
+    function: Callable[..., T], tasks: list[tuple[Any, ...]]
+) -> Iterator[tuple[int, T]]:
     """Run ``tasks`` here, with one torch thread as in the workers (the same episodes)."""
     threads = torch.get_num_threads()
     _one_torch_thread()
@@ -34,8 +35,9 @@ def _in_this_process(function: Callable[..., T], tasks: list[tuple[Any, ...]]
         torch.set_num_threads(threads)
 
 
-def _in_pool(pool: concurrent.futures.Executor, function: Callable[..., T],
-             tasks: list[tuple[Any, ...]]) -> Iterator[tuple[int, T]]:
+def _in_pool(
+    pool: concurrent.futures.Executor, function: Callable[..., T], tasks: list[tuple[Any, ...]]
+) -> Iterator[tuple[int, T]]:
     """The tasks in ``pool``, each result with its task's index as it is done."""
     futures = {pool.submit(function, *task): i for i, task in enumerate(tasks)}
     try:
@@ -47,8 +49,9 @@ def _in_pool(pool: concurrent.futures.Executor, function: Callable[..., T],
 
 
 @contextlib.contextmanager
-def task_results(function: Callable[..., T], tasks: list[tuple[Any, ...]], workers: int
-                 ) -> Iterator[Iterator[tuple[int, T]]]:
+def task_results(
+    function: Callable[..., T], tasks: list[tuple[Any, ...]], workers: int
+) -> Iterator[Iterator[tuple[int, T]]]:
     """``(i, function(*tasks[i]))`` for each task, as each is done.
 
     In this process for one worker or one task (no process start-up, in task order), else in
@@ -62,5 +65,6 @@ def task_results(function: Callable[..., T], tasks: list[tuple[Any, ...]], worke
         return
     context = multiprocessing.get_context("spawn")  # PyBullet clients are not forked
     with concurrent.futures.ProcessPoolExecutor(
-            min(workers, len(tasks)), mp_context=context, initializer=_one_torch_thread) as pool:
+        min(workers, len(tasks)), mp_context=context, initializer=_one_torch_thread
+    ) as pool:
         yield _in_pool(pool, function, tasks)

@@ -20,6 +20,7 @@ def import_pybullet() -> None:
         fd = sys.stderr.fileno()
     except (AttributeError, OSError, ValueError):  # no real stderr to keep clean
         import pybullet  # noqa: F401
+
         return
     sys.stderr.flush()
     saved = os.dup(fd)

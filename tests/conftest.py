@@ -32,8 +32,10 @@ def map_path() -> Path:
 
 def _files(folder: Path) -> dict[str, tuple[int, int]]:
     """Each file under ``folder``: its size and modification time, to see that none changed."""
-    return {str(p.relative_to(folder)): (p.stat().st_size, p.stat().st_mtime_ns)
-            for p in sorted(folder.rglob("*"))}
+    return {
+        str(p.relative_to(folder)): (p.stat().st_size, p.stat().st_mtime_ns)
+        for p in sorted(folder.rglob("*"))
+    }
 
 
 def _trained_once(tmp_path_factory, name: str, overrides: list[str], preset: str | None = None):
@@ -47,8 +49,10 @@ def _trained_once(tmp_path_factory, name: str, overrides: list[str], preset: str
     summary = train(config, run, *([preset] if preset else []), progress=False)
     before = _files(run)
     yield run, summary
-    assert _files(run) == before, (f"a test changed the session's {name} run {run}: tests "
-                                   "that change a shared run must change a copy of it")
+    assert _files(run) == before, (
+        f"a test changed the session's {name} run {run}: tests "
+        "that change a shared run must change a copy of it"
+    )
 
 
 @pytest.fixture(scope="session")

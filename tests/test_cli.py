@@ -16,8 +16,22 @@ def test_worlds_lists_builtins(capsys):
 
 
 def test_worlds_draw_writes_pngs(tmp_path, capsys, map_path):
-    assert main(["worlds", "--draw", "straight", "procedural:2", str(map_path),
-                 "--out", str(tmp_path), "--pixels", "120"]) == 0
+    assert (
+        main(
+            [
+                "worlds",
+                "--draw",
+                "straight",
+                "procedural:2",
+                str(map_path),
+                "--out",
+                str(tmp_path),
+                "--pixels",
+                "120",
+            ]
+        )
+        == 0
+    )
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["procedural_2.png", "square_loop.png", "straight.png"]
     assert "start (0.60, 0.00, 0 deg)" in capsys.readouterr().out
@@ -40,13 +54,17 @@ def test_an_output_path_that_cannot_be_made_is_an_error_not_a_traceback(tmp_path
     assert f"{blocker} is a file, where a folder is needed" in err
 
 
-@pytest.mark.parametrize("command, out, message", [
-    (["play", "no_such_run"], "file/sub/clip.gif", "file is a file, where a folder is needed"),
-    (["play", "no_such_run"], "clip.gif", "clip.gif is a folder; give the name of the file"),
-    (["compare", "--runs", "nowhere"], "file/sub", "file is a file, where a folder is needed"),
-])
-def test_an_output_that_cannot_be_written_is_refused_before_any_work(tmp_path, capsys, command,
-                                                                     out, message):
+@pytest.mark.parametrize(
+    "command, out, message",
+    [
+        (["play", "no_such_run"], "file/sub/clip.gif", "file is a file, where a folder is needed"),
+        (["play", "no_such_run"], "clip.gif", "clip.gif is a folder; give the name of the file"),
+        (["compare", "--runs", "nowhere"], "file/sub", "file is a file, where a folder is needed"),
+    ],
+)
+def test_an_output_that_cannot_be_written_is_refused_before_any_work(
+    tmp_path, capsys, command, out, message
+):
     (tmp_path / "file").write_text("")
     (tmp_path / "clip.gif").mkdir()
     assert main([*command, "--out", str(tmp_path / out)]) == 2
@@ -70,8 +88,10 @@ def test_pretrain_checks_its_arguments_before_collecting(tmp_path, capsys, monke
     assert main(["pretrain", "--out", out]) == 2
     assert "cnn.json exists already; pass --overwrite" in capsys.readouterr().err
     assert (tmp_path / "cnn.json").read_text() == "{}"
-    assert main(["collect", "--worlds", "straight", "nowhere", "--out",
-                 str(tmp_path / "data.pt")]) == 2
+    assert (
+        main(["collect", "--worlds", "straight", "nowhere", "--out", str(tmp_path / "data.pt")])
+        == 2
+    )
     assert "worlds[1]: Unknown world 'nowhere'" in capsys.readouterr().err
     from qexplore.config.pretraining import CollectConfig
 
@@ -88,17 +108,29 @@ def test_help_shows_the_defaults(capsys):
 def test_help_and_the_gym_envs_start_without_loading_torch():
     # torch, tensordict and TorchRL take seconds to import: `qexplore --help`, `qexplore
     # worlds` and a Gymnasium user's `import qexplore` need none of them.
-    commands = ["worlds", "rollout", "collect", "pretrain", "train", "reproduce", "evaluate",
-                "compare", "play"]
-    code = ("import contextlib, io, sys, qexplore.cli, qexplore.envs\n"
-            "with contextlib.redirect_stdout(io.StringIO()):\n"
-            "    qexplore.cli.main(['worlds'])\n"
-            f"    for command in ([], *([name] for name in {commands!r})):\n"
-            "        with contextlib.suppress(SystemExit):\n"
-            "            qexplore.cli.main([*command, '--help'])\n"
-            "print(sorted(m for m in ('torch', 'tensordict', 'torchrl') if m in sys.modules))")
-    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            check=True, timeout=120).stdout
+    commands = [
+        "worlds",
+        "rollout",
+        "collect",
+        "pretrain",
+        "train",
+        "reproduce",
+        "evaluate",
+        "compare",
+        "play",
+    ]
+    code = (
+        "import contextlib, io, sys, qexplore.cli, qexplore.envs\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    qexplore.cli.main(['worlds'])\n"
+        f"    for command in ([], *([name] for name in {commands!r})):\n"
+        "        with contextlib.suppress(SystemExit):\n"
+        "            qexplore.cli.main([*command, '--help'])\n"
+        "print(sorted(m for m in ('torch', 'tensordict', 'torchrl') if m in sys.modules))"
+    )
+    loaded = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    ).stdout
     assert loaded.strip() == "[]"
     # ... and the TorchRL adapter is still there when asked for.
     from qexplore.envs import CorridorEnv
@@ -107,18 +139,21 @@ def test_help_and_the_gym_envs_start_without_loading_torch():
     assert CorridorEnv is defined
 
 
-@pytest.mark.parametrize("command, message", [
-    (["train", "optim.lrr=1"], "Unknown config key(s) ['optim.lrr']"),
-    (["train", "--world", "nowhere"], "Unknown world 'nowhere'"),
-    (["train", "--preset", "fast"], "Unknown preset 'fast'"),
-    (["train", "buffer.batch_size=6000"], "buffer.batch_size=6000: must be between 1 and"),
-    (["train", "--resume", "nowhere"], "'nowhere' does not exist or is not a folder"),
-    (["train", "--resume", "."], ". is not a qexplore run folder (no config.yaml): name the"),
-    (["reproduce", "optim.lr=-1"], "optim.lr=-1.0: must be > 0"),
-    (["reproduce", "--worlds", "nowhere"], "Unknown world 'nowhere'"),
-    (["evaluate", "nowhere"], "'nowhere' does not exist"),
-    (["play", "nowhere"], "'nowhere' does not exist"),
-])
+@pytest.mark.parametrize(
+    "command, message",
+    [
+        (["train", "optim.lrr=1"], "Unknown config key(s) ['optim.lrr']"),
+        (["train", "--world", "nowhere"], "Unknown world 'nowhere'"),
+        (["train", "--preset", "fast"], "Unknown preset 'fast'"),
+        (["train", "buffer.batch_size=6000"], "buffer.batch_size=6000: must be between 1 and"),
+        (["train", "--resume", "nowhere"], "'nowhere' does not exist or is not a folder"),
+        (["train", "--resume", "."], ". is not a qexplore run folder (no config.yaml): name the"),
+        (["reproduce", "optim.lr=-1"], "optim.lr=-1.0: must be > 0"),
+        (["reproduce", "--worlds", "nowhere"], "Unknown world 'nowhere'"),
+        (["evaluate", "nowhere"], "'nowhere' does not exist"),
+        (["play", "nowhere"], "'nowhere' does not exist"),
+    ],
+)
 def test_bad_configs_and_paths_are_refused_before_torch_loads(command, message):
     # Loading torch takes seconds: a typo is refused at once, before torch is imported.
     done = main_in_a_fresh_process(command)
@@ -139,40 +174,98 @@ def test_torchrl_logs_warnings_only_unless_the_user_asks(set_by_user, monkeypatc
 def test_train_prints_the_resolved_config_that_it_would_train_with(tmp_path, capsys):
     from qexplore.config import load_config
 
-    assert main(["train", "--print-config", "--preset", "tuned", "--world", "straight",
-                 "optim.lr=3e-4", f"logger.run_dir={tmp_path}"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--print-config",
+                "--preset",
+                "tuned",
+                "--world",
+                "straight",
+                "optim.lr=3e-4",
+                f"logger.run_dir={tmp_path}",
+            ]
+        )
+        == 0
+    )
     printed = tmp_path / "printed.yaml"
     printed.write_text(capsys.readouterr().out)
-    expected, _ = load_config("tuned", ["env.world=straight", "optim.lr=3e-4",
-                                        f"logger.run_dir={tmp_path}"])
+    expected, _ = load_config(
+        "tuned", ["env.world=straight", "optim.lr=3e-4", f"logger.run_dir={tmp_path}"]
+    )
     assert load_config(printed)[0] == expected
     assert list(tmp_path.iterdir()) == [printed]  # nothing trained
 
 
 def test_rollout_summary(capsys):
-    assert main(["rollout", "--world", "straight", "--episodes", "2", "--size", "80x60",
-                 "--quiet"]) == 0
+    assert (
+        main(["rollout", "--world", "straight", "--episodes", "2", "--size", "80x60", "--quiet"])
+        == 0
+    )
     out = capsys.readouterr().out
     assert "| world | episode | steps | return | end |" in out and "mean steps" in out
 
 
 def test_straight_rollout_reaches_the_end_wall_and_jitters_along_the_heading_if_asked(capsys):
     # The paper's straight corridor: 30 rewarded steps, then the end wall's -50.
-    assert main(["rollout", "--policy", "straight", "--world", "straight", "--episodes", "2",
-                 "--quiet"]) == 0
+    assert (
+        main(
+            ["rollout", "--policy", "straight", "--world", "straight", "--episodes", "2", "--quiet"]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "| straight | 0 | 31 | -20 | depth |" in out and "| straight | 1 | 31 | -20 |" in out
     assert "most common returns: -20 in 2" in out and "(on the world axes)" in out
-    assert main(["rollout", "--policy", "straight", "--world", "straight", "--episodes", "4",
-                 "--start-jitter", "0", "0", "--start-jitter-along", "0.3", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "rollout",
+                "--policy",
+                "straight",
+                "--world",
+                "straight",
+                "--episodes",
+                "4",
+                "--start-jitter",
+                "0",
+                "0",
+                "--start-jitter-along",
+                "0.3",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "(0.3 m along the start heading)" in out and "-20 in 4" not in out
 
 
 def test_expert_rollout_over_several_worlds_counts_the_survivors(capsys):
-    assert main(["rollout", "--policy", "expert", "--world", "circular", "heldout:1",
-                 "--episodes", "1", "--max-steps", "40", "--size", "80x60",
-                 "--start-jitter", "0.1", "0.1", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "rollout",
+                "--policy",
+                "expert",
+                "--world",
+                "circular",
+                "heldout:1",
+                "--episodes",
+                "1",
+                "--max-steps",
+                "40",
+                "--size",
+                "80x60",
+                "--start-jitter",
+                "0.1",
+                "0.1",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "| circular | 0 | 40 | 40 | step cap |" in out
     assert "| procedural:1000000 | 0 | 40 |" in out
@@ -196,12 +289,21 @@ def test_rollout_needs_at_least_one_episode_and_step(flag, capsys):
     assert "must be at least 1, got 0" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("command", [
-    ["evaluate", "run", "--episodes"], ["evaluate", "run", "--max-steps"],
-    ["compare", "--episodes"], ["compare", "--max-steps"], ["compare", "--workers"],
-    ["play", "run", "--max-steps"], ["reproduce", "--workers"],
-    ["worlds", "--pixels"], ["pretrain", "--epochs"], ["pretrain", "--eval-frames"],
-])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["evaluate", "run", "--episodes"],
+        ["evaluate", "run", "--max-steps"],
+        ["compare", "--episodes"],
+        ["compare", "--max-steps"],
+        ["compare", "--workers"],
+        ["play", "run", "--max-steps"],
+        ["reproduce", "--workers"],
+        ["worlds", "--pixels"],
+        ["pretrain", "--epochs"],
+        ["pretrain", "--eval-frames"],
+    ],
+)
 def test_every_count_option_needs_at_least_one(command, capsys):
     with pytest.raises(SystemExit):
         main([*command, "0"])
@@ -224,23 +326,29 @@ def test_version_names_qexplore_and_the_libraries_it_runs_on(capsys):
 
 def test_importing_qexplore_hides_pybullets_banner_and_keeps_stderr():
     code = "import sys, qexplore; print('still here', file=sys.stderr)"
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=120, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
     assert "pybullet build time" not in done.stderr
     assert "still here" in done.stderr
-    shown = subprocess.run([sys.executable, "-c", "import pybullet"], capture_output=True,
-                           text=True, timeout=120, check=True)
+    shown = subprocess.run(
+        [sys.executable, "-c", "import pybullet"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
     assert "pybullet build time" in shown.stderr  # the comparison can see the banner
 
 
 def test_python_m_qexplore_runs_the_command():
-    done = subprocess.run([sys.executable, "-m", "qexplore", "--version"], capture_output=True,
-                          text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "qexplore", "--version"], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0 and done.stdout.startswith("qexplore ")
 
 
-def test_a_missing_optional_package_is_an_error_line_not_a_traceback(tmp_path, capsys,
-                                                                     monkeypatch):
+def test_a_missing_optional_package_is_an_error_line_not_a_traceback(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import raises ImportError
     assert main(["play", str(tmp_path), "--out", str(tmp_path / "x.mp4")]) == 2
     err = capsys.readouterr().err
@@ -262,28 +370,37 @@ def _fake_run(folder, config="valid"):
 
 def test_every_refusal_of_bad_input_comes_before_torch_loads(tmp_path):
     # Each refusal is given before torch (and PyBullet's trainers) load, which takes 5-11 s.
-    run, bad, bare = (_fake_run(tmp_path / "run"), _fake_run(tmp_path / "bad", "env: [a"),
-                      _fake_run(tmp_path / "bare", None))
+    run, bad, bare = (
+        _fake_run(tmp_path / "run"),
+        _fake_run(tmp_path / "bad", "env: [a"),
+        _fake_run(tmp_path / "bare", None),
+    )
     for name in ("old.gif", "old.pt"):
         (tmp_path / name).write_bytes(b"")
     (tmp_path / "data").mkdir()
     from qexplore.config import dump_config, load_config
 
     remembers = _fake_run(tmp_path / "remembers", None)  # reads its last command: no mirror
-    dump_config(load_config("paper", ["env.world=straight", "model.previous_action=true"])[0],
-                tmp_path / "remembers" / "config.yaml")
+    dump_config(
+        load_config("paper", ["env.world=straight", "model.previous_action=true"])[0],
+        tmp_path / "remembers" / "config.yaml",
+    )
     (tmp_path / "plan.yaml").write_text("seeds: [0]\npolicies: {a: {preset: tunned}}\n")
     cases = [
-        (["train", "--world", "straight", f"logger.run_dir={tmp_path}", "logger.name=run"],
-         "run exists already; pass --overwrite to replace it or --out DIR"),
+        (
+            ["train", "--world", "straight", f"logger.run_dir={tmp_path}", "logger.name=run"],
+            "run exists already; pass --overwrite to replace it or --out DIR",
+        ),
         (["train", "--world", "straight", "--out", run], "run exists already"),
         (["train", "--resume", bad], "The run config"),
         (["evaluate", run, "--world", "nosuchworld"], "Unknown world 'nosuchworld'"),
         (["evaluate", bare], "is not a qexplore run folder (no config.yaml)"),
         (["evaluate", bad], f"The run config {bad}/config.yaml is not valid YAML (put back"),
         (["play", run, "--world", "nosuchworld"], "Unknown world 'nosuchworld'"),
-        (["play", run, "--out", str(tmp_path / "old.gif")], "old.gif exists already; pass "
-                                                            "--overwrite to replace it"),
+        (
+            ["play", run, "--out", str(tmp_path / "old.gif")],
+            "old.gif exists already; pass --overwrite to replace it",
+        ),
         (["rollout", "--worlds", "nosuchworld"], "Unknown world 'nosuchworld'"),
         (["rollout", "--worlds", "heldout:0"], "heldout:N with N >= 1"),
         (["compare", "--worlds", "nosuchworld", "--out", str(tmp_path / "c")], "Unknown world"),
@@ -292,42 +409,70 @@ def test_every_refusal_of_bad_input_comes_before_torch_loads(tmp_path):
         (["pretrain", "--out", str(tmp_path / "old.pt")], "old.pt exists already"),
         (["validate", bare], "no config.yaml"),
         (["evaluate", remembers, "--mirror"], "cannot be driven mirrored (it reads its last"),
-        (["compare", "--runs", bare, "--worlds", "circular", "--out", str(tmp_path / "c")],
-         "is not a trained run folder"),
-        (["compare", "--runs", remembers, "--worlds", "circular", "--mirror", "on", "--out",
-          str(tmp_path / "c")], "cannot be driven mirrored"),
-        (["compare", "--plan", str(tmp_path / "none.yaml"), "--out", str(tmp_path / "c")],
-         "none.yaml' does not exist"),
-        (["compare", "--plan", str(tmp_path / "plan.yaml"), "--out", str(tmp_path / "c")],
-         "Unknown preset 'tunned' (did you mean 'tuned'?)"),
-        (["pretrain", "--data", str(tmp_path / "data"), "--out", str(tmp_path / "new.pt")],
-         "is not a qexplore dataset folder (no dataset.json)"),
+        (
+            ["compare", "--runs", bare, "--worlds", "circular", "--out", str(tmp_path / "c")],
+            "is not a trained run folder",
+        ),
+        (
+            [
+                "compare",
+                "--runs",
+                remembers,
+                "--worlds",
+                "circular",
+                "--mirror",
+                "on",
+                "--out",
+                str(tmp_path / "c"),
+            ],
+            "cannot be driven mirrored",
+        ),
+        (
+            ["compare", "--plan", str(tmp_path / "none.yaml"), "--out", str(tmp_path / "c")],
+            "none.yaml' does not exist",
+        ),
+        (
+            ["compare", "--plan", str(tmp_path / "plan.yaml"), "--out", str(tmp_path / "c")],
+            "Unknown preset 'tunned' (did you mean 'tuned'?)",
+        ),
+        (
+            ["pretrain", "--data", str(tmp_path / "data"), "--out", str(tmp_path / "new.pt")],
+            "is not a qexplore dataset folder (no dataset.json)",
+        ),
     ]
-    code = ("import contextlib, io, sys, qexplore.cli\n"
-            f"for command, _ in {cases!r}:\n"
-            "    err = io.StringIO()\n"
-            "    with contextlib.redirect_stderr(err):\n"
-            "        try:\n"
-            "            status = qexplore.cli.main(command)\n"
-            "        except SystemExit as stop:  # an option argparse does not know\n"
-            "            status = stop.code\n"
-            "    print(status, 'torch' in sys.modules, err.getvalue().replace('\\n', ' '))\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True, timeout=300).stdout.splitlines()
-    wrong = [(command[:2], line[:300]) for (command, message), line in
-             zip(cases, done, strict=True) if not line.startswith("2 False ")
-             or message not in line or "Preset 'config'" in line]
+    code = (
+        "import contextlib, io, sys, qexplore.cli\n"
+        f"for command, _ in {cases!r}:\n"
+        "    err = io.StringIO()\n"
+        "    with contextlib.redirect_stderr(err):\n"
+        "        try:\n"
+        "            status = qexplore.cli.main(command)\n"
+        "        except SystemExit as stop:  # an option argparse does not know\n"
+        "            status = stop.code\n"
+        "    print(status, 'torch' in sys.modules, err.getvalue().replace('\\n', ' '))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300
+    ).stdout.splitlines()
+    wrong = [
+        (command[:2], line[:300])
+        for (command, message), line in zip(cases, done, strict=True)
+        if not line.startswith("2 False ") or message not in line or "Preset 'config'" in line
+    ]
     assert wrong == []
     assert not (tmp_path / "c").exists() and not (tmp_path / "d").exists()
 
 
-@pytest.mark.parametrize("command, hint", [
-    (["rollout", "--worlds", "circ"], "Unknown world 'circ' (did you mean 'circular'?)"),
-    (["train", "--world", "circ"], "Unknown world 'circ' (did you mean 'circular'?)"),
-    (["train", "--preset", "tunned"], "Unknown preset 'tunned' (did you mean 'tuned'?)"),
-    (["train", "collector.iteratons=5"], "(did you mean 'collector.iterations'?)"),
-    (["train", "colector.iterations=5"], "(did you mean 'collector'?)"),
-])
+@pytest.mark.parametrize(
+    "command, hint",
+    [
+        (["rollout", "--worlds", "circ"], "Unknown world 'circ' (did you mean 'circular'?)"),
+        (["train", "--world", "circ"], "Unknown world 'circ' (did you mean 'circular'?)"),
+        (["train", "--preset", "tunned"], "Unknown preset 'tunned' (did you mean 'tuned'?)"),
+        (["train", "collector.iteratons=5"], "(did you mean 'collector.iterations'?)"),
+        (["train", "colector.iterations=5"], "(did you mean 'collector'?)"),
+    ],
+)
 def test_a_mistyped_name_gets_a_suggestion(command, hint, capsys):
     assert main(command) == 2
     assert hint in capsys.readouterr().err
@@ -347,8 +492,20 @@ def _parsed(argv):
 
 def test_an_override_after_a_list_option_is_an_override():
     # An override after a list option (--worlds) is an override, not one more world.
-    args = _parsed(["reproduce", "--worlds", "straight", "collector.iterations=5", "--seeds",
-                    "0", "1", "optim.lr=1e-4", "--quiet", "seed=3"])
+    args = _parsed(
+        [
+            "reproduce",
+            "--worlds",
+            "straight",
+            "collector.iterations=5",
+            "--seeds",
+            "0",
+            "1",
+            "optim.lr=1e-4",
+            "--quiet",
+            "seed=3",
+        ]
+    )
     assert args.worlds == ["straight"] and args.seeds == [0, 1]
     assert args.overrides == ["collector.iterations=5", "optim.lr=1e-4", "seed=3"]
     args = _parsed(["train", "a.b=1", "--quiet", "c=2", "--preset", "x=y.yaml"])
@@ -358,8 +515,10 @@ def test_an_override_after_a_list_option_is_an_override():
 
 
 def test_reproduce_reads_an_override_after_worlds_as_a_config_key(tmp_path, capsys):
-    assert main(["reproduce", "--worlds", "straight", "collector.iteratons=5",
-                 "--out", str(tmp_path)]) == 2
+    assert (
+        main(["reproduce", "--worlds", "straight", "collector.iteratons=5", "--out", str(tmp_path)])
+        == 2
+    )
     err = capsys.readouterr().err
     assert "Unknown config key(s) ['collector.iteratons']" in err and "Unknown world" not in err
 
@@ -383,22 +542,48 @@ def test_train_out_names_the_run_folder(tmp_path, capsys):
 
 
 def test_old_flag_spellings_still_parse_and_stay_out_of_help(capsys):
-    old = _parsed(["rollout", "--world", "straight", "circular", "--start-jitter", "0.1", "0.2",
-                   "--start-jitter-along", "0"])
-    new = _parsed(["rollout", "--worlds", "straight", "circular", "--jitter", "0.1", "0.2",
-                   "--jitter-along", "0"])
+    old = _parsed(
+        [
+            "rollout",
+            "--world",
+            "straight",
+            "circular",
+            "--start-jitter",
+            "0.1",
+            "0.2",
+            "--start-jitter-along",
+            "0",
+        ]
+    )
+    new = _parsed(
+        [
+            "rollout",
+            "--worlds",
+            "straight",
+            "circular",
+            "--jitter",
+            "0.1",
+            "0.2",
+            "--jitter-along",
+            "0",
+        ]
+    )
     assert old == new
     with pytest.raises(SystemExit):
         main(["rollout", "--help"])
     assert "--start-jitter" not in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("command, default", [
-    (["rollout"], "(default: (0.0, 0.0))"), (["evaluate", "run"], "(default: (0.1, 0.1))"),
-    (["play", "run"], "(default: the run's training env's)"),
-    (["play", "run"], "(default: play.gif in the run folder)"),
-    (["collect"], "(default: runs/pretrain/dataset)"),
-])
+@pytest.mark.parametrize(
+    "command, default",
+    [
+        (["rollout"], "(default: (0.0, 0.0))"),
+        (["evaluate", "run"], "(default: (0.1, 0.1))"),
+        (["play", "run"], "(default: the run's training env's)"),
+        (["play", "run"], "(default: play.gif in the run folder)"),
+        (["collect"], "(default: runs/pretrain/dataset)"),
+    ],
+)
 def test_help_states_the_jitter_and_output_defaults(command, default, capsys):
     with pytest.raises(SystemExit):
         main([command[0], "--help"])
@@ -417,8 +602,7 @@ def test_play_writes_into_the_run_folder_and_never_replaces_a_file_unasked(tmp_p
 
 def test_worlds_draw_replaces_pngs_only_with_overwrite(tmp_path, capsys):
     (tmp_path / "circular.png").write_bytes(b"kept")
-    command = ["worlds", "--draw", "straight", "circular", "--out", str(tmp_path),
-               "--pixels", "60"]
+    command = ["worlds", "--draw", "straight", "circular", "--out", str(tmp_path), "--pixels", "60"]
     assert main(command) == 2
     assert "circular.png exists already; pass --overwrite" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["circular.png"]  # none drawn

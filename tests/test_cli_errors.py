@@ -5,11 +5,14 @@ import pytest
 from qexplore.cli import main
 
 
-@pytest.mark.parametrize("argv, command, token", [
-    (["rollout", "--worlds", "circular", "env.noise=true"], "rollout", "env.noise=true"),
-    (["compare", "--runs", "zoo:procedural", "seed=3"], "compare", "seed=3"),
-    (["evaluate", "zoo:procedural", "--noise", "maybe"], "evaluate", "maybe"),
-])
+@pytest.mark.parametrize(
+    "argv, command, token",
+    [
+        (["rollout", "--worlds", "circular", "env.noise=true"], "rollout", "env.noise=true"),
+        (["compare", "--runs", "zoo:procedural", "seed=3"], "compare", "seed=3"),
+        (["evaluate", "zoo:procedural", "--noise", "maybe"], "evaluate", "maybe"),
+    ],
+)
 def test_an_unknown_argument_names_the_subcommand(capsys, argv, command, token):
     with pytest.raises(SystemExit) as stopped:
         main(argv)
@@ -19,8 +22,9 @@ def test_an_unknown_argument_names_the_subcommand(capsys, argv, command, token):
     assert f"usage: qexplore {command} " in err
     assert "{worlds,rollout" not in err  # not the whole program's usage
     takes_overrides = "=" not in token
-    assert ("takes no KEY=VALUE config overrides (only train and reproduce do)" in err) \
-        is not takes_overrides
+    assert (
+        "takes no KEY=VALUE config overrides (only train and reproduce do)" in err
+    ) is not takes_overrides
 
 
 def test_train_still_takes_its_overrides_anywhere(capsys):

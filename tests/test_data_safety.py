@@ -27,9 +27,17 @@ from qexplore.trainers import dqn
 from qexplore.trainers.learner import Learner
 
 # 40 iterations, weights and resume points every 10, evaluation rounds at 20 and 40.
-EVERY_10 = ["collector.iterations=40", "buffer.size=40", "buffer.batch_size=8",
-            "eval.checkpoint_interval=10", "eval.resume_interval=10", "eval.interval=20",
-            "eval.episodes=1", "eval.max_steps=10", "eval.qvalue_states=4"]
+EVERY_10 = [
+    "collector.iterations=40",
+    "buffer.size=40",
+    "buffer.batch_size=8",
+    "eval.checkpoint_interval=10",
+    "eval.resume_interval=10",
+    "eval.interval=20",
+    "eval.episodes=1",
+    "eval.max_steps=10",
+    "eval.qvalue_states=4",
+]
 FOREIGN = {"thesis.tex": b"precious\n", "checkpoints/my_notes.txt": b"mine\n"}
 DRIVER = Path(__file__).parent / "helpers" / "stop_at.py"
 
@@ -78,17 +86,33 @@ def _args(runs, flag):
     run = runs / "run"
     if flag == "--resume":
         return ["train", "--quiet", "--resume", str(run)]
-    return ["train", "--quiet", "--preset", "paper", f"logger.run_dir={runs}", "logger.name=run",
-            *EVERY_10, *([flag] if flag else [])]
+    return [
+        "train",
+        "--quiet",
+        "--preset",
+        "paper",
+        f"logger.run_dir={runs}",
+        "logger.name=run",
+        *EVERY_10,
+        *([flag] if flag else []),
+    ]
 
 
 def _intact(runs, files):
     return {name: (runs / "run" / name).read_bytes() for name in files} == files
 
 
-@pytest.mark.parametrize("kind, flag", [
-    ("plain", None), ("plain", "--overwrite"), ("plain", "--resume"),
-    ("inside", None), ("inside", "--overwrite"), ("beside", None)])
+@pytest.mark.parametrize(
+    "kind, flag",
+    [
+        ("plain", None),
+        ("plain", "--overwrite"),
+        ("plain", "--resume"),
+        ("inside", None),
+        ("inside", "--overwrite"),
+        ("beside", None),
+    ],
+)
 def test_a_refused_start_changes_nothing(kind, flag, stopped_run, tmp_path, capsys):
     runs, files = _folder(kind, stopped_run, tmp_path)
     before = sorted(p.relative_to(runs) for p in runs.rglob("*"))
@@ -103,19 +127,36 @@ STOPS = ("SIGTERM", "SIGINT", "SIGKILL", "exception")
 MOMENTS = ("startup", "midrun", "end")
 
 
-@pytest.mark.parametrize("kind, flag, moment, stop", [
-    (kind, flag, moment, stop)
-    for (kind, flag), moment, stop in itertools.product(
-        [("inside", "--resume"), ("beside", "--overwrite")],
-        MOMENTS, STOPS)])
-def test_the_users_files_survive_a_stop_at_any_moment(kind, flag, moment, stop, stopped_run,
-                                                      tmp_path):
+@pytest.mark.parametrize(
+    "kind, flag, moment, stop",
+    [
+        (kind, flag, moment, stop)
+        for (kind, flag), moment, stop in itertools.product(
+            [("inside", "--resume"), ("beside", "--overwrite")], MOMENTS, STOPS
+        )
+    ],
+)
+def test_the_users_files_survive_a_stop_at_any_moment(
+    kind, flag, moment, stop, stopped_run, tmp_path
+):
     runs, files = _folder(kind, stopped_run, tmp_path)
     flag_file = tmp_path / "reached"
-    command = [sys.executable, str(DRIVER), moment, "raise" if stop == "exception" else "pause",
-               str(flag_file), "--", *_args(runs, flag)]
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                               text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    command = [
+        sys.executable,
+        str(DRIVER),
+        moment,
+        "raise" if stop == "exception" else "pause",
+        str(flag_file),
+        "--",
+        *_args(runs, flag),
+    ]
+    process = subprocess.Popen(
+        command,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )
     deadline = time.monotonic() + 300
     while not flag_file.exists():
         assert process.poll() is None, process.stderr.read()
@@ -139,15 +180,33 @@ def test_overwrite_replaces_a_run_folder_of_its_own_files_only(stopped_run, tmp_
     (runs / "run" / "wandb" / "run-1.log").write_text("")
     check_replaceable(runs / "run")
     (runs / "run" / "scalars" / "plot.py").write_text("")
-    with pytest.raises(ValueError, match=r"also holds scalars/plot.py, which qexplore did not "
-                                         r"write; --overwrite would delete them"):
+    with pytest.raises(
+        ValueError,
+        match=r"also holds scalars/plot.py, which qexplore did not "
+        r"write; --overwrite would delete them",
+    ):
         check_replaceable(runs / "run")
     # A folder of the user's that is named as the run: --overwrite refuses it and keeps it.
     mydata = tmp_path / "x" / "mydata"
     mydata.mkdir(parents=True)
     (mydata / "thesis.tex").write_bytes(b"precious\n")
-    assert main(["train", "--quiet", "--preset", "tuned", "collector.iterations=5",
-                 f"logger.run_dir={mydata.parent}", "logger.name=mydata", "--overwrite"]) == 2
-    assert "mydata is not a qexplore run folder (it has no .qexplore-run; it holds " \
-           "thesis.tex)" in capsys.readouterr().err
+    assert (
+        main(
+            [
+                "train",
+                "--quiet",
+                "--preset",
+                "tuned",
+                "collector.iterations=5",
+                f"logger.run_dir={mydata.parent}",
+                "logger.name=mydata",
+                "--overwrite",
+            ]
+        )
+        == 2
+    )
+    assert (
+        "mydata is not a qexplore run folder (it has no .qexplore-run; it holds "
+        "thesis.tex)" in capsys.readouterr().err
+    )
     assert (mydata / "thesis.tex").read_bytes() == b"precious\n"

@@ -22,8 +22,9 @@ LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
 
 
 def _cli_reference_module():
-    spec = importlib.util.spec_from_file_location("make_cli_reference",
-                                                  DOCS / "make_cli_reference.py")
+    spec = importlib.util.spec_from_file_location(
+        "make_cli_reference", DOCS / "make_cli_reference.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -46,8 +47,7 @@ def test_the_cli_reference_is_the_parsers_and_names_every_option():
 def _config_keys(cls: type, prefix: str = "") -> list[str]:
     keys = []
     for field in dataclasses.fields(cls):
-        inner = field.default_factory if field.default_factory is not dataclasses.MISSING \
-            else None
+        inner = field.default_factory if field.default_factory is not dataclasses.MISSING else None
         if inner is not None and dataclasses.is_dataclass(inner):
             keys += _config_keys(inner, f"{prefix}{field.name}.")
         else:
@@ -77,8 +77,11 @@ def test_pages_hold_no_dates_hashes_or_hosts(path):
     text = path.read_text()
     dates = re.findall(r"\b20\d\d-\d\d-\d\d\b", text)
     assert len(dates) <= (2 if path == README else 0), dates
-    hashes = [h for h in re.findall(r"\b[0-9a-f]{7,12}\b", text) if re.search(r"[a-f]", h)
-              and re.search(r"\d", h)]
+    hashes = [
+        h
+        for h in re.findall(r"\b[0-9a-f]{7,12}\b", text)
+        if re.search(r"[a-f]", h) and re.search(r"\d", h)
+    ]
     assert not hashes, f"commit hashes {hashes}"
     assert not re.search(r"\b(later|previous|earlier) session\b|\bthe host of\b", text)
 
@@ -96,15 +99,16 @@ def _anchors(page: Path) -> set[str]:
         explicit = re.search(r"\{\s*#([\w-]+)[^}]*\}\s*$", title)
         if explicit:
             anchors.add(explicit.group(1))
-            title = title[:explicit.start()].strip()
+            title = title[: explicit.start()].strip()
         words = re.sub(r"[^\w\s-]", "", title.replace("`", "")).strip().lower()
         anchors.add(re.sub(r"[-\s]+", "-", words))  # MkDocs (Python-Markdown's toc)
         anchors.add(words.replace(" ", "-"))  # GitHub
     return anchors
 
 
-@pytest.mark.parametrize("path", [README, ROOT / "CHANGELOG.md", *PAGES],
-                         ids=lambda p: str(p.relative_to(ROOT)))
+@pytest.mark.parametrize(
+    "path", [README, ROOT / "CHANGELOG.md", *PAGES], ids=lambda p: str(p.relative_to(ROOT))
+)
 def test_relative_links_resolve(path):
     text = re.sub(r"```.*?```", "", path.read_text(), flags=re.S)
     for target in LINK.findall(text):
@@ -119,27 +123,56 @@ def test_relative_links_resolve(path):
 
 #: The public API that the reference pages must document from its docstrings: page -> objects.
 API = {
-    "envs": ["qexplore.envs.CorridorEnv", "qexplore.envs.CorridorGymEnv",
-             "qexplore.envs.CorridorConfig"],
-    "transforms": ["qexplore.transforms.DepthDownsample", "qexplore.transforms.DepthNoise",
-                   "qexplore.transforms.FrozenCNNFeatures"],
-    "models": ["qexplore.models.DepthCNN", "qexplore.models.QNetwork",
-               "qexplore.models.EGreedyPolicy"],
-    "training": ["qexplore.trainers.dqn.train", "qexplore.config.TrainConfig",
-                 "qexplore.experiments.report.write_results", "qexplore.trainers.learner.Learner",
-                 *(f"qexplore.config.{section}" for section in (
-                     "EnvSection", "ModelSection", "CollectorSection", "ExplorationSection",
-                     "BufferSection", "OptimSection", "LossSection", "EvalSection",
-                     "LoggerSection", "RaySection"))],
+    "envs": [
+        "qexplore.envs.CorridorEnv",
+        "qexplore.envs.CorridorGymEnv",
+        "qexplore.envs.CorridorConfig",
+    ],
+    "transforms": [
+        "qexplore.transforms.DepthDownsample",
+        "qexplore.transforms.DepthNoise",
+        "qexplore.transforms.FrozenCNNFeatures",
+    ],
+    "models": [
+        "qexplore.models.DepthCNN",
+        "qexplore.models.QNetwork",
+        "qexplore.models.EGreedyPolicy",
+    ],
+    "training": [
+        "qexplore.trainers.dqn.train",
+        "qexplore.config.TrainConfig",
+        "qexplore.experiments.report.write_results",
+        "qexplore.trainers.learner.Learner",
+        *(
+            f"qexplore.config.{section}"
+            for section in (
+                "EnvSection",
+                "ModelSection",
+                "CollectorSection",
+                "ExplorationSection",
+                "BufferSection",
+                "OptimSection",
+                "LossSection",
+                "EvalSection",
+                "LoggerSection",
+                "RaySection",
+            )
+        ),
+    ],
 }
 
 
 def test_the_site_builds_strict_with_the_api_reference(tmp_path):
     """A broken link, a missing page or a docstring that fails to render fails the build."""
     site = tmp_path / "site"
-    build = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir",
-                            str(site)], cwd=ROOT, capture_output=True, text=True,
-                           env={**os.environ, "NO_MKDOCS_2_WARNING": "1"}, timeout=600)
+    build = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(site)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "NO_MKDOCS_2_WARNING": "1"},
+        timeout=600,
+    )
     assert build.returncode == 0, build.stderr[-4000:]
     for page, objects in API.items():
         html = (site / "api" / page / "index.html").read_text()

@@ -14,8 +14,10 @@ ROOT = Path(__file__).resolve().parents[1]
 def _anchors(page):
     """The heading anchors MkDocs gives a page (its toc slugs)."""
     headings = re.findall(r"^#+ (.+?)(?: \{ #([\w-]+) \})?$", page.read_text(), re.M)
-    return {anchor or re.sub(r"[^\w\- ]", "", text).strip().lower().replace(" ", "-")
-            for text, anchor in headings}
+    return {
+        anchor or re.sub(r"[^\w\- ]", "", text).strip().lower().replace(" ", "-")
+        for text, anchor in headings
+    }
 
 
 def test_worlds_points_at_the_map_format_on_the_site(capsys):

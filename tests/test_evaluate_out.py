@@ -8,8 +8,17 @@ import pytest
 import qexplore.evaluation as evaluation
 from qexplore.cli import main
 
-ARGS = ["evaluate", "zoo:procedural", "--world", "circular", "--episodes", "3",
-        "--max-steps", "12", "--quiet"]
+ARGS = [
+    "evaluate",
+    "zoo:procedural",
+    "--world",
+    "circular",
+    "--episodes",
+    "3",
+    "--max-steps",
+    "12",
+    "--quiet",
+]
 
 
 def test_evaluate_writes_every_episode_as_json_or_csv(tmp_path, capsys):
@@ -61,5 +70,8 @@ def test_an_empty_evaluation_writes_an_empty_file(tmp_path, monkeypatch, suffix)
     monkeypatch.setattr(evaluation, "drive_episodes", stopped_at_once)
     assert main([*ARGS, "--out", str(tmp_path / f"e{suffix}")]) == 130
     text = (tmp_path / f"e{suffix}").read_text()
-    assert text.strip() == ("[]" if suffix == ".json" else
-                            "score,steps,cause,world,reward_sum,noisy,distance_m,coverage_m2,end")
+    assert text.strip() == (
+        "[]"
+        if suffix == ".json"
+        else "score,steps,cause,world,reward_sum,noisy,distance_m,coverage_m2,end"
+    )

@@ -17,11 +17,20 @@ import qexplore
 PACKAGE = Path(qexplore.__file__).parent
 
 #: Floors, bottom up: a module imports only from its own floor or those below it.
-FLOORS = (("_atomic", "_versioned", "_quiet_pybullet", "_pool", "_suggest", "_progress",
-           "_memory"),
-          ("envs",), ("models",), ("transforms",), ("runs",), ("config",), ("pipeline",),
-          ("evaluation",), ("zoo",), ("trainers",),
-          ("experiments",), ("cli", "__main__"))
+FLOORS = (
+    ("_atomic", "_versioned", "_quiet_pybullet", "_pool", "_suggest", "_progress", "_memory"),
+    ("envs",),
+    ("models",),
+    ("transforms",),
+    ("runs",),
+    ("config",),
+    ("pipeline",),
+    ("evaluation",),
+    ("zoo",),
+    ("trainers",),
+    ("experiments",),
+    ("cli", "__main__"),
+)
 
 #: Modules still over :data:`MAX_LINES`, each to be split; every one must still be over it.
 TOO_LONG: frozenset[str] = frozenset()
@@ -52,8 +61,10 @@ def _imported(path: Path, name: str, modules: dict[str, Path]) -> set[str]:
                 anchor = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
                 base = f"{anchor}.{base}" if base else anchor
             # ``from qexplore.trainers import dqn`` imports the module qexplore.trainers.dqn.
-            targets = [f"{base}.{alias.name}" if f"{base}.{alias.name}" in modules else base
-                       for alias in node.names]
+            targets = [
+                f"{base}.{alias.name}" if f"{base}.{alias.name}" in modules else base
+                for alias in node.names
+            ]
         else:
             continue
         found.update(t for t in targets if t in modules and t != name)
@@ -86,7 +97,7 @@ def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
         path.append(node)
         for target in sorted(graph[node]):
             if state.get(target) == 1:
-                return path[path.index(target):] + [target]
+                return path[path.index(target) :] + [target]
             if target not in state and (found := visit(target)):
                 return found
         path.pop()
@@ -127,8 +138,10 @@ def test_imports_inside_functions_are_counted(tmp_path):
     module.write_text("def f():\n    from qexplore.trainers import dqn\n")
     modules = {"qexplore.trainers": Path(), "qexplore.trainers.dqn": Path()}
     assert _imported(module, "qexplore.envs.m", modules) == {"qexplore.trainers.dqn"}
-    module.write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
-                      "    from qexplore.trainers import dqn\n")
+    module.write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
+        "    from qexplore.trainers import dqn\n"
+    )
     assert _imported(module, "qexplore.envs.m", modules) == {"qexplore.trainers.dqn"}
 
 
@@ -142,16 +155,21 @@ def test_no_module_is_over_600_lines(name):
 
 
 def test_the_config_package_imports_no_torch():
-    code = ("import sys, qexplore.config; "
-            "print(sorted(m for m in ('torch', 'torchrl', 'tensordict') if m in sys.modules))")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True)
+    code = (
+        "import sys, qexplore.config; "
+        "print(sorted(m for m in ('torch', 'torchrl', 'tensordict') if m in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "[]"
 
 
 def test_the_zoo_does_not_import_the_trainers():
     graph = _graph()
-    found = [f"{name} -> {target}" for name, targets in graph.items()
-             if name.startswith("qexplore.zoo") for target in sorted(targets)
-             if target.startswith("qexplore.trainers")]
+    found = [
+        f"{name} -> {target}"
+        for name, targets in graph.items()
+        if name.startswith("qexplore.zoo")
+        for target in sorted(targets)
+        if target.startswith("qexplore.trainers")
+    ]
     assert not found, "the zoo loads shipped policies without training code: " + ", ".join(found)

@@ -15,9 +15,12 @@ def test_no_module_but_the_progress_module_draws_tqdm_bars_itself():
     for path in sorted(PACKAGE.rglob("*.py")):
         tree = ast.parse(path.read_text(encoding="utf-8"))
         for node in ast.walk(tree):
-            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("tqdm") or \
-                    isinstance(node, ast.Import) and any(a.name.startswith("tqdm")
-                                                         for a in node.names):
+            if (
+                isinstance(node, ast.ImportFrom)
+                and (node.module or "").startswith("tqdm")
+                or isinstance(node, ast.Import)
+                and any(a.name.startswith("tqdm") for a in node.names)
+            ):
                 direct.append(str(path.relative_to(PACKAGE)))
     assert direct == ["_progress.py"]
 

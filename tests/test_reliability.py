@@ -98,8 +98,9 @@ def _alive(pid):
 def test_parallel_env_workers_never_outlive_a_killed_parent(tmp_path):
     script = tmp_path / "parent.py"
     script.write_text(_WORKERS)
-    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE,
-                              stderr=subprocess.DEVNULL, text=True)
+    parent = subprocess.Popen(
+        [sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True
+    )
     line = ""
     while not line.startswith("WORKERS"):  # PyBullet prints its own lines to stdout first
         line = parent.stdout.readline()
@@ -145,9 +146,16 @@ _ROLLOUT = textwrap.dedent("""
 def test_same_seed_same_depth_rewards_actions_across_two_processes(kind, tmp_path):
     script = tmp_path / "rollout.py"
     script.write_text(_ROLLOUT)
-    digests = [subprocess.run([sys.executable, str(script), kind], capture_output=True,
-                              text=True, timeout=300, check=True).stdout.split()[-1]
-               for _ in range(2)]
+    digests = [
+        subprocess.run(
+            [sys.executable, str(script), kind],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            check=True,
+        ).stdout.split()[-1]
+        for _ in range(2)
+    ]
     assert digests[0] == digests[1]
 
 
@@ -155,17 +163,29 @@ def test_training_repeated_gives_identical_losses_on_cpu(tmp_path):
     # The whole loop (simulator, CNN, exploration, replay, Adam) with smaller hidden layers:
     # the paper's 19200 x 256 first layer would make the gradient steps most of the test's
     # time without adding a source of randomness.
-    config, _ = load_config("paper", [
-        "collector.iterations=500", "buffer.size=200", "eval.checkpoint_interval=250",
-        "model.hidden=[64,32,16]",
-        "eval.interval=500", "eval.episodes=1", "eval.max_steps=20",
-        "eval.qvalue_states=8", "optim.optimizer=adam", "optim.lr=1e-4"])
+    config, _ = load_config(
+        "paper",
+        [
+            "collector.iterations=500",
+            "buffer.size=200",
+            "eval.checkpoint_interval=250",
+            "model.hidden=[64,32,16]",
+            "eval.interval=500",
+            "eval.episodes=1",
+            "eval.max_steps=20",
+            "eval.qvalue_states=8",
+            "optim.optimizer=adam",
+            "optim.lr=1e-4",
+        ],
+    )
     losses = []
     for name in ("first", "second"):
         train(config, tmp_path / name, progress=False)
         losses.append((tmp_path / name / "scalars" / "loss.csv").read_text())
     assert len(losses[0].splitlines()) == 500 - 32 + 1
     assert losses[0] == losses[1]
-    weights = [torch.load(tmp_path / name / "checkpoints" / "iter_000500.pt",
-                          weights_only=True)["actor"] for name in ("first", "second")]
+    weights = [
+        torch.load(tmp_path / name / "checkpoints" / "iter_000500.pt", weights_only=True)["actor"]
+        for name in ("first", "second")
+    ]
     assert all(torch.equal(weights[0][key], weights[1][key]) for key in weights[0])

@@ -39,8 +39,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if err.filename is None:  # not about a path (a socket, a worker): a bug to see whole
             raise
         # An output folder that cannot be made, no permission, a full disk: the user's to fix.
-        print(f"qexplore {args.command}: error: {describe(err)}; check the path and its "
-              "permissions.", file=sys.stderr)
+        print(
+            f"qexplore {args.command}: error: {describe(err)}; check the path and its permissions.",
+            file=sys.stderr,
+        )
         return 1
     except RuntimeError as err:
         from qexplore.trainers.dqn import TrainingInterrupted  # torch: only once it was loaded
@@ -49,8 +51,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"qexplore {args.command}: {err}", file=sys.stderr)
         if args.command in ("reproduce", "compare"):
-            print(f"qexplore {args.command}: every running run saved a resume point; the same "
-                  "command again resumes them all.", file=sys.stderr)
+            print(
+                f"qexplore {args.command}: every running run saved a resume point; the same "
+                "command again resumes them all.",
+                file=sys.stderr,
+            )
         return 130  # the shell's status for a run stopped by SIGINT
     except ImportError as err:
         if "pip install" not in str(err):  # not one of qexplore's own hints: a bug to see whole

@@ -52,6 +52,7 @@ from qexplore.zoo import catalog
 #: The documentation site (mkdocs.yml's site_url): an installed package has no docs/ folder.
 DOCS_SITE = "https://qexplore.github.io/qexplore/"
 
+
 def _refuse_existing(path: Path, overwrite: bool) -> None:
     """The overwrite rule of every command that writes a file or a dataset folder.
 
@@ -59,8 +60,9 @@ def _refuse_existing(path: Path, overwrite: bool) -> None:
         ValueError: If ``path`` exists and ``--overwrite`` was not given.
     """
     if (path.exists() or path.is_symlink()) and not overwrite:
-        raise ValueError(f"{path} exists already; pass --overwrite to replace it, or choose "
-                         "another --out.")
+        raise ValueError(
+            f"{path} exists already; pass --overwrite to replace it, or choose another --out."
+        )
 
 
 def cmd_worlds(args: argparse.Namespace) -> int:
@@ -70,22 +72,25 @@ def cmd_worlds(args: argparse.Namespace) -> int:
         for name in BUILTIN_WORLDS:
             world = resolve_world(name)
             print(f"{name:<16} {len(world.walls):>5}  {world.description}")
-        print(f"\nAlso: any .map file path (format: {DOCS_SITE}simulator/#the-map-format), "
-              "'procedural:<seed>' (one generated network); for training and `qexplore "
-              "compare`, 'procedural' (a new network every episode) and 'heldout:N' (compare: "
-              "the first N held-out networks).")
+        print(
+            f"\nAlso: any .map file path (format: {DOCS_SITE}simulator/#the-map-format), "
+            "'procedural:<seed>' (one generated network); for training and `qexplore "
+            "compare`, 'procedural' (a new network every episode) and 'heldout:N' (compare: "
+            "the first N held-out networks)."
+        )
         return 0
     worlds = [resolve_world(name) for name in args.draw or list(BUILTIN_WORLDS)]
-    paths = [Path(args.out) / (w.name.replace(":", "_").replace("/", "_") + ".png")
-             for w in worlds]
+    paths = [Path(args.out) / (w.name.replace(":", "_").replace("/", "_") + ".png") for w in worlds]
     for path in paths:  # before any is drawn
         _refuse_existing(path, args.overwrite)
     for world, path in zip(worlds, paths, strict=True):
         write_png(path, TopDownRenderer(world, max_pixels=args.pixels).draw())
         xmin, ymin, xmax, ymax = world.bounds()
-        print(f"{world.name}: {xmax - xmin:.1f} m x {ymax - ymin:.1f} m, start "
-              f"({world.start[0]:.2f}, {world.start[1]:.2f}, {np.degrees(world.start[2]):.0f} deg)"
-              f" -> {path}")
+        print(
+            f"{world.name}: {xmax - xmin:.1f} m x {ymax - ymin:.1f} m, start "
+            f"({world.start[0]:.2f}, {world.start[1]:.2f}, {np.degrees(world.start[2]):.0f} deg)"
+            f" -> {path}"
+        )
     return 0
 
 
@@ -99,38 +104,59 @@ def cmd_rollout(args: argparse.Namespace) -> int:
     worlds = [w for group in world_groups(args.worlds).values() for w in group]
     width, height = args.size
     jitter_xy, jitter_yaw = args.jitter
-    config = CorridorConfig(width=width, height=height, max_episode_steps=args.max_steps,
-                            start_jitter_xy=jitter_xy, start_jitter_yaw=jitter_yaw,
-                            start_jitter_along=args.jitter_along)
+    config = CorridorConfig(
+        width=width,
+        height=height,
+        max_episode_steps=args.max_steps,
+        start_jitter_xy=jitter_xy,
+        start_jitter_yaw=jitter_yaw,
+        start_jitter_along=args.jitter_along,
+    )
     start = time.perf_counter()
-    episodes = rollout(worlds, args.policy, config, args.seed, args.episodes,
-                       progress=not args.quiet)
+    episodes = rollout(
+        worlds, args.policy, config, args.seed, args.episodes, progress=not args.quiet
+    )
     stats = rollout_statistics(episodes, time.perf_counter() - start)
-    along = ("on the world axes" if args.jitter_along is None else
-             f"{args.jitter_along} m along the start heading")
-    print(f"\n{args.policy} policy, seed {args.seed}, depth {width}x{height}, start jitter "
-          f"{jitter_xy} m / {jitter_yaw} rad ({along}), step cap {args.max_steps}")
+    along = (
+        "on the world axes"
+        if args.jitter_along is None
+        else f"{args.jitter_along} m along the start heading"
+    )
+    print(
+        f"\n{args.policy} policy, seed {args.seed}, depth {width}x{height}, start jitter "
+        f"{jitter_xy} m / {jitter_yaw} rad ({along}), step cap {args.max_steps}"
+    )
     print("| world | episode | steps | return | end |\n|---|---:|---:|---:|---|")
     for index, episode in enumerate(episodes):
-        print(f"| {episode.world} | {index % args.episodes} | {episode.steps} | "
-              f"{episode.reward_sum:.0f} | {episode.end} |")
-    print(f"\nmean steps {stats.mean_steps:.1f} +- {stats.sd_steps:.1f}, mean return "
-          f"{stats.mean_return:.1f} +- {stats.sd_return:.1f}; reached the step cap in "
-          f"{stats.survived} of {len(episodes)} episodes; {stats.steps} steps in "
-          f"{stats.elapsed_s:.1f} s ({stats.steps / stats.elapsed_s:.0f} steps/s)")
+        print(
+            f"| {episode.world} | {index % args.episodes} | {episode.steps} | "
+            f"{episode.reward_sum:.0f} | {episode.end} |"
+        )
+    print(
+        f"\nmean steps {stats.mean_steps:.1f} +- {stats.sd_steps:.1f}, mean return "
+        f"{stats.mean_return:.1f} +- {stats.sd_return:.1f}; reached the step cap in "
+        f"{stats.survived} of {len(episodes)} episodes; {stats.steps} steps in "
+        f"{stats.elapsed_s:.1f} s ({stats.steps / stats.elapsed_s:.0f} steps/s)"
+    )
     print("most common returns: " + ", ".join(f"{r:.0f} in {n}" for r, n in stats.common))
     return 0
 
 
 def cmd_collect(args: argparse.Namespace) -> int:
     """Record an expert-labelled depth dataset to a folder."""
-    config = CollectConfig(worlds=tuple(args.worlds), frames=args.frames, seed=args.seed,
-                           random_burst_prob=args.random_burst_prob)
+    config = CollectConfig(
+        worlds=tuple(args.worlds),
+        frames=args.frames,
+        seed=args.seed,
+        random_burst_prob=args.random_burst_prob,
+    )
     out = Path(args.out)
     _refuse_existing(out, args.overwrite)
     if out.exists() and not (out / "dataset.json").is_file():
-        raise ValueError(f"{out} is not a qexplore dataset folder (no dataset.json), so "
-                         "--overwrite does not replace it; choose another --out.")
+        raise ValueError(
+            f"{out} is not a qexplore dataset folder (no dataset.json), so "
+            "--overwrite does not replace it; choose another --out."
+        )
     out.parent.mkdir(parents=True, exist_ok=True)  # a bad --out fails before driving
     from qexplore.trainers.dataset import class_balance, collect  # torch: after the checks
 
@@ -152,13 +178,16 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
     out = Path(args.out)
     report_path = out.with_suffix(".json")
     if report_path == out:
-        raise ValueError(f"--out {out} names the report: give the weights file (a .pt name); "
-                         "the report is written beside it with the suffix .json.")
+        raise ValueError(
+            f"--out {out} names the report: give the weights file (a .pt name); "
+            "the report is written beside it with the suffix .json."
+        )
     for path in (out, report_path):
         _refuse_existing(path, args.overwrite)
     # Every argument is checked before torch loads and minutes of collecting and training.
-    plan = pretrain_plan(args.seed, args.epochs, args.frames, args.data, args.eval_worlds,
-                         args.eval_frames)
+    plan = pretrain_plan(
+        args.seed, args.epochs, args.frames, args.data, args.eval_worlds, args.eval_frames
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     from qexplore.trainers.pretrain import run_pretrain  # torch: after the checks
 
@@ -176,8 +205,14 @@ def cmd_train(args: argparse.Namespace) -> int:
     from qexplore.trainers.dqn import train  # torch: after every check
 
     # train() deletes an old folder (--overwrite) only once the new run's start-up checks pass.
-    summary = train(config, run_dir, preset, progress=not args.quiet, resume=bool(args.resume),
-                    overwrite=args.overwrite)
+    summary = train(
+        config,
+        run_dir,
+        preset,
+        progress=not args.quiet,
+        resume=bool(args.resume),
+        overwrite=args.overwrite,
+    )
     return _finish(run_dir, summary, progress=not args.quiet)
 
 
@@ -197,13 +232,16 @@ def _new_run(args: argparse.Namespace) -> tuple[TrainConfig, Path, str]:
     if args.out is not None:
         config = _with_run_folder(config, Path(args.out), overrides)
     run_dir = Path(config.logger.run_dir) / (
-        config.logger.name or f"{run_name(config.env.world)}_{preset}_seed{config.seed}")
+        config.logger.name or f"{run_name(config.env.world)}_{preset}_seed{config.seed}"
+    )
     if args.print_config:
         return config, run_dir, preset
     refuse_dangling_link(run_dir)
     if run_dir.exists() and not args.overwrite:
-        raise ValueError(f"Run folder {run_dir} exists already; pass --overwrite to replace "
-                         "it or --out DIR for a new one.")
+        raise ValueError(
+            f"Run folder {run_dir} exists already; pass --overwrite to replace "
+            "it or --out DIR for a new one."
+        )
     if args.overwrite and (run_dir.exists() or run_dir.is_symlink()):
         check_replaceable(run_dir)
     return config, run_dir, preset
@@ -217,11 +255,13 @@ def _with_run_folder(config: TrainConfig, out: Path, overrides: Sequence[str]) -
     """
     if out.name in ("", ".", ".."):
         raise ValueError(f"--out {out} must end in the run folder's name, e.g. runs/my_run.")
-    given = [o for o in overrides if o.partition("=")[0].strip() in ("logger.run_dir",
-                                                                     "logger.name")]
+    given = [
+        o for o in overrides if o.partition("=")[0].strip() in ("logger.run_dir", "logger.name")
+    ]
     if given:
-        raise ValueError(f"--out {out} names the run folder, and so do {given}: give one or the "
-                         "other.")
+        raise ValueError(
+            f"--out {out} names the run folder, and so do {given}: give one or the other."
+        )
     logger = dataclasses.replace(config.logger, run_dir=str(out.parent), name=out.name)
     return dataclasses.replace(config, logger=logger)
 
@@ -236,15 +276,24 @@ def _resumed_run(args: argparse.Namespace) -> tuple[TrainConfig, Path, str]:
             is not a folder.
     """
     longer = [o for o in args.overrides if o.startswith("collector.iterations=")]
-    if len(longer) != len(args.overrides) or args.world or args.seed is not None \
-            or args.overwrite or args.out is not None:
-        raise ValueError("--resume continues a run with the config saved in its folder; of "
-                         "the overrides it takes only collector.iterations=N (to train the run "
-                         "longer), and no --world, --seed, --out or --overwrite.")
+    if (
+        len(longer) != len(args.overrides)
+        or args.world
+        or args.seed is not None
+        or args.overwrite
+        or args.out is not None
+    ):
+        raise ValueError(
+            "--resume continues a run with the config saved in its folder; of "
+            "the overrides it takes only collector.iterations=N (to train the run "
+            "longer), and no --world, --seed, --out or --overwrite."
+        )
     run_dir = Path(args.resume)
     if not run_dir.is_dir():
-        raise ValueError(f"{str(run_dir)!r} does not exist or is not a folder; give the run "
-                         "folder to resume (runs/<name>).")
+        raise ValueError(
+            f"{str(run_dir)!r} does not exist or is not a folder; give the run "
+            "folder to resume (runs/<name>)."
+        )
     return load_run_config(run_dir, longer), run_dir, "custom"
 
 
@@ -252,18 +301,30 @@ def _finish(run_dir: Path, summary: dict[str, Any], progress: bool = False) -> i
     """Print a finished run's summary; write its figures, ``results.md`` and video."""
     from qexplore.experiments.report import write_results  # torch: only for a finished run
 
-    depths = (f" (clean {summary['final_test_score_clean']:.1f}, noisy "
-              f"{summary['final_test_score_noisy']:.1f})"
-              if "final_test_score_noisy" in summary else "")  # eval.noisy_too
-    print(f"{run_dir}: final test score {summary['final_test_score']:.1f}{depths}, best "
-          f"{summary['best_test_score']:.1f}, {summary['iterations']} iterations in "
-          f"{summary['wall_time_s']:.0f} s")
+    depths = (
+        f" (clean {summary['final_test_score_clean']:.1f}, noisy "
+        f"{summary['final_test_score_noisy']:.1f})"
+        if "final_test_score_noisy" in summary
+        else ""
+    )  # eval.noisy_too
+    print(
+        f"{run_dir}: final test score {summary['final_test_score']:.1f}{depths}, best "
+        f"{summary['best_test_score']:.1f}, {summary['iterations']} iterations in "
+        f"{summary['wall_time_s']:.0f} s"
+    )
     plots = importlib.util.find_spec("matplotlib") is not None  # write_results needs it for them
-    print("writing results.md" + (", figures and best.gif (the best weights driving up to 300 "
-                                  "steps)" if plots else "") + "...", flush=True)
+    print(
+        "writing results.md"
+        + (", figures and best.gif (the best weights driving up to 300 steps)" if plots else "")
+        + "...",
+        flush=True,
+    )
     results, figures = write_results(run_dir, progress=progress)
-    print("figures: " + ", ".join(f.name for f in figures) if figures else
-          "no figures: pip install 'qexplore[plots]'")
+    print(
+        "figures: " + ", ".join(f.name for f in figures)
+        if figures
+        else "no figures: pip install 'qexplore[plots]'"
+    )
     print(f"results: {results}")
     return 0
 
@@ -279,8 +340,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         load_config(args.preset, [*overrides, f"env.world={world}"])
     from qexplore.experiments.reproduce import plan, reproduce  # torch: after the checks
 
-    jobs = plan(out, args.preset, args.worlds, args.seeds, overrides,  # validated first
-                overwrite=args.overwrite)
+    jobs = plan(
+        out,
+        args.preset,
+        args.worlds,
+        args.seeds,
+        overrides,  # validated first
+        overwrite=args.overwrite,
+    )
     start = time.perf_counter()
     if args.pretrain:
         weights = out / "pretrain" / "depth_cnn.pt"
@@ -289,8 +356,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             from qexplore.trainers import pretrain  # torch: after every check, as in cmd_pretrain
 
             pretrain.run_pretrain(pretrain_plan(), weights, progress=not args.quiet, say=print)
-    table = reproduce(jobs, workers=args.workers, overwrite=args.overwrite,
-                      progress=not args.quiet)
+    table = reproduce(jobs, workers=args.workers, overwrite=args.overwrite, progress=not args.quiet)
     print(table.read_text().split("\n\nRuns:")[0])
     print(f"\n{table} ({time.perf_counter() - start:.0f} s in all)")
     return 0
@@ -299,8 +365,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 def _episode_options(args: argparse.Namespace) -> dict[str, Any]:
     """``load_run``'s keywords from :func:`_add_episode_options`' (None: as the run)."""
     xy, yaw = args.jitter or (None, None)
-    return dict(world=args.world, start_jitter_xy=xy, start_jitter_yaw=yaw,
-                start_jitter_along=args.jitter_along, noise=args.noise, mirror=args.mirror)
+    return dict(
+        world=args.world,
+        start_jitter_xy=xy,
+        start_jitter_yaw=yaw,
+        start_jitter_along=args.jitter_along,
+        noise=args.noise,
+        mirror=args.mirror,
+    )
 
 
 def _check_episode_options(args: argparse.Namespace) -> None:
@@ -325,38 +397,54 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from qexplore.evaluation import drive_episodes  # torch: after the checks
     from qexplore.experiments.loading import load_run  # torch: after the checks
 
-    checkpoint, env_section, env, actor = load_run(args.run, args.seed, args.max_steps,
-                                                   **_episode_options(args))
+    checkpoint, env_section, env, actor = load_run(
+        args.run, args.seed, args.max_steps, **_episode_options(args)
+    )
     name = args.run if catalog.is_zoo_name(args.run) else str(checkpoint)
     episodes, stopped = [], False
     try:
-        for episode in drive_episodes(actor, env, args.episodes, args.max_steps,
-                                      progress=not args.quiet, desc=f"evaluate {name}",
-                                      leave=True):
+        for episode in drive_episodes(
+            actor,
+            env,
+            args.episodes,
+            args.max_steps,
+            progress=not args.quiet,
+            desc=f"evaluate {name}",
+            leave=True,
+        ):
             episodes.append(episode)
     except KeyboardInterrupt:
         stopped = True
     finally:
         env.close()
-    noise = (f"noisy depth in {env_section.noise_probability:.0%} of episodes"
-             if env_section.noise else "clean depth")
+    noise = (
+        f"noisy depth in {env_section.noise_probability:.0%} of episodes"
+        if env_section.noise
+        else "clean depth"
+    )
     mirrored = ", mirrored" if args.mirror else ""
-    print(f"{name}{mirrored} in {env_section.world} (seed {args.seed}, cap "
-          f"{args.max_steps} steps, {noise})")
+    print(
+        f"{name}{mirrored} in {env_section.world} (seed {args.seed}, cap "
+        f"{args.max_steps} steps, {noise})"
+    )
     print("| episode | steps | score | end |\n|---:|---:|---:|---|")
     for i, e in enumerate(episodes):
         print(f"| {i} | {e.steps} | {e.score:.0f} | {e.end} |")
     if episodes:
         scores = np.array([e.score for e in episodes])
         survived = sum(not e.collided for e in episodes)
-        print(f"\nmean score {scores.mean():.1f} +- {scores.std():.1f}; {survived} of "
-              f"{len(episodes)} episodes reached the step cap")
+        print(
+            f"\nmean score {scores.mean():.1f} +- {scores.std():.1f}; {survived} of "
+            f"{len(episodes)} episodes reached the step cap"
+        )
     if out is not None:
         _write_episodes(out, episodes)
         print(f"episodes: {out}")
     if stopped:
-        print(f"qexplore evaluate: stopped after {len(episodes)} of {args.episodes} episodes.",
-              file=sys.stderr)
+        print(
+            f"qexplore evaluate: stopped after {len(episodes)} of {args.episodes} episodes.",
+            file=sys.stderr,
+        )
         return 130  # the shell's status for a command stopped by SIGINT
     return 0
 
@@ -373,11 +461,13 @@ def _episodes_file(out: Path, overwrite: bool) -> Path:
             ``--overwrite``, or a path that cannot be written.
     """
     if out.suffix not in EPISODE_FORMATS:
-        raise ValueError(f"--out {out} must end in one of {list(EPISODE_FORMATS)}, e.g. "
-                         "episodes.csv.")
+        raise ValueError(
+            f"--out {out} must end in one of {list(EPISODE_FORMATS)}, e.g. episodes.csv."
+        )
     if (out.exists() or out.is_symlink()) and not overwrite:
-        raise ValueError(f"{out} exists already; pass --overwrite to replace it, or choose "
-                         "another --out file.")
+        raise ValueError(
+            f"{out} exists already; pass --overwrite to replace it, or choose another --out file."
+        )
     refuse_missing_folder(out)
     return check_writable(out)
 
@@ -404,15 +494,29 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.worlds:  # a wrong world fails before torch loads
         world_groups(args.worlds)
     # The plan, the run folders and --mirror too; compare() checks them again for its callers.
-    jobs, _, fixed = read_plan(args.plan, Path(args.out), args.policies) if args.plan else \
-        ([], [], {})
+    jobs, _, fixed = (
+        read_plan(args.plan, Path(args.out), args.policies) if args.plan else ([], [], {})
+    )
     runs = [check_source(run) for run in args.runs]  # run folders and zoo:NAME
     check_mirrorable_policies(jobs, [*runs, *fixed.values()], args.mirror)
     from qexplore.experiments.compare import compare  # torch: after the checks
-    table = compare(args.out, args.runs, args.plan, args.worlds, args.noise, args.episodes,
-                    args.max_steps, args.workers, progress=not args.quiet, command=command,
-                    checkpoint=args.checkpoint, only=args.policies, mirror=args.mirror,
-                    baselines=args.baselines)
+
+    table = compare(
+        args.out,
+        args.runs,
+        args.plan,
+        args.worlds,
+        args.noise,
+        args.episodes,
+        args.max_steps,
+        args.workers,
+        progress=not args.quiet,
+        command=command,
+        checkpoint=args.checkpoint,
+        only=args.policies,
+        mirror=args.mirror,
+        baselines=args.baselines,
+    )
     print(table.read_text())
     print(f"{table}, {table.with_suffix('.png')}, {table.with_suffix('.json')}")
     return 0
@@ -424,20 +528,31 @@ def cmd_validate(args: argparse.Namespace) -> int:
         load_run_config(run)
     from qexplore.experiments.validate import validate  # torch: after the checks
 
-    validated = validate(args.runs, args.episodes, args.rounds, args.noisy_too, args.max_steps,
-                         args.workers, progress=not args.quiet)
+    validated = validate(
+        args.runs,
+        args.episodes,
+        args.rounds,
+        args.noisy_too,
+        args.max_steps,
+        args.workers,
+        progress=not args.quiet,
+    )
     for run, rounds in validated.items():
         tested = {t["iteration"]: mean_score(t) for t in read_tests(run)}
         best = best_checkpoints(run, 1, rounds)[0][1]  # what compare --checkpoint validated takes
-        print(f"\n{run / VALIDATION_FILE}\n| iteration | evaluation round | validation | clean "
-              "| noisy | reached the cap |\n|---:|---:|---:|---:|---:|---:|")
+        print(
+            f"\n{run / VALIDATION_FILE}\n| iteration | evaluation round | validation | clean "
+            "| noisy | reached the cap |\n|---:|---:|---:|---:|---:|---:|"
+        )
         for r in rounds:
             depths = {k: f"{v:.0f}" for k, v in depth_scores(r).items()}
             capped = sum(e["cause"] == 0 for e in r["episodes"])
             mark = " (best)" if r["iteration"] == best else ""
-            print(f"| {r['iteration']}{mark} | {tested.get(r['iteration'], float('nan')):.0f} | "
-                  f"{mean_score(r):.0f} | {depths.get('clean', '-')} | "
-                  f"{depths.get('noisy', '-')} | {capped} of {len(r['episodes'])} |")
+            print(
+                f"| {r['iteration']}{mark} | {tested.get(r['iteration'], float('nan')):.0f} | "
+                f"{mean_score(r):.0f} | {depths.get('clean', '-')} | "
+                f"{depths.get('noisy', '-')} | {capped} of {len(r['episodes'])} |"
+            )
     print("\nqexplore compare --checkpoint validated evaluates each run's best validated round.")
     return 0
 
@@ -457,34 +572,47 @@ def cmd_play(args: argparse.Namespace) -> int:
         raise ValueError(f"--speed must be > 0 (1 plays in real time), got {args.speed}.")
     from qexplore.experiments.report import drive  # torch: after the checks
 
-    recorded = drive(args.run, args.max_steps, args.seed, progress=not args.quiet,
-                     speed=args.speed, **_episode_options(args))
+    recorded = drive(
+        args.run,
+        args.max_steps,
+        args.seed,
+        progress=not args.quiet,
+        speed=args.speed,
+        **_episode_options(args),
+    )
     out = write_video(recorded.frames, out, fps=recorded.fps)
     episode = recorded.episode
     print(f"{episode.steps} steps, score {episode.score:.0f}, ends: {episode.end} -> {out}")
     return 0
 
 
-
 def cmd_zoo(args: argparse.Namespace) -> int:
     """List the zoo's policies, print one's model card, or build the zoo from its plan."""
     if args.action == "list":
         if args.target is not None:
-            raise ValueError(f"`qexplore zoo` lists every policy and takes no name (got "
-                             f"{args.target!r}); `qexplore zoo show {args.target}` prints one.")
+            raise ValueError(
+                f"`qexplore zoo` lists every policy and takes no name (got "
+                f"{args.target!r}); `qexplore zoo show {args.target}` prints one."
+            )
         names = catalog.names()
         for name in names:
             print(catalog.find(name).summary())
         if not names:
             print(f"No policies in {catalog.zoo_dir()}.")
-        print("\nqexplore zoo show NAME prints a model card; zoo:NAME drives one, e.g. "
-              "qexplore evaluate zoo:NAME.")
+        print(
+            "\nqexplore zoo show NAME prints a model card; zoo:NAME drives one, e.g. "
+            "qexplore evaluate zoo:NAME."
+        )
         return 0
     if args.target is None:
-        raise ValueError(f"`qexplore zoo {args.action}` needs a "
-                         + ("policy name: qexplore zoo show NAME (`qexplore zoo` lists them)."
-                            if args.action == "show" else "zoo plan: qexplore zoo build "
-                            "configs/zoo.yaml."))
+        raise ValueError(
+            f"`qexplore zoo {args.action}` needs a "
+            + (
+                "policy name: qexplore zoo show NAME (`qexplore zoo` lists them)."
+                if args.action == "show"
+                else "zoo plan: qexplore zoo build configs/zoo.yaml."
+            )
+        )
     if args.action == "show":
         print(catalog.find(args.target).card.read_text("utf-8"), end="")
         return 0
@@ -503,14 +631,17 @@ def cmd_export(args: argparse.Namespace) -> int:
         raise ValueError(f"--onnx {out} must name an .onnx file, e.g. policy.onnx.")
     refuse_missing_folder(out)
     if (out.exists() or out.is_symlink()) and not args.overwrite:
-        raise ValueError(f"{out} exists already; pass --overwrite to replace it, or choose "
-                         "another --onnx file.")
+        raise ValueError(
+            f"{out} exists already; pass --overwrite to replace it, or choose another --onnx file."
+        )
     check_writable(out)
     catalog.resolve(args.run)  # a wrong run or zoo name fails before torch loads
     from qexplore.zoo.export import export_onnx  # torch: after the checks
 
     width, height = args.frame
     export_onnx(args.run, out, (height, width))
-    print(f"{args.run} -> {out} (input depth 1x1x{height}x{width} float32 metres; outputs "
-          "command (0 left, 1 straight, 2 right) and q_values)")
+    print(
+        f"{args.run} -> {out} (input depth 1x1x{height}x{width} float32 metres; outputs "
+        "command (0 left, 1 straight, 2 right) and q_values)"
+    )
     return 0

@@ -36,16 +36,31 @@ class CollectorSection:
     num_workers: int = 2
 
     def __post_init__(self) -> None:
-        for name in ("iterations", "frames_per_iteration", "updates_per_iteration", "num_envs",
-                     "num_workers"):
-            expect(getattr(self, name) >= 1, f"collector.{name}", getattr(self, name),
-                   "must be >= 1")
-        expect(self.init_random_frames >= 0, "collector.init_random_frames",
-               self.init_random_frames, "must be >= 0")
-        expect(self.backend in BACKENDS, "collector.backend", self.backend,
-               f"one of {list(BACKENDS)}")
-        expect(self.backend == "local" or self.num_envs == 1, "collector.num_envs",
-               self.num_envs, "must be 1 with collector.backend=ray (set collector.num_workers)")
+        for name in (
+            "iterations",
+            "frames_per_iteration",
+            "updates_per_iteration",
+            "num_envs",
+            "num_workers",
+        ):
+            expect(
+                getattr(self, name) >= 1, f"collector.{name}", getattr(self, name), "must be >= 1"
+            )
+        expect(
+            self.init_random_frames >= 0,
+            "collector.init_random_frames",
+            self.init_random_frames,
+            "must be >= 0",
+        )
+        expect(
+            self.backend in BACKENDS, "collector.backend", self.backend, f"one of {list(BACKENDS)}"
+        )
+        expect(
+            self.backend == "local" or self.num_envs == 1,
+            "collector.num_envs",
+            self.num_envs,
+            "must be 1 with collector.backend=ray (set collector.num_workers)",
+        )
 
     @property
     def envs_per_iteration(self) -> int:
@@ -69,12 +84,24 @@ class ExplorationSection:
 
     def __post_init__(self) -> None:
         for name in ("eps_init", "eps_end"):
-            expect(0 <= getattr(self, name) <= 1, f"exploration.{name}", getattr(self, name),
-                   "a probability in [0, 1]")
-        expect(self.eps_end <= self.eps_init, "exploration.eps_end", self.eps_end,
-               f"must not exceed exploration.eps_init ({self.eps_init})")
-        expect(self.annealing_iterations >= 1, "exploration.annealing_iterations",
-               self.annealing_iterations, "must be >= 1")
+            expect(
+                0 <= getattr(self, name) <= 1,
+                f"exploration.{name}",
+                getattr(self, name),
+                "a probability in [0, 1]",
+            )
+        expect(
+            self.eps_end <= self.eps_init,
+            "exploration.eps_end",
+            self.eps_end,
+            f"must not exceed exploration.eps_init ({self.eps_init})",
+        )
+        expect(
+            self.annealing_iterations >= 1,
+            "exploration.annealing_iterations",
+            self.annealing_iterations,
+            "must be >= 1",
+        )
 
 
 @dataclass(frozen=True)
@@ -96,12 +123,24 @@ class RaySection:
     weight_update_interval: int = 10
 
     def __post_init__(self) -> None:
-        expect(self.address in ("local", "auto") or self.address.startswith("ray://")
-               or ":" in self.address, "ray.address", self.address,
-               "'local', 'auto', 'ray://host:port' or 'host:port'")
-        expect(self.cpus_per_worker > 0, "ray.cpus_per_worker", self.cpus_per_worker,
-               "must be > 0")
-        expect(self.weight_update_interval >= 1, "ray.weight_update_interval",
-               self.weight_update_interval, "must be >= 1")
-        expect(self.memory_per_worker_mb >= 100, "ray.memory_per_worker_mb",
-               self.memory_per_worker_mb, "must be >= 100")
+        expect(
+            self.address in ("local", "auto")
+            or self.address.startswith("ray://")
+            or ":" in self.address,
+            "ray.address",
+            self.address,
+            "'local', 'auto', 'ray://host:port' or 'host:port'",
+        )
+        expect(self.cpus_per_worker > 0, "ray.cpus_per_worker", self.cpus_per_worker, "must be > 0")
+        expect(
+            self.weight_update_interval >= 1,
+            "ray.weight_update_interval",
+            self.weight_update_interval,
+            "must be >= 1",
+        )
+        expect(
+            self.memory_per_worker_mb >= 100,
+            "ray.memory_per_worker_mb",
+            self.memory_per_worker_mb,
+            "must be >= 100",
+        )

@@ -25,8 +25,9 @@ def corridor_settings(section: Any) -> dict[str, Any]:
     same name: the section's other fields are not the simulator's.
     """
     simulator = {f.name for f in dataclasses.fields(CorridorConfig)}
-    return {f.name: getattr(section, f.name) for f in dataclasses.fields(section)
-            if f.name in simulator}
+    return {
+        f.name: getattr(section, f.name) for f in dataclasses.fields(section) if f.name in simulator
+    }
 
 
 def checked_corridor(section: Any, prefix: str) -> CorridorConfig:
@@ -48,8 +49,9 @@ def checked_corridor(section: Any, prefix: str) -> CorridorConfig:
     try:
         return CorridorConfig(**corridor_settings(section))
     except SettingError as err:
-        raise ValueError(f"Invalid config value {prefix}.{err.name}={err.value!r}: "
-                         f"{err.allowed}.") from None
+        raise ValueError(
+            f"Invalid config value {prefix}.{err.name}={err.value!r}: {err.allowed}."
+        ) from None
 
 
 @dataclass(frozen=True)
@@ -123,20 +125,37 @@ class EnvSection:
             # Saved absolute in config.yaml: the run then evaluates, plays and resumes from
             # any folder, not only from the one it was started in.
             object.__setattr__(self, "world", str(map_file.resolve()))
-        expect(0 < self.noise_probability <= 1, "env.noise_probability",
-               self.noise_probability, "must be in (0, 1]; env.noise=false turns noise off")
-        expect(len(self.procedural_widths) == 2, "env.procedural_widths",
-               list(self.procedural_widths), "a [min, max] pair of widths in metres")
-        expect(len(self.procedural_nodes) == 2, "env.procedural_nodes",
-               list(self.procedural_nodes), "a [columns, rows] pair")
-        expect(self.downsample_mode in DOWNSAMPLE_MODES, "env.downsample_mode",
-               self.downsample_mode, f"one of {list(DOWNSAMPLE_MODES)}")
+        expect(
+            0 < self.noise_probability <= 1,
+            "env.noise_probability",
+            self.noise_probability,
+            "must be in (0, 1]; env.noise=false turns noise off",
+        )
+        expect(
+            len(self.procedural_widths) == 2,
+            "env.procedural_widths",
+            list(self.procedural_widths),
+            "a [min, max] pair of widths in metres",
+        )
+        expect(
+            len(self.procedural_nodes) == 2,
+            "env.procedural_nodes",
+            list(self.procedural_nodes),
+            "a [columns, rows] pair",
+        )
+        expect(
+            self.downsample_mode in DOWNSAMPLE_MODES,
+            "env.downsample_mode",
+            self.downsample_mode,
+            f"one of {list(DOWNSAMPLE_MODES)}",
+        )
         self.simulator  # noqa: B018 (building it runs CorridorConfig's checks of its fields)
         try:
             self.procedural()  # checks the generator's settings, draws nothing
         except ValueError as err:
-            raise ValueError(f"Invalid procedural settings (env.new_world_every, "
-                             f"env.procedural_*): {err}") from None
+            raise ValueError(
+                f"Invalid procedural settings (env.new_world_every, env.procedural_*): {err}"
+            ) from None
         self._source  # noqa: B018 (reads the world now, once: a bad one fails here)
 
     @functools.cached_property
@@ -176,8 +195,14 @@ class EnvSection:
         low, high = self.procedural_widths
         columns, rows = self.procedural_nodes
         every = self.new_world_every if split == "train" else 1
-        return ProceduralCorridors(split, every, (low, high), (columns, rows),
-                                   self.procedural_extra_edges, heldout_count=networks)
+        return ProceduralCorridors(
+            split,
+            every,
+            (low, high),
+            (columns, rows),
+            self.procedural_extra_edges,
+            heldout_count=networks,
+        )
 
     def episode_world(self, name: str) -> World:
         """The world that an episode of a run with these settings drove, from its name.

@@ -69,10 +69,19 @@ class EvalSection:
     keep_resume_point: bool = True
 
     def __post_init__(self) -> None:
-        expect(self.keep_weights in KEPT_WEIGHTS, "eval.keep_weights", self.keep_weights,
-               f"one of {list(KEPT_WEIGHTS)}")
-        for name in ("checkpoint_interval", "resume_interval", "interval", "episodes",
-                     "max_steps", "qvalue_states"):
-            expect(getattr(self, name) >= 1, f"eval.{name}", getattr(self, name),
-                   "must be >= 1")
+        expect(
+            self.keep_weights in KEPT_WEIGHTS,
+            "eval.keep_weights",
+            self.keep_weights,
+            f"one of {list(KEPT_WEIGHTS)}",
+        )
+        for name in (
+            "checkpoint_interval",
+            "resume_interval",
+            "interval",
+            "episodes",
+            "max_steps",
+            "qvalue_states",
+        ):
+            expect(getattr(self, name) >= 1, f"eval.{name}", getattr(self, name), "must be >= 1")
         checked_corridor(self, "eval")  # start_jitter_*: the test env's, CorridorConfig checks them

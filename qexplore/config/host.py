@@ -29,8 +29,10 @@ def check_backend(section: LoggerSection) -> None:
     if section.backend in LOGGER_PACKAGES:
         module, requirement = LOGGER_PACKAGES[section.backend]
         if importlib.util.find_spec(module) is None:
-            raise ValueError(f"logger.backend={section.backend!r} needs the {module} package: "
-                             f"pip install {requirement} (or use logger.backend=csv).")
+            raise ValueError(
+                f"logger.backend={section.backend!r} needs the {module} package: "
+                f"pip install {requirement} (or use logger.backend=csv)."
+            )
 
 
 def check_cuda_driver(device: str) -> None:
@@ -42,11 +44,16 @@ def check_cuda_driver(device: str) -> None:
     Raises:
         ValueError: If ``device`` is CUDA and the host shows no NVIDIA driver.
     """
-    if device.startswith("cuda") and not NVIDIA_DRIVER.exists() \
-            and shutil.which("nvidia-smi") is None:
-        raise ValueError(f"device={device} but this machine has no NVIDIA driver (no "
-                         f"{NVIDIA_DRIVER}, no nvidia-smi): use device=cpu, or run on a GPU "
-                         "machine.")
+    if (
+        device.startswith("cuda")
+        and not NVIDIA_DRIVER.exists()
+        and shutil.which("nvidia-smi") is None
+    ):
+        raise ValueError(
+            f"device={device} but this machine has no NVIDIA driver (no "
+            f"{NVIDIA_DRIVER}, no nvidia-smi): use device=cpu, or run on a GPU "
+            "machine."
+        )
 
 
 def check_host(config: TrainConfig) -> None:

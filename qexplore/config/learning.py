@@ -29,8 +29,12 @@ class BufferSection:
 
     def __post_init__(self) -> None:
         expect(self.size >= 1, "buffer.size", self.size, "must be >= 1")
-        expect(1 <= self.batch_size <= self.size, "buffer.batch_size", self.batch_size,
-               f"must be between 1 and buffer.size ({self.size})")
+        expect(
+            1 <= self.batch_size <= self.size,
+            "buffer.batch_size",
+            self.batch_size,
+            f"must be between 1 and buffer.size ({self.size})",
+        )
         expect(self.alpha > 0, "buffer.alpha", self.alpha, "must be > 0")
         expect(0 <= self.beta <= 1, "buffer.beta", self.beta, "must be in [0, 1]")
 
@@ -62,8 +66,12 @@ class OptimSection:
     lr_gamma: float = 0.1
 
     def __post_init__(self) -> None:
-        expect(self.optimizer in OPTIMIZERS, "optim.optimizer", self.optimizer,
-               f"one of {list(OPTIMIZERS)}")
+        expect(
+            self.optimizer in OPTIMIZERS,
+            "optim.optimizer",
+            self.optimizer,
+            f"one of {list(OPTIMIZERS)}",
+        )
         expect(self.lr > 0, "optim.lr", self.lr, "must be > 0")
         expect(0 <= self.momentum < 1, "optim.momentum", self.momentum, "must be in [0, 1)")
         expect(self.weight_decay >= 0, "optim.weight_decay", self.weight_decay, "must be >= 0")
@@ -114,18 +122,42 @@ class LossSection:
 
     def __post_init__(self) -> None:
         expect(self.n_steps >= 1, "loss.n_steps", self.n_steps, "must be >= 1")
-        expect(self.expert_margin_weight >= 0, "loss.expert_margin_weight",
-               self.expert_margin_weight, "must be >= 0 (0 turns the expert's margin off)")
+        expect(
+            self.expert_margin_weight >= 0,
+            "loss.expert_margin_weight",
+            self.expert_margin_weight,
+            "must be >= 0 (0 turns the expert's margin off)",
+        )
         expect(self.expert_margin > 0, "loss.expert_margin", self.expert_margin, "must be > 0")
-        expect(0 <= self.target_epsilon <= 1, "loss.target_epsilon", self.target_epsilon,
-               "must be in [0, 1]")
+        expect(
+            0 <= self.target_epsilon <= 1,
+            "loss.target_epsilon",
+            self.target_epsilon,
+            "must be in [0, 1]",
+        )
         expect(0 <= self.gamma < 1, "loss.gamma", self.gamma, "must be in [0, 1)")
-        expect(self.loss_function in LOSS_FUNCTIONS, "loss.loss_function", self.loss_function,
-               f"one of {list(LOSS_FUNCTIONS)}")
-        expect(self.target_update in TARGET_UPDATES, "loss.target_update", self.target_update,
-               f"one of {list(TARGET_UPDATES)}")
-        expect(not self.double_dqn or self.target_update != "none", "loss.double_dqn",
-               self.double_dqn, "needs loss.target_update 'hard' or 'soft' (a target network)")
-        expect(self.target_update_interval >= 1, "loss.target_update_interval",
-               self.target_update_interval, "must be >= 1")
+        expect(
+            self.loss_function in LOSS_FUNCTIONS,
+            "loss.loss_function",
+            self.loss_function,
+            f"one of {list(LOSS_FUNCTIONS)}",
+        )
+        expect(
+            self.target_update in TARGET_UPDATES,
+            "loss.target_update",
+            self.target_update,
+            f"one of {list(TARGET_UPDATES)}",
+        )
+        expect(
+            not self.double_dqn or self.target_update != "none",
+            "loss.double_dqn",
+            self.double_dqn,
+            "needs loss.target_update 'hard' or 'soft' (a target network)",
+        )
+        expect(
+            self.target_update_interval >= 1,
+            "loss.target_update_interval",
+            self.target_update_interval,
+            "must be >= 1",
+        )
         expect(0 < self.tau <= 1, "loss.tau", self.tau, "must be in (0, 1]")

@@ -76,23 +76,29 @@ def _coerce(key: str, value: Any, annotation: Any) -> Any:
     if annotation is str and isinstance(value, str):
         return value
     empty = " (an empty or null value)" if value is None else ""
-    raise ValueError(f"Config key {key} needs a {getattr(annotation, '__name__', annotation)}, "
-                     f"got {value!r}{empty}.")
+    raise ValueError(
+        f"Config key {key} needs a {getattr(annotation, '__name__', annotation)}, "
+        f"got {value!r}{empty}."
+    )
 
 
 def _build(cls: type, values: dict[str, Any], prefix: str) -> Any:
     if not isinstance(values, dict):
         section = prefix.rstrip(".") or "root"
-        raise ValueError(f"Config section {section} must be a mapping of its keys (override "
-                         f"one with {section}.KEY=VALUE), got {values!r}.")
+        raise ValueError(
+            f"Config section {section} must be a mapping of its keys (override "
+            f"one with {section}.KEY=VALUE), got {values!r}."
+        )
     hints = typing.get_type_hints(cls)
     fields = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - fields)
     if unknown:
         where = f"section '{prefix.rstrip('.')}'" if prefix else "the config"
         close = "".join(did_you_mean(k, fields, prefix) for k in unknown)
-        raise ValueError(f"Unknown config key(s) {[prefix + k for k in unknown]} in {where}"
-                         f"{close}; valid keys: {sorted(prefix + f for f in fields)}.")
+        raise ValueError(
+            f"Unknown config key(s) {[prefix + k for k in unknown]} in {where}"
+            f"{close}; valid keys: {sorted(prefix + f for f in fields)}."
+        )
     kwargs = {}
     for name, value in values.items():
         annotation = hints[name]
@@ -124,8 +130,9 @@ def preset_names() -> list[str]:
     return sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
 
 
-def _section_at(values: dict[str, Any], path: list[str], create: bool = False
-                ) -> dict[str, Any] | None:
+def _section_at(
+    values: dict[str, Any], path: list[str], create: bool = False
+) -> dict[str, Any] | None:
     """The mapping at ``path`` in nested ``values`` (made where missing, with ``create``)."""
     node: Any = values
     for part in path:
@@ -158,14 +165,17 @@ def _rename_keys(values: dict[str, Any], source: str, renamed: dict[str, list[st
         if target is None:  # the new key's section is not a mapping: _build says so
             continue
         if new_name in target:
-            raise ValueError(f"Both {old} and {new} are set in {source}: they are the old "
-                             f"and the new name of one key; keep only {new}.")
+            raise ValueError(
+                f"Both {old} and {new} are set in {source}: they are the old "
+                f"and the new name of one key; keep only {new}."
+            )
         target[new_name] = parent.pop(old_name)
         renamed.setdefault(old, []).append(source)
 
 
-def _rename_overrides(overrides: list[str] | tuple[str, ...],
-                      renamed: dict[str, list[str]]) -> list[str]:
+def _rename_overrides(
+    overrides: list[str] | tuple[str, ...], renamed: dict[str, list[str]]
+) -> list[str]:
     """``overrides``, each ``OLD=VALUE`` of a renamed key written ``NEW=VALUE``.
 
     Raises:
@@ -179,8 +189,10 @@ def _rename_overrides(overrides: list[str] | tuple[str, ...],
             result.append(override)
             continue
         if new in keys:
-            raise ValueError(f"Both {key} and {new} are set in the overrides: they are the old "
-                             f"and the new name of one key; keep only {new}.")
+            raise ValueError(
+                f"Both {key} and {new} are set in the overrides: they are the old "
+                f"and the new name of one key; keep only {new}."
+            )
         renamed.setdefault(key, []).append("the overrides")
         result.append(f"{new}={override.partition('=')[2]}")
     return result
@@ -190,13 +202,16 @@ def _warn_renamed(renamed: dict[str, list[str]]) -> None:
     for old, sources in renamed.items():
         # FutureWarning, not DeprecationWarning: it is meant for the config's author, and
         # Python shows it by default.
-        warnings.warn(f"Config key {old} is now called {RENAMED_KEYS[old]}: rename it in "
-                      f"{' and '.join(dict.fromkeys(sources))}. The old name still loads, "
-                      "but a later qexplore will refuse it.", FutureWarning, stacklevel=3)
+        warnings.warn(
+            f"Config key {old} is now called {RENAMED_KEYS[old]}: rename it in "
+            f"{' and '.join(dict.fromkeys(sources))}. The old name still loads, "
+            "but a later qexplore will refuse it.",
+            FutureWarning,
+            stacklevel=3,
+        )
 
 
-def _read_preset(preset: str | Path, renamed: dict[str, list[str]]
-                 ) -> tuple[dict[str, Any], str]:
+def _read_preset(preset: str | Path, renamed: dict[str, list[str]]) -> tuple[dict[str, Any], str]:
     path = Path(preset)
     if path.suffix in (".yaml", ".yml"):
         if not path.is_file():
@@ -207,8 +222,10 @@ def _read_preset(preset: str | Path, renamed: dict[str, list[str]]
     else:
         where = "" if PRESET_DIR.is_dir() else f" (no preset folder at {PRESET_DIR})"
         close = did_you_mean(str(preset), preset_names())
-        raise ValueError(f"Unknown preset {str(preset)!r}{close}; use one of {preset_names()} "
-                         f"or a .yaml file path{where}.")
+        raise ValueError(
+            f"Unknown preset {str(preset)!r}{close}; use one of {preset_names()} "
+            f"or a .yaml file path{where}."
+        )
     # A run folder's config.yaml is not a preset: its errors name the run's file and the fix.
     run = path.name == RUN_CONFIG
     what, where = (f"The run config {path}", "") if run else (f"Preset {name!r}", f" ({path})")
@@ -218,8 +235,10 @@ def _read_preset(preset: str | Path, renamed: dict[str, list[str]]
     except (yaml.YAMLError, UnicodeDecodeError) as err:
         raise ValueError(f"{what}{where} is not valid YAML{fix}: {err}") from None
     if not isinstance(values, dict):
-        raise ValueError(f"{what} must be a YAML mapping of sections (env:, optim:, "
-                         f"...){fix}, got a {type(values).__name__}.")
+        raise ValueError(
+            f"{what} must be a YAML mapping of sections (env:, optim:, "
+            f"...){fix}, got a {type(values).__name__}."
+        )
     _rename_keys(values, f"{what[0].lower()}{what[1:]}{where}", renamed)
     return values, name
 
@@ -227,8 +246,9 @@ def _read_preset(preset: str | Path, renamed: dict[str, list[str]]
 def _set_dotted(values: dict[str, Any], override: str) -> None:
     key, sep, raw = override.partition("=")
     if not sep or not key:
-        raise ValueError(f"Override {override!r} must look like section.key=value "
-                         "(e.g. optim.lr=1e-4).")
+        raise ValueError(
+            f"Override {override!r} must look like section.key=value (e.g. optim.lr=1e-4)."
+        )
     parts = key.strip().split(".")
     node = values
     for part in parts[:-1]:
@@ -238,17 +258,20 @@ def _set_dotted(values: dict[str, Any], override: str) -> None:
     try:
         value = yaml.safe_load(raw) if raw.strip() else None
     except yaml.YAMLError as err:
-        raise ValueError(f"Override {override!r}: the value is not valid YAML "
-                         f"({str(err).splitlines()[0]}); quote strings, write lists as "
-                         "[1, 2].") from None
+        raise ValueError(
+            f"Override {override!r}: the value is not valid YAML "
+            f"({str(err).splitlines()[0]}); quote strings, write lists as "
+            "[1, 2]."
+        ) from None
     if isinstance(node.get(parts[-1]), dict) and isinstance(value, str) and parts == ["model"]:
         node["model"]["kind"] = value  # model=end_to_end keeps the preset's other model keys
         return
     node[parts[-1]] = value
 
 
-def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, ...] = ()
-                ) -> tuple[TrainConfig, str]:
+def load_config(
+    preset: str | Path = "paper", overrides: list[str] | tuple[str, ...] = ()
+) -> tuple[TrainConfig, str]:
     """Read a preset (a name or a YAML path), apply dotted overrides and validate everything.
 
     A run folder's ``config.yaml`` reads a map world from the folder's own copy, wherever the
@@ -283,8 +306,11 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
     renamed: dict[str, list[str]] = {}
     values, name = _read_preset(preset, renamed)
     env = values.get("env")
-    if Path(preset).name == RUN_CONFIG and isinstance(env, dict) and \
-            isinstance(env.get("world"), str):  # a run folder's: its own map, wherever it lies
+    if (
+        Path(preset).name == RUN_CONFIG
+        and isinstance(env, dict)
+        and isinstance(env.get("world"), str)
+    ):  # a run folder's: its own map, wherever it lies
         env["world"] = own_map_copy(Path(preset).parent, env["world"])
     for override in _rename_overrides(overrides, renamed):
         _set_dotted(values, override)
@@ -293,8 +319,9 @@ def load_config(preset: str | Path = "paper", overrides: list[str] | tuple[str, 
     return _build(TrainConfig, values, ""), name
 
 
-def load_run_config(run_dir: str | Path, overrides: list[str] | tuple[str, ...] = ()
-                    ) -> TrainConfig:
+def load_run_config(
+    run_dir: str | Path, overrides: list[str] | tuple[str, ...] = ()
+) -> TrainConfig:
     """The config a run folder was trained with, its map world read from the folder's copy.
 
     ``config.yaml`` holds absolute paths, so a moved folder's saved map path may be gone or
@@ -313,8 +340,10 @@ def load_run_config(run_dir: str | Path, overrides: list[str] | tuple[str, ...] 
     """
     path = Path(run_dir) / RUN_CONFIG
     if not path.is_file():
-        raise ValueError(f"{run_dir} is not a qexplore run folder (no {RUN_CONFIG}): name the "
-                         f"run folder itself, or put back its {RUN_CONFIG} if it was removed.")
+        raise ValueError(
+            f"{run_dir} is not a qexplore run folder (no {RUN_CONFIG}): name the "
+            f"run folder itself, or put back its {RUN_CONFIG} if it was removed."
+        )
     return load_config(path, overrides)[0]
 
 
@@ -359,8 +388,11 @@ def config_changes(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
     it, is compared under its new one.
     """
     old, new = current_names(old), current_names(new)
-    return [f"{key}: {old.get(key)!r} -> {new.get(key)!r}" for key in sorted(old.keys() | new)
-            if old.get(key) != new.get(key)]
+    return [
+        f"{key}: {old.get(key)!r} -> {new.get(key)!r}"
+        for key in sorted(old.keys() | new)
+        if old.get(key) != new.get(key)
+    ]
 
 
 def current_names(values: dict[str, Any]) -> dict[str, Any]:

@@ -32,9 +32,12 @@ class LoggerSection:
     wandb_mode: str = "offline"
 
     def __post_init__(self) -> None:
-        expect(self.backend in LOGGERS, "logger.backend", self.backend,
-               f"one of {list(LOGGERS)}")
-        expect(self.wandb_mode in WANDB_MODES, "logger.wandb_mode", self.wandb_mode,
-               f"one of {list(WANDB_MODES)}")
+        expect(self.backend in LOGGERS, "logger.backend", self.backend, f"one of {list(LOGGERS)}")
+        expect(
+            self.wandb_mode in WANDB_MODES,
+            "logger.wandb_mode",
+            self.wandb_mode,
+            f"one of {list(WANDB_MODES)}",
+        )
         if self.name is not None:
             check_run_name(self.name)

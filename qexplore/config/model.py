@@ -34,12 +34,19 @@ class ModelSection:
 
     def __post_init__(self) -> None:
         expect(self.kind in MODEL_KINDS, "model.kind", self.kind, f"one of {list(MODEL_KINDS)}")
-        expect(len(self.hidden) == 3 and all(h >= 1 for h in self.hidden), "model.hidden",
-               list(self.hidden), "three positive layer widths")
+        expect(
+            len(self.hidden) == 3 and all(h >= 1 for h in self.hidden),
+            "model.hidden",
+            list(self.hidden),
+            "three positive layer widths",
+        )
         expect(self.frame_stack >= 1, "model.frame_stack", self.frame_stack, "must be >= 1")
-        expect(self.kind != "fine_tune" or self.frame_stack == 1, "model.frame_stack",
-               self.frame_stack, "must be 1 with model.kind=fine_tune (the pre-trained CNN "
-               "reads one depth image)")
+        expect(
+            self.kind != "fine_tune" or self.frame_stack == 1,
+            "model.frame_stack",
+            self.frame_stack,
+            "must be 1 with model.kind=fine_tune (the pre-trained CNN reads one depth image)",
+        )
 
     @property
     def observation_key(self) -> str:
@@ -54,11 +61,11 @@ def mirror_refusal(model: ModelSection) -> str | None:
     command taken last, nor of past frames that a two-stage policy keeps as CNN features only.
     """
     if model.previous_action:
-        return ("it reads its last command (model.previous_action=true), which the mirror "
-                "does not swap")
+        return (
+            "it reads its last command (model.previous_action=true), which the mirror does not swap"
+        )
     if model.kind == "two_stage" and model.frame_stack > 1:
-        return (f"it stacks {model.frame_stack} frames of CNN features, whose past depth is "
-                "not kept")
+        return f"it stacks {model.frame_stack} frames of CNN features, whose past depth is not kept"
     return None
 
 
@@ -70,5 +77,6 @@ def check_mirrorable(model: ModelSection) -> None:
     """
     why = mirror_refusal(model)
     if why:
-        raise ValueError(f"This policy cannot be driven mirrored ({why}); evaluate it without "
-                         "mirroring.")
+        raise ValueError(
+            f"This policy cannot be driven mirrored ({why}); evaluate it without mirroring."
+        )

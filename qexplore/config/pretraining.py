@@ -24,8 +24,10 @@ def check_dataset_folder(path: str | Path) -> Path:
     """
     path = Path(path)
     if not (path / DATASET_FILE).is_file():
-        raise ValueError(f"{str(path)!r} is not a qexplore dataset folder (no {DATASET_FILE}); "
-                         "make one with `qexplore collect --out FOLDER`.")
+        raise ValueError(
+            f"{str(path)!r} is not a qexplore dataset folder (no {DATASET_FILE}); "
+            "make one with `qexplore collect --out FOLDER`."
+        )
     return path
 
 
@@ -66,8 +68,9 @@ class CollectConfig:
         if self.frames < len(self.worlds):
             raise ValueError(f"frames must be >= the number of worlds, got {self.frames}.")
         if not self.worlds or isinstance(self.worlds, str):
-            raise ValueError(f"worlds must be a non-empty tuple of world names, got "
-                             f"{self.worlds!r}.")
+            raise ValueError(
+                f"worlds must be a non-empty tuple of world names, got {self.worlds!r}."
+            )
         for i, world in enumerate(self.worlds):  # before minutes of driving the ones before
             try:
                 resolve_source(world)  # 'procedural' too: a new network every episode
@@ -132,18 +135,26 @@ class PretrainPlan:
     evaluate: dict[str, CollectConfig]
 
 
-def pretrain_plan(seed: int = PretrainConfig.seed, epochs: int = PretrainConfig.epochs,
-                  frames: int = CollectConfig.frames, data: str | None = None,
-                  eval_worlds: tuple[str, ...] | list[str] = EVAL_WORLDS,
-                  eval_frames: int = EVAL_FRAMES) -> PretrainPlan:
+def pretrain_plan(
+    seed: int = PretrainConfig.seed,
+    epochs: int = PretrainConfig.epochs,
+    frames: int = CollectConfig.frames,
+    data: str | None = None,
+    eval_worlds: tuple[str, ...] | list[str] = EVAL_WORLDS,
+    eval_frames: int = EVAL_FRAMES,
+) -> PretrainPlan:
     """The plan of a pre-training: collect ``frames`` (or read ``data``), train, score.
 
     Raises:
         ValueError: For any setting the configs refuse (an unknown world, too few frames).
     """
     train = PretrainConfig(epochs=epochs, seed=seed)
-    evaluate = {world: CollectConfig(worlds=(world,), frames=eval_frames, random_burst_prob=0.0,
-                                     seed=seed + 100) for world in eval_worlds}
+    evaluate = {
+        world: CollectConfig(
+            worlds=(world,), frames=eval_frames, random_burst_prob=0.0, seed=seed + 100
+        )
+        for world in eval_worlds
+    }
     collect = None if data else CollectConfig(frames=frames, seed=seed)
     if data:
         check_dataset_folder(data)

@@ -74,22 +74,38 @@ class TrainConfig:
     ray: RaySection = field(default_factory=RaySection)
 
     def __post_init__(self) -> None:
-        expect(re.fullmatch(r"cpu|cuda(:\d+)?", self.device) is not None, "device", self.device,
-               "'cpu', 'cuda' or 'cuda:N'")
-        expect(0 <= self.seed < 2**32, "seed", self.seed, "must be in [0, 2**32 - 1] (numpy's "
-               "seed range)")
+        expect(
+            re.fullmatch(r"cpu|cuda(:\d+)?", self.device) is not None,
+            "device",
+            self.device,
+            "'cpu', 'cuda' or 'cuda:N'",
+        )
+        expect(
+            0 <= self.seed < 2**32,
+            "seed",
+            self.seed,
+            "must be in [0, 2**32 - 1] (numpy's seed range)",
+        )
         # Evaluation drives those networks by replacing a loaded run's env section, never here.
-        expect(not is_test_network(self.env.world), "env.world", self.env.world,
-               f"the held-out ('procedural:heldout') and validation ('procedural:validation') "
-               f"networks, seeds from {HELDOUT_SEED_START:,} on, are for testing and for "
-               f"choosing checkpoints, so that scores on them measure generalisation; train on "
-               f"'procedural' (a new training network every episode) or 'procedural:<seed>' "
-               f"with a seed below {HELDOUT_SEED_START:,}, and drive the held-out ones with "
-               f"qexplore compare (worlds heldout:N) or qexplore evaluate --world")
-        expect(not (self.eval.noisy_too and self.env.noise), "eval.noisy_too", True,
-               "adds noisy test episodes to a run trained on clean depth, but with env.noise=true "
-               "the test episodes are noisy already (in env.noise_probability of them); drop "
-               "one of the two")
+        expect(
+            not is_test_network(self.env.world),
+            "env.world",
+            self.env.world,
+            f"the held-out ('procedural:heldout') and validation ('procedural:validation') "
+            f"networks, seeds from {HELDOUT_SEED_START:,} on, are for testing and for "
+            f"choosing checkpoints, so that scores on them measure generalisation; train on "
+            f"'procedural' (a new training network every episode) or 'procedural:<seed>' "
+            f"with a seed below {HELDOUT_SEED_START:,}, and drive the held-out ones with "
+            f"qexplore compare (worlds heldout:N) or qexplore evaluate --world",
+        )
+        expect(
+            not (self.eval.noisy_too and self.env.noise),
+            "eval.noisy_too",
+            True,
+            "adds noisy test episodes to a run trained on clean depth, but with env.noise=true "
+            "the test episodes are noisy already (in env.noise_probability of them); drop "
+            "one of the two",
+        )
 
     @property
     def test_seed(self) -> int:
@@ -98,10 +114,12 @@ class TrainConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples as lists), as written to ``config.yaml``."""
+
         def plain(value: Any) -> Any:
             if isinstance(value, tuple):
                 return list(value)
             if isinstance(value, dict):
                 return {k: plain(v) for k, v in value.items()}
             return value
+
         return plain(dataclasses.asdict(self))

@@ -13,4 +13,3 @@ def expect(condition: bool, key: str, value: Any, allowed: str) -> None:
     """
     if not condition:
         raise ValueError(f"Invalid config value {key}={value!r}: {allowed}.")
-

@@ -24,8 +24,9 @@ def wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-def centreline_action(world: World, pose: np.ndarray, config: CorridorConfig,
-                      gain: float = 0.8) -> int:
+def centreline_action(
+    world: World, pose: np.ndarray, config: CorridorConfig, gain: float = 0.8
+) -> int:
     """The command that steers toward the world's centre line (privileged, for calibration).
 
     The desired heading is the centre line's direction corrected by ``gain`` rad per metre of

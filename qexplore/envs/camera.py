@@ -21,8 +21,9 @@ NEAR_PLANE = 0.02
 FAR_PLANE = 20.0
 
 
-def projection_matrix(hfov_deg: float, vfov_deg: float, near: float = NEAR_PLANE,
-                      far: float = FAR_PLANE) -> list[float]:
+def projection_matrix(
+    hfov_deg: float, vfov_deg: float, near: float = NEAR_PLANE, far: float = FAR_PLANE
+) -> list[float]:
     """OpenGL projection (column-major) with independent horizontal and vertical FOV.
 
     ``computeProjectionMatrixFOV`` ties both FOVs to the aspect ratio; the Kinect's 57 x 43
@@ -35,8 +36,9 @@ def projection_matrix(hfov_deg: float, vfov_deg: float, near: float = NEAR_PLANE
     return [fx, 0, 0, 0, 0, fy, 0, 0, 0, 0, a, -1, 0, 0, b, 0]
 
 
-def buffer_to_metric(buffer: np.ndarray, near: float = NEAR_PLANE,
-                     far: float = FAR_PLANE) -> np.ndarray:
+def buffer_to_metric(
+    buffer: np.ndarray, near: float = NEAR_PLANE, far: float = FAR_PLANE
+) -> np.ndarray:
     """Convert an OpenGL depth buffer in [0, 1] to metric z-depth in metres (float32)."""
     buffer = buffer.astype(np.float64, copy=False)
     return (far * near / (far - (far - near) * buffer)).astype(np.float32)
@@ -66,8 +68,9 @@ class KinectCamera:
         self._client = client
         self._config = config
         self._projection = projection_matrix(config.hfov_deg, config.vfov_deg)
-        self._offset = np.array([config.camera_forward, 0.0,
-                                 config.camera_height - config.wheel_radius])
+        self._offset = np.array(
+            [config.camera_forward, 0.0, config.camera_height - config.wheel_radius]
+        )
         self.renderer_name = "tiny"
         self._renderer = pybullet.ER_TINY_RENDERER
         if config.renderer in ("egl", "auto"):
@@ -80,21 +83,30 @@ class KinectCamera:
                     "(no EGL driver?). Use renderer='tiny' (CPU, works everywhere) or 'auto'."
                 )
             else:
-                warnings.warn("EGL plugin did not load; falling back to TinyRenderer.",
-                              RuntimeWarning, stacklevel=2)
+                warnings.warn(
+                    "EGL plugin did not load; falling back to TinyRenderer.",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
 
-    def render_metric(self, position: tuple[float, ...], quaternion: tuple[float, ...]
-                      ) -> np.ndarray:
+    def render_metric(
+        self, position: tuple[float, ...], quaternion: tuple[float, ...]
+    ) -> np.ndarray:
         """Render metric z-depth (H, W) in metres, with no range limits applied."""
         rot = np.array(self._client.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
         eye = np.asarray(position) + rot @ self._offset
         forward, up = rot[:, 0], rot[:, 2]
-        view = self._client.computeViewMatrix(eye.tolist(), (eye + forward).tolist(),
-                                              up.tolist())
+        view = self._client.computeViewMatrix(eye.tolist(), (eye + forward).tolist(), up.tolist())
         cfg = self._config
         _, _, _, buffer, _ = self._client.getCameraImage(
-            cfg.width, cfg.height, view, self._projection, renderer=self._renderer,
-            flags=pybullet.ER_NO_SEGMENTATION_MASK, shadow=0)
+            cfg.width,
+            cfg.height,
+            view,
+            self._projection,
+            renderer=self._renderer,
+            flags=pybullet.ER_NO_SEGMENTATION_MASK,
+            shadow=0,
+        )
         return buffer_to_metric(np.reshape(buffer, (cfg.height, cfg.width)))
 
     def apply_range(self, metric: np.ndarray) -> np.ndarray:

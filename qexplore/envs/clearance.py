@@ -54,8 +54,10 @@ class WallBoxes:
     def distance2(self, xy: np.ndarray) -> np.ndarray:
         """Squared distance from ``xy`` to each wall box (0 inside a box)."""
         d = np.asarray(xy, dtype=float)[:2] - self.centres
-        local = np.stack([d[:, 0] * self.cos + d[:, 1] * self.sin,
-                          -d[:, 0] * self.sin + d[:, 1] * self.cos], axis=1)
+        local = np.stack(
+            [d[:, 0] * self.cos + d[:, 1] * self.sin, -d[:, 0] * self.sin + d[:, 1] * self.cos],
+            axis=1,
+        )
         return (np.maximum(np.abs(local) - self.half, 0.0) ** 2).sum(1)
 
 
@@ -97,8 +99,10 @@ class StartClearance:
         half = math.radians(cfg.hfov_deg) / 2
         left, right = yaw + half, yaw - half
         # Inside the view: right of its left edge and left of its right edge.
-        edges = (np.array([math.sin(left), -math.cos(left)]),
-                 np.array([-math.sin(right), math.cos(right)]))
+        edges = (
+            np.array([math.sin(left), -math.cos(left)]),
+            np.array([-math.sin(right), math.cos(right)]),
+        )
         tan_v = math.tan(math.radians(cfg.vfov_deg) / 2)
         distance = np.sqrt(boxes.distance2(eye))
         best = math.inf
@@ -118,20 +122,25 @@ class StartClearance:
 
     def base_gap(self, pose: tuple[float, float, float]) -> float:
         """Gap in metres between the base and the nearest wall (negative: they overlap)."""
-        return float(np.sqrt(self.boxes.distance2(np.asarray(pose[:2])).min())
-                     - self.config.base_radius)
+        return float(
+            np.sqrt(self.boxes.distance2(np.asarray(pose[:2])).min()) - self.config.base_radius
+        )
 
     def problem(self, pose: tuple[float, float, float]) -> str | None:
         """Why the first step from ``pose`` would end the episode, or ``None`` if it is clear."""
         cfg = self.config
         gap = self.base_gap(pose)
         if gap <= 0:
-            return (f"the robot's base (radius {cfg.base_radius:g} m) overlaps a wall: its "
-                    f"centre is {gap + cfg.base_radius:.3f} m from the nearest wall face")
+            return (
+                f"the robot's base (radius {cfg.base_radius:g} m) overlaps a wall: its "
+                f"centre is {gap + cfg.base_radius:.3f} m from the nearest wall face"
+            )
         depth = self.view_depth(pose)
         if depth < cfg.collision_depth:
-            return (f"the camera sees a wall {depth:.3f} m ahead, inside the collision "
-                    f"threshold collision_depth={cfg.collision_depth:g} m")
+            return (
+                f"the camera sees a wall {depth:.3f} m ahead, inside the collision "
+                f"threshold collision_depth={cfg.collision_depth:g} m"
+            )
         return None
 
 

@@ -164,9 +164,19 @@ class CorridorConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise SettingError(name, value, "must be a positive integer")
-        positive = ("hfov_deg", "vfov_deg", "min_range", "max_range", "camera_height",
-                    "base_radius", "wheel_radius", "wheel_separation", "control_period",
-                    "physics_timestep", "collision_depth")
+        positive = (
+            "hfov_deg",
+            "vfov_deg",
+            "min_range",
+            "max_range",
+            "camera_height",
+            "base_radius",
+            "wheel_radius",
+            "wheel_separation",
+            "control_period",
+            "physics_timestep",
+            "collision_depth",
+        )
         for name in positive:
             if not getattr(self, name) > 0:
                 raise SettingError(name, getattr(self, name), "must be > 0")
@@ -175,24 +185,31 @@ class CorridorConfig:
                 raise SettingError(name, getattr(self, name), "must be below 180 degrees")
         if self.min_range >= self.max_range:
             raise SettingError(
-                "min_range", self.min_range, f"must be lower than max_range ({self.max_range})",
-                f"min_range ({self.min_range}) must be lower than max_range ({self.max_range}).")
+                "min_range",
+                self.min_range,
+                f"must be lower than max_range ({self.max_range})",
+                f"min_range ({self.min_range}) must be lower than max_range ({self.max_range}).",
+            )
 
     def _check_robot_and_task(self) -> None:
         if self.renderer not in RENDERERS:
             raise SettingError("renderer", self.renderer, f"must be one of {RENDERERS}")
         if not 0 <= self.linear_speed <= 0.7:
-            raise SettingError("linear_speed", self.linear_speed,
-                               "must be in [0, 0.7] m/s (Kobuki limit)")
+            raise SettingError(
+                "linear_speed", self.linear_speed, "must be in [0, 0.7] m/s (Kobuki limit)"
+            )
         if not 0 < self.angular_speed <= math.pi:
-            raise SettingError("angular_speed", self.angular_speed,
-                               "must be in (0, pi] rad/s (Kobuki limit)")
+            raise SettingError(
+                "angular_speed", self.angular_speed, "must be in (0, pi] rad/s (Kobuki limit)"
+            )
         if self.control_period < self.physics_timestep:
             raise SettingError(
-                "control_period", self.control_period,
+                "control_period",
+                self.control_period,
                 f"must be at least one physics_timestep ({self.physics_timestep})",
                 f"control_period ({self.control_period}) must be at least one physics_timestep "
-                f"({self.physics_timestep}).")
+                f"({self.physics_timestep}).",
+            )
         if self.reward not in REWARDS:
             raise SettingError("reward", self.reward, f"must be one of {REWARDS}")
         for name in ("turn_penalty", "flip_penalty", "clearance_penalty"):
@@ -200,16 +217,16 @@ class CorridorConfig:
                 raise SettingError(name, getattr(self, name), "must be >= 0")
         if not self.clearance_margin > 0:
             raise SettingError("clearance_margin", self.clearance_margin, "must be > 0 metres")
-        for name in ("stuck_distance", "start_jitter_xy", "start_jitter_yaw",
-                     "start_jitter_along"):
+        for name in ("stuck_distance", "start_jitter_xy", "start_jitter_yaw", "start_jitter_along"):
             value = getattr(self, name)
             if value is not None and not value >= 0:  # None only for start_jitter_along
                 raise SettingError(name, value, "must be >= 0")
         if self.max_episode_steps is not None and (
             not isinstance(self.max_episode_steps, int) or self.max_episode_steps < 1
         ):
-            raise SettingError("max_episode_steps", self.max_episode_steps,
-                               "must be a positive integer or None")
+            raise SettingError(
+                "max_episode_steps", self.max_episode_steps, "must be a positive integer or None"
+            )
 
     @property
     def substeps(self) -> int:
@@ -258,6 +275,8 @@ def make_config(config: CorridorConfig | None, overrides: dict[str, Any]) -> Cor
     unknown = [name for name in overrides if name not in fields]
     if unknown:
         said = ", ".join(f"unexpected keyword argument {name!r}" for name in unknown)
-        raise TypeError(f"Unknown corridor setting(s): {said}. Valid settings: "
-                        f"{sorted(fields)}; check the spelling.")
+        raise TypeError(
+            f"Unknown corridor setting(s): {said}. Valid settings: "
+            f"{sorted(fields)}; check the spelling."
+        )
     return dataclasses.replace(config or CorridorConfig(), **overrides)

@@ -147,8 +147,13 @@ class CorridorSim:
         >>> sim.close()
     """
 
-    def __init__(self, world: str | Path | World | ProceduralCorridors = "straight",
-                 config: CorridorConfig | None = None, *, gui: bool = False) -> None:
+    def __init__(
+        self,
+        world: str | Path | World | ProceduralCorridors = "straight",
+        config: CorridorConfig | None = None,
+        *,
+        gui: bool = False,
+    ) -> None:
         self.config = config or CorridorConfig()
         source = resolve_source(world, self.config)
         self.procedural = source if isinstance(source, ProceduralCorridors) else None
@@ -161,11 +166,14 @@ class CorridorSim:
         self.world: World = source
         if gui and not display_available():
             # pybullet.connect(GUI) with no X server kills the interpreter without an exception.
-            raise RuntimeError("The PyBullet GUI needs a display (DISPLAY is not set). Use "
-                               "render_mode='rgb_array' or run under a desktop or Xvfb.")
+            raise RuntimeError(
+                "The PyBullet GUI needs a display (DISPLAY is not set). Use "
+                "render_mode='rgb_array' or run under a desktop or Xvfb."
+            )
         with _stdout_silenced():
             self.client: BulletClient | None = BulletClient(
-                connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+                connection_mode=pybullet.GUI if gui else pybullet.DIRECT
+            )
         if gui:
             self.client.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
         # The camera comes first: the EGL plugin only draws shapes created after it loads.
@@ -177,7 +185,8 @@ class CorridorSim:
         self._episode_start: tuple[float, float, float] | None = None
         self._episode_actions: list[int] = []
         self._trail: collections.deque[np.ndarray] = collections.deque(
-            maxlen=self.config.stuck_window + 1)
+            maxlen=self.config.stuck_window + 1
+        )
 
     def _load_world(self, world: World) -> None:
         """Empty the client and build ``world`` and the robot into it."""
@@ -208,24 +217,33 @@ class CorridorSim:
         # The floor is drawn as a thin box reaching 5 m past every wall and the start: the
         # camera must see a floor (the Kinect does), and TinyRenderer drops triangles with a
         # vertex in the camera plane, so no floor corner may come near the robot.
-        floor_vis = c.createVisualShape(pybullet.GEOM_BOX, rgbaColor=[0.6, 0.6, 0.6, 1],
-                                        halfExtents=[(xmax - xmin) / 2, (ymax - ymin) / 2,
-                                                     0.001])
-        floor = c.createMultiBody(0, floor_col, floor_vis,
-                                  basePosition=[(xmin + xmax) / 2, (ymin + ymax) / 2, -0.001])
+        floor_vis = c.createVisualShape(
+            pybullet.GEOM_BOX,
+            rgbaColor=[0.6, 0.6, 0.6, 1],
+            halfExtents=[(xmax - xmin) / 2, (ymax - ymin) / 2, 0.001],
+        )
+        floor = c.createMultiBody(
+            0, floor_col, floor_vis, basePosition=[(xmin + xmax) / 2, (ymin + ymax) / 2, -0.001]
+        )
         walls = self.world.walls
         for i in range(0, len(walls), _BOXES_PER_BODY):
-            chunk = walls[i:i + _BOXES_PER_BODY]
+            chunk = walls[i : i + _BOXES_PER_BODY]
             n = len(chunk)
             half = [[b.length / 2, b.width / 2, b.height / 2] for b in chunk]
             pos = [[b.x, b.y, b.height / 2] for b in chunk]
             orn = [c.getQuaternionFromEuler([0, 0, b.yaw]) for b in chunk]
-            col = c.createCollisionShapeArray([pybullet.GEOM_BOX] * n, halfExtents=half,
-                                              collisionFramePositions=pos,
-                                              collisionFrameOrientations=orn)
-            vis = c.createVisualShapeArray([pybullet.GEOM_BOX] * n, halfExtents=half,
-                                           visualFramePositions=pos,
-                                           visualFrameOrientations=orn)
+            col = c.createCollisionShapeArray(
+                [pybullet.GEOM_BOX] * n,
+                halfExtents=half,
+                collisionFramePositions=pos,
+                collisionFrameOrientations=orn,
+            )
+            vis = c.createVisualShapeArray(
+                [pybullet.GEOM_BOX] * n,
+                halfExtents=half,
+                visualFramePositions=pos,
+                visualFrameOrientations=orn,
+            )
             # rgbaColors= in createVisualShapeArray crashes PyBullet 3.2.x for some counts
             # (e.g. 17 or 33 boxes), so the colour is set afterwards.
             body = c.createMultiBody(0, col, vis)
@@ -277,8 +295,9 @@ class CorridorSim:
         xy = cfg.start_jitter_xy
         # Offsets along and across a frame: the start heading's, or (no start_jitter_along)
         # the world axes', the same draws as a uniform square of half-width xy.
-        along, frame = ((xy, 0.0) if cfg.start_jitter_along is None
-                        else (cfg.start_jitter_along, start[2]))
+        along, frame = (
+            (xy, 0.0) if cfg.start_jitter_along is None else (cfg.start_jitter_along, start[2])
+        )
         if not (along > 0 or xy > 0 or cfg.start_jitter_yaw > 0):
             return float(start[0]), float(start[1]), float(start[2])
         if self._clearance is None:
@@ -297,7 +316,8 @@ class CorridorSim:
             f"clear of the walls (the last one: {problem}). The start jitter "
             f"(start_jitter_xy={xy:g} m, start_jitter_yaw={cfg.start_jitter_yaw:g} rad, "
             f"start_jitter_along={cfg.start_jitter_along}) is too wide for the start "
-            f"{tuple(round(v, 3) for v in start)}; lower it.")
+            f"{tuple(round(v, 3) for v in start)}; lower it."
+        )
 
     def reset(self, pose: tuple[float, float, float] | None = None) -> StepResult:
         """Start an episode at ``pose`` (default: the jittered world start).
@@ -391,9 +411,14 @@ class CorridorSim:
             Plain Python values (the start pose, the commands, the generator's state and the
             procedural network drawn), which pickle and JSON take.
         """
-        return {"episode_start": self._episode_start, "actions": list(self._episode_actions),
-                "rng": self.rng.bit_generator.state, "world_seed": self.world_seed,
-                "worlds_drawn": self.worlds_drawn, "episodes": self.episodes}
+        return {
+            "episode_start": self._episode_start,
+            "actions": list(self._episode_actions),
+            "rng": self.rng.bit_generator.state,
+            "world_seed": self.world_seed,
+            "worlds_drawn": self.worlds_drawn,
+            "episodes": self.episodes,
+        }
 
     def restore(self, snapshot: dict[str, Any]) -> StepResult | None:
         """Return to the moment of a snapshot (the same world and config).
@@ -411,8 +436,9 @@ class CorridorSim:
         try:
             start, actions, rng = snapshot["episode_start"], snapshot["actions"], snapshot["rng"]
         except (KeyError, TypeError):
-            raise ValueError("Not a CorridorSim snapshot: it needs episode_start, actions "
-                             "and rng.") from None
+            raise ValueError(
+                "Not a CorridorSim snapshot: it needs episode_start, actions and rng."
+            ) from None
         result = None
         if snapshot.get("world_seed") is not None:
             self._use_procedural_world(int(snapshot["world_seed"]))
@@ -422,9 +448,11 @@ class CorridorSim:
             result = self.reset(tuple(start))
             for i, action in enumerate(actions):
                 if result.terminated or result.truncated:
-                    raise ValueError(f"The snapshot's episode ends after {i} of its "
-                                     f"{len(actions)} commands here: it was taken in another "
-                                     "world or with another config.")
+                    raise ValueError(
+                        f"The snapshot's episode ends after {i} of its "
+                        f"{len(actions)} commands here: it was taken in another "
+                        "world or with another config."
+                    )
                 result = self.step(int(action))
         self.rng.bit_generator.state = rng
         return result
@@ -437,8 +465,11 @@ class CorridorSim:
         self._trail.append(pose[:2])
         cause = self._termination(min_depth) if check else TerminationCause.NONE
         terminated = cause != TerminationCause.NONE
-        truncated = (not terminated and cfg.max_episode_steps is not None
-                     and self.steps >= cfg.max_episode_steps)
+        truncated = (
+            not terminated
+            and cfg.max_episode_steps is not None
+            and self.steps >= cfg.max_episode_steps
+        )
         return StepResult(
             depth=self.camera.apply_range(metric)[None],
             pose=pose,
@@ -465,8 +496,9 @@ class CorridorSim:
     def touching_wall(self) -> bool:
         """Whether any part of the robot is in contact with a wall."""
         client = self._require_open()
-        return any(point[2] != self.floor
-                   for point in client.getContactPoints(bodyA=self.robot.body))
+        return any(
+            point[2] != self.floor for point in client.getContactPoints(bodyA=self.robot.body)
+        )
 
     def close(self) -> None:
         """Disconnect the PyBullet client. Safe to call more than once."""

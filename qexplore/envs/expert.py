@@ -60,9 +60,15 @@ class Expert:
         heading_cost: Score penalty per radian away from the current heading.
     """
 
-    def __init__(self, sim: CorridorSim, fan_deg: float = 60.0, headings: int = 25,
-                 lookahead: float = 1.5, safe_clearance: float = 0.45,
-                 heading_cost: float = 0.05) -> None:
+    def __init__(
+        self,
+        sim: CorridorSim,
+        fan_deg: float = 60.0,
+        headings: int = 25,
+        lookahead: float = 1.5,
+        safe_clearance: float = 0.45,
+        heading_cost: float = 0.05,
+    ) -> None:
         cfg = sim.config
         self.world = sim.world  # the world the clearance field was built for
         self.field = ClearanceField(sim.world)

@@ -80,22 +80,30 @@ class CorridorGymEnv(gym.Env):
     # env in each mode its instance lists, works on headless machines.
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
 
-    def __init__(self, world: str | Path | World | ProceduralCorridors = "straight",
-                 render_mode: str | None = None,
-                 config: CorridorConfig | None = None, **overrides: Any) -> None:
+    def __init__(
+        self,
+        world: str | Path | World | ProceduralCorridors = "straight",
+        render_mode: str | None = None,
+        config: CorridorConfig | None = None,
+        **overrides: Any,
+    ) -> None:
         if render_mode not in (None, "rgb_array", "human"):
-            raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got "
-                             f"{render_mode!r}.")
+            raise ValueError(
+                f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}."
+            )
         if config is None:
             overrides.setdefault("max_episode_steps", None)
         self.config = make_config(config, overrides)
         self.render_mode = render_mode
         self.sim = CorridorSim(world, self.config, gui=render_mode == "human")
-        self.metadata = {"render_modes": ["rgb_array", *(["human"] if display_available() else [])],
-                         "render_fps": round(1 / self.config.control_period)}
+        self.metadata = {
+            "render_modes": ["rgb_array", *(["human"] if display_available() else [])],
+            "render_fps": round(1 / self.config.control_period),
+        }
         cfg = self.config
-        self.observation_space = spaces.Box(0.0, cfg.max_range, (1, cfg.height, cfg.width),
-                                            np.float32)
+        self.observation_space = spaces.Box(
+            0.0, cfg.max_range, (1, cfg.height, cfg.width), np.float32
+        )
         self.action_space = spaces.Discrete(3)
         self._topdown: TopDownRenderer | None = None
         self._path: list[np.ndarray] = []
@@ -107,11 +115,15 @@ class CorridorGymEnv(gym.Env):
 
     @staticmethod
     def _info(result: StepResult) -> dict[str, Any]:
-        return {"pose": result.pose, "min_depth": result.min_depth,
-                "termination_cause": result.cause}
+        return {
+            "pose": result.pose,
+            "min_depth": result.min_depth,
+            "termination_cause": result.cause,
+        }
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start an episode; ``seed`` also restarts a procedural distribution's networks.
 
         ``seed`` reseeds the env's generator (``self.np_random``) and the simulator's network
@@ -150,8 +162,13 @@ class CorridorGymEnv(gym.Env):
             raise ValueError(f"action must be 0 (left), 1 (straight) or 2 (right), got {action!r}.")
         result = self.sim.step(int(action))
         self._path.append(result.pose)
-        return (result.depth, float(result.reward), result.terminated, result.truncated,
-                self._info(result))
+        return (
+            result.depth,
+            float(result.reward),
+            result.terminated,
+            result.truncated,
+            self._info(result),
+        )
 
     def render(self) -> np.ndarray | None:
         """Top-down RGB picture of the world, the path so far and the robot.

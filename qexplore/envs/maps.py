@@ -68,14 +68,19 @@ def _error(source: str, line: int, col: int, message: str) -> ValueError:
     return ValueError(f"{source}: line {line}, column {col}: {message}")
 
 
-def _parse_header(line: str, number: int, headers: dict[str, float], seen: set[str],
-                  source: str) -> None:
+def _parse_header(
+    line: str, number: int, headers: dict[str, float], seen: set[str], source: str
+) -> None:
     """Read one ``@key value`` line into ``headers``."""
     col = line.index("@") + 1
     key, _, value = line.strip()[1:].partition(" ")
     if key not in HEADERS:
-        raise _error(source, number, col, f"unknown header '@{key}'; valid headers: "
-                     f"{', '.join('@' + k for k in HEADERS)}.")
+        raise _error(
+            source,
+            number,
+            col,
+            f"unknown header '@{key}'; valid headers: {', '.join('@' + k for k in HEADERS)}.",
+        )
     if key in seen:
         raise _error(source, number, col, f"header '@{key}' given twice.")
     seen.add(key)
@@ -83,51 +88,76 @@ def _parse_header(line: str, number: int, headers: dict[str, float], seen: set[s
     try:
         size = float(value.strip())
     except ValueError:
-        raise _error(source, number, value_col,
-                     f"'@{key}' needs a number in metres, got {value.strip()!r}.") from None
+        raise _error(
+            source, number, value_col, f"'@{key}' needs a number in metres, got {value.strip()!r}."
+        ) from None
     if not 0 < size <= MAX_SIZE:  # also refuses nan; kilometre cells hang the simulator
-        raise _error(source, number, value_col,
-                     f"'@{key}' must be a size in metres in (0, {MAX_SIZE:g}], got "
-                     f"{value.strip()}.")
+        raise _error(
+            source,
+            number,
+            value_col,
+            f"'@{key}' must be a size in metres in (0, {MAX_SIZE:g}], got {value.strip()}.",
+        )
     headers[key] = size
 
 
-def _parse_grid(rows: list[str], row_lines: list[int], source: str
-                ) -> tuple[np.ndarray, tuple[int, int], float]:
+def _parse_grid(
+    rows: list[str], row_lines: list[int], source: str
+) -> tuple[np.ndarray, tuple[int, int], float]:
     """Wall array, start cell and start heading of the grid rows."""
     width = len(rows[0])
     if len(rows) * width > MAX_CELLS:
-        raise _error(source, row_lines[0], 1,
-                     f"the grid has {len(rows)} x {width} cells, more than the {MAX_CELLS} "
-                     "allowed; use a larger @cell size.")
+        raise _error(
+            source,
+            row_lines[0],
+            1,
+            f"the grid has {len(rows)} x {width} cells, more than the {MAX_CELLS} "
+            "allowed; use a larger @cell size.",
+        )
     walls = np.zeros((len(rows), width), dtype=bool)
     start: tuple[int, int] | None = None
     start_yaw = 0.0
     for r, (row, number) in enumerate(zip(rows, row_lines, strict=True)):
         if len(row) != width:
-            raise _error(source, number, min(len(row), width) + 1,
-                         f"ragged row: {len(row)} cells where the first row has {width}; "
-                         "all rows must have the same length.")
+            raise _error(
+                source,
+                number,
+                min(len(row), width) + 1,
+                f"ragged row: {len(row)} cells where the first row has {width}; "
+                "all rows must have the same length.",
+            )
         for c, char in enumerate(row):
             if char == WALL:
                 walls[r, c] = True
             elif char in START_MARKERS:
                 if start is not None:
-                    raise _error(source, number, c + 1,
-                                 f"a second start marker '{char}'; the first is at line "
-                                 f"{row_lines[start[0]]}, column {start[1] + 1}. Keep exactly one.")
+                    raise _error(
+                        source,
+                        number,
+                        c + 1,
+                        f"a second start marker '{char}'; the first is at line "
+                        f"{row_lines[start[0]]}, column {start[1] + 1}. Keep exactly one.",
+                    )
                 start, start_yaw = (r, c), START_MARKERS[char]
             elif char != FREE:
-                raise _error(source, number, c + 1,
-                             f"unknown character {char!r}; use '#' (wall), '.' (floor) or a "
-                             "start marker (> < ^ v).")
+                raise _error(
+                    source,
+                    number,
+                    c + 1,
+                    f"unknown character {char!r}; use '#' (wall), '.' (floor) or a "
+                    "start marker (> < ^ v).",
+                )
             if not walls[r, c] and (r in (0, len(rows) - 1) or c in (0, width - 1)):
-                raise _error(source, number, c + 1,
-                             "free cell on the outer border (open boundary); close the map "
-                             "with '#' walls.")
+                raise _error(
+                    source,
+                    number,
+                    c + 1,
+                    "free cell on the outer border (open boundary); close the map with '#' walls.",
+                )
     if start is None:
-        raise _error(source, row_lines[0], 1,
-                     "no start marker; put exactly one of > < ^ v on a free cell.")
+        raise _error(
+            source, row_lines[0], 1, "no start marker; put exactly one of > < ^ v on a free cell."
+        )
     return walls, start, start_yaw
 
 
@@ -154,8 +184,9 @@ def parse_map(text: str, source: str = "<map>") -> GridMap:
             continue
         if line.lstrip().startswith("@"):
             if rows:
-                raise _error(source, number, line.index("@") + 1,
-                             "header lines must come before the grid.")
+                raise _error(
+                    source, number, line.index("@") + 1, "header lines must come before the grid."
+                )
             _parse_header(line, number, headers, seen, source)
         elif line != line.lstrip():
             raise _error(source, number, 1, "grid rows must not be indented.")
@@ -163,11 +194,18 @@ def parse_map(text: str, source: str = "<map>") -> GridMap:
             rows.append(line)
             row_lines.append(number)
     if not rows:
-        raise _error(source, len(text.splitlines()) or 1, 1,
-                     "the map has no grid rows (empty grid).")
+        raise _error(
+            source, len(text.splitlines()) or 1, 1, "the map has no grid rows (empty grid)."
+        )
     walls, start, start_yaw = _parse_grid(rows, row_lines, source)
-    return GridMap(walls=walls, start=start, start_yaw=start_yaw, cell=headers["cell"],
-                   wall_height=headers["wall_height"], name=source)
+    return GridMap(
+        walls=walls,
+        start=start,
+        start_yaw=start_yaw,
+        cell=headers["cell"],
+        wall_height=headers["wall_height"],
+        name=source,
+    )
 
 
 def load_map(path: str | Path) -> GridMap:

@@ -35,5 +35,6 @@ def register_envs() -> None:
     """Register the ids (idempotent: ids already registered are left alone)."""
     for env_id, kwargs in GYM_IDS.items():
         if env_id not in gym.registry:
-            gym.register(env_id, entry_point=ENTRY_POINT, kwargs=kwargs,
-                         max_episode_steps=MAX_EPISODE_STEPS)
+            gym.register(
+                env_id, entry_point=ENTRY_POINT, kwargs=kwargs, max_episode_steps=MAX_EPISODE_STEPS
+            )

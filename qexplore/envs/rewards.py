@@ -60,7 +60,7 @@ class WallAxes:
     def axis(self, xy: np.ndarray) -> np.ndarray:
         """Unit vector (2,) along the corridor at ``xy`` (sign arbitrary)."""
         distance2 = self.boxes.distance2(xy)
-        weights = np.exp(-(distance2 - distance2.min()) / self.scale ** 2)  # min: no underflow
+        weights = np.exp(-(distance2 - distance2.min()) / self.scale**2)  # min: no underflow
         x, y = weights @ self.orientations
         angle = 0.5 * np.arctan2(y, x)
         return np.array([np.cos(angle), np.sin(angle)])
@@ -83,8 +83,9 @@ def clearance_shortfall(clearance: float, margin: float) -> float:
     return float(min(1.0, max(0.0, 1.0 - clearance / margin)))
 
 
-def paper_score(steps: int, terminated: bool, step_reward: float = 1.0,
-                collision_reward: float = -50.0) -> float:
+def paper_score(
+    steps: int, terminated: bool, step_reward: float = 1.0, collision_reward: float = -50.0
+) -> float:
     """The episode's return under the paper's reward.
 
     +1 per step, and -50 instead for the last one if the episode terminated.

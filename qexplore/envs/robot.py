@@ -28,8 +28,10 @@ KINECT_SIZE = (0.064, 0.28, 0.04)
 
 def _inertia_cylinder(mass: float, radius: float, length: float) -> str:
     ixx = mass * (3 * radius**2 + length**2) / 12
-    return (f'<inertia ixx="{ixx:.6g}" iyy="{ixx:.6g}" izz="{mass * radius**2 / 2:.6g}" '
-            'ixy="0" ixz="0" iyz="0"/>')
+    return (
+        f'<inertia ixx="{ixx:.6g}" iyy="{ixx:.6g}" izz="{mass * radius**2 / 2:.6g}" '
+        'ixy="0" ixz="0" iyz="0"/>'
+    )
 
 
 def turtlebot_urdf(config: CorridorConfig) -> str:
@@ -103,24 +105,33 @@ class Turtlebot:
             self.body = client.loadURDF(path, basePosition=[0, 0, config.wheel_radius])
         finally:
             os.unlink(path)
-        joints = {client.getJointInfo(self.body, j)[1].decode(): j
-                  for j in range(client.getNumJoints(self.body))}
+        joints = {
+            client.getJointInfo(self.body, j)[1].decode(): j
+            for j in range(client.getNumJoints(self.body))
+        }
         self._wheels = [joints["wheel_left_joint"], joints["wheel_right_joint"]]
         # Casters slide freely; only the driven wheels grip the floor.
         for name in ("caster_front_joint", "caster_back_joint"):
-            client.changeDynamics(self.body, joints[name], lateralFriction=0.0,
-                                  rollingFriction=0.0, spinningFriction=0.0)
+            client.changeDynamics(
+                self.body,
+                joints[name],
+                lateralFriction=0.0,
+                rollingFriction=0.0,
+                spinningFriction=0.0,
+            )
         for j in self._wheels:
             client.changeDynamics(self.body, j, lateralFriction=1.0)
         # Default joint motors would brake the wheels; turn them off and drive them ourselves.
-        client.setJointMotorControlArray(self.body, self._wheels, client.VELOCITY_CONTROL,
-                                         targetVelocities=[0, 0], forces=[0, 0])
+        client.setJointMotorControlArray(
+            self.body, self._wheels, client.VELOCITY_CONTROL, targetVelocities=[0, 0], forces=[0, 0]
+        )
 
     def place(self, x: float, y: float, yaw: float) -> None:
         """Put the robot at rest at a pose (only between episodes, never during a step)."""
         c = self._client
-        c.resetBasePositionAndOrientation(self.body, [x, y, self._config.wheel_radius],
-                                          c.getQuaternionFromEuler([0, 0, yaw]))
+        c.resetBasePositionAndOrientation(
+            self.body, [x, y, self._config.wheel_radius], c.getQuaternionFromEuler([0, 0, yaw])
+        )
         c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
         for j in self._wheels:
             c.resetJointState(self.body, j, 0.0, 0.0)
@@ -132,8 +143,12 @@ class Turtlebot:
         left = (linear - angular * half) / cfg.wheel_radius
         right = (linear + angular * half) / cfg.wheel_radius
         self._client.setJointMotorControlArray(
-            self.body, self._wheels, self._client.VELOCITY_CONTROL,
-            targetVelocities=[left, right], forces=[5.0, 5.0])
+            self.body,
+            self._wheels,
+            self._client.VELOCITY_CONTROL,
+            targetVelocities=[left, right],
+            forces=[5.0, 5.0],
+        )
 
     def pose(self) -> tuple[np.ndarray, tuple[tuple[float, ...], tuple[float, ...]]]:
         """Return (x, y, yaw) as float32 and the base orientation quaternion."""

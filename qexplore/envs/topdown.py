@@ -42,8 +42,10 @@ class TopDownRenderer:
         xmin, ymin, xmax, ymax = world.bounds(margin=0.3)
         self.scale = max_pixels / max(xmax - xmin, ymax - ymin)  # pixels per metre
         self.origin = (xmin, ymax)
-        self.shape = (max(1, round((ymax - ymin) * self.scale)),
-                      max(1, round((xmax - xmin) * self.scale)))
+        self.shape = (
+            max(1, round((ymax - ymin) * self.scale)),
+            max(1, round((xmax - xmin) * self.scale)),
+        )
         self.background = self._draw_map()
         # The background with the start and the last drawn path, which draw() goes on from.
         self._trail_image: np.ndarray | None = None
@@ -52,8 +54,9 @@ class TopDownRenderer:
 
     def to_pixels(self, x: np.ndarray | float, y: np.ndarray | float) -> tuple:
         """World metres to (row, col) pixel coordinates (floats)."""
-        return (self.origin[1] - np.asarray(y)) * self.scale, \
-            (np.asarray(x) - self.origin[0]) * self.scale
+        return (self.origin[1] - np.asarray(y)) * self.scale, (
+            np.asarray(x) - self.origin[0]
+        ) * self.scale
 
     def _draw_map(self) -> np.ndarray:
         h, w = self.shape
@@ -62,23 +65,29 @@ class TopDownRenderer:
         rows, cols = np.mgrid[0:h, 0:w] + 0.5
         xs = cols / self.scale + self.origin[0]
         ys = self.origin[1] - rows / self.scale
-        image[(np.abs(xs - np.round(xs)) < 0.5 / self.scale)
-              | (np.abs(ys - np.round(ys)) < 0.5 / self.scale)] = GRID
+        image[
+            (np.abs(xs - np.round(xs)) < 0.5 / self.scale)
+            | (np.abs(ys - np.round(ys)) < 0.5 / self.scale)
+        ] = GRID
         for box in self.world.walls:
             corners = box.corners()
             r0, c0 = self.to_pixels(corners[:, 0].max(), corners[:, 1].max())
             r1, c1 = self.to_pixels(corners[:, 0].min(), corners[:, 1].min())
-            window = (slice(max(0, int(r0)), min(h, int(r1) + 2)),
-                      slice(max(0, int(c1)), min(w, int(c0) + 2)))
+            window = (
+                slice(max(0, int(r0)), min(h, int(r1) + 2)),
+                slice(max(0, int(c1)), min(w, int(c0) + 2)),
+            )
             dx, dy = xs[window] - box.x, ys[window] - box.y
             cos, sin = math.cos(box.yaw), math.sin(box.yaw)
-            inside = ((np.abs(dx * cos + dy * sin) <= box.length / 2)
-                      & (np.abs(-dx * sin + dy * cos) <= box.width / 2))
+            inside = (np.abs(dx * cos + dy * sin) <= box.length / 2) & (
+                np.abs(-dx * sin + dy * cos) <= box.width / 2
+            )
             image[window][inside] = WALL if box.height >= 0.5 else LOW_WALL
         return image
 
-    def _disc(self, image: np.ndarray, x: float, y: float, radius_px: float,
-              colour: Sequence[int]) -> None:
+    def _disc(
+        self, image: np.ndarray, x: float, y: float, radius_px: float, colour: Sequence[int]
+    ) -> None:
         r, c = self.to_pixels(x, y)
         h, w = image.shape[:2]
         r0, r1 = max(0, int(r - radius_px)), min(h, int(r + radius_px) + 2)
@@ -88,23 +97,28 @@ class TopDownRenderer:
         rr, cc = np.mgrid[r0:r1, c0:c1] + 0.5
         image[r0:r1, c0:c1][(rr - r) ** 2 + (cc - c) ** 2 <= radius_px**2] = colour
 
-    def _line(self, image: np.ndarray, points: np.ndarray, width_px: float,
-              colour: Sequence[int]) -> None:
+    def _line(
+        self, image: np.ndarray, points: np.ndarray, width_px: float, colour: Sequence[int]
+    ) -> None:
         for (x0, y0), (x1, y1) in zip(points[:-1], points[1:], strict=True):
             n = max(2, int(math.hypot(x1 - x0, y1 - y0) * self.scale / max(width_px, 1)) + 2)
             for t in np.linspace(0, 1, n):
                 self._disc(image, x0 + t * (x1 - x0), y0 + t * (y1 - y0), width_px, colour)
 
-    def _robot(self, image: np.ndarray, pose: Sequence[float] | np.ndarray,
-               colour: Sequence[int]) -> None:
+    def _robot(
+        self, image: np.ndarray, pose: Sequence[float] | np.ndarray, colour: Sequence[int]
+    ) -> None:
         x, y, yaw = (float(v) for v in pose)
         self._disc(image, x, y, self.robot_radius * self.scale, colour)
         tip = np.array([[x, y], [x + 0.3 * math.cos(yaw), y + 0.3 * math.sin(yaw)]])
         self._line(image, tip, max(1.0, 0.03 * self.scale), (255, 255, 255))
 
-    def draw(self, pose: Sequence[float] | np.ndarray | None = None,
-             path: np.ndarray | None = None,
-             show_start: bool = True) -> np.ndarray:
+    def draw(
+        self,
+        pose: Sequence[float] | np.ndarray | None = None,
+        path: np.ndarray | None = None,
+        show_start: bool = True,
+    ) -> np.ndarray:
         """Draw the map with an optional path (N, 2+) and robot pose; returns (H, W, 3) uint8.
 
         A path that goes on from the previous call's is drawn on from where that one ended,
@@ -119,16 +133,23 @@ class TopDownRenderer:
     def _trail(self, points: np.ndarray, show_start: bool) -> np.ndarray:
         """The map, the start if shown, and ``points`` drawn as a path (kept for the next call)."""
         drawn = self._trail_points
-        if (self._trail_image is None or show_start != self._trail_start
-                or not np.array_equal(points[:len(drawn)], drawn)):
+        if (
+            self._trail_image is None
+            or show_start != self._trail_start
+            or not np.array_equal(points[: len(drawn)], drawn)
+        ):
             self._trail_image = self.background.copy()
             if show_start:
                 self._robot(self._trail_image, self.world.start, START)
             self._trail_start = show_start
             drawn = points[:0]
         if len(points) > 1:  # the new segments, from the last point already drawn
-            self._line(self._trail_image, points[max(len(drawn) - 1, 0):],
-                       max(1.0, 0.025 * self.scale), PATH)
+            self._line(
+                self._trail_image,
+                points[max(len(drawn) - 1, 0) :],
+                max(1.0, 0.025 * self.scale),
+                PATH,
+            )
         self._trail_points = points.copy()
         return self._trail_image
 
@@ -145,8 +166,12 @@ def write_png(path: str | Path, image: np.ndarray) -> Path:
         body = kind + data
         return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
 
-    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-           + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
+    png = (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+        + chunk(b"IDAT", zlib.compress(raw, 6))
+        + chunk(b"IEND", b"")
+    )
     with atomic_path(path) as partial:
         partial.write_bytes(png)
     return Path(path)

@@ -69,33 +69,48 @@ class CorridorEnv(EnvBase):
 
     batch_locked = True
 
-    def __init__(self, world: str | Path | World | ProceduralCorridors = "straight", *,
-                 config: CorridorConfig | None = None, device: torch.device | str = "cpu",
-                 seed: int | None = None, gui: bool = False, expert_labels: bool = False,
-                 **overrides: Any) -> None:
+    def __init__(
+        self,
+        world: str | Path | World | ProceduralCorridors = "straight",
+        *,
+        config: CorridorConfig | None = None,
+        device: torch.device | str = "cpu",
+        seed: int | None = None,
+        gui: bool = False,
+        expert_labels: bool = False,
+        **overrides: Any,
+    ) -> None:
         super().__init__(device=device, batch_size=torch.Size([]))
         self.config = make_config(config, overrides)
         self.sim = CorridorSim(world, self.config, gui=gui)
         self.is_closed = False
         cfg, dev = self.config, self.device
         self.observation_spec = Composite(
-            depth=Bounded(0.0, cfg.max_range, shape=(1, cfg.height, cfg.width),
-                          dtype=torch.float32, device=dev),
+            depth=Bounded(
+                0.0,
+                cfg.max_range,
+                shape=(1, cfg.height, cfg.width),
+                dtype=torch.float32,
+                device=dev,
+            ),
             pose=Unbounded(shape=(3,), dtype=torch.float32, device=dev),
             min_depth=Unbounded(shape=(1,), dtype=torch.float32, device=dev),
             termination_cause=Categorical(4, shape=(1,), dtype=torch.int64, device=dev),
-            shape=(), device=dev,
+            shape=(),
+            device=dev,
         )
         self._expert: Expert | None = None
         self.expert_labels = expert_labels
         if expert_labels:
-            self.observation_spec["expert_action"] = Categorical(3, shape=(), dtype=torch.int64,
-                                                                 device=dev)
+            self.observation_spec["expert_action"] = Categorical(
+                3, shape=(), dtype=torch.int64, device=dev
+            )
         self.action_spec = Categorical(3, shape=(), dtype=torch.int64, device=dev)
         self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32, device=dev)
         flag = Categorical(2, shape=(1,), dtype=torch.bool, device=dev)
-        self.full_done_spec = Composite(done=flag.clone(), terminated=flag.clone(),
-                                        truncated=flag.clone(), shape=(), device=dev)
+        self.full_done_spec = Composite(
+            done=flag.clone(), terminated=flag.clone(), truncated=flag.clone(), shape=(), device=dev
+        )
         if seed is not None:
             self.set_seed(seed)
 

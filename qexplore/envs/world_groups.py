@@ -20,8 +20,10 @@ def _folder_maps(folder: Path) -> list[str]:
     """
     maps = sorted(str(path) for path in folder.glob("*.map"))
     if not maps:
-        raise ValueError(f"The folder {str(folder)!r} holds no .map file: name a folder of "
-                         "map files (such as configs/maps/loops) or the files themselves.")
+        raise ValueError(
+            f"The folder {str(folder)!r} holds no .map file: name a folder of "
+            "map files (such as configs/maps/loops) or the files themselves."
+        )
     return maps
 
 
@@ -52,8 +54,13 @@ def world_groups(tokens: Sequence[str]) -> dict[str, list[str]]:
             groups.setdefault(Path(token).name, []).extend(maps)
             continue
         resolve_world(token)  # raises a clear error for an unknown world or a bad map
-        group = ("maps" if token.endswith(".map") else
-                 "procedural" if token.startswith("procedural:") else token)
+        group = (
+            "maps"
+            if token.endswith(".map")
+            else "procedural"
+            if token.startswith("procedural:")
+            else token
+        )
         groups.setdefault(group, []).append(token)
     if not groups:
         raise ValueError("A comparison needs at least one world.")

@@ -88,8 +88,9 @@ class World:
 # Built-in worlds
 
 
-def straight_world(length: float = 5.0, width: float = 1.5, start_gap: float = 0.6,
-                   wall_height: float = 1.0) -> World:
+def straight_world(
+    length: float = 5.0, width: float = 1.5, start_gap: float = 0.6, wall_height: float = 1.0
+) -> World:
     """A straight dead-end corridor (paper Fig. 3a).
 
     Args:
@@ -105,14 +106,24 @@ def straight_world(length: float = 5.0, width: float = 1.5, start_gap: float = 0
         Box(-t / 2, 0.0, t, width, h),
         Box(length + t / 2, 0.0, t, width, h),
     )
-    return World("straight", walls, (start_gap, 0.0, 0.0),
-                 f"straight dead-end corridor, {length:g} m x {width:g} m (paper Fig. 3a)",
-                 ("line", 0.0, 0.0, 0.0))
+    return World(
+        "straight",
+        walls,
+        (start_gap, 0.0, 0.0),
+        f"straight dead-end corridor, {length:g} m x {width:g} m (paper Fig. 3a)",
+        ("line", 0.0, 0.0, 0.0),
+    )
 
 
-def arc_walls(radius: float, height: float, outside: bool, centre: tuple[float, float] = (0, 0),
-              start: float = 0.0, end: float = 2 * math.pi, step: float = math.pi / 24
-              ) -> list[Box]:
+def arc_walls(
+    radius: float,
+    height: float,
+    outside: bool,
+    centre: tuple[float, float] = (0, 0),
+    start: float = 0.0,
+    end: float = 2 * math.pi,
+    step: float = math.pi / 24,
+) -> list[Box]:
     """Thin boxes whose corridor-side faces approximate an arc of a circle.
 
     Args:
@@ -129,13 +140,22 @@ def arc_walls(radius: float, height: float, outside: bool, centre: tuple[float, 
     # Each box's face is a chord of the arc, a little longer so neighbours overlap.
     chord = 2 * radius * math.tan(step / 2) + 0.02
     r = radius + (WALL_THICKNESS / 2 if outside else -WALL_THICKNESS / 2)
-    return [Box(centre[0] + r * math.cos(a), centre[1] + r * math.sin(a), WALL_THICKNESS, chord,
-                height, a)
-            for a in (start + (i + 0.5) * step for i in range(segments))]
+    return [
+        Box(
+            centre[0] + r * math.cos(a),
+            centre[1] + r * math.sin(a),
+            WALL_THICKNESS,
+            chord,
+            height,
+            a,
+        )
+        for a in (start + (i + 0.5) * step for i in range(segments))
+    ]
 
 
-def circular_world(radius: float = 2.5, width: float = 1.5, segments: int = 48,
-                   wall_height: float = 1.0) -> World:
+def circular_world(
+    radius: float = 2.5, width: float = 1.5, segments: int = 48, wall_height: float = 1.0
+) -> World:
     """A closed ring corridor with curved walls (paper Fig. 3b).
 
     The ring is narrow enough that circling on the spot hits a wall, as the paper requires.
@@ -149,9 +169,13 @@ def circular_world(radius: float = 2.5, width: float = 1.5, segments: int = 48,
     step = 2 * math.pi / segments
     walls = arc_walls(radius + width / 2, wall_height, outside=True, step=step)
     walls += arc_walls(radius - width / 2, wall_height, outside=False, step=step)
-    return World("circular", tuple(walls), (radius, 0.0, math.pi / 2),
-                 f"closed ring corridor, centre-line radius {radius:g} m, width {width:g} m "
-                 "(paper Fig. 3b)", ("circle", 0.0, 0.0, radius))
+    return World(
+        "circular",
+        tuple(walls),
+        (radius, 0.0, math.pi / 2),
+        f"closed ring corridor, centre-line radius {radius:g} m, width {width:g} m (paper Fig. 3b)",
+        ("circle", 0.0, 0.0, radius),
+    )
 
 
 def grid_world(grid: GridMap) -> World:
@@ -174,26 +198,46 @@ def grid_world(grid: GridMap) -> World:
                 bottom += 1
             used[r:bottom, c:end] = True
             cx, cy = (c + end) / 2 * grid.cell, -(r + bottom) / 2 * grid.cell
-            boxes.append(Box(cx, cy, (end - c) * grid.cell, (bottom - r) * grid.cell,
-                             grid.wall_height))
+            boxes.append(
+                Box(cx, cy, (end - c) * grid.cell, (bottom - r) * grid.cell, grid.wall_height)
+            )
             c = end
     sr, sc = grid.start
     start = ((sc + 0.5) * grid.cell, -(sr + 0.5) * grid.cell, grid.start_yaw)
-    return World(Path(grid.name).stem, tuple(boxes), start,
-                 f"{rows} x {cols} cell map ({grid.cell:g} m cells) from {grid.name}")
+    return World(
+        Path(grid.name).stem,
+        tuple(boxes),
+        start,
+        f"{rows} x {cols} cell map ({grid.cell:g} m cells) from {grid.name}",
+    )
 
 
-def wall_along(p0: Sequence[float] | np.ndarray, p1: Sequence[float] | np.ndarray,
-               normal: Sequence[float] | np.ndarray, height: float) -> Box:
+def wall_along(
+    p0: Sequence[float] | np.ndarray,
+    p1: Sequence[float] | np.ndarray,
+    normal: Sequence[float] | np.ndarray,
+    height: float,
+) -> Box:
     """A thin wall whose face is the segment p0-p1, extending on the side of ``normal``."""
     (x0, y0), (x1, y1) = p0, p1
     t = WALL_THICKNESS
-    return Box((x0 + x1) / 2 + normal[0] * t / 2, (y0 + y1) / 2 + normal[1] * t / 2,
-               math.hypot(x1 - x0, y1 - y0) + 0.02, t, height, math.atan2(y1 - y0, x1 - x0))
+    return Box(
+        (x0 + x1) / 2 + normal[0] * t / 2,
+        (y0 + y1) / 2 + normal[1] * t / 2,
+        math.hypot(x1 - x0, y1 - y0) + 0.02,
+        t,
+        height,
+        math.atan2(y1 - y0, x1 - x0),
+    )
 
 
-def pretrain_world(small_radius: float = 2.0, large_radius: float = 3.2, length: float = 7.0,
-                   width: float = 1.5, wall_height: float = 1.0) -> World:
+def pretrain_world(
+    small_radius: float = 2.0,
+    large_radius: float = 3.2,
+    length: float = 7.0,
+    width: float = 1.5,
+    wall_height: float = 1.0,
+) -> World:
     """The CNN pre-training world: a loop with two different curved ends and a crossing.
 
     Two half circles of centre-line radius ``small_radius`` and ``large_radius`` (bracketing,
@@ -214,8 +258,9 @@ def pretrain_world(small_radius: float = 2.0, large_radius: float = 3.2, length:
     ny = math.sqrt(1 - nx * nx)
     walls: list[Box] = []
     for n in (np.array([nx, ny]), np.array([nx, -ny])):  # top and bottom tangent straights
-        walls.append(wall_along(c1 + (small_radius + half) * n, c2 + (large_radius + half) * n,
-                                n, h))
+        walls.append(
+            wall_along(c1 + (small_radius + half) * n, c2 + (large_radius + half) * n, n, h)
+        )
         a, b = c1 + (small_radius - half) * n, c2 + (large_radius - half) * n
         at = [a + (x - a[0]) / (b[0] - a[0]) * (b - a) for x in (mid - half, mid + half)]
         walls += [wall_along(a, at[0], -n, h), wall_along(at[1], b, -n, h)]
@@ -226,32 +271,43 @@ def pretrain_world(small_radius: float = 2.0, large_radius: float = 3.2, length:
     walls.append(wall_along(bottom[0], top[0], (-1.0, 0.0), h))  # the crossing corridor
     walls.append(wall_along(bottom[1], top[1], (1.0, 0.0), h))
     angle = math.atan2(ny, nx)  # direction of the top tangent points from each centre
-    for centre, radius, start, end in ((c1, small_radius, angle, 2 * math.pi - angle),
-                                       (c2, large_radius, -angle, angle)):
+    for centre, radius, start, end in (
+        (c1, small_radius, angle, 2 * math.pi - angle),
+        (c2, large_radius, -angle, angle),
+    ):
         walls += arc_walls(radius + half, h, True, tuple(centre), start, end)
         walls += arc_walls(radius - half, h, False, tuple(centre), start, end)
     n_bottom = np.array([nx, -ny])
     direction = np.array([ny, nx])  # along the bottom straight, left to right
     x, y = c1 + small_radius * n_bottom + 1.0 * direction
-    return World("pretrain", tuple(walls), (float(x), float(y), math.atan2(nx, ny)),
-                 f"loop with {small_radius:g} m and {large_radius:g} m curved ends and a crossing "
-                 "corridor (two T-junctions); CNN pre-training only")
+    return World(
+        "pretrain",
+        tuple(walls),
+        (float(x), float(y), math.atan2(nx, ny)),
+        f"loop with {small_radius:g} m and {large_radius:g} m curved ends and a crossing "
+        "corridor (two T-junctions); CNN pre-training only",
+    )
 
 
 def junctions_world() -> World:
     """A grid corridor network with T-junctions, a crossing and 90 degree turns (shipped map)."""
     text = resources.files("qexplore.envs").joinpath("maps/junctions.map").read_text("utf-8")
     world = grid_world(parse_map(text, source="junctions.map"))
-    return World("junctions", world.walls, world.start,
-                 "grid corridor network: T-junctions, a crossing, 90 degree turns both ways")
+    return World(
+        "junctions",
+        world.walls,
+        world.start,
+        "grid corridor network: T-junctions, a crossing, 90 degree turns both ways",
+    )
 
 
 # --------------------------------------------------------------------------------------
 # Procedural corridor networks
 
 
-def _corridor_graph(nx: int, ny: int, rng: np.random.Generator, extra_edge_prob: float
-                    ) -> set[tuple[tuple[int, int], tuple[int, int]]]:
+def _corridor_graph(
+    nx: int, ny: int, rng: np.random.Generator, extra_edge_prob: float
+) -> set[tuple[tuple[int, int], tuple[int, int]]]:
     """Lattice edges: a random spanning tree, dead ends closed, extra edges added."""
     node_ids = [(i, j) for j in range(ny) for i in range(nx)]
     lattice = [((i, j), (i + 1, j)) for (i, j) in node_ids if i + 1 < nx]
@@ -280,8 +336,12 @@ def _corridor_graph(nx: int, ny: int, rng: np.random.Generator, extra_edge_prob:
     return edges
 
 
-def check_generator_settings(nodes: tuple[int, int], width_range: tuple[float, float],
-                             extra_edge_prob: float, spacing: float = 4.0) -> None:
+def check_generator_settings(
+    nodes: tuple[int, int],
+    width_range: tuple[float, float],
+    extra_edge_prob: float,
+    spacing: float = 4.0,
+) -> None:
     """Refuse settings of `procedural_grid()` that cannot make a corridor network.
 
     Raises:
@@ -293,15 +353,24 @@ def check_generator_settings(nodes: tuple[int, int], width_range: tuple[float, f
     if nx < 2 or ny < 2:
         raise ValueError(f"nodes must be at least (2, 2), got {nodes}.")
     if not 0 < lo <= hi or hi >= spacing - 1.0:
-        raise ValueError(f"width_range {width_range} must satisfy 0 < min <= max < spacing - 1 "
-                         f"(spacing {spacing}) so that walls remain between corridors.")
+        raise ValueError(
+            f"width_range {width_range} must satisfy 0 < min <= max < spacing - 1 "
+            f"(spacing {spacing}) so that walls remain between corridors."
+        )
     if not 0 <= extra_edge_prob <= 1:
         raise ValueError(f"extra_edge_prob must be in [0, 1], got {extra_edge_prob}.")
 
 
-def procedural_grid(seed: int, *, nodes: tuple[int, int] = (3, 3), spacing: float = 4.0,
-                    width_range: tuple[float, float] = (1.5, 2.0), cell: float = 0.25,
-                    extra_edge_prob: float = 0.25, wall_height: float = 1.0) -> GridMap:
+def procedural_grid(
+    seed: int,
+    *,
+    nodes: tuple[int, int] = (3, 3),
+    spacing: float = 4.0,
+    width_range: tuple[float, float] = (1.5, 2.0),
+    cell: float = 0.25,
+    extra_edge_prob: float = 0.25,
+    wall_height: float = 1.0,
+) -> GridMap:
     """Generate a closed corridor network on a lattice, as a map.
 
     A random spanning tree of a ``nodes`` lattice is drawn (randomised Kruskal), dead ends
@@ -340,7 +409,7 @@ def procedural_grid(seed: int, *, nodes: tuple[int, int] = (3, 3), spacing: floa
         half[e] = round(rng.uniform(lo, hi) / cell / 2)
         (r0, c0), (r1, c1) = centre[e[0]], centre[e[1]]
         h = half[e]
-        walls[min(r0, r1) - h: max(r0, r1) + h + 1, min(c0, c1) - h: max(c0, c1) + h + 1] = False
+        walls[min(r0, r1) - h : max(r0, r1) + h + 1, min(c0, c1) - h : max(c0, c1) + h + 1] = False
     ordered = sorted(edges)
     first = ordered[rng.integers(len(ordered))]
     (r0, c0), (r1, c1) = centre[first[0]], centre[first[1]]
@@ -376,8 +445,7 @@ def procedural_world(seed: int, **kwargs: object) -> World:
     """
     grid = procedural_grid(seed, **kwargs)  # type: ignore[arg-type]
     world = grid_world(grid)
-    return World(grid.name, world.walls, world.start,
-                 f"procedural corridor network, seed {seed}")
+    return World(grid.name, world.walls, world.start, f"procedural corridor network, seed {seed}")
 
 
 #: Generator seeds from here on are never drawn for training: the held-out test corridors.
@@ -419,11 +487,14 @@ class ProceduralCorridors:
 
     def __post_init__(self) -> None:
         if self.split not in ("train", *SPLIT_SEED_START):
-            raise ValueError(f"split must be one of {['train', *SPLIT_SEED_START]}, got "
-                             f"{self.split!r}.")
+            raise ValueError(
+                f"split must be one of {['train', *SPLIT_SEED_START]}, got {self.split!r}."
+            )
         if self.new_world_every < 1 or self.heldout_count < 1:
-            raise ValueError("new_world_every and heldout_count must be >= 1, got "
-                             f"{self.new_world_every} and {self.heldout_count}.")
+            raise ValueError(
+                "new_world_every and heldout_count must be >= 1, got "
+                f"{self.new_world_every} and {self.heldout_count}."
+            )
         check_generator_settings(self.nodes, self.width_range, self.extra_edge_prob)
 
     @property
@@ -455,8 +526,12 @@ class ProceduralCorridors:
         Returns:
             The network's walls and start.
         """
-        return procedural_world(seed, nodes=self.nodes, width_range=self.width_range,
-                                extra_edge_prob=self.extra_edge_prob)
+        return procedural_world(
+            seed,
+            nodes=self.nodes,
+            width_range=self.width_range,
+            extra_edge_prob=self.extra_edge_prob,
+        )
 
 
 def is_test_network(world: str) -> bool:
@@ -464,7 +539,8 @@ def is_test_network(world: str) -> bool:
     prefix, _, suffix = world.partition(":")
     return prefix == "procedural" and (
         suffix in ("heldout", "validation")
-        or (suffix.isdigit() and int(suffix) >= HELDOUT_SEED_START))
+        or (suffix.isdigit() and int(suffix) >= HELDOUT_SEED_START)
+    )
 
 
 def heldout_worlds(count: int = 20) -> list[str]:
@@ -497,8 +573,9 @@ BUILTIN_WORLDS: dict[str, Callable[[], World]] = {
 }
 
 
-def resolve_source(world: str | Path | World | ProceduralCorridors,
-                   config: CorridorConfig | None = None) -> World | ProceduralCorridors:
+def resolve_source(
+    world: str | Path | World | ProceduralCorridors, config: CorridorConfig | None = None
+) -> World | ProceduralCorridors:
     """Like [`resolve_world()`][qexplore.envs.resolve_world], and also the procedural distributions.
 
     ``"procedural"`` is a new training network every episode, ``"procedural:heldout"`` and
@@ -543,21 +620,28 @@ def resolve_world(world: str | Path | World, config: CorridorConfig | None = Non
         return BUILTIN_WORLDS[text]()
     seed = text.partition(":")[2] if text.startswith("procedural:") else None
     if text == "procedural" or seed in SPLIT_SEED_START:
-        raise ValueError(f"{text!r} is a set of worlds (for training, or for "
-                         "`qexplore compare` as heldout:N), not one world; use "
-                         "'procedural:<seed>' for one network, e.g. 'procedural:0'.")
+        raise ValueError(
+            f"{text!r} is a set of worlds (for training, or for "
+            "`qexplore compare` as heldout:N), not one world; use "
+            "'procedural:<seed>' for one network, e.g. 'procedural:0'."
+        )
     if seed is not None:
         if not (seed.isascii() and seed.isdigit()):  # isdigit alone takes '²'
-            raise ValueError(f"Procedural worlds are named 'procedural:<seed>' with a "
-                             f"non-negative integer seed, got {text!r}.")
+            raise ValueError(
+                f"Procedural worlds are named 'procedural:<seed>' with a "
+                f"non-negative integer seed, got {text!r}."
+            )
         return procedural_world(int(seed))
     if text.endswith(".map") or Path(text).is_file():
         grid = load_map(text)
         world = grid_world(grid)
         row, col = grid.start
-        check_start(world, config or CorridorConfig(),
-                    f"{text}: the start marker (grid row {row + 1}, column {col + 1}, "
-                    f"at x={world.start[0]:g} m, y={world.start[1]:g} m)")
+        check_start(
+            world,
+            config or CorridorConfig(),
+            f"{text}: the start marker (grid row {row + 1}, column {col + 1}, "
+            f"at x={world.start[0]:g} m, y={world.start[1]:g} m)",
+        )
         return world
     raise ValueError(
         f"Unknown world {text!r}{did_you_mean(text, [*BUILTIN_WORLDS, 'procedural'])}. Use "

@@ -27,7 +27,7 @@ def path_coverage(path: np.ndarray) -> float:
     """The floor area in m² of the distinct `COVERAGE_CELL` cells that ``path`` visits."""
     xy = np.asarray(path, dtype=float)[:, :2]
     cells = {tuple(c) for c in np.floor(xy / COVERAGE_CELL).astype(int).tolist()}
-    return len(cells) * COVERAGE_CELL ** 2
+    return len(cells) * COVERAGE_CELL**2
 
 
 @dataclass(frozen=True)
@@ -95,9 +95,14 @@ class Episode:
             path: Keep the path (``tests.json``); without it (``compare.json``, whose tables
                 hold thousands of episodes), the distance and coverage measured from it.
         """
-        row: dict[str, Any] = {"score": self.score, "steps": self.steps, "cause": self.cause,
-                               "world": self.world, "reward_sum": round(self.reward_sum, 3),
-                               "noisy": self.noisy}
+        row: dict[str, Any] = {
+            "score": self.score,
+            "steps": self.steps,
+            "cause": self.cause,
+            "world": self.world,
+            "reward_sum": round(self.reward_sum, 3),
+            "noisy": self.noisy,
+        }
         if path and self.path is not None:
             row["path"] = np.asarray(self.path).round(3).tolist()
         else:
@@ -115,8 +120,10 @@ class Episode:
         unknown = sorted(set(row) - fields)
         missing = sorted({"score", "steps", "cause"} - set(row))
         if unknown or missing:
-            raise ValueError(f"Not an episode record: unknown keys {unknown}, missing keys "
-                             f"{missing}; expected keys of {sorted(fields)}.")
+            raise ValueError(
+                f"Not an episode record: unknown keys {unknown}, missing keys "
+                f"{missing}; expected keys of {sorted(fields)}."
+            )
         values = dict(row)
         if values.get("path") is not None:
             values["path"] = np.asarray(values["path"], dtype=float)

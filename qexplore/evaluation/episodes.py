@@ -15,10 +15,18 @@ from qexplore.evaluation.episode import Episode
 from qexplore.transforms import DepthNoise
 
 
-def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int,
-                 noise_seed: int | None = None, progress: bool = False, noisy: bool = False,
-                 watch: Callable[[TensorDictBase], None] | None = None,
-                 desc: str = "episodes", leave: bool = False) -> list[Episode]:
+def run_episodes(
+    actor: QValueActor,
+    env: TransformedEnv,
+    episodes: int,
+    max_steps: int,
+    noise_seed: int | None = None,
+    progress: bool = False,
+    noisy: bool = False,
+    watch: Callable[[TensorDictBase], None] | None = None,
+    desc: str = "episodes",
+    leave: bool = False,
+) -> list[Episode]:
     """Greedy episodes (no exploration) of at most ``max_steps`` steps.
 
     Only poses and rewards are kept: a 1000-step rollout with its feature maps would hold
@@ -45,18 +53,30 @@ def run_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_ste
     Returns:
         The episodes, in the order driven; `drive_episodes()` gives each as it ends.
     """
-    return list(drive_episodes(actor, env, episodes, max_steps, noise_seed, progress, noisy,
-                               watch, desc, leave))
+    return list(
+        drive_episodes(
+            actor, env, episodes, max_steps, noise_seed, progress, noisy, watch, desc, leave
+        )
+    )
 
 
-def drive_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int,
-                   noise_seed: int | None = None, progress: bool = False, noisy: bool = False,
-                   watch: Callable[[TensorDictBase], None] | None = None,
-                   desc: str = "episodes", leave: bool = False) -> Iterator[Episode]:
+def drive_episodes(
+    actor: QValueActor,
+    env: TransformedEnv,
+    episodes: int,
+    max_steps: int,
+    noise_seed: int | None = None,
+    progress: bool = False,
+    noisy: bool = False,
+    watch: Callable[[TensorDictBase], None] | None = None,
+    desc: str = "episodes",
+    leave: bool = False,
+) -> Iterator[Episode]:
     """`run_episodes()`, each episode as soon as it ends: a caller stopped keeps the others."""
     noises = [t for t in env.transform if isinstance(t, DepthNoise)]
-    bar = progress_bar(total=episodes * max_steps, desc=desc, unit="step",
-                       disable=not progress, leave=leave)
+    bar = progress_bar(
+        total=episodes * max_steps, desc=desc, unit="step", disable=not progress, leave=leave
+    )
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad(), bar:
         for k in range(episodes):
             bar.set_postfix(episode=f"{k + 1}/{episodes}", refresh=False)
@@ -82,5 +102,4 @@ def drive_episodes(actor: QValueActor, env: TransformedEnv, episodes: int, max_s
             bar.update(max_steps - steps)  # the steps an earlier end leaves out
             config = env.base_env.config
             score = paper_score(steps, cause != 0, config.step_reward, config.collision_reward)
-            yield Episode(score, steps, cause, world, reward_sum, noisy,
-                          torch.stack(poses).numpy())
+            yield Episode(score, steps, cause, world, reward_sum, noisy, torch.stack(poses).numpy())

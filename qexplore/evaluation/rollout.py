@@ -38,8 +38,9 @@ class RolloutStatistics:
     common: list[tuple[float, int]]
 
 
-def rollout_policy(policy: str, sim: CorridorSim, rng: np.random.Generator
-                   ) -> Callable[[np.ndarray], int]:
+def rollout_policy(
+    policy: str, sim: CorridorSim, rng: np.random.Generator
+) -> Callable[[np.ndarray], int]:
     """A policy of `POLICIES`: the command for a pose."""
     if policy == "expert":
         return Expert(sim).act
@@ -65,8 +66,14 @@ def rollout_episode(sim: CorridorSim, act: Callable[[np.ndarray], int]) -> Episo
     return Episode(score, steps, cause, sim.world.name, reward_sum, path=np.stack(poses))
 
 
-def rollout(worlds: Sequence[str], policy: str, config: CorridorConfig, seed: int,
-            episodes: int, progress: bool = False) -> list[Episode]:
+def rollout(
+    worlds: Sequence[str],
+    policy: str,
+    config: CorridorConfig,
+    seed: int,
+    episodes: int,
+    progress: bool = False,
+) -> list[Episode]:
     """``episodes`` episodes of ``policy`` (one of `POLICIES`) in each world, world by world.
 
     The simulator of world k is seeded ``seed + k``; the random commands are drawn from one
@@ -74,8 +81,9 @@ def rollout(worlds: Sequence[str], policy: str, config: CorridorConfig, seed: in
     """
     rng = np.random.default_rng(seed)
     driven = []
-    with progress_bar(total=len(worlds) * episodes, desc=f"{policy} policy", unit="episode",
-                      disable=not progress) as bar:
+    with progress_bar(
+        total=len(worlds) * episodes, desc=f"{policy} policy", unit="episode", disable=not progress
+    ) as bar:
         for index, world in enumerate(worlds):  # one simulator at a time: one PyBullet client
             sim = CorridorSim(world, config)
             sim.seed(seed + index)
@@ -97,6 +105,12 @@ def rollout_statistics(episodes: Sequence[Episode], elapsed_s: float) -> Rollout
     lengths = np.array([e.steps for e in episodes])
     returns = np.array([e.reward_sum for e in episodes])
     return RolloutStatistics(
-        float(lengths.mean()), float(lengths.std()), float(returns.mean()),
-        float(returns.std()), sum(not e.collided for e in episodes), int(lengths.sum()),
-        elapsed_s, collections.Counter(float(r) for r in returns).most_common(5))
+        float(lengths.mean()),
+        float(lengths.std()),
+        float(returns.mean()),
+        float(returns.std()),
+        sum(not e.collided for e in episodes),
+        int(lengths.sum()),
+        elapsed_s,
+        collections.Counter(float(r) for r in returns).most_common(5),
+    )

@@ -27,10 +27,17 @@ def make_eval_env(config: TrainConfig, noisy: bool = False) -> CorridorPipeline:
     adds ``DepthNoise`` to every episode (``eval.noisy_too``).
     """
     e = config.eval
-    return make_env(config.env, config.test_seed, max_episode_steps=e.max_steps,
-                    model=config.model, test_networks=e.episodes, noisy=noisy,
-                    start_jitter_xy=e.start_jitter_xy, start_jitter_yaw=e.start_jitter_yaw,
-                    start_jitter_along=e.start_jitter_along)
+    return make_env(
+        config.env,
+        config.test_seed,
+        max_episode_steps=e.max_steps,
+        model=config.model,
+        test_networks=e.episodes,
+        noisy=noisy,
+        start_jitter_xy=e.start_jitter_xy,
+        start_jitter_yaw=e.start_jitter_yaw,
+        start_jitter_along=e.start_jitter_along,
+    )
 
 
 #: The name of the noisy test env of ``eval.noisy_too`` (resume points save envs by name).
@@ -53,8 +60,9 @@ def make_eval_envs(config: TrainConfig) -> dict[str, CorridorPipeline]:
     return envs
 
 
-def sample_eval_states(env: TransformedEnv, count: int, seed: int, key: str = "features"
-                       ) -> torch.Tensor:
+def sample_eval_states(
+    env: TransformedEnv, count: int, seed: int, key: str = "features"
+) -> torch.Tensor:
     """A fixed set of observations from a seeded random drive (the Fig. 5 test set)."""
     generator = torch.Generator().manual_seed(seed)
     states: list[torch.Tensor] = []
@@ -68,9 +76,14 @@ def sample_eval_states(env: TransformedEnv, count: int, seed: int, key: str = "f
     return torch.stack(states)
 
 
-def run_eval_round(actor: QValueActor, test_envs: dict[str, TransformedEnv],
-                   config: TrainConfig, iteration: int, noise_seed: int | None = None,
-                   progress: bool = False) -> dict[str, Any]:
+def run_eval_round(
+    actor: QValueActor,
+    test_envs: dict[str, TransformedEnv],
+    config: TrainConfig,
+    iteration: int,
+    noise_seed: int | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
     """The greedy test episodes of one test (Fig. 6), as stored in ``tests.json``.
 
     Each env of :func:`make_eval_envs` drives ``eval.episodes`` episodes, the clean ones
@@ -81,6 +94,13 @@ def run_eval_round(actor: QValueActor, test_envs: dict[str, TransformedEnv],
         actor = copy.deepcopy(actor).cpu()
     driven = []
     for name, env in test_envs.items():
-        driven += run_episodes(actor, env, config.eval.episodes, config.eval.max_steps,
-                               noise_seed, progress, noisy=name == NOISY_EVAL_ENV)
+        driven += run_episodes(
+            actor,
+            env,
+            config.eval.episodes,
+            config.eval.max_steps,
+            noise_seed,
+            progress,
+            noisy=name == NOISY_EVAL_ENV,
+        )
     return {"iteration": iteration, "episodes": [e.to_json() for e in driven]}

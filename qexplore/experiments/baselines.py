@@ -68,16 +68,19 @@ def baseline_actor(name: str, env: CorridorPipeline, seed: int = 0) -> TensorDic
     if name in BC_WEIGHTS:
         cnn = next((t.cnn for t in env.transform if isinstance(t, FrozenCNNFeatures)), None)
         if cnn is None:
-            raise ValueError(f"Baseline {name} reads the frozen CNN's features: drive it in "
-                             "an env with FrozenCNNFeatures (baseline_env builds one).")
+            raise ValueError(
+                f"Baseline {name} reads the frozen CNN's features: drive it in "
+                "an env with FrozenCNNFeatures (baseline_env builds one)."
+            )
         head = nn.Sequential(nn.Flatten(-3), cnn.classifier)
         return QValueActor(head, in_keys=["features"], spec=env.action_spec).eval()
     in_keys: list[NestedKey] = ["pose", "expert_action"] if name == "expert" else ["pose"]
     return TensorDictModule(_Commands(name, seed), in_keys=in_keys, out_keys=["action"])
 
 
-def baseline_env(name: str, seed: int, max_steps: int, **env_changes: Any
-                 ) -> tuple[CorridorPipeline, TensorDictModule]:
+def baseline_env(
+    name: str, seed: int, max_steps: int, **env_changes: Any
+) -> tuple[CorridorPipeline, TensorDictModule]:
     """The env baseline ``name`` drives in, and its actor.
 
     ``env_changes``: as for [`make_driving_env()`][qexplore.pipeline.make_driving_env]
@@ -87,11 +90,11 @@ def baseline_env(name: str, seed: int, max_steps: int, **env_changes: Any
         ValueError: For an unknown baseline or a bad env change.
     """
     name = baseline_name(name)
-    _, env = make_driving_env(baseline_config(name), seed, max_steps,
-                              expert_labels=name == "expert", **env_changes)
+    _, env = make_driving_env(
+        baseline_config(name), seed, max_steps, expert_labels=name == "expert", **env_changes
+    )
     try:
         return env, baseline_actor(name, env, seed)
     except Exception:
         env.close()
         raise
-

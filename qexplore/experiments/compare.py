@@ -86,8 +86,10 @@ def checkpoint_count(choice: str) -> int:
         return 1
     kind, _, count = choice.partition(":")
     if kind not in ("best", "validated") or not count.isdigit() or int(count) < 1:
-        raise ValueError(f"checkpoint must be one of {list(CHECKPOINTS)} (K >= 1 evaluation "
-                         f"rounds), got {choice!r}.")
+        raise ValueError(
+            f"checkpoint must be one of {list(CHECKPOINTS)} (K >= 1 evaluation "
+            f"rounds), got {choice!r}."
+        )
     return int(count)
 
 
@@ -138,9 +140,11 @@ class Policy:
         if self.checkpoint.startswith("validated"):
             rounds = validated_rounds(run_dir)
             if len(rounds) < count:
-                raise ValueError(f"{run_dir} has {len(rounds)} validated rounds, fewer than "
-                                 f"the {count} asked for; validate more (qexplore validate "
-                                 f"{run_dir} --rounds {count}) or choose fewer.")
+                raise ValueError(
+                    f"{run_dir} has {len(rounds)} validated rounds, fewer than "
+                    f"the {count} asked for; validate more (qexplore validate "
+                    f"{run_dir} --rounds {count}) or choose fewer."
+                )
         return tuple(path for path, _, _ in best_checkpoints(run_dir, count, rounds))
 
 
@@ -164,8 +168,13 @@ class PolicyEpisode:
 
     def to_json(self) -> dict[str, Any]:
         """The row as JSON's types: the policy's fields, then the episode's."""
-        return {"label": self.label, "seed": self.seed, "group": self.group,
-                "checkpoint": self.checkpoint, **self.episode.to_json(path=False)}
+        return {
+            "label": self.label,
+            "seed": self.seed,
+            "group": self.group,
+            "checkpoint": self.checkpoint,
+            **self.episode.to_json(path=False),
+        }
 
     @classmethod
     def from_json(cls, row: dict[str, Any]) -> PolicyEpisode:
@@ -207,8 +216,7 @@ class DriveTask:
     jitter: tuple[float, float]
 
 
-def policies_from_runs(sources: Sequence[str | Path], checkpoint: str = "final"
-                       ) -> list[Policy]:
+def policies_from_runs(sources: Sequence[str | Path], checkpoint: str = "final") -> list[Policy]:
     """Policies of run folders (labelled by their names without ``_seedN``) and ``zoo:NAME``.
 
     Raises:
@@ -231,16 +239,26 @@ def _slug(text: str) -> str:
 
 def _cache_file(cache_dir: Path, task: DriveTask) -> Path:
     policy = task.policy
-    return (cache_dir / _slug(f"{policy.name}_seed{policy.seed}") /
-            f"{_slug(task.world)}_{'noisy' if task.noisy else 'clean'}.json")
+    return (
+        cache_dir
+        / _slug(f"{policy.name}_seed{policy.seed}")
+        / f"{_slug(task.world)}_{'noisy' if task.noisy else 'clean'}.json"
+    )
 
 
 def _cache_key(task: DriveTask) -> list[Any]:
     """What cached episodes must match: checkpoint names, sizes, times and the settings."""
     stats = [(c.name, c.stat()) for c in task.checkpoints]
     files = [[name, stat.st_size, stat.st_mtime_ns] for name, stat in stats]
-    return [files, task.world, task.noisy, task.episodes, task.max_steps, task.seed,
-            list(task.jitter)]
+    return [
+        files,
+        task.world,
+        task.noisy,
+        task.episodes,
+        task.max_steps,
+        task.seed,
+        list(task.jitter),
+    ]
 
 
 def _cached(task: DriveTask, cache_dir: Path | None = None) -> list[PolicyEpisode] | None:
@@ -258,8 +276,9 @@ def _cached(task: DriveTask, cache_dir: Path | None = None) -> list[PolicyEpisod
         saved = json.loads(cached.read_text())
         if saved.get("key") != _cache_key(task):
             return None
-        return [replace(PolicyEpisode.from_json(row), group=task.group)
-                for row in saved["episodes"]]
+        return [
+            replace(PolicyEpisode.from_json(row), group=task.group) for row in saved["episodes"]
+        ]
     except (ValueError, TypeError, KeyError, AttributeError):
         return None  # damaged or from another version: driven again and rewritten
 
@@ -271,34 +290,56 @@ def _evaluate_one(task: DriveTask, cache_dir: Path | None = None) -> list[Policy
         cached = _cache_file(cache_dir, task)
         cached.parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(cached) as partial:
-            partial.write_text(json.dumps({"key": _cache_key(task),
-                                           "episodes": [r.to_json() for r in results]}))
+            partial.write_text(
+                json.dumps({"key": _cache_key(task), "episodes": [r.to_json() for r in results]})
+            )
     return results
 
 
 def _drive(task: DriveTask) -> list[PolicyEpisode]:
     policy = task.policy
-    changes = {"world": task.world, "noise": task.noisy, "start_jitter_xy": task.jitter[0],
-               "start_jitter_yaw": task.jitter[1]}
+    changes = {
+        "world": task.world,
+        "noise": task.noisy,
+        "start_jitter_xy": task.jitter[0],
+        "start_jitter_yaw": task.jitter[1],
+    }
     if is_baseline(policy.source):
         env, actor = baseline_env(str(policy.source), task.seed, task.max_steps, **changes)
     else:
-        env, actor = load_policy(task.checkpoints, task.seed, task.max_steps, policy.mirror,
-                                 **changes)
+        env, actor = load_policy(
+            task.checkpoints, task.seed, task.max_steps, policy.mirror, **changes
+        )
     try:
         driven = run_episodes(actor, env, task.episodes, task.max_steps, noisy=task.noisy)
     finally:
         env.close()
     checkpoint = "+".join(c.name for c in task.checkpoints) or str(policy.source)
     # Named as the comparison names the world (a map by its path), not as the env does.
-    return [PolicyEpisode(policy.name, policy.seed, task.group,
-                          replace(e, world=task.world, path=None), checkpoint) for e in driven]
+    return [
+        PolicyEpisode(
+            policy.name,
+            policy.seed,
+            task.group,
+            replace(e, world=task.world, path=None),
+            checkpoint,
+        )
+        for e in driven
+    ]
 
 
-def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: str = "both",
-             episodes: int = 2, max_steps: int = 1000, seed: int = 0,
-             jitter: tuple[float, float] = (0.1, 0.1), workers: int = 1,
-             progress: bool = True, cache_dir: Path | None = None) -> list[PolicyEpisode]:
+def evaluate(
+    policies: Sequence[Policy],
+    groups: dict[str, list[str]],
+    noise: str = "both",
+    episodes: int = 2,
+    max_steps: int = 1000,
+    seed: int = 0,
+    jitter: tuple[float, float] = (0.1, 0.1),
+    workers: int = 1,
+    progress: bool = True,
+    cache_dir: Path | None = None,
+) -> list[PolicyEpisode]:
     """Every policy in every world, with clean and/or noisy depth.
 
     ``cache_dir`` keeps each policy's episodes per world and depth mode (see :func:`_cached`).
@@ -315,27 +356,41 @@ def evaluate(policies: Sequence[Policy], groups: dict[str, list[str]], noise: st
     modes = {"clean": [False], "noisy": [True], "both": [False, True]}[noise]
     # Each run's checkpoints are chosen once ("best" reads its tests.json), not once per world.
     checkpoints = [p.checkpoint_paths() for p in policies]
-    tasks = [DriveTask(p, checkpoint, world, group, noisy, episodes, max_steps, seed, jitter)
-             for p, checkpoint in zip(policies, checkpoints, strict=True)
-             for group, worlds in groups.items() for world in worlds for noisy in modes]
+    tasks = [
+        DriveTask(p, checkpoint, world, group, noisy, episodes, max_steps, seed, jitter)
+        for p, checkpoint in zip(policies, checkpoints, strict=True)
+        for group, worlds in groups.items()
+        for world in worlds
+        for noisy in modes
+    ]
     # A baseline blind to depth drives the same episodes with noisy depth as with clean: its
     # noisy task copies the clean one (the task before it) instead of driving it again.
-    copies = {i: i - 1 for i, task in enumerate(tasks)
-              if task.noisy and len(modes) == 2 and is_depth_blind(task.policy.source)}
+    copies = {
+        i: i - 1
+        for i, task in enumerate(tasks)
+        if task.noisy and len(modes) == 2 and is_depth_blind(task.policy.source)
+    }
     # Cached episodes are read here; only the others are driven (see task_results).
-    per_task = [None if i in copies else _cached(task, cache_dir)
-                for i, task in enumerate(tasks)]
+    per_task = [None if i in copies else _cached(task, cache_dir) for i, task in enumerate(tasks)]
     to_drive = [i for i, done in enumerate(per_task) if done is None and i not in copies]
-    bar = progress_bar(total=len(tasks), initial=len(tasks) - len(to_drive), unit="world",
-                       desc="compare", disable=not progress)
-    with bar, task_results(_evaluate_one, [(tasks[i], cache_dir) for i in to_drive],
-                           workers) as driven:
+    bar = progress_bar(
+        total=len(tasks),
+        initial=len(tasks) - len(to_drive),
+        unit="world",
+        desc="compare",
+        disable=not progress,
+    )
+    with (
+        bar,
+        task_results(_evaluate_one, [(tasks[i], cache_dir) for i in to_drive], workers) as driven,
+    ):
         for j, done in driven:
             per_task[to_drive[j]] = done
             bar.update()
     for i, clean in copies.items():
-        per_task[i] = [replace(row, episode=replace(row.episode, noisy=True))
-                       for row in per_task[clean] or []]
+        per_task[i] = [
+            replace(row, episode=replace(row.episode, noisy=True)) for row in per_task[clean] or []
+        ]
     return [episode for done in per_task for episode in done or []]  # in task order
 
 
@@ -357,33 +412,49 @@ def summarise(results: Sequence[PolicyEpisode]) -> list[dict[str, Any]]:
     # In order of first appearance: policies as given, world groups as given, clean first.
     labels = list(dict.fromkeys(r.label for r in results))
     groups = list(dict.fromkeys(r.group for r in results))
-    keys = sorted({(r.label, r.group, r.episode.noisy) for r in results},
-                  key=lambda k: (labels.index(k[0]), groups.index(k[1]), k[2]))
+    keys = sorted(
+        {(r.label, r.group, r.episode.noisy) for r in results},
+        key=lambda k: (labels.index(k[0]), groups.index(k[1]), k[2]),
+    )
     for label, group, noisy in keys:
-        chosen = [r for r in results
-                  if (r.label, r.group, r.episode.noisy) == (label, group, noisy)]
+        chosen = [
+            r for r in results if (r.label, r.group, r.episode.noisy) == (label, group, noisy)
+        ]
         seeds = sorted({r.seed for r in chosen})
-        per_seed = {name: [float(np.mean([getattr(r.episode, name) for r in chosen
-                                           if r.seed == s]))
-                           for s in seeds]
-                    for name in ("steps", "collided", "score", "distance_m", "coverage_m2")}
-        row: dict[str, Any] = {"policy": label, "group": group, "noisy": noisy,
-                               "seeds": len(seeds),
-                               "episodes": len(chosen)}
+        per_seed = {
+            name: [
+                float(np.mean([getattr(r.episode, name) for r in chosen if r.seed == s]))
+                for s in seeds
+            ]
+            for name in ("steps", "collided", "score", "distance_m", "coverage_m2")
+        }
+        row: dict[str, Any] = {
+            "policy": label,
+            "group": group,
+            "noisy": noisy,
+            "seeds": len(seeds),
+            "episodes": len(chosen),
+        }
         for name, values in per_seed.items():
             row[name] = (float(np.mean(values)), float(np.std(values)))
         row["survival"] = (1 - row["collided"][0], row["collided"][1])
-        survived = [[0.0 if r.episode.collided else 1.0 for r in chosen if r.seed == s]
-                    for s in seeds]
+        survived = [
+            [0.0 if r.episode.collided else 1.0 for r in chosen if r.seed == s] for s in seeds
+        ]
         if len({len(episodes) for episodes in survived}) != 1:
-            raise ValueError(f"{label} drove {[len(e) for e in survived]} episodes in {group} "
-                             f"with seeds {seeds}: compare them on the same episodes.")
-        steps = np.array([[r.episode.steps for r in chosen if r.seed == s] for s in seeds],
-                         float)
+            raise ValueError(
+                f"{label} drove {[len(e) for e in survived]} episodes in {group} "
+                f"with seeds {seeds}: compare them on the same episodes."
+            )
+        steps = np.array([[r.episode.steps for r in chosen if r.seed == s] for s in seeds], float)
         row["survival_ci"] = rate_interval(np.array(survived))
         share, low, high = profile_intervals(steps, thresholds)
-        row["steps_profile"] = {"steps": (thresholds + 0.5).tolist(), "share": share.tolist(),
-                                "low": low.tolist(), "high": high.tolist()}
+        row["steps_profile"] = {
+            "steps": (thresholds + 0.5).tolist(),
+            "share": share.tolist(),
+            "low": low.tolist(),
+            "high": high.tolist(),
+        }
         rows.append(row)
     return rows
 
@@ -402,39 +473,63 @@ def _survival_table(rows: list[dict[str, Any]]) -> list[str]:
     """Survival % per policy (rows) and world group (columns), clean / noisy in each cell."""
     groups = list(dict.fromkeys(row["group"] for row in rows))
     found = {(row["policy"], row["group"], row["noisy"]): row for row in rows}
-    lines = ["Survival to the step cap, % with its 95 % interval (clean / noisy depth):", "",
-             "| policy | " + " | ".join(groups) + " |", "|---|" + "---:|" * len(groups)]
+    lines = [
+        "Survival to the step cap, % with its 95 % interval (clean / noisy depth):",
+        "",
+        "| policy | " + " | ".join(groups) + " |",
+        "|---|" + "---:|" * len(groups),
+    ]
     for label in dict.fromkeys(row["policy"] for row in rows):
-        cells = [" / ".join(survival_cell(found[(label, g, n)]) for n in (False, True)
-                            if (label, g, n) in found) for g in groups]
+        cells = [
+            " / ".join(
+                survival_cell(found[(label, g, n)]) for n in (False, True) if (label, g, n) in found
+            )
+            for g in groups
+        ]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return lines
 
 
-def write_report(results: Sequence[PolicyEpisode], out: Path, command: str,
-                 wall_time_s: float) -> Path:
+def write_report(
+    results: Sequence[PolicyEpisode], out: Path, command: str, wall_time_s: float
+) -> Path:
     """``compare.md``, ``compare.json`` and the charts in ``out``; returns the table."""
     out.mkdir(parents=True, exist_ok=True)
     rows = summarise(results)
     with atomic_path(out / "compare.json") as partial:
-        partial.write_text(json.dumps({"command": command, "wall_time_s": round(wall_time_s, 1),
-                                       "episodes": [r.to_json() for r in results],
-                                       "summary": rows}, indent=1, default=str))
-    lines = [f"Command: `{command}` ({wall_time_s / 60:.1f} min). Mean ± spread over training "
-             "seeds; each seed's value is the mean over the group's worlds and episodes. "
-             "Survival: episodes that reached the step cap without a collision, with its 95 % "
-             "interval (stratified bootstrap over seeds and episodes; Wilson's score interval "
-             "where every episode agreed). Score: the paper's "
-             "reward.", "", *_survival_table(rows), "",
-             "| policy | worlds | depth | survival % (95 % interval) | steps before collision | "
-             "score | distance m | coverage m² | seeds x episodes |",
-             "|---|---|---|---:|---:|---:|---:|---:|---:|"]
+        partial.write_text(
+            json.dumps(
+                {
+                    "command": command,
+                    "wall_time_s": round(wall_time_s, 1),
+                    "episodes": [r.to_json() for r in results],
+                    "summary": rows,
+                },
+                indent=1,
+                default=str,
+            )
+        )
+    lines = [
+        f"Command: `{command}` ({wall_time_s / 60:.1f} min). Mean ± spread over training "
+        "seeds; each seed's value is the mean over the group's worlds and episodes. "
+        "Survival: episodes that reached the step cap without a collision, with its 95 % "
+        "interval (stratified bootstrap over seeds and episodes; Wilson's score interval "
+        "where every episode agreed). Score: the paper's "
+        "reward.",
+        "",
+        *_survival_table(rows),
+        "",
+        "| policy | worlds | depth | survival % (95 % interval) | steps before collision | "
+        "score | distance m | coverage m² | seeds x episodes |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
     for row in rows:
         lines.append(
             f"| {row['policy']} | {row['group']} | {'noisy' if row['noisy'] else 'clean'} | "
             f"{survival_cell(row)} | {_cell(row['steps'])} | {_cell(row['score'])} | "
             f"{_cell(row['distance_m'], digits=1)} | {_cell(row['coverage_m2'], digits=1)} | "
-            f"{row['seeds']} x {row['episodes'] // max(1, row['seeds'])} |")
+            f"{row['seeds']} x {row['episodes'] // max(1, row['seeds'])} |"
+        )
     table = out / "compare.md"
     with atomic_path(table) as partial:  # first: the tables are what hours of driving made
         partial.write_text("\n".join(lines) + "\n")
@@ -449,12 +544,22 @@ def write_report(results: Sequence[PolicyEpisode], out: Path, command: str,
     return table
 
 
-def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path | None = None,
-            worlds: Sequence[str] = (), noise: str = "both", episodes: int = 2,
-            max_steps: int = 1000, workers: int = 1, progress: bool = True,
-            command: str = "qexplore compare", checkpoint: str = "final",
-            only: Sequence[str] = (), mirror: str = "off", baselines: Sequence[str] = ()
-            ) -> Path:
+def compare(
+    out: str | Path,
+    runs: Sequence[str | Path] = (),
+    plan: str | Path | None = None,
+    worlds: Sequence[str] = (),
+    noise: str = "both",
+    episodes: int = 2,
+    max_steps: int = 1000,
+    workers: int = 1,
+    progress: bool = True,
+    command: str = "qexplore compare",
+    checkpoint: str = "final",
+    only: Sequence[str] = (),
+    mirror: str = "off",
+    baselines: Sequence[str] = (),
+) -> Path:
     """Train what a plan is missing, evaluate every policy and write the report.
 
     Everything (plan, configs, worlds, run folders) is checked before any training.
@@ -484,16 +589,27 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     if checkpoint.startswith("validated"):
         for policy in planned:  # a run still to train has no validation.json: say so first
             if not (Path(policy.source) / "summary.json").is_file():
-                raise ValueError(f"--checkpoint {checkpoint} evaluates validated rounds, and "
-                                 f"{policy.source} is not trained yet: train the plan first "
-                                 "(e.g. with --checkpoint best), run `qexplore validate` on its "
-                                 "runs, then compare again.")
+                raise ValueError(
+                    f"--checkpoint {checkpoint} evaluates validated rounds, and "
+                    f"{policy.source} is not trained yet: train the plan first "
+                    "(e.g. with --checkpoint best), run `qexplore validate` on its "
+                    "runs, then compare again."
+                )
             policy.checkpoint_paths()  # as policies_from_runs checks run folders
-    sources = {**{source_label(s)[0]: s for s in map(check_source,
-                                                       (BASELINE_PREFIX + b for b in baselines))},
-               **fixed}
-    existing = [*(Policy(label, source_label(source)[1], source, checkpoint)
-                  for label, source in sources.items()), *policies_from_runs(runs, checkpoint)]
+    sources = {
+        **{
+            source_label(s)[0]: s
+            for s in map(check_source, (BASELINE_PREFIX + b for b in baselines))
+        },
+        **fixed,
+    }
+    existing = [
+        *(
+            Policy(label, source_label(source)[1], source, checkpoint)
+            for label, source in sources.items()
+        ),
+        *policies_from_runs(runs, checkpoint),
+    ]
     # Before training the plan, not once its first run is driven.
     check_mirrorable_policies(jobs, [p.source for p in existing], mirror)
     start = time.perf_counter()
@@ -503,8 +619,18 @@ def compare(out: str | Path, runs: Sequence[str | Path] = (), plan: str | Path |
     fixed_ones = [p for p in policies if is_baseline(p.source)]
     learned = [p for p in policies if not is_baseline(p.source)]
     mirrored = [replace(p, mirror=True) for p in learned]
-    policies = [*fixed_ones, *{"off": learned, "on": mirrored,
-                               "both": [*learned, *mirrored]}[mirror]]
-    results = evaluate(policies, groups, noise, episodes, max_steps, workers=workers,
-                       progress=progress, cache_dir=out / "episodes")
+    policies = [
+        *fixed_ones,
+        *{"off": learned, "on": mirrored, "both": [*learned, *mirrored]}[mirror],
+    ]
+    results = evaluate(
+        policies,
+        groups,
+        noise,
+        episodes,
+        max_steps,
+        workers=workers,
+        progress=progress,
+        cache_dir=out / "episodes",
+    )
     return write_report(results, out, command, time.perf_counter() - start)

@@ -67,8 +67,11 @@ def plot_run(run_dir: str | Path, world: str) -> list[Path]:
     for command in ACTIONS:
         s, q = read_scalar(run_dir, f"q_{command}")
         ax.plot(s, q, marker=".", label=command)
-    ax.set(xlabel="iteration", ylabel="mean Q-value of the test set",
-           title=f"Fig. 5: Q-values, {world}")
+    ax.set(
+        xlabel="iteration",
+        ylabel="mean Q-value of the test set",
+        title=f"Fig. 5: Q-values, {world}",
+    )
     ax.legend()
     written.append(_save(fig, run_dir / "fig5_qvalues.png", plt))
 
@@ -110,8 +113,9 @@ def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
     by_world = {w: [r for r, rw in runs.items() if rw == w] for w in worlds}
 
     def figure(title: str):  # type: ignore[no-untyped-def]
-        fig, axes = plt.subplots(1, len(worlds), figsize=(5.2 * len(worlds), 3.6),
-                                 constrained_layout=True, squeeze=False)
+        fig, axes = plt.subplots(
+            1, len(worlds), figsize=(5.2 * len(worlds), 3.6), constrained_layout=True, squeeze=False
+        )
         fig.suptitle(title)
         return fig, axes[0]
 
@@ -132,8 +136,12 @@ def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
         for command in ACTIONS:
             series = [read_scalar(run, f"q_{command}") for run in by_world[world]]
             length = min(len(s[1]) for s in series)
-            ax.plot(series[0][0][:length], np.mean([s[1][:length] for s in series], axis=0),
-                    marker=".", label=command)
+            ax.plot(
+                series[0][0][:length],
+                np.mean([s[1][:length] for s in series], axis=0),
+                marker=".",
+                label=command,
+            )
         ax.set(xlabel="iteration", ylabel="mean Q-value", title=world)
         ax.legend(fontsize=7)
     written.append(_save(fig, out / f"{prefix}_fig5_qvalues.png", plt))
@@ -145,8 +153,9 @@ def plot_comparison(runs: dict[Path, str], out: str | Path) -> list[Path]:
             ax.plot(steps, score, marker="o", markersize=3, linewidth=1, label=run.name)
         if world in PAPER:
             stat, value, _ = PAPER[world]
-            ax.axhline(value, color="k", linestyle="--", linewidth=1,
-                       label=f"paper ({stat}): {value:g}")
+            ax.axhline(
+                value, color="k", linestyle="--", linewidth=1, label=f"paper ({stat}): {value:g}"
+            )
         ax.set(xlabel="iteration", ylabel="mean test score", title=world)
         ax.legend(fontsize=7)
     written.append(_save(fig, out / f"{prefix}_fig6_scores.png", plt))
@@ -168,16 +177,23 @@ def plot_trajectories(test: dict, env: EnvSection, path: Path) -> Path:
     episodes = [e for e in test["episodes"] if e.get("world", env.world) == world]
     renderer = TopDownRenderer(env.episode_world(world), max_pixels=800)
     legend_rows = -(-len(episodes) // 2)  # two columns, below the map
-    fig, ax = plt.subplots(figsize=(6, 6 * renderer.shape[0] / renderer.shape[1] + 0.4
-                                    + 0.16 * legend_rows), constrained_layout=True)
+    fig, ax = plt.subplots(
+        figsize=(6, 6 * renderer.shape[0] / renderer.shape[1] + 0.4 + 0.16 * legend_rows),
+        constrained_layout=True,
+    )
     ax.imshow(renderer.draw(show_start=True))
     for i, episode in enumerate(episodes):
         poses = np.asarray(episode["path"])
         rows, cols = renderer.to_pixels(poses[:, 0], poses[:, 1])
         noisy = " (noisy depth)" if episode.get("noisy") else ""  # eval.noisy_too
-        ax.plot(cols, rows, linewidth=1.5, linestyle="--" if noisy else "-",
-                label=f"episode {i + 1}{noisy}: {plural(episode['steps'], 'step')}, "
-                      f"score {episode['score']:.0f}")
+        ax.plot(
+            cols,
+            rows,
+            linewidth=1.5,
+            linestyle="--" if noisy else "-",
+            label=f"episode {i + 1}{noisy}: {plural(episode['steps'], 'step')}, "
+            f"score {episode['score']:.0f}",
+        )
         if episode["cause"] != 0:
             ax.plot(cols[-1], rows[-1], "rx", markersize=10, markeredgewidth=2)
     ax.set_axis_off()
@@ -200,29 +216,47 @@ def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
     legend_height = 0.25 * rows_of_labels + 0.3  # inches
     width = min(14.0, 2.0 + 0.3 * len(groups) * max(3, len(labels)))
     height = 2.6 * len(modes) + legend_height + 0.4
-    fig, axes = plt.subplots(len(modes), 1, figsize=(width, height), squeeze=False,
-                             sharex=True, sharey=True)
+    fig, axes = plt.subplots(
+        len(modes), 1, figsize=(width, height), squeeze=False, sharex=True, sharey=True
+    )
     bar = 0.8 / len(labels)
     for ax, noisy in zip(axes[:, 0], modes, strict=True):
         for i, label in enumerate(labels):
-            found = {row["group"]: row for row in rows
-                     if row["policy"] == label and row["noisy"] == noisy}
-            mean = np.array([100 * found[g]["survival"][0] if g in found else 0
-                             for g in groups])
-            interval = np.array([found[g]["survival_ci"] if g in found else (0, 0)
-                                 for g in groups]) * 100
+            found = {
+                row["group"]: row
+                for row in rows
+                if row["policy"] == label and row["noisy"] == noisy
+            }
+            mean = np.array([100 * found[g]["survival"][0] if g in found else 0 for g in groups])
+            interval = (
+                np.array([found[g]["survival_ci"] if g in found else (0, 0) for g in groups]) * 100
+            )
             errors = [mean - interval[:, 0], interval[:, 1] - mean]  # the 95 % interval
-            bars = ax.bar(np.arange(len(groups)) + (i - (len(labels) - 1) / 2) * bar, mean,
-                          bar, yerr=errors, capsize=2, label=label)
+            bars = ax.bar(
+                np.arange(len(groups)) + (i - (len(labels) - 1) / 2) * bar,
+                mean,
+                bar,
+                yerr=errors,
+                capsize=2,
+                label=label,
+            )
             # Each bar's rate on its end: a 0 % bar has no height to be seen by.
-            ax.bar_label(bars, [f"{m:.0f}" if g in found else "" for m, g in zip(mean, groups,
-                                                                               strict=True)],
-                         label_type="edge", padding=1, fontsize=6)
-        ax.set(title=f"{'noisy' if noisy else 'clean'} depth", ylim=(0, 105),
-               ylabel="survival, % (95 % interval)")
+            ax.bar_label(
+                bars,
+                [f"{m:.0f}" if g in found else "" for m, g in zip(mean, groups, strict=True)],
+                label_type="edge",
+                padding=1,
+                fontsize=6,
+            )
+        ax.set(
+            title=f"{'noisy' if noisy else 'clean'} depth",
+            ylim=(0, 105),
+            ylabel="survival, % (95 % interval)",
+        )
     axes[-1][0].set_xticks(np.arange(len(groups)), groups)
-    fig.legend(*axes[0][0].get_legend_handles_labels(), fontsize=8, ncol=columns,
-               loc="lower center")
+    fig.legend(
+        *axes[0][0].get_legend_handles_labels(), fontsize=8, ncol=columns, loc="lower center"
+    )
     fig.tight_layout(rect=(0, legend_height / height, 1, 1))
     return _save(fig, path, plt)
 
@@ -239,26 +273,38 @@ def plot_profiles(rows: list[dict[str, Any]], path: Path) -> Path:
     modes = sorted({row["noisy"] for row in rows})
     groups = list(dict.fromkeys(row["group"] for row in rows))
     labels = list(dict.fromkeys(row["policy"] for row in rows))
-    fig, axes = plt.subplots(len(modes), len(groups), figsize=(3.2 * len(groups) + 0.6,
-                                                              2.6 * len(modes) + 0.8),
-                             squeeze=False, sharex=True, sharey=True)
+    fig, axes = plt.subplots(
+        len(modes),
+        len(groups),
+        figsize=(3.2 * len(groups) + 0.6, 2.6 * len(modes) + 0.8),
+        squeeze=False,
+        sharex=True,
+        sharey=True,
+    )
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for row in rows:
         ax = axes[modes.index(row["noisy"])][groups.index(row["group"])]
         profile, colour = row["steps_profile"], colours[labels.index(row["policy"]) % 10]
-        ax.plot(profile["steps"], np.array(profile["share"]) * 100, color=colour,
-                label=row["policy"])
-        ax.fill_between(profile["steps"], np.array(profile["low"]) * 100,
-                        np.array(profile["high"]) * 100, color=colour, alpha=0.2, lw=0)
-        ax.set_title(f"{row['group']}, {'noisy' if row['noisy'] else 'clean'} depth",
-                     fontsize=9)
+        ax.plot(
+            profile["steps"], np.array(profile["share"]) * 100, color=colour, label=row["policy"]
+        )
+        ax.fill_between(
+            profile["steps"],
+            np.array(profile["low"]) * 100,
+            np.array(profile["high"]) * 100,
+            color=colour,
+            alpha=0.2,
+            lw=0,
+        )
+        ax.set_title(f"{row['group']}, {'noisy' if row['noisy'] else 'clean'} depth", fontsize=9)
     for ax in axes[-1]:
         ax.set_xlabel("steps driven")
     for ax in axes[:, 0]:
         ax.set_ylabel("episodes still driving, %")
     columns = min(4, len(labels))
-    fig.legend(*axes[0][0].get_legend_handles_labels(), fontsize=8, ncol=columns,
-               loc="lower center")
+    fig.legend(
+        *axes[0][0].get_legend_handles_labels(), fontsize=8, ncol=columns, loc="lower center"
+    )
     fig.tight_layout(rect=(0, 0.05 * -(-len(labels) // columns) + 0.02, 1, 1))
     return _save(fig, path, plt)
 

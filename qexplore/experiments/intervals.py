@@ -59,14 +59,22 @@ def _matrix(values: np.ndarray) -> np.ndarray:
     return values
 
 
-def _interval(values: np.ndarray, aggregate, reps: int, seed: int  # type: ignore[no-untyped-def]
-              ) -> tuple[float, float]:
+def _interval(
+    values: np.ndarray,
+    aggregate,
+    reps: int,
+    seed: int,  # type: ignore[no-untyped-def]
+) -> tuple[float, float]:
     from rliable import library as rly
 
     with _seeded(seed):
         _, intervals = rly.get_interval_estimates(
-            {"x": _matrix(values)}, lambda scores: np.array([aggregate(scores)]), reps=reps,
-            task_bootstrap=True, confidence_interval_size=CONFIDENCE)
+            {"x": _matrix(values)},
+            lambda scores: np.array([aggregate(scores)]),
+            reps=reps,
+            task_bootstrap=True,
+            confidence_interval_size=CONFIDENCE,
+        )
     low, high = intervals["x"][:, 0]
     return float(low), float(high)
 
@@ -86,8 +94,9 @@ def rate_interval(outcomes: np.ndarray, reps: int = REPS, seed: int = 0) -> tupl
     return _interval(values, np.mean, reps, seed)
 
 
-def wilson_interval(successes: float, trials: int, confidence: float = CONFIDENCE
-                    ) -> tuple[float, float]:
+def wilson_interval(
+    successes: float, trials: int, confidence: float = CONFIDENCE
+) -> tuple[float, float]:
     """Wilson's score interval of a proportion: ``successes`` of ``trials``.
 
     Unlike the normal approximation it stays inside [0, 1] and keeps a width when every trial
@@ -102,8 +111,9 @@ def wilson_interval(successes: float, trials: int, confidence: float = CONFIDENC
         (0.44, 1.0)
     """
     if trials < 1 or not 0 <= successes <= trials:
-        raise ValueError(f"need 0 <= successes <= trials and trials >= 1, got {successes} of "
-                         f"{trials}.")
+        raise ValueError(
+            f"need 0 <= successes <= trials and trials >= 1, got {successes} of {trials}."
+        )
     from statistics import NormalDist
 
     z = NormalDist().inv_cdf(0.5 + confidence / 2)
@@ -115,8 +125,9 @@ def wilson_interval(successes: float, trials: int, confidence: float = CONFIDENC
     return float(low), float(high)
 
 
-def profile_intervals(values: np.ndarray, thresholds: np.ndarray, reps: int = PROFILE_REPS,
-                      seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def profile_intervals(
+    values: np.ndarray, thresholds: np.ndarray, reps: int = PROFILE_REPS, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A performance profile: the share of episodes above each threshold, with 95 % intervals.
 
     ``values`` are seeds x episodes; rliable's ``create_performance_profile`` does the work.
@@ -131,6 +142,10 @@ def profile_intervals(values: np.ndarray, thresholds: np.ndarray, reps: int = PR
 
     with _seeded(seed):
         profiles, intervals = rly.create_performance_profile(
-            {"x": _matrix(values)}, np.asarray(thresholds, dtype=float), reps=reps,
-            task_bootstrap=True, confidence_interval_size=CONFIDENCE)
+            {"x": _matrix(values)},
+            np.asarray(thresholds, dtype=float),
+            reps=reps,
+            task_bootstrap=True,
+            confidence_interval_size=CONFIDENCE,
+        )
     return profiles["x"], intervals["x"][0], intervals["x"][1]

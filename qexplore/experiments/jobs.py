@@ -114,8 +114,15 @@ def _train_one(job: Job, threads: int, overwrite: bool) -> dict[str, Any]:
             raise KeyboardInterrupt(f"{job.run_dir} was not started: a signal stopped the runs")
         torch.set_num_threads(threads)
         resume = not overwrite and resume_iteration(job.run_dir) > 0
-        summary = train(job.config, job.run_dir, job.preset, progress=False, resume=resume,
-                        overwrite=overwrite, yield_to_tests=True)
+        summary = train(
+            job.config,
+            job.run_dir,
+            job.preset,
+            progress=False,
+            resume=resume,
+            overwrite=overwrite,
+            yield_to_tests=True,
+        )
         write_results(job.run_dir)
         return summary
     except TrainingInterrupted:
@@ -132,6 +139,7 @@ def _progress(run_dir: Path) -> tuple[int, dict[str, str]]:
     (``loss.csv`` starts only once the replay memory holds a batch); once ``summary.json`` is
     written the postfix says that the figures and the video are being made.
     """
+
     def last_row(name: str) -> list[str]:
         path = run_dir / "scalars" / f"{name}.csv"
         if not path.is_file():
@@ -140,13 +148,15 @@ def _progress(run_dir: Path) -> tuple[int, dict[str, str]]:
             offset = max(0, path.stat().st_size - 200)
             file.seek(offset)
             # Whole rows only: the first may be cut by the offset, the last by the writer.
-            rows = file.read().decode().split("\n")[1 if offset else 0:-1]
+            rows = file.read().decode().split("\n")[1 if offset else 0 : -1]
         rows = [row for row in rows if row.count(",") == 1]
         return rows[-1].split(",") if rows else []
 
     iteration, loss, test = last_row("epsilon"), last_row("loss"), last_row("test_score")
-    postfix = {"loss": f"{float(loss[1]):.3g}" if loss else "-",
-               "test": f"{float(test[1]):.0f}" if test else "-"}
+    postfix = {
+        "loss": f"{float(loss[1]):.3g}" if loss else "-",
+        "test": f"{float(test[1]):.0f}" if test else "-",
+    }
     if (run_dir / "summary.json").is_file() and not (run_dir / "results.md").is_file():
         postfix["now"] = "figures and video"
     return (int(iteration[0]) if iteration else 0), postfix
@@ -172,8 +182,9 @@ def _jobs_to_train(jobs: Sequence[Job], overwrite: bool) -> list[Job]:
     return todo
 
 
-def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool = False,
-               progress: bool = True) -> tuple[float, int]:
+def train_jobs(
+    jobs: Sequence[Job], workers: int | None = None, overwrite: bool = False, progress: bool = True
+) -> tuple[float, int]:
     """Train jobs several at a time; finished runs are reused and stopped ones resumed.
 
     Ctrl-C or SIGTERM to this process stops every running run at the end of its iteration,
@@ -195,10 +206,17 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
     threads = max(1, (os.cpu_count() or 1) // workers)
     start = time.perf_counter()
     # miniters=0: each poll's update redraws the clock (in a log file every 30 s only).
-    bars = {job.run_dir: progress_bar(total=job.config.collector.iterations, unit="it",
-                                      desc=job.run_dir.name, position=i, miniters=0,
-                                      disable=not progress)
-            for i, job in enumerate(todo)}
+    bars = {
+        job.run_dir: progress_bar(
+            total=job.config.collector.iterations,
+            unit="it",
+            desc=job.run_dir.name,
+            position=i,
+            miniters=0,
+            disable=not progress,
+        )
+        for i, job in enumerate(todo)
+    }
 
     def show_progress() -> None:
         for run_dir, bar in bars.items():
@@ -208,9 +226,12 @@ def train_jobs(jobs: Sequence[Job], workers: int | None = None, overwrite: bool 
 
     # spawn: PyBullet clients and torch threads must not be inherited by a fork.
     context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context,
-                                                initializer=_start_worker) as pool, \
-            StopOnSignal() as stop:
+    with (
+        concurrent.futures.ProcessPoolExecutor(
+            workers, mp_context=context, initializer=_start_worker
+        ) as pool,
+        StopOnSignal() as stop,
+    ):
         with _sigterm_held():  # each submit spawns a worker, up to ``workers``
             futures = [pool.submit(_train_one, job, threads, overwrite) for job in todo]
         stopping = False

@@ -34,9 +34,14 @@ def mirror_actor(actor: QValueActor, env: TransformedEnv, model: ModelSection) -
     return mirrored_qvalue_actor(actor, env.action_spec, cnn)
 
 
-def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
-             keep_depth: bool = False, mirror: bool = False, **env_changes: Any
-             ) -> tuple[Path, EnvSection, TransformedEnv, QValueActor]:
+def load_run(
+    run_or_checkpoint: str | Path,
+    seed: int,
+    max_steps: int,
+    keep_depth: bool = False,
+    mirror: bool = False,
+    **env_changes: Any,
+) -> tuple[Path, EnvSection, TransformedEnv, QValueActor]:
     """Load a trained run: its checkpoint, an env built from its config, and the actor.
 
     ``run_or_checkpoint`` is a run folder, one of its checkpoints or a zoo policy
@@ -50,8 +55,9 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
             a policy that cannot be mirrored.
     """
     checkpoint, config, policy = resolve(run_or_checkpoint)
-    env_section, env = make_driving_env(config, seed, max_steps, keep_depth or mirror,
-                                          **env_changes)
+    env_section, env = make_driving_env(
+        config, seed, max_steps, keep_depth or mirror, **env_changes
+    )
     try:
         actor = load_source_actor(checkpoint, config, policy, env)
         if mirror:
@@ -62,8 +68,13 @@ def load_run(run_or_checkpoint: str | Path, seed: int, max_steps: int,
     return checkpoint, env_section, env, actor
 
 
-def load_policy(checkpoints: tuple[Path, ...], seed: int, max_steps: int,
-                mirror: bool = False, **env_changes: Any) -> tuple[TransformedEnv, QValueActor]:
+def load_policy(
+    checkpoints: tuple[Path, ...],
+    seed: int,
+    max_steps: int,
+    mirror: bool = False,
+    **env_changes: Any,
+) -> tuple[TransformedEnv, QValueActor]:
     """A policy of one checkpoint (or zoo weights file) or several, and an env for driving it.
 
     Several checkpoints of one run act together on their mean Q-values (a snapshot
@@ -75,8 +86,7 @@ def load_policy(checkpoints: tuple[Path, ...], seed: int, max_steps: int,
         ValueError: As :func:`load_run`.
     """
     _, config, _ = resolve(checkpoints[0])
-    _, _, env, actor = load_run(checkpoints[0], seed, max_steps, keep_depth=mirror,
-                                **env_changes)
+    _, _, env, actor = load_run(checkpoints[0], seed, max_steps, keep_depth=mirror, **env_changes)
     try:
         if len(checkpoints) > 1:
             members = [actor, *(load_actor(c, config, env) for c in checkpoints[1:])]

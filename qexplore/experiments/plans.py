@@ -65,8 +65,10 @@ def refuse_other_config(job: Job, fix: str) -> None:
     planned = with_run_map(dataclasses.replace(job.config, logger=config.logger), job.run_dir)
     changes = config_changes(config_values(config), config_values(planned))
     if changes:
-        raise ValueError(f"{job.run_dir} exists but was trained with another config than this "
-                         f"one ({'; '.join(changes)}); {fix}.")
+        raise ValueError(
+            f"{job.run_dir} exists but was trained with another config than this "
+            f"one ({'; '.join(changes)}); {fix}."
+        )
 
 
 #: The keys of one policy in a plan file: one to train, or one of :data:`FIXED_KEYS` alone.
@@ -93,8 +95,10 @@ def _fixed_entry(label: str, spec: dict[str, Any], path: Path) -> str:
     key = next(k for k in FIXED_KEYS if k in spec)
     name = spec[key]
     if len(spec) != 1 or not isinstance(name, str):
-        raise ValueError(f"Plan file {path}: policy {label!r} names a {key} policy, which is "
-                         f"driven as it is: give only {key}: NAME, got {spec!r}.")
+        raise ValueError(
+            f"Plan file {path}: policy {label!r} names a {key} policy, which is "
+            f"driven as it is: give only {key}: NAME, got {spec!r}."
+        )
     try:
         if key == "zoo":
             return PREFIX + find(name).name
@@ -103,8 +107,9 @@ def _fixed_entry(label: str, spec: dict[str, Any], path: Path) -> str:
         raise ValueError(f"Plan file {path}, policy {label!r}: {err}") from None
 
 
-def _resolve_policy(label: str, policies: dict[str, Any], path: Path,
-                    seen: tuple[str, ...] = ()) -> dict[str, Any]:
+def _resolve_policy(
+    label: str, policies: dict[str, Any], path: Path, seen: tuple[str, ...] = ()
+) -> dict[str, Any]:
     """A plan policy's preset, world and overrides, with those of the policy it extends.
 
     ``extends: other`` starts from ``other``'s resolved entry; the policy's own preset and
@@ -116,47 +121,63 @@ def _resolve_policy(label: str, policies: dict[str, Any], path: Path,
     """
     spec = policies[label] or {}
     if not isinstance(spec, dict):
-        raise ValueError(f"Plan file {path}: policy {label!r} must be a mapping of "
-                         f"{', '.join(POLICY_KEYS)}, got {spec!r}.")
+        raise ValueError(
+            f"Plan file {path}: policy {label!r} must be a mapping of "
+            f"{', '.join(POLICY_KEYS)}, got {spec!r}."
+        )
     extra = sorted(set(spec) - set(POLICY_KEYS))
     if extra:
-        raise ValueError(f"Plan file {path}: policy {label!r} has unknown keys {extra}; "
-                         f"use {', '.join(POLICY_KEYS)}.")
+        raise ValueError(
+            f"Plan file {path}: policy {label!r} has unknown keys {extra}; "
+            f"use {', '.join(POLICY_KEYS)}."
+        )
     overrides = spec.get("overrides") or []
     if not isinstance(overrides, list):
-        raise ValueError(f"Plan file {path}: policy {label!r}: overrides must be a list of "
-                         f"key=value strings, got {overrides!r}.")
+        raise ValueError(
+            f"Plan file {path}: policy {label!r}: overrides must be a list of "
+            f"key=value strings, got {overrides!r}."
+        )
     fixed = set(FIXED_KEYS) & set(spec)
     if fixed:
         key = fixed.pop()
-        raise ValueError(f"Plan file {path}: policy {label!r} names a {key} policy ({key}: "
-                         f"{spec[key]}), which is not trained: give only {key}: NAME.")
+        raise ValueError(
+            f"Plan file {path}: policy {label!r} names a {key} policy ({key}: "
+            f"{spec[key]}), which is not trained: give only {key}: NAME."
+        )
     for key in ("preset", "world", "extends"):
         if key in spec and not isinstance(spec[key], str):
-            raise ValueError(f"Plan file {path}: policy {label!r}: {key} must be one name "
-                             f"(a string), got {spec[key]!r}.")
+            raise ValueError(
+                f"Plan file {path}: policy {label!r}: {key} must be one name "
+                f"(a string), got {spec[key]!r}."
+            )
     resolved = {"preset": "tuned", "world": "circular", "overrides": []}
     parent = spec.get("extends")
     if parent is not None:
         if parent not in policies:
-            raise ValueError(f"Plan file {path}: policy {label!r} extends {parent!r}, which "
-                             f"is not a policy of the plan ({sorted(policies)}).")
+            raise ValueError(
+                f"Plan file {path}: policy {label!r} extends {parent!r}, which "
+                f"is not a policy of the plan ({sorted(policies)})."
+            )
         if set(FIXED_KEYS) & set(policies[parent] or {}):
-            raise ValueError(f"Plan file {path}: policy {label!r} extends {parent!r}, a zoo "
-                             "policy or baseline, which has no training entry to extend.")
+            raise ValueError(
+                f"Plan file {path}: policy {label!r} extends {parent!r}, a zoo "
+                "policy or baseline, which has no training entry to extend."
+            )
         if parent in (*seen, label):
             chain = " -> ".join((*seen, label, parent))
-            raise ValueError(f"Plan file {path}: policies extend each other in a cycle: "
-                             f"{chain}.")
+            raise ValueError(f"Plan file {path}: policies extend each other in a cycle: {chain}.")
         resolved = _resolve_policy(parent, policies, path, (*seen, label))
-    return {"preset": spec.get("preset", resolved["preset"]),
-            "world": spec.get("world", resolved["world"]),
-            "overrides": [*resolved["overrides"], *map(str, overrides)]}
+    return {
+        "preset": spec.get("preset", resolved["preset"]),
+        "world": spec.get("world", resolved["world"]),
+        "overrides": [*resolved["overrides"], *map(str, overrides)],
+    }
 
 
 def _is_list_of(value: Any, kind: type) -> bool:
-    return isinstance(value, list) and all(isinstance(v, kind) and not isinstance(v, bool)
-                                           for v in value)
+    return isinstance(value, list) and all(
+        isinstance(v, kind) and not isinstance(v, bool) for v in value
+    )
 
 
 def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()) -> Plan:
@@ -181,16 +202,24 @@ def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()) -> Plan:
     except (yaml.YAMLError, UnicodeDecodeError) as err:
         raise ValueError(f"Plan file {path} is not valid YAML: {err}") from None
     unknown = sorted(set(plan) - {"seeds", "worlds", "policies"}) if isinstance(plan, dict) else []
-    if (not isinstance(plan, dict) or unknown or not isinstance(plan.get("policies"), dict)
-            or not _is_list_of(plan.get("seeds"), int) or not plan["seeds"]
-            or not _is_list_of(plan.get("worlds") or [], str)):
-        raise ValueError(f"Plan file {path}: needs 'seeds' (a list of whole numbers), 'worlds' "
-                         f"(a list of worlds) and 'policies' (label: "
-                         f"{{{', '.join(POLICY_KEYS)}}}); unknown keys: {unknown}.")
+    if (
+        not isinstance(plan, dict)
+        or unknown
+        or not isinstance(plan.get("policies"), dict)
+        or not _is_list_of(plan.get("seeds"), int)
+        or not plan["seeds"]
+        or not _is_list_of(plan.get("worlds") or [], str)
+    ):
+        raise ValueError(
+            f"Plan file {path}: needs 'seeds' (a list of whole numbers), 'worlds' "
+            f"(a list of worlds) and 'policies' (label: "
+            f"{{{', '.join(POLICY_KEYS)}}}); unknown keys: {unknown}."
+        )
     missing = sorted(set(only) - set(plan["policies"]))
     if missing:
-        raise ValueError(f"Plan file {path} has no policies {missing}; it has "
-                         f"{sorted(plan['policies'])}.")
+        raise ValueError(
+            f"Plan file {path} has no policies {missing}; it has {sorted(plan['policies'])}."
+        )
     jobs, fixed = [], {}
     for label, entry in plan["policies"].items():
         if isinstance(entry, dict) and set(FIXED_KEYS) & set(entry):
@@ -202,8 +231,13 @@ def read_plan(path: str | Path, out: Path, only: Sequence[str] = ()) -> Plan:
             continue
         for seed in plan["seeds"]:
             name = f"{label}_seed{seed}"
-            overrides = [*spec["overrides"], f"env.world={spec['world']}", f"seed={seed}",
-                         f"logger.run_dir={out / 'runs'}", f"logger.name={name}"]
+            overrides = [
+                *spec["overrides"],
+                f"env.world={spec['world']}",
+                f"seed={seed}",
+                f"logger.run_dir={out / 'runs'}",
+                f"logger.name={name}",
+            ]
             try:
                 config, preset = load_config(spec["preset"], overrides)
             except ValueError as err:
@@ -223,12 +257,15 @@ def refuse_unmirrorable(label: str, model: ModelSection, mirror: str) -> None:
     """
     why = mirror_refusal(model)
     if why:
-        raise ValueError(f"--mirror {mirror}: {label} cannot be driven mirrored ({why}); "
-                         "compare it without --mirror, or leave it out with --policies.")
+        raise ValueError(
+            f"--mirror {mirror}: {label} cannot be driven mirrored ({why}); "
+            "compare it without --mirror, or leave it out with --policies."
+        )
 
 
-def check_mirrorable_policies(jobs: Sequence[Job], sources: Sequence[str | Path], mirror: str
-                              ) -> None:
+def check_mirrorable_policies(
+    jobs: Sequence[Job], sources: Sequence[str | Path], mirror: str
+) -> None:
     """Refuse ``--mirror`` for any planned or existing policy that cannot be driven mirrored.
 
     ``sources`` are run folders and ``zoo:NAME`` policies; baselines are driven as they are.

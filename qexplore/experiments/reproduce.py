@@ -25,9 +25,14 @@ from qexplore.runs.layout import run_name
 from qexplore.runs.records import read_summary, read_tests
 
 
-def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_WORLDS,
-         seeds: Sequence[int] = (0,), overrides: Sequence[str] = (),
-         overwrite: bool = False) -> list[Job]:
+def plan(
+    out: str | Path,
+    preset: str = "paper",
+    worlds: Sequence[str] = PAPER_WORLDS,
+    seeds: Sequence[int] = (0,),
+    overrides: Sequence[str] = (),
+    overwrite: bool = False,
+) -> list[Job]:
     """The runs of a reproduction, every config validated before any work starts.
 
     Args:
@@ -50,26 +55,36 @@ def plan(out: str | Path, preset: str = "paper", worlds: Sequence[str] = PAPER_W
         for world in worlds:
             name = f"{run_name(world)}_seed{seed}"
             if any(job.run_dir.name == name for job in jobs):
-                raise ValueError(f"The worlds {list(worlds)} and seeds {list(seeds)} name the "
-                                 f"run {name} twice; give each world and seed once.")
+                raise ValueError(
+                    f"The worlds {list(worlds)} and seeds {list(seeds)} name the "
+                    f"run {name} twice; give each world and seed once."
+                )
             # Evaluation rounds in a worker: circular's 1000-step rounds do not stall its training
             # while straight, which tests in seconds, leaves CPU time free. The same results;
             # eval.background=false undoes it.
-            config, _ = load_config(preset, ["eval.background=true", *overrides,
-                                             f"env.world={world}", f"seed={seed}",
-                                             f"logger.run_dir={out}", f"logger.name={name}"])
+            config, _ = load_config(
+                preset,
+                [
+                    "eval.background=true",
+                    *overrides,
+                    f"env.world={world}",
+                    f"seed={seed}",
+                    f"logger.run_dir={out}",
+                    f"logger.name={name}",
+                ],
+            )
             job = Job(world, seed, config, Path(out) / name, str(preset))
             if not overwrite:
-                refuse_other_config(job, "pass --overwrite to train it again, or choose "
-                                         "another --out")
+                refuse_other_config(
+                    job, "pass --overwrite to train it again, or choose another --out"
+                )
             jobs.append(job)
     return jobs
 
 
-
-
-def reproduce(jobs: list[Job], workers: int | None = None, overwrite: bool = False,
-              progress: bool = True) -> Path:
+def reproduce(
+    jobs: list[Job], workers: int | None = None, overwrite: bool = False, progress: bool = True
+) -> Path:
     """Train every job (finished runs are reused, stopped ones resumed) and write the table.
 
     Args:
@@ -93,25 +108,31 @@ def _final_round_outcomes(world: str, test: dict[str, Any]) -> tuple[int, int]:
     for episode in test["episodes"]:
         caps += episode["cause"] == 0
         # The depth threshold stops the robot about 0.7 m before the end wall's face.
-        ends += world == "straight" and episode["cause"] != 0 and \
-            episode["path"][-1][0] >= xmax - 1.2
+        ends += (
+            world == "straight" and episode["cause"] != 0 and episode["path"][-1][0] >= xmax - 1.2
+        )
     return ends, caps
 
 
 def _mean_sd(values: list[float]) -> str:
-    return f"{np.mean(values):.1f} ± {np.std(values):.1f}" if len(values) > 1 else \
-        f"{values[0]:.1f}"
+    return (
+        f"{np.mean(values):.1f} ± {np.std(values):.1f}" if len(values) > 1 else f"{values[0]:.1f}"
+    )
 
 
 def write_table(jobs: list[Job], out: Path, wall_time: float, workers: int) -> Path:
     """``<out>/results.md``: ours (mean ± sd over seeds) beside the paper's Fig. 6 numbers."""
-    lines = ["# Reproduction of Tai & Liu (2016), stage 2", "",
-             f"{len(jobs)} runs, {workers} at a time; this invocation took {wall_time:.0f} s "
-             "(finished runs it reused took no time).", "",
-             "| world | paper (Fig. 6) | seeds | final test score | best test score | "
-             "final test: reached the end | final test: reached the step cap | "
-             "wall time per run (s) |",
-             "|---|---|---|---:|---:|---:|---:|---:|"]
+    lines = [
+        "# Reproduction of Tai & Liu (2016), stage 2",
+        "",
+        f"{len(jobs)} runs, {workers} at a time; this invocation took {wall_time:.0f} s "
+        "(finished runs it reused took no time).",
+        "",
+        "| world | paper (Fig. 6) | seeds | final test score | best test score | "
+        "final test: reached the end | final test: reached the step cap | "
+        "wall time per run (s) |",
+        "|---|---|---|---:|---:|---:|---:|---:|",
+    ]
     for world in dict.fromkeys(job.world for job in jobs):
         runs = [job for job in jobs if job.world == world]
         summaries = [read_summary(j.run_dir) for j in runs]
@@ -125,9 +146,13 @@ def write_table(jobs: list[Job], out: Path, wall_time: float, workers: int) -> P
             f"{_mean_sd([s['best_test_score'] for s in summaries])} | "
             f"{f'{sum(o[0] for o in outcomes)} of {episodes}' if world == 'straight' else '-'} | "
             f"{sum(o[1] for o in outcomes)} of {episodes} | "
-            f"{_mean_sd([s['wall_time_s'] for s in summaries])} |")
-    lines += ["", "Runs: " + ", ".join(f"[{j.run_dir.name}]({j.run_dir.name}/results.md)"
-                                       for j in jobs), ""]
+            f"{_mean_sd([s['wall_time_s'] for s in summaries])} |"
+        )
+    lines += [
+        "",
+        "Runs: " + ", ".join(f"[{j.run_dir.name}]({j.run_dir.name}/results.md)" for j in jobs),
+        "",
+    ]
     try:
         figures = plot_comparison({job.run_dir: job.world for job in jobs}, out)
         lines += [f"![{f.stem}]({f.name})" for f in figures] + [""]

@@ -50,8 +50,10 @@ def baseline_name(source: str) -> str:
     """
     name = source.removeprefix(BASELINE_PREFIX)
     if name not in BASELINES:
-        raise ValueError(f"Unknown baseline {name!r}{did_you_mean(name, BASELINES)}; the "
-                         f"baselines are {', '.join(BASELINES)}.")
+        raise ValueError(
+            f"Unknown baseline {name!r}{did_you_mean(name, BASELINES)}; the "
+            f"baselines are {', '.join(BASELINES)}."
+        )
     return name
 
 

@@ -48,19 +48,21 @@ from qexplore.runs.records import (
 def _write(run_dir: Path, settings: ValidationSettings, rounds: list[dict[str, Any]]) -> None:
     rounds = sorted(rounds, key=lambda r: r["iteration"])
     with atomic_path(run_dir / VALIDATION_FILE) as partial:
-        partial.write_text(json.dumps({"settings": dataclasses.asdict(settings),
-                                       "rounds": rounds}))
+        partial.write_text(json.dumps({"settings": dataclasses.asdict(settings), "rounds": rounds}))
 
 
 def _with_settings(config: TrainConfig, settings: ValidationSettings) -> TrainConfig:
     """The run's config with ``settings`` as its ``eval`` section's evaluation rounds."""
-    section = dataclasses.replace(config.eval, episodes=settings.episodes,
-                                  noisy_too=settings.noisy_too, max_steps=settings.max_steps)
+    section = dataclasses.replace(
+        config.eval,
+        episodes=settings.episodes,
+        noisy_too=settings.noisy_too,
+        max_steps=settings.max_steps,
+    )
     return dataclasses.replace(config, eval=section)
 
 
-def _validate_round(run_dir: Path, settings: ValidationSettings, iteration: int
-                    ) -> dict[str, Any]:
+def _validate_round(run_dir: Path, settings: ValidationSettings, iteration: int) -> dict[str, Any]:
     """Worker: one round's checkpoint on fresh test envs (the same episodes for every round)."""
     config = _with_settings(load_run_config(run_dir), settings)
     envs = make_eval_envs(config)
@@ -77,8 +79,9 @@ def _flags(settings: ValidationSettings) -> str:
     return f"--episodes {settings.episodes} {noisy} --max-steps {settings.max_steps}"
 
 
-def _settings(run_dir: Path, episodes: int, noisy_too: bool | None, max_steps: int | None
-              ) -> tuple[ValidationSettings, list[dict[str, Any]]]:
+def _settings(
+    run_dir: Path, episodes: int, noisy_too: bool | None, max_steps: int | None
+) -> tuple[ValidationSettings, list[dict[str, Any]]]:
     """One run's validation settings and the rounds it validated before with them.
 
     Raises:
@@ -87,19 +90,26 @@ def _settings(run_dir: Path, episodes: int, noisy_too: bool | None, max_steps: i
     """
     config = load_run_config(run_dir)
     if not (run_dir / "summary.json").is_file():
-        raise ValueError(f"{run_dir} has not finished training (no summary.json); validate it "
-                         "when it has.")
+        raise ValueError(
+            f"{run_dir} has not finished training (no summary.json); validate it when it has."
+        )
     if noisy_too and config.env.noise:
-        raise ValueError(f"{run_dir} was trained on noisy depth (env.noise=true), so its "
-                         "validation episodes are noisy already; drop --noisy-too.")
+        raise ValueError(
+            f"{run_dir} was trained on noisy depth (env.noise=true), so its "
+            "validation episodes are noisy already; drop --noisy-too."
+        )
     settings = ValidationSettings(
-        episodes, config.eval.noisy_too if noisy_too is None else noisy_too,
-        config.eval.max_steps if max_steps is None else max_steps)
+        episodes,
+        config.eval.noisy_too if noisy_too is None else noisy_too,
+        config.eval.max_steps if max_steps is None else max_steps,
+    )
     saved = read_validation(run_dir)
     if saved is not None and saved[0] != settings:
-        raise ValueError(f"{run_dir / VALIDATION_FILE} was driven with {_flags(saved[0])}, not "
-                         f"{_flags(settings)}; give its settings to add rounds to it, or move "
-                         "it away to validate anew.")
+        raise ValueError(
+            f"{run_dir / VALIDATION_FILE} was driven with {_flags(saved[0])}, not "
+            f"{_flags(settings)}; give its settings to add rounds to it, or move "
+            "it away to validate anew."
+        )
     return settings, saved[1] if saved else []
 
 
@@ -108,8 +118,9 @@ def _starts(round_: dict[str, Any]) -> list[tuple[Any, ...]]:
     return [(e.get("world"), e.get("noisy"), e["path"][:1]) for e in round_["episodes"]]
 
 
-def _refuse_other_episodes(run_dir: Path, rounds: dict[int, dict[str, Any]],
-                           new: dict[str, Any]) -> None:
+def _refuse_other_episodes(
+    run_dir: Path, rounds: dict[int, dict[str, Any]], new: dict[str, Any]
+) -> None:
     """Refuse to add a round driven on other episodes than a ``validation.json``'s rounds.
 
     Raises:
@@ -119,12 +130,14 @@ def _refuse_other_episodes(run_dir: Path, rounds: dict[int, dict[str, Any]],
     """
     saved = next(iter(rounds.values()), None)
     if saved is not None and _starts(saved) != _starts(new):
-        raise ValueError(f"{run_dir / VALIDATION_FILE}: the round of iteration "
-                         f"{new['iteration']} drove other episodes (worlds, start poses) than "
-                         f"the rounds saved there, e.g. iteration {saved['iteration']}'s, so "
-                         "their scores would not compare; the file was written by an earlier "
-                         "qexplore, which drew its validation episodes otherwise. Move it "
-                         "away and validate anew.")
+        raise ValueError(
+            f"{run_dir / VALIDATION_FILE}: the round of iteration "
+            f"{new['iteration']} drove other episodes (worlds, start poses) than "
+            f"the rounds saved there, e.g. iteration {saved['iteration']}'s, so "
+            "their scores would not compare; the file was written by an earlier "
+            "qexplore, which drew its validation episodes otherwise. Move it "
+            "away and validate anew."
+        )
 
 
 def _rounds_to_validate(run_dir: Path, rounds: int | None) -> list[int]:
@@ -137,17 +150,26 @@ def _rounds_to_validate(run_dir: Path, rounds: int | None) -> list[int]:
     kept = [t for t in tests if checkpoint_path(run_dir, t["iteration"]).is_file()]
     if len(kept) < len(tests):
         missing = sorted({t["iteration"] for t in tests} - {t["iteration"] for t in kept})
-        warnings.warn(f"{run_dir}: the evaluation rounds at iterations {missing} have no "
-                      "checkpoint (deleted?) and are not validated.", stacklevel=3)
+        warnings.warn(
+            f"{run_dir}: the evaluation rounds at iterations {missing} have no "
+            "checkpoint (deleted?) and are not validated.",
+            stacklevel=3,
+        )
     if tests and not kept:
         raise ValueError(f"{run_dir}: none of its evaluation rounds has a checkpoint left.")
     chosen = best_checkpoints(run_dir, rounds or len(kept), kept or None)
     return sorted(iteration for _, iteration, _ in chosen)
 
 
-def validate(run_dirs: Sequence[str | Path], episodes: int = 20, rounds: int | None = None,
-             noisy_too: bool | None = None, max_steps: int | None = None, workers: int = 1,
-             progress: bool = True) -> dict[Path, list[dict[str, Any]]]:
+def validate(
+    run_dirs: Sequence[str | Path],
+    episodes: int = 20,
+    rounds: int | None = None,
+    noisy_too: bool | None = None,
+    max_steps: int | None = None,
+    workers: int = 1,
+    progress: bool = True,
+) -> dict[Path, list[dict[str, Any]]]:
     """Drive the checkpoints of finished runs' evaluation rounds again; write ``validation.json``.
 
     Args:
@@ -181,11 +203,15 @@ def validate(run_dirs: Sequence[str | Path], episodes: int = 20, rounds: int | N
     for run in runs:
         settings[run], saved = _settings(run, episodes, noisy_too, max_steps)
         done[run] = {r["iteration"]: r for r in saved}
-        tasks += [(run, settings[run], iteration) for iteration in
-                  _rounds_to_validate(run, rounds) if iteration not in done[run]]
-    with progress_bar(total=len(tasks), unit="round", desc="validate",
-                      disable=not progress) as bar, \
-            task_results(_validate_round, tasks, workers) as driven:
+        tasks += [
+            (run, settings[run], iteration)
+            for iteration in _rounds_to_validate(run, rounds)
+            if iteration not in done[run]
+        ]
+    with (
+        progress_bar(total=len(tasks), unit="round", desc="validate", disable=not progress) as bar,
+        task_results(_validate_round, tasks, workers) as driven,
+    ):
         for i, result in driven:
             run = tasks[i][0]
             _refuse_other_episodes(run, done[run], result)

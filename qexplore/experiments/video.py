@@ -35,8 +35,11 @@ def check_video_path(path: str | Path) -> Path:
         else:
             from PIL import Image  # noqa: F401
     except ImportError:
-        extra = "imageio-ffmpeg: pip install 'qexplore[video]' (or write a .gif)" \
-            if suffix == ".mp4" else "Pillow: pip install 'qexplore[plots]'"
+        extra = (
+            "imageio-ffmpeg: pip install 'qexplore[video]' (or write a .gif)"
+            if suffix == ".mp4"
+            else "Pillow: pip install 'qexplore[plots]'"
+        )
         raise ImportError(f"{suffix[1:].upper()} videos need {extra}") from None
     return path
 
@@ -59,14 +62,18 @@ def caption(frame: np.ndarray, step: int, command: int, q_values: list[float]) -
         return frame
     strip = Image.new("RGB", (frame.shape[1], CAPTION_HEIGHT))
     values = " / ".join(f"{q:.1f}" for q in q_values)
-    ImageDraw.Draw(strip).text((4, 1), f"step {step} | {COMMANDS[command]} | Q left / straight "
-                               f"/ right: {values}", fill=(255, 255, 255),
-                               font=ImageFont.load_default(size=CAPTION_HEIGHT - 3))
+    ImageDraw.Draw(strip).text(
+        (4, 1),
+        f"step {step} | {COMMANDS[command]} | Q left / straight / right: {values}",
+        fill=(255, 255, 255),
+        font=ImageFont.load_default(size=CAPTION_HEIGHT - 3),
+    )
     return np.concatenate([frame, np.asarray(strip)], axis=0)
 
 
-def write_video(frames: list[np.ndarray], path: str | Path, fps: float,
-                progress: bool = False) -> Path:
+def write_video(
+    frames: list[np.ndarray], path: str | Path, fps: float, progress: bool = False
+) -> Path:
     """Write (H, W, 3) uint8 frames as an animated GIF or an H.264 MP4 (atomically).
 
     GIFs need Pillow (``plots`` extra), MP4s imageio-ffmpeg (``video`` extra). ``progress``
@@ -76,28 +83,36 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: float,
         ValueError, ImportError: As :func:`check_video_path`.
     """
     path = check_video_path(path)
-    shown = progress_bar(frames, desc=f"writing {path.name}", unit="frame",
-                         disable=not progress, leave=False)
+    shown = progress_bar(
+        frames, desc=f"writing {path.name}", unit="frame", disable=not progress, leave=False
+    )
     if path.suffix.lower() == ".mp4":
         return _write_mp4(shown, frames[0].shape[:2], path, fps)
     from PIL import Image
+
     images = (Image.fromarray(f) for f in shown)  # one at a time: 300 frames are ~100 MB
     with atomic_path(path) as partial:
-        next(images).save(partial, save_all=True, append_images=images,
-                          duration=round(1000 / fps), loop=0)
+        next(images).save(
+            partial, save_all=True, append_images=images, duration=round(1000 / fps), loop=0
+        )
     return path
 
 
-def _write_mp4(frames: Iterable[np.ndarray], size: tuple[int, ...], path: Path, fps: float
-               ) -> Path:
+def _write_mp4(frames: Iterable[np.ndarray], size: tuple[int, ...], path: Path, fps: float) -> Path:
     import imageio_ffmpeg
+
     height, width = size
     # H.264 players want sizes in multiples of 16: pad with black rather than resample.
     pad = ((0, -height % 16), (0, -width % 16), (0, 0))
     with atomic_path(path) as partial:
-        writer = imageio_ffmpeg.write_frames(str(partial), (width + pad[1][1], height + pad[0][1]),
-                                             fps=fps, codec="libx264", quality=7,
-                                             macro_block_size=16)
+        writer = imageio_ffmpeg.write_frames(
+            str(partial),
+            (width + pad[1][1], height + pad[0][1]),
+            fps=fps,
+            codec="libx264",
+            quality=7,
+            macro_block_size=16,
+        )
         writer.send(None)  # start the encoder
         for frame in frames:
             writer.send(np.ascontiguousarray(np.pad(frame, pad)))

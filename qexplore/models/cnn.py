@@ -51,15 +51,21 @@ class DepthCNN(nn.Module):
         torch.Size([2, 64, 15, 20])
     """
 
-    def __init__(self, input_size: Sequence[int] = (120, 160),
-                 channels: Sequence[int] = (8, 32, 64), kernels: Sequence[int] = (5, 3, 3),
-                 max_depth: float = 4.0, num_classes: int = len(CLASSES),
-                 in_channels: int = 1) -> None:
+    def __init__(
+        self,
+        input_size: Sequence[int] = (120, 160),
+        channels: Sequence[int] = (8, 32, 64),
+        kernels: Sequence[int] = (5, 3, 3),
+        max_depth: float = 4.0,
+        num_classes: int = len(CLASSES),
+        in_channels: int = 1,
+    ) -> None:
         super().__init__()
         height, width = (int(s) for s in input_size)
         if height % 8 or width % 8:
-            raise ValueError(f"input_size {tuple(input_size)} must be divisible by 8 (three "
-                             "2x2 poolings).")
+            raise ValueError(
+                f"input_size {tuple(input_size)} must be divisible by 8 (three 2x2 poolings)."
+            )
         if len(channels) != 3 or len(kernels) != 3 or any(k % 2 == 0 for k in kernels):
             raise ValueError("channels and kernels need 3 entries each; kernels must be odd.")
         self.input_size = (height, width)
@@ -109,9 +115,14 @@ class DepthCNN(nn.Module):
 
     def architecture(self) -> dict[str, Any]:
         """The constructor arguments (saved with the weights)."""
-        return {"input_size": list(self.input_size), "channels": list(self.channels),
-                "kernels": list(self.kernels), "max_depth": self.max_depth,
-                "num_classes": self.classifier.out_features, "in_channels": self.in_channels}
+        return {
+            "input_size": list(self.input_size),
+            "channels": list(self.channels),
+            "kernels": list(self.kernels),
+            "max_depth": self.max_depth,
+            "num_classes": self.classifier.out_features,
+            "in_channels": self.in_channels,
+        }
 
 
 def save_cnn(cnn: DepthCNN, path: str | Path, meta: dict[str, Any]) -> Path:
@@ -127,9 +138,17 @@ def save_cnn(cnn: DepthCNN, path: str | Path, meta: dict[str, Any]) -> Path:
     Returns:
         The path written.
     """
-    return save_versioned(path, FORMAT, FORMAT_VERSION, {
-        "architecture": cnn.architecture(), "classes": list(CLASSES), "meta": meta,
-        "state_dict": {k: v.detach().cpu() for k, v in cnn.state_dict().items()}})
+    return save_versioned(
+        path,
+        FORMAT,
+        FORMAT_VERSION,
+        {
+            "architecture": cnn.architecture(),
+            "classes": list(CLASSES),
+            "meta": meta,
+            "state_dict": {k: v.detach().cpu() for k, v in cnn.state_dict().items()},
+        },
+    )
 
 
 def default_weights_path(name: str = "pretrain") -> Path:
@@ -144,8 +163,7 @@ def default_weights_path(name: str = "pretrain") -> Path:
     Raises:
         KeyError: If ``name`` is not a shipped name.
     """
-    return Path(str(resources.files("qexplore.models").joinpath("weights",
-                                                                SHIPPED_WEIGHTS[name])))
+    return Path(str(resources.files("qexplore.models").joinpath("weights", SHIPPED_WEIGHTS[name])))
 
 
 def load_cnn(path: str | Path | None = None) -> tuple[DepthCNN, dict[str, Any]]:
@@ -177,15 +195,19 @@ def load_cnn(path: str | Path | None = None) -> tuple[DepthCNN, dict[str, Any]]:
         hint = f" Give a file from `qexplore pretrain` or a shipped name {list(SHIPPED_WEIGHTS)}."
     if not path.is_file():
         raise ValueError(f"CNN weights file {str(path)!r} does not exist.{hint}")
-    payload = load_versioned(path, FORMAT, FORMAT_VERSION, "depth-CNN file",
-                             "Make one with `qexplore pretrain`.")
+    payload = load_versioned(
+        path, FORMAT, FORMAT_VERSION, "depth-CNN file", "Make one with `qexplore pretrain`."
+    )
     if payload.get("classes") != list(CLASSES):
-        raise ValueError(f"{path} predicts classes {payload.get('classes')}, expected "
-                         f"{list(CLASSES)}.")
+        raise ValueError(
+            f"{path} predicts classes {payload.get('classes')}, expected {list(CLASSES)}."
+        )
     try:
         cnn = DepthCNN(**payload["architecture"])
         cnn.load_state_dict(payload["state_dict"])
     except (KeyError, TypeError, RuntimeError, ValueError) as err:
-        raise ValueError(f"{path}: the weights do not match their architecture "
-                         f"{payload.get('architecture')}: {err}") from None
+        raise ValueError(
+            f"{path}: the weights do not match their architecture "
+            f"{payload.get('architecture')}: {err}"
+        ) from None
     return cnn.eval(), dict(payload.get("meta", {}))

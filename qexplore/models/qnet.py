@@ -54,13 +54,19 @@ class QNetwork(nn.Module):
         torch.Size([4, 3])
     """
 
-    def __init__(self, in_features: int = 64 * 15 * 20, hidden: Sequence[int] = (256, 128, 64),
-                 num_actions: int = len(CLASSES), dueling: bool = False,
-                 previous_action: bool = False) -> None:
+    def __init__(
+        self,
+        in_features: int = 64 * 15 * 20,
+        hidden: Sequence[int] = (256, 128, 64),
+        num_actions: int = len(CLASSES),
+        dueling: bool = False,
+        previous_action: bool = False,
+    ) -> None:
         super().__init__()
         if len(hidden) != 3 or any(int(h) < 1 for h in hidden):
-            raise ValueError(f"hidden must be three positive layer widths (Fig. 2), got "
-                             f"{tuple(hidden)}.")
+            raise ValueError(
+                f"hidden must be three positive layer widths (Fig. 2), got {tuple(hidden)}."
+            )
         self.in_features = int(in_features)
         self.num_actions = int(num_actions)
         self.previous_action = bool(previous_action)
@@ -70,11 +76,20 @@ class QNetwork(nn.Module):
         if dueling:
             self.mlp = DuelingMlpDQNet(
                 num_actions,
-                mlp_kwargs_feature={"in_features": inputs, "num_cells": widths[:1],
-                                    "out_features": widths[1], "activation_class": nn.ReLU,
-                                    "activate_last_layer": True},
-                mlp_kwargs_output={"in_features": widths[1], "depth": 1,
-                                   "num_cells": widths[2], "activation_class": nn.ReLU})
+                mlp_kwargs_feature={
+                    "in_features": inputs,
+                    "num_cells": widths[:1],
+                    "out_features": widths[1],
+                    "activation_class": nn.ReLU,
+                    "activate_last_layer": True,
+                },
+                mlp_kwargs_output={
+                    "in_features": widths[1],
+                    "depth": 1,
+                    "num_cells": widths[2],
+                    "activation_class": nn.ReLU,
+                },
+            )
         else:
             layers: list[nn.Module] = []
             previous = inputs
@@ -84,8 +99,9 @@ class QNetwork(nn.Module):
             layers.append(nn.Linear(previous, num_actions))
             self.mlp = nn.Sequential(*layers)
 
-    def forward(self, features: torch.Tensor, previous_action: torch.Tensor | None = None
-                ) -> torch.Tensor:
+    def forward(
+        self, features: torch.Tensor, previous_action: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Q-values of feature maps or flattened features.
 
         Args:
@@ -103,12 +119,16 @@ class QNetwork(nn.Module):
         if features.shape[-1] != self.in_features and features.ndim >= 3:
             features = features.flatten(-3)  # (..., C, H, W) maps
         if features.shape[-1] != self.in_features:
-            raise ValueError(f"QNetwork expects {self.in_features} features per state, got "
-                             f"shape {tuple(features.shape)}.")
+            raise ValueError(
+                f"QNetwork expects {self.in_features} features per state, got "
+                f"shape {tuple(features.shape)}."
+            )
         if self.previous_action:
             if previous_action is None:
-                raise ValueError("This QNetwork reads the previous command too "
-                                 "(model.previous_action=true): pass previous_action.")
+                raise ValueError(
+                    "This QNetwork reads the previous command too "
+                    "(model.previous_action=true): pass previous_action."
+                )
             one_hot = nn.functional.one_hot(previous_action.long(), self.num_actions)
             features = torch.cat([features, one_hot.to(features.dtype)], -1)
         return self.mlp(features)
@@ -136,16 +156,23 @@ class DepthQNetwork(nn.Module):
         torch.Size([2, 3])
     """
 
-    def __init__(self, hidden: Sequence[int] = (256, 128, 64), num_actions: int = len(CLASSES),
-                 dueling: bool = False, in_channels: int = 1,
-                 pretrained: str | Path | bool | None = None,
-                 previous_action: bool = False) -> None:
+    def __init__(
+        self,
+        hidden: Sequence[int] = (256, 128, 64),
+        num_actions: int = len(CLASSES),
+        dueling: bool = False,
+        in_channels: int = 1,
+        pretrained: str | Path | bool | None = None,
+        previous_action: bool = False,
+    ) -> None:
         super().__init__()
         if pretrained is not None and pretrained is not False:
             if in_channels != 1:
-                raise ValueError("Fine-tuning starts from the pre-trained CNN, which reads one "
-                                 f"depth image; got in_channels={in_channels} (frame stacking). "
-                                 "Use model.frame_stack=1 with model.kind=fine_tune.")
+                raise ValueError(
+                    "Fine-tuning starts from the pre-trained CNN, which reads one "
+                    f"depth image; got in_channels={in_channels} (frame stacking). "
+                    "Use model.frame_stack=1 with model.kind=fine_tune."
+                )
             cnn, _ = load_cnn(None if pretrained is True else pretrained)
         else:
             cnn = DepthCNN(in_channels=in_channels)
@@ -154,11 +181,13 @@ class DepthQNetwork(nn.Module):
         # target network only hold what is trained.
         del self.cnn.classifier
         channels, height, width = cnn.feature_shape
-        self.head = QNetwork(channels * height * width, hidden, num_actions, dueling,
-                             previous_action)
+        self.head = QNetwork(
+            channels * height * width, hidden, num_actions, dueling, previous_action
+        )
 
-    def forward(self, depth: torch.Tensor, previous_action: torch.Tensor | None = None
-                ) -> torch.Tensor:
+    def forward(
+        self, depth: torch.Tensor, previous_action: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Q-values of depth images.
 
         Args:
@@ -172,8 +201,9 @@ class DepthQNetwork(nn.Module):
         return _q_of_depth(self.cnn, self.head, depth, previous_action)
 
 
-def _q_of_depth(cnn: DepthCNN, head: nn.Module, depth: torch.Tensor,
-                previous_action: torch.Tensor | None = None) -> torch.Tensor:
+def _q_of_depth(
+    cnn: DepthCNN, head: nn.Module, depth: torch.Tensor, previous_action: torch.Tensor | None = None
+) -> torch.Tensor:
     """``head``'s Q-values of ``cnn``'s features of depth (..., C, H, W), any leading dims."""
     batch = depth.shape[:-3]
     features = cnn.features(depth.reshape(-1, *depth.shape[-3:]))
@@ -186,9 +216,14 @@ def _in_keys(in_key: str, previous_action: bool) -> list[str]:
     return [in_key, PREVIOUS_ACTION_KEY] if previous_action else [in_key]
 
 
-def make_qvalue_actor(action_spec: TensorSpec, hidden: Sequence[int] = (256, 128, 64),
-                      in_features: int = 64 * 15 * 20, in_key: str = "features",
-                      dueling: bool = False, previous_action: bool = False) -> QValueActor:
+def make_qvalue_actor(
+    action_spec: TensorSpec,
+    hidden: Sequence[int] = (256, 128, 64),
+    in_features: int = 64 * 15 * 20,
+    in_key: str = "features",
+    dueling: bool = False,
+    previous_action: bool = False,
+) -> QValueActor:
     """A TorchRL ``QValueActor`` (argmax head) around a [`QNetwork`][qexplore.models.QNetwork].
 
     It reads ``in_key`` (and ``previous_action`` with ``previous_action=True``) and writes
@@ -216,16 +251,22 @@ def make_qvalue_actor(action_spec: TensorSpec, hidden: Sequence[int] = (256, 128
         >>> td["action_value"].shape
         torch.Size([3])
     """
-    return QValueActor(QNetwork(in_features, hidden, action_spec.space.n, dueling,
-                                previous_action),
-                       in_keys=_in_keys(in_key, previous_action), spec=action_spec)
+    return QValueActor(
+        QNetwork(in_features, hidden, action_spec.space.n, dueling, previous_action),
+        in_keys=_in_keys(in_key, previous_action),
+        spec=action_spec,
+    )
 
 
-def make_depth_qvalue_actor(action_spec: TensorSpec, hidden: Sequence[int] = (256, 128, 64),
-                            dueling: bool = False, in_channels: int = 1,
-                            pretrained: str | Path | bool | None = None,
-                            in_key: str = "depth", previous_action: bool = False
-                            ) -> QValueActor:
+def make_depth_qvalue_actor(
+    action_spec: TensorSpec,
+    hidden: Sequence[int] = (256, 128, 64),
+    dueling: bool = False,
+    in_channels: int = 1,
+    pretrained: str | Path | bool | None = None,
+    in_key: str = "depth",
+    previous_action: bool = False,
+) -> QValueActor:
     """A TorchRL ``QValueActor`` around a `DepthQNetwork` reading downsampled depth.
 
     Args:
@@ -241,9 +282,13 @@ def make_depth_qvalue_actor(action_spec: TensorSpec, hidden: Sequence[int] = (25
     Returns:
         The greedy actor.
     """
-    return QValueActor(DepthQNetwork(hidden, action_spec.space.n, dueling, in_channels,
-                                     pretrained, previous_action),
-                       in_keys=_in_keys(in_key, previous_action), spec=action_spec)
+    return QValueActor(
+        DepthQNetwork(
+            hidden, action_spec.space.n, dueling, in_channels, pretrained, previous_action
+        ),
+        in_keys=_in_keys(in_key, previous_action),
+        spec=action_spec,
+    )
 
 
 class QEnsemble(nn.Module):
@@ -278,8 +323,7 @@ class QEnsemble(nn.Module):
         return torch.stack([net(*inputs) for net in self.networks]).mean(0)
 
 
-def ensemble_qvalue_actor(actors: Sequence[QValueActor], action_spec: TensorSpec
-                          ) -> QValueActor:
+def ensemble_qvalue_actor(actors: Sequence[QValueActor], action_spec: TensorSpec) -> QValueActor:
     """A ``QValueActor`` acting greedily on the mean Q-values of several actors.
 
     Args:
@@ -296,8 +340,11 @@ def ensemble_qvalue_actor(actors: Sequence[QValueActor], action_spec: TensorSpec
     if len(keys) != 1:
         raise ValueError(f"An ensemble's actors must read the same keys, got {sorted(keys)}.")
     # A QValueActor is [TensorDictModule(Q-network), QValueModule]: take each Q-network.
-    return QValueActor(QEnsemble([actor.module[0].module for actor in actors]),
-                       in_keys=list(keys.pop()), spec=action_spec)
+    return QValueActor(
+        QEnsemble([actor.module[0].module for actor in actors]),
+        in_keys=list(keys.pop()),
+        spec=action_spec,
+    )
 
 
 #: What each command becomes in the mirror image: turning left mirrors to turning right.
@@ -333,8 +380,7 @@ class MirrorAveragedQ(nn.Module):
         self.qnetwork, self.cnn = qnetwork, cnn
         self.swap = [CLASSES.index(MIRRORED[name]) for name in CLASSES]
 
-    def forward(self, observation: torch.Tensor, depth: torch.Tensor | None = None
-                ) -> torch.Tensor:
+    def forward(self, observation: torch.Tensor, depth: torch.Tensor | None = None) -> torch.Tensor:
         """Q-values (..., num_actions) of an observation and its depth (..., 1, H, W).
 
         Args:
@@ -351,16 +397,21 @@ class MirrorAveragedQ(nn.Module):
         if self.cnn is None:
             mirrored = self.qnetwork(observation.flip(-1))
         elif depth is None:
-            raise ValueError("A two-stage MirrorAveragedQ needs the depth behind the features "
-                             "(build the env with keep_depth=True).")
+            raise ValueError(
+                "A two-stage MirrorAveragedQ needs the depth behind the features "
+                "(build the env with keep_depth=True)."
+            )
         else:
             mirrored = _q_of_depth(self.cnn, self.qnetwork, depth.flip(-1))
         return (self.qnetwork(observation) + mirrored[..., self.swap]) / 2
 
 
-def mirrored_qvalue_actor(actor: QValueActor, action_spec: TensorSpec,
-                          cnn: DepthCNN | None = None, depth_key: str = "depth"
-                          ) -> QValueActor:
+def mirrored_qvalue_actor(
+    actor: QValueActor,
+    action_spec: TensorSpec,
+    cnn: DepthCNN | None = None,
+    depth_key: str = "depth",
+) -> QValueActor:
     """A ``QValueActor`` greedy on `MirrorAveragedQ` of ``actor``'s Q-network.
 
     Args:
@@ -378,14 +429,18 @@ def mirrored_qvalue_actor(actor: QValueActor, action_spec: TensorSpec,
             reads the previous command.
     """
     if action_spec.space.n != len(CLASSES):
-        raise ValueError(f"Mirroring swaps the commands {CLASSES}; this action spec has "
-                         f"{action_spec.space.n}.")
+        raise ValueError(
+            f"Mirroring swaps the commands {CLASSES}; this action spec has {action_spec.space.n}."
+        )
     if PREVIOUS_ACTION_KEY in actor.in_keys:
-        raise ValueError("Mirroring averages a view with its mirror image and does not swap "
-                         "the previous command; it is not built for model.previous_action=true "
-                         "policies. Drive them as trained (without --mirror).")
+        raise ValueError(
+            "Mirroring averages a view with its mirror image and does not swap "
+            "the previous command; it is not built for model.previous_action=true "
+            "policies. Drive them as trained (without --mirror)."
+        )
     in_keys = list(actor.in_keys)
     if cnn is not None:
         in_keys.append(depth_key)
-    return QValueActor(MirrorAveragedQ(actor.module[0].module, cnn), in_keys=in_keys,
-                       spec=action_spec)
+    return QValueActor(
+        MirrorAveragedQ(actor.module[0].module, cnn), in_keys=in_keys, spec=action_spec
+    )

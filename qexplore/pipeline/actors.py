@@ -13,8 +13,7 @@ from qexplore.models import make_depth_qvalue_actor, make_qvalue_actor
 from qexplore.runs.weights import load_weights
 
 
-def make_actor(config: TrainConfig, env: TransformedEnv, pretrained: bool = True
-               ) -> QValueActor:
+def make_actor(config: TrainConfig, env: TransformedEnv, pretrained: bool = True) -> QValueActor:
     """The Q-network actor of ``model`` for the observations of ``env``.
 
     Args:
@@ -26,12 +25,22 @@ def make_actor(config: TrainConfig, env: TransformedEnv, pretrained: bool = True
     model = config.model
     shape = env.observation_spec[model.observation_key].shape
     if model.kind == "two_stage":
-        return make_qvalue_actor(env.action_spec, model.hidden, in_features=math.prod(shape),
-                                 dueling=model.dueling, previous_action=model.previous_action)
+        return make_qvalue_actor(
+            env.action_spec,
+            model.hidden,
+            in_features=math.prod(shape),
+            dueling=model.dueling,
+            previous_action=model.previous_action,
+        )
     weights = (config.env.cnn_weights or True) if model.kind == "fine_tune" and pretrained else None
-    return make_depth_qvalue_actor(env.action_spec, model.hidden, model.dueling,
-                                   in_channels=shape[-3], pretrained=weights,
-                                   previous_action=model.previous_action)
+    return make_depth_qvalue_actor(
+        env.action_spec,
+        model.hidden,
+        model.dueling,
+        in_channels=shape[-3],
+        pretrained=weights,
+        previous_action=model.previous_action,
+    )
 
 
 def load_actor(checkpoint: Path, config: TrainConfig, env: TransformedEnv) -> QValueActor:
@@ -46,6 +55,8 @@ def load_actor(checkpoint: Path, config: TrainConfig, env: TransformedEnv) -> QV
     try:
         actor.load_state_dict(weights)
     except RuntimeError as err:
-        raise ValueError(f"The weights in {checkpoint} are of another architecture than "
-                         f"the run's model section {config.model}: {err}") from None
+        raise ValueError(
+            f"The weights in {checkpoint} are of another architecture than "
+            f"the run's model section {config.model}: {err}"
+        ) from None
     return actor

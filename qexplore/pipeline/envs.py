@@ -35,6 +35,8 @@ from qexplore.pipeline.workers import CorridorWorkers
 from qexplore.transforms import DepthDownsample, DepthNoise, FrozenCNNFeatures, PreviousAction
 
 CNN_INPUT = (120, 160)
+
+
 class CorridorPipeline(TransformedEnv):
     """A ``TransformedEnv`` over a ``CorridorEnv`` or a ``ParallelEnv`` of them.
 
@@ -55,9 +57,13 @@ class CorridorPipeline(TransformedEnv):
             # Indexing a ParallelEnv gives a view that talks to that worker alone.
             states = [workers[i].sim_state()[0][0] for i in range(workers.num_workers)]
         else:
-            states = [{"sim": self.base_env.sim.snapshot(),
-                       "noise": [t.generator.get_state() for t in self._noise_transforms()],
-                       "noise_active": [t.active for t in self._noise_transforms()]}]
+            states = [
+                {
+                    "sim": self.base_env.sim.snapshot(),
+                    "noise": [t.generator.get_state() for t in self._noise_transforms()],
+                    "noise_active": [t.active for t in self._noise_transforms()],
+                }
+            ]
         states[0]["stacks"] = [buffer.clone() for buffer in self._stack_buffers()]
         return states
 
@@ -70,10 +76,11 @@ class CorridorPipeline(TransformedEnv):
         workers = self._workers()
         count = workers.num_workers if workers is not None else 1
         if len(states) != count:
-            raise ValueError(f"The saved state has {len(states)} simulators but this env has "
-                             f"{count}; resume with the collector.num_envs it was saved with.")
-        for buffer, saved in zip(self._stack_buffers(), states[0].get("stacks", []),
-                                 strict=False):
+            raise ValueError(
+                f"The saved state has {len(states)} simulators but this env has "
+                f"{count}; resume with the collector.num_envs it was saved with."
+            )
+        for buffer, saved in zip(self._stack_buffers(), states[0].get("stacks", []), strict=False):
             buffer.copy_(saved)
         if workers is not None:
             workers._pending_reset = None  # the simulators are no longer where it left them
@@ -82,8 +89,9 @@ class CorridorPipeline(TransformedEnv):
             return
         self.base_env.sim.restore(states[0]["sim"])
         noises = self._noise_transforms()
-        for noise, saved, active in zip(noises, states[0]["noise"], states[0]["noise_active"],
-                                        strict=True):
+        for noise, saved, active in zip(
+            noises, states[0]["noise"], states[0]["noise_active"], strict=True
+        ):
             noise.generator.set_state(saved)
             noise.active = active
 
@@ -92,31 +100,48 @@ class CorridorPipeline(TransformedEnv):
 
     def _stack_buffers(self) -> list[torch.Tensor]:
         """The frames each ``CatFrames`` holds (filled once the env has been reset)."""
-        return [buffer for t in self.transform if isinstance(t, CatFrames)
-                for buffer in t.buffers(recurse=False)
-                if not isinstance(buffer, torch.nn.parameter.UninitializedBuffer)]
+        return [
+            buffer
+            for t in self.transform
+            if isinstance(t, CatFrames)
+            for buffer in t.buffers(recurse=False)
+            if not isinstance(buffer, torch.nn.parameter.UninitializedBuffer)
+        ]
 
 
-def _corridor(env: EnvSection, seed: int, max_episode_steps: int | None, test_networks: int,
-              expert_labels: bool = False, **settings: Any) -> CorridorEnv:
+def _corridor(
+    env: EnvSection,
+    seed: int,
+    max_episode_steps: int | None,
+    test_networks: int,
+    expert_labels: bool = False,
+    **settings: Any,
+) -> CorridorEnv:
     """The section's simulator; ``settings`` replace some of its :class:`CorridorConfig`."""
     if max_episode_steps is not None:
         settings["max_episode_steps"] = max_episode_steps
-    return CorridorEnv(env.world_source(test_networks), config=env.simulator, seed=seed,
-                       expert_labels=expert_labels, **settings)
+    return CorridorEnv(
+        env.world_source(test_networks),
+        config=env.simulator,
+        seed=seed,
+        expert_labels=expert_labels,
+        **settings,
+    )
 
 
 def _depth_steps(env: EnvSection, seed: int, noisy: bool = False) -> list[Transform]:
     """Downsampling, then ``DepthNoise`` with ``env.noise`` (in every episode with ``noisy``)."""
     steps: list[Transform] = [DepthDownsample(CNN_INPUT, mode=env.downsample_mode)]
     if env.noise or noisy:
-        steps.append(DepthNoise(seed=seed,
-                                episode_probability=1.0 if noisy else env.noise_probability))
+        steps.append(
+            DepthNoise(seed=seed, episode_probability=1.0 if noisy else env.noise_probability)
+        )
     return steps
 
 
-def _observation_steps(env: EnvSection, model: ModelSection, keep_depth: bool,
-                       device: torch.device | str) -> list[Transform]:
+def _observation_steps(
+    env: EnvSection, model: ModelSection, keep_depth: bool, device: torch.device | str
+) -> list[Transform]:
     """After the depth steps: the frozen CNN (two-stage), frame stacking, the last command."""
     steps: list[Transform] = []
     if model.kind == "two_stage":
@@ -132,22 +157,29 @@ def _observation_steps(env: EnvSection, model: ModelSection, keep_depth: bool,
     return steps
 
 
-def make_worker_env(env: EnvSection, seed: int, expert_labels: bool = False
-                    ) -> CorridorPipeline:
+def make_worker_env(env: EnvSection, seed: int, expert_labels: bool = False) -> CorridorPipeline:
     """One parallel worker: corridor, downsampling and noise, no CNN (the main process runs it).
 
     Module-level so that ``ParallelEnv`` can send it to a spawned process with
     ``functools.partial``; the PyBullet client is built inside the worker.
     """
-    return CorridorPipeline(_corridor(env, seed, None, 0, expert_labels),
-                            Compose(*_depth_steps(env, seed)))
+    return CorridorPipeline(
+        _corridor(env, seed, None, 0, expert_labels), Compose(*_depth_steps(env, seed))
+    )
 
 
-def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
-             keep_depth: bool = False, device: torch.device | str = "cpu",
-             model: ModelSection | None = None, test_networks: int = 0,
-             expert_labels: bool = False, noisy: bool = False, **settings: Any
-             ) -> CorridorPipeline:
+def make_env(
+    env: EnvSection,
+    seed: int,
+    max_episode_steps: int | None = None,
+    keep_depth: bool = False,
+    device: torch.device | str = "cpu",
+    model: ModelSection | None = None,
+    test_networks: int = 0,
+    expert_labels: bool = False,
+    noisy: bool = False,
+    **settings: Any,
+) -> CorridorPipeline:
     """The corridor env with the perception pipeline; raw depth is dropped after the CNN.
 
     Args:
@@ -166,16 +198,19 @@ def make_env(env: EnvSection, seed: int, max_episode_steps: int | None = None,
             (an evaluation round's start jitter).
     """
     steps = _observation_steps(env, model or ModelSection(), keep_depth, device)
-    corridor = _corridor(env, seed, max_episode_steps, test_networks, expert_labels,
-                         **settings)
+    corridor = _corridor(env, seed, max_episode_steps, test_networks, expert_labels, **settings)
     return CorridorPipeline(corridor, Compose(*_depth_steps(env, seed, noisy), *steps))
 
 
-def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,
-                      device: torch.device | str = "cpu",
-                      in_workers: bool | None = None,
-                      model: ModelSection | None = None,
-                      expert_labels: bool = False) -> CorridorPipeline:
+def make_training_env(
+    env: EnvSection,
+    seed: int,
+    num_envs: int = 1,
+    device: torch.device | str = "cpu",
+    in_workers: bool | None = None,
+    model: ModelSection | None = None,
+    expert_labels: bool = False,
+) -> CorridorPipeline:
     """``num_envs`` corridors stepped together, features computed once per step for all.
 
     Worker ``i`` is seeded with ``seed + i``, so a seed gives the same data for a given
@@ -199,16 +234,22 @@ def make_training_env(env: EnvSection, seed: int, num_envs: int = 1,
     if not (num_envs > 1 if in_workers is None else in_workers):
         return make_env(env, seed, device=device, model=model, expert_labels=expert_labels)
     workers = CorridorWorkers(
-        num_envs, [functools.partial(make_worker_env, env, seed + i, expert_labels)
-                   for i in range(num_envs)],
-        metadata_from_workers=True)  # no extra PyBullet client in the parent
+        num_envs,
+        [functools.partial(make_worker_env, env, seed + i, expert_labels) for i in range(num_envs)],
+        metadata_from_workers=True,
+    )  # no extra PyBullet client in the parent
     steps = _observation_steps(env, model or ModelSection(), False, device)
     return CorridorPipeline(workers, Compose(*steps))
 
 
-def make_driving_env(config: TrainConfig, seed: int, max_steps: int, keep_depth: bool = False,
-                     expert_labels: bool = False, **env_changes: Any
-                     ) -> tuple[EnvSection, CorridorPipeline]:
+def make_driving_env(
+    config: TrainConfig,
+    seed: int,
+    max_steps: int,
+    keep_depth: bool = False,
+    expert_labels: bool = False,
+    **env_changes: Any,
+) -> tuple[EnvSection, CorridorPipeline]:
     """The env a trained policy of ``config`` drives in, and the env section it was built from.
 
     ``evaluate``, ``play``, ``compare`` and the zoo drive policies in it; ``expert_labels``
@@ -222,6 +263,11 @@ def make_driving_env(config: TrainConfig, seed: int, max_steps: int, keep_depth:
     if changes.get("noise"):
         changes.setdefault("noise_probability", 1.0)
     env_section = dataclasses.replace(config.env, **changes)
-    return env_section, make_env(env_section, seed, max_episode_steps=max_steps,
-                                 keep_depth=keep_depth, model=config.model,
-                                 expert_labels=expert_labels)
+    return env_section, make_env(
+        env_section,
+        seed,
+        max_episode_steps=max_steps,
+        keep_depth=keep_depth,
+        model=config.model,
+        expert_labels=expert_labels,
+    )

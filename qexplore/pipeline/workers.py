@@ -51,8 +51,11 @@ class CorridorWorkers(ParallelEnv):
     def __init__(self, num_workers: int, create_env_fn: Any, **kwargs: Any) -> None:
         if callable(create_env_fn):
             create_env_fn = [create_env_fn] * num_workers
-        super().__init__(num_workers, [functools.partial(_as_batch_process, make)
-                                       for make in create_env_fn], **kwargs)
+        super().__init__(
+            num_workers,
+            [functools.partial(_as_batch_process, make) for make in create_env_fn],
+            **kwargs,
+        )
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         if not self._use_buffers:  # the pipe mode has no batched step-and-reset
@@ -85,11 +88,12 @@ class CorridorWorkers(ParallelEnv):
                 next_check = now + 1.0
                 dead = [i for i in workers_range if not self._workers[i].is_alive()]
                 if dead:
-                    raise RuntimeError(f"Env workers {dead} died (their error is printed "
-                                       "above).")
+                    raise RuntimeError(f"Env workers {dead} died (their error is printed above).")
                 if now - start > self.BATCHED_PIPE_TIMEOUT:
-                    raise RuntimeError(f"Env workers {list(workers_range)} did not finish "
-                                       f"within {self.BATCHED_PIPE_TIMEOUT} s.")
+                    raise RuntimeError(
+                        f"Env workers {list(workers_range)} did not finish "
+                        f"within {self.BATCHED_PIPE_TIMEOUT} s."
+                    )
             time.sleep(self.poll_interval)
         for i in workers_range:
             flags[index[i]] = 0

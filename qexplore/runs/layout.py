@@ -20,8 +20,9 @@ import yaml
 from qexplore._atomic import partial_path
 
 #: How to name a checkpoint, for error messages.
-CHECKPOINT_HINT = "a run folder (runs/<name>) or one of its checkpoints " \
-                  "(runs/<name>/checkpoints/iter_XXXXXX.pt)"
+CHECKPOINT_HINT = (
+    "a run folder (runs/<name>) or one of its checkpoints (runs/<name>/checkpoints/iter_XXXXXX.pt)"
+)
 
 
 def checkpoint_path(run_dir: Path, iteration: int) -> Path:
@@ -47,9 +48,11 @@ def find_checkpoint(run_or_checkpoint: str | Path) -> tuple[Path, Path]:
     folder = path.resolve().parent  # "iter_000300.pt" given from inside checkpoints/ too
     if folder.name == "checkpoints" and (folder.parent / "config.yaml").is_file():
         return path, path.parent.parent if path.parent.name == "checkpoints" else folder.parent
-    raise ValueError(f"{str(path)!r} is not inside a run folder: a checkpoint is read with its "
-                     f"run's config.yaml, so give {CHECKPOINT_HINT}; to move a policy, copy its "
-                     "whole run folder.")
+    raise ValueError(
+        f"{str(path)!r} is not inside a run folder: a checkpoint is read with its "
+        f"run's config.yaml, so give {CHECKPOINT_HINT}; to move a policy, copy its "
+        "whole run folder."
+    )
 
 
 #: Marks a folder as a qexplore run folder; the first file a new run writes.
@@ -59,21 +62,42 @@ RUN_MARKER = ".qexplore-run"
 RUN_CONFIG = "config.yaml"
 
 #: What :data:`RUN_MARKER` says to someone who opens it.
-MARKER_TEXT = ("This folder is a qexplore run folder: `qexplore train --overwrite` may replace "
-               "the files qexplore wrote in it, and no command deletes any other file.\n")
+MARKER_TEXT = (
+    "This folder is a qexplore run folder: `qexplore train --overwrite` may replace "
+    "the files qexplore wrote in it, and no command deletes any other file.\n"
+)
 
 #: What a run and the commands that read it write at the top of a run folder. Anything else
 #: there is the user's, and no command replaces or deletes it.
-RUN_FILES = frozenset({RUN_MARKER, RUN_CONFIG, "qvalue_states.pt", "tests.json",
-                       "summary.json", "results.md", "validation.json", "best.gif", "best.mp4",
-                       "play.gif",
-                       "fig4_loss.png", "fig5_qvalues.png", "fig6_scores.png",
-                       "trajectories.png"})
+RUN_FILES = frozenset(
+    {
+        RUN_MARKER,
+        RUN_CONFIG,
+        "qvalue_states.pt",
+        "tests.json",
+        "summary.json",
+        "results.md",
+        "validation.json",
+        "best.gif",
+        "best.mp4",
+        "play.gif",
+        "fig4_loss.png",
+        "fig5_qvalues.png",
+        "fig6_scores.png",
+        "trajectories.png",
+    }
+)
 #: Folders a run writes, with the names inside each that are its own (``None``: the folder
 #: belongs to a logger or to TorchRL's checkpointer, which name their files themselves).
 RUN_FOLDERS: dict[str, tuple[str, ...] | None] = {
-    "checkpoints": ("iter_*.pt",), "scalars": ("*.csv",), "resume": None, "videos": None,
-    "texts": None, "tensorboard": None, "wandb": None}
+    "checkpoints": ("iter_*.pt",),
+    "scalars": ("*.csv",),
+    "resume": None,
+    "videos": None,
+    "texts": None,
+    "tensorboard": None,
+    "wandb": None,
+}
 
 
 def check_trained_run(run_dir: Path) -> Path:
@@ -83,8 +107,9 @@ def check_trained_run(run_dir: Path) -> Path:
         ValueError: If it lacks ``config.yaml`` or any ``checkpoints/iter_*.pt``.
     """
     if not (run_dir / "config.yaml").is_file() or not any((run_dir / "checkpoints").glob("*.pt")):
-        raise ValueError(f"{run_dir} is not a trained run folder (config.yaml and "
-                         "checkpoints/iter_*.pt needed).")
+        raise ValueError(
+            f"{run_dir} is not a trained run folder (config.yaml and checkpoints/iter_*.pt needed)."
+        )
     return run_dir
 
 
@@ -104,18 +129,20 @@ def check_run_name(name: str) -> str:
             the run would land outside ``logger.run_dir``, in a folder no check has seen.
     """
     if name in ("", ".", "..") or "/" in name or "\\" in name or Path(name).is_absolute():
-        raise ValueError(f"logger.name={name!r} is not a folder name: a run name is one path "
-                         "component, without '/', '\\' or '..'. Put the parent folder in "
-                         "logger.run_dir=... and the name alone in logger.name=...")
+        raise ValueError(
+            f"logger.name={name!r} is not a folder name: a run name is one path "
+            "component, without '/', '\\' or '..'. Put the parent folder in "
+            "logger.run_dir=... and the name alone in logger.name=..."
+        )
     return name
 
 
 def _own(name: str, patterns: tuple[str, ...]) -> bool:
     """Whether ``name`` is one of ``patterns`` or the temporary name of one (an atomic write)."""
-    return any(fnmatch.fnmatchcase(name, p) or fnmatch.fnmatchcase(name, partial_path(Path(p)).name)
-               for p in patterns)
-
-
+    return any(
+        fnmatch.fnmatchcase(name, p) or fnmatch.fnmatchcase(name, partial_path(Path(p)).name)
+        for p in patterns
+    )
 
 
 def _map_copy_names(run_dir: Path) -> tuple[str, ...]:
@@ -149,8 +176,11 @@ def foreign_entries(run_dir: str | Path) -> list[Path]:
         elif entry.is_dir() and entry.name in RUN_FOLDERS:
             patterns = RUN_FOLDERS[entry.name]
             if patterns is not None:
-                foreign += [p for p in entry.iterdir()
-                            if p.is_dir() or p.is_symlink() or not _own(p.name, patterns)]
+                foreign += [
+                    p
+                    for p in entry.iterdir()
+                    if p.is_dir() or p.is_symlink() or not _own(p.name, patterns)
+                ]
         elif entry.is_dir() or not _own(entry.name, own_files):
             foreign.append(entry)
     return sorted(foreign)
@@ -170,24 +200,31 @@ def check_replaceable(run_dir: str | Path, flag: str = "--overwrite") -> None:
     run_dir = Path(run_dir)
     if run_dir.is_symlink() or not run_dir.is_dir():
         what = "a symbolic link" if run_dir.is_symlink() else "not a folder"
-        raise ValueError(f"{run_dir} is {what}; {flag} replaces run folders only: delete it or "
-                         "name the folder itself.")
+        raise ValueError(
+            f"{run_dir} is {what}; {flag} replaces run folders only: delete it or "
+            "name the folder itself."
+        )
     if not (run_dir / RUN_MARKER).is_file():
         held = sorted(p.name for p in run_dir.iterdir())
         shown = ", ".join(held[:5]) + (f" and {len(held) - 5} more" if len(held) > 5 else "")
-        raise ValueError(f"{run_dir} is not a qexplore run folder (it has no {RUN_MARKER}; it "
-                         f"holds {shown or 'nothing'}); {flag} replaces only run folders that "
-                         "qexplore wrote. Choose another folder, or delete this one yourself.")
+        raise ValueError(
+            f"{run_dir} is not a qexplore run folder (it has no {RUN_MARKER}; it "
+            f"holds {shown or 'nothing'}); {flag} replaces only run folders that "
+            "qexplore wrote. Choose another folder, or delete this one yourself."
+        )
     foreign = foreign_entries(run_dir)
     if foreign:
         names = ", ".join(str(p.relative_to(run_dir)) for p in foreign[:5])
-        raise ValueError(f"{run_dir} is a run folder but also holds {names}, which qexplore "
-                         f"did not write; {flag} would delete them. Move them out of the "
-                         "folder, then start again.")
+        raise ValueError(
+            f"{run_dir} is a run folder but also holds {names}, which qexplore "
+            f"did not write; {flag} would delete them. Move them out of the "
+            "folder, then start again."
+        )
 
 
-def remove_run_files(run_dir: str | Path, keep: Iterable[str] = (),
-                     remove_folder: bool = True) -> None:
+def remove_run_files(
+    run_dir: str | Path, keep: Iterable[str] = (), remove_folder: bool = True
+) -> None:
     """Delete what a run wrote in ``run_dir``, never anything else.
 
     Args:

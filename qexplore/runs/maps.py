@@ -55,14 +55,16 @@ def own_map_copy(run_dir: str | Path, world: str) -> str:
             f"{copy} has no {digest.name} beside it, so it cannot be told from an edited copy "
             "of the map this run trained on. Put that file back (the run folder's copy is "
             f"written with it), or start a new run on the map: qexplore train --world {copy} "
-            "logger.name=<a new name>.")
+            "logger.name=<a new name>."
+        )
     if digest.read_text().strip() != hashlib.sha256(copy.read_bytes()).hexdigest():
         raise ValueError(
             f"{copy} is not the map this run trained on: it changed after the run started "
             f"(its SHA-256 differs from {digest.name}). The run trains, resumes and is "
             "evaluated on its own map, so put the original bytes back in that file; to "
             f"train on the changed map, start a new run on it: qexplore train --world {copy} "
-            "logger.name=<a new name>.")
+            "logger.name=<a new name>."
+        )
     return str(copy.resolve())
 
 
@@ -77,12 +79,19 @@ def moved_map_copy(run_dir: str | Path, saved: Any, world: Any) -> bool:
     The same map, read from where the folder lies now
     (:func:`~qexplore.config.load_run_config`).
     """
-    return isinstance(saved, str) and isinstance(world, str) and saved != world and \
-        Path(saved).name == Path(world).name and own_map_copy(run_dir, world) == world
+    return (
+        isinstance(saved, str)
+        and isinstance(world, str)
+        and saved != world
+        and Path(saved).name == Path(world).name
+        and own_map_copy(run_dir, world) == world
+    )
 
 
 def same_map(a: str, b: str) -> bool:
     """Whether two ``env.world`` values are map files with the same bytes (a map, its copy)."""
     paths = Path(a), Path(b)
-    return all(p.suffix == ".map" and p.is_file() for p in paths) and \
-        paths[0].read_bytes() == paths[1].read_bytes()
+    return (
+        all(p.suffix == ".map" and p.is_file() for p in paths)
+        and paths[0].read_bytes() == paths[1].read_bytes()
+    )

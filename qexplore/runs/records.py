@@ -26,8 +26,10 @@ def read_tests(run_dir: Path) -> list[dict[str, Any]]:
 
 
 #: What to do about a damaged ``tests.json`` or ``summary.json`` (written once, at a run's end).
-DAMAGED_RUN_FILE = ("it is written once, at the end of the run: restore it from a copy, or "
-                    "train the run again with --overwrite.")
+DAMAGED_RUN_FILE = (
+    "it is written once, at the end of the run: restore it from a copy, or "
+    "train the run again with --overwrite."
+)
 
 
 def read_summary(run_dir: Path) -> dict[str, Any]:
@@ -35,9 +37,9 @@ def read_summary(run_dir: Path) -> dict[str, Any]:
     return read_json(run_dir / "summary.json", DAMAGED_RUN_FILE)
 
 
-def best_checkpoints(run_dir: str | Path, count: int = 1,
-                     rounds: list[dict[str, Any]] | None = None
-                     ) -> list[tuple[Path, int, float]]:
+def best_checkpoints(
+    run_dir: str | Path, count: int = 1, rounds: list[dict[str, Any]] | None = None
+) -> list[tuple[Path, int, float]]:
     """The checkpoints of the ``count`` best evaluation rounds, best first, with iteration, score.
 
     Of equal scores the later round ranks first.
@@ -56,8 +58,10 @@ def best_checkpoints(run_dir: str | Path, count: int = 1,
     if not tests:
         raise ValueError(f"{run_dir} has no tests.json (the run has not finished).")
     if len(tests) < count:
-        raise ValueError(f"{run_dir} has {len(tests)} evaluation rounds, fewer than the {count} "
-                         "asked for; choose fewer.")
+        raise ValueError(
+            f"{run_dir} has {len(tests)} evaluation rounds, fewer than the {count} "
+            "asked for; choose fewer."
+        )
     scores = [mean_score(t) for t in tests]
     ranked = sorted(range(len(tests)), key=lambda i: (scores[i], i), reverse=True)[:count]
     chosen = []
@@ -65,9 +69,11 @@ def best_checkpoints(run_dir: str | Path, count: int = 1,
         iteration = tests[i]["iteration"]
         path = checkpoint_path(run_dir, iteration)
         if not path.is_file():
-            raise ValueError(f"The round at iteration {iteration} of {run_dir} has no "
-                             f"checkpoint {path} (deleted?); choose fewer rounds, or "
-                             "--checkpoint final.")
+            raise ValueError(
+                f"The round at iteration {iteration} of {run_dir} has no "
+                f"checkpoint {path} (deleted?); choose fewer rounds, or "
+                "--checkpoint final."
+            )
         chosen.append((path, iteration, scores[i]))
     return chosen
 
@@ -90,8 +96,15 @@ def mean_score(test: dict[str, Any], noisy: bool | None = None) -> float:
             score that picks a run's best round); ``True`` or ``False`` for those with or
             without ``eval.noisy_too``'s noise (an episode without ``noisy`` is clean).
     """
-    return float(np.mean([episode["score"] for episode in test["episodes"]
-                          if noisy is None or episode.get("noisy", False) == noisy]))
+    return float(
+        np.mean(
+            [
+                episode["score"]
+                for episode in test["episodes"]
+                if noisy is None or episode.get("noisy", False) == noisy
+            ]
+        )
+    )
 
 
 def depth_scores(test: dict[str, Any]) -> dict[str, float]:
@@ -125,8 +138,9 @@ class ValidationSettings:
 
     def __post_init__(self) -> None:
         if self.episodes < 1 or self.max_steps < 1:
-            raise ValueError(f"episodes and max_steps must be >= 1, got {self.episodes} and "
-                             f"{self.max_steps}.")
+            raise ValueError(
+                f"episodes and max_steps must be >= 1, got {self.episodes} and {self.max_steps}."
+            )
 
 
 def read_validation(run_dir: str | Path) -> tuple[ValidationSettings, list[dict[str, Any]]] | None:
@@ -142,12 +156,15 @@ def read_validation(run_dir: str | Path) -> tuple[ValidationSettings, list[dict[
         saved = json.loads(path.read_text())
         settings = ValidationSettings(**saved["settings"])
         rounds = list(saved["rounds"])
-        if not all(isinstance(r["iteration"], int) and isinstance(r["episodes"], list)
-                   for r in rounds):
+        if not all(
+            isinstance(r["iteration"], int) and isinstance(r["episodes"], list) for r in rounds
+        ):
             raise ValueError("a round without its iteration or episodes")
     except (ValueError, KeyError, TypeError) as err:
-        raise ValueError(f"{path} is not a validation file qexplore wrote ({err}); move it "
-                         "away and run qexplore validate again.") from None
+        raise ValueError(
+            f"{path} is not a validation file qexplore wrote ({err}); move it "
+            "away and run qexplore validate again."
+        ) from None
     return settings, rounds
 
 
@@ -159,8 +176,10 @@ def validated_rounds(run_dir: str | Path) -> list[dict[str, Any]]:
     """
     saved = read_validation(run_dir)
     if saved is None or not saved[1]:
-        raise ValueError(f"{run_dir} has no validated rounds ({VALIDATION_FILE}); run "
-                         f"`qexplore validate {run_dir}` first, or use --checkpoint best.")
+        raise ValueError(
+            f"{run_dir} has no validated rounds ({VALIDATION_FILE}); run "
+            f"`qexplore validate {run_dir}` first, or use --checkpoint best."
+        )
     return saved[1]
 
 

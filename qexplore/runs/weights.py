@@ -27,12 +27,21 @@ def weights_digest(weights: dict[str, torch.Tensor]) -> str:
     return digest.hexdigest()
 
 
-def save_weights(path: Path, iteration: int, weights: dict[str, torch.Tensor],
-                 q_mean: list[float]) -> Path:
+def save_weights(
+    path: Path, iteration: int, weights: dict[str, torch.Tensor], q_mean: list[float]
+) -> Path:
     """Write the weights of ``iteration`` with their checksum and the test set's mean Q-values."""
-    return save_versioned(path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION,
-                          {"iteration": iteration, "actor": weights,
-                           "sha256": weights_digest(weights), "q_mean": q_mean})
+    return save_versioned(
+        path,
+        CHECKPOINT_FORMAT,
+        CHECKPOINT_VERSION,
+        {
+            "iteration": iteration,
+            "actor": weights,
+            "sha256": weights_digest(weights),
+            "q_mean": q_mean,
+        },
+    )
 
 
 def load_weights(checkpoint: Path) -> dict[str, torch.Tensor]:
@@ -43,11 +52,13 @@ def load_weights(checkpoint: Path) -> dict[str, torch.Tensor]:
             format version.
     """
     # The run's other checkpoints are each whole: one of them can stand in for a damaged one.
-    fix = (f"Give another checkpoint of the run ({checkpoint.parent}/iter_*.pt), or train the "
-           "run again.")
-    state = load_versioned(checkpoint, CHECKPOINT_FORMAT, CHECKPOINT_VERSION,
-                           "Q-network checkpoint", fix)
+    fix = (
+        f"Give another checkpoint of the run ({checkpoint.parent}/iter_*.pt), or train the "
+        "run again."
+    )
+    state = load_versioned(
+        checkpoint, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "Q-network checkpoint", fix
+    )
     if state.get("sha256") != weights_digest(state["actor"]):
-        raise ValueError(f"{checkpoint} is corrupt: its weights do not match their checksum. "
-                         f"{fix}")
+        raise ValueError(f"{checkpoint} is corrupt: its weights do not match their checksum. {fix}")
     return state["actor"]

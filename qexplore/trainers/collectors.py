@@ -30,8 +30,10 @@ def check_ray(config: TrainConfig) -> None:
         ValueError: If the config asks for Ray and it cannot be imported.
     """
     if config.collector.backend == "ray" and importlib.util.find_spec("ray") is None:
-        raise ValueError("collector.backend=ray needs Ray, which is not installed: "
-                         "pip install 'qexplore[ray]' (or use collector.backend=local).")
+        raise ValueError(
+            "collector.backend=ray needs Ray, which is not installed: "
+            "pip install 'qexplore[ray]' (or use collector.backend=local)."
+        )
 
 
 def ray_init_config(config: TrainConfig) -> dict[str, Any]:
@@ -39,12 +41,22 @@ def ray_init_config(config: TrainConfig) -> dict[str, Any]:
     if config.ray.address != "local":
         return {"address": config.ray.address, "ignore_reinit_error": True}
     workers = config.collector.num_workers * config.ray.cpus_per_worker
-    return {"num_cpus": max(os.cpu_count() or 1, int(workers + 0.999)),
-            "include_dashboard": False, "ignore_reinit_error": True, "log_to_driver": False}
+    return {
+        "num_cpus": max(os.cpu_count() or 1, int(workers + 0.999)),
+        "include_dashboard": False,
+        "ignore_reinit_error": True,
+        "log_to_driver": False,
+    }
 
 
-def make_collector(config: TrainConfig, env: CorridorPipeline | None, policy: Any,
-                   frames: int, random_frames: int, device: torch.device) -> Any:
+def make_collector(
+    config: TrainConfig,
+    env: CorridorPipeline | None,
+    policy: Any,
+    frames: int,
+    random_frames: int,
+    device: torch.device,
+) -> Any:
     """The collector of ``config.collector.backend`` yielding ``frames`` frames in all.
 
     Args:
@@ -58,24 +70,48 @@ def make_collector(config: TrainConfig, env: CorridorPipeline | None, policy: An
     c = config.collector
     per_batch = c.frames_per_iteration * c.envs_per_iteration
     if c.backend == "local":
-        devices = {} if device.type == "cpu" else {"policy_device": device, "env_device": "cpu",
-                                                   "storing_device": "cpu"}
-        return Collector(env, policy, frames_per_batch=per_batch, total_frames=frames,
-                         init_random_frames=random_frames or None,
-                         auto_register_policy_transforms=False, **devices)
+        devices = (
+            {}
+            if device.type == "cpu"
+            else {"policy_device": device, "env_device": "cpu", "storing_device": "cpu"}
+        )
+        return Collector(
+            env,
+            policy,
+            frames_per_batch=per_batch,
+            total_frames=frames,
+            init_random_frames=random_frames or None,
+            auto_register_policy_transforms=False,
+            **devices,
+        )
     from torchrl.collectors.distributed import RayCollector
 
-    env_makers = [functools.partial(make_env, config.env, config.seed + i, model=config.model,
-                                    expert_labels=uses_expert(config))
-                  for i in range(c.num_workers)]
+    env_makers = [
+        functools.partial(
+            make_env,
+            config.env,
+            config.seed + i,
+            model=config.model,
+            expert_labels=uses_expert(config),
+        )
+        for i in range(c.num_workers)
+    ]
     return RayCollector(
-        env_makers, policy, frames_per_batch=per_batch, total_frames=frames,
-        init_random_frames=random_frames or -1, sync=True, num_collectors=c.num_workers,
+        env_makers,
+        policy,
+        frames_per_batch=per_batch,
+        total_frames=frames,
+        init_random_frames=random_frames or -1,
+        sync=True,
+        num_collectors=c.num_workers,
         collector_class=Collector,
         collector_kwargs={"auto_register_policy_transforms": False},
         ray_init_config=ray_init_config(config),
-        remote_configs={"num_cpus": config.ray.cpus_per_worker,
-                        "memory": config.ray.memory_per_worker_mb * 2**20})
+        remote_configs={
+            "num_cpus": config.ray.cpus_per_worker,
+            "memory": config.ray.memory_per_worker_mb * 2**20,
+        },
+    )
 
 
 def shutdown_collector(collector: Any, config: TrainConfig) -> None:

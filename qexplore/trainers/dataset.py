@@ -31,8 +31,9 @@ from qexplore.models.cnn import CLASSES
 from qexplore.transforms import DepthDownsample
 
 
-def collect(config: CollectConfig, out: str | Path | None = None, progress: bool = True
-            ) -> TensorDict:
+def collect(
+    config: CollectConfig, out: str | Path | None = None, progress: bool = True
+) -> TensorDict:
     """Drive the expert with perturbations and return (and optionally save) labelled frames.
 
     Args:
@@ -47,8 +48,9 @@ def collect(config: CollectConfig, out: str | Path | None = None, progress: bool
     """
     out = Path(out) if out is not None else None
     if out is not None and out.exists():
-        raise ValueError(f"Dataset folder {str(out)!r} exists already; choose another --out or "
-                         "delete it.")
+        raise ValueError(
+            f"Dataset folder {str(out)!r} exists already; choose another --out or delete it."
+        )
     sim_config = CorridorConfig(**corridor_settings(config))
     rng = np.random.default_rng(config.seed + 1)
     downsample = DepthDownsample(config.size, mode=config.downsample_mode)
@@ -85,8 +87,17 @@ def collect(config: CollectConfig, out: str | Path | None = None, progress: bool
         finally:
             sim.close()
     bar.close()
-    data = TensorDict({"depth": depth, "label": label, "pose": pose, "episode": episode,
-                       "executed": executed, "world": world_index}, batch_size=[n])
+    data = TensorDict(
+        {
+            "depth": depth,
+            "label": label,
+            "pose": pose,
+            "episode": episode,
+            "executed": executed,
+            "world": world_index,
+        },
+        batch_size=[n],
+    )
     if out is not None:
         meta = describe(config, data)
         partial = out.with_name(out.name + ".partial")
@@ -101,8 +112,12 @@ def collect(config: CollectConfig, out: str | Path | None = None, progress: bool
 def describe(config: CollectConfig, data: TensorDict) -> dict:
     """The dataset's metadata (``dataset.json``): how it was collected and its class counts."""
     counts = torch.bincount(data["label"], minlength=len(CLASSES)).tolist()
-    return {"collect": asdict(config), "classes": list(CLASSES), "class_counts": counts,
-            "episodes": int(data["episode"].max()) + 1}
+    return {
+        "collect": asdict(config),
+        "classes": list(CLASSES),
+        "class_counts": counts,
+        "episodes": int(data["episode"].max()) + 1,
+    }
 
 
 def load_dataset(path: str | Path) -> tuple[TensorDict, dict]:
@@ -131,8 +146,9 @@ def _check_sizes(path: Path, meta: Any) -> None:
     Loading maps them writable, and numpy would silently grow a truncated file with zeros.
     """
     if not isinstance(meta, dict):
-        raise ValueError(f"Dataset file {path / 'meta.json'} is not a tensordict memmap index. "
-                         f"{_RECOLLECT}")
+        raise ValueError(
+            f"Dataset file {path / 'meta.json'} is not a tensordict memmap index. {_RECOLLECT}"
+        )
     for key, entry in meta.items():
         if not (isinstance(entry, dict) and "shape" in entry and "dtype" in entry):
             continue  # the tensordict's own fields (batch size, format version)
@@ -141,19 +157,25 @@ def _check_sizes(path: Path, meta: Any) -> None:
             dtype = getattr(torch, str(entry["dtype"]).removeprefix("torch."))
             expected = math.prod(entry["shape"]) * dtype.itemsize
         except (AttributeError, TypeError):
-            raise ValueError(f"Dataset file {path / 'meta.json'} describes {key!r} as "
-                             f"{entry['shape']} {entry['dtype']}. {_RECOLLECT}") from None
+            raise ValueError(
+                f"Dataset file {path / 'meta.json'} describes {key!r} as "
+                f"{entry['shape']} {entry['dtype']}. {_RECOLLECT}"
+            ) from None
         size = file.stat().st_size if file.is_file() else None
         if size != expected:
             found = "is missing" if size is None else f"holds {size} bytes"
-            raise ValueError(f"Dataset {path}: {file.name} {found} where meta.json says "
-                             f"{expected} ({entry['shape']} {entry['dtype']}); the file is "
-                             f"truncated or damaged. {_RECOLLECT}")
+            raise ValueError(
+                f"Dataset {path}: {file.name} {found} where meta.json says "
+                f"{expected} ({entry['shape']} {entry['dtype']}); the file is "
+                f"truncated or damaged. {_RECOLLECT}"
+            )
 
 
 def class_balance(labels: torch.Tensor) -> str:
     """'left 31.0%, straight 40.2%, right 28.8%' for a label tensor."""
     counts = torch.bincount(labels, minlength=len(CLASSES)).double()
     share = counts / counts.sum().clamp_min(1)
-    return ", ".join(f"{name} {100 * s:.1f}% ({int(c)})"
-                     for name, s, c in zip(CLASSES, share.tolist(), counts.tolist(), strict=True))
+    return ", ".join(
+        f"{name} {100 * s:.1f}% ({int(c)})"
+        for name, s, c in zip(CLASSES, share.tolist(), counts.tolist(), strict=True)
+    )

@@ -59,8 +59,10 @@ class TrainingInterrupted(RuntimeError):
     """
 
     def __init__(self, run_dir: Path, iteration: int) -> None:
-        super().__init__(f"Training stopped at iteration {iteration}; a resume point was saved. "
-                         f"Continue with: qexplore train --resume {run_dir}")
+        super().__init__(
+            f"Training stopped at iteration {iteration}; a resume point was saved. "
+            f"Continue with: qexplore train --resume {run_dir}"
+        )
         self.run_dir, self.iteration = run_dir, iteration
 
     def __reduce__(self) -> tuple[type, tuple[Path, int]]:
@@ -73,9 +75,15 @@ class TrainingInterrupted(RuntimeError):
 YIELD_NICENESS = 5
 
 
-def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
-          progress: bool = True, resume: bool = False, overwrite: bool = False,
-          yield_to_tests: bool = False) -> dict[str, Any]:
+def train(
+    config: TrainConfig,
+    run_dir: str | Path,
+    preset: str = "custom",
+    progress: bool = True,
+    resume: bool = False,
+    overwrite: bool = False,
+    yield_to_tests: bool = False,
+) -> dict[str, Any]:
     """Run Algorithm 1 and write the run folder.
 
     The folder gets ``config.yaml``, CSV scalars (``scalars/loss.csv`` every iteration once
@@ -117,8 +125,11 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     """
     run_dir = Path(run_dir)
     # Read before --overwrite sets the folder aside: the map may be the copy inside it.
-    map_data = (Path(config.env.world).read_bytes()
-                if config.env.world.endswith(".map") and not resume else None)
+    map_data = (
+        Path(config.env.world).read_bytes()
+        if config.env.world.endswith(".map") and not resume
+        else None
+    )
     # Building the run can still fail on what the config asks (a CNN made for another
     # downsampling, a start the world refuses): a start that fails leaves the folder as it was.
     with kept_if_start_fails(run_dir, replace=overwrite and not resume):
@@ -127,9 +138,18 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         torch.manual_seed(config.seed)
         np.random.seed(config.seed)  # PrioritizedSampler draws from numpy's global generator
         c = config.collector
-        env = (make_training_env(config.env, config.seed, c.num_envs, device=device,
-                                 model=config.model, expert_labels=uses_expert(config))
-               if c.backend == "local" else None)  # Ray actors build their own
+        env = (
+            make_training_env(
+                config.env,
+                config.seed,
+                c.num_envs,
+                device=device,
+                model=config.model,
+                expert_labels=uses_expert(config),
+            )
+            if c.backend == "local"
+            else None
+        )  # Ray actors build their own
         test_envs = make_eval_envs(config)
         test_env = test_envs["test"]
         test_states = _qvalue_states(config, run_dir, resume, test_env)
@@ -139,29 +159,43 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
         exploration = make_exploration(config, test_env.action_spec, device)
         learner = Learner(config, actor)
         buffer = make_replay_buffer(
-            config, test_env.observation_spec[config.model.observation_key].shape)
+            config, test_env.observation_spec[config.model.observation_key].shape
+        )
         iterations = c.iterations
         collector = make_collector(
-            config, env, EGreedyPolicy(actor, exploration),
+            config,
+            env,
+            EGreedyPolicy(actor, exploration),
             frames=(iterations - start_iteration) * frames_per_iteration,
             random_frames=max(0, c.init_random_frames - start_iteration * frames_per_iteration),
-            device=device)
-        state: dict[str, Any] = {"iteration": 0, "preset": preset, "tests": [],
-                                 "wall_time_s": 0.0}
+            device=device,
+        )
+        state: dict[str, Any] = {"iteration": 0, "preset": preset, "tests": [], "wall_time_s": 0.0}
         envs = {"train": env} if env is not None else {}
         # The component names are the resume points' own: renamed, older points do not load.
-        components = dict(actor=actor, **learner.checkpointed(), replay_buffer=buffer,
-                          exploration=exploration, run_state=state, **tester.checkpointed())
-        simulators = SimulatorState(collector if env is not None else None,
-                                    {**envs, **tester.simulators()})
-        resume_points = ResumePoints(run_dir, config, resume, simulators=simulators,
-                                     **components)
+        components = dict(
+            actor=actor,
+            **learner.checkpointed(),
+            replay_buffer=buffer,
+            exploration=exploration,
+            run_state=state,
+            **tester.checkpointed(),
+        )
+        simulators = SimulatorState(
+            collector if env is not None else None, {**envs, **tester.simulators()}
+        )
+        resume_points = ResumePoints(run_dir, config, resume, simulators=simulators, **components)
         if resume:
             resume_points.restore(start_iteration, retested=tester.pending)
             preset = state["preset"]
     tests = state["tests"]
-    bar = progress_bar(total=iterations, initial=start_iteration, unit="it",
-                       disable=not progress, desc=f"train {config.env.world} ({preset})")
+    bar = progress_bar(
+        total=iterations,
+        initial=start_iteration,
+        unit="it",
+        disable=not progress,
+        desc=f"train {config.env.world} ({preset})",
+    )
     try:
         # From here a signal stops the run at the end of an iteration: one during the start
         # (W&B's login, the test worker's start) must not kill it outright.
@@ -182,13 +216,18 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
                 if test_now or iteration % config.eval.checkpoint_interval == 0:
                     # Tested weights are always saved: the best test picks the video's weights.
                     keep = test_now or config.eval.keep_weights == "all"
-                    scalars |= _checkpoint(actor, test_states.to(device), iteration, run_dir,
-                                           keep_weights=keep)
+                    scalars |= _checkpoint(
+                        actor, test_states.to(device), iteration, run_dir, keep_weights=keep
+                    )
                 if test_now:
                     tester.submit(iteration, progress)  # in-process: a bar of its steps
                 # The last iteration waits for the last round: tests.json holds every round.
-                _record(tester.finished(wait=iteration == iterations, progress=progress),
-                        tests, tester, logger)
+                _record(
+                    tester.finished(wait=iteration == iterations, progress=progress),
+                    tests,
+                    tester,
+                    logger,
+                )
                 scalars["epsilon"] = exploration.eps.item()
                 # Every iteration, before its resume point: reproduce's bars count these rows.
                 logger.log_scalars(scalars, step=iteration)
@@ -212,30 +251,35 @@ def train(config: TrainConfig, run_dir: str | Path, preset: str = "custom",
     return summary
 
 
-def _qvalue_states(config: TrainConfig, run_dir: Path, resume: bool, test_env: Any
-                   ) -> torch.Tensor:
+def _qvalue_states(config: TrainConfig, run_dir: Path, resume: bool, test_env: Any) -> torch.Tensor:
     """The states whose mean Q-values each checkpoint logs: sampled once, saved in the run."""
     path = run_dir / "qvalue_states.pt"
     if resume:
         return torch.load(path, weights_only=True)
-    states = sample_eval_states(test_env, config.eval.qvalue_states, config.seed,
-                                config.model.observation_key)
+    states = sample_eval_states(
+        test_env, config.eval.qvalue_states, config.seed, config.model.observation_key
+    )
     with atomic_path(path) as partial:
         torch.save(states, partial)
     return states
 
 
-def _finish(config: TrainConfig, run_dir: Path, preset: str, tests: list[dict[str, Any]],
-            wall_time_s: float) -> dict[str, Any]:
+def _finish(
+    config: TrainConfig, run_dir: Path, preset: str, tests: list[dict[str, Any]], wall_time_s: float
+) -> dict[str, Any]:
     """Write a finished run's ``tests.json`` and ``summary.json``; return the summary."""
     with atomic_path(run_dir / "tests.json") as partial:
         partial.write_text(json.dumps(tests))
-    summary = {"preset": preset, "world": config.env.world, "seed": config.seed,
-               "iterations": config.collector.iterations,
-               "final_test_score": mean_score(tests[-1]),
-               "best_test_score": max(map(mean_score, tests)),
-               "wall_time_s": round(wall_time_s, 1),
-               **{f"final_test_score_{d}": s for d, s in depth_scores(tests[-1]).items()}}
+    summary = {
+        "preset": preset,
+        "world": config.env.world,
+        "seed": config.seed,
+        "iterations": config.collector.iterations,
+        "final_test_score": mean_score(tests[-1]),
+        "best_test_score": max(map(mean_score, tests)),
+        "wall_time_s": round(wall_time_s, 1),
+        **{f"final_test_score_{d}": s for d, s in depth_scores(tests[-1]).items()},
+    }
     with atomic_path(run_dir / "summary.json") as partial:
         partial.write_text(json.dumps(summary, indent=2) + "\n")
     return summary
@@ -253,19 +297,29 @@ def _start_tests(tester: InProcessTests | BackgroundTests, yield_to_tests: bool)
     only the first run yields.
     """
     tester.start()
-    if (yield_to_tests and isinstance(tester, BackgroundTests) and hasattr(os, "nice")
-            and not _yielded.is_set()):
+    if (
+        yield_to_tests
+        and isinstance(tester, BackgroundTests)
+        and hasattr(os, "nice")
+        and not _yielded.is_set()
+    ):
         os.nice(YIELD_NICENESS)  # the worker, started before, keeps its own priority
         _yielded.set()
 
 
-def _record(new_tests: list[dict[str, Any]], tests: list[dict[str, Any]],
-            tester: InProcessTests | BackgroundTests, logger: RunLogger) -> None:
+def _record(
+    new_tests: list[dict[str, Any]],
+    tests: list[dict[str, Any]],
+    tester: InProcessTests | BackgroundTests,
+    logger: RunLogger,
+) -> None:
     """Append finished evaluation rounds to the run's and log their scores (and test memory)."""
     for test in new_tests:
         tests.append(test)
-        scalars = {"test_score": mean_score(test),
-                   **{f"test_score_{depth}": s for depth, s in depth_scores(test).items()}}
+        scalars = {
+            "test_score": mean_score(test),
+            **{f"test_score_{depth}": s for depth, s in depth_scores(test).items()},
+        }
         if tester.worker_rss_mb is not None:
             scalars["rss_mb_tests"] = tester.worker_rss_mb
         logger.log_scalars(scalars, step=test["iteration"])
@@ -275,14 +329,21 @@ def _advance(bar: Any, scalars: dict[str, float], tests: list[dict[str, Any]]) -
     """Count an iteration on the progress bar, with its loss, epsilon and latest test score."""
     bar.update()
     loss = scalars.get("loss", math.nan)
-    bar.set_postfix(loss="-" if math.isnan(loss) else f"{loss:.3g}",
-                    eps=f"{scalars['epsilon']:.2f}",
-                    test=f"{mean_score(tests[-1]):.0f}" if tests else "-",
-                    refresh=False)  # drawn with the count, at tqdm's pace
+    bar.set_postfix(
+        loss="-" if math.isnan(loss) else f"{loss:.3g}",
+        eps=f"{scalars['epsilon']:.2f}",
+        test=f"{mean_score(tests[-1]):.0f}" if tests else "-",
+        refresh=False,
+    )  # drawn with the count, at tqdm's pace
 
 
-def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, run_dir: Path,
-                keep_weights: bool = True) -> dict[str, float]:
+def _checkpoint(
+    actor: QValueActor,
+    test_states: torch.Tensor,
+    iteration: int,
+    run_dir: Path,
+    keep_weights: bool = True,
+) -> dict[str, float]:
     """Save the Q-network weights with ``keep_weights``; return the checkpoint's scalars.
 
     The scalars are the test set's mean Q-value per command (``q_left``, ``q_straight``,
@@ -292,8 +353,9 @@ def _checkpoint(actor: QValueActor, test_states: torch.Tensor, iteration: int, r
     """
     inputs = [test_states]
     if PREVIOUS_ACTION_KEY in actor.in_keys:
-        inputs.append(torch.full(test_states.shape[:1], CLASSES.index("straight"),
-                                 device=test_states.device))
+        inputs.append(
+            torch.full(test_states.shape[:1], CLASSES.index("straight"), device=test_states.device)
+        )
     with torch.no_grad():
         q = actor.module[0].module(*inputs).mean(0)  # the QNetwork inside the actor
     scalars = dict(zip(("q_left", "q_straight", "q_right"), q.tolist(), strict=True))

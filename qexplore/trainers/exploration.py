@@ -14,8 +14,7 @@ from torchrl.modules import EGreedyModule
 from qexplore.config import TrainConfig
 
 
-def make_exploration(config: TrainConfig, action_spec: Any, device: torch.device
-                     ) -> EGreedyModule:
+def make_exploration(config: TrainConfig, action_spec: Any, device: torch.device) -> EGreedyModule:
     """Epsilon-greedy exploration annealed over ``exploration.annealing_iterations`` iterations.
 
     ``EGreedyModule`` counts frames: an iteration collects ``collector.frames_per_iteration``
@@ -23,6 +22,9 @@ def make_exploration(config: TrainConfig, action_spec: Any, device: torch.device
     """
     c, e = config.collector, config.exploration
     frames_per_iteration = c.frames_per_iteration * c.envs_per_iteration
-    return EGreedyModule(action_spec.to(device), eps_init=e.eps_init, eps_end=e.eps_end,
-                         annealing_num_steps=e.annealing_iterations * frames_per_iteration
-                         ).to(device)
+    return EGreedyModule(
+        action_spec.to(device),
+        eps_init=e.eps_init,
+        eps_end=e.eps_end,
+        annealing_num_steps=e.annealing_iterations * frames_per_iteration,
+    ).to(device)

@@ -33,8 +33,9 @@ from torchrl.envs import Transform
 OBS_FRAME, NEXT_FRAME = "obs_frame", "next_frame"
 
 
-def ring_size(transitions: int, streams: int, frames_per_stream: int,
-              max_episode_steps: int, delay: int = 0) -> int:
+def ring_size(
+    transitions: int, streams: int, frames_per_stream: int, max_episode_steps: int, delay: int = 0
+) -> int:
     """Frames the ring needs so that no stored transition loses its frames.
 
     Args:
@@ -46,8 +47,7 @@ def ring_size(transitions: int, streams: int, frames_per_stream: int,
     """
     truncations = math.ceil((transitions + delay * streams) / max_episode_steps) + streams
     # + the frames of one extend that precede the oldest stored transition, + episode starts.
-    return (transitions + truncations + streams * (2 * frames_per_stream + 1)
-            + 2 * delay * streams)
+    return transitions + truncations + streams * (2 * frames_per_stream + 1) + 2 * delay * streams
 
 
 class SharedFrames(Transform):
@@ -66,8 +66,14 @@ class SharedFrames(Transform):
         dtype: Storage dtype of the frames.
     """
 
-    def __init__(self, capacity: int, frame_shape: Sequence[int], streams: int = 1,
-                 key: NestedKey = "features", dtype: torch.dtype = torch.float16) -> None:
+    def __init__(
+        self,
+        capacity: int,
+        frame_shape: Sequence[int],
+        streams: int = 1,
+        key: NestedKey = "features",
+        dtype: torch.dtype = torch.float16,
+    ) -> None:
         super().__init__(in_keys=[], out_keys=[])
         self.key, self.capacity = key, capacity
         self.register_buffer("frames", torch.zeros(capacity, *frame_shape, dtype=dtype))
@@ -82,8 +88,10 @@ class SharedFrames(Transform):
         data = tensordict if tensordict.ndim == 2 else tensordict.unsqueeze(0)
         streams, steps = data.shape
         if streams != self.last_next.shape[0]:
-            raise ValueError(f"SharedFrames was made for {self.last_next.shape[0]} stream(s), "
-                             f"got a batch of shape {tuple(tensordict.shape)}.")
+            raise ValueError(
+                f"SharedFrames was made for {self.last_next.shape[0]} stream(s), "
+                f"got a batch of shape {tuple(tensordict.shape)}."
+            )
         observations, next_observations = data.get(self.key), data.get(("next", self.key))
         terminated = data.get(("next", "terminated")).reshape(streams, steps).tolist()
         done = data.get(("next", "done")).reshape(streams, steps).tolist()
@@ -129,9 +137,11 @@ class SharedFrames(Transform):
         numbers = torch.cat([tensordict.get(OBS_FRAME), tensordict.get(("next", NEXT_FRAME))])
         slots = numbers % self.capacity
         if not torch.equal(self.slot_frame[slots], numbers):
-            raise RuntimeError("A sampled transition's frame was overwritten in the ring; "
-                               "ring_size() was too small for this data (a bug: please "
-                               "report it with the config).")
+            raise RuntimeError(
+                "A sampled transition's frame was overwritten in the ring; "
+                "ring_size() was too small for this data (a bug: please "
+                "report it with the config)."
+            )
         # index_select gathers 2.5x faster than advanced indexing (2 x batch frames a sample).
         obs, nxt = self.frames.index_select(0, slots).float().chunk(2)
         out = tensordict.exclude(OBS_FRAME, ("next", NEXT_FRAME))
@@ -140,8 +150,10 @@ class SharedFrames(Transform):
         return out
 
     def __repr__(self) -> str:
-        return (f"{type(self).__name__}(capacity={self.capacity}, "
-                f"frame_shape={tuple(self.frames.shape[1:])}, dtype={self.frames.dtype})")
+        return (
+            f"{type(self).__name__}(capacity={self.capacity}, "
+            f"frame_shape={tuple(self.frames.shape[1:])}, dtype={self.frames.dtype})"
+        )
 
 
 class KeepKeys(Transform):

@@ -71,9 +71,11 @@ class Learner:
 
     def __init__(self, config: TrainConfig, actor: QValueActor) -> None:
         self.loss, self.target_updater = make_loss(config, actor)
-        self.margin = (ExpertMarginLoss(actor, config.loss.expert_margin_weight,
-                                        config.loss.expert_margin)
-                       if uses_expert(config) else None)
+        self.margin = (
+            ExpertMarginLoss(actor, config.loss.expert_margin_weight, config.loss.expert_margin)
+            if uses_expert(config)
+            else None
+        )
         self.optimizer, self.scheduler = make_optimizer(config, self.loss.parameters())
         self.batch_size = config.buffer.batch_size
         self.updates_per_iteration = config.collector.updates_per_iteration
@@ -130,47 +132,57 @@ class Learner:
 
     def checkpointed(self) -> dict[str, Any]:
         """What a resume point keeps of the learner, by its component names."""
-        parts: dict[str, Any] = dict(loss=self.loss, optimizer=self.optimizer,
-                                     scheduler=self.scheduler)
+        parts: dict[str, Any] = dict(
+            loss=self.loss, optimizer=self.optimizer, scheduler=self.scheduler
+        )
         if self.target_updater is not None:
             parts["target_updater"] = self.target_updater
         return parts
 
 
-def make_optimizer(config: TrainConfig, parameters: Any
-                   ) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.StepLR]:
+def make_optimizer(
+    config: TrainConfig, parameters: Any
+) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.StepLR]:
     """The optimizer of ``optim`` and its step schedule (stepped once per iteration)."""
     o = config.optim
     if o.optimizer == "sgd":
         optimizer: torch.optim.Optimizer = torch.optim.SGD(
-            parameters, lr=o.lr, momentum=o.momentum, weight_decay=o.weight_decay)
+            parameters, lr=o.lr, momentum=o.momentum, weight_decay=o.weight_decay
+        )
     else:
         # The fused kernel updates each weight in one pass instead of a loop of tensor ops:
         # the tuned gradient step 37.6 -> 15.1 ms with the 19200 x 256 first layer
         # (benchmarks/train_throughput.py --preset tuned). SGD's loop measured within 5 % of
         # its fused kernel and stays, which keeps the paper preset's numbers.
-        optimizer = torch.optim.Adam(parameters, lr=o.lr, weight_decay=o.weight_decay,
-                                     fused=True)
+        optimizer = torch.optim.Adam(parameters, lr=o.lr, weight_decay=o.weight_decay, fused=True)
     return optimizer, torch.optim.lr_scheduler.StepLR(optimizer, o.lr_step, o.lr_gamma)
 
 
-def make_loss(config: TrainConfig, actor: QValueActor
-              ) -> tuple[DQNLoss, HardUpdate | SoftUpdate | None]:
+def make_loss(
+    config: TrainConfig, actor: QValueActor
+) -> tuple[DQNLoss, HardUpdate | SoftUpdate | None]:
     """``DQNLoss`` with the discount set through ``make_value_estimator``, and its updater."""
     c = config.loss
     euclidean = c.loss_function == "euclidean"
     mixed = c.target_epsilon > 0  # EpsilonGreedyTD0 then picks double DQN's command itself
     loss = (EuclideanDQNLoss if euclidean else DQNLoss)(
-        actor, loss_function="l2" if euclidean else c.loss_function,
-        delay_value=c.target_update != "none", double_dqn=c.double_dqn and not mixed)
+        actor,
+        loss_function="l2" if euclidean else c.loss_function,
+        delay_value=c.target_update != "none",
+        double_dqn=c.double_dqn and not mixed,
+    )
     if mixed:
         keys = loss.tensor_keys
         estimator = EpsilonGreedyTD0(
-            epsilon=c.target_epsilon, action_value_key=keys.action_value, gamma=c.gamma,
+            epsilon=c.target_epsilon,
+            action_value_key=keys.action_value,
+            gamma=c.gamma,
             value_network=loss.value_network,
-            online_params=loss.value_network_params if c.double_dqn else None)
-        estimator.set_keys(value=keys.value, reward=keys.reward, done=keys.done,
-                           terminated=keys.terminated)
+            online_params=loss.value_network_params if c.double_dqn else None,
+        )
+        estimator.set_keys(
+            value=keys.value, reward=keys.reward, done=keys.done, terminated=keys.terminated
+        )
         loss.make_value_estimator(estimator)
     else:
         loss.make_value_estimator(ValueEstimators.TD0, gamma=c.gamma)

@@ -32,23 +32,30 @@ class RunLogger:
     def __init__(self, run_dir: Path, section: LoggerSection) -> None:
         check_backend(section)
         unused = [run_dir / name for name in CSV_UNUSED if not (run_dir / name).exists()]
-        self.loggers: list[Logger] = [CSVLogger(exp_name=run_dir.name,
-                                                log_dir=str(run_dir.parent))]
+        self.loggers: list[Logger] = [CSVLogger(exp_name=run_dir.name, log_dir=str(run_dir.parent))]
         for folder in unused:  # CSVLogger makes them at once; a run logs no video or text
             with contextlib.suppress(OSError):  # not empty, or gone: leave it be
                 folder.rmdir()
         if section.backend == "tensorboard":
             from torchrl.record.loggers import TensorboardLogger
 
-            self.loggers.append(TensorboardLogger(run_dir.name, log_dir=str(run_dir /
-                                                                             "tensorboard")))
+            self.loggers.append(
+                TensorboardLogger(run_dir.name, log_dir=str(run_dir / "tensorboard"))
+            )
         elif section.backend == "wandb":
             from torchrl.record.loggers import WandbLogger
 
             # The run folder's name is the W&B id, so a resumed run continues the same W&B run.
-            self.loggers.append(WandbLogger(run_dir.name, offline=section.wandb_mode == "offline",
-                                            save_dir=str(run_dir), id=run_dir.name,
-                                            project=section.project, resume="allow"))
+            self.loggers.append(
+                WandbLogger(
+                    run_dir.name,
+                    offline=section.wandb_mode == "offline",
+                    save_dir=str(run_dir),
+                    id=run_dir.name,
+                    project=section.project,
+                    resume="allow",
+                )
+            )
 
     def log_scalar(self, name: str, value: float, step: int) -> None:
         """Write one value at one iteration to every backend."""

@@ -68,32 +68,49 @@ class EpsilonGreedyTD0(TD0Estimator):
         **kwargs: ``TD0Estimator``'s (``gamma``, ``value_network``, ...).
     """
 
-    def __init__(self, *, epsilon: float, action_value_key: str = "action_value",
-                 online_params: TensorDictBase | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        *,
+        epsilon: float,
+        action_value_key: str = "action_value",
+        online_params: TensorDictBase | None = None,
+        **kwargs: Any,
+    ) -> None:
         super().__init__(**kwargs)
         self.epsilon = float(epsilon)
         self.action_value_key = action_value_key
         self.online_params = online_params
 
-    def _next_q(self, tensordict: TensorDictBase, params: TensorDictBase | None
-                ) -> torch.Tensor:
+    def _next_q(self, tensordict: TensorDictBase, params: TensorDictBase | None) -> torch.Tensor:
         """All Q-values of the next states under ``params`` (the module's own if ``None``)."""
         step_td = step_mdp(tensordict, keep_other=False)
         # A target is never differentiated (DQN's semi-gradient), whichever weights give it.
-        with torch.no_grad(), (
+        with (
+            torch.no_grad(),
+            (
                 params.to_module(self.value_network, preserve_module_state=False)
-                if params is not None else contextlib.nullcontext()):
+                if params is not None
+                else contextlib.nullcontext()
+            ),
+        ):
             self.value_network(step_td)
         return step_td.get(self.action_value_key)
 
-    def value_estimate(self, tensordict: TensorDictBase,
-                       target_params: TensorDictBase | None = None,
-                       next_value: torch.Tensor | None = None, **kwargs: Any) -> torch.Tensor:
+    def value_estimate(
+        self,
+        tensordict: TensorDictBase,
+        target_params: TensorDictBase | None = None,
+        next_value: torch.Tensor | None = None,
+        **kwargs: Any,
+    ) -> torch.Tensor:
         """The TD(0) target with the epsilon-greedy next value (see the class)."""
         q_next = self._next_q(tensordict, target_params)
         if next_value is None:
-            chooser = (q_next if self.online_params is None
-                       else self._next_q(tensordict, self.online_params.data))
+            chooser = (
+                q_next
+                if self.online_params is None
+                else self._next_q(tensordict, self.online_params.data)
+            )
             next_value = q_next.gather(-1, chooser.argmax(-1, keepdim=True))
         mixed = (1 - self.epsilon) * next_value + self.epsilon * q_next.mean(-1, keepdim=True)
         return super().value_estimate(tensordict, target_params, next_value=mixed, **kwargs)
@@ -147,8 +164,10 @@ class ExpertMarginLoss(nn.Module):
                 without ``expert_labels=True``).
         """
         if EXPERT_KEY not in tensordict.keys():
-            raise KeyError(f"The batch holds no {EXPERT_KEY!r}: the expert's margin needs a "
-                           "training env built with expert_labels=True.")
+            raise KeyError(
+                f"The batch holds no {EXPERT_KEY!r}: the expert's margin needs a "
+                "training env built with expert_labels=True."
+            )
         inputs = tensordict.select(*self.value_module.in_keys)
         q = self.value_module(inputs).get("action_value")
         expert = tensordict.get(EXPERT_KEY).reshape(*q.shape[:-1], 1)

@@ -29,29 +29,35 @@ from qexplore.trainers.dataset import class_balance, collect, describe, load_dat
 MIRROR = torch.tensor([CLASSES.index(MIRRORED[name]) for name in CLASSES])
 
 
-def split_by_episode(data: TensorDict, holdout: float, seed: int
-                     ) -> tuple[torch.Tensor, torch.Tensor]:
+def split_by_episode(
+    data: TensorDict, holdout: float, seed: int
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Indices of the training and held-out frames; whole episodes go to one side."""
     episodes = torch.unique(data["episode"])
     if len(episodes) < 2:
-        raise ValueError("The dataset has a single episode; collect more frames so that whole "
-                         "episodes can be held out.")
+        raise ValueError(
+            "The dataset has a single episode; collect more frames so that whole "
+            "episodes can be held out."
+        )
     order = episodes[torch.randperm(len(episodes), generator=torch.Generator().manual_seed(seed))]
     n_test = max(1, round(holdout * len(episodes)))
     test_mask = torch.isin(data["episode"], order[:n_test])
     return (~test_mask).nonzero().squeeze(1), test_mask.nonzero().squeeze(1)
 
 
-def confusion_matrix(cnn: DepthCNN, depth: torch.Tensor, labels: torch.Tensor,
-                     batch_size: int = 256) -> torch.Tensor:
+def confusion_matrix(
+    cnn: DepthCNN, depth: torch.Tensor, labels: torch.Tensor, batch_size: int = 256
+) -> torch.Tensor:
     """Counts (true class, predicted class) over a labelled set."""
     matrix = torch.zeros(len(CLASSES), len(CLASSES), dtype=torch.int64)
     cnn.eval()
     with torch.no_grad():
         for start in range(0, len(labels), batch_size):
-            pred = cnn(depth[start:start + batch_size].float()).argmax(1)
-            matrix += torch.bincount(labels[start:start + batch_size] * len(CLASSES) + pred,
-                                     minlength=len(CLASSES) ** 2).reshape(3, 3)
+            pred = cnn(depth[start : start + batch_size].float()).argmax(1)
+            matrix += torch.bincount(
+                labels[start : start + batch_size] * len(CLASSES) + pred,
+                minlength=len(CLASSES) ** 2,
+            ).reshape(3, 3)
     return matrix
 
 
@@ -68,8 +74,9 @@ def format_confusion(matrix: torch.Tensor) -> str:
     return "\n".join(lines)
 
 
-def pretrain(data: TensorDict, config: PretrainConfig, progress: bool = True
-             ) -> tuple[DepthCNN, dict]:
+def pretrain(
+    data: TensorDict, config: PretrainConfig, progress: bool = True
+) -> tuple[DepthCNN, dict]:
     """Train the CNN of Fig. 1 on a labelled dataset.
 
     Returns:
@@ -85,8 +92,7 @@ def pretrain(data: TensorDict, config: PretrainConfig, progress: bool = True
         labels = torch.cat([labels, MIRROR[labels]])
     size = tuple(depth.shape[-2:])
     cnn = DepthCNN(input_size=size)
-    optimizer = torch.optim.Adam(cnn.parameters(), lr=config.lr,
-                                 weight_decay=config.weight_decay)
+    optimizer = torch.optim.Adam(cnn.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     shuffle = torch.Generator().manual_seed(config.seed)
     start = time.perf_counter()
     steps = config.epochs * ((len(labels) + config.batch_size - 1) // config.batch_size)
@@ -115,8 +121,12 @@ def pretrain(data: TensorDict, config: PretrainConfig, progress: bool = True
     return cnn, report
 
 
-def run_pretrain(plan: PretrainPlan, out: Path, progress: bool = True,
-                 say: Callable[[str], None] = lambda line: None) -> dict[str, Any]:
+def run_pretrain(
+    plan: PretrainPlan,
+    out: Path,
+    progress: bool = True,
+    say: Callable[[str], None] = lambda line: None,
+) -> dict[str, Any]:
     """Stage 1 end to end: collect (or read) the dataset, train the CNN, score it, save both.
 
     Writes the weights to ``out`` and the report (the dataset, the seed, the accuracies and
@@ -140,25 +150,37 @@ def run_pretrain(plan: PretrainPlan, out: Path, progress: bool = True,
         dataset_meta = describe(plan.collect, data)
     say(f"dataset: {len(data)} frames; {class_balance(data['label'])}")
     cnn, report = pretrain(data, plan.train, progress=progress)
-    lines = [f"held-out pretrain episodes ({report['heldout_frames']} frames): accuracy "
-             f"{100 * report['heldout_accuracy']:.1f}%",
-             format_confusion(torch.tensor(report["heldout_confusion"]))]
+    lines = [
+        f"held-out pretrain episodes ({report['heldout_frames']} frames): accuracy "
+        f"{100 * report['heldout_accuracy']:.1f}%",
+        format_confusion(torch.tensor(report["heldout_confusion"])),
+    ]
     report["unseen_worlds"] = {}
     for world, eval_config in plan.evaluate.items():
         frames = collect(eval_config, progress=False)
         matrix = confusion_matrix(cnn, frames["depth"], frames["label"])
-        report["unseen_worlds"][world] = {"accuracy": accuracy(matrix),
-                                          "confusion": matrix.tolist()}
-        lines += [f"\nexpert-driven frames of {world} (never seen, {len(frames)} frames): "
-                  f"accuracy {100 * accuracy(matrix):.1f}%", format_confusion(matrix)]
+        report["unseen_worlds"][world] = {
+            "accuracy": accuracy(matrix),
+            "confusion": matrix.tolist(),
+        }
+        lines += [
+            f"\nexpert-driven frames of {world} (never seen, {len(frames)} frames): "
+            f"accuracy {100 * accuracy(matrix):.1f}%",
+            format_confusion(matrix),
+        ]
     collected = dataset_meta["collect"]
     # A dataset an older qexplore collected names them camera_width and camera_height.
     camera = [collected.get(name, collected.get(f"camera_{name}")) for name in ("width", "height")]
-    meta = {"dataset": dataset_meta, "dataset_frames": len(data), "seed": plan.train.seed,
-            "downsample_mode": collected["downsample_mode"], "camera": camera,
-            "depth_normalisation": f"invalid pixels read as {cnn.max_depth} m, then depth / "
-                                   f"{cnn.max_depth}",
-            "report": report}
+    meta = {
+        "dataset": dataset_meta,
+        "dataset_frames": len(data),
+        "seed": plan.train.seed,
+        "downsample_mode": collected["downsample_mode"],
+        "camera": camera,
+        "depth_normalisation": f"invalid pixels read as {cnn.max_depth} m, then depth / "
+        f"{cnn.max_depth}",
+        "report": report,
+    }
     save_cnn(cnn, out, meta)
     report_path = out.with_suffix(".json")
     with atomic_path(report_path) as partial:

@@ -49,8 +49,10 @@ class ResumableMultiStep(MultiStepTransform):
         last = (torch.arange(out.shape[-1]) + out.get("steps_to_next_obs") - 1).unsqueeze(-1)
         for key in self.done_keys:
             flags = self._window.get(("next", key))
-            out.set(("next", key), flags.gather(time_dim, last.expand(*last.shape[:-1],
-                                                                      flags.shape[-1])))
+            out.set(
+                ("next", key),
+                flags.gather(time_dim, last.expand(*last.shape[:-1], flags.shape[-1])),
+            )
         return out
 
     def get_extra_state(self) -> dict[str, Any]:
@@ -60,8 +62,7 @@ class ResumableMultiStep(MultiStepTransform):
 
     def set_extra_state(self, state: dict[str, Any]) -> None:
         """Put back the steps :meth:`get_extra_state` saved."""
-        self._buffer = (TensorDict(state["data"], batch_size=state["shape"]) if state
-                        else None)
+        self._buffer = TensorDict(state["data"], batch_size=state["shape"]) if state else None
 
 
 def check_prioritized(config: TrainConfig) -> None:
@@ -80,7 +81,8 @@ def check_prioritized(config: TrainConfig) -> None:
         raise ValueError(
             f"buffer.prioritized=true needs TorchRL's compiled extension (segment trees), "
             f"which does not load with torch {torch.__version__}: {err}. Install torch>=2.14 "
-            "(pip install 'torch>=2.14'), or train with buffer.prioritized=false.") from None
+            "(pip install 'torch>=2.14'), or train with buffer.prioritized=false."
+        ) from None
 
 
 def make_replay_buffer(config: TrainConfig, frame_shape: Sequence[int]) -> TensorDictReplayBuffer:
@@ -101,11 +103,18 @@ def make_replay_buffer(config: TrainConfig, frame_shape: Sequence[int]) -> Tenso
     """
     c = config.collector
     n_steps, key = config.loss.n_steps, config.model.observation_key
-    frames = SharedFrames(ring_size(config.buffer.size, c.envs_per_iteration,
-                                    c.frames_per_iteration, config.env.max_episode_steps,
-                                    delay=n_steps - 1),
-                          frame_shape, streams=c.envs_per_iteration,
-                          key=key)
+    frames = SharedFrames(
+        ring_size(
+            config.buffer.size,
+            c.envs_per_iteration,
+            c.frames_per_iteration,
+            config.env.max_episode_steps,
+            delay=n_steps - 1,
+        ),
+        frame_shape,
+        streams=c.envs_per_iteration,
+        key=key,
+    )
     # A replay-buffer transform runs inv() on extend (last to first) and forward() on sample;
     # KeepKeys, last, drops the entries nothing reads before any other transform sees them.
     steps: list[Transform] = [FlattenSteps()]
@@ -113,12 +122,37 @@ def make_replay_buffer(config: TrainConfig, frame_shape: Sequence[int]) -> Tenso
         steps.append(ResumableMultiStep(n_steps, config.loss.gamma))
     # The expert's command, where the env labels states (loss.expert_margin_weight), and the
     # command before, where the Q-network reads it (model.previous_action).
-    steps += [frames, KeepKeys([key, "action", EXPERT_KEY, PREVIOUS_ACTION_KEY,
-                                *(("next", name) for name in (
-                                    key, PREVIOUS_ACTION_KEY, "reward", "done", "terminated",
-                                    "truncated"))])]
-    sampler = (PrioritizedSampler(config.buffer.size, config.buffer.alpha, config.buffer.beta)
-               if config.buffer.prioritized else None)
-    return TensorDictReplayBuffer(storage=LazyTensorStorage(config.buffer.size),
-                                  sampler=sampler, priority_key="td_error",
-                                  batch_size=config.buffer.batch_size, transform=Compose(*steps))
+    steps += [
+        frames,
+        KeepKeys(
+            [
+                key,
+                "action",
+                EXPERT_KEY,
+                PREVIOUS_ACTION_KEY,
+                *(
+                    ("next", name)
+                    for name in (
+                        key,
+                        PREVIOUS_ACTION_KEY,
+                        "reward",
+                        "done",
+                        "terminated",
+                        "truncated",
+                    )
+                ),
+            ]
+        ),
+    ]
+    sampler = (
+        PrioritizedSampler(config.buffer.size, config.buffer.alpha, config.buffer.beta)
+        if config.buffer.prioritized
+        else None
+    )
+    return TensorDictReplayBuffer(
+        storage=LazyTensorStorage(config.buffer.size),
+        sampler=sampler,
+        priority_key="td_error",
+        batch_size=config.buffer.batch_size,
+        transform=Compose(*steps),
+    )

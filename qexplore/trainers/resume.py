@@ -104,9 +104,11 @@ def require_resume_point(run_dir: Path) -> int:
         shutil.rmtree(stale, ignore_errors=True)
     iteration = resume_iteration(run_dir)
     if iteration == 0:
-        raise ValueError(f"{run_dir} has no complete resume point in {run_dir / RESUME_DIR}; "
-                         "it was stopped before its first checkpoint. Start it again with "
-                         "--overwrite.")
+        raise ValueError(
+            f"{run_dir} has no complete resume point in {run_dir / RESUME_DIR}; "
+            "it was stopped before its first checkpoint. Start it again with "
+            "--overwrite."
+        )
     return iteration
 
 
@@ -130,13 +132,16 @@ def discard_resume_points(run_dir: Path, keep_newest: bool = False) -> None:
     except FileNotFoundError:
         pass
     except OSError as err:  # the run is finished all the same: say what is left, not fail
-        warnings.warn(f"Could not delete the finished run's resume points in {directory} "
-                      f"({err}); nothing needs them, delete them by hand to free the space.",
-                      stacklevel=2)
+        warnings.warn(
+            f"Could not delete the finished run's resume points in {directory} "
+            f"({err}); nothing needs them, delete them by hand to free the space.",
+            stacklevel=2,
+        )
 
 
-def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: Any
-                      ) -> RunCheckpointer:
+def make_checkpointer(
+    run_dir: Path, interval: int, resume: bool, **components: Any
+) -> RunCheckpointer:
     """A :class:`RunCheckpointer` writing to ``<run_dir>/resume`` every ``interval`` iterations.
 
     Args:
@@ -149,8 +154,14 @@ def make_checkpointer(run_dir: Path, interval: int, resume: bool, **components: 
     """
     directory = run_dir / RESUME_DIR
     checkpoint = Checkpoint(rng=GlobalRNGState(), **components)
-    return RunCheckpointer(checkpoint, directory=directory, interval=interval, keep_last=2,
-                           optional=(), resume_path=directory if resume else None)
+    return RunCheckpointer(
+        checkpoint,
+        directory=directory,
+        interval=interval,
+        keep_last=2,
+        optional=(),
+        resume_path=directory if resume else None,
+    )
 
 
 class ResumePoints:
@@ -168,12 +179,12 @@ class ResumePoints:
         checkpointer: TorchRL's ``RunCheckpointer`` that writes and reads the points.
     """
 
-    def __init__(self, run_dir: Path, config: TrainConfig, resume: bool, **components: Any
-                 ) -> None:
+    def __init__(self, run_dir: Path, config: TrainConfig, resume: bool, **components: Any) -> None:
         self.run_dir, self.config = run_dir, config
         self.values = config_values(config)
-        self.checkpointer = make_checkpointer(run_dir, config.eval.resume_interval, resume,
-                                              config=self.values, **components)
+        self.checkpointer = make_checkpointer(
+            run_dir, config.eval.resume_interval, resume, config=self.values, **components
+        )
 
     def restore(self, iteration: int, retested: Collection[int] = ()) -> None:
         """Load the newest point into the components, and cut the logs back to it.
@@ -227,8 +238,11 @@ def refuse_edited_config(checkpointer: RunCheckpointer, values: dict[str, Any]) 
     """
     path = checkpointer.resume_path
     try:
-        saved = Checkpoint(config={}).load(path, components={"config"},
-                                           strict="ignore").values.get("config")
+        saved = (
+            Checkpoint(config={})
+            .load(path, components={"config"}, strict="ignore")
+            .values.get("config")
+        )
     except Exception:
         saved = None
     if saved is None:  # a damaged point: restore() names the damage
@@ -244,7 +258,8 @@ def refuse_edited_config(checkpointer: RunCheckpointer, values: dict[str, Any]) 
             "as it was trained, so put those values back. To train with the new values, start "
             f"a new run from them: qexplore train --preset {run_dir / 'config.yaml'} "
             "logger.name=<a new name>. Only collector.iterations (to train longer), device and "
-            "logger.* may change between a stop and a resume.")
+            "logger.* may change between a stop and a resume."
+        )
 
 
 CHECKSUMS = "qexplore_checksums.json"
@@ -289,8 +304,9 @@ def restore(checkpointer: RunCheckpointer) -> None:
     """
     path = checkpointer.resume_path
     if path is None:
-        raise ValueError("This checkpointer was not made to resume: use "
-                         "make_checkpointer(..., resume=True).")
+        raise ValueError(
+            "This checkpointer was not made to resume: use make_checkpointer(..., resume=True)."
+        )
     try:
         recorded = path / CHECKSUMS
         # A point without the file was killed just after it was published, files complete.
@@ -299,11 +315,16 @@ def restore(checkpointer: RunCheckpointer) -> None:
         checkpointer.restore()
     except Exception as err:  # torch, tensordict and json raise many types for damaged files
         others = sorted(p for p in path.parent.glob("checkpoint-*") if p != path)
-        fallback = (f"delete it to resume from {others[-1].name}" if others else
-                    "start the run again with --overwrite")
-        raise ValueError(f"The resume point {path} cannot be loaded (truncated, corrupt, or "
-                         f"from another config or version?): {type(err).__name__}: {err}. "
-                         f"To go on, {fallback}.") from None
+        fallback = (
+            f"delete it to resume from {others[-1].name}"
+            if others
+            else "start the run again with --overwrite"
+        )
+        raise ValueError(
+            f"The resume point {path} cannot be loaded (truncated, corrupt, or "
+            f"from another config or version?): {type(err).__name__}: {err}. "
+            f"To go on, {fallback}."
+        ) from None
 
 
 def _step(path: Path, number: int, row: str) -> int:
@@ -311,9 +332,11 @@ def _step(path: Path, number: int, row: str) -> int:
     try:
         return int(row.split(",")[0])
     except ValueError:
-        raise ValueError(f"{path}, line {number}: {row.strip()!r} is not a 'step,value' row; "
-                         "the log was changed by hand or damaged. Fix or delete that line, "
-                         "then resume again.") from None
+        raise ValueError(
+            f"{path}, line {number}: {row.strip()!r} is not a 'step,value' row; "
+            "the log was changed by hand or damaged. Fix or delete that line, "
+            "then resume again."
+        ) from None
 
 
 def truncate_scalars(run_dir: Path, iteration: int, retested: Collection[int] = ()) -> None:
@@ -329,8 +352,13 @@ def truncate_scalars(run_dir: Path, iteration: int, retested: Collection[int] = 
         rows = path.read_text().splitlines(keepends=True)
         again = set(retested) if path.stem in TEST_SCALARS else set()
         # A row without its newline was cut by the kill; its step may be cut too.
-        kept = [row for number, row in enumerate(rows, 1) if row.endswith("\n")
-                and (step := _step(path, number, row)) <= iteration and step not in again]
+        kept = [
+            row
+            for number, row in enumerate(rows, 1)
+            if row.endswith("\n")
+            and (step := _step(path, number, row)) <= iteration
+            and step not in again
+        ]
         if len(kept) != len(rows):
             with atomic_path(path) as partial:
                 partial.write_text("".join(kept))

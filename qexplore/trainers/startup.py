@@ -68,9 +68,11 @@ def refuse_set_aside(run_dir: Path) -> Path:
     """
     aside = set_aside_path(run_dir)
     if aside.exists():
-        raise ValueError(f"{aside} holds the run that an --overwrite of {run_dir} set aside "
-                         "and was stopped before it could put back; move it back to "
-                         f"{run_dir} (in place of what is there) or delete it, then start again.")
+        raise ValueError(
+            f"{aside} holds the run that an --overwrite of {run_dir} set aside "
+            "and was stopped before it could put back; move it back to "
+            f"{run_dir} (in place of what is there) or delete it, then start again."
+        )
     return aside
 
 
@@ -98,8 +100,10 @@ def kept_if_start_fails(run_dir: Path, replace: bool = False) -> Iterator[None]:
     if replaced:
         check_replaceable(run_dir)
         if run_dir.resolve() in (Path.cwd().resolve(), *Path.cwd().resolve().parents):
-            raise ValueError(f"--overwrite cannot replace {run_dir}: the command runs inside it; "
-                             "run it from another folder.")
+            raise ValueError(
+                f"--overwrite cannot replace {run_dir}: the command runs inside it; "
+                "run it from another folder."
+            )
         run_dir.rename(aside)
     before = {p.name for p in run_dir.iterdir()} if run_dir.is_dir() else set()
     try:
@@ -113,8 +117,12 @@ def kept_if_start_fails(run_dir: Path, replace: bool = False) -> Iterator[None]:
     if replaced:
         remove_run_files(aside)
         if aside.exists():  # the next start refuses until it is gone: nothing is lost
-            warnings.warn(f"Could not delete the replaced run {aside}; delete it by hand "
-                          "before the next start of this run.", RuntimeWarning, stacklevel=3)
+            warnings.warn(
+                f"Could not delete the replaced run {aside}; delete it by hand "
+                "before the next start of this run.",
+                RuntimeWarning,
+                stacklevel=3,
+            )
 
 
 @contextlib.contextmanager
@@ -134,8 +142,9 @@ def _sigterm_raises() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def open_run_dir(config: TrainConfig, run_dir: Path, resume: bool,
-                  map_data: bytes | None = None) -> tuple[int, TrainConfig]:
+def open_run_dir(
+    config: TrainConfig, run_dir: Path, resume: bool, map_data: bytes | None = None
+) -> tuple[int, TrainConfig]:
     """Check everything that can fail before any work.
 
     Returns:
@@ -145,34 +154,44 @@ def open_run_dir(config: TrainConfig, run_dir: Path, resume: bool,
     """
     check_startup(config)
     if resume and config.collector.backend == "ray":
-        raise ValueError(f"{run_dir} was collected with collector.backend=ray, whose simulators "
-                         "live in Ray actors and cannot be restored exactly; runs with "
-                         "collector.backend=local resume exactly. Start it again with "
-                         "--overwrite.")
+        raise ValueError(
+            f"{run_dir} was collected with collector.backend=ray, whose simulators "
+            "live in Ray actors and cannot be restored exactly; runs with "
+            "collector.backend=local resume exactly. Start it again with "
+            "--overwrite."
+        )
     if resume and (run_dir / "summary.json").is_file() and not resume_iteration(run_dir):
-        raise ValueError(f"{run_dir} has finished and kept no resume point "
-                         "(eval.keep_resume_point=false), so it cannot be trained longer; "
-                         "train a new run with more collector.iterations instead.")
+        raise ValueError(
+            f"{run_dir} has finished and kept no resume point "
+            "(eval.keep_resume_point=false), so it cannot be trained longer; "
+            "train a new run with more collector.iterations instead."
+        )
     start_iteration = require_resume_point(run_dir) if resume else 0
     if resume and start_iteration >= config.collector.iterations:
-        raise ValueError(f"{run_dir} has trained {start_iteration} iterations already, as many "
-                         f"as collector.iterations={config.collector.iterations} asks; to train "
-                         "it longer, give more: qexplore train --resume "
-                         f"{run_dir} collector.iterations={2 * start_iteration}")
+        raise ValueError(
+            f"{run_dir} has trained {start_iteration} iterations already, as many "
+            f"as collector.iterations={config.collector.iterations} asks; to train "
+            "it longer, give more: qexplore train --resume "
+            f"{run_dir} collector.iterations={2 * start_iteration}"
+        )
     if not resume and run_dir.is_dir() and any(run_dir.iterdir()):
         # Its checkpoints and logs would mix with the new run's, and evaluate would find them.
-        raise ValueError(f"{run_dir} exists already and is not empty; resume it "
-                         "(resume=True, qexplore train --resume), replace it (overwrite=True, "
-                         "--overwrite), or train into another folder.")
+        raise ValueError(
+            f"{run_dir} exists already and is not empty; resume it "
+            "(resume=True, qexplore train --resume), replace it (overwrite=True, "
+            "--overwrite), or train into another folder."
+        )
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
         with atomic_path(run_dir / RUN_MARKER) as partial:  # first, so --overwrite knows it
             partial.write_text(MARKER_TEXT)
         (run_dir / "checkpoints").mkdir(exist_ok=True)
     except OSError as err:
-        raise ValueError(f"Cannot write the run folder {run_dir} ({err.strerror or err}); "
-                         "choose another one with logger.run_dir=... or fix its "
-                         "permissions.") from None
+        raise ValueError(
+            f"Cannot write the run folder {run_dir} ({err.strerror or err}); "
+            "choose another one with logger.run_dir=... or fix its "
+            "permissions."
+        ) from None
     if resume:
         config = with_run_map(config, run_dir)
         if config.collector.iterations != load_run_config(run_dir).collector.iterations:
@@ -195,6 +214,8 @@ def check_device(device: str) -> None:
     count = torch.cuda.device_count() if torch.cuda.is_available() else 0
     index = torch.device(device).index or 0
     if index >= count:
-        raise ValueError(f"device={device} but torch sees {count} CUDA device(s) "
-                         f"(torch {torch.__version__}, CUDA build: {torch.version.cuda}); "
-                         "use device=cpu, or install a CUDA build of torch on a GPU machine.")
+        raise ValueError(
+            f"device={device} but torch sees {count} CUDA device(s) "
+            f"(torch {torch.__version__}, CUDA build: {torch.version.cuda}); "
+            "use device=cpu, or install a CUDA build of torch on a GPU machine."
+        )

@@ -40,8 +40,14 @@ from qexplore.trainers.resume import SimulatorState
 POLL_S = 1.0
 
 
-def _serve(config: TrainConfig, run_dir: Path, env_state: dict[str, list[dict[str, Any]]],
-           threads: int, jobs: Any, results: Any) -> None:
+def _serve(
+    config: TrainConfig,
+    run_dir: Path,
+    env_state: dict[str, list[dict[str, Any]]],
+    threads: int,
+    jobs: Any,
+    results: Any,
+) -> None:
     """Worker process: run each submitted round, send back its episodes and the envs' state."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the trainer, which stops us
     torch.set_num_threads(threads)
@@ -53,11 +59,13 @@ def _serve(config: TrainConfig, run_dir: Path, env_state: dict[str, list[dict[st
         while (iteration := jobs.get()) is not None:
             actor = load_actor(checkpoint_path(run_dir, iteration), config, envs["test"])
             test = run_eval_round(actor, envs, config, iteration)
-            results.put((iteration, test, SimulatorState(None, envs).state_dict(),
-                         resident_memory_mb()))
+            results.put(
+                (iteration, test, SimulatorState(None, envs).state_dict(), resident_memory_mb())
+            )
     except Exception as err:  # the trainer raises it, with the worker's traceback
-        results.put((None, (iteration, f"{type(err).__name__}: {err}"), traceback.format_exc(),
-                     None))
+        results.put(
+            (None, (iteration, f"{type(err).__name__}: {err}"), traceback.format_exc(), None)
+        )
     finally:
         for env in envs.values():
             env.close()
@@ -77,8 +85,9 @@ class InProcessTests:
     #: No worker process: no memory of its own.
     worker_rss_mb: float | None = None
 
-    def __init__(self, actor: QValueActor, envs: dict[str, CorridorPipeline],
-                 config: TrainConfig) -> None:
+    def __init__(
+        self, actor: QValueActor, envs: dict[str, CorridorPipeline], config: TrainConfig
+    ) -> None:
         self.actor, self.envs, self.config = actor, envs, config
         self._done: list[dict[str, Any]] = []
 
@@ -90,8 +99,9 @@ class InProcessTests:
 
         ``progress`` shows a bar of its steps: the training bar stands still meanwhile.
         """
-        self._done.append(run_eval_round(self.actor, self.envs, self.config, iteration,
-                                         progress=progress))
+        self._done.append(
+            run_eval_round(self.actor, self.envs, self.config, iteration, progress=progress)
+        )
 
     def finished(self, wait: bool = False, progress: bool = False) -> list[dict[str, Any]]:
         """The rounds driven since the last call (``tests.json`` entries); none is waited for."""
@@ -122,8 +132,13 @@ class BackgroundTests:
         threads: Torch threads of the worker.
     """
 
-    def __init__(self, config: TrainConfig, run_dir: Path,
-                 env_state: dict[str, list[dict[str, Any]]], threads: int = 1) -> None:
+    def __init__(
+        self,
+        config: TrainConfig,
+        run_dir: Path,
+        env_state: dict[str, list[dict[str, Any]]],
+        threads: int = 1,
+    ) -> None:
         self.config, self.run_dir, self.threads = config, run_dir, threads
         self.env_state = env_state
         #: Iterations submitted whose round has not been received.
@@ -141,9 +156,18 @@ class BackgroundTests:
         context = multiprocessing.get_context("spawn")
         self._jobs, self._results = context.Queue(), context.Queue()
         self._process = context.Process(
-            target=_serve, name="qexplore-tests", daemon=True,
-            args=(self.config, self.run_dir, self.env_state, self.threads, self._jobs,
-                  self._results))
+            target=_serve,
+            name="qexplore-tests",
+            daemon=True,
+            args=(
+                self.config,
+                self.run_dir,
+                self.env_state,
+                self.threads,
+                self._jobs,
+                self._results,
+            ),
+        )
         self._process.start()
         for iteration in self.pending:
             self._jobs.put(iteration)
@@ -176,9 +200,14 @@ class BackgroundTests:
         """
         done: list[dict[str, Any]] = []
         # miniters=0: a poll's update(0) redraws the clock, at the bar's mininterval.
-        bar = progress_bar(total=len(self.pending), desc="waiting for the evaluation rounds",
-                           unit="round", disable=not (wait and progress), leave=False,
-                           miniters=0)
+        bar = progress_bar(
+            total=len(self.pending),
+            desc="waiting for the evaluation rounds",
+            unit="round",
+            disable=not (wait and progress),
+            leave=False,
+            miniters=0,
+        )
         with bar:
             while self.pending:
                 message = self._next(wait, lambda: bar.update(0))
@@ -187,18 +216,24 @@ class BackgroundTests:
                 iteration, test, env_state, rss = message
                 if iteration is None:
                     (failed, error), worker_traceback = test, env_state
-                    where = (f"the evaluation round of iteration {failed}" if failed is not None
-                             else "building the test env")
-                    raise RuntimeError(f"The test process failed in {where}: {error}\n\nThe "
-                                       f"test process's traceback:\n{worker_traceback}")
+                    where = (
+                        f"the evaluation round of iteration {failed}"
+                        if failed is not None
+                        else "building the test env"
+                    )
+                    raise RuntimeError(
+                        f"The test process failed in {where}: {error}\n\nThe "
+                        f"test process's traceback:\n{worker_traceback}"
+                    )
                 self.pending.remove(iteration)
                 self.env_state, self.worker_rss_mb = env_state, rss
                 done.append(test)
                 bar.update()
         return done
 
-    def _next(self, wait: bool, tick: Callable[[], object] = lambda: None
-              ) -> tuple[Any, ...] | None:
+    def _next(
+        self, wait: bool, tick: Callable[[], object] = lambda: None
+    ) -> tuple[Any, ...] | None:
         """The worker's next message; ``None`` if there is none yet and ``wait`` is false.
 
         ``tick`` is called after each poll that found nothing while waiting.
@@ -218,7 +253,8 @@ class BackgroundTests:
                 raise RuntimeError(
                     f"The test process died (exit code {self._process.exitcode}) while "
                     f"testing iteration {self.pending[0]}; the run can be resumed with "
-                    f"qexplore train --resume {self.run_dir}.") from None
+                    f"qexplore train --resume {self.run_dir}."
+                ) from None
 
     def close(self) -> None:
         """Stop the worker (rounds still pending stay in :meth:`state_dict`)."""
@@ -257,14 +293,16 @@ class BackgroundTests:
         self.env_state, self.pending = state["env"], list(state["pending"])
 
 
-def make_tester(config: TrainConfig, run_dir: Path, actor: QValueActor,
-                envs: dict[str, CorridorPipeline]) -> InProcessTests | BackgroundTests:
+def make_tester(
+    config: TrainConfig, run_dir: Path, actor: QValueActor, envs: dict[str, CorridorPipeline]
+) -> InProcessTests | BackgroundTests:
     """The evaluation rounds of a run as ``eval.background`` asks.
 
     ``envs`` are the trainer's test envs (:func:`qexplore.evaluation.make_eval_envs`); a
     worker starts from where they stand now, with this process's number of threads.
     """
     if config.eval.background:
-        return BackgroundTests(config, run_dir, SimulatorState(None, envs).state_dict(),
-                               torch.get_num_threads())
+        return BackgroundTests(
+            config, run_dir, SimulatorState(None, envs).state_dict(), torch.get_num_threads()
+        )
     return InProcessTests(actor, envs, config)

@@ -13,5 +13,13 @@ from qexplore.transforms.frozen_cnn import FrozenCNNFeatures
 from qexplore.transforms.gym_features import FeatureObservation
 from qexplore.transforms.previous_action import PREVIOUS_ACTION_KEY, PreviousAction
 
-__all__ = ["PREVIOUS_ACTION_KEY", "DepthDownsample", "DepthNoise", "DepthToMetres",
-           "FeatureObservation", "FrozenCNNFeatures", "PreviousAction", "axial_sigma"]
+__all__ = [
+    "PREVIOUS_ACTION_KEY",
+    "DepthDownsample",
+    "DepthNoise",
+    "DepthToMetres",
+    "FeatureObservation",
+    "FrozenCNNFeatures",
+    "PreviousAction",
+    "axial_sigma",
+]

@@ -55,9 +55,14 @@ class DepthDownsample(Transform):
                  [ 9., 11.]]])
     """
 
-    def __init__(self, size: Sequence[int] = (120, 160), mode: str = "min",
-                 in_keys: Sequence | None = None, out_keys: Sequence | None = None,
-                 invalid_value: float = INVALID_DEPTH) -> None:
+    def __init__(
+        self,
+        size: Sequence[int] = (120, 160),
+        mode: str = "min",
+        in_keys: Sequence | None = None,
+        out_keys: Sequence | None = None,
+        invalid_value: float = INVALID_DEPTH,
+    ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}.")
         if len(size) != 2 or any(int(s) < 1 for s in size):
@@ -70,8 +75,9 @@ class DepthDownsample(Transform):
 
     def _apply_transform(self, depth: torch.Tensor) -> torch.Tensor:
         if depth.ndim < 3 or depth.shape[-3] != 1:
-            raise ValueError(f"DepthDownsample expects (..., 1, H, W) depth, got shape "
-                             f"{tuple(depth.shape)}.")
+            raise ValueError(
+                f"DepthDownsample expects (..., 1, H, W) depth, got shape {tuple(depth.shape)}."
+            )
         check_dtype(depth.dtype, "DepthDownsample")
         depth = finite_depth(depth, self.invalid_value)  # NaN and inf: no reading
         if tuple(depth.shape[-2:]) == self.size:
@@ -94,8 +100,9 @@ class DepthDownsample(Transform):
             out = torch.where(empty, torch.full_like(out, self.invalid_value), out)
         return out.reshape(*lead, 1, *self.size)
 
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
-               ) -> TensorDictBase:
+    def _reset(
+        self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
+    ) -> TensorDictBase:
         return self._call(tensordict_reset)
 
     def _resized_spec(self, spec: TensorSpec) -> TensorSpec:
@@ -114,5 +121,7 @@ class DepthDownsample(Transform):
         return observation_spec
 
     def __repr__(self) -> str:
-        return (f"{type(self).__name__}(size={self.size}, mode={self.mode!r}, "
-                f"in_keys={self.in_keys}, out_keys={self.out_keys})")
+        return (
+            f"{type(self).__name__}(size={self.size}, mode={self.mode!r}, "
+            f"in_keys={self.in_keys}, out_keys={self.out_keys})"
+        )

@@ -88,19 +88,33 @@ class DepthNoise(Transform):
         True
     """
 
-    def __init__(self, axial_scale: float = 1.0, quantisation: bool = True,
-                 dropout: float = 0.005, edge_dropout: float = 0.3,
-                 edge_threshold: float = 0.1, min_range: float = 0.5, max_range: float = 4.0,
-                 seed: int | None = 0, episode_probability: float = 1.0,
-                 in_keys: Sequence | None = None,
-                 out_keys: Sequence | None = None, invalid_value: float = INVALID_DEPTH) -> None:
-        for name, p in (("dropout", dropout), ("edge_dropout", edge_dropout),
-                        ("episode_probability", episode_probability)):
+    def __init__(
+        self,
+        axial_scale: float = 1.0,
+        quantisation: bool = True,
+        dropout: float = 0.005,
+        edge_dropout: float = 0.3,
+        edge_threshold: float = 0.1,
+        min_range: float = 0.5,
+        max_range: float = 4.0,
+        seed: int | None = 0,
+        episode_probability: float = 1.0,
+        in_keys: Sequence | None = None,
+        out_keys: Sequence | None = None,
+        invalid_value: float = INVALID_DEPTH,
+    ) -> None:
+        for name, p in (
+            ("dropout", dropout),
+            ("edge_dropout", edge_dropout),
+            ("episode_probability", episode_probability),
+        ):
             if not 0 <= p <= 1:
                 raise ValueError(f"{name} is a probability in [0, 1], got {p}.")
         if axial_scale < 0 or edge_threshold <= 0:
-            raise ValueError(f"axial_scale must be >= 0 and edge_threshold > 0, got "
-                             f"{axial_scale} and {edge_threshold}.")
+            raise ValueError(
+                f"axial_scale must be >= 0 and edge_threshold > 0, got "
+                f"{axial_scale} and {edge_threshold}."
+            )
         in_keys = list(in_keys) if in_keys is not None else ["depth"]
         super().__init__(in_keys=in_keys, out_keys=list(out_keys) if out_keys else in_keys)
         self.axial_scale = float(axial_scale)
@@ -130,10 +144,14 @@ class DepthNoise(Transform):
         flat = depth.reshape(-1, 1, *depth.shape[-2:])
         padded = F.pad(flat, (1, 1, 1, 1), mode="replicate")
         centre = padded[..., 1:-1, 1:-1]
-        jumps = torch.stack([(padded[..., 1:-1, :-2] - centre).abs(),
-                             (padded[..., 1:-1, 2:] - centre).abs(),
-                             (padded[..., :-2, 1:-1] - centre).abs(),
-                             (padded[..., 2:, 1:-1] - centre).abs()]).amax(0)
+        jumps = torch.stack(
+            [
+                (padded[..., 1:-1, :-2] - centre).abs(),
+                (padded[..., 1:-1, 2:] - centre).abs(),
+                (padded[..., :-2, 1:-1] - centre).abs(),
+                (padded[..., 2:, 1:-1] - centre).abs(),
+            ]
+        ).amax(0)
         return (jumps > self.edge_threshold).reshape(depth.shape) & valid
 
     def _uniform(self, like: torch.Tensor) -> torch.Tensor:
@@ -160,15 +178,17 @@ class DepthNoise(Transform):
             keep &= self._uniform(z) >= self.dropout
         return torch.where(keep, z, torch.full_like(z, self.invalid_value)).to(depth.dtype)
 
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
-               ) -> TensorDictBase:
+    def _reset(
+        self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
+    ) -> TensorDictBase:
         if 0 < self.episode_probability < 1:  # no draw otherwise: the noise stream is unchanged
-            self.active = bool(torch.rand((), generator=self.generator)
-                               < self.episode_probability)
+            self.active = bool(torch.rand((), generator=self.generator) < self.episode_probability)
         return self._call(tensordict_reset)
 
     def __repr__(self) -> str:
-        return (f"{type(self).__name__}(axial_scale={self.axial_scale}, "
-                f"quantisation={self.quantisation}, dropout={self.dropout}, "
-                f"edge_dropout={self.edge_dropout}, "
-                f"episode_probability={self.episode_probability}, in_keys={self.in_keys})")
+        return (
+            f"{type(self).__name__}(axial_scale={self.axial_scale}, "
+            f"quantisation={self.quantisation}, dropout={self.dropout}, "
+            f"edge_dropout={self.edge_dropout}, "
+            f"episode_probability={self.episode_probability}, in_keys={self.in_keys})"
+        )

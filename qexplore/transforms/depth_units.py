@@ -29,15 +29,18 @@ MAX_METRIC_DEPTH = 100.0
 #: Float sensor depth that reads below this everywhere is taken for metres already: as
 #: millimetres it would be a frame within 2 cm of the camera.
 METRES_IF_BELOW = 20.0
-_CONVERT = ("Convert sensor depth first, e.g. uint16 millimetres with "
-            "qexplore.transforms.DepthToMetres(scale=0.001).")
+_CONVERT = (
+    "Convert sensor depth first, e.g. uint16 millimetres with "
+    "qexplore.transforms.DepthToMetres(scale=0.001)."
+)
 
 
 def check_dtype(dtype: torch.dtype, owner: str) -> None:
     """Raise ``ValueError`` unless ``dtype`` is a floating-point dtype (depth in metres)."""
     if not dtype.is_floating_point:
-        raise ValueError(f"{owner} expects floating-point depth in metres, got {dtype}. "
-                         + _CONVERT)
+        raise ValueError(
+            f"{owner} expects floating-point depth in metres, got {dtype}. " + _CONVERT
+        )
 
 
 def finite_depth(depth: torch.Tensor, invalid_value: float = INVALID_DEPTH) -> torch.Tensor:
@@ -62,13 +65,17 @@ def check_metres(depth: torch.Tensor, owner: str) -> None:
     if not finite.numel():
         return
     if float(finite.amax()) > MAX_METRIC_DEPTH:
-        raise ValueError(f"{owner} expects depth in metres, got values up to "
-                         f"{float(finite.amax()):g}, beyond {MAX_METRIC_DEPTH:g} m: "
-                         "millimetres? " + _CONVERT)
+        raise ValueError(
+            f"{owner} expects depth in metres, got values up to "
+            f"{float(finite.amax()):g}, beyond {MAX_METRIC_DEPTH:g} m: "
+            "millimetres? " + _CONVERT
+        )
     if float(finite.amin()) < 0:
-        raise ValueError(f"{owner} expects depth in metres, >= 0 (0 for no reading), got "
-                         f"values down to {float(finite.amin()):g}: is it a disparity or an "
-                         "offset image? " + _CONVERT)
+        raise ValueError(
+            f"{owner} expects depth in metres, >= 0 (0 for no reading), got "
+            f"values down to {float(finite.amin()):g}: is it a disparity or an "
+            "offset image? " + _CONVERT
+        )
 
 
 class DepthToMetres(Transform):
@@ -94,12 +101,19 @@ class DepthToMetres(Transform):
         tensor([[[0.0000, 0.6000, 3.5000]]])
     """
 
-    def __init__(self, scale: float = 0.001, sensor_invalid: float = 0,
-                 in_keys: Sequence | None = None, out_keys: Sequence | None = None,
-                 invalid_value: float = INVALID_DEPTH) -> None:
+    def __init__(
+        self,
+        scale: float = 0.001,
+        sensor_invalid: float = 0,
+        in_keys: Sequence | None = None,
+        out_keys: Sequence | None = None,
+        invalid_value: float = INVALID_DEPTH,
+    ) -> None:
         if not scale > 0:  # also refuses nan
-            raise ValueError(f"scale is metres per sensor unit and must be > 0 (0.001 for "
-                             f"millimetres), got {scale!r}.")
+            raise ValueError(
+                f"scale is metres per sensor unit and must be > 0 (0.001 for "
+                f"millimetres), got {scale!r}."
+            )
         in_keys = list(in_keys) if in_keys is not None else ["depth"]
         super().__init__(in_keys=in_keys, out_keys=list(out_keys) if out_keys else in_keys)
         self.scale = float(scale)
@@ -110,16 +124,20 @@ class DepthToMetres(Transform):
         if depth.dtype.is_floating_point and self.scale < 1 and depth.numel():
             finite = depth[torch.isfinite(depth)]
             if finite.numel() and float(finite.abs().amax()) < METRES_IF_BELOW:
-                warnings.warn(f"DepthToMetres(scale={self.scale:g}) got float depth that reads "
-                              f"at most {float(finite.abs().amax()):g}: metres already? Then "
-                              "give it as it is (or DepthToMetres(scale=1.0)).", UserWarning,
-                              stacklevel=2)
+                warnings.warn(
+                    f"DepthToMetres(scale={self.scale:g}) got float depth that reads "
+                    f"at most {float(finite.abs().amax()):g}: metres already? Then "
+                    "give it as it is (or DepthToMetres(scale=1.0)).",
+                    UserWarning,
+                    stacklevel=2,
+                )
         metres = depth.to(torch.float32) * self.scale
         unread = (depth == self.sensor_invalid) | ~torch.isfinite(metres)
         return torch.where(unread, torch.full_like(metres, self.invalid_value), metres)
 
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
-               ) -> TensorDictBase:
+    def _reset(
+        self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
+    ) -> TensorDictBase:
         return self._call(tensordict_reset)
 
     def _metres_spec(self, spec: TensorSpec) -> TensorSpec:
@@ -138,5 +156,7 @@ class DepthToMetres(Transform):
         return observation_spec
 
     def __repr__(self) -> str:
-        return (f"{type(self).__name__}(scale={self.scale}, in_keys={self.in_keys}, "
-                f"out_keys={self.out_keys})")
+        return (
+            f"{type(self).__name__}(scale={self.scale}, in_keys={self.in_keys}, "
+            f"out_keys={self.out_keys})"
+        )

@@ -53,14 +53,19 @@ class FrozenCNNFeatures(Transform):
         >>> env.close()
     """
 
-    def __init__(self, weights: str | Path | DepthCNN | None = None,
-                 in_keys: Sequence | None = None, out_keys: Sequence | None = None,
-                 flatten: bool = False) -> None:
+    def __init__(
+        self,
+        weights: str | Path | DepthCNN | None = None,
+        in_keys: Sequence | None = None,
+        out_keys: Sequence | None = None,
+        flatten: bool = False,
+    ) -> None:
         in_keys = list(in_keys) if in_keys is not None else ["depth"]
         out_keys = list(out_keys) if out_keys is not None else ["features"]
         if len(in_keys) != len(out_keys):
-            raise ValueError(f"in_keys {in_keys} and out_keys {out_keys} must have the same "
-                             "length.")
+            raise ValueError(
+                f"in_keys {in_keys} and out_keys {out_keys} must have the same length."
+            )
         super().__init__(in_keys=in_keys, out_keys=out_keys)
         self.meta: dict[str, Any]
         if isinstance(weights, DepthCNN):
@@ -77,7 +82,8 @@ class FrozenCNNFeatures(Transform):
         if len(shape) < 3 or tuple(shape[-3:]) != (1, *size):
             raise ValueError(
                 f"FrozenCNNFeatures expects depth of shape (..., 1, {size[0]}, {size[1]}) (the "
-                f"CNN's input), got {tuple(shape)}. Put DepthDownsample(size={size}) before it.")
+                f"CNN's input), got {tuple(shape)}. Put DepthDownsample(size={size}) before it."
+            )
 
     def check_metadata(self, **expected: object) -> None:
         """Check the weights' metadata, e.g. how the depth they were trained on was pooled.
@@ -93,12 +99,16 @@ class FrozenCNNFeatures(Transform):
         """
         for key, value in expected.items():
             if key not in self.meta:
-                raise ValueError(f"The CNN weights carry no metadata {key!r} (known: "
-                                 f"{sorted(self.meta)}); cannot check it is {value!r}.")
+                raise ValueError(
+                    f"The CNN weights carry no metadata {key!r} (known: "
+                    f"{sorted(self.meta)}); cannot check it is {value!r}."
+                )
             if self.meta[key] != value:
-                raise ValueError(f"The CNN weights were made with {key}={self.meta[key]!r} but "
-                                 f"this pipeline uses {value!r}; retrain with `qexplore "
-                                 "pretrain` or change the pipeline.")
+                raise ValueError(
+                    f"The CNN weights were made with {key}={self.meta[key]!r} but "
+                    f"this pipeline uses {value!r}; retrain with `qexplore "
+                    "pretrain` or change the pipeline."
+                )
 
     def train(self, mode: bool = True) -> FrozenCNNFeatures:
         """Keep the CNN in eval mode whatever the parent module does (it is frozen)."""
@@ -114,13 +124,19 @@ class FrozenCNNFeatures(Transform):
             return
         before = parent.transform
         for t in before if isinstance(before, Compose) else [before]:
-            if (isinstance(t, DepthDownsample) and t.mode != trained
-                    and set(map(str, t.out_keys)) & set(map(str, self.in_keys))):
+            if (
+                isinstance(t, DepthDownsample)
+                and t.mode != trained
+                and set(map(str, t.out_keys)) & set(map(str, self.in_keys))
+            ):
                 warnings.warn(
                     f"DepthDownsample(mode={t.mode!r}) feeds CNN weights trained on depth "
                     f"pooled with mode={trained!r}: the features will differ from those the "
                     f"weights were trained and evaluated on. Use "
-                    f"DepthDownsample(mode={trained!r}).", UserWarning, stacklevel=3)
+                    f"DepthDownsample(mode={trained!r}).",
+                    UserWarning,
+                    stacklevel=3,
+                )
 
     @torch.no_grad()
     def _apply_transform(self, depth: torch.Tensor) -> torch.Tensor:
@@ -134,8 +150,9 @@ class FrozenCNNFeatures(Transform):
         # Back where the depth came from: a CNN on the GPU serves an env on the CPU.
         return features.reshape(*lead, *self.feature_shape).to(depth.device)
 
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
-               ) -> TensorDictBase:
+    def _reset(
+        self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
+    ) -> TensorDictBase:
         reset = tensordict.get("_reset", None) if tensordict is not None else None
         if reset is None or not tensordict_reset.batch_dims or bool(reset.all()):
             return self._call(tensordict_reset)
@@ -160,10 +177,14 @@ class FrozenCNNFeatures(Transform):
                 self._check_size(spec.shape)
                 check_dtype(spec.dtype, "FrozenCNNFeatures")
                 observation_spec[out_key] = Unbounded(
-                    shape=(*spec.shape[:-3], *self.feature_shape), dtype=torch.float32,
-                    device=spec.device)
+                    shape=(*spec.shape[:-3], *self.feature_shape),
+                    dtype=torch.float32,
+                    device=spec.device,
+                )
         return observation_spec
 
     def __repr__(self) -> str:
-        return (f"{type(self).__name__}(feature_shape={self.feature_shape}, "
-                f"in_keys={self.in_keys}, out_keys={self.out_keys})")
+        return (
+            f"{type(self).__name__}(feature_shape={self.feature_shape}, "
+            f"in_keys={self.in_keys}, out_keys={self.out_keys})"
+        )

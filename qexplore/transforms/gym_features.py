@@ -45,8 +45,9 @@ class FeatureObservation(gym.ObservationWrapper):
         >>> env.close()
     """
 
-    def __init__(self, env: gym.Env, weights: str | Path | None = None,
-                 downsample_mode: str = "min") -> None:
+    def __init__(
+        self, env: gym.Env, weights: str | Path | None = None, downsample_mode: str = "min"
+    ) -> None:
         super().__init__(env)
         self.cnn = FrozenCNNFeatures(weights, flatten=True)
         self.cnn.check_metadata(downsample_mode=downsample_mode)

@@ -18,6 +18,7 @@ from qexplore.models.qnet import PREVIOUS_ACTION_KEY
 
 __all__ = ["PREVIOUS_ACTION_KEY", "PreviousAction"]
 
+
 class PreviousAction(Transform):
     """Write the action of each step into the next observation (``previous_action``).
 
@@ -39,8 +40,9 @@ class PreviousAction(Transform):
         True
     """
 
-    def __init__(self, reset_action: int = 1, action_key: str = "action",
-                 out_key: str = PREVIOUS_ACTION_KEY) -> None:
+    def __init__(
+        self, reset_action: int = 1, action_key: str = "action", out_key: str = PREVIOUS_ACTION_KEY
+    ) -> None:
         super().__init__(in_keys=[], out_keys=[out_key])
         if reset_action < 0:
             raise ValueError(f"reset_action must be a command index >= 0, got {reset_action}.")
@@ -50,23 +52,28 @@ class PreviousAction(Transform):
 
     def _action_spec(self) -> TensorSpec:
         if self.parent is None:
-            raise RuntimeError("PreviousAction reads the action spec of its env: use it in a "
-                               "TransformedEnv.")
+            raise RuntimeError(
+                "PreviousAction reads the action spec of its env: use it in a TransformedEnv."
+            )
         spec = self.parent.full_action_spec[self.action_key]
         if not isinstance(spec, (Categorical, OneHot)):
-            raise ValueError(f"PreviousAction needs discrete actions (Categorical or OneHot); "
-                             f"the env's {self.action_key!r} is {type(spec).__name__}.")
+            raise ValueError(
+                f"PreviousAction needs discrete actions (Categorical or OneHot); "
+                f"the env's {self.action_key!r} is {type(spec).__name__}."
+            )
         if self.reset_action >= spec.space.n:
-            raise ValueError(f"reset_action {self.reset_action} is not one of the env's "
-                             f"{spec.space.n} commands.")
+            raise ValueError(
+                f"reset_action {self.reset_action} is not one of the env's {spec.space.n} commands."
+            )
         return spec
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         """Add ``out_key``: a ``Categorical`` over the env's commands, one per env."""
         spec = self._action_spec()
         shape = spec.shape[:-1] if isinstance(spec, OneHot) else spec.shape
-        observation_spec[self.out_key] = Categorical(spec.space.n, shape=shape,
-                                                     dtype=torch.int64, device=spec.device)
+        observation_spec[self.out_key] = Categorical(
+            spec.space.n, shape=shape, dtype=torch.int64, device=spec.device
+        )
         return observation_spec
 
     def _index(self, action: torch.Tensor) -> torch.Tensor:
@@ -74,20 +81,25 @@ class PreviousAction(Transform):
             return action.argmax(-1)
         return action.to(torch.int64)
 
-    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase
-              ) -> TensorDictBase:
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         next_tensordict.set(self.out_key, self._index(tensordict.get(self.action_key)).clone())
         return next_tensordict
 
-    def _reset(self, tensordict: TensorDictBase | None, tensordict_reset: TensorDictBase
-               ) -> TensorDictBase:
+    def _reset(
+        self, tensordict: TensorDictBase | None, tensordict_reset: TensorDictBase
+    ) -> TensorDictBase:
         # Every env of a batch gets the reset command here; after a partial reset TorchRL
         # keeps only the entries of the envs that did reset.
-        tensordict_reset.set(self.out_key, torch.full(
-            tensordict_reset.batch_size, self.reset_action, dtype=torch.int64,
-            device=tensordict_reset.device))
+        tensordict_reset.set(
+            self.out_key,
+            torch.full(
+                tensordict_reset.batch_size,
+                self.reset_action,
+                dtype=torch.int64,
+                device=tensordict_reset.device,
+            ),
+        )
         return tensordict_reset
 
     def __repr__(self) -> str:
-        return (f"{type(self).__name__}(reset_action={self.reset_action}, "
-                f"out_key={self.out_key!r})")
+        return f"{type(self).__name__}(reset_action={self.reset_action}, out_key={self.out_key!r})"

@@ -27,11 +27,27 @@ if TYPE_CHECKING:
     from qexplore.zoo.pack import pack
 
 #: The names that need torch, and the module each lives in.
-_LAZY = {"load": "api", "make_env": "api", "GymPolicy": "api", "DepthPolicy": "api",
-         "pack": "pack", "export_onnx": "export"}
+_LAZY = {
+    "load": "api",
+    "make_env": "api",
+    "GymPolicy": "api",
+    "DepthPolicy": "api",
+    "pack": "pack",
+    "export_onnx": "export",
+}
 
-__all__ = ["PREFIX", "ZOO_ENV", "DepthPolicy", "GymPolicy", "export_onnx", "find", "load",
-           "make_env", "names", "pack"]
+__all__ = [
+    "PREFIX",
+    "ZOO_ENV",
+    "DepthPolicy",
+    "GymPolicy",
+    "export_onnx",
+    "find",
+    "load",
+    "make_env",
+    "names",
+    "pack",
+]
 
 
 def __getattr__(name: str) -> Any:

@@ -50,9 +50,15 @@ def load(name: str, folder: str | Path | None = None) -> tuple[QValueActor, Trai
         env.close()
 
 
-def make_env(name: str, world: str | None = None, seed: int = 0, max_steps: int = 1000,
-             folder: str | Path | None = None, keep_depth: bool = False,
-             **env_changes: Any) -> CorridorPipeline:
+def make_env(
+    name: str,
+    world: str | None = None,
+    seed: int = 0,
+    max_steps: int = 1000,
+    folder: str | Path | None = None,
+    keep_depth: bool = False,
+    **env_changes: Any,
+) -> CorridorPipeline:
     """The TorchRL env a zoo policy drives in: its training env, in ``world`` if given.
 
     Args:
@@ -90,15 +96,18 @@ class DepthPolicy(nn.Module):
             previous command): it needs its env's memory.
     """
 
-    def __init__(self, actor: QValueActor, config: TrainConfig,
-                 cnn: FrozenCNNFeatures | None = None) -> None:
+    def __init__(
+        self, actor: QValueActor, config: TrainConfig, cnn: FrozenCNNFeatures | None = None
+    ) -> None:
         super().__init__()
         model = config.model
         if model.frame_stack > 1 or model.previous_action:
-            raise ValueError("This policy reads more than the current frame (model.frame_stack"
-                             f"={model.frame_stack}, model.previous_action="
-                             f"{model.previous_action}); drive it in its TorchRL env "
-                             "(qexplore.zoo.make_env), which keeps that memory.")
+            raise ValueError(
+                "This policy reads more than the current frame (model.frame_stack"
+                f"={model.frame_stack}, model.previous_action="
+                f"{model.previous_action}); drive it in its TorchRL env "
+                "(qexplore.zoo.make_env), which keeps that memory."
+            )
         self.downsample = DepthDownsample(CNN_INPUT, mode=config.env.downsample_mode)
         if model.kind == "two_stage" and cnn is None:
             cnn = FrozenCNNFeatures(config.env.cnn_weights)
@@ -118,8 +127,9 @@ class DepthPolicy(nn.Module):
         return self.qnetwork(small if self.features is None else self.features(small))
 
 
-def depth_policy(source: str | Path, folder: str | Path | None = None
-                 ) -> tuple[DepthPolicy, TrainConfig]:
+def depth_policy(
+    source: str | Path, folder: str | Path | None = None
+) -> tuple[DepthPolicy, TrainConfig]:
     """The :class:`DepthPolicy` of a zoo policy (``zoo:NAME``), run folder or checkpoint.
 
     Raises:
@@ -196,4 +206,3 @@ class GymPolicy:
         """The greedy command of one observation (an int), or of a batch (an array)."""
         q = self.q_values(obs)
         return int(q.argmax()) if q.ndim == 1 else q.argmax(-1)
-

@@ -34,22 +34,28 @@ def scores_table(rows: Sequence[dict[str, Any]]) -> list[str]:
     Survival has its 95 % interval where the row holds one (``survival_ci``), then steps,
     score and episodes.
     """
-    lines = ["| worlds | depth | survival % | 95 % interval | steps before collision | score | "
-             "episodes |", "|---|---|---:|---:|---:|---:|---:|"]
+    lines = [
+        "| worlds | depth | survival % | 95 % interval | steps before collision | score | "
+        "episodes |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
     for row in rows:
         depth = "noisy" if row["noisy"] else "clean"
         interval = "-"
         if row.get("survival_ci"):
             low, high = row["survival_ci"]
             interval = f"{100 * low:.0f}-{100 * high:.0f}"
-        lines.append(f"| {row['group']} | {depth} | {100 * _value(row['survival']):.0f} | "
-                     f"{interval} | {_value(row['steps']):.0f} | {_value(row['score']):.0f} | "
-                     f"{row['episodes']} |")
+        lines.append(
+            f"| {row['group']} | {depth} | {100 * _value(row['survival']):.0f} | "
+            f"{interval} | {_value(row['steps']):.0f} | {_value(row['score']):.0f} | "
+            f"{row['episodes']} |"
+        )
     return lines
 
 
-def render_card(meta: dict[str, Any], scores: dict[str, Any] | None,
-                limits: Sequence[str] = ()) -> str:
+def render_card(
+    meta: dict[str, Any], scores: dict[str, Any] | None, limits: Sequence[str] = ()
+) -> str:
     """The Markdown of a model card.
 
     Args:
@@ -59,34 +65,64 @@ def render_card(meta: dict[str, Any], scores: dict[str, Any] | None,
         limits: What this policy cannot do, before :data:`COMMON_LIMITS`.
     """
     env, check = meta["config"]["env"], meta["checkpoint"]
-    noise = (f"noisy depth (DepthNoise) in {env['noise_probability']:.0%} of episodes"
-             if env["noise"] else "clean depth")
+    noise = (
+        f"noisy depth (DepthNoise) in {env['noise_probability']:.0%} of episodes"
+        if env["noise"]
+        else "clean depth"
+    )
     if meta["config"]["eval"]["noisy_too"]:  # the rounds that chose the checkpoint
         noise += " (its evaluation rounds drove clean and noisy depth: eval.noisy_too)"
-    lines = [f"# zoo:{meta['name']}", "", meta.get("summary", ""), "",
-             "## Trained on", "",
-             f"World `{env['world']}`, depth rendered at {env['width']} x "
-             f"{env['height']} and pooled to the CNN's 160 x 120 ({env['downsample_mode']}"
-             f"), {noise}; CNN weights `{env['cnn_weights'] or 'pretrain'}`; model "
-             f"{meta['config']['model']['kind']} with hidden layers "
-             f"{meta['config']['model']['hidden']}; "
-             f"{meta['config']['collector']['iterations']} iterations.", "",
-             "## Reproduce", "", "```", meta["command"], "```", "",
-             f"Seed {meta['config']['seed']}. `qexplore zoo build configs/zoo.yaml` trains, "
-             "scores and packs every policy of the zoo.", "",
-             "## Checkpoint", "",
-             f"Iteration {check['iteration']}, chosen as `{check['choice']}`: {check['why']}", "",
-             "## Scores", ""]
+    lines = [
+        f"# zoo:{meta['name']}",
+        "",
+        meta.get("summary", ""),
+        "",
+        "## Trained on",
+        "",
+        f"World `{env['world']}`, depth rendered at {env['width']} x "
+        f"{env['height']} and pooled to the CNN's 160 x 120 ({env['downsample_mode']}"
+        f"), {noise}; CNN weights `{env['cnn_weights'] or 'pretrain'}`; model "
+        f"{meta['config']['model']['kind']} with hidden layers "
+        f"{meta['config']['model']['hidden']}; "
+        f"{meta['config']['collector']['iterations']} iterations.",
+        "",
+        "## Reproduce",
+        "",
+        "```",
+        meta["command"],
+        "```",
+        "",
+        f"Seed {meta['config']['seed']}. `qexplore zoo build configs/zoo.yaml` trains, "
+        "scores and packs every policy of the zoo.",
+        "",
+        "## Checkpoint",
+        "",
+        f"Iteration {check['iteration']}, chosen as `{check['choice']}`: {check['why']}",
+        "",
+        "## Scores",
+        "",
+    ]
     if scores:
-        lines += [f"Measured with `{scores['command']}` (the paper's reward; survival: "
-                  "episodes that reached the step cap; 95 % intervals by rliable's stratified "
-                  "bootstrap, or Wilson's score interval where every episode agreed).", "",
-                  *scores_table(scores["rows"])]
+        lines += [
+            f"Measured with `{scores['command']}` (the paper's reward; survival: "
+            "episodes that reached the step cap; 95 % intervals by rliable's stratified "
+            "bootstrap, or Wilson's score interval where every episode agreed).",
+            "",
+            *scores_table(scores["rows"]),
+        ]
     else:
         lines.append("Not measured yet.")
-    lines += ["", "## Files", "",
-              f"- `{meta['name']}.safetensors`: the Q-network's {meta['parameters']:,} weights "
-              f"in {meta['dtype']}, SHA-256 `{meta['sha256']}`",
-              f"- packed by qexplore {meta['qexplore_version']}", "",
-              "## Known limits", "", *(f"- {limit}" for limit in (*limits, *COMMON_LIMITS)), ""]
+    lines += [
+        "",
+        "## Files",
+        "",
+        f"- `{meta['name']}.safetensors`: the Q-network's {meta['parameters']:,} weights "
+        f"in {meta['dtype']}, SHA-256 `{meta['sha256']}`",
+        f"- packed by qexplore {meta['qexplore_version']}",
+        "",
+        "## Known limits",
+        "",
+        *(f"- {limit}" for limit in (*limits, *COMMON_LIMITS)),
+        "",
+    ]
     return "\n".join(lines)

@@ -90,8 +90,9 @@ class ZooPolicy:
         Raises:
             ValueError: If it is not a zoo policy file of this version.
         """
-        fix = (f"pack the policy again (qexplore.zoo.pack) or remove {self.name}.* from "
-               f"{self.folder}")
+        fix = (
+            f"pack the policy again (qexplore.zoo.pack) or remove {self.name}.* from {self.folder}"
+        )
         try:
             meta = json.loads(self.meta_path.read_text("utf-8"))
         except (OSError, ValueError) as err:
@@ -99,9 +100,11 @@ class ZooPolicy:
         if not isinstance(meta, dict) or meta.get("format") != META_FORMAT:
             raise ValueError(f"{self.meta_path} is not a qexplore zoo policy file; {fix}.")
         if meta.get("version") != META_VERSION:
-            raise ValueError(f"{self.meta_path} is of format version {meta.get('version')!r}; "
-                             f"this qexplore reads version {META_VERSION}: upgrade qexplore "
-                             f"or {fix}.")
+            raise ValueError(
+                f"{self.meta_path} is of format version {meta.get('version')!r}; "
+                f"this qexplore reads version {META_VERSION}: upgrade qexplore "
+                f"or {fix}."
+            )
         return meta
 
     def config(self) -> TrainConfig:
@@ -116,9 +119,11 @@ class ZooPolicy:
         """
         expected = self.meta()["sha256"]
         if file_digest(self.weights) != expected:
-            raise ValueError(f"{self.weights} is corrupt: its SHA-256 is not the {expected} "
-                             f"that {self.meta_path.name} names. Reinstall qexplore, or pack "
-                             "the policy again.")
+            raise ValueError(
+                f"{self.weights} is corrupt: its SHA-256 is not the {expected} "
+                f"that {self.meta_path.name} names. Reinstall qexplore, or pack "
+                "the policy again."
+            )
 
     def summary(self) -> str:
         """One line for ``qexplore zoo``: what it was trained on and its first score."""
@@ -132,14 +137,16 @@ def find(name: str, folder: str | Path | None = None) -> ZooPolicy:
     Raises:
         ValueError: For a name the zoo folder does not hold, listing those it does.
     """
-    bare = name[len(PREFIX):] if name.startswith(PREFIX) else name
+    bare = name[len(PREFIX) :] if name.startswith(PREFIX) else name
     root = zoo_dir(folder)
     known = names(root)
     if bare not in known:
         where = f" in {root}" + (f" (${ZOO_ENV})" if folder is None and root != SHIPPED else "")
         shipped = ", ".join(known) if known else "none"
-        raise ValueError(f"Unknown zoo policy {bare!r}{did_you_mean(bare, known)}; the zoo"
-                         f"{where} holds: {shipped}. `qexplore zoo` lists them.")
+        raise ValueError(
+            f"Unknown zoo policy {bare!r}{did_you_mean(bare, known)}; the zoo"
+            f"{where} holds: {shipped}. `qexplore zoo` lists them."
+        )
     return ZooPolicy(bare, root)
 
 
@@ -153,8 +160,9 @@ def meta_config(meta: dict[str, Any]) -> TrainConfig:
     return load_config("paper", overrides)[0]
 
 
-def resolve(source: str | Path, folder: str | Path | None = None
-            ) -> tuple[Path, TrainConfig, ZooPolicy | None]:
+def resolve(
+    source: str | Path, folder: str | Path | None = None
+) -> tuple[Path, TrainConfig, ZooPolicy | None]:
     """The weights file and config of a run folder, a checkpoint or a zoo policy.
 
     A zoo policy is named ``zoo:NAME`` (in ``folder``, see :func:`zoo_dir`) or by the path

@@ -38,8 +38,12 @@ class _Greedy(nn.Module):
         return q.argmax(-1), q
 
 
-def export_onnx(source: str | Path, path: str | Path, frame: tuple[int, int] = FRAME,
-                folder: str | Path | None = None) -> Path:
+def export_onnx(
+    source: str | Path,
+    path: str | Path,
+    frame: tuple[int, int] = FRAME,
+    folder: str | Path | None = None,
+) -> Path:
     """Write the policy of a run folder, checkpoint or ``zoo:NAME`` as one ONNX graph.
 
     Args:
@@ -60,13 +64,17 @@ def export_onnx(source: str | Path, path: str | Path, frame: tuple[int, int] = F
     try:
         import onnx  # noqa: F401  (torch's exporter needs it)
     except ImportError:
-        raise ImportError("ONNX export needs onnx: pip install onnx onnxruntime (the export "
-                          "extra: pip install -e '.[export]' in the clone)") from None
+        raise ImportError(
+            "ONNX export needs onnx: pip install onnx onnxruntime (the export "
+            "extra: pip install -e '.[export]' in the clone)"
+        ) from None
     refuse_missing_folder(path)
     height, width = frame
     if height < 120 or width < 160:
-        raise ValueError(f"frame {width}x{height} is smaller than the CNN's 160x120 input; "
-                         "give the camera's full frame, e.g. 640x480.")
+        raise ValueError(
+            f"frame {width}x{height} is smaller than the CNN's 160x120 input; "
+            "give the camera's full frame, e.g. 640x480."
+        )
     policy, _ = depth_policy(source, folder)
     example = torch.zeros(1, 1, height, width)
     with atomic_path(path) as partial, torch.no_grad(), warnings.catch_warnings():
@@ -74,9 +82,16 @@ def export_onnx(source: str | Path, path: str | Path, frame: tuple[int, int] = F
         warnings.simplefilter("ignore", torch.jit.TracerWarning)
         # The TorchScript exporter needs onnx alone; the dynamo one needs onnxscript too,
         # so the former is used, and its notice that it is the legacy one is not shown.
-        warnings.filterwarnings("ignore", "You are using the legacy TorchScript",
-                                DeprecationWarning)
-        torch.onnx.export(_Greedy(policy), (example,), str(partial), dynamo=False,
-                          input_names=["depth"], output_names=["command", "q_values"],
-                          opset_version=OPSET)
+        warnings.filterwarnings(
+            "ignore", "You are using the legacy TorchScript", DeprecationWarning
+        )
+        torch.onnx.export(
+            _Greedy(policy),
+            (example,),
+            str(partial),
+            dynamo=False,
+            input_names=["depth"],
+            output_names=["command", "q_values"],
+            opset_version=OPSET,
+        )
     return Path(path)

@@ -32,10 +32,20 @@ def train_command(config: TrainConfig, preset: str) -> str:
     """The ``qexplore train`` command that gives ``config``: the preset and what differs."""
     base = load_config(preset, [f"env.world={config.env.world}", f"seed={config.seed}"])[0]
     old, new = config_values(base), config_values(config)
-    overrides = [f"{key}={json.dumps(new[key]).replace(' ', '')}" for key in new
-                 if new[key] != old.get(key) and not key.startswith("logger.")]
-    return " ".join(["qexplore train", f"--preset {preset}", f"--world {config.env.world}",
-                     f"--seed {config.seed}", *overrides])
+    overrides = [
+        f"{key}={json.dumps(new[key]).replace(' ', '')}"
+        for key in new
+        if new[key] != old.get(key) and not key.startswith("logger.")
+    ]
+    return " ".join(
+        [
+            "qexplore train",
+            f"--preset {preset}",
+            f"--world {config.env.world}",
+            f"--seed {config.seed}",
+            *overrides,
+        ]
+    )
 
 
 def _chosen(run_dir: Path, checkpoint: str | int) -> tuple[Path, int, str]:
@@ -44,18 +54,25 @@ def _chosen(run_dir: Path, checkpoint: str | int) -> tuple[Path, int, str]:
     if checkpoint == "best":
         path, iteration, score = best_checkpoint(run_dir)
         episodes = len(tests[0]["episodes"])
-        return path, iteration, (
-            f"the best of the run's {len(tests)} evaluation rounds (mean score {score:.0f} over "
-            f"{episodes} episodes each; a procedural run's rounds drive validation networks, "
-            "never the held-out ones it is scored on below).")
+        return (
+            path,
+            iteration,
+            (
+                f"the best of the run's {len(tests)} evaluation rounds (mean score {score:.0f} "
+                f"over {episodes} episodes each; a procedural run's rounds drive validation "
+                "networks, never the held-out ones it is scored on below)."
+            ),
+        )
     if checkpoint == "final":
         path = find_checkpoint(run_dir)[0]
         return path, int(path.stem.split("_")[1]), "the run's last checkpoint."
     if isinstance(checkpoint, int) and not isinstance(checkpoint, bool):
         path = run_dir / "checkpoints" / f"iter_{checkpoint:06d}.pt"
         if not path.is_file():
-            raise ValueError(f"{run_dir} has no checkpoint of iteration {checkpoint} ({path}); "
-                             "give one of its checkpoints/iter_*.pt, 'best' or 'final'.")
+            raise ValueError(
+                f"{run_dir} has no checkpoint of iteration {checkpoint} ({path}); "
+                "give one of its checkpoints/iter_*.pt, 'best' or 'final'."
+            )
         return path, checkpoint, f"iteration {checkpoint}, named when packing."
     raise ValueError(f"checkpoint must be 'best', 'final' or an iteration, got {checkpoint!r}.")
 
@@ -68,18 +85,28 @@ def _check_portable(config: TrainConfig, run_dir: Path) -> None:
     """
     cnn = config.env.cnn_weights
     if cnn is not None and str(cnn) not in SHIPPED_WEIGHTS:
-        raise ValueError(f"{run_dir} reads the CNN weights {cnn}, which a zoo policy does not "
-                         f"carry; pack runs trained on shipped weights ({sorted(SHIPPED_WEIGHTS)})"
-                         ", or train with env.cnn_weights=procedural.")
+        raise ValueError(
+            f"{run_dir} reads the CNN weights {cnn}, which a zoo policy does not "
+            f"carry; pack runs trained on shipped weights ({sorted(SHIPPED_WEIGHTS)})"
+            ", or train with env.cnn_weights=procedural."
+        )
     if config.env.world.endswith(".map"):
-        raise ValueError(f"{run_dir} trained on the map {config.env.world}, which a zoo policy "
-                         "does not carry; pack runs trained on built-in or procedural worlds.")
+        raise ValueError(
+            f"{run_dir} trained on the map {config.env.world}, which a zoo policy "
+            "does not carry; pack runs trained on built-in or procedural worlds."
+        )
 
 
-def pack(run_dir: str | Path, name: str, checkpoint: str | int = "best",
-         scores: dict[str, Any] | None = None, folder: str | Path | None = None,
-         command: str | None = None, limits: Sequence[str] = (),
-         summary: str | None = None) -> ZooPolicy:
+def pack(
+    run_dir: str | Path,
+    name: str,
+    checkpoint: str | int = "best",
+    scores: dict[str, Any] | None = None,
+    folder: str | Path | None = None,
+    command: str | None = None,
+    limits: Sequence[str] = (),
+    summary: str | None = None,
+) -> ZooPolicy:
     """Write a trained run's policy into the zoo folder, with its metadata and model card.
 
     Args:
@@ -104,8 +131,10 @@ def pack(run_dir: str | Path, name: str, checkpoint: str | int = "best",
     """
     run_dir = Path(run_dir)
     if not NAME_PATTERN.fullmatch(name):
-        raise ValueError(f"A zoo policy name is lower case letters, digits, '-' and '_', "
-                         f"starting with a letter or digit; got {name!r}.")
+        raise ValueError(
+            f"A zoo policy name is lower case letters, digits, '-' and '_', "
+            f"starting with a letter or digit; got {name!r}."
+        )
     config = load_run_config(run_dir)
     _check_portable(config, run_dir)
     path, iteration, why = _chosen(run_dir, checkpoint)
@@ -115,15 +144,22 @@ def pack(run_dir: str | Path, name: str, checkpoint: str | int = "best",
     policy = ZooPolicy(name, root)
     weights = load_weights(path)
     save_policy_weights(policy.weights, weights)
-    meta = {"format": META_FORMAT, "version": META_VERSION, "name": name,
-            "summary": summary or f"{config.model.kind} policy trained on {config.env.world} "
-                                  f"({preset} preset, seed {config.seed}), iteration {iteration}",
-            "command": command or train_command(config, preset),
-            "checkpoint": {"iteration": iteration, "choice": str(checkpoint), "why": why},
-            "sha256": file_digest(policy.weights), "dtype": str(STORED_DTYPE).split(".")[-1],
-            "parameters": sum(w.numel() for w in weights.values()),
-            "qexplore_version": qexplore.__version__, "scores": scores,
-            "config": config.to_dict()}
+    meta = {
+        "format": META_FORMAT,
+        "version": META_VERSION,
+        "name": name,
+        "summary": summary
+        or f"{config.model.kind} policy trained on {config.env.world} "
+        f"({preset} preset, seed {config.seed}), iteration {iteration}",
+        "command": command or train_command(config, preset),
+        "checkpoint": {"iteration": iteration, "choice": str(checkpoint), "why": why},
+        "sha256": file_digest(policy.weights),
+        "dtype": str(STORED_DTYPE).split(".")[-1],
+        "parameters": sum(w.numel() for w in weights.values()),
+        "qexplore_version": qexplore.__version__,
+        "scores": scores,
+        "config": config.to_dict(),
+    }
     with atomic_path(policy.meta_path) as partial:
         partial.write_text(json.dumps(meta, indent=1) + "\n")
     with atomic_path(policy.card) as partial:

@@ -20,8 +20,9 @@ from qexplore.zoo.catalog import ZooPolicy
 
 #: What the weights are stored in; floating-point tensors are cast to it.
 STORED_DTYPE = torch.float16
-_MISSING = ("Zoo policies are stored with safetensors, which is not installed: "
-            "pip install safetensors")
+_MISSING = (
+    "Zoo policies are stored with safetensors, which is not installed: pip install safetensors"
+)
 
 
 def save_policy_weights(path: Path, weights: dict[str, torch.Tensor]) -> Path:
@@ -30,11 +31,19 @@ def save_policy_weights(path: Path, weights: dict[str, torch.Tensor]) -> Path:
         from safetensors.torch import save_file
     except ImportError:
         raise ImportError(_MISSING) from None
-    stored = {key: (value.to(STORED_DTYPE) if value.is_floating_point() else value)
-              .detach().cpu().contiguous() for key, value in weights.items()}
+    stored = {
+        key: (value.to(STORED_DTYPE) if value.is_floating_point() else value)
+        .detach()
+        .cpu()
+        .contiguous()
+        for key, value in weights.items()
+    }
     with atomic_path(path) as partial:
-        save_file(stored, str(partial), metadata={"format": "qexplore.zoo-weights",
-                                                  "dtype": str(STORED_DTYPE)})
+        save_file(
+            stored,
+            str(partial),
+            metadata={"format": "qexplore.zoo-weights", "dtype": str(STORED_DTYPE)},
+        )
     return path
 
 
@@ -52,14 +61,18 @@ def load_policy_weights(path: Path) -> dict[str, torch.Tensor]:
     try:
         weights = load_file(str(path))
     except (SafetensorError, OSError) as err:
-        raise ValueError(f"{path} is not a readable safetensors file ({err}); reinstall "
-                         "qexplore, or pack the policy again.") from None
-    return {key: value.float() if value.is_floating_point() else value
-            for key, value in weights.items()}
+        raise ValueError(
+            f"{path} is not a readable safetensors file ({err}); reinstall "
+            "qexplore, or pack the policy again."
+        ) from None
+    return {
+        key: value.float() if value.is_floating_point() else value for key, value in weights.items()
+    }
 
 
-def load_source_actor(checkpoint: Path, config: TrainConfig, policy: ZooPolicy | None,
-                      env: TransformedEnv) -> QValueActor:
+def load_source_actor(
+    checkpoint: Path, config: TrainConfig, policy: ZooPolicy | None, env: TransformedEnv
+) -> QValueActor:
     """The actor of a zoo policy, or else of a run's checkpoint, for observations of ``env``.
 
     ``checkpoint``, ``config`` and ``policy`` are what
@@ -85,6 +98,8 @@ def load_zoo_actor(policy: ZooPolicy, config: TrainConfig, env: TransformedEnv) 
     try:
         actor.load_state_dict(load_policy_weights(policy.weights))
     except RuntimeError as err:
-        raise ValueError(f"The weights in {policy.weights} are of another architecture than "
-                         f"the model section of {policy.meta_path.name}: {err}") from None
+        raise ValueError(
+            f"The weights in {policy.weights} are of another architecture than "
+            f"the model section of {policy.meta_path.name}: {err}"
+        ) from None
     return actor.eval()

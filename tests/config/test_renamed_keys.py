@@ -34,26 +34,33 @@ def test_every_new_name_is_a_config_key_and_no_old_one_is():
 def test_an_old_override_loads_as_the_new_key_with_one_warning():
     config, warned = load_warned("paper", ["env.camera_width=80"])
     assert config.env.width == 80 and config.env.height == 120
-    assert warned == ["Config key env.camera_width is now called env.width: rename it in the "
-                      "overrides. The old name still loads, but a later qexplore will refuse it."]
+    assert warned == [
+        "Config key env.camera_width is now called env.width: rename it in the "
+        "overrides. The old name still loads, but a later qexplore will refuse it."
+    ]
 
 
 def test_an_old_preset_loads_as_the_new_one(tmp_path):
     path = preset_file(tmp_path, {"world": "circular", "camera_width": 80, "camera_height": 60})
     config, warned = load_warned(path)
     assert (config.env.width, config.env.height) == (80, 60)
-    assert config == load_config("paper", ["env.world=circular", "env.width=80",
-                                           "env.height=60"])[0]
+    assert (
+        config == load_config("paper", ["env.world=circular", "env.width=80", "env.height=60"])[0]
+    )
     assert len(warned) == 2
-    assert warned[0].startswith(f"Config key env.camera_width is now called env.width: rename "
-                                f"it in preset 'old' ({path}).")
+    assert warned[0].startswith(
+        f"Config key env.camera_width is now called env.width: rename it in preset 'old' ({path})."
+    )
     assert "env.camera_height is now called env.height" in warned[1]
 
 
 def test_an_old_run_config_loads_and_is_saved_with_the_new_names(tmp_path):
     preset_file(tmp_path, {"camera_height": 60}, name="config.yaml")
-    with pytest.warns(FutureWarning, match=r"env.camera_height is now called env.height: "
-                                           r"rename it in the run config .*config.yaml"):
+    with pytest.warns(
+        FutureWarning,
+        match=r"env.camera_height is now called env.height: "
+        r"rename it in the run config .*config.yaml",
+    ):
         config = load_run_config(tmp_path)
     assert config.env.height == 60
     saved = yaml.safe_load(dump_config(config, tmp_path / "again.yaml").read_text())["env"]
@@ -78,8 +85,10 @@ def test_an_old_key_in_a_whole_section_override():
 
 
 def test_the_old_and_the_new_name_together_are_refused(tmp_path):
-    both = "Both env.camera_width and env.width are set in {}: they are the old and the new " \
-           "name of one key; keep only env.width."
+    both = (
+        "Both env.camera_width and env.width are set in {}: they are the old and the new "
+        "name of one key; keep only env.width."
+    )
     overrides = re.escape(both.format("the overrides"))
     with pytest.raises(ValueError, match=f"^{overrides}$"):
         load_config("paper", ["env.camera_width=80", "env.width=80"])
@@ -94,21 +103,25 @@ def test_the_old_and_the_new_name_together_are_refused(tmp_path):
 
 
 def test_the_eval_rounds_keys_load_under_their_test_names():
-    config, warned = load_warned("paper", ["eval.test_interval=7", "eval.test_episodes=2",
-                                           "eval.test_max_steps=30"])
+    config, warned = load_warned(
+        "paper", ["eval.test_interval=7", "eval.test_episodes=2", "eval.test_max_steps=30"]
+    )
     assert (config.eval.interval, config.eval.episodes, config.eval.max_steps) == (7, 2, 30)
     assert [w.split(":")[0] for w in warned] == [
         "Config key eval.test_interval is now called eval.interval",
         "Config key eval.test_episodes is now called eval.episodes",
-        "Config key eval.test_max_steps is now called eval.max_steps"]
+        "Config key eval.test_max_steps is now called eval.max_steps",
+    ]
 
 
 def test_a_resume_point_saved_under_the_old_names_has_no_changes_against_the_new_ones():
     # A resume point keeps the config's dotted values as they were named when it was saved.
     values = config_values(load_config("paper")[0])
     saved = {old: values[new] for old, new in RENAMED_KEYS.items()} | {
-        key: value for key, value in values.items() if key not in RENAMED_KEYS.values()}
+        key: value for key, value in values.items() if key not in RENAMED_KEYS.values()
+    }
     assert set(RENAMED_KEYS) <= saved.keys()
     assert config_changes(saved, values) == []
     assert config_changes({**saved, "eval.test_interval": 7}, values) == [
-        "eval.interval: 7 -> 1000"]
+        "eval.interval: 7 -> 1000"
+    ]

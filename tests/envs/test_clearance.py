@@ -15,8 +15,13 @@ from qexplore.envs.worlds import Box, World, grid_world, heldout_worlds, straigh
 from tests.helpers.envs import SMALL
 
 ROOT = Path(__file__).parents[2]
-SHIPPED_MAPS = sorted([*ROOT.glob("configs/maps/**/*.map"), *ROOT.glob("qexplore/envs/maps/*.map"),
-                       *ROOT.glob("tests/data/*.map")])
+SHIPPED_MAPS = sorted(
+    [
+        *ROOT.glob("configs/maps/**/*.map"),
+        *ROOT.glob("qexplore/envs/maps/*.map"),
+        *ROOT.glob("tests/data/*.map"),
+    ]
+)
 # The start's cell touches the wall south of it: 0.25 m from the base centre, which the
 # camera sees about 0.46 m ahead at the edge of its view.
 BESIDE_A_WALL = """@cell 0.5
@@ -51,8 +56,11 @@ def test_a_map_whose_start_touches_a_wall_is_refused_naming_file_start_and_clear
         resolve_world(str(path))
     message = str(err.value)
     assert message.startswith(f"{path}: the start marker (grid row 4, column 2")
-    assert re.search(r"sees a wall 0\.4\d\d m ahead, inside the collision threshold "
-                     r"collision_depth=0\.6 m", message), message
+    assert re.search(
+        r"sees a wall 0\.4\d\d m ahead, inside the collision threshold "
+        r"collision_depth=0\.6 m",
+        message,
+    ), message
 
 
 def test_the_refusal_names_what_the_simulator_would_measure(tmp_path):
@@ -69,8 +77,11 @@ def test_the_refusal_names_what_the_simulator_would_measure(tmp_path):
 
 
 def test_a_map_whose_start_overlaps_a_wall_is_refused(tmp_path):
-    with pytest.raises(ValueError, match=r"base \(radius 0\.177 m\) overlaps a wall: its "
-                                         r"centre is 0\.150 m from the nearest wall face"):
+    with pytest.raises(
+        ValueError,
+        match=r"base \(radius 0\.177 m\) overlaps a wall: its "
+        r"centre is 0\.150 m from the nearest wall face",
+    ):
         resolve_world(str(write(tmp_path, ON_A_WALL)))
 
 
@@ -125,7 +136,8 @@ def test_a_jittered_start_inside_the_threshold_is_drawn_again_never_driven():
     assert not any(r.cause for r in results)
     expected = first_clear_draws(sim.world, config, 4, 30)
     assert [tuple(np.float32(v) for v in r.pose) for r in results] == [
-        tuple(np.float32(v) for v in pose) for pose in expected]
+        tuple(np.float32(v) for v in pose) for pose in expected
+    ]
     assert last == expected[-1]
 
 
@@ -150,8 +162,11 @@ def test_a_jitter_that_never_clears_the_walls_is_a_clear_error():
     world = straight_world(start_gap=0.1)  # the base overlaps the back wall at the start
     sim = CorridorSim(world, CorridorConfig(start_jitter_xy=0.01, **SMALL))
     try:
-        with pytest.raises(ValueError, match=rf"None of {START_DRAWS} jittered starts in "
-                                             r"world 'straight'.*overlaps a wall.*lower it"):
+        with pytest.raises(
+            ValueError,
+            match=rf"None of {START_DRAWS} jittered starts in "
+            r"world 'straight'.*overlaps a wall.*lower it",
+        ):
             sim.reset()
     finally:
         sim.close()

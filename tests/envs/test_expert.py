@@ -36,8 +36,10 @@ def test_expert_survives_1000_steps_in_5_of_5_episodes(world, capsys):
 def test_expert_reaches_the_end_of_straight(capsys):
     results = _episodes("straight")
     with capsys.disabled():
-        print(f"\nexpert in straight: steps {[r[0] for r in results]}, final x "
-              f"{[round(float(r[2][0]), 2) for r in results]}")
+        print(
+            f"\nexpert in straight: steps {[r[0] for r in results]}, final x "
+            f"{[round(float(r[2][0]), 2) for r in results]}"
+        )
     length = 5.0
     for _steps, cause, pose in results:
         assert cause == TerminationCause.DEPTH and pose[0] > length - 0.9  # at the end wall
@@ -47,6 +49,7 @@ def test_clearance_field_is_exact_for_a_box():
     world = resolve_world("straight")  # side walls' faces at y = +-0.75
     field = ClearanceField(world)
     import numpy as np
+
     points = np.array([[2.0, 0.0], [2.0, 0.5], [2.0, 0.8]])
     assert field(points) == pytest.approx([0.75, 0.25, 0.0])
 
@@ -62,6 +65,7 @@ def test_env_expert_labels_are_the_experts_command_in_the_current_network():
         check_env_specs(env)
         assert "expert_action" in env.observation_spec.keys()
         assert "expert_action" not in plain.observation_spec.keys()
+
         def follow(td):  # the expert's own drive goes far into each network
             return td.set("action", td["expert_action"])
 

@@ -82,8 +82,9 @@ def test_torchrl_gym_wrapper_of_a_made_env_checks_its_specs_and_rolls_out():
 
 
 def test_reset_with_seed_twice_gives_identical_observations():
-    env = gym.make("qexplore/CircularCorridor-v0", start_jitter_xy=0.1, start_jitter_yaw=0.3,
-                   **SMALL)
+    env = gym.make(
+        "qexplore/CircularCorridor-v0", start_jitter_xy=0.1, start_jitter_yaw=0.3, **SMALL
+    )
     try:
         a, info_a = env.reset(seed=3)
         env.step(1)
@@ -99,14 +100,17 @@ def test_reset_with_seed_twice_gives_identical_observations():
 def test_a_seeded_reset_repeats_the_procedural_network_after_other_episodes(split):
     from qexplore.envs.worlds import ProceduralCorridors
 
-    env = gym.make("qexplore/Corridor-v0", world=ProceduralCorridors(split, new_world_every=2),
-                   **SMALL)
+    env = gym.make(
+        "qexplore/Corridor-v0", world=ProceduralCorridors(split, new_world_every=2), **SMALL
+    )
     try:
         names = []
         for _ in range(2):
             env.reset(seed=5)
-            names.append([env.unwrapped.world.name] + [
-                (env.reset(), env.unwrapped.world.name)[1] for _ in range(4)])
+            names.append(
+                [env.unwrapped.world.name]
+                + [(env.reset(), env.unwrapped.world.name)[1] for _ in range(4)]
+            )
     finally:
         env.close()
     assert names[0] == names[1] and len(set(names[0])) == 3  # a network every 2 episodes
@@ -115,8 +119,9 @@ def test_a_seeded_reset_repeats_the_procedural_network_after_other_episodes(spli
 def test_rgb_array_render_draws_the_network_of_the_episode():
     from qexplore.envs.topdown import TopDownRenderer
 
-    env = gym.make("qexplore/Corridor-v0", world="procedural:heldout", render_mode="rgb_array",
-                   **SMALL)
+    env = gym.make(
+        "qexplore/Corridor-v0", world="procedural:heldout", render_mode="rgb_array", **SMALL
+    )
     try:
         env.reset(seed=0)
         env.render()
@@ -214,10 +219,16 @@ print("GUI_MATCHES_DIRECT", bool(same))
 """
 
 
-@pytest.mark.skipif(shutil.which("xvfb-run") is None,
-                    reason="needs xvfb-run (apt-get install xvfb) for a virtual display")
+@pytest.mark.skipif(
+    shutil.which("xvfb-run") is None,
+    reason="needs xvfb-run (apt-get install xvfb) for a virtual display",
+)
 def test_human_mode_opens_the_gui_on_a_virtual_display():
     # In a subprocess: a failing PyBullet GUI connection kills the interpreter.
-    result = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable,
-                             "-c", GUI_SCRIPT], capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-c", GUI_SCRIPT],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert "GUI_MATCHES_DIRECT True" in result.stdout, result.stdout[-2000:] + result.stderr[-2000:]

@@ -32,8 +32,9 @@ def test_round_trip_through_text():
     assert np.array_equal(again.walls, grid.walls) and again.start == grid.start
 
 
-@pytest.mark.parametrize("marker, yaw", [(">", 0.0), ("^", np.pi / 2), ("<", np.pi),
-                                         ("v", -np.pi / 2)])
+@pytest.mark.parametrize(
+    "marker, yaw", [(">", 0.0), ("^", np.pi / 2), ("<", np.pi), ("v", -np.pi / 2)]
+)
 def test_start_marker_headings(marker, yaw):
     grid = parse_map(GOOD.replace(">", marker))
     assert grid.start_yaw == pytest.approx(yaw)
@@ -109,9 +110,24 @@ def test_huge_grid_is_refused():
 # ValueError, and never hangs or takes the interpreter down.
 _cells = st.sampled_from(list("#.>v<^ S?x\t"))
 _rows = st.lists(st.text(_cells, min_size=0, max_size=40), min_size=0, max_size=30)
-_headers = st.lists(st.sampled_from([
-    "@cell 0.5", "@cell -1", "@cell 1e9", "@cell nan", "@cell", "@wall_height 1.0",
-    "@wall_height 0", "@unknown 3", "; comment", "@cell 0.5 ; again", ""]), max_size=4)
+_headers = st.lists(
+    st.sampled_from(
+        [
+            "@cell 0.5",
+            "@cell -1",
+            "@cell 1e9",
+            "@cell nan",
+            "@cell",
+            "@wall_height 1.0",
+            "@wall_height 0",
+            "@unknown 3",
+            "; comment",
+            "@cell 0.5 ; again",
+            "",
+        ]
+    ),
+    max_size=4,
+)
 
 
 @settings(max_examples=150, deadline=2000, suppress_health_check=[HealthCheck.too_slow])
@@ -145,8 +161,11 @@ def test_huge_declared_sizes_are_refused_fast(cells, height):
     inside = ["#" + "." * (width - 2) + "#"] * (height - 2)
     inside[0] = "#>" + inside[0][2:]
     text = "\n".join(["#" * width, *inside, "#" * width])
-    with pytest.raises(ValueError, match=rf"line 1, column 1: the grid has {height} x {width} "
-                                         rf"cells, more than the {MAX_CELLS} allowed"):
+    with pytest.raises(
+        ValueError,
+        match=rf"line 1, column 1: the grid has {height} x {width} "
+        rf"cells, more than the {MAX_CELLS} allowed",
+    ):
         parse_map(text)
 
 

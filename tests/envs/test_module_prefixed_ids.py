@@ -18,8 +18,8 @@ print(obs.shape, obs.dtype, "torch" in sys.modules)
 
 
 def test_the_module_prefixed_id_imports_qexplore_and_no_torch(tmp_path):
-    done = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True,
-                          cwd=tmp_path, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-c", SCRIPT], capture_output=True, text=True, cwd=tmp_path, timeout=120
+    )
     assert done.returncode == 0, done.stderr
-    assert done.stdout.splitlines() == ["bare id: NamespaceNotFound",
-                                        "(1, 60, 80) float32 False"]
+    assert done.stdout.splitlines() == ["bare id: NamespaceNotFound", "(1, 60, 80) float32 False"]

@@ -86,8 +86,9 @@ def test_clearance_is_the_distance_to_the_nearest_wall_face():
     assert axes.clearance(np.array([2.5, 0.0])) == pytest.approx(0.75)
     assert axes.clearance(np.array([2.5, 0.5])) == pytest.approx(0.25)
     assert axes.clearance(np.array([0.3, 0.0])) == pytest.approx(0.3)  # the end wall is nearer
-    assert [clearance_shortfall(gap, 0.4) for gap in (0.6, 0.4, 0.3, 0.0, -0.1)] == \
-        pytest.approx([0.0, 0.0, 0.25, 1.0, 1.0])
+    assert [clearance_shortfall(gap, 0.4) for gap in (0.6, 0.4, 0.3, 0.0, -0.1)] == pytest.approx(
+        [0.0, 0.0, 0.25, 1.0, 1.0]
+    )
 
 
 def test_clearance_penalty_follows_the_gap_to_the_nearest_wall():
@@ -132,8 +133,9 @@ def test_reward_settings_are_checked():
         EnvSection(clearance_margin=-1.0)
 
 
-@pytest.mark.parametrize("name", ["start_jitter_xy", "max_range", "turn_penalty",
-                                  "clearance_margin"])
+@pytest.mark.parametrize(
+    "name", ["start_jitter_xy", "max_range", "turn_penalty", "clearance_margin"]
+)
 @pytest.mark.parametrize("value", [math.inf, math.nan])
 def test_no_setting_takes_an_infinite_or_undefined_number(name, value):
     # inf passes the ">= 0" checks, and an infinite jitter overflowed numpy at the first reset
@@ -142,14 +144,23 @@ def test_no_setting_takes_an_infinite_or_undefined_number(name, value):
 
 
 def test_trainer_env_hands_the_reward_settings_to_the_simulator():
-    section = EnvSection(reward="progress", turn_penalty=0.1, flip_penalty=0.3,
-                         clearance_penalty=0.5, clearance_margin=0.6)
+    section = EnvSection(
+        reward="progress",
+        turn_penalty=0.1,
+        flip_penalty=0.3,
+        clearance_penalty=0.5,
+        clearance_margin=0.6,
+    )
     env = make_env(section, seed=0)
     try:
         config = env.base_env.sim.config
-        assert (config.reward, config.turn_penalty, config.flip_penalty,
-                config.clearance_penalty, config.clearance_margin) == ("progress", 0.1, 0.3,
-                                                                      0.5, 0.6)
+        assert (
+            config.reward,
+            config.turn_penalty,
+            config.flip_penalty,
+            config.clearance_penalty,
+            config.clearance_margin,
+        ) == ("progress", 0.1, 0.3, 0.5, 0.6)
     finally:
         env.close()
 

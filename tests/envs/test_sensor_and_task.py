@@ -131,8 +131,10 @@ def test_wall_jumping_inside_the_near_limit_still_terminates():
 def test_calibration_matches_the_paper_step_counts(capsys):
     result = measure()
     with capsys.disabled():
-        print(f"\ncalibration: straight end in {result.straight_steps} steps, "
-              f"circular lap in {result.circular_lap_steps} steps")
+        print(
+            f"\ncalibration: straight end in {result.straight_steps} steps, "
+            f"circular lap in {result.circular_lap_steps} steps"
+        )
     # 30 rewarded steps, then the end: the score -20 of the paper's Fig. 6.
     assert result.straight_steps == 31 and result.straight_cause == TerminationCause.DEPTH
     assert result.circular_lap_steps is not None and 120 <= result.circular_lap_steps <= 140

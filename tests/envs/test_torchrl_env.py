@@ -87,8 +87,14 @@ def test_same_seed_same_actions_bitwise_identical_for_200_steps():
 @pytest.mark.parametrize("along", [None, 0.0, 0.02])
 def test_start_jitter_along_the_start_heading(along):
     # circular starts on the x axis heading +y: along the heading is world y, across it x.
-    env = CorridorEnv("circular", seed=0, start_jitter_xy=0.1, start_jitter_yaw=0.1,
-                      start_jitter_along=along, **SMALL)
+    env = CorridorEnv(
+        "circular",
+        seed=0,
+        start_jitter_xy=0.1,
+        start_jitter_yaw=0.1,
+        start_jitter_along=along,
+        **SMALL,
+    )
     try:
         poses = torch.stack([env.reset()["pose"] for _ in range(20)]).double()
         x0, y0, yaw0 = env.world.start

@@ -39,8 +39,9 @@ def test_procedural_is_seeded():
 
 
 def _neighbours(free, r, c):
-    return [(r + dr, c + dc) for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1))
-            if free[r + dr, c + dc]]
+    return [
+        (r + dr, c + dc) for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)) if free[r + dr, c + dc]
+    ]
 
 
 @pytest.mark.parametrize("seed", range(10))
@@ -97,11 +98,15 @@ def test_topdown_frames_of_a_growing_path_equal_frames_drawn_from_scratch():
     lap = np.stack([2.5 * np.cos(angles), 2.5 * np.sin(angles), angles + np.pi / 2], axis=1)
     other = lap[::-1] * [1, -1, 1]  # a new episode: a path that does not go on from the last
     # A path growing, another longer one, shorter ones, the start hidden, one point.
-    draws = [(lap, n, True) for n in (1, 2, 3, 10)] + [(other, n, True) for n in (25, 40)] + [
-        (other, 10, False), (lap, 40, False), (lap, 40, True), (lap, 1, True)]
+    draws = (
+        [(lap, n, True) for n in (1, 2, 3, 10)]
+        + [(other, n, True) for n in (25, 40)]
+        + [(other, 10, False), (lap, 40, False), (lap, 40, True), (lap, 1, True)]
+    )
     for path, n, show_start in draws:
         frame = kept.draw(path[n - 1], path[:n], show_start=show_start)
-        fresh = TopDownRenderer(world, max_pixels=120).draw(path[n - 1], path[:n],
-                                                             show_start=show_start)
+        fresh = TopDownRenderer(world, max_pixels=120).draw(
+            path[n - 1], path[:n], show_start=show_start
+        )
         assert np.array_equal(frame, fresh)
     assert not np.array_equal(kept.draw(lap[-1], lap), kept.draw(lap[-1], lap[:2]))

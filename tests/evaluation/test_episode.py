@@ -33,9 +33,13 @@ def test_distance_and_coverage_are_measured_from_the_path():
     assert episode.coverage_m2 == 2 * 0.25  # cells (0, 0) and (1, 1)
 
 
-@pytest.mark.parametrize("row, named", [({"steps": 3, "cause": 0}, "missing keys ['score']"),
-                                        ({"score": 1, "steps": 1, "cause": 0, "total": 1},
-                                         "unknown keys ['total']")])
+@pytest.mark.parametrize(
+    "row, named",
+    [
+        ({"steps": 3, "cause": 0}, "missing keys ['score']"),
+        ({"score": 1, "steps": 1, "cause": 0, "total": 1}, "unknown keys ['total']"),
+    ],
+)
 def test_a_row_that_is_no_episode_is_refused_naming_the_key(row, named):
     with pytest.raises(ValueError, match=named.replace("[", r"\[").replace("]", r"\]")):
         Episode.from_json(row)

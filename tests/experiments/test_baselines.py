@@ -16,8 +16,9 @@ JITTER = {"start_jitter_xy": 0.1, "start_jitter_yaw": 0.1}
 
 
 def test_behaviour_cloning_takes_the_argmax_of_the_stage1_cnns_command_head():
-    _, env = make_driving_env(baseline_config("bc-procedural"), 0, 50, keep_depth=True,
-                              world="procedural:5", **JITTER)
+    _, env = make_driving_env(
+        baseline_config("bc-procedural"), 0, 50, keep_depth=True, world="procedural:5", **JITTER
+    )
     try:
         actor = baseline_actor("bc-procedural", env)
         tds, commands = greedy_states(env, actor, 30)
@@ -40,8 +41,7 @@ def test_the_expert_straight_and_random_baselines_command_as_they_say():
     env, straight = baseline_env("straight", 0, 60, world="circular")
     try:
         assert set(greedy_states(env, straight, 10)[1]) == {1}
-        draws = [greedy_states(env, baseline_actor("random", env, seed=3), 30)[1]
-                 for _ in range(2)]
+        draws = [greedy_states(env, baseline_actor("random", env, seed=3), 30)[1] for _ in range(2)]
     finally:
         env.close()
     assert draws[0] == draws[1] and len(set(draws[0])) == 3  # seeded, and all three commands
@@ -64,18 +64,37 @@ def test_baselines_start_where_a_learned_policy_does(tmp_path):
 
 def test_compare_drives_baselines_from_the_command_line_and_from_a_plan(tmp_path, capsys):
     plan = tmp_path / "plan.yaml"
-    plan.write_text("seeds: [0]\nworlds: [straight]\npolicies:\n"
-                    "  wall_reader: {baseline: expert}\n")
+    plan.write_text(
+        "seeds: [0]\nworlds: [straight]\npolicies:\n  wall_reader: {baseline: expert}\n"
+    )
     out = tmp_path / "cmp"
-    assert main(["compare", "--plan", str(plan), "--baselines", "straight", "random",
-                 "--episodes", "2", "--max-steps", "40", "--noise", "clean", "--out", str(out),
-                 "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "compare",
+                "--plan",
+                str(plan),
+                "--baselines",
+                "straight",
+                "random",
+                "--episodes",
+                "2",
+                "--max-steps",
+                "40",
+                "--noise",
+                "clean",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
     assert "| straight | straight | clean | 0 (0-0) |" in printed  # the end wall, every time
     episodes = json.loads((out / "compare.json").read_text())["episodes"]
     assert {e["label"] for e in episodes} == {"straight", "random", "wall_reader"}
-    assert {e["checkpoint"] for e in episodes if e["label"] == "straight"} == \
-        {"baseline:straight"}
+    assert {e["checkpoint"] for e in episodes if e["label"] == "straight"} == {"baseline:straight"}
 
 
 def test_an_unknown_baseline_is_refused_before_torch_loads(tmp_path, capsys):
@@ -90,8 +109,11 @@ def test_an_unknown_baseline_is_refused_before_torch_loads(tmp_path, capsys):
 def test_a_baseline_plan_entry_takes_no_other_keys(tmp_path):
     plan = tmp_path / "plan.yaml"
     plan.write_text("seeds: [0]\npolicies:\n  e: {baseline: expert, world: circular}\n")
-    with pytest.raises(ValueError, match=r"policy 'e' names a baseline policy, .* give only "
-                                         r"baseline: NAME"):
+    with pytest.raises(
+        ValueError,
+        match=r"policy 'e' names a baseline policy, .* give only "
+        r"baseline: NAME",
+    ):
         read_plan(plan, tmp_path)
 
 
@@ -99,8 +121,12 @@ def test_a_depth_blind_baseline_drives_its_noisy_episodes_once(monkeypatch):
     from qexplore.experiments import compare
 
     policies = compare.policies_from_runs(["baseline:random", "baseline:expert"])
-    settings = {"groups": {"circular": ["circular"]}, "episodes": 2, "max_steps": 30,
-                "progress": False}
+    settings = {
+        "groups": {"circular": ["circular"]},
+        "episodes": 2,
+        "max_steps": 30,
+        "progress": False,
+    }
     driven_noisy = compare.evaluate(policies, noise="noisy", **settings)
     drives = []
     drive = compare._drive

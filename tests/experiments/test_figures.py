@@ -27,13 +27,17 @@ def _fake_run(run, preset):
     return run
 
 
-@pytest.mark.parametrize(("preset", "prefix"), [("paper", "paper"), ("tuned", "tuned"),
-                                                ("configs/mine.yaml", "mine")])
+@pytest.mark.parametrize(
+    ("preset", "prefix"), [("paper", "paper"), ("tuned", "tuned"), ("configs/mine.yaml", "mine")]
+)
 def test_comparison_figures_are_named_after_the_preset(tmp_path, preset, prefix):
     runs = {_fake_run(tmp_path / world, preset): world for world in ("straight", "circular")}
     written = plot_comparison(runs, tmp_path)
-    assert [p.name for p in written] == [f"{prefix}_fig4_loss.png", f"{prefix}_fig5_qvalues.png",
-                                         f"{prefix}_fig6_scores.png"]
+    assert [p.name for p in written] == [
+        f"{prefix}_fig4_loss.png",
+        f"{prefix}_fig5_qvalues.png",
+        f"{prefix}_fig6_scores.png",
+    ]
     assert all(p.stat().st_size > 0 for p in written)
 
 
@@ -45,10 +49,15 @@ def test_the_trajectories_legend_sits_below_the_map_and_counts_steps(tmp_path, m
     figures = []
     monkeypatch.setattr(plots, "_save", lambda fig, path, plt: figures.append(fig) or path)
     env = load_config("paper")[0].env
-    episodes = [{"path": [[0.6, 0.0, 0.0], [0.7, 0.0, 0.0]], "steps": 1, "score": -49.0,
-                 "cause": 1},
-                {"path": [[0.6, 0.1, 0.0], [0.8, 0.1, 0.0], [1.0, 0.1, 0.0]], "steps": 2,
-                 "score": 2.0, "cause": 0}]
+    episodes = [
+        {"path": [[0.6, 0.0, 0.0], [0.7, 0.0, 0.0]], "steps": 1, "score": -49.0, "cause": 1},
+        {
+            "path": [[0.6, 0.1, 0.0], [0.8, 0.1, 0.0], [1.0, 0.1, 0.0]],
+            "steps": 2,
+            "score": 2.0,
+            "cause": 0,
+        },
+    ]
     plot_trajectories({"iteration": 30, "episodes": episodes}, env, tmp_path / "t.png")
     (fig,) = figures
     (ax,) = fig.axes
@@ -57,7 +66,9 @@ def test_the_trajectories_legend_sits_below_the_map_and_counts_steps(tmp_path, m
     legend, map_box = fig.legends[0].get_window_extent(), ax.get_window_extent()
     assert legend.y1 <= map_box.y0 + 1  # below the map, not over it
     assert [t.get_text() for t in fig.legends[0].get_texts()] == [
-        "episode 1: 1 step, score -49", "episode 2: 2 steps, score 2"]
+        "episode 1: 1 step, score -49",
+        "episode 2: 2 steps, score 2",
+    ]
 
 
 @pytest.mark.parametrize("name", ["v.gif", "v.mp4"])

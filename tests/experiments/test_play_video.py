@@ -29,7 +29,6 @@ def test_drive_plays_faster_at_a_higher_speed_and_captions_every_frame():
 
 
 def test_play_refuses_a_speed_that_is_not_positive(tmp_path, capsys):
-    assert main(["play", "zoo:procedural", "--speed", "-1", "--out",
-                 str(tmp_path / "p.gif")]) == 2
+    assert main(["play", "zoo:procedural", "--speed", "-1", "--out", str(tmp_path / "p.gif")]) == 2
     assert "--speed must be > 0" in capsys.readouterr().err
     assert not (tmp_path / "p.gif").exists()

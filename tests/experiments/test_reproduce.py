@@ -40,7 +40,8 @@ def test_reproduce_writes_both_worlds_and_reuses_finished_runs(tmp_path, capsys)
         assert (out / figure).stat().st_size > 0
     # Finished: only the end state is kept, to train longer from.
     assert [p.name for p in (out / "straight_seed0" / "resume").iterdir()] == [
-        "checkpoint-000000000040"]
+        "checkpoint-000000000040"
+    ]
     finished = (out / "straight_seed0" / "summary.json").stat().st_mtime_ns
     assert main(["reproduce", "--out", str(out), "--quiet", *TINY]) == 0  # reuses both runs
     assert (out / "straight_seed0" / "summary.json").stat().st_mtime_ns == finished
@@ -50,8 +51,9 @@ def test_best_checkpoint_is_the_latest_of_the_best_test_rounds(tmp_path):
     (tmp_path / "checkpoints").mkdir()
     for iteration in (10, 20, 30):
         (tmp_path / "checkpoints" / f"iter_{iteration:06d}.pt").write_bytes(b"")
-    rounds = [{"iteration": i, "episodes": [{"score": s}]} for i, s in
-              ((10, -40.0), (20, 5.0), (30, 5.0))]
+    rounds = [
+        {"iteration": i, "episodes": [{"score": s}]} for i, s in ((10, -40.0), (20, 5.0), (30, 5.0))
+    ]
     (tmp_path / "tests.json").write_text(json.dumps(rounds))
     path, iteration, score = best_checkpoint(tmp_path)
     assert (path.name, iteration, score) == ("iter_000030.pt", 30, 5.0)
@@ -83,8 +85,9 @@ def test_reproduce_resumes_a_stopped_run(tmp_path, monkeypatch):
         dqn.train(job.config, job.run_dir, "paper", progress=False)
     monkeypatch.undo()
     assert main(["reproduce", "--out", str(out), "--worlds", "straight", "--quiet", *TINY]) == 0
-    steps = [int(r.split(",")[0]) for r in
-             (job.run_dir / "scalars" / "loss.csv").read_text().split()]
+    steps = [
+        int(r.split(",")[0]) for r in (job.run_dir / "scalars" / "loss.csv").read_text().split()
+    ]
     assert steps == list(range(8, 41))  # resumed at 20: no step lost or logged twice
 
 
@@ -104,8 +107,12 @@ def test_reproduce_pretrain_trains_on_its_own_cnn(tmp_path, monkeypatch):
 
     monkeypatch.setattr(pretrain, "run_pretrain", fake_pretrain)
     out = tmp_path / "repro"
-    assert main(["reproduce", "--pretrain", "--out", str(out), "--worlds", "straight",
-                 "--quiet", *TINY]) == 0
+    assert (
+        main(
+            ["reproduce", "--pretrain", "--out", str(out), "--worlds", "straight", "--quiet", *TINY]
+        )
+        == 0
+    )
     weights = out / "pretrain" / "depth_cnn.pt"
     assert calls == [str(weights)]
     config, _ = load_config(out / "straight_seed0" / "config.yaml")
@@ -114,8 +121,10 @@ def test_reproduce_pretrain_trains_on_its_own_cnn(tmp_path, monkeypatch):
 
 def test_reproduce_names_runs_after_the_world_and_refuses_doubles(tmp_path, map_path):
     jobs = plan(tmp_path, worlds=[str(map_path), "procedural:3"], overrides=TINY)
-    assert [job.run_dir for job in jobs] == [tmp_path / f"{map_path.stem}_seed0",
-                                              tmp_path / "procedural_3_seed0"]  # inside --out
+    assert [job.run_dir for job in jobs] == [
+        tmp_path / f"{map_path.stem}_seed0",
+        tmp_path / "procedural_3_seed0",
+    ]  # inside --out
     with pytest.raises(ValueError, match="name the run straight_seed0 twice"):
         plan(tmp_path, worlds=["straight", "straight"])
     with pytest.raises(ValueError, match="name the run circular_seed1 twice"):
@@ -130,29 +139,46 @@ def test_reproduce_refuses_a_run_of_another_config_and_keeps_it(tmp_path):
     (job.run_dir / RUN_MARKER).write_text("")
     assert plan(tmp_path, worlds=["straight"], overrides=TINY)  # the same config: reused
     other = [*TINY, "optim.lr=0.5"]
-    with pytest.raises(ValueError, match=r"another config than this one "
-                                         r"\(optim.lr: 1e-06 -> 0.5\); pass --overwrite"):
+    with pytest.raises(
+        ValueError,
+        match=r"another config than this one "
+        r"\(optim.lr: 1e-06 -> 0.5\); pass --overwrite",
+    ):
         plan(tmp_path, worlds=["straight"], overrides=other)
     assert plan(tmp_path, worlds=["straight"], overrides=other, overwrite=True)
     # --overwrite with a run that cannot start: refused before the finished run is deleted.
-    broken = plan(tmp_path, worlds=["straight"], overwrite=True,
-                  overrides=[*TINY, f"env.cnn_weights={tmp_path / 'none.pt'}"])
+    broken = plan(
+        tmp_path,
+        worlds=["straight"],
+        overwrite=True,
+        overrides=[*TINY, f"env.cnn_weights={tmp_path / 'none.pt'}"],
+    )
     with pytest.raises(ValueError, match="none.pt' does not exist"):
         train_jobs(broken, overwrite=True, progress=False)
     assert (job.run_dir / "summary.json").read_text() == "{}"
     # One that fails only in its worker, while the run is built: the worker puts it back.
-    broken = plan(tmp_path, worlds=["straight"], overwrite=True,
-                  overrides=[*TINY, "env.downsample_mode=mean"])
+    broken = plan(
+        tmp_path, worlds=["straight"], overwrite=True, overrides=[*TINY, "env.downsample_mode=mean"]
+    )
     with pytest.raises(ValueError, match="this pipeline uses 'mean'"):
         train_jobs(broken, overwrite=True, progress=False)
-    assert sorted(p.name for p in job.run_dir.iterdir()) == [RUN_MARKER, "config.yaml",
-                                                               "summary.json"]
+    assert sorted(p.name for p in job.run_dir.iterdir()) == [
+        RUN_MARKER,
+        "config.yaml",
+        "summary.json",
+    ]
     assert (job.run_dir / "summary.json").read_text() == "{}"
 
 
-_TRAIN_FOREVER = ["collector.iterations=1000000", "buffer.size=40", "buffer.batch_size=8",
-                  "eval.checkpoint_interval=1000000", "eval.resume_interval=1000000",
-                  "eval.interval=1000000", "eval.qvalue_states=8"]
+_TRAIN_FOREVER = [
+    "collector.iterations=1000000",
+    "buffer.size=40",
+    "buffer.batch_size=8",
+    "eval.checkpoint_interval=1000000",
+    "eval.resume_interval=1000000",
+    "eval.interval=1000000",
+    "eval.qvalue_states=8",
+]
 
 
 def _wait(condition, timeout, what):
@@ -172,9 +198,22 @@ def _loss_rows(run):
 def test_a_signal_to_the_parent_saves_and_stops_every_run(tmp_path, signal_name):
     """SIGTERM (or Ctrl-C) reaches the parent alone and is passed on; SIGKILL leaves the
     workers orphaned, and they notice. Either way each run saves a resume point and stops."""
-    parent = subprocess.Popen([sys.executable, "-m", "qexplore.cli", "reproduce", "--quiet",
-                               "--workers", "2", "--out", str(tmp_path), *_TRAIN_FOREVER],
-                              stderr=subprocess.PIPE, text=True)
+    parent = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "qexplore.cli",
+            "reproduce",
+            "--quiet",
+            "--workers",
+            "2",
+            "--out",
+            str(tmp_path),
+            *_TRAIN_FOREVER,
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     runs = [tmp_path / "straight_seed0", tmp_path / "circular_seed0"]
     try:
         _wait(lambda: all(_loss_rows(run) > 5 for run in runs), 240, "both runs to train")
@@ -197,18 +236,48 @@ def test_a_signal_after_one_run_finished_still_saves_the_running_one(tmp_path):
     import yaml
 
     plan_file = tmp_path / "plan.yaml"
-    plan_file.write_text(yaml.safe_dump({"seeds": [0], "worlds": ["straight"], "policies": {
-        "quick": {"preset": "paper", "world": "straight", "overrides": TINY},
-        "forever": {"preset": "paper", "world": "straight", "overrides": _TRAIN_FOREVER}}}))
-    parent = subprocess.Popen([sys.executable, "-m", "qexplore.cli", "compare", "--quiet",
-                               "--plan", str(plan_file), "--workers", "2",
-                               "--out", str(tmp_path / "cmp")],
-                              stderr=subprocess.PIPE, text=True)
-    quick, forever = (tmp_path / "cmp" / "runs" / f"{label}_seed0" for label in ("quick",
-                                                                                  "forever"))
+    plan_file.write_text(
+        yaml.safe_dump(
+            {
+                "seeds": [0],
+                "worlds": ["straight"],
+                "policies": {
+                    "quick": {"preset": "paper", "world": "straight", "overrides": TINY},
+                    "forever": {
+                        "preset": "paper",
+                        "world": "straight",
+                        "overrides": _TRAIN_FOREVER,
+                    },
+                },
+            }
+        )
+    )
+    parent = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "qexplore.cli",
+            "compare",
+            "--quiet",
+            "--plan",
+            str(plan_file),
+            "--workers",
+            "2",
+            "--out",
+            str(tmp_path / "cmp"),
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    quick, forever = (
+        tmp_path / "cmp" / "runs" / f"{label}_seed0" for label in ("quick", "forever")
+    )
     try:
-        _wait(lambda: (quick / "summary.json").is_file() and _loss_rows(forever) > 5, 240,
-              "one run to finish while the other trains")
+        _wait(
+            lambda: (quick / "summary.json").is_file() and _loss_rows(forever) > 5,
+            240,
+            "one run to finish while the other trains",
+        )
         time.sleep(2)  # the finished run's worker is idle now
         os.kill(parent.pid, signal.SIGTERM)
         _, stderr = parent.communicate(timeout=120)
@@ -222,12 +291,31 @@ def test_a_signal_after_one_run_finished_still_saves_the_running_one(tmp_path):
 
 def test_a_signal_also_stops_the_runs_queued_behind_the_running_ones(tmp_path):
     """The pool hands each worker a job ahead: after a stop, no worker may start it."""
-    parent = subprocess.Popen([sys.executable, "-m", "qexplore.cli", "reproduce", "--quiet",
-                               "--workers", "2", "--seeds", "0", "1", "--out", str(tmp_path),
-                               *_TRAIN_FOREVER], stderr=subprocess.PIPE, text=True)
+    parent = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "qexplore.cli",
+            "reproduce",
+            "--quiet",
+            "--workers",
+            "2",
+            "--seeds",
+            "0",
+            "1",
+            "--out",
+            str(tmp_path),
+            *_TRAIN_FOREVER,
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
-        _wait(lambda: sum(_loss_rows(run) > 5 for run in tmp_path.glob("*_seed*")) == 2, 240,
-              "two runs to train")
+        _wait(
+            lambda: sum(_loss_rows(run) > 5 for run in tmp_path.glob("*_seed*")) == 2,
+            240,
+            "two runs to train",
+        )
         os.kill(parent.pid, signal.SIGTERM)
         _, stderr = parent.communicate(timeout=120)  # a queued run trained forever before
     finally:
@@ -240,16 +328,18 @@ def test_a_signal_also_stops_the_runs_queued_behind_the_running_ones(tmp_path):
 
 def test_a_damaged_tests_or_summary_file_is_named_with_the_fix(tmp_path):
     (tmp_path / "tests.json").write_text('[{"iteration": 1')  # cut short
-    with pytest.raises(ValueError, match=r"tests.json cannot be read .* train the run again "
-                                         r"with --overwrite"):
+    with pytest.raises(
+        ValueError,
+        match=r"tests.json cannot be read .* train the run again "
+        r"with --overwrite",
+    ):
         read_tests(tmp_path)
     (tmp_path / "summary.json").write_bytes(b"\xff{}")
     with pytest.raises(ValueError, match=r"summary.json cannot be read \('utf-8' codec"):
         read_summary(tmp_path)
 
 
-def test_a_planned_run_on_a_map_is_the_folder_that_keeps_a_copy_of_that_map(tmp_path,
-                                                                              map_path):
+def test_a_planned_run_on_a_map_is_the_folder_that_keeps_a_copy_of_that_map(tmp_path, map_path):
     # Reusing or resuming a planned run compares its config with the folder's, whose map is
     # the folder's own copy: the same bytes are the same world, other bytes another one.
     source = tmp_path / "loop.map"
@@ -271,8 +361,9 @@ def test_a_worker_signalled_while_it_starts_up_keeps_the_pool_alive():
     # A spawned worker imports torch for seconds before its initializer installs a handler;
     # a SIGTERM then (reproduce stops every worker alike) used to kill it and break the pool.
     context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(1, mp_context=context,
-                                                initializer=jobs_module._start_worker) as pool:
+    with concurrent.futures.ProcessPoolExecutor(
+        1, mp_context=context, initializer=jobs_module._start_worker
+    ) as pool:
         with jobs_module._sigterm_held():
             future = pool.submit(os.getpid)
         (worker,) = multiprocessing.active_children()
@@ -281,16 +372,20 @@ def test_a_worker_signalled_while_it_starts_up_keeps_the_pool_alive():
 
 
 # Shorter than the replay memory's first batch (32): no loss row is ever logged.
-BEFORE_LEARNING = ["collector.iterations=20", "eval.checkpoint_interval=20",
-                   "eval.interval=20", "eval.episodes=1", "eval.max_steps=5",
-                   "eval.qvalue_states=8"]
+BEFORE_LEARNING = [
+    "collector.iterations=20",
+    "eval.checkpoint_interval=20",
+    "eval.interval=20",
+    "eval.episodes=1",
+    "eval.max_steps=5",
+    "eval.qvalue_states=8",
+]
 
 
 @pytest.fixture(scope="module")
 def run_before_learning(tmp_path_factory):
     """A 20-iteration reproduction of straight, its bars recorded."""
-    job = plan(tmp_path_factory.mktemp("short"), worlds=["straight"],
-               overrides=BEFORE_LEARNING)[0]
+    job = plan(tmp_path_factory.mktemp("short"), worlds=["straight"], overrides=BEFORE_LEARNING)[0]
     with pytest.MonkeyPatch.context() as monkeypatch:
         bars = record_bars(monkeypatch, jobs_module)
         train_jobs([job], progress=True)
@@ -309,14 +404,18 @@ def test_the_bars_of_a_run_shorter_than_a_batch_count_its_iterations(run_before_
 def test_progress_reads_the_iteration_of_a_run_still_collecting(tmp_path):
     (tmp_path / "scalars").mkdir()
     (tmp_path / "scalars" / "epsilon.csv").write_text(
-        "".join(f"{i},{1 - i / 1000}\n" for i in range(1, 8)))
+        "".join(f"{i},{1 - i / 1000}\n" for i in range(1, 8))
+    )
     assert jobs_module._progress(tmp_path) == (7, {"loss": "-", "test": "-"})
     (tmp_path / "scalars" / "loss.csv").write_text("7,0.25\n")
     (tmp_path / "scalars" / "epsilon.csv").write_text(
-        "".join(f"{i},0.5\n" for i in range(1, 400)) + "400,0.")  # a row being written
+        "".join(f"{i},0.5\n" for i in range(1, 400)) + "400,0."
+    )  # a row being written
     (tmp_path / "summary.json").write_text("{}")
-    assert jobs_module._progress(tmp_path) == (399, {"loss": "0.25", "test": "-",
-                                                          "now": "figures and video"})
+    assert jobs_module._progress(tmp_path) == (
+        399,
+        {"loss": "0.25", "test": "-", "now": "figures and video"},
+    )
 
 
 def test_results_show_bars_of_the_video_driven_and_written(run_before_learning, monkeypatch):

@@ -6,16 +6,27 @@ from qexplore.experiments import figures
 
 
 def _row(policy, group, rate):
-    return {"policy": policy, "group": group, "noisy": False, "survival": (rate, 0.0),
-            "survival_ci": (max(0.0, rate - 0.1), min(1.0, rate + 0.1))}
+    return {
+        "policy": policy,
+        "group": group,
+        "noisy": False,
+        "survival": (rate, 0.0),
+        "survival_ci": (max(0.0, rate - 0.1), min(1.0, rate + 0.1)),
+    }
 
 
 def test_every_bar_is_labelled_with_its_rate_zero_included(tmp_path, monkeypatch):
     pytest.importorskip("matplotlib")
     drawn = []
     real = figures._save
-    monkeypatch.setattr(figures, "_save", lambda fig, path, plt: drawn.append(
-        [t.get_text() for ax in fig.axes for t in ax.texts]) or real(fig, path, plt))
+    monkeypatch.setattr(
+        figures,
+        "_save",
+        lambda fig, path, plt: (
+            drawn.append([t.get_text() for ax in fig.axes for t in ax.texts])
+            or real(fig, path, plt)
+        ),
+    )
     rows = [_row("a", "straight", 0.0), _row("a", "circular", 1.0), _row("b", "straight", 0.6)]
     figures.plot_survival(rows, tmp_path / "s.png")
     assert sorted(drawn[0]) == sorted(["0", "100", "60", ""])  # b drove no circular

@@ -70,8 +70,11 @@ def test_validation_continues_where_it_stopped_and_refuses_other_settings(run, m
     driven.clear()
     validate([run], episodes=2, max_steps=10, progress=False)
     assert driven == []
-    with pytest.raises(ValueError, match=rf"{VALIDATION_FILE} was driven with --episodes 2 "
-                       "--no-noisy-too --max-steps 10, not --episodes 3 .*move it away"):
+    with pytest.raises(
+        ValueError,
+        match=rf"{VALIDATION_FILE} was driven with --episodes 2 "
+        "--no-noisy-too --max-steps 10, not --episodes 3 .*move it away",
+    ):
         validate([run], episodes=3, max_steps=10, progress=False)
     (run / VALIDATION_FILE).write_text('{"settings": {"episodes": 2}')
     with pytest.raises(ValueError, match="not a validation file qexplore wrote"):
@@ -91,8 +94,9 @@ def test_a_failed_round_keeps_the_rounds_before_it(run, monkeypatch):
         validate([run], episodes=1, max_steps=8, progress=False)
     assert [r["iteration"] for r in read_validation(run)[1]] == [20]
     monkeypatch.undo()
-    assert [r["iteration"] for r in validate([run], episodes=1, max_steps=8,
-                                             progress=False)[run]] == [20, 40]
+    assert [
+        r["iteration"] for r in validate([run], episodes=1, max_steps=8, progress=False)[run]
+    ] == [20, 40]
 
 
 def test_a_file_of_rounds_driven_on_other_episodes_is_not_added_to(run):
@@ -103,8 +107,11 @@ def test_a_file_of_rounds_driven_on_other_episodes_is_not_added_to(run):
     saved["rounds"][0]["episodes"][1]["path"][0][1] += 0.05
     (run / VALIDATION_FILE).write_text(json.dumps(saved))
     before = (run / VALIDATION_FILE).read_bytes()
-    with pytest.raises(ValueError, match=r"drove other episodes \(worlds, start poses\) than "
-                       "the rounds saved there.*Move it away and validate anew"):
+    with pytest.raises(
+        ValueError,
+        match=r"drove other episodes \(worlds, start poses\) than "
+        "the rounds saved there.*Move it away and validate anew",
+    ):
         validate([run], episodes=2, max_steps=8, progress=False)
     assert (run / VALIDATION_FILE).read_bytes() == before
 
@@ -114,8 +121,10 @@ def test_deleted_checkpoints_are_skipped_with_a_warning(run):
     with pytest.warns(UserWarning, match=r"iterations \[20\] have no checkpoint"):
         rounds = validate([run], episodes=1, max_steps=8, progress=False)[run]
     assert [r["iteration"] for r in rounds] == [40]
-    with pytest.raises(ValueError, match="1 evaluation rounds, fewer than the 2"), \
-            pytest.warns(UserWarning):
+    with (
+        pytest.raises(ValueError, match="1 evaluation rounds, fewer than the 2"),
+        pytest.warns(UserWarning),
+    ):
         validate([run], episodes=1, rounds=2, max_steps=8, progress=False)
 
 
@@ -163,8 +172,9 @@ def test_noisy_too_and_workers_drive_the_same_rounds(run, tmp_path):
     other = tmp_path / "other" / run.name
     shutil.copytree(run, other)
     here = validate([run], episodes=1, noisy_too=True, max_steps=12, progress=False)[run]
-    pooled = validate([other], episodes=1, noisy_too=True, max_steps=12, workers=2,
-                      progress=False)[other]
+    pooled = validate([other], episodes=1, noisy_too=True, max_steps=12, workers=2, progress=False)[
+        other
+    ]
     assert here == pooled
     assert all([e["noisy"] for e in r["episodes"]] == [False, True] for r in here)
 
@@ -176,10 +186,15 @@ def test_compare_validated_evaluates_the_best_validated_round(tmp_path):
         names("validated")
     with pytest.raises(ValueError, match="no validated rounds"):  # before any work
         compare(tmp_path / "out", runs=[run], worlds=["straight"], checkpoint="validated")
-    rounds = [{"iteration": 20, "episodes": [{"score": 50.0}, {"score": -40.0}]},
-              {"iteration": 40, "episodes": [{"score": 300.0}, {"score": 200.0}]}]
-    (run / VALIDATION_FILE).write_text(json.dumps({
-        "settings": {"episodes": 2, "noisy_too": False, "max_steps": 1000}, "rounds": rounds}))
+    rounds = [
+        {"iteration": 20, "episodes": [{"score": 50.0}, {"score": -40.0}]},
+        {"iteration": 40, "episodes": [{"score": 300.0}, {"score": 200.0}]},
+    ]
+    (run / VALIDATION_FILE).write_text(
+        json.dumps(
+            {"settings": {"episodes": 2, "noisy_too": False, "max_steps": 1000}, "rounds": rounds}
+        )
+    )
     assert names("best") == ["iter_000020.pt"]  # tests.json's ranking
     assert names("validated") == ["iter_000040.pt"]  # validation.json's
     assert names("validated:2") == ["iter_000040.pt", "iter_000020.pt"]
@@ -199,8 +214,9 @@ def test_the_command_prints_each_round_and_marks_the_best(run, capsys):
     best = max(rounds, key=lambda r: (mean_score(r), r["iteration"]))
     assert f"| {best['iteration']} (best) | " in printed
     assert printed.count("(best)") == 1 and "of 2 |" in printed
-    assert main(["validate", str(run), "--episodes", "3", "--max-steps", "10",
-                 "--quiet"]) == 2  # other settings than the file's: a clear error
+    assert (
+        main(["validate", str(run), "--episodes", "3", "--max-steps", "10", "--quiet"]) == 2
+    )  # other settings than the file's: a clear error
     assert "was driven with" in capsys.readouterr().err
     assert main(["validate", str(run.parent / "missing"), "--quiet"]) == 2
     assert "is not a qexplore run folder (no config.yaml)" in capsys.readouterr().err

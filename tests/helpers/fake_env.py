@@ -21,10 +21,14 @@ class FakeDepthEnv(EnvBase):
         super().__init__(device="cpu", batch_size=torch.Size([]))
         self.depth_shape = (1, height, width)
         self.millimetres = millimetres
-        depth = (Bounded(0, 4000, shape=self.depth_shape, dtype=millimetres) if millimetres
-                 else Bounded(0.0, 4.0, shape=self.depth_shape, dtype=torch.float32))
+        depth = (
+            Bounded(0, 4000, shape=self.depth_shape, dtype=millimetres)
+            if millimetres
+            else Bounded(0.0, 4.0, shape=self.depth_shape, dtype=torch.float32)
+        )
         self.observation_spec = Composite(
-            depth=depth, other=Unbounded(shape=(2,), dtype=torch.float32))
+            depth=depth, other=Unbounded(shape=(2,), dtype=torch.float32)
+        )
         self.action_spec = Categorical(3, shape=())
         self.reward_spec = Unbounded(shape=(1,))
         self.set_seed(seed)
@@ -41,8 +45,11 @@ class FakeDepthEnv(EnvBase):
 
     def _step(self, tensordict):
         out = self._obs()
-        out.update(reward=torch.ones(1), done=torch.zeros(1, dtype=torch.bool),
-                   terminated=torch.zeros(1, dtype=torch.bool))
+        out.update(
+            reward=torch.ones(1),
+            done=torch.zeros(1, dtype=torch.bool),
+            terminated=torch.zeros(1, dtype=torch.bool),
+        )
         return TensorDict(out, batch_size=())
 
     def _set_seed(self, seed):

@@ -36,8 +36,10 @@ def _hook(owner, name, moment, action, flag, when=lambda calls: True):
 
 if __name__ == "__main__":
     moment, action, flag = sys.argv[1], sys.argv[2], Path(sys.argv[3])
-    owner, name, when = {"startup": (dqn, "make_tester", lambda calls: True),
-                         "midrun": (Learner, "step", lambda calls: calls == 3),
-                         "end": (dqn, "_finish", lambda calls: True)}[moment]
+    owner, name, when = {
+        "startup": (dqn, "make_tester", lambda calls: True),
+        "midrun": (Learner, "step", lambda calls: calls == 3),
+        "end": (dqn, "_finish", lambda calls: True),
+    }[moment]
     _hook(owner, name, moment, action, flag, when)
-    sys.exit(main(sys.argv[sys.argv.index("--") + 1:]))
+    sys.exit(main(sys.argv[sys.argv.index("--") + 1 :]))

@@ -18,8 +18,9 @@ def _commands(policy, features, steps, seed=0):
     torch.manual_seed(seed)
     commands = []
     for _ in range(steps):
-        commands.append(policy(TensorDict(features=features, batch_size=features.shape[:1]))
-                        ["action"])
+        commands.append(
+            policy(TensorDict(features=features, batch_size=features.shape[:1]))["action"]
+        )
         policy.exploration.step() if isinstance(policy, EGreedyPolicy) else policy[1].step()
     return torch.stack(commands), torch.get_rng_state()
 

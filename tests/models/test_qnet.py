@@ -77,7 +77,6 @@ def test_ensemble_acts_on_the_members_mean_q_values():
         QEnsemble([])
 
 
-
 def _asymmetric_depth(seed=0):
     """Depth with a near wall on the left: its mirror image has it on the right."""
     depth = torch.rand(3, 1, 120, 160, generator=torch.Generator().manual_seed(seed)) * 3 + 1
@@ -132,6 +131,7 @@ def test_a_mirrored_actor_turns_the_other_way_in_the_mirrored_corridor():
     with pytest.raises(ValueError, match="swaps the commands"):
         mirrored_qvalue_actor(actor, Categorical(4, shape=()))
 
+
 class _ConstantQ(torch.nn.Module):
     """Q(x, a) = x[0] * (a + 1) on 1-d features: Q' is known in closed form."""
 
@@ -149,11 +149,20 @@ def _hand_made_batch():
     reward = torch.tensor([[1.0], [-50.0], [1.0]])
     terminated = torch.tensor([[False], [True], [False]])
     truncated = torch.tensor([[False], [False], [True]])
-    batch = TensorDict({
-        "features": x, "action": torch.tensor([1, 1, 1]),
-        "next": {"features": x_next, "reward": reward, "terminated": terminated,
-                 "truncated": truncated, "done": terminated | truncated},
-    }, [3])
+    batch = TensorDict(
+        {
+            "features": x,
+            "action": torch.tensor([1, 1, 1]),
+            "next": {
+                "features": x_next,
+                "reward": reward,
+                "terminated": terminated,
+                "truncated": truncated,
+                "done": terminated | truncated,
+            },
+        },
+        [3],
+    )
     expected = torch.tensor([1 + 0.85 * 6.0, -50.0, 1 + 0.85 * 12.0])  # truncation bootstraps
     return batch, expected
 

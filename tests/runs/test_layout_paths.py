@@ -27,8 +27,10 @@ def test_paths_that_are_no_checkpoint_of_a_run_are_named_for_what_they_are(run, 
         find_checkpoint(tmp_path / "missing")
     copied = tmp_path / "copied.pt"
     copied.write_bytes(b"weights")
-    with pytest.raises(ValueError, match="is not inside a run folder: a checkpoint is read "
-                                         "with its run's config.yaml"):
+    with pytest.raises(
+        ValueError,
+        match="is not inside a run folder: a checkpoint is read with its run's config.yaml",
+    ):
         find_checkpoint(copied)
     (run / "config.yaml").unlink()  # checkpoints/ without its run's config
     with pytest.raises(ValueError, match="is not inside a run folder"):

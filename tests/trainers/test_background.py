@@ -37,8 +37,7 @@ def test_background_rounds_equal_in_process_rounds(in_process, tmp_path):
     assert [row.split(",")[0] for row in rss] == ["30", "60"]
 
 
-def test_resume_retests_the_rounds_pending_at_the_resume_point(in_process, tmp_path,
-                                                                monkeypatch):
+def test_resume_retests_the_rounds_pending_at_the_resume_point(in_process, tmp_path, monkeypatch):
     config = load_config("paper", BACKGROUND)[0]
     saved_pending = []
     real_state_dict = BackgroundTests.state_dict
@@ -73,8 +72,11 @@ def test_a_failing_round_raises_with_the_workers_traceback(tmp_path):
     tester.start()
     try:
         tester.submit(30)  # no checkpoint was saved at iteration 30
-        with pytest.raises(RuntimeError, match="failed in the evaluation round of iteration 30: "
-                           "ValueError: Cannot read the Q-network checkpoint .*iter_000030.pt"):
+        with pytest.raises(
+            RuntimeError,
+            match="failed in the evaluation round of iteration 30: "
+            "ValueError: Cannot read the Q-network checkpoint .*iter_000030.pt",
+        ):
             tester.finished(wait=True)
     finally:
         tester.close()
@@ -127,11 +129,16 @@ def spy(tester, yield_to_tests):
                  os.getpriority(os.PRIO_PROCESS, 0)])
 dqn._start_tests = spy
 config = load_config("paper", [*RESUMABLE, "eval.background=true"])[0]
-dqn.train(config, {str(tmp_path / 'run')!r}, progress=False, yield_to_tests=True)
+dqn.train(config, {str(tmp_path / "run")!r}, progress=False, yield_to_tests=True)
 print("priorities", *seen)
 """
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=300, cwd=Path(__file__).parents[2])
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=Path(__file__).parents[2],
+    )
     assert done.returncode == 0, done.stderr
     (line,) = [line for line in done.stdout.splitlines() if line.startswith("priorities")]
     worker, trainer = map(int, line.split()[1:])
@@ -156,8 +163,7 @@ for _ in range(3):  # a pool worker reused for three runs
     dqn._start_tests(Started(), yield_to_tests=True)
 print("lowered by", os.nice(0) - before)
 """
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=120)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert f"lowered by {dqn.YIELD_NICENESS}" in done.stdout
 

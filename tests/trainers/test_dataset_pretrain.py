@@ -65,8 +65,11 @@ def test_a_damaged_dataset_is_refused_and_left_as_it_is(dataset, tmp_path):
     shutil.copytree(dataset, damaged)
     with open(damaged / "depth.memmap", "r+b") as file:
         file.truncate(100)
-    with pytest.raises(ValueError, match=r"depth.memmap holds 100 bytes where meta.json says "
-                                         r"11520000 .* truncated or damaged. Collect it again"):
+    with pytest.raises(
+        ValueError,
+        match=r"depth.memmap holds 100 bytes where meta.json says "
+        r"11520000 .* truncated or damaged. Collect it again",
+    ):
         load_dataset(damaged)
     assert (damaged / "depth.memmap").stat().st_size == 100  # not grown back with zeros
     (damaged / "label.memmap").unlink()

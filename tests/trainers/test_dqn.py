@@ -25,7 +25,9 @@ def test_short_run_writes_the_run_folder(short_training):
     assert len(losses) == 60 - 8 + 1  # one loss per iteration once the buffer holds a batch
     # The weights of each evaluation round (eval.keep_weights=tested): those the commands drive.
     assert sorted(p.name for p in (run / "checkpoints").iterdir()) == [
-        "iter_000030.pt", "iter_000060.pt"]
+        "iter_000030.pt",
+        "iter_000060.pt",
+    ]
     tests = json.loads((run / "tests.json").read_text())
     assert [t["iteration"] for t in tests] == [30, 60] and len(tests[0]["episodes"]) == 2
     starts = [e["path"][0] for e in tests[0]["episodes"]]
@@ -43,17 +45,31 @@ def test_short_run_writes_the_run_folder(short_training):
 
 
 def test_a_run_on_a_map_file_keeps_a_copy_and_evaluates_from_anywhere(
-        tmp_path, monkeypatch, capsys):
+    tmp_path, monkeypatch, capsys
+):
     """Its episodes name the map by its stem, which is no world name: the report draws the
     run's own world; and the run keeps a copy of its map, so that the folder moved to another
     machine, without the original map, still evaluates."""
     maps = tmp_path / "maps"
     maps.mkdir()
-    (maps / "loop.map").write_text((Path(__file__).parents[1] / "data" / "square_loop.map")
-                                   .read_text())
+    (maps / "loop.map").write_text(
+        (Path(__file__).parents[1] / "data" / "square_loop.map").read_text()
+    )
     monkeypatch.chdir(tmp_path)
-    assert main(["train", "--quiet", "--world", "maps/loop.map", "logger.run_dir=runs",
-                 "logger.name=loop", *SHORT]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--quiet",
+                "--world",
+                "maps/loop.map",
+                "logger.run_dir=runs",
+                "logger.name=loop",
+                *SHORT,
+            ]
+        )
+        == 0
+    )
     run = tmp_path / "runs" / "loop"
     pytest.importorskip("matplotlib")
     assert (run / "trajectories.png").is_file() and (run / "results.md").is_file()
@@ -70,8 +86,11 @@ def test_a_run_on_a_map_file_keeps_a_copy_and_evaluates_from_anywhere(
     # A copy edited in the folder is no longer the run's map: refused, and left as it is.
     copied = (moved / "loop.map").read_bytes()
     (moved / "loop.map").write_bytes(copied.replace(b".", b"#", 1))
-    with pytest.raises(ValueError, match=r"loop\.map is not the map this run trained on.*"
-                                         r"put the original bytes back"):
+    with pytest.raises(
+        ValueError,
+        match=r"loop\.map is not the map this run trained on.*"
+        r"put the original bytes back",
+    ):
         load_run_config(moved)
     assert main(["evaluate", str(moved), "--episodes", "1", "--max-steps", "3", "--quiet"]) == 2
     assert "is not the map this run trained on" in capsys.readouterr().err
@@ -85,8 +104,20 @@ def test_a_run_on_a_map_file_keeps_a_copy_and_evaluates_from_anywhere(
     digest.write_bytes(kept)
     # Its config.yaml is a preset too, also to train the run again in its own folder, whose
     # copy of the map --overwrite sets aside with it.
-    assert main(["train", "--quiet", "--preset", str(moved / "config.yaml"), "--overwrite",
-                 f"logger.run_dir={moved.parent}", "logger.name=loop"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--quiet",
+                "--preset",
+                str(moved / "config.yaml"),
+                "--overwrite",
+                f"logger.run_dir={moved.parent}",
+                "logger.name=loop",
+            ]
+        )
+        == 0
+    )
     assert (moved / "loop.map").read_bytes() == copied
 
 
@@ -175,8 +206,11 @@ def test_a_run_that_fails_to_start_leaves_its_folder_as_it_was(tmp_path):
     assert signal.getsignal(signal.SIGTERM) is handler  # and the handler with it
     (tmp_path / ".run.replaced").mkdir()  # left by a start that was killed: maybe the only copy
     for replace in (True, False):
-        with pytest.raises(ValueError, match=r"\.run\.replaced holds the run that an "
-                                             r"--overwrite of .* set aside"):
+        with pytest.raises(
+            ValueError,
+            match=r"\.run\.replaced holds the run that an "
+            r"--overwrite of .* set aside",
+        ):
             with kept_if_start_fails(run, replace=replace):
                 pass
     assert (tmp_path / ".run.replaced").is_dir() and (run / "config.yaml").is_file()
@@ -187,8 +221,9 @@ def test_overwrite_refuses_what_it_cannot_set_aside_safely(tmp_path, monkeypatch
     run.mkdir()
     (run / RUN_MARKER).write_text("")
     (tmp_path / "link").symlink_to(run)
-    with pytest.raises(ValueError, match="link is a symbolic link; --overwrite replaces run "
-                                         "folders only"):
+    with pytest.raises(
+        ValueError, match="link is a symbolic link; --overwrite replaces run folders only"
+    ):
         with kept_if_start_fails(tmp_path / "link", replace=True):
             pass
     monkeypatch.chdir(run)
@@ -208,13 +243,17 @@ def test_train_command_rejects_bad_config_before_work(tmp_path, capsys):
 
 def test_evaluate_command(short_run_copy, tmp_path, capsys):
     run = short_run_copy  # tmp_path / "run": its checkpoints and config are damaged below
-    assert main(["evaluate", str(run), "--world", "circular", "--episodes", "2",
-                 "--max-steps", "15"]) == 0
+    assert (
+        main(["evaluate", str(run), "--world", "circular", "--episodes", "2", "--max-steps", "15"])
+        == 0
+    )
     out = capsys.readouterr().out
     assert "iter_000060.pt in circular" in out and "| episode | steps | score | end |" in out
     assert "of 2 episodes reached the step cap" in out
-    assert main(["evaluate", str(run), "--episodes", "1", "--max-steps", "5",
-                 "--jitter-along", "0"]) == 0
+    assert (
+        main(["evaluate", str(run), "--episodes", "1", "--max-steps", "5", "--jitter-along", "0"])
+        == 0
+    )
     assert main(["evaluate", str(run), "--episodes", "1", "--max-steps", "5", "--mirror"]) == 0
     assert "iter_000060.pt, mirrored in straight" in capsys.readouterr().out
     assert main(["evaluate", str(run), "--episodes", "1", "--jitter-along", "-1"]) == 2
@@ -236,8 +275,11 @@ def test_evaluate_command(short_run_copy, tmp_path, capsys):
     assert main(["play", str(tmp_path / "missing"), "--out", str(tmp_path / "x.gif")]) == 2
     assert "missing' does not exist; give a run folder" in capsys.readouterr().err
     payload = torch.load(latest, weights_only=True)
-    for damage, message in [({"version": 2}, "format version 2"), ({"format": "x"}, "not a qex"),
-                            ({"sha256": "0"}, "is corrupt")]:
+    for damage, message in [
+        ({"version": 2}, "format version 2"),
+        ({"format": "x"}, "not a qex"),
+        ({"sha256": "0"}, "is corrupt"),
+    ]:
         torch.save({**payload, **damage}, checkpoint)
         assert main(["evaluate", str(checkpoint), "--episodes", "1"]) == 2
         assert message in capsys.readouterr().err
@@ -266,16 +308,35 @@ def test_play_writes_a_gif_and_an_mp4(short_run, tmp_path, capsys, monkeypatch):
     from qexplore.experiments import report
 
     out = tmp_path / "play.gif"
-    assert main(["play", str(short_run), "--world", "circular", "--max-steps", "6",
-                 "--out", str(out)]) == 0
+    assert (
+        main(["play", str(short_run), "--world", "circular", "--max-steps", "6", "--out", str(out)])
+        == 0
+    )
     from PIL import Image
 
     with Image.open(out) as gif:
         assert gif.n_frames >= 2 and gif.size[0] > 160  # depth beside the top-down view
     capsys.readouterr()
     # evaluate's options: noisy depth, mirrored, from the start position, no bar
-    assert main(["play", str(short_run), "--max-steps", "4", "--noise", "--mirror",
-                 "--jitter", "0", "0", "--quiet", "--out", str(tmp_path / "noisy.gif")]) == 0
+    assert (
+        main(
+            [
+                "play",
+                str(short_run),
+                "--max-steps",
+                "4",
+                "--noise",
+                "--mirror",
+                "--jitter",
+                "0",
+                "0",
+                "--quiet",
+                "--out",
+                str(tmp_path / "noisy.gif"),
+            ]
+        )
+        == 0
+    )
     assert f"-> {tmp_path / 'noisy.gif'}" in capsys.readouterr().out
     real_drive = report.drive
     monkeypatch.setattr(report, "drive", lambda *a, **k: pytest.fail("drove before the check"))
@@ -297,10 +358,24 @@ def test_the_progress_bar_does_not_flood_a_log_file(tmp_path):
     import subprocess
     import sys
 
-    done = subprocess.run([sys.executable, "-m", "qexplore", "train",
-                           f"logger.run_dir={tmp_path}", "logger.name=run", *SHORT],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "qexplore",
+            "train",
+            f"logger.run_dir={tmp_path}",
+            "logger.name=run",
+            *SHORT,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
-    bar = [line for line in done.stderr.replace("\r", "\n").splitlines()
-           if line.startswith("train straight")]
+    bar = [
+        line
+        for line in done.stderr.replace("\r", "\n").splitlines()
+        if line.startswith("train straight")
+    ]
     assert 1 <= len(bar) <= 4, bar  # 60 iterations: the start and the end

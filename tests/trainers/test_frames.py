@@ -29,15 +29,26 @@ def _stream_batches(streams, steps, batches, episode_ends, max_steps, seed=0):
             for _ in range(steps):
                 length[s] += 1
                 truncated = length[s] == max_steps
-                terminated = not truncated and bool(torch.rand((), generator=generator)
-                                                    < episode_ends)
+                terminated = not truncated and bool(
+                    torch.rand((), generator=generator) < episode_ends
+                )
                 nxt = frame()
-                row.append(TensorDict({
-                    "features": current[s], "action": torch.tensor(number),
-                    "next": {"features": nxt, "terminated": torch.tensor([terminated]),
-                             "truncated": torch.tensor([truncated]),
-                             "done": torch.tensor([terminated or truncated]),
-                             "reward": torch.tensor([1.0])}}, []))
+                row.append(
+                    TensorDict(
+                        {
+                            "features": current[s],
+                            "action": torch.tensor(number),
+                            "next": {
+                                "features": nxt,
+                                "terminated": torch.tensor([terminated]),
+                                "truncated": torch.tensor([truncated]),
+                                "done": torch.tensor([terminated or truncated]),
+                                "reward": torch.tensor([1.0]),
+                            },
+                        },
+                        [],
+                    )
+                )
                 number += 1
                 current[s] = nxt
                 if terminated or truncated:
@@ -65,8 +76,9 @@ def test_sampled_transitions_equal_the_collected_ones(streams, steps):
     assert expected["next", "truncated"].any() and expected["next", "terminated"].any()
     assert torch.equal(stored["features"], expected["features"])
     terminated = expected["next", "terminated"].reshape(-1)
-    assert torch.equal(stored["next", "features"][~terminated],
-                       expected["next", "features"][~terminated])
+    assert torch.equal(
+        stored["next", "features"][~terminated], expected["next", "features"][~terminated]
+    )
     # A terminated transition's next observation is its own (the loss multiplies it by 0).
     assert torch.equal(stored["next", "features"][terminated], expected["features"][terminated])
     assert stored["features"].dtype == torch.float32
@@ -107,8 +119,9 @@ def test_n_step_transitions_equal_torchrl_multistep_on_full_observations(streams
     # and with SharedFrames underneath: the sampled n-step transitions must be the same.
     size, max_steps, n = 60, 7, 3
     batches = _stream_batches(streams, 1, batches=80, episode_ends=0.15, max_steps=max_steps)
-    frames = SharedFrames(ring_size(size, streams, 1, max_steps, delay=n - 1), (2, 3),
-                          streams=streams)
+    frames = SharedFrames(
+        ring_size(size, streams, 1, max_steps, delay=n - 1), (2, 3), streams=streams
+    )
     compact = TensorDictReplayBuffer(storage=LazyTensorStorage(size), batch_size=size)
     reference = TensorDictReplayBuffer(storage=LazyTensorStorage(size), batch_size=size)
     for t in (FlattenSteps(), ResumableMultiStep(n, 0.9), frames):
@@ -135,20 +148,29 @@ def test_multistep_state_travels_with_the_buffer_state_dict():
         first.inv(batch)
     second.load_state_dict(first.state_dict())
     following = _stream_batches(1, 1, batches=6, episode_ends=0.0, max_steps=1000)[5]
-    assert torch.equal(first.inv(following.clone())["next", "reward"],
-                       second.inv(following.clone())["next", "reward"])
+    assert torch.equal(
+        first.inv(following.clone())["next", "reward"],
+        second.inv(following.clone())["next", "reward"],
+    )
 
 
 def test_an_n_step_window_that_reaches_a_collision_is_terminated():
     # Steps 0..4 of one episode, collision at step 2: transition 0's 3-step window ends in it.
     done = [False, False, True, False, False]
-    steps = TensorDict({
-        "features": torch.arange(5.0).view(5, 1), "action": torch.arange(5),
-        "next": {"features": torch.arange(1.0, 6.0).view(5, 1),
-                 "reward": torch.tensor([[1.0], [1.0], [-50.0], [1.0], [1.0]]),
-                 "terminated": torch.tensor(done).view(5, 1),
-                 "truncated": torch.zeros(5, 1, dtype=torch.bool),
-                 "done": torch.tensor(done).view(5, 1)}}, [5])
+    steps = TensorDict(
+        {
+            "features": torch.arange(5.0).view(5, 1),
+            "action": torch.arange(5),
+            "next": {
+                "features": torch.arange(1.0, 6.0).view(5, 1),
+                "reward": torch.tensor([[1.0], [1.0], [-50.0], [1.0], [1.0]]),
+                "terminated": torch.tensor(done).view(5, 1),
+                "truncated": torch.zeros(5, 1, dtype=torch.bool),
+                "done": torch.tensor(done).view(5, 1),
+            },
+        },
+        [5],
+    )
     out = ResumableMultiStep(3, 0.5).inv(steps.unsqueeze(0))[0]
     assert out["next", "terminated"].view(-1).tolist() == [True, True]
     assert out["next", "reward"].view(-1).tolist() == [1 + 0.5 - 50 * 0.25, 1 - 50 * 0.5]
@@ -157,15 +179,29 @@ def test_an_n_step_window_that_reaches_a_collision_is_terminated():
 
 @pytest.mark.parametrize("n_steps", [1, 3])
 def test_the_run_buffer_stores_only_what_the_loss_reads(n_steps):
-    config, _ = load_config("paper", [f"loss.n_steps={n_steps}", "buffer.size=20",
-                                      "buffer.batch_size=8", "env.max_episode_steps=6"])
+    config, _ = load_config(
+        "paper",
+        [
+            f"loss.n_steps={n_steps}",
+            "buffer.size=20",
+            "buffer.batch_size=8",
+            "env.max_episode_steps=6",
+        ],
+    )
     buffer = make_replay_buffer(config, (2, 3))
     for batch in _stream_batches(1, 1, batches=30, episode_ends=0.15, max_steps=6):
         extra = {"pose": torch.zeros(1, 1, 3), "action_value": torch.zeros(1, 1, 3)}
         buffer.extend(batch.update(extra).set(("next", "pose"), torch.zeros(1, 1, 3)))
     stored = set(buffer.storage[:].keys(include_nested=True, leaves_only=True))
     assert not stored & {"pose", "action_value", ("next", "pose")}
-    assert stored >= {"obs_frame", "action", ("next", "next_frame"), ("next", "reward"),
-                      ("next", "done"), ("next", "terminated"), ("next", "truncated")}
+    assert stored >= {
+        "obs_frame",
+        "action",
+        ("next", "next_frame"),
+        ("next", "reward"),
+        ("next", "done"),
+        ("next", "terminated"),
+        ("next", "truncated"),
+    }
     sample = buffer.sample()
     assert sample["features"].shape == sample["next", "features"].shape == (8, 2, 3)

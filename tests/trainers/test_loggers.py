@@ -13,8 +13,9 @@ from tests.helpers.runs import SHORT
 @pytest.mark.parametrize("backend", ["tensorboard", "wandb"])
 def test_missing_backend_is_refused_before_any_work(backend, tmp_path, monkeypatch):
     real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec",
-                        lambda name, *a: None if name == backend else real(name, *a))
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == backend else real(name, *a)
+    )
     config, _ = load_config("paper", [*SHORT, f"logger.backend={backend}"])
     with pytest.raises(ValueError, match=f"pip install {backend}"):
         train(config, tmp_path / "run", progress=False)

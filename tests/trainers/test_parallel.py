@@ -17,18 +17,25 @@ from qexplore.pipeline import make_training_env, workers
 from qexplore.trainers import dqn
 from tests.helpers.runs import RESUMABLE, crash_at_update, same_run
 
-SECTION = EnvSection(world="circular", noise=True, start_jitter_xy=0.05, start_jitter_yaw=0.05,
-                     max_episode_steps=12)  # short episodes: the 40 frames cross resets
+SECTION = EnvSection(
+    world="circular", noise=True, start_jitter_xy=0.05, start_jitter_yaw=0.05, max_episode_steps=12
+)  # short episodes: the 40 frames cross resets
 
 
 def _collect(num_envs, frames=40):
     torch.manual_seed(0)
     env = make_training_env(SECTION, seed=3, num_envs=num_envs)
     actor = make_qvalue_actor(env.action_spec_unbatched, (16, 8, 4))
-    policy = TensorDictSequential(actor, EGreedyModule(env.action_spec_unbatched, eps_init=0.5,
-                                                       eps_end=0.5))
-    collector = Collector(env, policy, frames_per_batch=2 * num_envs, total_frames=frames,
-                          auto_register_policy_transforms=False)
+    policy = TensorDictSequential(
+        actor, EGreedyModule(env.action_spec_unbatched, eps_init=0.5, eps_end=0.5)
+    )
+    collector = Collector(
+        env,
+        policy,
+        frames_per_batch=2 * num_envs,
+        total_frames=frames,
+        auto_register_policy_transforms=False,
+    )
     try:
         return torch.cat([data.reshape(-1) for data in collector])
     finally:
@@ -38,8 +45,15 @@ def _collect(num_envs, frames=40):
 
 def test_two_workers_with_a_seed_give_the_same_transitions_twice():
     first, second = _collect(2), _collect(2)
-    for key in ("features", "action", ("next", "features"), ("next", "reward"),
-                ("next", "terminated"), ("next", "truncated"), "pose"):
+    for key in (
+        "features",
+        "action",
+        ("next", "features"),
+        ("next", "reward"),
+        ("next", "terminated"),
+        ("next", "truncated"),
+        "pose",
+    ):
         assert torch.equal(first[key], second[key]), key
     assert first[("next", "done")].any(), "the episodes should cross a reset"
     # The workers are seeded differently, so they do not drive the same episode.
@@ -62,8 +76,14 @@ def test_a_step_and_its_reset_are_one_round_trip_with_torchrls_data(monkeypatch)
     monkeypatch.setattr(pipeline_envs, "CorridorWorkers", ParallelEnv)  # TorchRL's two round trips
     torchrl_own = _collect(2)
     assert len(resets) > 1
-    for key in ("features", "action", ("next", "features"), ("next", "reward"),
-                ("next", "done"), "pose"):
+    for key in (
+        "features",
+        "action",
+        ("next", "features"),
+        ("next", "reward"),
+        ("next", "done"),
+        "pose",
+    ):
         assert torch.equal(merged[key], torchrl_own[key]), key
 
 
@@ -117,6 +137,9 @@ def test_parallel_run_resumes_to_identical_parameters(parallel_runs, tmp_path):
 def test_resume_with_another_num_envs_is_a_clear_error(parallel_runs, tmp_path):
     run = shutil.copytree(parallel_runs[1] / "crashed", tmp_path / "run")
     one_worker = load_config("paper", RESUMABLE)[0]  # num_envs=1
-    with pytest.raises(ValueError, match=r"\(collector.num_envs: 2 -> 1\): was its "
-                                         r"config.yaml edited\?"):
+    with pytest.raises(
+        ValueError,
+        match=r"\(collector.num_envs: 2 -> 1\): was its "
+        r"config.yaml edited\?",
+    ):
         dqn.train(one_worker, run, progress=False, resume=True)

@@ -66,23 +66,24 @@ def test_crashed_run_resumes_to_identical_parameters(config, uninterrupted, cras
     assert same_run(uninterrupted, run) == (True, True, True)
 
 
-def test_resume_points_follow_their_own_interval(config, uninterrupted, tmp_path,
-                                                  monkeypatch):
+def test_resume_points_follow_their_own_interval(config, uninterrupted, tmp_path, monkeypatch):
     # Weights every 20 iterations, resume points every 25: the crash at iteration 52 resumes
     # from 50, which is no weight checkpoint, and still ends identical.
-    config = dataclasses.replace(config, eval=dataclasses.replace(config.eval,
-                                                                  resume_interval=25))
+    config = dataclasses.replace(config, eval=dataclasses.replace(config.eval, resume_interval=25))
     run = tmp_path / "run"
     _crash_at_iteration_52(config, run, monkeypatch)
     assert sorted(p.name for p in (run / "resume").glob("checkpoint-*")) == [
-        "checkpoint-000000000025", "checkpoint-000000000050"]
+        "checkpoint-000000000025",
+        "checkpoint-000000000050",
+    ]
     assert (run / "checkpoints" / "iter_000040.pt").is_file()
     dqn.train(config, run, progress=False, resume=True)
     assert same_run(uninterrupted, run) == (True, True, True)
 
 
 def test_resume_points_stay_at_multiples_of_the_interval_after_a_stop_between_them(
-        config, uninterrupted, tmp_path, monkeypatch):
+    config, uninterrupted, tmp_path, monkeypatch
+):
     # A stop at iteration 33 writes a point there; the resumed run's next point is 40, the
     # interval's next multiple, not 20 iterations after the stop.
     real, calls = Learner.gradient_step, [0]
@@ -104,47 +105,58 @@ def test_resume_points_stay_at_multiples_of_the_interval_after_a_stop_between_th
         dqn.train(config, run, progress=False, resume=True)
     monkeypatch.undo()
     assert sorted(p.name for p in (run / "resume").glob("checkpoint-*")) == [
-        "checkpoint-000000000033", "checkpoint-000000000040"]
+        "checkpoint-000000000033",
+        "checkpoint-000000000040",
+    ]
     dqn.train(config, run, progress=False, resume=True)
     assert same_run(uninterrupted, run) == (True, True, True)
 
 
-def test_the_comparison_detects_a_resume_without_the_simulators(config, uninterrupted,
-                                                                  crashed, monkeypatch):
+def test_the_comparison_detects_a_resume_without_the_simulators(
+    config, uninterrupted, crashed, monkeypatch
+):
     # Resuming with fresh simulators (episode, noise and jitter state lost) must be caught.
     run = crashed
-    monkeypatch.setattr(resume_module.SimulatorState, "load_state_dict",
-                        lambda self, state: None)
+    monkeypatch.setattr(resume_module.SimulatorState, "load_state_dict", lambda self, state: None)
     dqn.train(config, run, progress=False, resume=True)
     assert same_run(uninterrupted, run)[0] is False
 
 
-def test_resume_refuses_folders_without_a_resume_point_or_finished(config, uninterrupted,
-                                                                   tmp_path):
+def test_resume_refuses_folders_without_a_resume_point_or_finished(config, uninterrupted, tmp_path):
     with pytest.raises(ValueError, match="no complete resume point"):
         dqn.train(config, tmp_path / "empty", progress=False, resume=True)
     # A finished run keeps its end state only: one point, at its last iteration.
     assert [p.name for p in (uninterrupted / "resume").glob("checkpoint-*")] == [
-        "checkpoint-000000000060"]
-    with pytest.raises(ValueError, match=r"has trained 60 iterations already, as many as "
-                                         r"collector.iterations=60 asks; to train it longer"):
+        "checkpoint-000000000060"
+    ]
+    with pytest.raises(
+        ValueError,
+        match=r"has trained 60 iterations already, as many as "
+        r"collector.iterations=60 asks; to train it longer",
+    ):
         dqn.train(config, uninterrupted, progress=False, resume=True)
-    dropped = dataclasses.replace(config, eval=dataclasses.replace(config.eval,
-                                                                   keep_resume_point=False))
+    dropped = dataclasses.replace(
+        config, eval=dataclasses.replace(config.eval, keep_resume_point=False)
+    )
     run = tmp_path / "dropped"
     dqn.train(dropped, run, progress=False)
     assert not (run / "resume").exists()
-    with pytest.raises(ValueError, match=r"has finished and kept no resume point "
-                                         r"\(eval.keep_resume_point=false\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"has finished and kept no resume point "
+        r"\(eval.keep_resume_point=false\)",
+    ):
         dqn.train(dropped, run, progress=False, resume=True)
 
 
-def test_a_finished_run_trains_longer_as_if_it_had_never_stopped(config, uninterrupted,
-                                                                 tmp_path, capsys):
+def test_a_finished_run_trains_longer_as_if_it_had_never_stopped(
+    config, uninterrupted, tmp_path, capsys
+):
     # qexplore train --resume RUN collector.iterations=N: 30 iterations, then 30 more, give
     # the numbers of one 60-iteration run.
-    short = dataclasses.replace(config, collector=dataclasses.replace(config.collector,
-                                                                      iterations=30))
+    short = dataclasses.replace(
+        config, collector=dataclasses.replace(config.collector, iterations=30)
+    )
     run = tmp_path / "run"
     assert dqn.train(short, run, progress=False)["iterations"] == 30
     assert main(["train", "--resume", str(run), "--quiet", "seed=1"]) == 2
@@ -160,7 +172,9 @@ def test_only_tested_weights_are_kept_by_default(tmp_path):
     dqn.train(config, tmp_path / "run", progress=False)
     # Tests at 30 and 60; the weights of 20 and 40 went, their Fig. 5 Q-values stay.
     assert sorted(p.name for p in (tmp_path / "run" / "checkpoints").iterdir()) == [
-        "iter_000030.pt", "iter_000060.pt"]
+        "iter_000030.pt",
+        "iter_000060.pt",
+    ]
     q = (tmp_path / "run" / "scalars" / "q_left.csv").read_text().split()
     assert [int(row.split(",")[0]) for row in q] == [20, 30, 40, 60]
 
@@ -175,17 +189,17 @@ def test_truncate_scalars_drops_rows_after_the_resume_point_and_cut_rows(tmp_pat
     for name in ("test_score", "test_score_clean", "test_score_noisy", "loss"):
         (tmp_path / "scalars" / f"{name}.csv").write_text("1,5\n2,6\n")
     truncate_scalars(tmp_path, 2, retested=[2])
-    assert [(tmp_path / "scalars" / f"{name}.csv").read_text() for name in (
-        "test_score", "test_score_clean", "test_score_noisy", "loss")] == ["1,5\n"] * 3 + [
-        "1,5\n2,6\n"]
+    assert [
+        (tmp_path / "scalars" / f"{name}.csv").read_text()
+        for name in ("test_score", "test_score_clean", "test_score_noisy", "loss")
+    ] == ["1,5\n"] * 3 + ["1,5\n2,6\n"]
     path.write_text("1,0.5\ngarbage\n3,0.3\n")  # edited by hand: refused, and left as it is
     with pytest.raises(ValueError, match=r"loss.csv, line 2: 'garbage' is not a 'step,value' row"):
         truncate_scalars(tmp_path, 2)
     assert path.read_text() == "1,0.5\ngarbage\n3,0.3\n"
 
 
-def test_a_resume_point_that_cannot_be_deleted_is_a_warning_not_a_failure(tmp_path,
-                                                                            monkeypatch):
+def test_a_resume_point_that_cannot_be_deleted_is_a_warning_not_a_failure(tmp_path, monkeypatch):
     (tmp_path / "resume" / "checkpoint-000000000040").mkdir(parents=True)
 
     def refuse(path):
@@ -203,8 +217,17 @@ def test_a_resume_point_that_cannot_be_deleted_is_a_warning_not_a_failure(tmp_pa
 
 
 def _train_command(runs, *extra):
-    return [sys.executable, "-m", "qexplore.cli", "train", "--quiet", "logger.name=run",
-            f"logger.run_dir={runs}", *RESUMABLE, *extra]
+    return [
+        sys.executable,
+        "-m",
+        "qexplore.cli",
+        "train",
+        "--quiet",
+        "logger.name=run",
+        f"logger.run_dir={runs}",
+        *RESUMABLE,
+        *extra,
+    ]
 
 
 def _wait_for_resume_point(process, run, timeout=300):
@@ -214,12 +237,15 @@ def _wait_for_resume_point(process, run, timeout=300):
         time.sleep(0.05)
 
 
-def test_sigkill_at_a_random_moment_then_resume_gives_identical_parameters(uninterrupted,
-                                                                          tmp_path):
+def test_sigkill_at_a_random_moment_then_resume_gives_identical_parameters(uninterrupted, tmp_path):
     run = tmp_path / "runs" / "run"
-    process = subprocess.Popen(_train_command(tmp_path / "runs"), stdout=subprocess.DEVNULL,
-                               stderr=subprocess.PIPE, text=True,
-                               env={**os.environ, "OMP_NUM_THREADS": "1"})
+    process = subprocess.Popen(
+        _train_command(tmp_path / "runs"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )
     _wait_for_resume_point(process, run)
     # A seeded moment after the first resume point (iteration 20) and before the end (60):
     # wait for a logged iteration, then a seeded fraction of an iteration more.
@@ -232,19 +258,32 @@ def test_sigkill_at_a_random_moment_then_resume_gives_identical_parameters(unint
     time.sleep(delay)
     process.kill()
     process.wait(timeout=30)
-    resumed = subprocess.run(_train_command(tmp_path / "runs")[:5] + ["--resume", str(run)],
-                             capture_output=True, text=True, timeout=600)
+    resumed = subprocess.run(
+        _train_command(tmp_path / "runs")[:5] + ["--resume", str(run)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert resumed.returncode == 0, resumed.stderr
     assert same_run(uninterrupted, run) == (True, True, True)
 
 
 def test_sigint_stops_cleanly_and_the_cli_resumes(tmp_path):
     run = tmp_path / "runs" / "run"
-    command = _train_command(tmp_path / "runs", "collector.iterations=200",
-                             "eval.interval=100", "eval.checkpoint_interval=50",
-                             "eval.resume_interval=50")
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    command = _train_command(
+        tmp_path / "runs",
+        "collector.iterations=200",
+        "eval.interval=100",
+        "eval.checkpoint_interval=50",
+        "eval.resume_interval=50",
+    )
+    process = subprocess.Popen(
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )
     _wait_for_resume_point(process, run)
     process.send_signal(signal.SIGINT)
     sent = time.monotonic()
@@ -254,9 +293,12 @@ def test_sigint_stops_cleanly_and_the_cli_resumes(tmp_path):
     assert "qexplore train --resume" in stderr
     stopped_at = resume_iteration(run)
     assert 50 <= stopped_at < 200
-    resumed = subprocess.run([sys.executable, "-m", "qexplore.cli", "train", "--quiet",
-                              "--resume", str(run)], capture_output=True, text=True,
-                             timeout=600)
+    resumed = subprocess.run(
+        [sys.executable, "-m", "qexplore.cli", "train", "--quiet", "--resume", str(run)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert resumed.returncode == 0, resumed.stderr
     assert json.loads((run / "summary.json").read_text())["iterations"] == 200
     assert (run / "results.md").is_file()
@@ -270,8 +312,7 @@ def test_the_stop_survives_the_trip_back_from_a_worker_process(tmp_path):
 
 
 def _folder_bytes(folder):
-    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*"))
-            if p.is_file()}
+    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
 @pytest.mark.parametrize("damage", ["truncated", "corrupted"])
@@ -282,8 +323,11 @@ def test_damaged_resume_point_is_a_clear_error_and_changes_nothing(damage, confi
     data = state.read_bytes()
     state.write_bytes(data[:7] if damage == "truncated" else bytes([data[0] ^ 1]) + data[1:])
     before = _folder_bytes(run)
-    with pytest.raises(ValueError, match=r"cannot be loaded.*delete it to resume from "
-                                         r"checkpoint-000000000020"):
+    with pytest.raises(
+        ValueError,
+        match=r"cannot be loaded.*delete it to resume from "
+        r"checkpoint-000000000020",
+    ):
         dqn.train(config, run, progress=False, resume=True)
     assert _folder_bytes(run) == before
 
@@ -300,21 +344,24 @@ def test_an_edited_config_is_refused_at_resume_naming_the_keys(config, crashed, 
     saved = run / "config.yaml"
     trained = saved.read_text()
     before = _folder_bytes(run)
-    saved.write_text(trained.replace("lr: 0.001", "lr: 0.01").replace("world: straight",
-                                                                       "world: circular"))
+    saved.write_text(
+        trained.replace("lr: 0.001", "lr: 0.01").replace("world: straight", "world: circular")
+    )
     assert main(["train", "--resume", str(run), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "env.world: 'straight' -> 'circular'; optim.lr: 0.001 -> 0.01" in err
     assert "put those values back" in err and "cannot be loaded" not in err
-    assert {p: b for p, b in _folder_bytes(run).items() if p.name != "config.yaml"} == \
-        {p: b for p, b in before.items() if p.name != "config.yaml"}
+    assert {p: b for p, b in _folder_bytes(run).items() if p.name != "config.yaml"} == {
+        p: b for p, b in before.items() if p.name != "config.yaml"
+    }
     # Training longer is the one change of what is trained that a resume takes.
     saved.write_text(trained.replace("iterations: 60", "iterations: 70"))
     assert dqn.train(load_config(saved)[0], run, progress=False, resume=True)["iterations"] == 70
 
 
-def test_a_run_folder_on_a_map_resumes_moved_without_the_original_map(config, tmp_path,
-                                                                      monkeypatch, map_path):
+def test_a_run_folder_on_a_map_resumes_moved_without_the_original_map(
+    config, tmp_path, monkeypatch, map_path
+):
     # config.yaml names the map by its absolute path in the run folder, gone once the folder
     # moves: the resume reads the folder's own copy and takes it for the map it trained on.
     source = tmp_path / "maps" / "loop.map"
@@ -328,15 +375,15 @@ def test_a_run_folder_on_a_map_resumes_moved_without_the_original_map(config, tm
     moved = run.rename(tmp_path / "moved")
     assert main(["train", "--resume", str(moved), "--quiet"]) == 0
     assert json.loads((moved / "summary.json").read_text())["iterations"] == 60
-    assert {e["world"] for t in json.loads((moved / "tests.json").read_text())
-            for e in t["episodes"]} == {"loop"}
+    assert {
+        e["world"] for t in json.loads((moved / "tests.json").read_text()) for e in t["episodes"]
+    } == {"loop"}
     # The name alone does not make a map the run's: another loop.map is refused, as any
     # edited config is.
     elsewhere = tmp_path / "elsewhere" / "loop.map"
     elsewhere.parent.mkdir()
     elsewhere.write_text(map_path.read_text().replace("@cell 0.5", "@cell 0.6"))
-    edited = dataclasses.replace(on_map, env=dataclasses.replace(on_map.env,
-                                                                 world=str(elsewhere)))
+    edited = dataclasses.replace(on_map, env=dataclasses.replace(on_map.env, world=str(elsewhere)))
     with pytest.raises(ValueError, match=r"env.world: .*/other/loop.map' -> .*/elsewhere/"):
         dqn.train(edited, other, progress=False, resume=True)
     # The same map under another path and name is the run's map (a plan names its own file,

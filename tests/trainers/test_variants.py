@@ -31,12 +31,19 @@ SPEC = Categorical(3, shape=(), dtype=torch.int64)
 def _batch(size=16, seed=0):
     g = torch.Generator().manual_seed(seed)
     terminated = torch.rand(size, 1, generator=g) < 0.3
-    return TensorDict({
-        "features": torch.randn(size, 4, generator=g),
-        "action": torch.randint(3, (size,), generator=g),
-        "next": {"features": torch.randn(size, 4, generator=g),
-                 "reward": torch.randn(size, 1, generator=g),
-                 "terminated": terminated, "done": terminated.clone()}}, [size])
+    return TensorDict(
+        {
+            "features": torch.randn(size, 4, generator=g),
+            "action": torch.randint(3, (size,), generator=g),
+            "next": {
+                "features": torch.randn(size, 4, generator=g),
+                "reward": torch.randn(size, 1, generator=g),
+                "terminated": terminated,
+                "done": terminated.clone(),
+            },
+        },
+        [size],
+    )
 
 
 def _q(actor, params, features):
@@ -62,7 +69,8 @@ def _targets_of(overrides):
     online = _q(actor, loss.value_network_params.data, nxt)
     target = _q(actor, loss.target_value_network_params, nxt)
     q = _q(actor, loss.value_network_params.data, batch["features"]).gather(
-        -1, batch["action"].unsqueeze(-1))
+        -1, batch["action"].unsqueeze(-1)
+    )
     alive = (~batch["next", "terminated"]).float()
 
     def td_error(next_value):
@@ -86,14 +94,17 @@ def test_double_dqn_target_uses_the_online_argmax_and_the_target_values(double):
 @pytest.mark.parametrize("double", [False, True])
 def test_target_epsilon_bootstraps_with_the_epsilon_greedy_mean_of_the_target_values(double):
     td_error, online, target, expected = _targets_of(
-        [f"loss.double_dqn={double}", "loss.target_epsilon=0.3"])
+        [f"loss.double_dqn={double}", "loss.target_epsilon=0.3"]
+    )
     greedy = target.gather(-1, (online if double else target).argmax(-1, keepdim=True))
-    assert torch.allclose(td_error, expected(0.7 * greedy + 0.3 * target.mean(-1, keepdim=True)),
-                          atol=1e-5)
+    assert torch.allclose(
+        td_error, expected(0.7 * greedy + 0.3 * target.mean(-1, keepdim=True)), atol=1e-5
+    )
     # Q-learning's max (the default, 0) gives the greedy targets on the same batch and weights.
     assert not torch.allclose(td_error, expected(greedy), atol=1e-3)
-    assert torch.allclose(_targets_of([f"loss.double_dqn={double}"])[0], expected(greedy),
-                          atol=1e-5)
+    assert torch.allclose(
+        _targets_of([f"loss.double_dqn={double}"])[0], expected(greedy), atol=1e-5
+    )
 
 
 def test_dueling_head_is_value_plus_centred_advantage():
@@ -123,20 +134,32 @@ def test_n_step_target_discounts_the_bootstrap_by_gamma_to_the_n():
         next_value = net(batch["next", "features"]).max(-1, keepdim=True).values
         q = net(batch["features"]).gather(-1, batch["action"].unsqueeze(-1))
     alive = (~batch["next", "terminated"]).float()
-    expected = batch["next", "reward"] + 0.85 ** 3 * alive * next_value
+    expected = batch["next", "reward"] + 0.85**3 * alive * next_value
     assert torch.allclose(batch["td_error"], (q - expected).pow(2), atol=1e-5)
 
 
 def test_n_step_buffer_samples_n_step_returns():
-    config, _ = load_config("paper", ["loss.n_steps=3", "buffer.size=20", "buffer.batch_size=20",
-                                      "loss.gamma=0.5"])
+    config, _ = load_config(
+        "paper", ["loss.n_steps=3", "buffer.size=20", "buffer.batch_size=20", "loss.gamma=0.5"]
+    )
     buffer = make_replay_buffer(config, (1,))
     for t in range(30):  # one endless episode, reward t at step t
-        buffer.extend(TensorDict({
-            "features": torch.tensor([[float(t)]]), "action": torch.tensor([1]),
-            "next": {"features": torch.tensor([[t + 1.0]]), "reward": torch.tensor([[float(t)]]),
-                     "terminated": torch.tensor([[False]]), "done": torch.tensor([[False]]),
-                     "truncated": torch.tensor([[False]])}}, [1]))
+        buffer.extend(
+            TensorDict(
+                {
+                    "features": torch.tensor([[float(t)]]),
+                    "action": torch.tensor([1]),
+                    "next": {
+                        "features": torch.tensor([[t + 1.0]]),
+                        "reward": torch.tensor([[float(t)]]),
+                        "terminated": torch.tensor([[False]]),
+                        "done": torch.tensor([[False]]),
+                        "truncated": torch.tensor([[False]]),
+                    },
+                },
+                [1],
+            )
+        )
     batch = buffer.sample()
     t = batch["features"].view(-1)
     assert torch.equal(batch["next", "features"].view(-1), t + 3)
@@ -159,7 +182,6 @@ def test_frame_stacking_stacks_the_previous_feature_maps():
         assert make_actor(config, env).module[0].module.in_features == 3 * 64 * 15 * 20
     finally:
         env.close()
-
 
 
 def test_a_mirrored_policy_averages_with_the_mirrored_depth_through_the_envs_cnn():
@@ -187,14 +209,22 @@ def test_a_mirrored_policy_averages_with_the_mirrored_depth_through_the_envs_cnn
     finally:
         env.close()
 
+
 def test_prioritized_replay_uses_the_td_errors_and_weights_the_loss():
-    config, _ = load_config("paper", ["buffer.prioritized=true", "buffer.size=16",
-                                      "buffer.batch_size=16", "buffer.alpha=1.0",
-                                      "buffer.beta=1.0"])
+    config, _ = load_config(
+        "paper",
+        [
+            "buffer.prioritized=true",
+            "buffer.size=16",
+            "buffer.batch_size=16",
+            "buffer.alpha=1.0",
+            "buffer.beta=1.0",
+        ],
+    )
     buffer = make_replay_buffer(config, (4,))
     batch = _batch()
     for i in range(16):
-        row = batch[i:i + 1].clone()
+        row = batch[i : i + 1].clone()
         row["next", "truncated"] = torch.zeros(1, 1, dtype=torch.bool)
         buffer.extend(row)
     priorities = torch.arange(1.0, 17.0)
@@ -206,8 +236,11 @@ def test_prioritized_replay_uses_the_td_errors_and_weights_the_loss():
     assert counts[-4:].sum() > 3 * counts[:4].sum()  # sampled in proportion to priority
     weights = sample["priority_weight"]
     # Importance weights (N * P(i)) ** -beta, normalised by the largest, are in the sample.
-    assert torch.allclose(weights * priorities[sample["index"]],
-                          torch.full_like(weights, priorities.min().item()), rtol=1e-4)
+    assert torch.allclose(
+        weights * priorities[sample["index"]],
+        torch.full_like(weights, priorities.min().item()),
+        rtol=1e-4,
+    )
 
 
 @pytest.mark.parametrize("optimizer", ["sgd", "adam"])
@@ -278,20 +311,39 @@ def test_two_stage_model_has_no_convolutions_to_train():
 
 
 # A 40-iteration run with a resume point, checkpoints and evaluation rounds every 20 iterations.
-SHORT_RUN = ["collector.iterations=40", "buffer.size=30", "buffer.batch_size=8",
-             "eval.checkpoint_interval=20", "eval.resume_interval=20", "eval.interval=20",
-             "eval.episodes=2", "eval.max_steps=15", "eval.qvalue_states=8",
-             "optim.optimizer=adam"]
-VARIANTS = [*SHORT_RUN, "optim.lr=1e-3", "exploration.annealing_iterations=30",
-            "model.dueling=true", "model.frame_stack=2", "model.previous_action=true",
-            "loss.n_steps=3",
-            "loss.target_update=soft",
-            "loss.double_dqn=true", "loss.target_epsilon=0.3", "loss.expert_margin_weight=1.0",
-            "buffer.prioritized=true",
-            "env.world=procedural",
-            "env.reward=progress", "env.turn_penalty=0.05", "env.flip_penalty=0.2",
-            "env.max_episode_steps=12",
-            "env.noise=true", "env.noise_probability=0.5"]
+SHORT_RUN = [
+    "collector.iterations=40",
+    "buffer.size=30",
+    "buffer.batch_size=8",
+    "eval.checkpoint_interval=20",
+    "eval.resume_interval=20",
+    "eval.interval=20",
+    "eval.episodes=2",
+    "eval.max_steps=15",
+    "eval.qvalue_states=8",
+    "optim.optimizer=adam",
+]
+VARIANTS = [
+    *SHORT_RUN,
+    "optim.lr=1e-3",
+    "exploration.annealing_iterations=30",
+    "model.dueling=true",
+    "model.frame_stack=2",
+    "model.previous_action=true",
+    "loss.n_steps=3",
+    "loss.target_update=soft",
+    "loss.double_dqn=true",
+    "loss.target_epsilon=0.3",
+    "loss.expert_margin_weight=1.0",
+    "buffer.prioritized=true",
+    "env.world=procedural",
+    "env.reward=progress",
+    "env.turn_penalty=0.05",
+    "env.flip_penalty=0.2",
+    "env.max_episode_steps=12",
+    "env.noise=true",
+    "env.noise_probability=0.5",
+]
 
 
 def test_all_variants_together_resume_exactly(tmp_path, monkeypatch):
@@ -306,19 +358,27 @@ def test_all_variants_together_resume_exactly(tmp_path, monkeypatch):
     b = torch.load(tmp_path / "resumed/checkpoints/iter_000040.pt", weights_only=True)["actor"]
     assert all(torch.equal(a[k], b[k]) for k in a)
     for name in ("loss.csv", "test_score.csv"):
-        assert ((tmp_path / "whole/scalars" / name).read_text()
-                == (tmp_path / "resumed/scalars" / name).read_text())
-    assert not math.isnan(float((tmp_path / "whole/scalars/loss.csv").read_text().split()[-1]
-                                .split(",")[1]))
+        assert (tmp_path / "whole/scalars" / name).read_text() == (
+            tmp_path / "resumed/scalars" / name
+        ).read_text()
+    assert not math.isnan(
+        float((tmp_path / "whole/scalars/loss.csv").read_text().split()[-1].split(",")[1])
+    )
 
 
 def test_noise_in_a_share_of_episodes_resumes_and_compares_as_every_episode(tmp_path):
     from qexplore.experiments.loading import load_run
     from qexplore.transforms import DepthNoise
 
-    overrides = ["env.noise=true", "env.noise_probability=0.5", "collector.iterations=2",
-                 "buffer.batch_size=1", "eval.episodes=1", "eval.max_steps=2",
-                 "eval.qvalue_states=2"]
+    overrides = [
+        "env.noise=true",
+        "env.noise_probability=0.5",
+        "collector.iterations=2",
+        "buffer.batch_size=1",
+        "eval.episodes=1",
+        "eval.max_steps=2",
+        "eval.qvalue_states=2",
+    ]
     config, _ = load_config("paper", overrides)
     env = make_env(config.env, seed=0)
     noise = next(t for t in env.transform if isinstance(t, DepthNoise))
@@ -340,8 +400,11 @@ def test_noise_in_a_share_of_episodes_resumes_and_compares_as_every_episode(tmp_
         _, section, run_env, _ = load_run(tmp_path / "run", 0, 5, **changes)
         run_env.close()
         sections.append(section)
-    assert [(s.noise, s.noise_probability) for s in sections] == [(True, 0.5), (True, 1.0),
-                                                                  (False, 0.5)]
+    assert [(s.noise, s.noise_probability) for s in sections] == [
+        (True, 0.5),
+        (True, 1.0),
+        (False, 0.5),
+    ]
 
 
 def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, monkeypatch):
@@ -365,21 +428,27 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
     for env in envs.values():
         env.close()
     # Only the evaluation rounds changed: the same training, and the same clean episodes.
-    a, b = (torch.load(runs[k] / "checkpoints/iter_000060.pt", weights_only=True)["actor"]
-            for k in (False, True))
+    a, b = (
+        torch.load(runs[k] / "checkpoints/iter_000060.pt", weights_only=True)["actor"]
+        for k in (False, True)
+    )
     assert all(torch.equal(a[k], b[k]) for k in a)
-    assert (runs[False] / "scalars/loss.csv").read_text() == \
-        (runs[True] / "scalars/loss.csv").read_text()
+    assert (runs[False] / "scalars/loss.csv").read_text() == (
+        runs[True] / "scalars/loss.csv"
+    ).read_text()
     plain, both = (json.loads((runs[k] / "tests.json").read_text()) for k in (False, True))
     for round_plain, round_both in zip(plain, both, strict=True):
         assert [e["noisy"] for e in round_both["episodes"]] == [False, False, True, True]
         assert round_both["episodes"][:2] == round_plain["episodes"]
         assert mean_score(round_both) == pytest.approx(
-            (mean_score(round_both, noisy=False) + mean_score(round_both, noisy=True)) / 2)
+            (mean_score(round_both, noisy=False) + mean_score(round_both, noisy=True)) / 2
+        )
     summaries = [json.loads((runs[k] / "summary.json").read_text()) for k in (False, True)]
     assert "final_test_score_noisy" not in summaries[0]
     assert [summaries[1][f"final_test_score_{d}"] for d in ("clean", "noisy")] == [
-        mean_score(both[-1], noisy=False), mean_score(both[-1], noisy=True)]
+        mean_score(both[-1], noisy=False),
+        mean_score(both[-1], noisy=True),
+    ]
     rows = (runs[True] / "scalars/test_score_noisy.csv").read_text().splitlines()
     assert [row.split(",")[0] for row in rows] == ["30", "60"]
     assert not (runs[False] / "scalars/test_score_noisy.csv").exists()
@@ -392,17 +461,22 @@ def test_noisy_too_adds_noisy_test_episodes_and_leaves_training_alone(tmp_path, 
         plots.plot_run(runs[noisy_too], "straight")
     fig6 = [f for f in figures if f.axes[0].get_title().startswith("Fig. 6")]
     assert [[line.get_label() for line in f.axes[0].get_lines()] for f in fig6] == [
-        ["all test episodes"], ["all test episodes", "clean depth", "noisy depth"]]
+        ["all test episodes"],
+        ["all test episodes", "clean depth", "noisy depth"],
+    ]
     from qexplore.experiments import report
 
     monkeypatch.setattr(report, "write_video", lambda *args, **kwargs: None)
     results = write_results(runs[True], video_steps=5)[0].read_text()
     last = both[-1]
-    assert (f"| 60 | {mean_score(last):.1f} (clean {mean_score(last, False):.1f}, noisy "
-            f"{mean_score(last, True):.1f}) |") in results
-    assert (f"the clean episodes alone score {mean_score(last, False):.1f} in the final round "
-            f"and {max(mean_score(t, False) for t in both):.1f} at best") in results
-
+    assert (
+        f"| 60 | {mean_score(last):.1f} (clean {mean_score(last, False):.1f}, noisy "
+        f"{mean_score(last, True):.1f}) |"
+    ) in results
+    assert (
+        f"the clean episodes alone score {mean_score(last, False):.1f} in the final round "
+        f"and {max(mean_score(t, False) for t in both):.1f} at best"
+    ) in results
 
 
 def _identity_actor():
@@ -413,10 +487,14 @@ def _identity_actor():
 
 
 def test_expert_margin_is_dqfds_large_margin_loss_on_the_experts_command():
-    q = torch.tensor([[1.0, 0.2, 0.1],    # expert 0 leads by 0.8 >= the margin: 0
-                      [1.0, 0.9, 0.0],    # expert 0: max(1.0, 0.9 + 0.5, 0.5) - 1.0 = 0.4
-                      [0.0, 2.0, 1.0]],   # expert 2: max(0.5, 2.0 + 0.5, 1.0) - 1.0 = 1.5
-                     requires_grad=True)
+    q = torch.tensor(
+        [
+            [1.0, 0.2, 0.1],  # expert 0 leads by 0.8 >= the margin: 0
+            [1.0, 0.9, 0.0],  # expert 0: max(1.0, 0.9 + 0.5, 0.5) - 1.0 = 0.4
+            [0.0, 2.0, 1.0],
+        ],  # expert 2: max(0.5, 2.0 + 0.5, 1.0) - 1.0 = 1.5
+        requires_grad=True,
+    )
     batch = TensorDict(features=q, expert_action=torch.tensor([0, 0, 2]), batch_size=[3])
     value = ExpertMarginLoss(_identity_actor(), weight=2.0, margin=0.5)(batch)
     assert math.isclose(float(value.detach()), 2.0 * (0.0 + 0.4 + 1.5) / 3, rel_tol=1e-6)
@@ -424,8 +502,9 @@ def test_expert_margin_is_dqfds_large_margin_loss_on_the_experts_command():
     # The expert's command is pushed up and the best other command down, where the margin
     # is not kept; a row that keeps it gives no gradient.
     third = 2.0 / 3
-    assert torch.allclose(q.grad, torch.tensor([[0.0, 0.0, 0.0], [-third, third, 0.0],
-                                                [0.0, third, -third]]))
+    assert torch.allclose(
+        q.grad, torch.tensor([[0.0, 0.0, 0.0], [-third, third, 0.0], [0.0, third, -third]])
+    )
 
 
 def test_previous_action_is_read_by_the_q_network_its_target_and_the_replay_memory():
@@ -437,8 +516,10 @@ def test_previous_action_is_read_by_the_q_network_its_target_and_the_replay_memo
         assert td["previous_action"] == 1
         net = actor.module[0].module
         assert net.mlp[0].in_features == 64 * 15 * 20 + 3  # one-hot beside the features
-        q = [actor(td.clone().set("previous_action", torch.tensor(a)))["action_value"]
-             for a in range(3)]
+        q = [
+            actor(td.clone().set("previous_action", torch.tensor(a)))["action_value"]
+            for a in range(3)
+        ]
         assert not torch.allclose(q[0], q[1]) and not torch.allclose(q[1], q[2])
         with pytest.raises(ValueError, match="pass previous_action"):
             net(td["features"])
@@ -450,8 +531,9 @@ def test_previous_action_is_read_by_the_q_network_its_target_and_the_replay_memo
         env.close()
     end_to_end = DepthQNetwork(previous_action=True)
     depth = torch.rand(2, 1, 120, 160) * 3
-    assert not torch.allclose(end_to_end(depth, torch.tensor([0, 0])),
-                              end_to_end(depth, torch.tensor([2, 2])))
+    assert not torch.allclose(
+        end_to_end(depth, torch.tensor([0, 0])), end_to_end(depth, torch.tensor([2, 2]))
+    )
     assert end_to_end(depth[0], torch.tensor(1)).shape == (3,)  # unbatched too
     # The TD target reads the next state's previous command (the command taken).
     torch.manual_seed(0)
@@ -478,14 +560,17 @@ def test_previous_action_is_read_by_the_q_network_its_target_and_the_replay_memo
 def test_expert_margin_needs_expert_labels_and_changes_the_gradient_step(tmp_path):
     with pytest.raises(KeyError, match="expert_labels=True"):
         ExpertMarginLoss(_identity_actor(), 1.0, 0.5)(
-            TensorDict(features=torch.zeros(2, 3), batch_size=[2]))
+            TensorDict(features=torch.zeros(2, 3), batch_size=[2])
+        )
     runs = {}
     for weight in (0.0, 1.0):
-        config, _ = load_config("tuned", [*SHORT_RUN, "env.world=procedural",
-                                          f"loss.expert_margin_weight={weight}"])
+        config, _ = load_config(
+            "tuned", [*SHORT_RUN, "env.world=procedural", f"loss.expert_margin_weight={weight}"]
+        )
         train(config, tmp_path / str(weight), progress=False)
-        runs[weight] = torch.load(tmp_path / str(weight) / "checkpoints/iter_000040.pt",
-                                  weights_only=True)["actor"]
+        runs[weight] = torch.load(
+            tmp_path / str(weight) / "checkpoints/iter_000040.pt", weights_only=True
+        )["actor"]
     # The same data up to the first gradient step, then other weights; the margin is logged.
     assert any(not torch.equal(runs[0.0][k], runs[1.0][k]) for k in runs[0.0])
     margins = (tmp_path / "1.0/scalars/expert_margin.csv").read_text().split()

@@ -14,8 +14,12 @@ from tests.helpers.fake_env import FakeDepthEnv
 
 # Each case: (name, transform factory, env depth size, output key, output shape per item).
 CASES = {
-    "downsample": (lambda **kw: DepthDownsample((30, 40), mode="mean", **kw), (60, 80),
-                   "depth", (1, 30, 40)),
+    "downsample": (
+        lambda **kw: DepthDownsample((30, 40), mode="mean", **kw),
+        (60, 80),
+        "depth",
+        (1, 30, 40),
+    ),
     "noise": (lambda **kw: DepthNoise(seed=0, **kw), (60, 80), "depth", (1, 60, 80)),
     "cnn": (lambda **kw: FrozenCNNFeatures(_cnn(), **kw), (120, 160), "features", (64, 15, 20)),
     "metres": (lambda **kw: DepthToMetres(0.001, **kw), (60, 80), "depth", (1, 60, 80)),
@@ -97,8 +101,11 @@ def test_replay_buffer_transform(case):
     factory, size, key, shape = CASES[case]
     in_keys = ["depth", ("next", "depth")]
     out_keys = [key, ("next", key)]
-    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=4,
-                                transform=factory(in_keys=in_keys, out_keys=out_keys))
+    rb = TensorDictReplayBuffer(
+        storage=LazyTensorStorage(10),
+        batch_size=4,
+        transform=factory(in_keys=in_keys, out_keys=out_keys),
+    )
     data = make_env(case).base_env.rollout(6)
     rb.extend(data)
     sample = rb.sample()
@@ -134,8 +141,9 @@ def test_checklist_on_the_corridor_env(case):
         # Random commands may collide within 4 steps; the shape check needs all of them.
         rollout = parallel.rollout(4, break_when_any_done=False)
         assert rollout["next", key].shape == (2, 4, *shape)
-        rb = TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=3,
-                                    transform=factory())
+        rb = TensorDictReplayBuffer(
+            storage=LazyTensorStorage(10), batch_size=3, transform=factory()
+        )
         rb.extend(single.base_env.rollout(5))
         assert rb.sample()[key].shape == (3, *shape)
     finally:

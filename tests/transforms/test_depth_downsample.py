@@ -5,10 +5,9 @@ from tensordict import TensorDict
 from qexplore.transforms import DepthDownsample
 
 # A 4 x 4 depth image with invalid (0.0) pixels, pooled to 2 x 2.
-IMAGE = torch.tensor([[1.0, 2.0, 0.0, 0.0],
-                      [3.0, 0.0, 0.0, 0.0],
-                      [4.0, 4.0, 1.5, 3.0],
-                      [4.0, 4.0, 0.0, 2.0]]).reshape(1, 4, 4)
+IMAGE = torch.tensor(
+    [[1.0, 2.0, 0.0, 0.0], [3.0, 0.0, 0.0, 0.0], [4.0, 4.0, 1.5, 3.0], [4.0, 4.0, 0.0, 2.0]]
+).reshape(1, 4, 4)
 
 
 def _run(mode, image=IMAGE, size=(2, 2)):

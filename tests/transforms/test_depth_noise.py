@@ -39,8 +39,9 @@ def test_quantisation_gives_disparity_steps():
 def test_dropout_rate_and_invalid_pixels_stay_invalid():
     depth = torch.full((1, 200, 200), 2.0)
     depth[0, :10] = 0.0
-    out = _noisy(DepthNoise(axial_scale=0.0, quantisation=False, dropout=0.2,
-                            edge_dropout=0.0), depth)
+    out = _noisy(
+        DepthNoise(axial_scale=0.0, quantisation=False, dropout=0.2, edge_dropout=0.0), depth
+    )
     assert (out[0, :10] == 0).all()
     assert abs((out[0, 10:] == 0).float().mean().item() - 0.2) < 0.02
 
@@ -48,8 +49,9 @@ def test_dropout_rate_and_invalid_pixels_stay_invalid():
 def test_edge_dropout_only_hits_edges():
     depth = torch.full((1, 50, 50), 1.0)
     depth[..., 25:] = 3.0  # one vertical edge
-    out = _noisy(DepthNoise(axial_scale=0.0, quantisation=False, dropout=0.0,
-                            edge_dropout=1.0), depth)
+    out = _noisy(
+        DepthNoise(axial_scale=0.0, quantisation=False, dropout=0.0, edge_dropout=1.0), depth
+    )
     dropped = (out == 0).nonzero()[:, 2].unique().tolist()
     assert dropped == [24, 25]
 
@@ -69,8 +71,12 @@ def _episodes_noisy(noise, episodes=300, steps=3):
         changed = [not torch.equal(noisy.reset()["depth"], clean.reset()["depth"])]
         for _ in range(steps):
             action = TensorDict({"action": clean.action_spec.rand()}, [])
-            changed.append(not torch.equal(noisy.step(action.clone())["next", "depth"],
-                                           clean.step(action.clone())["next", "depth"]))
+            changed.append(
+                not torch.equal(
+                    noisy.step(action.clone())["next", "depth"],
+                    clean.step(action.clone())["next", "depth"],
+                )
+            )
         assert len(set(changed)) == 1, changed  # every frame of an episode, reset included
         flags.append(changed[0])
     return flags

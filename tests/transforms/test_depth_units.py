@@ -32,32 +32,43 @@ def test_a_uint16_env_through_depth_to_metres_declares_float_metres():
     assert env.reset()["depth"].max() <= 4.0
 
 
-@pytest.mark.parametrize("make", [lambda: DepthDownsample((60, 80), mode="mean"),
-                                  lambda: DepthDownsample((60, 80), mode="min"),
-                                  lambda: DepthNoise(seed=0),
-                                  lambda: FrozenCNNFeatures()],
-                         ids=["downsample-mean", "downsample-min", "noise", "cnn"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: DepthDownsample((60, 80), mode="mean"),
+        lambda: DepthDownsample((60, 80), mode="min"),
+        lambda: DepthNoise(seed=0),
+        lambda: FrozenCNNFeatures(),
+    ],
+    ids=["downsample-mean", "downsample-min", "noise", "cnn"],
+)
 def test_uint16_depth_is_refused_naming_the_conversion(make):
     td = TensorDict({"depth": millimetres()}, [])
-    with pytest.raises(ValueError, match=r"expects floating-point depth in metres, got "
-                                         r"torch.uint16.*DepthToMetres\(scale=0.001\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"expects floating-point depth in metres, got "
+        r"torch.uint16.*DepthToMetres\(scale=0.001\)",
+    ):
         make()(td)
 
 
 def test_a_uint16_env_is_refused_when_the_env_is_built():
-    env = TransformedEnv(FakeDepthEnv(60, 80, millimetres=torch.uint16),
-                         DepthDownsample((30, 40)))
+    env = TransformedEnv(FakeDepthEnv(60, 80, millimetres=torch.uint16), DepthDownsample((30, 40)))
     with pytest.raises(ValueError, match="DepthDownsample expects floating-point depth"):
         check_env_specs(env)
 
 
-@pytest.mark.parametrize("make", [lambda: DepthNoise(seed=0), lambda: FrozenCNNFeatures()],
-                         ids=["noise", "cnn"])
+@pytest.mark.parametrize(
+    "make", [lambda: DepthNoise(seed=0), lambda: FrozenCNNFeatures()], ids=["noise", "cnn"]
+)
 def test_float_millimetres_are_refused_not_read_as_metres(make):
     # Millimetres all lie beyond the noise model's 4 m range, so every pixel went invalid.
     td = TensorDict({"depth": millimetres().to(torch.float32)}, [])
-    with pytest.raises(ValueError, match=r"expects depth in metres, got values up to 399\d, "
-                                         r"beyond 100 m: millimetres\?"):
+    with pytest.raises(
+        ValueError,
+        match=r"expects depth in metres, got values up to 399\d, "
+        r"beyond 100 m: millimetres\?",
+    ):
         make()(td)
 
 
@@ -81,13 +92,18 @@ def test_downsample_defaults_to_the_mode_the_shipped_cnns_were_trained_on():
 
 
 def test_the_cnn_warns_when_a_downsample_before_it_pools_unlike_its_weights():
-    env = TransformedEnv(FakeDepthEnv(240, 320),
-                         Compose(DepthDownsample(mode="mean"), FrozenCNNFeatures()))
-    with pytest.warns(UserWarning, match=r"DepthDownsample\(mode='mean'\) feeds CNN weights "
-                                         r"trained on depth pooled with mode='min'"):
+    env = TransformedEnv(
+        FakeDepthEnv(240, 320), Compose(DepthDownsample(mode="mean"), FrozenCNNFeatures())
+    )
+    with pytest.warns(
+        UserWarning,
+        match=r"DepthDownsample\(mode='mean'\) feeds CNN weights "
+        r"trained on depth pooled with mode='min'",
+    ):
         check_env_specs(env)
-    matching = TransformedEnv(FakeDepthEnv(240, 320),
-                              Compose(DepthDownsample(mode="min"), FrozenCNNFeatures()))
+    matching = TransformedEnv(
+        FakeDepthEnv(240, 320), Compose(DepthDownsample(mode="min"), FrozenCNNFeatures())
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env_specs(matching)

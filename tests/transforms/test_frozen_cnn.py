@@ -26,11 +26,14 @@ def test_shipped_weights_load_by_name_and_record_their_training_worlds(name):
     # Held-out frames of the procedural mix hold more junctions and corners: 89.3 % measured.
     assert meta["report"]["heldout_accuracy"] >= (0.9 if name == "pretrain" else 0.85)
     worlds = list(meta["dataset"]["collect"]["worlds"])
-    assert worlds == (["pretrain", "junctions"] if name == "pretrain"
-                      else ["pretrain", "junctions", "procedural"])
+    assert worlds == (
+        ["pretrain", "junctions"] if name == "pretrain" else ["pretrain", "junctions", "procedural"]
+    )
     by_path, _ = load_cnn(path)
-    assert all(torch.equal(a, b) for a, b in zip(cnn.state_dict().values(),
-                                                 by_path.state_dict().values(), strict=True))
+    assert all(
+        torch.equal(a, b)
+        for a, b in zip(cnn.state_dict().values(), by_path.state_dict().values(), strict=True)
+    )
     assert FrozenCNNFeatures(name).meta == meta
 
 
@@ -40,9 +43,10 @@ def test_unknown_weights_name_lists_the_shipped_ones():
 
 
 def test_full_pipeline_on_the_corridor_env():
-    env = TransformedEnv(CorridorEnv("circular", width=320, height=240),
-                         Compose(DepthDownsample((120, 160), mode="min"), DepthNoise(seed=0),
-                                 FrozenCNNFeatures()))
+    env = TransformedEnv(
+        CorridorEnv("circular", width=320, height=240),
+        Compose(DepthDownsample((120, 160), mode="min"), DepthNoise(seed=0), FrozenCNNFeatures()),
+    )
     try:
         check_env_specs(env)
         td = env.rollout(3)
@@ -139,8 +143,10 @@ def test_shipped_cnn_matches_the_expert_in_worlds_it_never_saw(world, capsys):
     from qexplore.trainers.pretrain import accuracy, confusion_matrix
 
     cnn, meta = load_cnn()
-    frames = collect(CollectConfig(worlds=(world,), frames=1000, random_burst_prob=0.0,
-                                   seed=meta["seed"] + 100), progress=False)
+    frames = collect(
+        CollectConfig(worlds=(world,), frames=1000, random_burst_prob=0.0, seed=meta["seed"] + 100),
+        progress=False,
+    )
     measured = accuracy(confusion_matrix(cnn, frames["depth"], frames["label"]))
     with capsys.disabled():
         print(f"\nshipped CNN vs expert in {world}: {100 * measured:.1f}%")
@@ -165,6 +171,8 @@ def test_a_partial_reset_computes_features_for_the_reset_envs_only():
     assert torch.equal(out["features"][[0, 2]], whole[[0, 2]])
     assert not out["features"][1].any()  # TorchRL keeps env 1's step output instead
     calls.clear()
-    out = cnn._reset(TensorDict({"_reset": torch.ones(3, 1, dtype=torch.bool)}, [3]),
-                     TensorDict({"depth": depth}, [3]))
+    out = cnn._reset(
+        TensorDict({"_reset": torch.ones(3, 1, dtype=torch.bool)}, [3]),
+        TensorDict({"depth": depth}, [3]),
+    )
     assert calls == [3] and torch.equal(out["features"], whole)

@@ -15,8 +15,9 @@ def test_each_observation_holds_the_command_of_the_step_before_and_resets_hold_s
     check_env_specs(env)
     # Turning left all the way ends the episode at the wall within 40 steps; the rollout
     # goes on in the next episode.
-    rollout = env.rollout(40, policy=lambda td: td.set("action", torch.tensor(0)),
-                          break_when_any_done=False)
+    rollout = env.rollout(
+        40, policy=lambda td: td.set("action", torch.tensor(0)), break_when_any_done=False
+    )
     done = rollout["next", "done"].view(-1)
     assert done.any()
     assert torch.equal(rollout["next", "previous_action"], rollout["action"])
@@ -28,8 +29,9 @@ def test_each_observation_holds_the_command_of_the_step_before_and_resets_hold_s
 
 
 def test_one_hot_actions_are_stored_as_indices_and_continuous_ones_are_refused():
-    env = TransformedEnv(GymEnv("CartPole-v1", categorical_action_encoding=False),
-                         PreviousAction(reset_action=0))
+    env = TransformedEnv(
+        GymEnv("CartPole-v1", categorical_action_encoding=False), PreviousAction(reset_action=0)
+    )
     check_env_specs(env)
     rollout = env.rollout(5)
     assert torch.equal(rollout["next", "previous_action"], rollout["action"].argmax(-1))
@@ -64,8 +66,9 @@ def _cartpole():
 
 
 def test_batched_envs_inside_and_outside():
-    outside = TransformedEnv(SerialEnv(2, lambda: GymEnv("CartPole-v1")),
-                             PreviousAction(reset_action=0))
+    outside = TransformedEnv(
+        SerialEnv(2, lambda: GymEnv("CartPole-v1")), PreviousAction(reset_action=0)
+    )
     inside = SerialEnv(2, _cartpole)
     try:
         for env in (outside, inside):

@@ -81,5 +81,6 @@ def test_negative_depth_is_refused():
 def test_finite_depth_keeps_every_finite_value():
     depth = torch.tensor([0.0, 0.3, 4.0, 99.0, NAN, -INF])
     torch.testing.assert_close(finite_depth(depth), torch.tensor([0.0, 0.3, 4.0, 99.0, 0, 0]))
-    torch.testing.assert_close(finite_depth(depth, invalid_value=-1.0)[-2:],
-                               torch.tensor([-1.0, -1.0]))
+    torch.testing.assert_close(
+        finite_depth(depth, invalid_value=-1.0)[-2:], torch.tensor([-1.0, -1.0])
+    )

@@ -16,8 +16,11 @@ from qexplore import zoo
 FRAME = (120, 160)  # the smallest frame a graph reads: fast to export and to run
 #: What a pixel of a robot's depth frame holds: no reading in each of its forms, depth the
 #: simulated camera sees (up to 4 m) and depth beyond its range.
-PIXEL = st.sampled_from([np.nan, np.inf, -np.inf, 0.0]) | st.floats(0.0625, 4.0, width=32) \
+PIXEL = (
+    st.sampled_from([np.nan, np.inf, -np.inf, 0.0])
+    | st.floats(0.0625, 4.0, width=32)
     | st.floats(4.0, 60.0, width=32)
+)
 
 
 @pytest.fixture(scope="module")
@@ -28,8 +31,9 @@ def policy():
 @pytest.fixture(scope="module")
 def session(tmp_path_factory):
     ort = pytest.importorskip("onnxruntime", reason="the export extra is not installed")
-    path = zoo.export_onnx("zoo:procedural", tmp_path_factory.mktemp("onnx") / "p.onnx",
-                           frame=FRAME)
+    path = zoo.export_onnx(
+        "zoo:procedural", tmp_path_factory.mktemp("onnx") / "p.onnx", frame=FRAME
+    )
     return ort.InferenceSession(str(path))
 
 
@@ -51,13 +55,15 @@ def test_gym_policy_reads_nan_and_inf_pixels_as_no_reading(policy):
     np.testing.assert_array_equal(policy.q_values(_frame(np.nan)), policy.q_values(_frame(0.0)))
 
 
-@pytest.mark.parametrize("frame, cause", [
-    (np.full((1, *FRAME), 2000, np.uint16), "floating-point depth in metres, got torch.uint16"),
-    (_frame(2000.0), "values up to 2000, beyond 100 m: millimetres?"),
-    (_frame(-1.5), "values down to -1.5"),
-])
-def test_gym_policy_refuses_depth_that_is_not_metres_and_names_the_conversion(policy, frame,
-                                                                               cause):
+@pytest.mark.parametrize(
+    "frame, cause",
+    [
+        (np.full((1, *FRAME), 2000, np.uint16), "floating-point depth in metres, got torch.uint16"),
+        (_frame(2000.0), "values up to 2000, beyond 100 m: millimetres?"),
+        (_frame(-1.5), "values down to -1.5"),
+    ],
+)
+def test_gym_policy_refuses_depth_that_is_not_metres_and_names_the_conversion(policy, frame, cause):
     with pytest.raises(ValueError, match=cause) as refused:
         policy(frame)
     assert "DepthToMetres(scale=0.001)" in str(refused.value)

@@ -19,9 +19,19 @@ from tests.helpers.cli import main_in_a_fresh_process
 from tests.helpers.driving import greedy_states
 from tests.helpers.runs import SHORT
 
-SCORES = {"command": "qexplore compare --runs RUN --worlds straight",
-          "rows": [{"group": "straight", "noisy": False, "survival": [0.5, 0.0],
-                    "steps": [20.0, 0.0], "score": [3.0, 0.0], "episodes": 2}]}
+SCORES = {
+    "command": "qexplore compare --runs RUN --worlds straight",
+    "rows": [
+        {
+            "group": "straight",
+            "noisy": False,
+            "survival": [0.5, 0.0],
+            "steps": [20.0, 0.0],
+            "score": [3.0, 0.0],
+            "episodes": 2,
+        }
+    ],
+}
 #: Q-values of the ONNX graph against torch's (float32 throughout, summed in other orders).
 ONNX_ATOL = 1e-4
 
@@ -30,8 +40,9 @@ ONNX_ATOL = 1e-4
 def packed(short_run, tmp_path_factory):
     """The session's SHORT run and its policy packed as ``tiny`` into a zoo folder of the
     test's."""
-    policy = pack(short_run, "tiny", "best", SCORES,
-                  folder=tmp_path_factory.mktemp("zoo") / "policies")
+    policy = pack(
+        short_run, "tiny", "best", SCORES, folder=tmp_path_factory.mktemp("zoo") / "policies"
+    )
     return short_run, policy
 
 
@@ -56,8 +67,12 @@ def test_the_packed_files_hold_float16_weights_config_and_a_card_naming_their_sh
     assert "collector.iterations=60" in card and "Known limits" in card
     trained = load_config("paper", SHORT)[0]
     assert policy.config().to_dict() | {"logger": None} == trained.to_dict() | {"logger": None}
-    float32 = sum(w.numel() * 4 for w in torch.load(next((run / "checkpoints").glob("*.pt")),
-                                                     weights_only=True)["actor"].values())
+    float32 = sum(
+        w.numel() * 4
+        for w in torch.load(next((run / "checkpoints").glob("*.pt")), weights_only=True)[
+            "actor"
+        ].values()
+    )
     assert policy.weights.stat().st_size < 0.51 * float32  # float16, and a small header
 
 
@@ -80,8 +95,10 @@ def test_float16_drives_as_float32_on_test_states_and_in_an_episode(in_zoo):
     try:
         states, _ = greedy_states(env32, actor32, 60)  # fixed states, visited by float32
         with torch.no_grad():
-            same = [int(actor16(s.clone())["action"]) == int(actor32(s.clone())["action"])
-                    for s in states]
+            same = [
+                int(actor16(s.clone())["action"]) == int(actor32(s.clone())["action"])
+                for s in states
+            ]
         assert all(same)
         # The same episode: same start, same commands, same end.
         ep32 = run_episodes(actor32, env32, 2, 100)
@@ -122,8 +139,22 @@ def test_load_make_env_and_the_gym_callable_agree_with_the_torch_pipeline(packed
 
 
 def test_evaluate_play_zoo_and_zoo_show_take_zoo_names(in_zoo, tmp_path, capsys):
-    assert main(["evaluate", "zoo:tiny", "--world", "procedural:123", "--episodes", "1",
-                 "--max-steps", "10", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "evaluate",
+                "zoo:tiny",
+                "--world",
+                "procedural:123",
+                "--episodes",
+                "1",
+                "--max-steps",
+                "10",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert "episodes reached the step cap" in capsys.readouterr().out
     out = tmp_path / "lap.gif"
     assert main(["play", "zoo:tiny", "--out", str(out), "--max-steps", "5", "--quiet"]) == 0
@@ -134,14 +165,34 @@ def test_evaluate_play_zoo_and_zoo_show_take_zoo_names(in_zoo, tmp_path, capsys)
     assert capsys.readouterr().out == in_zoo[1].card.read_text()
 
 
-def test_compare_drives_a_zoo_policy_beside_its_run_on_the_same_episodes(in_zoo, tmp_path,
-                                                                         capsys):
+def test_compare_drives_a_zoo_policy_beside_its_run_on_the_same_episodes(in_zoo, tmp_path, capsys):
     run, _ = in_zoo
     plan = tmp_path / "plan.yaml"
     plan.write_text("seeds: [0]\nworlds: [straight]\npolicies:\n  packed: {zoo: tiny}\n")
-    assert main(["compare", "--plan", str(plan), "--runs", str(run), "zoo:tiny", "--episodes",
-                 "2", "--max-steps", "30", "--noise", "clean", "--checkpoint", "best",
-                 "--out", str(tmp_path / "cmp"), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "compare",
+                "--plan",
+                str(plan),
+                "--runs",
+                str(run),
+                "zoo:tiny",
+                "--episodes",
+                "2",
+                "--max-steps",
+                "30",
+                "--noise",
+                "clean",
+                "--checkpoint",
+                "best",
+                "--out",
+                str(tmp_path / "cmp"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert "| zoo:tiny |" in capsys.readouterr().out
     episodes = json.loads((tmp_path / "cmp" / "compare.json").read_text())["episodes"]
     by_label = {}
@@ -153,13 +204,17 @@ def test_compare_drives_a_zoo_policy_beside_its_run_on_the_same_episodes(in_zoo,
     assert {e["checkpoint"] for e in episodes if e["label"] != "run"} == {"tiny.safetensors"}
 
 
-@pytest.mark.parametrize("policies, message", [
-    ("{p: {zoo: tinny}}", r"policy 'p': Unknown zoo policy 'tinny' \(did you mean 'tiny'"),
-    ("{p: {zoo: tiny, world: circular}}", r"policy 'p' names a zoo policy, .* give only zoo"),
-    ("{p: {zoo: tiny}, q: {extends: p}}", r"policy 'q' extends 'p', a zoo policy"),
-])
-def test_a_bad_zoo_entry_of_a_compare_plan_is_refused_before_torch_loads(in_zoo, tmp_path,
-                                                                        policies, message):
+@pytest.mark.parametrize(
+    "policies, message",
+    [
+        ("{p: {zoo: tinny}}", r"policy 'p': Unknown zoo policy 'tinny' \(did you mean 'tiny'"),
+        ("{p: {zoo: tiny, world: circular}}", r"policy 'p' names a zoo policy, .* give only zoo"),
+        ("{p: {zoo: tiny}, q: {extends: p}}", r"policy 'q' extends 'p', a zoo policy"),
+    ],
+)
+def test_a_bad_zoo_entry_of_a_compare_plan_is_refused_before_torch_loads(
+    in_zoo, tmp_path, policies, message
+):
     plan = tmp_path / "plan.yaml"
     plan.write_text(f"seeds: [0]\nworlds: [straight]\npolicies: {policies}\n")
     done = main_in_a_fresh_process(["compare", "--plan", str(plan)], cwd=tmp_path)
@@ -167,10 +222,16 @@ def test_a_bad_zoo_entry_of_a_compare_plan_is_refused_before_torch_loads(in_zoo,
     assert re.search(message, done), done
 
 
-@pytest.mark.parametrize("command", [["evaluate", "zoo:tinny"], ["play", "zoo:tinny"],
-                                     ["export", "zoo:tinny", "--onnx", "p.onnx"],
-                                     ["compare", "--runs", "zoo:tinny"],
-                                     ["zoo", "show", "tinny"]])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["evaluate", "zoo:tinny"],
+        ["play", "zoo:tinny"],
+        ["export", "zoo:tinny", "--onnx", "p.onnx"],
+        ["compare", "--runs", "zoo:tinny"],
+        ["zoo", "show", "tinny"],
+    ],
+)
 def test_an_unknown_zoo_name_is_refused_before_torch_loads(in_zoo, command, tmp_path):
     done = main_in_a_fresh_process(command, cwd=tmp_path)
     assert done.split("\n")[0] == "2 False"
@@ -235,8 +296,13 @@ def test_the_zoo_plan_names_each_shipped_policy_and_how_to_train_it():
     settings, entries = read_zoo_plan("configs/zoo.yaml")
     by_name = {e.name: e for e in entries}
     assert sorted(by_name) == ["circular", "paper-circular", "procedural"]
-    planned = next(j for j in read_plan("configs/plans/compare.yaml", settings["out"],
-                                        ["procedural_eps30_b64_vnoise"])[0] if j.seed == 0)
+    planned = next(
+        j
+        for j in read_plan(
+            "configs/plans/compare.yaml", settings["out"], ["procedural_eps30_b64_vnoise"]
+        )[0]
+        if j.seed == 0
+    )
     assert by_name["procedural"].job.config == planned.config
     assert by_name["procedural"].checkpoint == "best"
     circular = by_name["circular"].job
@@ -261,9 +327,11 @@ def test_a_bad_zoo_plan_entry_is_refused(tmp_path):
 def test_zoo_build_trains_scores_and_packs_a_plan(tmp_path):
     overrides = ", ".join(f'"{o}"' for o in SHORT)
     plan = tmp_path / "zoo.yaml"
-    plan.write_text(f"out: {tmp_path / 'out'}\nworlds: [straight]\nepisodes: 1\nmax_steps: 20\n"
-                    f"noise: clean\npolicies:\n  small:\n    preset: paper\n    world: straight\n"
-                    f"    overrides: [{overrides}]\n    seed: 0\n    checkpoint: final\n")
+    plan.write_text(
+        f"out: {tmp_path / 'out'}\nworlds: [straight]\nepisodes: 1\nmax_steps: 20\n"
+        f"noise: clean\npolicies:\n  small:\n    preset: paper\n    world: straight\n"
+        f"    overrides: [{overrides}]\n    seed: 0\n    checkpoint: final\n"
+    )
     folder = tmp_path / "policies"
     from qexplore.experiments.zoo_build import build
 
@@ -283,7 +351,8 @@ def test_the_zoo_page_shows_the_scores_of_the_shipped_cards():
     spec = importlib.util.spec_from_file_location("make_zoo_scores", path)
     make = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(make)
-    assert make.PAGE.read_text() == make.page(), \
+    assert make.PAGE.read_text() == make.page(), (
         "docs/zoo.md's scores are stale: run python docs/make_zoo_scores.py"
+    )
     for name in names(SHIPPED):
         assert f"| `{name}` |" in make.table()
