@@ -91,6 +91,7 @@ def cmd_worlds(args: argparse.Namespace) -> int:
             f"({world.start[0]:.2f}, {world.start[1]:.2f}, {np.degrees(world.start[2]):.0f} deg)"
             f" -> {path}"
         )
+    print("Grid lines are 1 m apart.")
     return 0
 
 

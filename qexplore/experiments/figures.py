@@ -196,10 +196,38 @@ def plot_trajectories(test: dict, env: EnvSection, path: Path) -> Path:
         )
         if episode["cause"] != 0:
             ax.plot(cols[-1], rows[-1], "rx", markersize=10, markeredgewidth=2)
+    _scale_bar(ax, renderer)
     ax.set_axis_off()
     ax.set_title(f"test episodes at iteration {test['iteration']}, {world} (x: collision)")
     fig.legend(loc="outside lower center", fontsize=7, ncol=2)  # below the map, not on it
     return _save(fig, path, plt)
+
+
+#: The lengths a map's scale bar may have, in metres: the longest within a quarter of the map.
+SCALE_BAR_LENGTHS = (10.0, 5.0, 2.0, 1.0, 0.5)
+
+
+def _scale_bar(ax, renderer: TopDownRenderer) -> float:  # type: ignore[no-untyped-def]
+    """Draw a labelled scale bar at the bottom left of a top-down map; return its metres."""
+    width_m = renderer.shape[1] / renderer.scale
+    metres = next((m for m in SCALE_BAR_LENGTHS if m <= width_m / 4), SCALE_BAR_LENGTHS[-1])
+    row, col = renderer.shape[0] - 0.15 * renderer.scale, 0.15 * renderer.scale
+    ax.plot(
+        [col, col + metres * renderer.scale],
+        [row, row],
+        color="black",
+        linewidth=3,
+        solid_capstyle="butt",
+    )
+    ax.text(
+        col + metres * renderer.scale / 2,
+        row - 0.05 * renderer.scale,
+        f"{metres:g} m",
+        ha="center",
+        va="bottom",
+        fontsize=8,
+    )
+    return metres
 
 
 def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
