@@ -10,12 +10,7 @@ Examples:
     ('paper', 0.0001, 5000)
 """
 
-from qexplore.config.collection import (
-    BACKENDS,
-    CollectorSection,
-    ExplorationSection,
-    RaySection,
-)
+from qexplore.config.collection import BACKENDS, CollectorSection, ExplorationSection, RaySection
 from qexplore.config.env import EnvSection
 from qexplore.config.evaluation import KEPT_WEIGHTS, EvalSection
 from qexplore.config.learning import (

@@ -8,11 +8,7 @@ from typing import Any
 from torchrl.envs import TransformedEnv
 from torchrl.modules import QValueActor
 
-from qexplore.config import (
-    EnvSection,
-    ModelSection,
-    check_mirrorable,
-)
+from qexplore.config import EnvSection, ModelSection, check_mirrorable
 from qexplore.models import ensemble_qvalue_actor, mirrored_qvalue_actor
 from qexplore.pipeline import load_actor, make_driving_env
 from qexplore.transforms import FrozenCNNFeatures

@@ -1,7 +1,7 @@
 """The replay memory of a run: TorchRL's ``TensorDictReplayBuffer`` and its transforms.
 
 Built from the config: feature maps (or depth images) kept once in half precision
-(:class:`~qexplore.trainers.frames.SharedFrames`), n-step returns with TorchRL's
+(:class:`~qexplore.trainers.shared_frames.SharedFrames`), n-step returns with TorchRL's
 ``MultiStepTransform`` (``loss.n_steps``), and prioritized replay with TorchRL's
 ``PrioritizedSampler`` (``buffer.prioritized``), whose compiled extension is checked before
 any work starts.
@@ -19,8 +19,8 @@ from torchrl.envs import Compose, Transform
 from torchrl.envs.transforms import MultiStepTransform
 
 from qexplore.config import TrainConfig
-from qexplore.trainers.frames import FlattenSteps, KeepKeys, SharedFrames, ring_size
 from qexplore.trainers.losses import EXPERT_KEY
+from qexplore.trainers.shared_frames import FlattenSteps, KeepKeys, SharedFrames, ring_size
 from qexplore.transforms import PREVIOUS_ACTION_KEY
 
 
@@ -89,9 +89,9 @@ def make_replay_buffer(config: TrainConfig, frame_shape: Sequence[int]) -> Tenso
     """The replay memory: transitions in a ``LazyTensorStorage``, observations stored once.
 
     Only what the loss reads is stored (observation, action, and the next observation,
-    reward and done flags: :class:`~qexplore.trainers.frames.KeepKeys`). Each observation (a
+    reward and done flags: :class:`~qexplore.trainers.shared_frames.KeepKeys`). Each observation (a
     64 x 15 x 20 feature map, or a depth image for end-to-end models) is kept once, in half
-    precision, in the ring of :class:`~qexplore.trainers.frames.SharedFrames` (the paper
+    precision, in the ring of :class:`~qexplore.trainers.shared_frames.SharedFrames` (the paper
     preset's 5000 transitions: about 192 MB instead of 768 MB for float32 observations and
     next observations); sampled batches have float32 observations and next observations as
     usual. Extend it with collector batches as they come (``[envs, steps]``). With

@@ -11,12 +11,7 @@ import yaml
 from qexplore.cli import main
 from qexplore.envs.world_groups import world_groups
 from qexplore.evaluation import Episode
-from qexplore.experiments.compare import (
-    Policy,
-    compare,
-    evaluate,
-    policies_from_runs,
-)
+from qexplore.experiments.compare import Policy, compare, evaluate, policies_from_runs
 from qexplore.experiments.plans import read_plan
 from qexplore.experiments.sources import label_of
 from qexplore.runs.records import best_checkpoint, best_checkpoints

@@ -6,8 +6,8 @@ from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from qexplore.config import load_config
-from qexplore.trainers.frames import FlattenSteps, SharedFrames, ring_size
 from qexplore.trainers.replay import ResumableMultiStep, make_replay_buffer
+from qexplore.trainers.shared_frames import FlattenSteps, SharedFrames, ring_size
 
 
 def _stream_batches(streams, steps, batches, episode_ends, max_steps, seed=0):
