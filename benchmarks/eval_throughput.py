@@ -33,7 +33,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs import ExplorationType, set_exploration_type
 
-from qexplore.envs.worlds import heldout_worlds
+from qexplore.envs.procedural import heldout_worlds
 from qexplore.evaluation import run_episodes
 from qexplore.experiments.compare import evaluate, policies_from_runs
 from qexplore.experiments.loading import load_run

@@ -15,7 +15,9 @@ from typing import Any
 
 from qexplore.config.value_checks import expect
 from qexplore.envs.config import DOWNSAMPLE_MODES, CorridorConfig, SettingError
-from qexplore.envs.worlds import ProceduralCorridors, World, resolve_source, resolve_world
+from qexplore.envs.geometry import World
+from qexplore.envs.procedural import ProceduralCorridors
+from qexplore.envs.worlds import resolve_source, resolve_world
 
 
 def corridor_settings(section: Any) -> dict[str, Any]:

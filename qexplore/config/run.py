@@ -14,7 +14,7 @@ from qexplore.config.learning import BufferSection, LossSection, OptimSection
 from qexplore.config.logger import LoggerSection
 from qexplore.config.model import ModelSection
 from qexplore.config.value_checks import expect
-from qexplore.envs.worlds import HELDOUT_SEED_START, is_test_network
+from qexplore.envs.procedural import HELDOUT_SEED_START, is_test_network
 
 
 @dataclass(frozen=True)

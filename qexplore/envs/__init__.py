@@ -9,20 +9,18 @@ from typing import TYPE_CHECKING, Any
 
 from qexplore.envs.config import INVALID_DEPTH, CorridorConfig
 from qexplore.envs.core import ACTIONS, CorridorSim, StepResult, TerminationCause
+from qexplore.envs.geometry import Box, World
 from qexplore.envs.gym_env import CorridorGymEnv
 from qexplore.envs.maps import GridMap, load_map, parse_map
-from qexplore.envs.registration import GYM_IDS, register_envs
-from qexplore.envs.worlds import (
-    BUILTIN_WORLDS,
+from qexplore.envs.procedural import (
     HELDOUT_SEED_START,
     VALIDATION_SEED_START,
-    Box,
     ProceduralCorridors,
-    World,
     heldout_worlds,
     procedural_world,
-    resolve_world,
 )
+from qexplore.envs.registration import GYM_IDS, register_envs
+from qexplore.envs.worlds import BUILTIN_WORLDS, resolve_world
 
 register_envs()
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from qexplore.envs.config import CorridorConfig
 from qexplore.envs.core import CorridorSim
-from qexplore.envs.worlds import World
+from qexplore.envs.geometry import World
 
 
 def wrap_angle(angle: float) -> float:

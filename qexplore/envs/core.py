@@ -26,9 +26,11 @@ from pybullet_utils.bullet_client import BulletClient
 from qexplore.envs.camera import KinectCamera
 from qexplore.envs.clearance import StartClearance
 from qexplore.envs.config import CorridorConfig
+from qexplore.envs.geometry import World
+from qexplore.envs.procedural import ProceduralCorridors
 from qexplore.envs.rewards import WallAxes, clearance_shortfall, progress_fraction
 from qexplore.envs.robot import Turtlebot
-from qexplore.envs.worlds import ProceduralCorridors, World, resolve_source
+from qexplore.envs.worlds import resolve_source
 
 #: The commands' names by action index: 0 turns left, 1 drives straight, 2 turns right (every
 #: command also drives forward).

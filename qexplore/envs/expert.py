@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from qexplore.envs.core import CorridorSim
-from qexplore.envs.worlds import World
+from qexplore.envs.geometry import World
 
 
 class ClearanceField:

@@ -11,8 +11,9 @@ from gymnasium import spaces
 
 from qexplore.envs.config import CorridorConfig, make_config
 from qexplore.envs.core import CorridorSim, StepResult, display_available
+from qexplore.envs.geometry import World
+from qexplore.envs.procedural import ProceduralCorridors
 from qexplore.envs.topdown import TopDownRenderer
-from qexplore.envs.worlds import ProceduralCorridors, World
 
 
 class CorridorGymEnv(gym.Env):

@@ -27,7 +27,7 @@ import numpy as np
 
 from qexplore.envs.clearance import WallBoxes
 from qexplore.envs.config import REWARDS
-from qexplore.envs.worlds import World
+from qexplore.envs.geometry import World
 
 __all__ = ["REWARDS", "WallAxes", "clearance_shortfall", "paper_score", "progress_fraction"]
 

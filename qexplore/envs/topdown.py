@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from qexplore._atomic import atomic_path
-from qexplore.envs.worlds import World
+from qexplore.envs.geometry import World
 
 FLOOR = (245, 245, 240)
 GRID = (222, 222, 215)

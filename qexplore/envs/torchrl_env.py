@@ -13,7 +13,8 @@ from torchrl.envs import EnvBase
 from qexplore.envs.config import CorridorConfig, make_config
 from qexplore.envs.core import CorridorSim, StepResult
 from qexplore.envs.expert import Expert
-from qexplore.envs.worlds import ProceduralCorridors, World
+from qexplore.envs.geometry import World
+from qexplore.envs.procedural import ProceduralCorridors
 
 
 class CorridorEnv(EnvBase):

@@ -9,7 +9,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from qexplore.envs.worlds import heldout_worlds, resolve_world
+from qexplore.envs.procedural import heldout_worlds
+from qexplore.envs.worlds import resolve_world
 
 
 def _folder_maps(folder: Path) -> list[str]:

@@ -242,13 +242,13 @@ def test_a_simulator_refusal_keeps_its_message_and_parts_across_processes():
 
 
 def test_procedural_settings_are_checked_without_generating_a_network(monkeypatch):
-    import qexplore.envs.worlds as worlds
+    import qexplore.envs.procedural as procedural
     from qexplore.config.env import EnvSection
 
     def refuse(*args, **kwargs):
         raise AssertionError("a network was generated to check the settings")
 
-    monkeypatch.setattr(worlds, "procedural_grid", refuse)
+    monkeypatch.setattr(procedural, "procedural_grid", refuse)
     section = EnvSection(world="procedural", procedural_widths=(1.6, 1.9), procedural_nodes=(4, 3))
     assert section.world_source().width_range == (1.6, 1.9)
     with pytest.raises(ValueError, match="env.procedural_.*width_range"):

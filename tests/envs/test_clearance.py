@@ -10,8 +10,10 @@ import qexplore  # noqa: F401  (registers the ids)
 from qexplore.envs import BUILTIN_WORLDS, CorridorConfig, CorridorEnv, CorridorSim, resolve_world
 from qexplore.envs.clearance import StartClearance
 from qexplore.envs.core import START_DRAWS
+from qexplore.envs.geometry import Box, World, grid_world
 from qexplore.envs.maps import parse_map
-from qexplore.envs.worlds import Box, World, grid_world, heldout_worlds, straight_world
+from qexplore.envs.procedural import heldout_worlds
+from qexplore.envs.worlds import straight_world
 from tests.helpers.envs import SMALL
 
 ROOT = Path(__file__).parents[2]

@@ -98,7 +98,7 @@ def test_reset_with_seed_twice_gives_identical_observations():
 
 @pytest.mark.parametrize("split", ["heldout", "train"])
 def test_a_seeded_reset_repeats_the_procedural_network_after_other_episodes(split):
-    from qexplore.envs.worlds import ProceduralCorridors
+    from qexplore.envs.procedural import ProceduralCorridors
 
     env = gym.make(
         "qexplore/Corridor-v0", world=ProceduralCorridors(split, new_world_every=2), **SMALL

@@ -6,8 +6,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from qexplore.envs import CorridorConfig
+from qexplore.envs.geometry import grid_world
 from qexplore.envs.maps import MAX_CELLS, load_map, parse_map
-from qexplore.envs.worlds import grid_world
 
 GOOD = """; a comment
 @cell 0.5   ; trailing comment

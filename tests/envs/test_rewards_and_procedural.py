@@ -9,15 +9,14 @@ from qexplore.config import EnvSection
 from qexplore.envs import CorridorEnv
 from qexplore.envs.config import CorridorConfig
 from qexplore.envs.core import CorridorSim
-from qexplore.envs.rewards import WallAxes, clearance_shortfall, paper_score, progress_fraction
-from qexplore.envs.worlds import (
+from qexplore.envs.procedural import (
     HELDOUT_SEED_START,
     VALIDATION_SEED_START,
     ProceduralCorridors,
     heldout_worlds,
-    resolve_source,
-    resolve_world,
 )
+from qexplore.envs.rewards import WallAxes, clearance_shortfall, paper_score, progress_fraction
+from qexplore.envs.worlds import resolve_source, resolve_world
 from qexplore.pipeline import make_env
 
 SMALL = CorridorConfig(width=80, height=60)

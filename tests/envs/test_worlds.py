@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from qexplore.envs import BUILTIN_WORLDS, resolve_world
+from qexplore.envs.procedural import procedural_grid, procedural_world
 from qexplore.envs.topdown import TopDownRenderer, write_png
-from qexplore.envs.worlds import procedural_grid, procedural_world
 
 
 @pytest.mark.parametrize("name", sorted(BUILTIN_WORLDS))

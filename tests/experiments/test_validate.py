@@ -9,7 +9,7 @@ import yaml
 
 from qexplore.cli import main
 from qexplore.config import load_config
-from qexplore.envs.worlds import VALIDATION_SEED_START
+from qexplore.envs.procedural import VALIDATION_SEED_START
 from qexplore.experiments import validate as validate_module
 from qexplore.experiments.compare import Policy, compare
 from qexplore.experiments.validate import validate
