@@ -157,7 +157,7 @@ def refusals(root: Path) -> list[tuple[str, list[str]]]:
 
 
 def timed(argv: list[str], repeat: int) -> tuple[int, float, bool, str]:
-    """Exit status, best wall time, whether torch was imported, and the first stderr line."""
+    """Exit status, best wall time, whether torch was imported, and the error line of stderr."""
     command = [sys.executable, "-m", "qexplore", *argv]
     best = float("inf")
     for _ in range(repeat):
@@ -172,7 +172,10 @@ def timed(argv: list[str], repeat: int) -> tuple[int, float, bool, str]:
     )
     torch = any(line.rpartition("|")[2].strip() == "torch" for line in traced.stderr.splitlines())
     lines = done.stderr.strip().splitlines() or [""]
-    return done.returncode, best, torch, lines[0]
+    # The error line: argparse's own refusals print the command's usage before it.
+    return done.returncode, best, torch, next(
+        (line for line in lines if line.startswith("qexplore")), lines[0]
+    )
 
 
 def main() -> None:

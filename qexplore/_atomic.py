@@ -65,6 +65,20 @@ def check_writable(path: str | Path) -> Path:
     return path
 
 
+def refuse_existing(path: str | Path, overwrite: bool, option: str = "--out") -> None:
+    """The overwrite rule of every command that writes a file or a folder of its own.
+
+    Raises:
+        ValueError: If ``path`` exists (a link to nothing too) and ``overwrite`` is not set,
+            naming ``--overwrite`` and ``option``, the command's output option.
+    """
+    path = Path(path)
+    if (path.exists() or path.is_symlink()) and not overwrite:
+        raise ValueError(
+            f"{path} exists already; pass --overwrite to replace it, or choose another {option}."
+        )
+
+
 def refuse_dangling_link(path: str | Path) -> None:
     """Refuse an output path through a symbolic link to nothing, naming the link.
 

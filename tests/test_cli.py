@@ -484,10 +484,11 @@ def test_a_name_like_none_gets_no_suggestion(capsys):
 
 
 def _parsed(argv):
-    from qexplore.cli.parser import _overrides_first, build_parser
+    from qexplore.cli.overrides import overrides_first
+    from qexplore.cli.parser import build_parser
 
     parser = build_parser()
-    return parser.parse_args(_overrides_first(parser, argv))
+    return parser.parse_args(overrides_first(parser, argv))
 
 
 def test_an_override_after_a_list_option_is_an_override():

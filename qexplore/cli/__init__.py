@@ -19,7 +19,8 @@ import sys
 from collections.abc import Sequence
 
 from qexplore._atomic import describe
-from qexplore.cli.parser import build_parser, parse_command_line
+from qexplore.cli.overrides import parse_command_line
+from qexplore.cli.parser import build_parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,4 +1,8 @@
-"""The commands of ``qexplore``: each reads its arguments, calls the library and prints.
+"""The commands that make worlds, datasets, runs and comparisons.
+
+``worlds``, ``rollout``, ``collect``, ``pretrain``, ``train``, ``reproduce``, ``compare`` and
+``validate``. Each reads its arguments, calls the library and prints (the commands on one
+trained policy are in `qexplore.cli.policies`).
 
 Every check of the arguments comes before torch loads (``import`` inside a command, after its
 checks), so that a wrong path or value fails at once.
@@ -7,10 +11,8 @@ checks), so that a wrong path or value fails at once.
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import importlib.util
-import json
 import shutil
 import sys
 import time
@@ -21,25 +23,18 @@ from typing import Any
 import numpy as np
 import yaml
 
-from qexplore._atomic import (
-    atomic_path,
-    check_writable,
-    refuse_dangling_link,
-    refuse_missing_folder,
-)
-from qexplore.config import TrainConfig, check_mirrorable, load_config, load_run_config
+from qexplore._atomic import check_writable, refuse_dangling_link, refuse_existing
+from qexplore.config import TrainConfig, load_config, load_run_config
 from qexplore.config.host import check_host
 from qexplore.config.pretraining import CollectConfig, pretrain_plan
 from qexplore.envs import BUILTIN_WORLDS, CorridorConfig
 from qexplore.envs.topdown import TopDownRenderer, write_png
 from qexplore.envs.world_groups import world_groups
 from qexplore.envs.worlds import resolve_world
-from qexplore.evaluation import Episode
 from qexplore.evaluation.rollout import rollout, rollout_statistics
 from qexplore.experiments.plans import check_mirrorable_policies, read_plan
 from qexplore.experiments.sources import check_source
-from qexplore.experiments.video import check_video_path, write_video
-from qexplore.runs.layout import check_replaceable, find_checkpoint, run_name
+from qexplore.runs.layout import check_replaceable, run_name
 from qexplore.runs.records import (
     VALIDATION_FILE,
     best_checkpoints,
@@ -47,22 +42,9 @@ from qexplore.runs.records import (
     mean_score,
     read_tests,
 )
-from qexplore.zoo import catalog
 
 #: The documentation site (mkdocs.yml's site_url): an installed package has no docs/ folder.
 DOCS_SITE = "https://qexplore.github.io/qexplore/"
-
-
-def _refuse_existing(path: Path, overwrite: bool) -> None:
-    """The overwrite rule of every command that writes a file or a dataset folder.
-
-    Raises:
-        ValueError: If ``path`` exists and ``--overwrite`` was not given.
-    """
-    if (path.exists() or path.is_symlink()) and not overwrite:
-        raise ValueError(
-            f"{path} exists already; pass --overwrite to replace it, or choose another --out."
-        )
 
 
 def cmd_worlds(args: argparse.Namespace) -> int:
@@ -82,7 +64,7 @@ def cmd_worlds(args: argparse.Namespace) -> int:
     worlds = [resolve_world(name) for name in args.draw or list(BUILTIN_WORLDS)]
     paths = [Path(args.out) / (w.name.replace(":", "_").replace("/", "_") + ".png") for w in worlds]
     for path in paths:  # before any is drawn
-        _refuse_existing(path, args.overwrite)
+        refuse_existing(path, args.overwrite)
     for world, path in zip(worlds, paths, strict=True):
         write_png(path, TopDownRenderer(world, max_pixels=args.pixels).draw())
         xmin, ymin, xmax, ymax = world.bounds()
@@ -152,7 +134,7 @@ def cmd_collect(args: argparse.Namespace) -> int:
         random_burst_prob=args.random_burst_prob,
     )
     out = Path(args.out)
-    _refuse_existing(out, args.overwrite)
+    refuse_existing(out, args.overwrite)
     if out.exists() and not (out / "dataset.json").is_file():
         raise ValueError(
             f"{out} is not a qexplore dataset folder (no dataset.json), so "
@@ -184,7 +166,7 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
             "the report is written beside it with the suffix .json."
         )
     for path in (out, report_path):
-        _refuse_existing(path, args.overwrite)
+        refuse_existing(path, args.overwrite)
     # Every argument is checked before torch loads and minutes of collecting and training.
     plan = pretrain_plan(
         args.seed, args.epochs, args.frames, args.data, args.eval_worlds, args.eval_frames
@@ -363,131 +345,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _episode_options(args: argparse.Namespace) -> dict[str, Any]:
-    """``load_run``'s keywords from :func:`_add_episode_options`' (None: as the run)."""
-    xy, yaw = args.jitter or (None, None)
-    return dict(
-        world=args.world,
-        start_jitter_xy=xy,
-        start_jitter_yaw=yaw,
-        start_jitter_along=args.jitter_along,
-        noise=args.noise,
-        mirror=args.mirror,
-    )
-
-
-def _check_episode_options(args: argparse.Namespace) -> None:
-    """Refuse a wrong run path, its broken config or a bad ``--world`` before torch loads.
-
-    :func:`qexplore.experiments.loading.load_run` makes the same checks, after torch.
-    """
-    config = catalog.resolve(args.run)[1]  # a run folder, a checkpoint or zoo:NAME
-    changes = {k: v for k, v in _episode_options(args).items() if v is not None}
-    if changes.pop("mirror", False):
-        check_mirrorable(config.model)
-    dataclasses.replace(config.env, **changes)  # EnvSection checks the world and jitters
-
-
-def cmd_evaluate(args: argparse.Namespace) -> int:
-    """Run greedy episodes of a checkpoint; print a table and a summary, and write ``--out``.
-
-    Ctrl-C stops the episodes: those already driven are printed and written all the same.
-    """
-    _check_episode_options(args)
-    out = _episodes_file(Path(args.out), args.overwrite) if args.out else None
-    from qexplore.evaluation import drive_episodes  # torch: after the checks
-    from qexplore.experiments.loading import load_run  # torch: after the checks
-
-    checkpoint, env_section, env, actor = load_run(
-        args.run, args.seed, args.max_steps, **_episode_options(args)
-    )
-    name = args.run if catalog.is_zoo_name(args.run) else str(checkpoint)
-    episodes, stopped = [], False
-    try:
-        for episode in drive_episodes(
-            actor,
-            env,
-            args.episodes,
-            args.max_steps,
-            progress=not args.quiet,
-            desc=f"evaluate {name}",
-            leave=True,
-        ):
-            episodes.append(episode)
-    except KeyboardInterrupt:
-        stopped = True
-    finally:
-        env.close()
-    noise = (
-        f"noisy depth in {env_section.noise_probability:.0%} of episodes"
-        if env_section.noise
-        else "clean depth"
-    )
-    mirrored = ", mirrored" if args.mirror else ""
-    print(
-        f"{name}{mirrored} in {env_section.world} (seed {args.seed}, cap "
-        f"{args.max_steps} steps, {noise})"
-    )
-    print("| episode | steps | score | end |\n|---:|---:|---:|---|")
-    for i, e in enumerate(episodes):
-        print(f"| {i} | {e.steps} | {e.score:.0f} | {e.end} |")
-    if episodes:
-        scores = np.array([e.score for e in episodes])
-        survived = sum(not e.collided for e in episodes)
-        print(
-            f"\nmean score {scores.mean():.1f} +- {scores.std():.1f}; {survived} of "
-            f"{len(episodes)} episodes reached the step cap"
-        )
-    if out is not None:
-        _write_episodes(out, episodes)
-        print(f"episodes: {out}")
-    if stopped:
-        print(
-            f"qexplore evaluate: stopped after {len(episodes)} of {args.episodes} episodes.",
-            file=sys.stderr,
-        )
-        return 130  # the shell's status for a command stopped by SIGINT
-    return 0
-
-
-#: The files ``evaluate --out`` writes, by suffix.
-EPISODE_FORMATS = (".json", ".csv")
-
-
-def _episodes_file(out: Path, overwrite: bool) -> Path:
-    """``evaluate --out``, checked before any episode is driven.
-
-    Raises:
-        ValueError: For another suffix than `EPISODE_FORMATS`, an existing file without
-            ``--overwrite``, or a path that cannot be written.
-    """
-    if out.suffix not in EPISODE_FORMATS:
-        raise ValueError(
-            f"--out {out} must end in one of {list(EPISODE_FORMATS)}, e.g. episodes.csv."
-        )
-    if (out.exists() or out.is_symlink()) and not overwrite:
-        raise ValueError(
-            f"{out} exists already; pass --overwrite to replace it, or choose another --out file."
-        )
-    refuse_missing_folder(out)
-    return check_writable(out)
-
-
-def _write_episodes(out: Path, episodes: Sequence[Episode]) -> None:
-    """Every episode's record (its path left out): a JSON list, or one CSV row each."""
-    rows = [episode.to_json(path=False) for episode in episodes]
-    with atomic_path(out) as partial:
-        if out.suffix == ".json":
-            partial.write_text(json.dumps(rows, indent=1) + "\n")
-            return
-        with partial.open("w", newline="") as file:
-            fields = [*Episode(0.0, 0, 0).to_json(path=False), "end"]  # the record's own keys
-            writer = csv.DictWriter(file, fieldnames=fields)
-            writer.writeheader()
-            for row, episode in zip(rows, episodes, strict=True):
-                writer.writerow({**row, "end": episode.end})
-
-
 def cmd_compare(args: argparse.Namespace) -> int:
     """Train what a plan is missing, evaluate every policy everywhere, print the table."""
     command = "qexplore compare " + " ".join(sys.argv[2:] if args.argv is None else args.argv)
@@ -555,94 +412,4 @@ def cmd_validate(args: argparse.Namespace) -> int:
                 f"{depths.get('noisy', '-')} | {capped} of {len(r['episodes'])} |"
             )
     print("\nqexplore compare --checkpoint validated evaluates each run's best validated round.")
-    return 0
-
-
-def cmd_play(args: argparse.Namespace) -> int:
-    """Drive one greedy episode and write depth + top-down frames as a GIF or MP4."""
-    if args.out:
-        out = Path(args.out)
-    elif catalog.is_zoo_name(args.run):  # the zoo is the package's: write where the user is
-        out = Path(f"{catalog.find(args.run).name}.gif")
-    else:
-        out = find_checkpoint(args.run)[1] / "play.gif"
-    check_writable(check_video_path(out))  # before driving
-    _refuse_existing(out, args.overwrite)
-    _check_episode_options(args)
-    if not args.speed > 0:
-        raise ValueError(f"--speed must be > 0 (1 plays in real time), got {args.speed}.")
-    from qexplore.experiments.report import drive  # torch: after the checks
-
-    recorded = drive(
-        args.run,
-        args.max_steps,
-        args.seed,
-        progress=not args.quiet,
-        speed=args.speed,
-        **_episode_options(args),
-    )
-    out = write_video(recorded.frames, out, fps=recorded.fps)
-    episode = recorded.episode
-    print(f"{episode.steps} steps, score {episode.score:.0f}, ends: {episode.end} -> {out}")
-    return 0
-
-
-def cmd_zoo(args: argparse.Namespace) -> int:
-    """List the zoo's policies, print one's model card, or build the zoo from its plan."""
-    if args.action == "list":
-        if args.target is not None:
-            raise ValueError(
-                f"`qexplore zoo` lists every policy and takes no name (got "
-                f"{args.target!r}); `qexplore zoo show {args.target}` prints one."
-            )
-        names = catalog.names()
-        for name in names:
-            print(catalog.find(name).summary())
-        if not names:
-            print(f"No policies in {catalog.zoo_dir()}.")
-        print(
-            "\nqexplore zoo show NAME prints a model card; zoo:NAME drives one, e.g. "
-            "qexplore evaluate zoo:NAME."
-        )
-        return 0
-    if args.target is None:
-        raise ValueError(
-            f"`qexplore zoo {args.action}` needs a "
-            + (
-                "policy name: qexplore zoo show NAME (`qexplore zoo` lists them)."
-                if args.action == "show"
-                else "zoo plan: qexplore zoo build configs/zoo.yaml."
-            )
-        )
-    if args.action == "show":
-        print(catalog.find(args.target).card.read_text("utf-8"), end="")
-        return 0
-    from qexplore.experiments.zoo_build import build, read_zoo_plan
-
-    read_zoo_plan(args.target)  # every entry checked before torch loads
-    cards = build(args.target, args.only, args.workers, progress=not args.quiet, say=print)
-    print("\n".join(map(str, cards)))
-    return 0
-
-
-def cmd_export(args: argparse.Namespace) -> int:
-    """Write a policy as one ONNX graph from raw depth to the command."""
-    out = Path(args.onnx)
-    if out.suffix != ".onnx":
-        raise ValueError(f"--onnx {out} must name an .onnx file, e.g. policy.onnx.")
-    refuse_missing_folder(out)
-    if (out.exists() or out.is_symlink()) and not args.overwrite:
-        raise ValueError(
-            f"{out} exists already; pass --overwrite to replace it, or choose another --onnx file."
-        )
-    check_writable(out)
-    catalog.resolve(args.run)  # a wrong run or zoo name fails before torch loads
-    from qexplore.zoo.export import export_onnx  # torch: after the checks
-
-    width, height = args.frame
-    export_onnx(args.run, out, (height, width))
-    print(
-        f"{args.run} -> {out} (input depth 1x1x{height}x{width} float32 metres; outputs "
-        "command (0 left, 1 straight, 2 right) and q_values)"
-    )
     return 0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from typing import Any
 
@@ -11,17 +10,14 @@ from qexplore import __version__
 from qexplore.cli.commands import (
     cmd_collect,
     cmd_compare,
-    cmd_evaluate,
-    cmd_export,
-    cmd_play,
     cmd_pretrain,
     cmd_reproduce,
     cmd_rollout,
     cmd_train,
     cmd_validate,
     cmd_worlds,
-    cmd_zoo,
 )
+from qexplore.cli.policies import cmd_evaluate, cmd_export, cmd_play, cmd_zoo
 from qexplore.config.pretraining import EVAL_FRAMES, EVAL_WORLDS, CollectConfig, PretrainConfig
 from qexplore.experiments.sources import BASELINES
 
@@ -559,72 +555,3 @@ def build_parser() -> argparse.ArgumentParser:
     for command in sub.choices.values():
         command.formatter_class = _HelpFormatter
     return parser
-
-
-#: ``section.key=value``: a config override, never a world, a seed or a run.
-_OVERRIDE = re.compile(r"[A-Za-z_][\w.]*=")
-
-
-def _overrides_first(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
-    """``argv`` with the ``KEY=VALUE`` overrides moved to just after the command's name.
-
-    An option of ``nargs="+"`` (``--worlds``, ``--seeds``) takes every token up to the next
-    option, so ``--worlds straight collector.iterations=5`` would read the override as a world,
-    and argparse stops reading positional overrides at the first option. A token that is an
-    option's own value (``--preset a=b.yaml``) stays. Commands with other positional arguments
-    (a run folder) are left alone: a token there may be a path.
-    """
-    commands = next(a.choices for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    at = next((i for i, token in enumerate(argv) if token in commands), None)
-    if at is None:
-        return argv
-    actions = commands[argv[at]]._actions
-    if any(not a.option_strings and a.dest != "overrides" for a in actions):
-        return argv
-    arity = {option: a.nargs for a in actions for option in a.option_strings}
-    front: list[str] = []
-    rest: list[str] = []
-    values = 0  # tokens still owed to the option before them
-    for i, token in enumerate(argv[at + 1 :], at + 1):
-        if token == "--":
-            rest += argv[i:]
-            break
-        if values:
-            values -= 1
-            rest.append(token)
-            continue
-        nargs = arity.get(token, 0)
-        values = 1 if nargs in (None, "?") else nargs if isinstance(nargs, int) else 0
-        (front if _OVERRIDE.match(token) else rest).append(token)
-    return [*argv[: at + 1], *front, *rest]
-
-
-def parse_command_line(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
-    """Parse ``argv`` (after `_overrides_first()`); a token no option takes is the command's error.
-
-    argparse reports arguments that no subcommand option took as an error of the whole
-    program, with the usage of every command; here the subcommand that was given names them,
-    with its own usage, and says so when it takes no ``KEY=VALUE`` overrides.
-
-    Raises:
-        SystemExit: With status 2, after printing the error, as argparse does.
-    """
-    args, unknown = parser.parse_known_args(_overrides_first(parser, argv))
-    if not unknown:
-        return args
-    commands = next(a.choices for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    command: argparse.ArgumentParser = commands[args.command]
-    message = f"unrecognized arguments: {' '.join(unknown)}"
-    overrides = [token for token in unknown if _OVERRIDE.match(token)]
-    if overrides and not any(a.dest == "overrides" for a in command._actions):
-        takers = [
-            name
-            for name, sub in commands.items()
-            if any(a.dest == "overrides" for a in sub._actions)
-        ]
-        message += (
-            f". qexplore {args.command} takes no KEY=VALUE config overrides (only "
-            f"{' and '.join(takers)} do); see qexplore {args.command} --help for its "
-            "options"
-        )
-    command.error(message)
