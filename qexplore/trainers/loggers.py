@@ -13,7 +13,6 @@ from pathlib import Path
 from torchrl.record.loggers import CSVLogger, Logger
 
 from qexplore.config import LoggerSection
-from qexplore.config.host import check_backend
 
 #: The folders TorchRL's ``CSVLogger`` makes beside ``scalars/`` for the videos and texts it
 #: could log: a run logs neither, so they go again.
@@ -26,11 +25,11 @@ class RunLogger:
     Args:
         run_dir: The run folder; CSV files go to ``scalars/``, TensorBoard events to
             ``tensorboard/``, W&B files to ``wandb/``.
-        section: The ``logger`` config section.
+        section: The ``logger`` config section, whose backend's package is installed
+            (`qexplore.config.host.check_backend`, which `train()` runs before any work).
     """
 
     def __init__(self, run_dir: Path, section: LoggerSection) -> None:
-        check_backend(section)
         unused = [run_dir / name for name in CSV_UNUSED if not (run_dir / name).exists()]
         self.loggers: list[Logger] = [CSVLogger(exp_name=run_dir.name, log_dir=str(run_dir.parent))]
         for folder in unused:  # CSVLogger makes them at once; a run logs no video or text

@@ -43,10 +43,10 @@ def check_startup(config: TrainConfig) -> None:
     Raises:
         ValueError: Naming the missing piece and how to get it.
     """
-    check_host(config)  # again: train() may be called from Python
     check_device(config.device)
     check_ray(config)
     check_prioritized(config)
+    check_host(config)  # the logger's package: qexplore train checked it, train() may not be
     if config.env.cnn_weights is not None:
         load_cnn(config.env.cnn_weights)  # missing or damaged: a ValueError naming the file
 

@@ -301,8 +301,8 @@ def make_tester(
     ``envs`` are the trainer's test envs (:func:`qexplore.evaluation.make_eval_envs`); a
     worker starts from where they stand now, with this process's number of threads.
     """
-    if config.eval.background:
-        return BackgroundTests(
-            config, run_dir, SimulatorState(None, envs).state_dict(), torch.get_num_threads()
-        )
-    return InProcessTests(actor, envs, config)
+    if not config.eval.background:
+        return InProcessTests(actor, envs, config)
+    return BackgroundTests(
+        config, run_dir, SimulatorState(None, envs).state_dict(), torch.get_num_threads()
+    )

@@ -5,8 +5,9 @@ import importlib.util
 import pytest
 
 from qexplore.config import LoggerSection, load_config
+from qexplore.config.host import check_backend
 from qexplore.trainers.dqn import train
-from qexplore.trainers.loggers import RunLogger, check_backend
+from qexplore.trainers.loggers import RunLogger
 from tests.helpers.runs import SHORT
 
 
