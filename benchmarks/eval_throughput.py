@@ -35,7 +35,8 @@ from torchrl.envs import ExplorationType, set_exploration_type
 
 from qexplore.envs.procedural import heldout_worlds
 from qexplore.evaluation import run_episodes
-from qexplore.experiments.compare import evaluate, policies_from_runs
+from qexplore.experiments.compare import evaluate
+from qexplore.experiments.compare_policies import policies_from_runs
 from qexplore.experiments.loading import load_run
 from qexplore.pipeline import make_training_env
 from qexplore.transforms import FrozenCNNFeatures

@@ -24,6 +24,11 @@ gets ``compare.md`` (the table), ``compare.json`` (every episode), ``compare.png
 rate per group, clean beside noisy) and ``compare_profiles.png`` (the share of episodes still
 driving after each number of steps); ``episodes/`` caches each policy's episodes per world, so
 running a comparison again, or with a policy added, drives only what changed.
+
+This module drives the episodes and writes the report; the policies and their episodes are in
+:mod:`~qexplore.experiments.compare_policies`, the per-group summary in
+:mod:`~qexplore.experiments.compare_summary` and the Markdown of ``compare.md`` in
+:mod:`~qexplore.experiments.compare_tables`.
 """
 
 from __future__ import annotations
@@ -36,157 +41,36 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from qexplore._atomic import atomic_path
 from qexplore._pool import task_results
 from qexplore._progress import progress_bar
 from qexplore.envs.world_groups import world_groups
-from qexplore.evaluation import Episode, run_episodes
-from qexplore.experiments.baselines import BC_WEIGHTS, baseline_env
+from qexplore.evaluation import run_episodes
+from qexplore.experiments.baselines import baseline_env
+from qexplore.experiments.compare_policies import (
+    Policy,
+    PolicyEpisode,
+    checkpoint_count,
+    policies_from_runs,
+)
+from qexplore.experiments.compare_summary import summarise
+from qexplore.experiments.compare_tables import report_lines
 from qexplore.experiments.figures import plot_profiles, plot_survival
-from qexplore.experiments.intervals import profile_intervals, rate_interval
 from qexplore.experiments.jobs import train_jobs
 from qexplore.experiments.loading import load_policy
 from qexplore.experiments.plans import check_mirrorable_policies, read_plan
 from qexplore.experiments.sources import (
     BASELINE_PREFIX,
-    baseline_name,
     check_source,
     is_baseline,
     is_depth_blind,
     label_of,
     source_label,
 )
-from qexplore.models import default_weights_path
-from qexplore.runs.layout import find_checkpoint
-from qexplore.runs.records import best_checkpoints, validated_rounds
-from qexplore.zoo.catalog import find, is_zoo_name
 
-#: Step counts at which the performance profiles (``compare_profiles.png``) are read.
-PROFILE_POINTS = 41
 NOISE_MODES = ("clean", "noisy", "both")
 #: Policies driven as trained, left-right symmetric (``+mirror``), or both.
 MIRROR_MODES = ("off", "on", "both")
-
-
-#: Which checkpoints of a run are evaluated: its newest, that of its best evaluation round, or those
-#: of its K best evaluation rounds as one ensemble (mean Q-values); ``validated`` ranks the rounds
-#: by ``qexplore validate``'s ``validation.json`` instead of ``tests.json``.
-CHECKPOINTS = ("final", "best", "best:K", "validated", "validated:K")
-
-
-def checkpoint_count(choice: str) -> int:
-    """How many checkpoints a :data:`CHECKPOINTS` choice evaluates together.
-
-    Raises:
-        ValueError: For anything but ``final``, ``best[:K]`` or ``validated[:K]``, K >= 1.
-    """
-    if choice in ("final", "best", "validated"):
-        return 1
-    kind, _, count = choice.partition(":")
-    if kind not in ("best", "validated") or not count.isdigit() or int(count) < 1:
-        raise ValueError(
-            f"checkpoint must be one of {list(CHECKPOINTS)} (K >= 1 evaluation "
-            f"rounds), got {choice!r}."
-        )
-    return int(count)
-
-
-@dataclass(frozen=True)
-class Policy:
-    """One trained run of a policy: its label, seed, source and which checkpoints.
-
-    ``source`` is a run folder, a zoo policy (``zoo:NAME``) or a baseline
-    (``baseline:NAME``); a zoo policy is one checkpoint, the one it was packed with, and a
-    baseline has none, whatever ``checkpoint`` says.
-
-    ``checkpoint="best"`` takes the weights of the run's best evaluation round
-    (:func:`~qexplore.runs.records.best_checkpoints`), ``"best:K"`` those of its K best
-    rounds, driving on their mean Q-values; ``"validated"`` and ``"validated:K"`` rank the
-    rounds by their scores in ``validation.json`` (:mod:`qexplore.experiments.validate`). A run
-    trained on procedural corridors tests (and validates) on validation networks, so choosing
-    among its checkpoints never looks at the held-out networks it is compared on; a run
-    trained in one world tests in that world. ``mirror=True`` drives it left-right symmetric
-    (:func:`~qexplore.experiments.loading.mirror_actor`), under the name ``<label>+mirror``.
-    """
-
-    label: str
-    seed: int
-    source: str | Path
-    checkpoint: str = "final"
-    mirror: bool = False
-
-    def __post_init__(self) -> None:
-        checkpoint_count(self.checkpoint)
-
-    @property
-    def name(self) -> str:
-        """The policy's name in tables and caches: its label, ``+mirror`` when mirrored."""
-        return f"{self.label}+mirror" if self.mirror else self.label
-
-    def checkpoint_paths(self) -> tuple[Path, ...]:
-        """The checkpoint (or zoo weights) files evaluated, together when more than one."""
-        if is_baseline(self.source):  # the CNN a behaviour-cloning baseline reads
-            weights = BC_WEIGHTS.get(baseline_name(str(self.source)))
-            return (default_weights_path(weights),) if weights else ()
-        if is_zoo_name(self.source):
-            return (find(str(self.source)).weights,)
-        run_dir = Path(self.source)
-        if self.checkpoint == "final":
-            return (find_checkpoint(run_dir)[0],)
-        count = checkpoint_count(self.checkpoint)
-        rounds = None
-        if self.checkpoint.startswith("validated"):
-            rounds = validated_rounds(run_dir)
-            if len(rounds) < count:
-                raise ValueError(
-                    f"{run_dir} has {len(rounds)} validated rounds, fewer than "
-                    f"the {count} asked for; validate more (qexplore validate "
-                    f"{run_dir} --rounds {count}) or choose fewer."
-                )
-        return tuple(path for path, _, _ in best_checkpoints(run_dir, count, rounds))
-
-
-@dataclass(frozen=True)
-class PolicyEpisode:
-    """One evaluation episode of a policy's training seed in a world group (``compare.json``).
-
-    Attributes:
-        label: The policy's name (`Policy.name`).
-        seed: Its training seed.
-        group: The world group the episode's world belongs to.
-        episode: The episode, without its path.
-        checkpoint: The checkpoint files driven, ``+``-joined, or the policy's source.
-    """
-
-    label: str
-    seed: int
-    group: str
-    episode: Episode
-    checkpoint: str = ""
-
-    def to_json(self) -> dict[str, Any]:
-        """The row as JSON's types: the policy's fields, then the episode's."""
-        return {
-            "label": self.label,
-            "seed": self.seed,
-            "group": self.group,
-            "checkpoint": self.checkpoint,
-            **self.episode.to_json(path=False),
-        }
-
-    @classmethod
-    def from_json(cls, row: dict[str, Any]) -> PolicyEpisode:
-        """The row that `to_json()` wrote.
-
-        Raises:
-            ValueError: If a key is missing or unknown.
-            KeyError: If a policy field is missing.
-        """
-        values = dict(row)
-        fields = {name: values.pop(name) for name in ("label", "seed", "group", "checkpoint")}
-        return cls(**fields, episode=Episode.from_json(values))
 
 
 @dataclass(frozen=True)
@@ -214,22 +98,6 @@ class DriveTask:
     max_steps: int
     seed: int
     jitter: tuple[float, float]
-
-
-def policies_from_runs(sources: Sequence[str | Path], checkpoint: str = "final") -> list[Policy]:
-    """Policies of run folders (labelled by their names without ``_seedN``) and ``zoo:NAME``.
-
-    Raises:
-        ValueError: If a folder has no checkpoint or config, or (``checkpoint="best"``) no
-            finished evaluation rounds; for an unknown zoo name.
-    """
-    policies = []
-    for source in sources:
-        source = check_source(source)
-        label, seed = source_label(source)
-        policies.append(Policy(label, seed, source, checkpoint))
-        policies[-1].checkpoint_paths()  # too few rounds for "best": fail before any work
-    return policies
 
 
 def _slug(text: str) -> str:
@@ -394,102 +262,6 @@ def evaluate(
     return [episode for done in per_task for episode in done or []]  # in task order
 
 
-def summarise(results: Sequence[PolicyEpisode]) -> list[dict[str, Any]]:
-    """Per policy, group and noise: each metric's mean and spread over the seeds.
-
-    Over the seeds x episodes matrix of a row (each seed's episodes in task order, see
-    :mod:`~qexplore.experiments.intervals`): ``survival_ci`` is survival's 95 % interval and
-    ``steps_profile`` the share of episodes that drove at least each of
-    :data:`PROFILE_POINTS` numbers of steps (0 to the longest episode of ``results``), with
-    its interval.
-
-    Raises:
-        ValueError: If the seeds of one policy drove different numbers of episodes there.
-    """
-    rows = []
-    longest = max((r.episode.steps for r in results), default=0)
-    thresholds = np.linspace(0, longest, PROFILE_POINTS) - 0.5  # "more than t - 0.5": ">= t"
-    # In order of first appearance: policies as given, world groups as given, clean first.
-    labels = list(dict.fromkeys(r.label for r in results))
-    groups = list(dict.fromkeys(r.group for r in results))
-    keys = sorted(
-        {(r.label, r.group, r.episode.noisy) for r in results},
-        key=lambda k: (labels.index(k[0]), groups.index(k[1]), k[2]),
-    )
-    for label, group, noisy in keys:
-        chosen = [
-            r for r in results if (r.label, r.group, r.episode.noisy) == (label, group, noisy)
-        ]
-        seeds = sorted({r.seed for r in chosen})
-        per_seed = {
-            name: [
-                float(np.mean([getattr(r.episode, name) for r in chosen if r.seed == s]))
-                for s in seeds
-            ]
-            for name in ("steps", "collided", "score", "distance_m", "coverage_m2")
-        }
-        row: dict[str, Any] = {
-            "policy": label,
-            "group": group,
-            "noisy": noisy,
-            "seeds": len(seeds),
-            "episodes": len(chosen),
-        }
-        for name, values in per_seed.items():
-            row[name] = (float(np.mean(values)), float(np.std(values)))
-        row["survival"] = (1 - row["collided"][0], row["collided"][1])
-        survived = [
-            [0.0 if r.episode.collided else 1.0 for r in chosen if r.seed == s] for s in seeds
-        ]
-        if len({len(episodes) for episodes in survived}) != 1:
-            raise ValueError(
-                f"{label} drove {[len(e) for e in survived]} episodes in {group} "
-                f"with seeds {seeds}: compare them on the same episodes."
-            )
-        steps = np.array([[r.episode.steps for r in chosen if r.seed == s] for s in seeds], float)
-        row["survival_ci"] = rate_interval(np.array(survived))
-        share, low, high = profile_intervals(steps, thresholds)
-        row["steps_profile"] = {
-            "steps": (thresholds + 0.5).tolist(),
-            "share": share.tolist(),
-            "low": low.tolist(),
-            "high": high.tolist(),
-        }
-        rows.append(row)
-    return rows
-
-
-def _cell(value: tuple[float, float], scale: float = 1.0, digits: int = 0) -> str:
-    return f"{value[0] * scale:.{digits}f} ± {value[1] * scale:.{digits}f}"
-
-
-def survival_cell(row: dict[str, Any]) -> str:
-    """A row's survival in %, with its 95 % interval: ``78 (66-88)``."""
-    low, high = row["survival_ci"]
-    return f"{100 * row['survival'][0]:.0f} ({100 * low:.0f}-{100 * high:.0f})"
-
-
-def _survival_table(rows: list[dict[str, Any]]) -> list[str]:
-    """Survival % per policy (rows) and world group (columns), clean / noisy in each cell."""
-    groups = list(dict.fromkeys(row["group"] for row in rows))
-    found = {(row["policy"], row["group"], row["noisy"]): row for row in rows}
-    lines = [
-        "Survival to the step cap, % with its 95 % interval (clean / noisy depth):",
-        "",
-        "| policy | " + " | ".join(groups) + " |",
-        "|---|" + "---:|" * len(groups),
-    ]
-    for label in dict.fromkeys(row["policy"] for row in rows):
-        cells = [
-            " / ".join(
-                survival_cell(found[(label, g, n)]) for n in (False, True) if (label, g, n) in found
-            )
-            for g in groups
-        ]
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    return lines
-
-
 def write_report(
     results: Sequence[PolicyEpisode], out: Path, command: str, wall_time_s: float
 ) -> Path:
@@ -509,27 +281,7 @@ def write_report(
                 default=str,
             )
         )
-    lines = [
-        f"Command: `{command}` ({wall_time_s / 60:.1f} min). Mean ± spread over training "
-        "seeds; each seed's value is the mean over the group's worlds and episodes. "
-        "Survival: episodes that reached the step cap without a collision, with its 95 % "
-        "interval (stratified bootstrap over seeds and episodes; Wilson's score interval "
-        "where every episode agreed). Score: the paper's "
-        "reward.",
-        "",
-        *_survival_table(rows),
-        "",
-        "| policy | worlds | depth | survival % (95 % interval) | steps before collision | "
-        "score | distance m | coverage m² | seeds x episodes |",
-        "|---|---|---|---:|---:|---:|---:|---:|---:|",
-    ]
-    for row in rows:
-        lines.append(
-            f"| {row['policy']} | {row['group']} | {'noisy' if row['noisy'] else 'clean'} | "
-            f"{survival_cell(row)} | {_cell(row['steps'])} | {_cell(row['score'])} | "
-            f"{_cell(row['distance_m'], digits=1)} | {_cell(row['coverage_m2'], digits=1)} | "
-            f"{row['seeds']} x {row['episodes'] // max(1, row['seeds'])} |"
-        )
+    lines = report_lines(rows, command, wall_time_s)
     table = out / "compare.md"
     with atomic_path(table) as partial:  # first: the tables are what hours of driving made
         partial.write_text("\n".join(lines) + "\n")
@@ -563,8 +315,9 @@ def compare(
     """Train what a plan is missing, evaluate every policy and write the report.
 
     Everything (plan, configs, worlds, run folders) is checked before any training.
-    ``checkpoint`` picks each run's evaluated weights (:data:`CHECKPOINTS`, see
-    :class:`Policy`). ``only`` keeps the named policies of the plan (all if empty).
+    ``checkpoint`` picks each run's evaluated weights
+    (:data:`~qexplore.experiments.compare_policies.CHECKPOINTS`, see :class:`Policy`).
+    ``only`` keeps the named policies of the plan (all if empty).
     ``mirror`` (:data:`MIRROR_MODES`) drives the policies as trained, left-right symmetric,
     or both. ``baselines`` (:data:`~qexplore.experiments.sources.BASELINES` names) drive
     beside them, first, and never mirrored.

@@ -233,7 +233,7 @@ def _scale_bar(ax, renderer: TopDownRenderer) -> float:  # type: ignore[no-untyp
 def plot_survival(rows: list[dict[str, Any]], path: Path) -> Path:
     """Survival rate per policy and world group with 95 % intervals, clean above noisy.
 
-    ``rows`` are :func:`qexplore.experiments.compare.summarise` rows.
+    ``rows`` are :func:`qexplore.experiments.compare_summary.summarise` rows.
     """
     plt = _pyplot()
     modes = sorted({row["noisy"] for row in rows})
@@ -295,7 +295,7 @@ def plot_profiles(rows: list[dict[str, Any]], path: Path) -> Path:
     One panel per world group (columns) and depth (rows), one line per policy with its 95 %
     band.
 
-    ``rows`` are :func:`qexplore.experiments.compare.summarise` rows.
+    ``rows`` are :func:`qexplore.experiments.compare_summary.summarise` rows.
     """
     plt = _pyplot()
     modes = sorted({row["noisy"] for row in rows})

@@ -119,8 +119,9 @@ def test_a_baseline_plan_entry_takes_no_other_keys(tmp_path):
 
 def test_a_depth_blind_baseline_drives_its_noisy_episodes_once(monkeypatch):
     from qexplore.experiments import compare
+    from qexplore.experiments.compare_policies import policies_from_runs
 
-    policies = compare.policies_from_runs(["baseline:random", "baseline:expert"])
+    policies = policies_from_runs(["baseline:random", "baseline:expert"])
     settings = {
         "groups": {"circular": ["circular"]},
         "episodes": 2,

@@ -11,7 +11,8 @@ import yaml
 from qexplore.cli import main
 from qexplore.envs.world_groups import world_groups
 from qexplore.evaluation import Episode
-from qexplore.experiments.compare import Policy, compare, evaluate, policies_from_runs
+from qexplore.experiments.compare import compare, evaluate
+from qexplore.experiments.compare_policies import Policy, PolicyEpisode, policies_from_runs
 from qexplore.experiments.plans import read_plan
 from qexplore.experiments.sources import label_of
 from qexplore.runs.records import best_checkpoint, best_checkpoints
@@ -372,7 +373,7 @@ def test_the_tables_are_written_without_matplotlib_with_a_note(tmp_path, monkeyp
 
     monkeypatch.setattr(compare_module, "plot_survival", no_matplotlib)
     results = [
-        compare_module.PolicyEpisode(
+        PolicyEpisode(
             "p", 0, "straight", Episode(-20.0, 30, 1, "straight", distance_m=3.6, coverage_m2=2.0)
         )
     ]
@@ -413,7 +414,7 @@ def test_the_tables_are_written_before_the_chart(tmp_path, monkeypatch):
 
     monkeypatch.setattr(compare_module, "plot_survival", disk_full)
     results = [
-        compare_module.PolicyEpisode(
+        PolicyEpisode(
             "p", 0, "straight", Episode(-20.0, 30, 1, "straight", distance_m=3.6, coverage_m2=2.0)
         )
     ]

@@ -11,7 +11,8 @@ from qexplore.cli import main
 from qexplore.config import load_config
 from qexplore.envs.procedural import VALIDATION_SEED_START
 from qexplore.experiments import validate as validate_module
-from qexplore.experiments.compare import Policy, compare
+from qexplore.experiments.compare import compare
+from qexplore.experiments.compare_policies import Policy
 from qexplore.experiments.validate import validate
 from qexplore.runs.records import VALIDATION_FILE, best_checkpoint, mean_score, read_validation
 from qexplore.trainers.dqn import train

@@ -131,7 +131,7 @@ def fake_ranked_run(tmp_path):
     (run / "config.yaml").write_text("")  # a run folder to compare's eyes
 
     def names(choice):
-        from qexplore.experiments.compare import Policy
+        from qexplore.experiments.compare_policies import Policy
 
         return [path.name for path in Policy("p", 0, run, choice).checkpoint_paths()]
 
