@@ -173,8 +173,11 @@ def timed(argv: list[str], repeat: int) -> tuple[int, float, bool, str]:
     torch = any(line.rpartition("|")[2].strip() == "torch" for line in traced.stderr.splitlines())
     lines = done.stderr.strip().splitlines() or [""]
     # The error line: argparse's own refusals print the command's usage before it.
-    return done.returncode, best, torch, next(
-        (line for line in lines if line.startswith("qexplore")), lines[0]
+    return (
+        done.returncode,
+        best,
+        torch,
+        next((line for line in lines if line.startswith("qexplore")), lines[0]),
     )
 
 

@@ -91,7 +91,8 @@ def test_compare_drives_baselines_from_the_command_line_and_from_a_plan(tmp_path
         == 0
     )
     printed = capsys.readouterr().out
-    assert "| straight | straight | clean | 0 (0-0) |" in printed  # the end wall, every time
+    # The end wall, every time: 0 of its 2 episodes, whose Wilson interval reaches 66 %.
+    assert "| straight | straight | clean | 0 (0-66) |" in printed
     episodes = json.loads((out / "compare.json").read_text())["episodes"]
     assert {e["label"] for e in episodes} == {"straight", "random", "wall_reader"}
     assert {e["checkpoint"] for e in episodes if e["label"] == "straight"} == {"baseline:straight"}
