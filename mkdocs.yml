@@ -88,5 +88,6 @@ nav:
           - Transforms: api/transforms.md
           - Models: api/models.md
           - Training: api/training.md
+          - Evaluation: api/evaluation.md
   - Development: development.md
   - Changelog: changelog.md

@@ -138,6 +138,11 @@ API = {
         "qexplore.models.QNetwork",
         "qexplore.models.EGreedyPolicy",
     ],
+    "evaluation": [
+        "qexplore.evaluation.episodes.drive_episodes",
+        "qexplore.evaluation.episode.Episode",
+        "qexplore.evaluation.rounds.run_eval_round",
+    ],
     "training": [
         "qexplore.trainers.dqn.train",
         "qexplore.config.TrainConfig",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import torch
 from tensordict import TensorDictBase
@@ -16,6 +17,13 @@ from qexplore.transforms import DepthNoise
 
 
 def run_episodes(
+    actor: QValueActor, env: TransformedEnv, episodes: int, max_steps: int, **options: Any
+) -> list[Episode]:
+    """The episodes of `drive_episodes()` (its ``options`` too), in the order driven."""
+    return list(drive_episodes(actor, env, episodes, max_steps, **options))
+
+
+def drive_episodes(
     actor: QValueActor,
     env: TransformedEnv,
     episodes: int,
@@ -26,8 +34,8 @@ def run_episodes(
     watch: Callable[[TensorDictBase], None] | None = None,
     desc: str = "episodes",
     leave: bool = False,
-) -> list[Episode]:
-    """Greedy episodes (no exploration) of at most ``max_steps`` steps.
+) -> Iterator[Episode]:
+    """Greedy episodes (no exploration) of at most ``max_steps`` steps, one at a time.
 
     Only poses and rewards are kept: a 1000-step rollout with its feature maps would hold
     about 150 MB.
@@ -50,29 +58,10 @@ def run_episodes(
         leave: Leave the finished bar on the terminal (a command's own bar), rather than
             clear it (a bar under training's).
 
-    Returns:
-        The episodes, in the order driven; `drive_episodes()` gives each as it ends.
+    Yields:
+        Each episode as soon as it ends, so that a caller stopped (Ctrl-C) keeps those driven;
+        `run_episodes()` gives them as a list.
     """
-    return list(
-        drive_episodes(
-            actor, env, episodes, max_steps, noise_seed, progress, noisy, watch, desc, leave
-        )
-    )
-
-
-def drive_episodes(
-    actor: QValueActor,
-    env: TransformedEnv,
-    episodes: int,
-    max_steps: int,
-    noise_seed: int | None = None,
-    progress: bool = False,
-    noisy: bool = False,
-    watch: Callable[[TensorDictBase], None] | None = None,
-    desc: str = "episodes",
-    leave: bool = False,
-) -> Iterator[Episode]:
-    """`run_episodes()`, each episode as soon as it ends: a caller stopped keeps the others."""
     noises = [t for t in env.transform if isinstance(t, DepthNoise)]
     bar = progress_bar(
         total=episodes * max_steps, desc=desc, unit="step", disable=not progress, leave=leave

@@ -88,7 +88,7 @@ def run_eval_round(
 
     Each env of :func:`make_eval_envs` drives ``eval.episodes`` episodes, the clean ones
     first; an episode's ``noisy`` says which env drove it. ``noise_seed`` and ``progress``
-    (a bar of the steps): see :func:`run_episodes`.
+    (a bar of the steps): see :func:`drive_episodes`.
     """
     if config.device != "cpu":  # the test env and its CNN run on the CPU, like evaluate
         actor = copy.deepcopy(actor).cpu()
@@ -99,8 +99,8 @@ def run_eval_round(
             env,
             config.eval.episodes,
             config.eval.max_steps,
-            noise_seed,
-            progress,
+            noise_seed=noise_seed,
+            progress=progress,
             noisy=name == NOISY_EVAL_ENV,
         )
     return {"iteration": iteration, "episodes": [e.to_json() for e in driven]}

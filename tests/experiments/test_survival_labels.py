@@ -3,6 +3,7 @@
 import pytest
 
 from qexplore.experiments import figures
+from tests.helpers.figures import record_figure_texts
 
 
 def _row(policy, group, rate):
@@ -17,16 +18,7 @@ def _row(policy, group, rate):
 
 def test_every_bar_is_labelled_with_its_rate_zero_included(tmp_path, monkeypatch):
     pytest.importorskip("matplotlib")
-    drawn = []
-    real = figures._save
-    monkeypatch.setattr(
-        figures,
-        "_save",
-        lambda fig, path, plt: (
-            drawn.append([t.get_text() for ax in fig.axes for t in ax.texts])
-            or real(fig, path, plt)
-        ),
-    )
+    drawn = record_figure_texts(monkeypatch)
     rows = [_row("a", "straight", 0.0), _row("a", "circular", 1.0), _row("b", "straight", 0.6)]
     figures.plot_survival(rows, tmp_path / "s.png")
     assert sorted(drawn[0]) == sorted(["0", "100", "60", ""])  # b drove no circular
