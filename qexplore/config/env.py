@@ -180,7 +180,9 @@ class EnvSection:
         try:
             return resolve_source(self.world, self.simulator)
         except ValueError as err:
-            raise ValueError(f"Invalid config value env.world={self.world!r}: {err}") from None
+            # A map's own errors start with its path: it is said once, in the key's value.
+            reason = str(err).removeprefix(f"{self.world}: ")
+            raise ValueError(f"Invalid config value env.world={self.world!r}: {reason}") from None
 
     def procedural(self, split: str = "train", networks: int = 20) -> ProceduralCorridors:
         """The procedural distribution these settings describe.

@@ -158,10 +158,9 @@ def check_start(world: World, config: CorridorConfig, where: str) -> None:
     """
     problem = StartClearance(world, config).problem(world.start)
     if problem is not None:
+        # Two lines: the cause, then the fix (docs/simulator.md says why at length).
         raise ValueError(
-            f"{where} is too close to a wall: {problem}. Every episode would end at its first "
-            "step with the collision reward, so training and evaluation would measure the "
-            "start, not the policy. Move the start marker to a cell with more free cells "
-            "ahead and to its sides (with 0.5 m cells a corridor needs 3 or more free cells "
-            "across, the start in the middle one), or lower collision_depth."
+            f"{where} is too close to a wall: {problem}; every episode would end at once.\n"
+            "Move the start marker to the middle of 3 or more free cells across, with free "
+            "cells ahead, or lower collision_depth."
         )
