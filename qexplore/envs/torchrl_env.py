@@ -62,7 +62,7 @@ class CorridorEnv(EnvBase):
     Examples:
         >>> from qexplore.envs import CorridorEnv
         >>> env = CorridorEnv("circular", width=160, height=120)
-        >>> td = env.rollout(5)
+        >>> td = env.rollout(5, break_when_any_done=False)  # random commands may hit a wall
         >>> td["next", "depth"].shape
         torch.Size([5, 1, 120, 160])
         >>> env.close()
