@@ -63,7 +63,7 @@ def test_torchrl_gym_env_builds_each_id_checks_its_specs_and_rolls_out(env_id):
     env = GymEnv(env_id, **SMALL)
     try:
         check_env_specs(env)
-        td = env.rollout(4)
+        td = env.rollout(4, break_when_any_done=False)  # 4 steps whatever its random commands hit
     finally:
         env.close()
     assert td["next", "observation"].shape == (4, 1, SMALL["height"], SMALL["width"])
@@ -75,7 +75,7 @@ def test_torchrl_gym_wrapper_of_a_made_env_checks_its_specs_and_rolls_out():
     env = GymWrapper(gym.make("qexplore/CircularCorridor-v0", **SMALL))
     try:
         check_env_specs(env)
-        td = env.rollout(4)
+        td = env.rollout(4, break_when_any_done=False)  # 4 steps whatever its random commands hit
     finally:
         env.close()
     assert td["next", "reward"].shape == (4, 1)
