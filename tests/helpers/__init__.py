@@ -6,6 +6,7 @@
 - :mod:`tests.helpers.cli`: the command line in a fresh interpreter.
 - :mod:`tests.helpers.bars`: progress bars recorded instead of drawn.
 - :mod:`tests.helpers.driving`: greedy episodes driven step by step.
+- :mod:`tests.helpers.figures`: the texts a figure drew, read as it is saved.
 - :mod:`tests.helpers.fake_env`: a seeded TorchRL env of random depth, for transform tests.
 - ``tests/helpers/stop_at.py``: a script that pauses ``qexplore`` at one moment of a run.
 
